@@ -1,0 +1,241 @@
+"""A user's own scan (PLY or LAS/LAZ) plus a hand-drawn room annotation file.
+
+The rooms file (YAML or JSON) is ``rooms: [{name, type, polygon: [[x, y], ...]}]`` in
+metres, in the scan's frame. A point inside a polygon belongs to that room (the first
+in file order when polygons overlap); a point outside every polygon but within
+``tolerance_m`` of one goes to the nearest; the rest are left unassigned and counted.
+A per-point room label field (``room_id``, ``room`` or ``label``), when present, is used
+instead of the polygons: label k is the k-th room of the rooms file (-1: none).
+"""
+from __future__ import annotations
+
+import os
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from .._io import load_structured
+from ..errors import DataFormatError, EmptyDataError, InputError, UnassignedPointsWarning
+from .scene import Room, Scene, room_type_from_name
+
+ROOM_LABEL_FIELDS = ("room_id", "room", "label")
+_EDGE_SAMPLE_M = 0.01  # [m] spacing of boundary samples for the tolerance test
+
+
+@dataclass(frozen=True)
+class RoomPolygon:
+    """A hand-drawn room outline.
+
+    Attributes
+    ----------
+    name, type : str
+    polygon : ndarray of float64, shape (K, 2)
+        Vertices [m], scan frame, open ring (first vertex not repeated).
+    """
+
+    name: str
+    type: str
+    polygon: np.ndarray
+
+
+def load_rooms_file(path: str | os.PathLike) -> list[RoomPolygon]:
+    """Read ``rooms: [{name, type, polygon}]`` (YAML or JSON)."""
+    data = load_structured(path)
+    if not isinstance(data, dict) or not isinstance(data.get("rooms"), list):
+        raise DataFormatError(f"{path}: expected a mapping with a 'rooms' list")
+    out, seen = [], set()
+    for i, r in enumerate(data["rooms"]):
+        if not isinstance(r, dict) or "name" not in r:
+            raise DataFormatError(f"{path}: room #{i + 1} has no name")
+        name = str(r["name"])
+        if name in seen:
+            raise DataFormatError(f"{path}: room {name} is listed twice")
+        seen.add(name)
+        poly = r.get("polygon")
+        try:
+            arr = np.asarray(poly, dtype=np.float64)
+        except (TypeError, ValueError):
+            arr = np.empty((0,))
+        if arr.ndim != 2 or arr.shape[1] != 2 or len(arr) < 3 or not np.isfinite(arr).all():
+            raise DataFormatError(f"{path}: room {name}: polygon must be >= 3 [x, y] pairs in metres")
+        if np.allclose(arr[0], arr[-1]):
+            arr = arr[:-1]
+        out.append(RoomPolygon(name, str(r.get("type") or room_type_from_name(name)), arr))
+    if not out:
+        raise EmptyDataError(f"{path}: no rooms")
+    return out
+
+
+def points_in_polygon(xy: np.ndarray, polygon: np.ndarray) -> np.ndarray:
+    """Even-odd test: which points (N, 2) [m] lie inside ``polygon`` (K, 2) [m]."""
+    x, y = xy[:, 0], xy[:, 1]
+    inside = np.zeros(len(xy), dtype=bool)
+    px, py = polygon[:, 0], polygon[:, 1]
+    qx, qy = np.roll(px, -1), np.roll(py, -1)
+    for ax, ay, bx, by in zip(px, py, qx, qy):  # loop over edges, vectorised over points
+        crosses = (ay > y) != (by > y)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            xint = ax + (y - ay) * (bx - ax) / (by - ay)
+        inside ^= crosses & (x < xint)
+    return inside
+
+
+def _boundary_samples(polygon: np.ndarray) -> np.ndarray:
+    a = polygon
+    b = np.roll(polygon, -1, axis=0)
+    seg = np.linalg.norm(b - a, axis=1)
+    k = np.maximum(1, np.ceil(seg / _EDGE_SAMPLE_M).astype(int))
+    t = np.concatenate([np.arange(n) / n for n in k])
+    idx = np.repeat(np.arange(len(a)), k)
+    return a[idx] + (b[idx] - a[idx]) * t[:, None]
+
+
+def assign_rooms(xy: np.ndarray, rooms: list[RoomPolygon], *, tolerance_m: float = 0.25) -> np.ndarray:
+    """Room index per point (-1 none).
+
+    Parameters
+    ----------
+    xy : ndarray of float, shape (N, 2)
+        [m], scan frame.
+    rooms : list of RoomPolygon
+    tolerance_m : float, keyword-only
+        A point outside every polygon but within this distance [m] of one goes to the
+        nearest.
+
+    Returns
+    -------
+    ndarray of int32, shape (N,)
+    """
+    label = np.full(len(xy), -1, dtype=np.int32)
+    for k, room in enumerate(rooms):  # loop over rooms; vectorised over the points in its bbox
+        lo, hi = room.polygon.min(axis=0), room.polygon.max(axis=0)
+        cand = np.flatnonzero((label < 0) & (xy[:, 0] >= lo[0]) & (xy[:, 0] <= hi[0])
+                              & (xy[:, 1] >= lo[1]) & (xy[:, 1] <= hi[1]))
+        if cand.size:
+            label[cand[points_in_polygon(xy[cand], room.polygon)]] = k
+    rest = np.flatnonzero(label < 0)
+    if rest.size and tolerance_m > 0:
+        samples = [_boundary_samples(r.polygon) for r in rooms]
+        owner = np.concatenate([np.full(len(s), k, np.int32) for k, s in enumerate(samples)])
+        tree = cKDTree(np.concatenate(samples))
+        dist, idx = tree.query(xy[rest], distance_upper_bound=tolerance_m + _EDGE_SAMPLE_M, workers=-1)
+        hit = np.isfinite(dist) & (dist <= tolerance_m)
+        label[rest[hit]] = owner[idx[hit]]
+    return label
+
+
+def _read_ply(path: Path):
+    from plyfile import PlyData
+
+    try:
+        ply = PlyData.read(str(path))
+        v = ply["vertex"].data
+    except Exception as exc:
+        raise DataFormatError(f"{path}: not a readable PLY point cloud ({exc})") from exc
+    names = v.dtype.names or ()
+    if not {"x", "y", "z"} <= set(names):
+        raise DataFormatError(f"{path}: PLY vertices have no x, y, z")
+    xyz = np.column_stack([v["x"], v["y"], v["z"]]).astype(np.float32)
+    for trio in (("red", "green", "blue"), ("r", "g", "b"), ("diffuse_red", "diffuse_green", "diffuse_blue")):
+        if set(trio) <= set(names):
+            rgb = np.column_stack([v[c] for c in trio])
+            break
+    else:
+        rgb = np.full((len(xyz), 3), 128)
+    label = next((np.asarray(v[f]).astype(np.int64) for f in ROOM_LABEL_FIELDS if f in names), None)
+    return xyz, rgb, label
+
+
+def _read_las(path: Path):
+    try:
+        import laspy
+    except ImportError as exc:
+        raise InputError("reading LAS/LAZ needs laspy", hint="pip install 'panav[las]'") from exc
+    try:
+        las = laspy.read(str(path))
+    except Exception as exc:
+        raise DataFormatError(f"{path}: not a readable LAS/LAZ file ({exc})") from exc
+    xyz = np.column_stack([las.x, las.y, las.z]).astype(np.float32)
+    dims = set(las.point_format.dimension_names)
+    if {"red", "green", "blue"} <= dims:
+        rgb = np.column_stack([las.red, las.green, las.blue]).astype(np.int64)
+    else:
+        rgb = np.full((len(xyz), 3), 128)
+    label = next((np.asarray(las[f]).astype(np.int64) for f in ROOM_LABEL_FIELDS if f in dims), None)
+    return xyz, rgb, label
+
+
+def _to_uint8(rgb: np.ndarray) -> np.ndarray:
+    rgb = np.asarray(rgb)
+    if rgb.dtype.kind == "f" and rgb.size and np.nanmax(rgb) <= 1.0:
+        rgb = rgb * 255.0
+    elif rgb.size and rgb.max() > 255:  # 16-bit colours (LAS)
+        rgb = rgb / 257.0
+    return np.clip(np.nan_to_num(rgb), 0, 255).round().astype(np.uint8)
+
+
+def load_scan(path: str | os.PathLike, *, rooms: str | os.PathLike | list[RoomPolygon] | None = None,
+              fmt: str = "auto", tolerance_m: float = 0.25) -> Scene:
+    """Load a PLY or LAS/LAZ scan and split it into rooms.
+
+    Parameters
+    ----------
+    path : path-like
+        ``.ply``, ``.las`` or ``.laz``.
+    rooms : path-like or list of RoomPolygon, keyword-only
+        The room annotation file. Required unless the scan has a per-point room label.
+    fmt : {'auto', 'ply', 'las'}, keyword-only
+    tolerance_m : float, keyword-only
+        See :func:`assign_rooms` [m].
+
+    Returns
+    -------
+    Scene
+        ``unassigned_points`` counts the points in no room (a warning says how many).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"no such file: {path}")
+    fmt = fmt if fmt != "auto" else {".ply": "ply", ".las": "las", ".laz": "las"}.get(path.suffix.lower(), "")
+    if fmt == "ply":
+        xyz, rgb, label = _read_ply(path)
+    elif fmt == "las":
+        xyz, rgb, label = _read_las(path)
+    else:
+        raise InputError(f"unknown scan format: {path.name}", hint="use .ply, .las or .laz, or --format")
+    polys = load_rooms_file(rooms) if isinstance(rooms, (str, os.PathLike)) else rooms
+    ok = np.isfinite(xyz).all(axis=1)
+    if label is None:
+        if not polys:
+            raise InputError(f"{path.name} has no per-point room label", hint="give the rooms with --rooms FILE")
+        label = assign_rooms(xyz[:, :2].astype(np.float64), polys, tolerance_m=tolerance_m)
+        names = [(p.name, p.type) for p in polys]
+    else:
+        n_lab = int(label.max()) + 1 if label.size else 0
+        if polys is not None and n_lab > len(polys):
+            raise DataFormatError(f"{path.name}: room label {n_lab - 1} but the rooms file lists {len(polys)} rooms")
+        names = ([(p.name, p.type) for p in polys] if polys is not None
+                 else [(f"room_{k + 1}", "room") for k in range(n_lab)])
+    label = np.where(ok, label, -1)
+    rgb8 = _to_uint8(rgb)
+    order = np.argsort(label, kind="stable")
+    bounds = np.searchsorted(label[order], np.arange(len(names) + 1))
+    room_list = []
+    for k, (name, rtype) in enumerate(names):  # loop over rooms
+        idx = order[bounds[k]:bounds[k + 1]]
+        if idx.size:
+            room_list.append(Room(name, rtype, xyz[idx], rgb8[idx], None))
+    unassigned = int((label < 0).sum())
+    if not room_list:
+        raise EmptyDataError(f"{path.name}: no point falls in any room", hint="check that the rooms file uses the scan's frame")
+    if unassigned:
+        warnings.warn(UnassignedPointsWarning(
+            f"{path.name}: {unassigned} of {len(label)} points ({100 * unassigned / len(label):.1f}%) "
+            f"fall in no room (beyond {tolerance_m} m of every polygon) and are left out"), stacklevel=2)
+    empty = [n for (n, _), k in zip(names, range(len(names))) if bounds[k] == bounds[k + 1]]
+    if empty:
+        warnings.warn(UnassignedPointsWarning(f"{path.name}: rooms with no points: {', '.join(empty)}"), stacklevel=2)
+    return Scene(name=path.stem, rooms=tuple(room_list), source=f"{fmt}:{path}", unassigned_points=unassigned)

@@ -1,0 +1,139 @@
+"""The map bundle on disk: ``maps.npz``, ``scene.json`` and pictures.
+
+``MAPDIR/maps.npz``: ``top_view`` (H, W, 3) uint8, ``traversable`` (H, W) bool,
+``room_id`` (H, W) int32, ``height`` (H, W) float32 [m above the floor, NaN unobserved].
+``MAPDIR/scene.json``: ``version``, ``source``, ``floor_z``, ``grid``, ``rooms``,
+``params`` and (once the topology is built) ``edges``.
+A bundle is written into a temporary folder and swapped into place when complete.
+"""
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from .._io import atomic_dir, write_json_atomic
+from ..errors import DataFormatError, InputError
+from .grid import Grid
+from .metric import MapParams, MetricMaps, RoomInfo
+
+BUNDLE_VERSION = 1
+MAPS_FILE = "maps.npz"
+SCENE_FILE = "scene.json"
+
+
+@dataclass(frozen=True)
+class MapBundle:
+    """Metric maps plus what later stages add (the topology's ``edges``).
+
+    Attributes
+    ----------
+    maps : MetricMaps
+    source : str
+    edges : tuple of dict
+        Topology edges (``{"a", "b", "kind", "gap_m", "portal_m"}``), empty until built.
+    extra : dict
+        Further scene.json keys written by later stages (e.g. ``alignment``).
+    """
+
+    maps: MetricMaps
+    source: str = ""
+    edges: tuple = ()
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def grid(self) -> Grid:
+        return self.maps.grid
+
+    @property
+    def rooms(self) -> tuple[RoomInfo, ...]:
+        return self.maps.rooms
+
+    def scene_dict(self) -> dict:
+        m = self.maps
+        d = {"version": BUNDLE_VERSION, "source": self.source, "floor_z": round(m.floor_z, 5),
+             "grid": m.grid.to_dict(), "params": _params_dict(m.params),
+             "rooms": [r.to_dict() for r in m.rooms], "edges": list(self.edges)}
+        d.update(self.extra)
+        return d
+
+    def with_edges(self, edges) -> "MapBundle":
+        return replace(self, edges=tuple(edges))
+
+
+def _params_dict(p: MapParams) -> dict:
+    d = asdict(p)
+    d["obstacle_band_m"] = list(p.obstacle_band_m)
+    d["furniture_band_m"] = list(p.furniture_band_m) if p.furniture_band_m else None
+    return d
+
+
+def save_bundle(bundle: MapBundle, mapdir: str | os.PathLike, *, pictures: bool = True) -> Path:
+    """Write ``bundle`` to ``mapdir`` (atomically, as a whole folder)."""
+    mapdir = Path(mapdir)
+    m = bundle.maps
+    with atomic_dir(mapdir) as tmp:
+        with open(tmp / MAPS_FILE, "wb") as fh:
+            np.savez_compressed(fh, top_view=m.top_view, traversable=m.traversable, room_id=m.room_id,
+                                height=m.height)
+        write_json_atomic(tmp / SCENE_FILE, bundle.scene_dict())
+        if pictures:
+            from .. import render
+
+            render.save_png(render.top_view_image(m), tmp / "top_view.png")
+            render.save_png(render.traversable_image(m), tmp / "traversable.png")
+            render.save_png(render.room_map_image(m), tmp / "rooms.png")
+    return mapdir
+
+
+def update_scene_json(mapdir: str | os.PathLike, **keys) -> None:
+    """Set top-level keys of ``MAPDIR/scene.json`` (atomically)."""
+    path = Path(mapdir) / SCENE_FILE
+    d = json.loads(path.read_text())
+    d.update(keys)
+    write_json_atomic(path, d)
+
+
+def load_bundle(mapdir: str | os.PathLike) -> MapBundle:
+    """Load a bundle written by :func:`save_bundle`.
+
+    Raises
+    ------
+    InputError
+        ``mapdir`` is not a panav map folder.
+    DataFormatError
+        Its files are damaged or disagree with each other.
+    """
+    mapdir = Path(mapdir)
+    scene_path, maps_path = mapdir / SCENE_FILE, mapdir / MAPS_FILE
+    if not mapdir.is_dir() or not scene_path.is_file() or not maps_path.is_file():
+        raise InputError(f"not a panav map folder: {mapdir}", hint="make one with `panav build SOURCE -o MAPDIR`")
+    try:
+        d = json.loads(scene_path.read_text())
+        grid = Grid.from_dict(d["grid"])
+        rooms = tuple(RoomInfo.from_dict(r) for r in d["rooms"])
+        p = d.get("params", {})
+        params = MapParams(float(p.get("resolution", grid.resolution)), float(p.get("ceiling_cut_m", 1.5)),
+                           tuple(p.get("obstacle_band_m", (1.8, 2.0))),
+                           tuple(p["furniture_band_m"]) if p.get("furniture_band_m") else None,
+                           float(p.get("floor_band_m", 0.08)), float(p.get("close_holes_m", 0.06)),
+                           float(p.get("margin_m", 0.2)))
+        with np.load(maps_path, allow_pickle=False) as z:
+            arrays = {k: z[k] for k in ("top_view", "traversable", "room_id", "height")}
+    except (ValueError, KeyError, TypeError, OSError) as exc:
+        raise DataFormatError(f"damaged map folder {mapdir}: {exc}") from exc
+    H, W = grid.shape
+    expect = {"top_view": ((H, W, 3), np.uint8), "traversable": ((H, W), np.bool_),
+              "room_id": ((H, W), np.int32), "height": ((H, W), np.float32)}
+    for k, (shape, dtype) in expect.items():
+        if arrays[k].shape != shape or arrays[k].dtype != dtype:
+            raise DataFormatError(f"damaged map folder {mapdir}: {k} is {arrays[k].dtype}{arrays[k].shape}, "
+                                  f"expected {np.dtype(dtype)}{shape}")
+    maps = MetricMaps(grid, arrays["top_view"], arrays["traversable"], arrays["room_id"], arrays["height"],
+                      rooms, float(d["floor_z"]), params)
+    known = {"version", "source", "floor_z", "grid", "params", "rooms", "edges"}
+    extra = {k: v for k, v in d.items() if k not in known}
+    return MapBundle(maps, str(d.get("source", "")), tuple(d.get("edges", ())), extra)

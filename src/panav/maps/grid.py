@@ -1,0 +1,95 @@
+"""The map grid and its frame (the Nav2 map_server convention).
+
+Arrays are stored image-style: row 0 is the north edge (largest y). ``origin_m`` is
+the world (x, y) of the lower-left corner of the grid. Cell (r, c) has its centre at
+``x = ox + (c + 0.5) * res`` and ``y = oy + (H - 1 - r + 0.5) * res``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InputError
+
+
+@dataclass(frozen=True)
+class Grid:
+    """A regular 2-D grid in the map frame.
+
+    Attributes
+    ----------
+    resolution : float
+        Cell side [m].
+    origin_m : tuple of float
+        World (x, y) of the lower-left corner of the grid [m].
+    shape : tuple of int
+        (H, W): rows, columns [cells].
+    """
+
+    resolution: float
+    origin_m: tuple[float, float]
+    shape: tuple[int, int]
+
+    def __post_init__(self) -> None:
+        if not (self.resolution > 0 and np.isfinite(self.resolution)):
+            raise InputError(f"resolution must be > 0 m, got {self.resolution}")
+        if self.shape[0] <= 0 or self.shape[1] <= 0:
+            raise InputError(f"grid shape must be positive, got {self.shape}")
+
+    @property
+    def height(self) -> int:
+        return int(self.shape[0])
+
+    @property
+    def width(self) -> int:
+        return int(self.shape[1])
+
+    @property
+    def extent_m(self) -> tuple[float, float, float, float]:
+        """(xmin, xmax, ymin, ymax) of the grid's outer edges [m]."""
+        ox, oy = self.origin_m
+        return (ox, ox + self.width * self.resolution, oy, oy + self.height * self.resolution)
+
+    def world_to_cell(self, x, y) -> tuple[np.ndarray, np.ndarray]:
+        """Cells (row, col) holding world points (x, y) [m].
+
+        Returns int64 arrays of the broadcast shape of ``x`` and ``y``; points off the
+        grid give indices outside ``[0, H) x [0, W)`` (check with :meth:`contains`).
+        """
+        x = np.asarray(x, dtype=np.float64)
+        y = np.asarray(y, dtype=np.float64)
+        col = np.floor((x - self.origin_m[0]) / self.resolution).astype(np.int64)
+        row = self.height - 1 - np.floor((y - self.origin_m[1]) / self.resolution).astype(np.int64)
+        return row, col
+
+    def cell_to_world(self, row, col) -> tuple[np.ndarray, np.ndarray]:
+        """World (x, y) [m] of the centres of cells (row, col) (float64 arrays)."""
+        row = np.asarray(row, dtype=np.float64)
+        col = np.asarray(col, dtype=np.float64)
+        x = self.origin_m[0] + (col + 0.5) * self.resolution
+        y = self.origin_m[1] + (self.height - 1 - row + 0.5) * self.resolution
+        return x, y
+
+    def contains(self, row, col) -> np.ndarray:
+        """Boolean mask: which cells (row, col) lie on the grid."""
+        row = np.asarray(row)
+        col = np.asarray(col)
+        return (row >= 0) & (row < self.height) & (col >= 0) & (col < self.width)
+
+    def to_dict(self) -> dict:
+        return {"resolution": float(self.resolution), "origin_m": [float(v) for v in self.origin_m],
+                "shape": [int(v) for v in self.shape]}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "Grid":
+        try:
+            return cls(float(d["resolution"]), (float(d["origin_m"][0]), float(d["origin_m"][1])),
+                       (int(d["shape"][0]), int(d["shape"][1])))
+        except (KeyError, TypeError, IndexError, ValueError) as exc:
+            raise InputError(f"malformed grid description: {d!r}") from exc
+
+    def same_as(self, other: "Grid", *, tol_m: float = 1e-6) -> bool:
+        """True when ``other`` describes the same cells (within ``tol_m`` [m])."""
+        return (self.shape == other.shape and abs(self.resolution - other.resolution) <= tol_m
+                and all(abs(a - b) <= tol_m for a, b in zip(self.origin_m, other.origin_m)))
