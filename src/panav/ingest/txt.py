@@ -132,6 +132,9 @@ def _bisect_parse(clean: bytes, n_lines: int):
     Returns (xyz, rgb, parsed_line_positions, rejected_line_positions), positions
     0-based among the lines of ``clean``.
     """
+    if n_lines == 0:
+        empty = np.empty((0, 3), np.float32)
+        return empty, empty, np.empty(0, np.int64), np.empty(0, np.int64)
     try:
         xyz, rgb = _columns(_parse_clean(clean))
         if len(xyz) != n_lines:  # defensive: never accept a shifted parse

@@ -59,8 +59,9 @@ class Grid:
         """
         x = np.asarray(x, dtype=np.float64)
         y = np.asarray(y, dtype=np.float64)
-        col = np.floor((x - self.origin_m[0]) / self.resolution).astype(np.int64)
-        row = self.height - 1 - np.floor((y - self.origin_m[1]) / self.resolution).astype(np.int64)
+        inv = 1.0 / self.resolution  # multiply, exactly as the compiled map kernels do
+        col = np.floor((x - self.origin_m[0]) * inv).astype(np.int64)
+        row = self.height - 1 - np.floor((y - self.origin_m[1]) * inv).astype(np.int64)
         return row, col
 
     def cell_to_world(self, row, col) -> tuple[np.ndarray, np.ndarray]:

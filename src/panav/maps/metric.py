@@ -9,6 +9,9 @@ Every step is vectorised over points (``np.maximum.at``, ``np.bincount``) and ce
 """
 from __future__ import annotations
 
+import os
+import threading
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Callable
 
@@ -17,6 +20,7 @@ from scipy import ndimage
 
 from ..errors import EmptyDataError, InputError
 from ..ingest.scene import CLASS_INDEX, Scene
+from . import _kernels
 from .grid import Grid
 
 resolution_default = 0.02  # [m] cell side, as the paper
@@ -148,11 +152,12 @@ def estimate_floor_z(scene: Scene) -> float:
     points within 5 cm of it.
     """
     floor_cls = CLASS_INDEX["floor"]
-    zs = [r.points[r.labels == floor_cls, 2] for r in scene.rooms if r.labels is not None]
+    step = max(1, scene.n_points // 2_000_000)  # a strided subsample is plenty for a median
+    zs = [r.points[::step][r.labels[::step] == floor_cls, 2] for r in scene.rooms if r.labels is not None]
     zs = [z for z in zs if z.size]
     if zs:
         return float(np.median(np.concatenate(zs)))
-    z = np.concatenate([r.points[:, 2] for r in scene.rooms])
+    z = np.concatenate([r.points[::step, 2] for r in scene.rooms])
     lo, hi = float(z.min()), float(z.max())
     bins = max(1, int(np.ceil((hi - lo) / 0.02)))
     hist, edges = np.histogram(z, bins=bins, range=(lo, lo + bins * 0.02))
@@ -162,17 +167,58 @@ def estimate_floor_z(scene: Scene) -> float:
     return float(np.median(near)) if near.size else float(peak)
 
 
-def _disk(radius_cells: int) -> np.ndarray:
-    r = max(0, int(radius_cells))
-    yy, xx = np.mgrid[-r:r + 1, -r:r + 1]
-    return (xx * xx + yy * yy) <= r * r + r  # a slightly full disk (3x3 for r = 1)
+@dataclass
+class _Acc:
+    """Per-cell accumulators of the per-point pass (flat arrays of n_cells)."""
+
+    key: np.ndarray
+    floor_hit: np.ndarray
+    obst_hit: np.ndarray
+    seen: np.ndarray
+    count: np.ndarray
+    best_count: np.ndarray
+    room_of: np.ndarray
+
+    @classmethod
+    def empty(cls, n: int) -> "_Acc":
+        return cls(np.full(n, _kernels.NO_KEY, np.int64), np.zeros(n, bool), np.zeros(n, bool), np.zeros(n, bool),
+                   np.zeros(n, np.int32), np.zeros(n, np.int32), np.full(n, NO_ROOM, np.int32))
+
+    def merge(self, o: "_Acc") -> None:
+        """Combine with another thread's rooms exactly as one sequential pass would."""
+        np.maximum(self.key, o.key, out=self.key)
+        self.floor_hit |= o.floor_hit
+        self.obst_hit |= o.obst_hit
+        self.seen |= o.seen
+        better = (o.best_count > self.best_count) | ((o.best_count == self.best_count) & (o.best_count > 0)
+                                                     & (o.room_of < self.room_of))
+        self.best_count[better] = o.best_count[better]
+        self.room_of[better] = o.room_of[better]
+
+
+def _balance(sizes: list[int], workers: int | None) -> list[list[int]]:
+    """Split room indices into groups of about equal point counts (largest first)."""
+    n = max(1, min(workers or os.cpu_count() or 1, len(sizes)))
+    groups: list[list[int]] = [[] for _ in range(n)]
+    load = [0] * n
+    for k in sorted(range(len(sizes)), key=lambda k: -sizes[k]):
+        g = load.index(min(load))
+        groups[g].append(k)
+        load[g] += sizes[k]
+    return [sorted(g) for g in groups if g]
+
+
+def _close(mask: np.ndarray, radius_cells: int) -> np.ndarray:
+    """Morphological closing by a (2r+1)-square, OR-ed with the mask (fills scan gaps < ~2r cells)."""
+    return _kernels.close_square(mask, int(radius_cells)) if radius_cells > 0 else mask
 
 
 def build_maps(scene: Scene, *, resolution: float = resolution_default, ceiling_cut_m: float = ceiling_cut_default,
                obstacle_band_m: tuple[float, float] = obstacle_band_default,
                furniture_band_m: tuple[float, float] | None = None, floor_band_m: float = floor_band_default,
                close_holes_m: float = close_holes_default, margin_m: float = margin_default,
-               floor_z: float | None = None, progress: Progress | None = None) -> MetricMaps:
+               floor_z: float | None = None, workers: int | None = None,
+               progress: Progress | None = None) -> MetricMaps:
     """Build the top-view, traversability and room maps of a scene.
 
     Parameters
@@ -197,6 +243,8 @@ def build_maps(scene: Scene, *, resolution: float = resolution_default, ceiling_
         Empty border around the scene [m].
     floor_z : float, optional, keyword-only
         Floor height [m]; estimated when not given (:func:`estimate_floor_z`).
+    workers : int, optional, keyword-only
+        Threads for the per-point pass (default: the number of CPUs).
 
     Returns
     -------
@@ -210,8 +258,10 @@ def build_maps(scene: Scene, *, resolution: float = resolution_default, ceiling_
     if floor_z is None:
         floor_z = estimate_floor_z(scene)
     res = float(resolution)
-    lo = np.min([r.points[:, :2].min(axis=0) for r in scene.rooms], axis=0).astype(np.float64)
-    hi = np.max([r.points[:, :2].max(axis=0) for r in scene.rooms], axis=0).astype(np.float64)
+    workers = max(1, min(workers or os.cpu_count() or 1, len(scene.rooms)))
+    with ThreadPoolExecutor(workers) as pool:  # (R, 6): xmin ymin zmin xmax ymax zmax per room
+        bounds = np.array(list(pool.map(lambda r: _kernels.bounds(np.ascontiguousarray(r.points)), scene.rooms)))
+    lo, hi = bounds[:, :2].min(axis=0), bounds[:, 3:5].max(axis=0)
     origin = (round(float(np.floor((lo[0] - margin_m) / res) * res), 9),
               round(float(np.floor((lo[1] - margin_m) / res) * res), 9))
     W = int(np.ceil((hi[0] + margin_m - origin[0]) / res)) + 1
@@ -220,106 +270,78 @@ def build_maps(scene: Scene, *, resolution: float = resolution_default, ceiling_
         raise InputError(f"grid of {H} x {W} cells is too large", hint="use a coarser --resolution")
     grid = Grid(res, origin, (H, W))
     n_cells = H * W
-    zmax = np.full(n_cells, -np.inf, dtype=np.float32)
-    floor_hit = np.zeros(n_cells, dtype=bool)
-    obst_hit = np.zeros(n_cells, dtype=bool)
-    seen = np.zeros(n_cells, dtype=bool)
-    best_count = np.zeros(n_cells, dtype=np.int32)
-    room_of = np.full(n_cells, NO_ROOM, dtype=np.int32)
-    bboxes = []
+    ob_lo, ob_hi = params.obstacle_band_m
+    fb_lo, fb_hi = params.furniture_band_m or (np.inf, -np.inf)
+    offsets = np.concatenate([[0], np.cumsum([r.n_points for r in scene.rooms])])
+    if offsets[-1] >= 1 << _kernels.INDEX_BITS:
+        raise InputError(f"{offsets[-1]} points: more than panav's 2**32 per scene")
     n_rooms = len(scene.rooms)
-    oband = params.obstacle_band_m
-    fz = np.float32(floor_z)
-    for k, room in enumerate(scene.rooms):  # loop over rooms; each step vectorised over its points
-        p = room.points
-        row, col, cell, h = _project(p, grid, fz)
-        below = h < ceiling_cut_m
-        cb, hb = cell[below], h[below]
-        np.maximum.at(zmax, cb, hb)
-        seen[cb] = True
-        floor_hit[cell[np.abs(h) < floor_band_m]] = True
-        band = (h >= oband[0]) & (h < oband[1])
-        if params.furniture_band_m:
-            band |= (h >= params.furniture_band_m[0]) & (h < params.furniture_band_m[1])
-        obst_hit[cell[band]] = True
-        # room vote: most points below the cut wins the cell; ties go to the lower room id
-        if cb.size:
-            rb, cbc = row[below], col[below]
-            r0, c0 = int(rb.min()), int(cbc.min())
-            w = int(cbc.max()) - c0 + 1
-            local = (rb - r0) * w + (cbc - c0)
-            cnt = np.bincount(local, minlength=(int(rb.max()) - r0 + 1) * w).astype(np.int32)
-            nz = np.flatnonzero(cnt)
-            gcell = (nz // w + r0) * W + (nz % w + c0)
-            win = cnt[nz] > best_count[gcell]
-            best_count[gcell[win]] = cnt[nz][win]
-            room_of[gcell[win]] = k
-        bboxes.append((float(p[:, 0].min()), float(p[:, 1].min()), float(p[:, 0].max()), float(p[:, 1].max())))
-        if progress:
-            progress("project points", k + 1, n_rooms)
-    # top view: colour of the highest point below the cut (exact ties: any of the tied points)
+    done = [0]
+    lock = threading.Lock()
+
+    def project(group: list[int]) -> _Acc:
+        acc = _Acc.empty(n_cells)
+        for k in group:  # loop over rooms; the kernel runs over the room's points
+            _kernels.project_room(np.ascontiguousarray(scene.rooms[k].points), origin[0], origin[1], res, H, W,
+                                  float(floor_z), float(ceiling_cut_m), float(floor_band_m), float(ob_lo),
+                                  float(ob_hi), float(fb_lo), float(fb_hi), int(offsets[k]), k, acc.key,
+                                  acc.floor_hit, acc.obst_hit, acc.seen, acc.count, acc.best_count, acc.room_of)
+            if progress:
+                with lock:
+                    done[0] += 1
+                    progress("project points", done[0], n_rooms)
+        return acc
+
+    groups = _balance([r.n_points for r in scene.rooms], workers)
+    if len(groups) == 1:
+        acc = project(groups[0])
+    else:  # the kernels release the GIL: one private set of accumulators per thread, merged after
+        with ThreadPoolExecutor(len(groups)) as pool:
+            accs = list(pool.map(project, groups))
+        acc = accs[0]
+        for other in accs[1:]:
+            acc.merge(other)
+    key, floor_hit, obst_hit, seen, room_of = acc.key, acc.floor_hit, acc.obst_hit, acc.seen, acc.room_of
+    del acc
+    colors = np.concatenate([r.colors for r in scene.rooms])
     top = np.zeros((n_cells, 3), dtype=np.uint8)
-    for room in scene.rooms:  # second pass: recomputing the cells is cheaper than keeping them
-        _, _, cell, h = _project(room.points, grid, fz)
-        is_top = (h < ceiling_cut_m) & (h == zmax[cell])
-        top[cell[is_top]] = room.colors[is_top]
-    rad = int(round(close_holes_m / res))
-    disk = _disk(rad)
+    height = np.full(n_cells, np.nan, dtype=np.float32)
+    _kernels.decode_keys(key, colors, top, height)
+    del key, colors
+    bboxes = [(float(b[0]), float(b[1]), float(b[3]), float(b[4])) for b in bounds]
     shape = (H, W)
-    floor_m = ndimage.binary_closing(floor_hit.reshape(shape), structure=disk) if rad else floor_hit.reshape(shape)
-    obst_m = ndimage.binary_closing(obst_hit.reshape(shape), structure=disk) if rad else obst_hit.reshape(shape)
-    obst_m |= obst_hit.reshape(shape)
+    rad = int(round(close_holes_m / res))
+    floor_m = _close(floor_hit.reshape(shape), rad)
+    obst_m = _close(obst_hit.reshape(shape), rad)
     traversable = floor_m & ~obst_m
     seen_m = seen.reshape(shape)
     room_id = room_of.reshape(shape)
-    height = zmax.reshape(shape)
+    height = height.reshape(shape)
     top = top.reshape(H, W, 3)
     if rad:  # holes closed above take room, colour and height of the nearest observed cell
-        closed = ndimage.binary_closing(seen_m, structure=disk) | seen_m
-        fill = closed & ~seen_m
-        if fill.any():
-            _, (ri, ci) = ndimage.distance_transform_edt(~seen_m, return_indices=True)
-            fr, fc = np.nonzero(fill)
-            sr, sc = ri[fr, fc], ci[fr, fc]
-            room_id[fr, fc] = room_id[sr, sc]
-            top[fr, fc] = top[sr, sc]
-            height[fr, fc] = height[sr, sc]
+        fill = _close(seen_m, rad) & ~seen_m
+        _kernels.fill_nearest(fill, seen_m, rad, room_id, top, height)
         traversable &= room_id != NO_ROOM
-    height = np.where(np.isfinite(height), height, np.nan).astype(np.float32)
     rooms = _room_infos(scene, grid, room_id, traversable, bboxes)
     return MetricMaps(grid, top, traversable, room_id, height, rooms, float(floor_z), params)
-
-
-def _project(p: np.ndarray, grid: Grid, floor_z: np.float32):
-    """Row, col, flat cell (int32) and height above the floor (float32 [m]) of points (N, 3)."""
-    H, W = grid.shape
-    col = ((p[:, 0] - np.float32(grid.origin_m[0])) / np.float32(grid.resolution)).astype(np.int32)
-    row = (H - 1) - ((p[:, 1] - np.float32(grid.origin_m[1])) / np.float32(grid.resolution)).astype(np.int32)
-    return row, col, row * W + col, p[:, 2] - floor_z
 
 
 def _room_infos(scene: Scene, grid: Grid, room_id: np.ndarray, traversable: np.ndarray, bboxes) -> tuple[RoomInfo, ...]:
     H, W = grid.shape
     n = len(scene.rooms)
-    flat = room_id.ravel()
-    valid = flat >= 0
-    ids = flat[valid]
-    rr, cc = np.divmod(np.flatnonzero(valid), W)
-    counts = np.bincount(ids, minlength=n)
+    counts, sum_r, sum_c, box = _kernels.room_stats(room_id, n)
     with np.errstate(invalid="ignore", divide="ignore"):
-        mr = np.bincount(ids, weights=rr, minlength=n) / counts
-        mc = np.bincount(ids, weights=cc, minlength=n) / counts
-    slices = ndimage.find_objects(room_id + 1, max_label=n)
+        mr, mc = sum_r / counts, sum_c / counts
     infos = []
     for k, room in enumerate(scene.rooms):  # loop over rooms, each within its bounding box
         free = True
-        if counts[k] == 0 or slices[k] is None:
+        if counts[k] == 0:
             r0, c0 = grid.world_to_cell((bboxes[k][0] + bboxes[k][2]) / 2, (bboxes[k][1] + bboxes[k][3]) / 2)
             r, c, free = int(np.clip(r0, 0, H - 1)), int(np.clip(c0, 0, W - 1)), False
         else:
             r, c = int(round(mr[k])), int(round(mc[k]))
             if not (room_id[r, c] == k and traversable[r, c]):
-                sl = slices[k]
+                sl = (slice(int(box[k, 0]), int(box[k, 1]) + 1), slice(int(box[k, 2]), int(box[k, 3]) + 1))
                 mask = (room_id[sl] == k) & traversable[sl]
                 if mask.any():
                     pr, pc = np.nonzero(mask)

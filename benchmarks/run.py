@@ -1,0 +1,54 @@
+"""Run every benchmark, print a table and write benchmarks/results.json.
+
+Usage: ``make bench`` (or ``python benchmarks/run.py [name-filter]``).
+"""
+from __future__ import annotations
+
+import importlib
+import json
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+MODULES = ["bench_ingest_maps"]
+
+
+def main(argv: list[str]) -> int:
+    from rich.console import Console
+    from rich.table import Table
+
+    os.environ.setdefault("PANAV_CACHE_DIR", str(HERE / ".cache"))
+    flt = argv[0] if argv else ""
+    console = Console()
+    results = []
+    for mod_name in MODULES:
+        mod = importlib.import_module(mod_name)
+        for bench in mod.BENCHES:
+            if flt and flt not in bench.__name__:
+                continue
+            t = time.perf_counter()
+            console.print(f"running {mod_name}.{bench.__name__} ...")
+            for r in bench():
+                results.append(r)
+            console.print(f"  done in {time.perf_counter() - t:.1f} s")
+    table = Table(title="panav benchmarks")
+    for col in ("issue", "benchmark", "value", "target", "baseline / ratio", "ok"):
+        table.add_column(col)
+    for r in results:
+        base = f"{r.baseline}: {r.ratio}x" if r.baseline and r.ratio is not None else ""
+        table.add_row(str(r.issue), r.name, f"{r.value} {r.unit}", r.target, base,
+                      "[green]yes[/]" if r.ok else "[red]NO[/]")
+    console.print(table)
+    out = {"machine": {"python": platform.python_version(), "cpus": os.cpu_count(), "platform": platform.platform()},
+           "date": time.strftime("%Y-%m-%d %H:%M:%S"), "results": [r.to_dict() for r in results]}
+    if not flt:
+        (HERE / "results.json").write_text(json.dumps(out, indent=1) + "\n")
+    return 0 if all(r.ok for r in results) else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main(sys.argv[1:]))

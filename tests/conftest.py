@@ -1,0 +1,50 @@
+"""Shared fixtures: an isolated cache and one small synthetic building per session."""
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import pytest
+
+
+@pytest.fixture(autouse=True)
+def _isolated_cache(tmp_path_factory, monkeypatch):
+    """Every test gets a cache folder of its own session (never ~/.cache)."""
+    monkeypatch.setenv("PANAV_CACHE_DIR", str(tmp_path_factory.getbasetemp() / "cache"))
+
+
+@pytest.fixture(scope="session")
+def small_dataset(tmp_path_factory) -> dict:
+    """The 'small' preset (seed 7) in all three formats; returns synthesize()'s dict."""
+    from panav.synth import synthesize
+
+    os.environ.setdefault("PANAV_CACHE_DIR", str(tmp_path_factory.getbasetemp() / "cache"))
+    out = tmp_path_factory.mktemp("small")
+    written = synthesize(out, preset="small", seed=7, formats=("s3dis", "mat", "ply"))
+    written["truth_data"] = json.loads(Path(written["truth"]).read_text())
+    return written
+
+
+@pytest.fixture(scope="session")
+def small_building():
+    from panav.synth import generate_building
+
+    return generate_building("small", seed=7)
+
+
+@pytest.fixture(scope="session")
+def small_maps(small_dataset):
+    from panav.ingest import load_scene
+    from panav.maps import build_maps
+
+    return build_maps(load_scene(small_dataset["s3dis"]))
+
+
+@pytest.fixture(scope="session")
+def small_mapdir(small_maps, small_dataset, tmp_path_factory) -> Path:
+    from panav.maps import MapBundle, save_bundle
+
+    d = tmp_path_factory.mktemp("maps") / "small"
+    save_bundle(MapBundle(small_maps, source="test"), d)
+    return d

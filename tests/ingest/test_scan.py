@@ -1,0 +1,101 @@
+"""Own scans: PLY and LAS with a hand-drawn rooms file, or a per-point room label."""
+from __future__ import annotations
+
+import laspy
+import numpy as np
+import pytest
+import yaml
+from plyfile import PlyData, PlyElement
+
+from panav.errors import DataFormatError, InputError, UnassignedPointsWarning
+from panav.ingest import assign_rooms, load_rooms_file, load_scan, load_scene
+from panav.ingest.scan import RoomPolygon, points_in_polygon
+
+
+def test_ply_with_hand_drawn_rooms_matches_the_truth(small_dataset, small_building):
+    scene = load_scene(small_dataset["ply"], rooms=small_dataset["rooms_file"])
+    assert scene.unassigned_points == 0  # door strips etc. are within the 0.25 m tolerance
+    truth = {r.name: sum(len(o.points) for o in r.objects) for r in small_building.rooms}
+    got = {r.name: r.n_points for r in scene.rooms}
+    assert set(got) == set(truth)
+    # hand-drawn outlines are off by up to 5 cm: nearly every point lands in its true room
+    for name in truth:
+        assert abs(got[name] - truth[name]) / truth[name] < 0.03
+
+
+def test_points_in_polygon_even_odd_on_an_l_shape():
+    poly = np.array([[0, 0], [2, 0], [2, 1], [1, 1], [1, 2], [0, 2]], float)
+    pts = np.array([[0.5, 0.5], [1.5, 0.5], [1.5, 1.5], [0.5, 1.5], [3, 3], [-0.1, 0.5]])
+    assert points_in_polygon(pts, poly).tolist() == [True, True, False, True, False, False]
+
+
+def test_tolerance_assigns_near_points_and_counts_the_rest():
+    rooms = [RoomPolygon("office_1", "office", np.array([[0, 0], [2, 0], [2, 2], [0, 2]], float)),
+             RoomPolygon("hallway_1", "hallway", np.array([[2.5, 0], [4, 0], [4, 2], [2.5, 2]], float))]
+    xy = np.array([[1, 1], [2.1, 1], [2.4, 1], [3, 1], [5, 1], [1, 2.3]])
+    assert assign_rooms(xy, rooms, tolerance_m=0.25).tolist() == [0, 0, 1, 1, -1, -1]
+    assert assign_rooms(xy, rooms, tolerance_m=0.0).tolist() == [0, -1, -1, 1, -1, -1]
+
+
+def _ply(path, xyz, rgb=None, label=None):
+    fields = [("x", "f4"), ("y", "f4"), ("z", "f4")]
+    if rgb is not None:
+        fields += [("red", "u1"), ("green", "u1"), ("blue", "u1")]
+    if label is not None:
+        fields += [("room_id", "i4")]
+    v = np.empty(len(xyz), dtype=fields)
+    v["x"], v["y"], v["z"] = xyz.T
+    if rgb is not None:
+        v["red"], v["green"], v["blue"] = rgb.T
+    if label is not None:
+        v["room_id"] = label
+    PlyData([PlyElement.describe(v, "vertex")], text=True).write(str(path))
+
+
+def test_per_point_label_is_used_and_unassigned_points_warned(tmp_path):
+    xyz = np.array([[0, 0, 0], [1, 1, 1], [5, 5, 0], [9, 9, 9]], np.float32)
+    _ply(tmp_path / "s.ply", xyz, np.full((4, 3), 9, np.uint8), np.array([0, 0, 1, -1]))
+    rooms = tmp_path / "rooms.yaml"
+    rooms.write_text(yaml.safe_dump({"rooms": [{"name": "office_1", "polygon": [[0, 0], [1, 0], [1, 1]]},
+                                               {"name": "WC_1", "type": "WC", "polygon": [[5, 5], [6, 5], [6, 6]]}]}))
+    with pytest.warns(UnassignedPointsWarning, match="1 of 4 points"):
+        scene = load_scan(tmp_path / "s.ply", rooms=rooms)
+    assert [(r.name, r.type, r.n_points) for r in scene.rooms] == [("office_1", "office", 2), ("WC_1", "WC", 1)]
+    assert scene.unassigned_points == 1
+
+
+def test_las_with_16_bit_colours(tmp_path):
+    hdr = laspy.LasHeader(point_format=3, version="1.2")
+    hdr.scales = [0.001] * 3
+    las = laspy.LasData(hdr)
+    las.x = np.array([0.5, 1.5, 0.5])
+    las.y = np.array([0.5, 0.5, 1.5])
+    las.z = np.array([0.0, 0.0, 2.0])
+    las.red = las.green = las.blue = np.array([65535, 0, 32896], np.uint16)
+    las.write(str(tmp_path / "s.las"))
+    rooms = [RoomPolygon("office_1", "office", np.array([[0, 0], [2, 0], [2, 2], [0, 2]], float))]
+    scene = load_scan(tmp_path / "s.las", rooms=rooms)
+    r = scene.rooms[0]
+    assert r.n_points == 3 and r.colors[:, 0].tolist() == [255, 0, 128]
+    np.testing.assert_allclose(r.points[:, 2], [0, 0, 2])
+
+
+def test_bad_scan_inputs(tmp_path):
+    _ply(tmp_path / "s.ply", np.zeros((3, 3), np.float32))
+    with pytest.raises(InputError, match="--rooms"):
+        load_scan(tmp_path / "s.ply")
+    (tmp_path / "bad.ply").write_bytes(b"not a ply")
+    with pytest.raises(DataFormatError):
+        load_scan(tmp_path / "bad.ply", rooms=[])
+    (tmp_path / "r.yaml").write_text("rooms: [{name: a, polygon: [[0, 0], [1]]}]")
+    with pytest.raises(DataFormatError, match="polygon"):
+        load_rooms_file(tmp_path / "r.yaml")
+    (tmp_path / "r2.yaml").write_text("rooms: [{name: a, polygon: [[0,0],[1,0],[1,1]]}, {name: a, polygon: [[0,0],[1,0],[1,1]]}]")
+    with pytest.raises(DataFormatError, match="twice"):
+        load_rooms_file(tmp_path / "r2.yaml")
+    (tmp_path / "r3.yaml").write_text("rooms: [unclosed")
+    with pytest.raises(DataFormatError, match="not valid"):
+        load_rooms_file(tmp_path / "r3.yaml")
+    (tmp_path / "x.xyz").write_text("")
+    with pytest.raises(InputError, match="unknown"):
+        load_scene(tmp_path / "x.xyz")

@@ -1,0 +1,92 @@
+"""The command line: commands, JSON output, and one-line errors with exit codes."""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from panav.cli import main
+from panav.errors import ExitStatus
+
+
+def run(capsys, *args):
+    code = main(list(args))
+    cap = capsys.readouterr()
+    return code, cap.out, cap.err
+
+
+def test_help_lists_the_commands(capsys):
+    code, out, _ = run(capsys, "--help")
+    assert code == 0
+    for cmd in ("synth", "build", "info"):
+        assert cmd in out
+
+
+def test_synth_build_info(tmp_path, capsys):
+    code, out, err = run(capsys, "synth", str(tmp_path / "ds"), "--seed", "3", "--preset", "small", "--json")
+    assert code == 0, err
+    written = json.loads(out)
+    assert written["rooms"] >= 8 and (tmp_path / "ds" / "truth.json").is_file()
+    code, out, err = run(capsys, "build", written["s3dis"], "-o", str(tmp_path / "map"))
+    assert code == 0, err
+    assert "rooms" in out and "grid" in out
+    code, out, _ = run(capsys, "info", str(tmp_path / "map"), "--json")
+    assert code == 0
+    scene = json.loads(out)
+    assert scene["grid"]["resolution"] == 0.02 and len(scene["rooms"]) == written["rooms"]
+    code, out, _ = run(capsys, "info", str(tmp_path / "map"))
+    assert code == 0 and "floor" in out
+
+
+def test_build_a_ply_scan_with_rooms(small_dataset, tmp_path, capsys):
+    code, out, err = run(capsys, "build", small_dataset["ply"], "--rooms", small_dataset["rooms_file"],
+                         "-o", str(tmp_path / "scanmap"), "--resolution", "0.05")
+    assert code == 0, err
+    assert (tmp_path / "scanmap" / "maps.npz").is_file()
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["build", "/no/such/dir", "-o", "X"], "no such file"),
+    (["build", "SRC", "-o", "X", "--resolution", "0"], "resolution must be > 0"),
+    (["build", "SRC", "-o", "X", "--resolution", "-1"], "resolution must be > 0"),
+    (["build", "SRC", "-o", "X", "--format", "xyz"], "unknown format"),
+    (["build", "SRC", "-o", "X", "--obstacle-band", "1.8"], "--obstacle-band"),
+    (["info", "NOTAMAP"], "not a panav map folder"),
+    (["synth", "X", "--preset", "huge"], "unknown preset"),
+])
+def test_user_mistakes_give_one_line_and_exit_2(small_dataset, tmp_path, capsys, args, needle):
+    args = [a.replace("SRC", small_dataset["s3dis"]).replace("X", str(tmp_path / "x"))
+            .replace("NOTAMAP", str(tmp_path)) for a in args]
+    code, out, err = run(capsys, *args)
+    assert code == ExitStatus.BAD_INPUT
+    assert needle in err and "Traceback" not in err
+    assert err.strip().splitlines()[0].startswith("error:")
+    assert not (tmp_path / "x").exists()  # nothing half-written
+
+
+def test_empty_area_and_unknown_scan_suffix(tmp_path, capsys):
+    (tmp_path / "Area_7").mkdir()
+    code, _, err = run(capsys, "build", str(tmp_path / "Area_7"), "-o", str(tmp_path / "m"))
+    assert code == 2 and "no S3DIS rooms" in err
+    (tmp_path / "cloud.xyz").write_text("1 2 3\n")
+    code, _, err = run(capsys, "build", str(tmp_path / "cloud.xyz"), "-o", str(tmp_path / "m"))
+    assert code == 2 and "hint:" in err
+
+
+def test_debug_shows_the_traceback(tmp_path, capsys):
+    code, _, err = run(capsys, "--debug", "info", str(tmp_path))
+    assert code == 2 and "Traceback" in err
+
+
+def test_usage_error_exit_code(capsys):
+    code, _, err = run(capsys, "build")
+    assert code == 2 and "Missing argument" in err
+
+
+def test_console_script_and_module_entry_point(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "panav", "info", str(tmp_path)], capture_output=True, text=True)
+    assert r.returncode == 2 and r.stderr.count("\n") <= 3 and "Traceback" not in r.stderr
+    r = subprocess.run([sys.executable, "-m", "panav", "--version"], capture_output=True, text=True)
+    assert r.returncode == 0 and r.stdout.startswith("panav ")
