@@ -42,9 +42,31 @@ def small_maps(small_dataset):
 
 
 @pytest.fixture(scope="session")
-def small_mapdir(small_maps, small_dataset, tmp_path_factory) -> Path:
+def small_topology(small_dataset, small_maps):
+    from panav.ingest import load_scene
+    from panav.topology import build_topology
+
+    return build_topology(load_scene(small_dataset["s3dis"]), centers={r.name: r.center_m for r in small_maps.rooms})
+
+
+@pytest.fixture(scope="session")
+def small_mapdir(small_maps, small_topology, tmp_path_factory) -> Path:
     from panav.maps import MapBundle, save_bundle
 
     d = tmp_path_factory.mktemp("maps") / "small"
-    save_bundle(MapBundle(small_maps, source="test"), d)
+    save_bundle(MapBundle(small_maps, source="test", edges=tuple(e.to_dict() for e in small_topology.edges)), d)
     return d
+
+
+SHARED = Path(__file__).resolve().parents[2] / "shared" / "data" / "s3dis_topology"
+
+
+@pytest.fixture(scope="session")
+def s3dis_graphs() -> dict:
+    """The real S3DIS room graphs published with the paper's code (Areas 3, 4, 5a)."""
+    from panav.topology import load_topology
+
+    files = {a: SHARED / f"area_{a}.json" for a in ("3", "4", "5a")}
+    if not all(f.is_file() for f in files.values()):
+        pytest.skip(f"shared S3DIS topologies not found in {SHARED}")
+    return {a: load_topology(f) for a, f in files.items()}

@@ -122,11 +122,16 @@ def build(source: Path = typer.Argument(..., help="S3DIS Area or room folder, po
           furniture_band: Optional[str] = typer.Option(None, "--furniture-band",
                                                        help="LOW,HIGH [m]: also block furniture (e.g. 0.1,1.2)."),
           close_holes: float = typer.Option(0.06, "--close-holes", help="Radius of hole closing [m]."),
+          door_gap: float = typer.Option(0.1, "--door-gap", help="Room-hallway clouds closer than this share a door [m]."),
+          hall_gap: float = typer.Option(3.5, "--hall-gap", help="Hallway clouds closer than this meet [m]."),
+          topology: Optional[Path] = typer.Option(None, "--topology",
+                                                  help="Use this room graph (JSON/YAML nodes + edges) instead."),
           no_cache: bool = typer.Option(False, "--no-cache", help="Do not use panav's cache of parsed files."),
           as_json: bool = typer.Option(False, "--json", help="Print scene.json instead of a summary.")) -> None:
-    """Build the map bundle (maps.npz, scene.json, pictures) of a point cloud."""
+    """Build the map bundle (maps.npz, scene.json, pictures) and the room graph of a point cloud."""
     from .ingest import load_scene
     from .maps import MapBundle, build_maps, save_bundle
+    from .topology import apply_given_topology, build_topology, load_topology
 
     t0 = time.perf_counter()
     with progress_bar() as prog:
@@ -137,16 +142,21 @@ def build(source: Path = typer.Argument(..., help="S3DIS Area or room folder, po
                           obstacle_band_m=_floats(obstacle_band, 2, "--obstacle-band"),
                           furniture_band_m=_floats(furniture_band, 2, "--furniture-band"),
                           close_holes_m=close_holes, progress=prog)
-    t2 = time.perf_counter()
-    bundle = MapBundle(maps, source=scene.source)
-    save_bundle(bundle, output)
+        t2 = time.perf_counter()
+        if topology is not None:
+            topo = apply_given_topology(scene.room_names(), load_topology(topology))
+        else:
+            topo = build_topology(scene, door_gap_m=door_gap, hall_gap_m=hall_gap, progress=prog)
     t3 = time.perf_counter()
+    bundle = MapBundle(maps, source=scene.source, edges=tuple(e.to_dict() for e in topo.edges))
+    save_bundle(bundle, output)
+    t4 = time.perf_counter()
     if as_json:
         _print_json(bundle.scene_dict())
         return
     _summary(bundle, output)
     out.print(f"read {scene.n_points:,} points in {t1 - t0:.2f} s, maps in {t2 - t1:.2f} s, "
-              f"wrote {output} in {t3 - t2:.2f} s")
+              f"topology in {t3 - t2:.2f} s, wrote {output} in {t4 - t3:.2f} s")
 
 
 def _summary(bundle, mapdir: Path) -> None:
@@ -178,6 +188,150 @@ def info(mapdir: Path = typer.Argument(..., help="A map folder written by `panav
         _print_json(bundle.scene_dict())
         return
     _summary(bundle, mapdir)
+
+
+# --------------------------------------------------------------------------- rooms, routes, plan
+
+
+def _graph_of(bundle):
+    from .topology import topomap_from_bundle
+
+    return topomap_from_bundle(bundle.rooms, bundle.edges)
+
+
+@app.command()
+def rooms(mapdir: Path = typer.Argument(..., help="A map folder written by `panav build`."),
+          as_json: bool = typer.Option(False, "--json", help="Print the rooms as JSON.")) -> None:
+    """List the rooms with their type, centre and neighbours."""
+    from .maps import load_bundle
+
+    bundle = load_bundle(mapdir)
+    topo = _graph_of(bundle)
+    rows = [{"name": r.name, "type": r.type, "center_m": [round(v, 2) for v in r.center_m],
+             "neighbours": topo.neighbours(r.name)} for r in bundle.rooms]
+    if as_json:
+        _print_json({"rooms": rows})
+        return
+    table = Table(title=f"{len(rows)} rooms of {mapdir}")
+    for col in ("room", "type", "centre [m]", "neighbours"):
+        table.add_column(col)
+    for r in rows:
+        table.add_row(r["name"], r["type"], f"({r['center_m'][0]:.2f}, {r['center_m'][1]:.2f})",
+                      ", ".join(r["neighbours"]) or "[yellow]none: left out of routing[/]")
+    out.print(table)
+
+
+def _transit(text: str) -> tuple[str, ...]:
+    vals = tuple(t.strip() for t in text.split(",") if t.strip())
+    if not vals:
+        raise InputError("--transit needs at least one room type")
+    return vals
+
+
+@app.command()
+def routes(source: Path = typer.Argument(..., metavar="TOPOLOGY_OR_MAPDIR",
+                                         help="A topology file (JSON/YAML) or a map folder."),
+           start: str = typer.Option(..., "--start", help="Start room."),
+           goal: str = typer.Option(..., "--goal", help="Goal room."),
+           k: int = typer.Option(5, "--k", help="Number of candidate routes."),
+           transit: str = typer.Option("hallway", "--transit", help="Room types a route may pass through."),
+           rule: str = typer.Option("combined", "--detour-rule", help="combined | paper | overlap"),
+           overlap: float = typer.Option(0.7, "--overlap", help="Overlap fraction that makes a route a detour."),
+           as_json: bool = typer.Option(False, "--json", help="Print JSON.")) -> None:
+    """List candidate room sequences (ranked by metric length where known, else hops)."""
+    from .planning import candidate_routes, plan_routes
+    from .topology import load_topology
+
+    if source.is_dir():
+        from .maps import load_bundle
+
+        bundle = load_bundle(source)
+        plan = plan_routes(bundle.maps, _graph_of(bundle).graph(), start, goal, k=k, transit=_transit(transit),
+                           rule=rule, overlap=overlap, baseline=False)
+        search = plan.search
+        rows = [{"rooms": list(c.rooms), "hops": len(c.rooms) - 1, "length_m": round(c.path.length_m, 3)}
+                for c in plan.candidates]
+    else:
+        graph = load_topology(source).graph()
+        search = candidate_routes(graph, start, goal, k=k, transit=_transit(transit), rule=rule, overlap=overlap)
+        metric = all(graph.nodes[n].get("pos") is not None for n in graph)
+        rows = [{"rooms": list(r.rooms), "hops": r.hops, "length_m": round(r.weight, 3) if metric else None}
+                for r in search.routes]
+        rows.sort(key=lambda r: (r["length_m"] if metric else r["hops"], r["hops"]))
+    if search.bound:
+        err.print(f"[yellow]warning:[/] search stopped early ({search.bound}); there may be more routes")
+    if as_json:
+        _print_json({"routes": rows, "examined": search.examined, "bound": search.bound, "rule": search.rule})
+        return
+    table = Table(title=f"{len(rows)} route(s) {start} -> {goal} ({search.examined} examined, rule {search.rule})")
+    for col in ("#", "hops", "length [m]", "rooms"):
+        table.add_column(col)
+    for i, r in enumerate(rows):
+        table.add_row(str(i), str(r["hops"]), "-" if r["length_m"] is None else f"{r['length_m']:.1f}",
+                      " -> ".join(r["rooms"]))
+    out.print(table)
+
+
+@app.command()
+def plan(mapdir: Path = typer.Argument(..., help="A map folder written by `panav build`."),
+         start: str = typer.Option(..., "--start", help="Start room (e.g. office_3)."),
+         goal: str = typer.Option(..., "--goal", help="Goal room (e.g. WC_2)."),
+         instruction: str = typer.Option("", "--instruction", help="What is carried, e.g. 'send medicine ...'."),
+         output: Path = typer.Option(..., "-o", "--output", help="Folder for plan.json and the pictures."),
+         k: int = typer.Option(5, "--k", help="Number of candidate routes."),
+         selector: str = typer.Option("shortest", "--selector", help="How to choose: shortest."),
+         transit: str = typer.Option("hallway", "--transit", help="Room types a route may pass through."),
+         rule: str = typer.Option("combined", "--detour-rule", help="combined | paper | overlap"),
+         overlap: float = typer.Option(0.7, "--overlap", help="Overlap fraction that makes a route a detour."),
+         robot_radius: float = typer.Option(0.2, "--robot-radius", help="Obstacles are inflated by this [m]."),
+         centre_weight: float = typer.Option(1.0, "--centre-weight",
+                                             help="Extra cost near walls (0: no preference for the middle)."),
+         centre_range: float = typer.Option(0.6, "--centre-range", help="Reach of that extra cost [m]."),
+         max_image_px: int = typer.Option(2048, "--max-image-px", help="Long side of the pictures [px]."),
+         room_labels: bool = typer.Option(False, "--room-labels", help="Write room names on the candidate pictures."),
+         as_json: bool = typer.Option(False, "--json", help="Print plan.json's summary as JSON.")) -> None:
+    """Candidate routes as metric paths, their pictures, and the chosen one (plan.json)."""
+    from . import render
+    from .maps import load_bundle
+    from .planning import plan_routes, save_plan
+    from .selection import select
+
+    bundle = load_bundle(mapdir)
+    with progress_bar() as prog:
+        if prog:
+            prog("plan", 0, 1)
+        p = plan_routes(bundle.maps, _graph_of(bundle).graph(), start, goal, instruction=instruction, k=k,
+                        transit=_transit(transit), rule=rule, overlap=overlap, robot_radius_m=robot_radius,
+                        centre_weight=centre_weight, centre_range_m=centre_range)
+        select(p, selector)
+        t = time.perf_counter()
+        render.save_plan_pictures(p, bundle.maps, output, max_side=max_image_px, room_labels=room_labels)
+        p.timings["pictures_s"] = time.perf_counter() - t
+        save_plan(p, output / "plan.json")  # last: its presence means the plan is complete
+        if prog:
+            prog("plan", 1, 1)
+    if p.search.bound:
+        err.print(f"[yellow]warning:[/] route search stopped early ({p.search.bound})")
+    moved = [(c.id, c.path.start_moved_m, c.path.goal_moved_m) for c in p.candidates
+             if c.path.start_moved_m > 0 or c.path.goal_moved_m > 0]
+    if moved:
+        err.print(f"[yellow]note:[/] start/goal moved off blocked room centres by up to "
+                  f"{max(max(a, b) for _, a, b in moved):.2f} m")
+    if as_json:
+        _print_json({"plan": str(output / "plan.json"), "selected": p.selected, "selector": p.selector,
+                     "candidates": [{"id": c.id, "rooms": list(c.rooms), "length_m": round(c.path.length_m, 3)}
+                                    for c in p.candidates]})
+        return
+    table = Table(title=f"{len(p.candidates)} candidate(s) {start} -> {goal}")
+    for col in ("id", "length [m]", "cells", "rooms", ""):
+        table.add_column(col)
+    for c in p.candidates:
+        table.add_row(str(c.id), f"{c.path.length_m:.1f}", str(c.path.length_cells), " -> ".join(c.rooms),
+                      f"[bold green]selected ({p.selector})[/]" if c.id == p.selected else "")
+    out.print(table)
+    b = p.baseline
+    out.print(f"A* baseline: {b.length_m:.1f} m ({b.length_cells} cells); wrote {output}/plan.json, "
+              f"overview.png and {len(p.candidates)} candidate picture(s) in {p.timings['total_s']:.2f} s")
 
 
 # --------------------------------------------------------------------------- entry point

@@ -98,3 +98,128 @@ def save_png(img: np.ndarray, path: str | os.PathLike, *, max_side: int = max_si
     with atomic_path(path) as tmp:
         fit(img, max_side).save(tmp, format="PNG", optimize=False)
     return path
+
+
+PATH_RGB = (220, 20, 20)  # a candidate on its own picture: red, as the paper's Fig. 3
+START_RGB = (20, 170, 60)
+GOAL_RGB = (30, 80, 230)
+#: distinct colours of the overview's candidates
+CANDIDATE_RGB = [(220, 20, 20), (30, 110, 230), (20, 160, 60), (230, 140, 0), (150, 40, 190), (0, 170, 170),
+                 (200, 60, 140), (120, 120, 0), (90, 60, 30), (0, 0, 0)]
+
+
+def _scaled_base(maps, max_side: int, room_labels: bool):
+    img = top_view_image(maps)
+    pil = fit(img, max_side)
+    s = pil.size[1] / img.shape[0]
+    if room_labels:
+        arr = draw_labels(np.asarray(pil), [((r.center_cell[0] * s, r.center_cell[1] * s), r.name)
+                                            for r in maps.rooms])
+        pil = Image.fromarray(arr)
+    return pil.convert("RGB"), s
+
+
+def _xy(cells: np.ndarray, s: float) -> list[tuple[float, float]]:
+    return [((c + 0.5) * s, (r + 0.5) * s) for r, c in np.asarray(cells).tolist()]
+
+
+def _marker(d: ImageDraw.ImageDraw, cell, s: float, radius: int, fill, square: bool = False) -> None:
+    x, y = (cell[1] + 0.5) * s, (cell[0] + 0.5) * s
+    box = (x - radius, y - radius, x + radius, y + radius)
+    (d.rectangle if square else d.ellipse)(box, fill=fill, outline=(255, 255, 255), width=max(1, radius // 4))
+
+
+def _corner_label(d: ImageDraw.ImageDraw, text: str, size: int) -> None:
+    f = font(size)
+    pad = size // 4
+    x0, y0, x1, y1 = d.textbbox((pad * 2, pad * 2), text, font=f)
+    d.rectangle((x0 - pad, y0 - pad, x1 + pad, y1 + pad), fill=(255, 255, 255), outline=(0, 0, 0), width=2)
+    d.text((pad * 2, pad * 2), text, fill=(0, 0, 0), font=f)
+
+
+def candidate_image(maps, cells: np.ndarray, *, label: str, start_cell=None, goal_cell=None,
+                    color=PATH_RGB, room_labels: bool = False, max_side: int = max_side_default) -> np.ndarray:
+    """One candidate on the top-view map: a thick line, start (circle) and goal (square), its id top left.
+
+    Parameters
+    ----------
+    maps : MetricMaps
+    cells : ndarray of int, shape (K, 2)
+        (row, col) of the path.
+    label : str
+        Written in large type in the top-left corner (e.g. ``path_2``).
+    start_cell, goal_cell : (int, int), optional
+        Default: the path's ends.
+    max_side : int
+        Long side of the picture [px].
+
+    Returns
+    -------
+    ndarray of uint8, shape (h, w, 3)
+    """
+    pil, s = _scaled_base(maps, max_side, room_labels)
+    d = ImageDraw.Draw(pil)
+    long = max(pil.size)
+    width = max(3, round(long / 220))
+    pts = _xy(cells, s)
+    if len(pts) >= 2:
+        d.line(pts, fill=color, width=width, joint="curve")
+    if len(cells):
+        _marker(d, start_cell if start_cell is not None else cells[0], s, width * 2, START_RGB)
+        _marker(d, goal_cell if goal_cell is not None else cells[-1], s, width * 2, GOAL_RGB, square=True)
+    _corner_label(d, label, max(16, long // 16))
+    return np.asarray(pil)
+
+
+def overview_image(maps, paths, *, room_labels: bool = True, max_side: int = max_side_default) -> np.ndarray:
+    """All candidates in different colours with a legend.
+
+    ``paths``: (label, cells, legend text) per candidate, drawn in :data:`CANDIDATE_RGB` order.
+    """
+    pil, s = _scaled_base(maps, max_side, room_labels)
+    d = ImageDraw.Draw(pil)
+    long = max(pil.size)
+    width = max(2, round(long / 300))
+    for i, (_, cells, _) in enumerate(paths):
+        pts = _xy(cells, s)
+        off = (i - (len(paths) - 1) / 2) * width * 0.8  # side by side where paths share a corridor
+        pts = [(x + off, y + off) for x, y in pts]
+        if len(pts) >= 2:
+            d.line(pts, fill=CANDIDATE_RGB[i % len(CANDIDATE_RGB)], width=width, joint="curve")
+    if paths and len(paths[0][1]):
+        _marker(d, paths[0][1][0], s, width * 3, START_RGB)
+        _marker(d, paths[0][1][-1], s, width * 3, GOAL_RGB, square=True)
+    size = max(12, long // 60)
+    f = font(size)
+    lines = [(CANDIDATE_RGB[i % len(CANDIDATE_RGB)], f"{label}: {text}") for i, (label, _, text) in enumerate(paths)]
+    if lines:  # the legend goes in a band below the map, never over it
+        band = int(len(lines) * size * 1.4 + size)
+        canvas = Image.new("RGB", (pil.size[0], pil.size[1] + band), (255, 255, 255))
+        canvas.paste(pil, (0, 0))
+        pil = canvas
+        d = ImageDraw.Draw(pil)
+        x, y = size, pil.size[1] - band + size // 2
+        for col, text in lines:
+            d.rectangle((x, y + size * 0.2, x + size, y + size * 0.9), fill=col)
+            d.text((x + 1.5 * size, y), text, fill=(0, 0, 0), font=f)
+            y += size * 1.4
+    return np.asarray(pil)
+
+
+def save_plan_pictures(plan, maps, outdir, *, max_side: int = max_side_default, room_labels: bool = False) -> list[Path]:
+    """Write ``candidate_<id>.png`` for every candidate and ``overview.png``; stale candidate
+    pictures of an earlier, larger plan are removed. Returns the paths written."""
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    written = []
+    for c in plan.candidates:
+        img = candidate_image(maps, c.path.cells, label=f"path_{c.id}", room_labels=room_labels, max_side=max_side)
+        written.append(save_png(img, outdir / f"candidate_{c.id}.png", max_side=max_side))
+    items = [(f"path_{c.id}", c.path.cells, f"{c.path.length_m:.1f} m via {', '.join(c.rooms[1:-1]) or 'direct'}")
+             for c in plan.candidates]
+    written.append(save_png(overview_image(maps, items, max_side=max_side), outdir / "overview.png", max_side=max_side))
+    keep = {p.name for p in written}
+    for old in outdir.glob("candidate_*.png"):
+        if old.name not in keep:
+            old.unlink()
+    return written

@@ -1,0 +1,243 @@
+"""Metric paths: a room route realised as one 8-connected cell path on the costmap.
+
+A route (r0, r1, ..., rn) is realised by one A* over the cells of its rooms, where a
+move may stay in its room or enter the next room of the route (``order`` grid): the
+path visits the rooms in order, never enters another room, and crosses each portal
+(door or junction) where it is cheapest. It does not pass through room centroids on
+the way. Start and goal are the centres of r0 and rn, moved to the nearest cell the
+route can reach when the centre is blocked (clutter, inflation); the path says so.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+from scipy import ndimage
+
+from ..errors import NoRouteError, UnknownRoomError
+from ..maps.grid import Grid
+from ..maps.metric import MetricMaps
+from .astar import SQRT2, astar
+from .costmap import Costmap
+from .routes import close_names
+
+simplify_tol_default = 0.05  # [m] max deviation of the simplified polyline from the cell path
+crop_margin = 4  # [cells] around the rooms of a route
+
+
+@dataclass(frozen=True)
+class MetricPath:
+    """A realised path.
+
+    Attributes
+    ----------
+    rooms : tuple of str
+        The route (empty for the plain A* baseline).
+    cells : ndarray of int32, shape (K, 2)
+        (row, col) per cell, start to goal, 8-connected.
+    waypoints_m : ndarray of float64, shape (M, 2)
+        Simplified polyline (x, y) [m] map frame.
+    length_m : float
+        Length of the cell path [m].
+    start_moved_m, goal_moved_m : float
+        How far start and goal were moved from the room centres [m] (0 when not).
+    """
+
+    rooms: tuple[str, ...]
+    cells: np.ndarray
+    waypoints_m: np.ndarray
+    length_m: float
+    start_moved_m: float = 0.0
+    goal_moved_m: float = 0.0
+
+    @property
+    def length_cells(self) -> int:
+        """Number of path cells (the paper's distance unit)."""
+        return int(len(self.cells))
+
+    def to_dict(self) -> dict:
+        return {"rooms": list(self.rooms), "cells": self.cells.tolist(),
+                "waypoints_m": np.round(self.waypoints_m, 3).tolist(), "length_m": round(self.length_m, 3),
+                "length_cells": self.length_cells, "start_moved_m": round(self.start_moved_m, 3),
+                "goal_moved_m": round(self.goal_moved_m, 3)}
+
+
+def cell_path_length_m(cells: np.ndarray, resolution: float) -> float:
+    """Length [m] of an 8-connected cell path."""
+    if len(cells) < 2:
+        return 0.0
+    d = np.abs(np.diff(cells.astype(np.int64), axis=0)).sum(axis=1)
+    return float((np.count_nonzero(d == 1) + SQRT2 * np.count_nonzero(d == 2)) * resolution)
+
+
+@njit(cache=True)
+def _rdp_keep(x, y, tol):
+    n = x.shape[0]
+    keep = np.zeros(n, np.bool_)
+    keep[0] = True
+    keep[n - 1] = True
+    stack = [(0, n - 1)]
+    while len(stack) > 0:
+        a, b = stack.pop()
+        if b <= a + 1:
+            continue
+        dx, dy = x[b] - x[a], y[b] - y[a]
+        norm = np.hypot(dx, dy)
+        best, bi = -1.0, -1
+        for i in range(a + 1, b):
+            if norm > 0:
+                d = abs(dy * (x[i] - x[a]) - dx * (y[i] - y[a])) / norm
+            else:
+                d = np.hypot(x[i] - x[a], y[i] - y[a])
+            if d > best:
+                best, bi = d, i
+        if best > tol:
+            keep[bi] = True
+            stack.append((a, bi))
+            stack.append((bi, b))
+    return keep
+
+
+def simplify(points_m: np.ndarray, tol_m: float = simplify_tol_default) -> np.ndarray:
+    """Ramer-Douglas-Peucker simplification of a polyline (N, 2) [m]."""
+    if len(points_m) <= 2:
+        return points_m.copy()
+    keep = _rdp_keep(points_m[:, 0].astype(np.float64), points_m[:, 1].astype(np.float64), float(tol_m))
+    return points_m[keep]
+
+
+def _shift_views(arr: np.ndarray, dr: int, dc: int):
+    """Views (src, dst) so that dst[i, j] is the neighbour (i + dr, j + dc) of src[i, j]; dr >= 0."""
+    H, W = arr.shape
+    if dc >= 0:
+        return arr[:H - dr, :W - dc], arr[dr:, dc:]
+    return arr[:H - dr, -dc:], arr[dr:, :W + dc]
+
+
+def portal_pairs(room_id: np.ndarray, free: np.ndarray) -> set[tuple[int, int]]:
+    """Pairs (a, b), a < b, of rooms with 8-adjacent free cells: where a path can cross."""
+    pairs: set[tuple[int, int]] = set()
+    for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):  # four shifts cover all 8 neighbours
+        a, b = _shift_views(room_id, dr, dc)
+        fa, fb = _shift_views(free, dr, dc)
+        m = fa & fb & (a != b) & (a >= 0) & (b >= 0)
+        if m.any():
+            lo = np.minimum(a[m], b[m]).astype(np.int64)
+            hi = np.maximum(a[m], b[m]).astype(np.int64)
+            pairs.update((int(k >> 32), int(k & 0xFFFFFFFF)) for k in np.unique((lo << 32) | hi))
+    return pairs
+
+
+def _to_world(grid: Grid, cells: np.ndarray) -> np.ndarray:
+    x, y = grid.cell_to_world(cells[:, 0], cells[:, 1])
+    return np.column_stack([x, y])
+
+
+class PathPlanner:
+    """Realises routes on one map and costmap (holds the arrays; no copies per route)."""
+
+    def __init__(self, maps: MetricMaps, costmap: Costmap, *, simplify_tol_m: float = simplify_tol_default):
+        self.maps = maps
+        self.grid = maps.grid
+        self.costmap = costmap
+        self.simplify_tol_m = simplify_tol_m
+        self.room_index = {r.name: r for r in maps.rooms}
+        H, W = self.grid.shape
+        # room bounding boxes in cells, from the room map (one pass)
+        objs = ndimage.find_objects(maps.room_id + 1, max_label=len(maps.rooms))
+        self.boxes = [None if o is None else (o[0].start, o[0].stop, o[1].start, o[1].stop) for o in objs]
+        self.portals = portal_pairs(maps.room_id, costmap.free)
+
+    def room(self, name: str):
+        try:
+            return self.room_index[name]
+        except KeyError:
+            raise UnknownRoomError(f"unknown room '{name}'", hint=close_names(name, list(self.room_index))) from None
+
+    def _crop(self, ids: list[int]) -> tuple[slice, slice]:
+        H, W = self.grid.shape
+        boxes = [self.boxes[i] for i in ids if self.boxes[i] is not None]
+        if len(boxes) < len(ids):
+            missing = [self.maps.rooms[i].name for i in ids if self.boxes[i] is None]
+            raise NoRouteError(f"room(s) {', '.join(missing)} have no cells on the map")
+        r0 = max(0, min(b[0] for b in boxes) - crop_margin)
+        r1 = min(H, max(b[1] for b in boxes) + crop_margin)
+        c0 = max(0, min(b[2] for b in boxes) - crop_margin)
+        c1 = min(W, max(b[3] for b in boxes) + crop_margin)
+        return slice(r0, r1), slice(c0, c1)
+
+    @staticmethod
+    def _nearest(cells: np.ndarray, target: tuple[float, float]) -> tuple[int, int] | None:
+        if len(cells) == 0:
+            return None
+        d = (cells[:, 0] - target[0]) ** 2 + (cells[:, 1] - target[1]) ** 2
+        i = int(np.argmin(d))
+        return int(cells[i, 0]), int(cells[i, 1])
+
+    def _endpoints(self, allowed, first_mask, last_mask, start_rc, goal_rc):
+        """Start/goal cells: the centres if possible, else the nearest cells of their rooms
+        that lie in a connected piece of ``allowed`` holding both ends (None if none does)."""
+        labels, _ = ndimage.label(allowed, structure=np.ones((3, 3), bool))
+        common = np.intersect1d(np.unique(labels[first_mask]), np.unique(labels[last_mask]))
+        common = common[common > 0]
+        if common.size == 0:
+            return None
+        ok = np.isin(labels, common)
+        return (self._nearest(np.argwhere(ok & first_mask), start_rc),
+                self._nearest(np.argwhere(ok & last_mask), goal_rc))
+
+    def realise(self, rooms: tuple[str, ...]) -> MetricPath:
+        """Realise a room route (start room first) as a metric path.
+
+        Raises
+        ------
+        NoRouteError
+            The route cannot be realised on this map (its rooms do not connect there).
+        """
+        infos = [self.room(n) for n in rooms]
+        ids = [r.id for r in infos]
+        for a, b in zip(infos, infos[1:]):  # cheap test first: consecutive rooms must share free cells
+            if (min(a.id, b.id), max(a.id, b.id)) not in self.portals:
+                raise NoRouteError(f"route {' -> '.join(rooms)} cannot be realised: no free passage between "
+                                   f"{a.name} and {b.name} on the map")
+        rs, cs = self._crop(ids)
+        lut = np.full(len(self.maps.rooms) + 1, -1, np.int16)
+        lut[np.asarray(ids) + 1] = np.arange(len(ids), dtype=np.int16)
+        cost = self.costmap.cost[rs, cs]
+        order = lut[self.maps.room_id[rs, cs] + 1]
+        order[~np.isfinite(cost)] = -1
+        return self._run(rooms, cost, order, rs, cs, infos[0], infos[-1], order == 0, order == len(ids) - 1,
+                         use_order=True)
+
+    def baseline(self, start: str, goal: str) -> MetricPath:
+        """The paper's A* baseline: start centre to goal centre, ignoring rooms."""
+        a, b = self.room(start), self.room(goal)
+        cost = self.costmap.cost
+        free = np.isfinite(cost)
+        whole = (slice(0, self.grid.height), slice(0, self.grid.width))
+        return self._run((), cost, free, *whole, a, b, free & (self.maps.room_id == a.id),
+                         free & (self.maps.room_id == b.id), use_order=False)
+
+    def _run(self, rooms, cost, order, rs, cs, a, b, first_mask, last_mask, *, use_order) -> MetricPath:
+        """A* between the (moved) centres of rooms a and b on a crop (rs, cs) of the map."""
+        off = np.array([rs.start, cs.start])
+        srel = (a.center_cell[0] - off[0], a.center_cell[1] - off[1])
+        grel = (b.center_cell[0] - off[0], b.center_cell[1] - off[1])
+        allowed = order >= 0 if use_order else order
+        ends = self._endpoints(allowed, first_mask, last_mask, srel, grel)
+        what = " -> ".join(rooms) if rooms else f"{a.name} -> {b.name}"
+        if ends is None or ends[0] is None or ends[1] is None:
+            raise NoRouteError(f"route {what} cannot be realised: its rooms do not connect on the map",
+                               hint="check the traversability map, or use a smaller --robot-radius")
+        s, g = ends
+        cells, total = astar(cost, s, g, order=order if use_order else None)
+        if len(cells) == 0:
+            raise NoRouteError(f"route {what} cannot be realised on the map")
+        cells = cells + off.astype(np.int32)
+        res = self.grid.resolution
+        moved_s = float(np.hypot(s[0] - srel[0], s[1] - srel[1]) * res)
+        moved_g = float(np.hypot(g[0] - grel[0], g[1] - grel[1]) * res)
+        world = _to_world(self.grid, cells)
+        return MetricPath(tuple(rooms), cells, simplify(world, self.simplify_tol_m),
+                          cell_path_length_m(cells, res), moved_s, moved_g)

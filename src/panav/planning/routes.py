@@ -1,0 +1,253 @@
+"""Candidate routes: genuinely different ways through the building's transit rooms.
+
+Paper, METHOD, "Path Generation": simple paths of rooms from start to goal whose
+intermediate rooms are all hallways; "if one path is a subpath of another, the longer
+one is removed"; the k shortest are kept. The paper enumerates every simple path by
+DFS, which is exponential; here routes are generated lazily in increasing length
+(Yen's k-shortest simple paths, ``networkx.shortest_simple_paths``) on the transit
+subgraph, and each is accepted unless it is a *detour* of a route already accepted.
+
+Detour rules (``rule``):
+
+``"paper"``
+    Q is a detour of an accepted P when P's rooms are a subset of Q's rooms (Q visits
+    everything P does, and more).
+``"combined"`` (default)
+    Q is a detour of P when P's rooms are a subset of Q's rooms **and** Q overlaps P by
+    more than ``overlap`` (default 0.7). With metric paths, the overlap is the fraction
+    of Q's path cells lying within ``overlap_tol_m`` (0.3 m) of P's path; without them,
+    the fraction of Q's rooms that P also visits. So on a ring corridor both directions
+    are kept (the long way shares few cells with the short way), while a route that only
+    adds a loop through a junction's corner (its path runs along P's) is dropped.
+``"overlap"``
+    Q is a detour of P when the overlap alone exceeds ``overlap``.
+
+No two candidates are the same room sequence. The work is bounded by
+``max_examined`` routes and ``time_limit_s``; the result says when a bound was hit.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Callable, Iterator, Sequence
+
+import networkx as nx
+import numpy as np
+from scipy.spatial import cKDTree
+
+from ..errors import InputError, NoRouteError, UnknownRoomError
+
+RULES = ("combined", "paper", "overlap")
+overlap_default = 0.7  # fraction of a route's path shared with an accepted one that makes it a detour
+overlap_tol_default = 0.3  # [m] cells this close to an accepted path count as shared
+max_examined_default = 400  # routes examined at most per query
+time_limit_default = 5.0  # [s] per query
+
+
+@dataclass(frozen=True)
+class Route:
+    """A room sequence from start to goal.
+
+    Attributes
+    ----------
+    rooms : tuple of str
+    weight : float
+        Its length in the search: metres through the portals where positions are
+        known, else hops.
+    """
+
+    rooms: tuple[str, ...]
+    weight: float
+
+    @property
+    def hops(self) -> int:
+        return len(self.rooms) - 1
+
+
+@dataclass
+class RouteSearch:
+    """The outcome of a candidate search."""
+
+    routes: list[Route]
+    examined: int
+    rule: str
+    bound: str | None = None  # which bound stopped the search early, if any
+    seconds: float = 0.0
+    rejected: list[tuple[tuple[str, ...], tuple[str, ...]]] = field(default_factory=list)  # (detour, of route)
+    metric: bool = False  # True when the overlap test used metric paths
+
+
+def close_names(name: str, names: Sequence[str]) -> str:
+    import difflib
+
+    close = difflib.get_close_matches(name, list(names), n=3, cutoff=0.5)
+    return f"did you mean {' or '.join(close)}?" if close else "see `panav rooms`"
+
+
+def transit_graph(graph: nx.Graph, start: str, goal: str, *, transit: Sequence[str] = ("hallway",)) -> nx.Graph:
+    """The subgraph a route may use: transit rooms plus the two endpoints.
+
+    Edge weight ``w``: metres centre -> portal -> centre where the nodes have a ``pos``
+    (and the edge a ``portal``), else 1 (a hop).
+
+    Raises
+    ------
+    UnknownRoomError, InputError
+        Unknown rooms, start == goal, or an endpoint left out of routing (no edge).
+    """
+    for role, name in (("start", start), ("goal", goal)):
+        if name not in graph:
+            raise UnknownRoomError(f"unknown {role} room '{name}'", hint=close_names(name, graph.nodes))
+    if start == goal:
+        raise InputError(f"start and goal are the same room ({start})")
+    for name in (start, goal):
+        if graph.degree(name) == 0:
+            raise NoRouteError(f"{name} has no door or junction: it is left out of routing",
+                               hint="check the topology (`panav rooms`) or give one with --topology")
+    keep = {n for n, d in graph.nodes(data=True) if d.get("type") in transit} | {start, goal}
+    sub = nx.Graph()
+    sub.add_nodes_from((n, graph.nodes[n]) for n in keep)
+    sub.add_edges_from((a, b, d) for a, b, d in graph.edges(data=True) if a in keep and b in keep)
+    positioned = all(graph.nodes[n].get("pos") is not None for n in keep)
+    for a, b, d in sub.edges(data=True):
+        if positioned:
+            pa, pb = np.asarray(graph.nodes[a]["pos"]), np.asarray(graph.nodes[b]["pos"])
+            portal = d.get("portal")
+            if portal is not None:
+                p = np.asarray(portal)
+                d["w"] = float(np.linalg.norm(pa - p) + np.linalg.norm(p - pb))
+            else:
+                d["w"] = float(np.linalg.norm(pa - pb))
+            d["w"] = max(d["w"], 1e-6)
+        else:
+            d["w"] = 1.0
+    sub.graph["metric"] = positioned
+    return sub
+
+
+def iter_routes(graph: nx.Graph, start: str, goal: str, *, transit: Sequence[str] = ("hallway",)) -> Iterator[Route]:
+    """Every transit route from ``start`` to ``goal``, lazily, in increasing length.
+
+    A generator (Yen's algorithm): the first routes cost about one shortest-path search
+    each, so callers take what they need and stop.
+    """
+    sub = transit_graph(graph, start, goal, transit=transit)
+    try:
+        for path in nx.shortest_simple_paths(sub, start, goal, weight="w"):
+            # endpoints appear only at the ends of a path, so intermediates are transit rooms
+            yield Route(tuple(path), float(sum(sub.edges[a, b]["w"] for a, b in zip(path, path[1:]))))
+    except nx.NetworkXNoPath:
+        return
+
+
+def path_overlap(q_cells: np.ndarray, p_cells: np.ndarray, *, resolution: float,
+                 tol_m: float = overlap_tol_default) -> float:
+    """Fraction of path Q's cells (K, 2) within ``tol_m`` [m] of path P's cells."""
+    if len(q_cells) == 0:
+        return 1.0
+    d, _ = cKDTree(p_cells).query(q_cells, k=1, distance_upper_bound=tol_m / resolution + 1e-9)
+    return float(np.isfinite(d).mean())
+
+
+def room_overlap(q: Sequence[str], p: Sequence[str]) -> float:
+    """Fraction of Q's rooms that P also visits."""
+    ps = set(p)
+    return sum(1 for r in q if r in ps) / len(q)
+
+
+def candidate_routes(graph: nx.Graph, start: str, goal: str, *, k: int = 5, transit: Sequence[str] = ("hallway",),
+                     rule: str = "combined", overlap: float = overlap_default,
+                     path_cells: Callable[[tuple[str, ...]], np.ndarray | None] | None = None,
+                     resolution: float = 0.02, overlap_tol_m: float = overlap_tol_default,
+                     max_examined: int = max_examined_default,
+                     time_limit_s: float = time_limit_default) -> RouteSearch:
+    """Up to ``k`` candidate routes that are not detours of each other.
+
+    Parameters
+    ----------
+    graph : networkx.Graph
+        Rooms with a ``type`` (and optional ``pos``); see :meth:`TopoMap.graph`.
+    start, goal : str
+    k : int, keyword-only
+    transit : sequence of str, keyword-only
+        Room types a route may pass through.
+    rule : {'combined', 'paper', 'overlap'}, keyword-only
+        The detour rule (see the module docstring).
+    overlap : float, keyword-only
+        Overlap fraction above which a route is a detour.
+    path_cells : callable, optional, keyword-only
+        rooms -> (K, 2) metric path cells (or None if it cannot be realised). With it the
+        overlap is measured on metric paths and unrealisable routes are skipped.
+    resolution : float, keyword-only
+        Cell side [m] of those paths.
+    max_examined, time_limit_s : keyword-only
+        Bounds on the work.
+
+    Raises
+    ------
+    NoRouteError
+        No route at all between the rooms.
+    """
+    if rule not in RULES:
+        raise InputError(f"unknown detour rule '{rule}'", hint=f"one of {', '.join(RULES)}")
+    if k < 1:
+        raise InputError(f"k must be >= 1, got {k}")
+    if not 0 < overlap <= 1:
+        raise InputError(f"overlap must be in (0, 1], got {overlap}")
+    t0 = time.perf_counter()
+    accepted: list[Route] = []
+    cells: dict[tuple[str, ...], np.ndarray] = {}
+    out = RouteSearch([], 0, rule, metric=path_cells is not None)
+    seen: set[tuple[str, ...]] = set()
+
+    def cells_of(r: tuple[str, ...]):
+        if r not in cells:
+            cells[r] = path_cells(r)
+        return cells[r]
+
+    for route in iter_routes(graph, start, goal, transit=transit):
+        out.examined += 1
+        if route.rooms in seen:
+            continue
+        seen.add(route.rooms)
+        if path_cells is not None and cells_of(route.rooms) is None:
+            pass  # cannot be realised on the map: skipped
+        else:
+            detour_of = None
+            for p in accepted:
+                subset = set(p.rooms) <= set(route.rooms)
+                if rule == "paper":
+                    is_detour = subset
+                else:
+                    if rule == "combined" and not subset:
+                        continue
+                    if path_cells is not None:
+                        ov = path_overlap(cells_of(route.rooms), cells_of(p.rooms), resolution=resolution,
+                                          tol_m=overlap_tol_m)
+                    else:
+                        ov = room_overlap(route.rooms, p.rooms)
+                    is_detour = ov > overlap
+                if is_detour:
+                    detour_of = p
+                    break
+            if detour_of is None:
+                accepted.append(route)
+            else:
+                out.rejected.append((route.rooms, detour_of.rooms))
+        if len(accepted) >= k:
+            break
+        if out.examined >= max_examined:
+            out.bound = f"examined {max_examined} routes"
+            break
+        if time.perf_counter() - t0 > time_limit_s:
+            out.bound = f"time limit {time_limit_s:g} s"
+            break
+    out.seconds = time.perf_counter() - t0
+    if not accepted:
+        if out.examined == 0:
+            raise NoRouteError(f"no route from {start} to {goal} through {', '.join(transit)} rooms",
+                               hint="widen --transit (e.g. hallway,lobby) or check the topology")
+        raise NoRouteError(f"no route from {start} to {goal} can be realised on the map "
+                           f"({out.examined} examined)", hint="try a smaller --robot-radius")
+    out.routes = accepted
+    return out

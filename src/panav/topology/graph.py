@@ -1,0 +1,249 @@
+"""The topological map: rooms as nodes, doors and hallway junctions as edges.
+
+Paper, METHOD, "Topological Map": a non-hallway room is joined to a hallway when their
+point clouds come within ``door_gap_m``; two hallways are joined within ``hall_gap_m``.
+Only pairs whose bounding boxes, grown by the gap, overlap are tested; each test
+voxel-downsamples the two clouds near each other and asks a KD-tree (scipy).
+"""
+from __future__ import annotations
+
+import os
+import warnings
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+
+import networkx as nx
+import numpy as np
+from scipy.spatial import cKDTree
+
+from ..errors import PanavWarning
+from ..ingest.scene import Scene
+from . import _kernels
+
+door_gap_default = 0.1  # [m] room-hallway clouds closer than this share a door
+hall_gap_default = 3.5  # [m] hallway clouds closer than this meet at a junction
+voxel_default = 0.05  # [m] voxel side of the downsampling before the distance test
+HALLWAY_TYPES = ("hallway",)
+
+
+class IsolatedRoomsWarning(PanavWarning):
+    """Rooms with no edge: left out of routing."""
+
+
+@dataclass(frozen=True)
+class Node:
+    """A room of the topological map (``center_m`` [m] map frame, or None if unknown)."""
+
+    name: str
+    type: str
+    center_m: tuple[float, float] | None = None
+
+
+@dataclass(frozen=True)
+class Edge:
+    """A connection between two rooms.
+
+    Attributes
+    ----------
+    a, b : str
+        Room names, a < b.
+    kind : str
+        'door' (room-hallway), 'junction' (hallway-hallway) or 'given' (from a file).
+    gap_m : float or None
+        Smallest distance between the two clouds [m].
+    portal_m : tuple of float or None
+        (x, y) [m] midway between the closest points: where the rooms meet.
+    """
+
+    a: str
+    b: str
+    kind: str
+    gap_m: float | None = None
+    portal_m: tuple[float, float] | None = None
+
+    def to_dict(self) -> dict:
+        return {"a": self.a, "b": self.b, "kind": self.kind,
+                "gap_m": None if self.gap_m is None else round(float(self.gap_m), 4),
+                "portal_m": None if self.portal_m is None else [round(float(v), 3) for v in self.portal_m]}
+
+    @classmethod
+    def from_dict(cls, d) -> "Edge":
+        if isinstance(d, (list, tuple)):
+            a, b = str(d[0]), str(d[1])
+            return cls(min(a, b), max(a, b), "given")
+        a, b = str(d["a"]), str(d["b"])
+        p = d.get("portal_m")
+        return cls(min(a, b), max(a, b), str(d.get("kind", "given")), d.get("gap_m"),
+                   None if p is None else (float(p[0]), float(p[1])))
+
+
+@dataclass(frozen=True)
+class TopoMap:
+    """Rooms and their connections."""
+
+    nodes: tuple[Node, ...]
+    edges: tuple[Edge, ...]
+
+    def graph(self) -> nx.Graph:
+        """A networkx graph; node attributes ``type`` and ``pos`` ((x, y) [m] or None)."""
+        g = nx.Graph()
+        for n in self.nodes:
+            g.add_node(n.name, type=n.type, pos=n.center_m)
+        for e in self.edges:
+            g.add_edge(e.a, e.b, kind=e.kind, portal=e.portal_m)
+        return g
+
+    def isolated(self) -> list[str]:
+        used = {e.a for e in self.edges} | {e.b for e in self.edges}
+        return [n.name for n in self.nodes if n.name not in used]
+
+    def neighbours(self, name: str) -> list[str]:
+        return sorted({e.b for e in self.edges if e.a == name} | {e.a for e in self.edges if e.b == name})
+
+
+def voxel_down(points: np.ndarray, voxel_m: float) -> np.ndarray:
+    """One point per occupied voxel (the first), float64 (M, 3) [m]."""
+    if len(points) == 0:
+        return np.empty((0, 3))
+    lo = points.min(axis=0).astype(np.float64)
+    dims = (np.floor((points.max(axis=0) - lo) / voxel_m).astype(np.int64) + 1)
+    if int(np.prod(dims)) <= _kernels.MAX_VOXELS:
+        keep = _kernels.voxel_first(np.ascontiguousarray(points), float(voxel_m), lo, dims)
+    else:  # a huge room: sort instead of a dense bitmap
+        q = np.floor((points - lo) / voxel_m).astype(np.int64)
+        _, keep = np.unique((q[:, 0] * dims[1] + q[:, 1]) * dims[2] + q[:, 2], return_index=True)
+    return points[np.sort(keep)].astype(np.float64)
+
+
+def _near_box(points: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    xy = points[:, :2]
+    return points[(xy[:, 0] >= lo[0]) & (xy[:, 0] <= hi[0]) & (xy[:, 1] >= lo[1]) & (xy[:, 1] <= hi[1])]
+
+
+class _Cloud:
+    """A room's downsampled cloud with its 2-D box; coarser copies made on demand."""
+
+    def __init__(self, points: np.ndarray, voxel_m: float):
+        self.pts = voxel_down(points, voxel_m)
+        self.voxel_m = voxel_m
+        self.lo = self.pts[:, :2].min(axis=0) if len(self.pts) else np.full(2, np.inf)
+        self.hi = self.pts[:, :2].max(axis=0) if len(self.pts) else np.full(2, -np.inf)
+        self._coarse: dict[float, np.ndarray] = {}
+
+    def at(self, voxel_m: float) -> np.ndarray:
+        """The cloud downsampled to ``voxel_m`` [m] (>= the base voxel)."""
+        if voxel_m <= self.voxel_m:
+            return self.pts
+        if voxel_m not in self._coarse:
+            self._coarse[voxel_m] = voxel_down(self.pts, voxel_m)
+        return self._coarse[voxel_m]
+
+
+def _gap(a: _Cloud, b: _Cloud, within_m: float):
+    """(gap_m, portal (x, y)) of two clouds closer than ``within_m`` [m], else None.
+
+    Distances are exact to about ``max(voxel, within_m / 20)``: a 3.5 m junction test
+    needs no 5 cm precision.
+    """
+    voxel = max(a.voxel_m, within_m / 20)
+    qa = _near_box(a.at(voxel), b.lo - within_m, b.hi + within_m)
+    qb = _near_box(b.at(voxel), a.lo - within_m, a.hi + within_m)
+    if len(qa) == 0 or len(qb) == 0:
+        return None
+    small, big = (qa, qb) if len(qa) <= len(qb) else (qb, qa)
+    d, idx = cKDTree(small).query(big, k=1, distance_upper_bound=within_m)
+    i = int(np.argmin(d))
+    if not np.isfinite(d[i]) or d[i] >= within_m:
+        return None
+    mid = (big[i, :2] + small[idx[i], :2]) / 2
+    return float(d[i]), (float(mid[0]), float(mid[1]))
+
+
+def cloud_gap(a: np.ndarray, b: np.ndarray, *, within_m: float, voxel_m: float = voxel_default):
+    """Smallest distance [m] between clouds a and b (float (N, 3) [m]) if below ``within_m``.
+
+    Both clouds are voxel-downsampled (``voxel_m``), so the distance is exact to about
+    a voxel. Returns (gap_m, (x, y) midway between the closest pair) or None.
+    """
+    return _gap(_Cloud(a, voxel_m), _Cloud(b, voxel_m), within_m)
+
+
+def build_topology(scene: Scene, *, door_gap_m: float = door_gap_default, hall_gap_m: float = hall_gap_default,
+                   voxel_m: float = voxel_default, hallway_types: tuple[str, ...] = HALLWAY_TYPES,
+                   centers: dict[str, tuple[float, float]] | None = None, progress=None) -> TopoMap:
+    """The topological map of a scene from point-cloud proximity.
+
+    Parameters
+    ----------
+    scene : Scene
+    door_gap_m : float, keyword-only
+        A non-hallway room and a hallway whose clouds come within this [m] are joined.
+    hall_gap_m : float, keyword-only
+        Two hallways whose clouds come within this [m] are joined.
+    voxel_m : float, keyword-only
+        Voxel side of the downsampling [m] (distances are exact to about this).
+    hallway_types : tuple of str, keyword-only
+        Room types that count as hallways.
+    centers : dict, optional, keyword-only
+        Room name -> (x, y) [m] node positions (from the metric maps).
+
+    Returns
+    -------
+    TopoMap
+        Edges sorted by name; rooms with no edge trigger an :class:`IsolatedRoomsWarning`.
+    """
+    rooms = scene.rooms
+    hall = np.array([r.type in hallway_types for r in rooms])
+    with ThreadPoolExecutor(max(1, min(4, os.cpu_count() or 1))) as pool:  # the kernel releases the GIL
+        clouds = list(pool.map(lambda r: _Cloud(r.points, voxel_m), rooms))
+    lo = np.array([c.lo for c in clouds])
+    hi = np.array([c.hi for c in clouds])
+    pairs = []
+    for i in range(len(rooms)):  # loop over room pairs (not points); boxes prune most of them
+        for j in range(i + 1, len(rooms)):
+            if not (hall[i] or hall[j]):
+                continue
+            gap = hall_gap_m if (hall[i] and hall[j]) else door_gap_m
+            if (lo[i] - gap <= hi[j]).all() and (lo[j] - gap <= hi[i]).all():
+                pairs.append((i, j, gap))
+    edges = []
+    for n, (i, j, gap) in enumerate(pairs):
+        hit = _gap(clouds[i], clouds[j], gap)
+        if hit is not None:
+            a, b = sorted((rooms[i].name, rooms[j].name))
+            edges.append(Edge(a, b, "junction" if hall[i] and hall[j] else "door", hit[0], hit[1]))
+        if progress:
+            progress("topology", n + 1, len(pairs))
+    centers = centers or {}
+    topo = TopoMap(tuple(Node(r.name, r.type, centers.get(r.name)) for r in rooms),
+                   tuple(sorted(edges, key=lambda e: (e.a, e.b))))
+    lonely = topo.isolated()
+    if lonely:
+        warnings.warn(IsolatedRoomsWarning(
+            f"{len(lonely)} room(s) with no door or junction are left out of routing: {', '.join(lonely)}"),
+            stacklevel=2)
+    return topo
+
+
+def topomap_from_bundle(rooms, edges) -> TopoMap:
+    """The topological map stored in a map bundle (``RoomInfo`` rooms, ``edges`` dicts)."""
+    return TopoMap(tuple(Node(r.name, r.type, tuple(r.center_m)) for r in rooms),
+                   tuple(sorted((Edge.from_dict(e) for e in edges), key=lambda e: (e.a, e.b))))
+
+
+def apply_given_topology(scene_rooms: list[str], given: TopoMap) -> TopoMap:
+    """Check a hand-made topology against a scene's room names; keep its edges.
+
+    Raises
+    ------
+    DataFormatError
+        The file names a room the scene does not have.
+    """
+    from ..errors import DataFormatError
+
+    names = set(scene_rooms)
+    unknown = sorted({n.name for n in given.nodes} - names)
+    if unknown:
+        raise DataFormatError(f"topology names room(s) not in the scan: {', '.join(unknown[:5])}",
+                              hint="node names must match the room names (see `panav rooms`)")
+    return given
