@@ -20,6 +20,18 @@ def run(*args: str) -> None:
         raise SystemExit(code)
 
 
+def _far_pair(mapdir: Path) -> tuple[str, str]:
+    """An office and the WC farthest from it (the paper's office-to-bathroom episode)."""
+    from .maps import load_bundle
+
+    rooms = load_bundle(mapdir).rooms
+    offices = [r for r in rooms if r.type == "office"]
+    wcs = [r for r in rooms if r.type == "WC"]
+    s, g = max(((o, w) for o in offices for w in wcs),
+               key=lambda p: (p[0].center_m[0] - p[1].center_m[0]) ** 2 + (p[0].center_m[1] - p[1].center_m[1]) ** 2)
+    return s.name, g.name
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     out = Path(argv[0] if argv else "panav-demo")
@@ -27,7 +39,10 @@ def main(argv: list[str] | None = None) -> int:
     data = out / "data"
     run("synth", str(data), "--preset", "area3", "--seed", "3")
     run("build", str(data / "Area_1"), "-o", str(out / "maps_area3"))
-    run("info", str(out / "maps_area3"))
+    run("rooms", str(out / "maps_area3"))
+    start, goal = _far_pair(out / "maps_area3")
+    run("plan", str(out / "maps_area3"), "--start", start, "--goal", goal, "--instruction",
+        "send medicine from the office to the bathroom", "-o", str(out / "plan_area3"))
     print(f"\ndemo finished in {time.perf_counter() - t0:.1f} s; pictures:")
     for p in sorted(out.rglob("*.png")):
         print(f"  {p}")

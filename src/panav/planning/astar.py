@@ -8,8 +8,8 @@ An optional ``order`` grid (int16, -1 forbidden) constrains the path to visit re
 in sequence: a move from a cell of order i may enter only cells of order i or i + 1.
 With every free cell at order 0 this is plain A*.
 
-Open list: a binary heap over parallel arrays (priority, cell), with lazy deletion of
-stale entries.
+Open list: a 4-ary min-heap of (priority, cell) rows, with lazy deletion of stale
+entries.
 """
 from __future__ import annotations
 
@@ -23,47 +23,55 @@ FREE_COST = 1.0  #: cost of a free cell (the minimum)
 TIE_BREAK = 1e-9  # among equal f, expand the cell nearer the goal first (keeps the path optimal)
 
 
-@njit(cache=True, nogil=True)
-def _push(hp, hc, n, pri, cell):
-    if n == hp.shape[0]:
-        hp2 = np.empty(hp.shape[0] * 2, np.float64)
-        hc2 = np.empty(hc.shape[0] * 2, np.int64)
-        hp2[:n] = hp[:n]
-        hc2[:n] = hc[:n]
-        hp, hc = hp2, hc2
+ARITY = 4  # a 4-ary heap: half the depth of a binary one, children in one cache line
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _push(heap, n, pri, cell):
+    """Push (pri, cell) onto the d-ary min-heap ``heap`` ((cap, 2) float64 rows); may grow it."""
+    if n == heap.shape[0]:
+        bigger = np.empty((heap.shape[0] * 2, 2), np.float64)
+        bigger[:n] = heap[:n]
+        heap = bigger
     i = n
-    hp[i] = pri
-    hc[i] = cell
     while i > 0:
-        p = (i - 1) >> 1
-        if hp[p] <= hp[i]:
+        p = (i - 1) // ARITY
+        if heap[p, 0] <= pri:
             break
-        hp[p], hp[i] = hp[i], hp[p]
-        hc[p], hc[i] = hc[i], hc[p]
+        heap[i, 0] = heap[p, 0]
+        heap[i, 1] = heap[p, 1]
         i = p
-    return hp, hc, n + 1
+    heap[i, 0] = pri
+    heap[i, 1] = cell
+    return heap, n + 1
 
 
-@njit(cache=True, nogil=True)
-def _pop(hp, hc, n):
-    pri, cell = hp[0], hc[0]
+@njit(cache=True, nogil=True, inline="always")
+def _pop(heap, n):
+    """Pop the minimum; returns (cell, new size)."""
+    cell = int(heap[0, 1])
     n -= 1
-    hp[0] = hp[n]
-    hc[0] = hc[n]
+    pri, last = heap[n, 0], heap[n, 1]
     i = 0
     while True:
-        left = 2 * i + 1
-        if left >= n:
+        first = ARITY * i + 1
+        if first >= n:
             break
-        m = left
-        if left + 1 < n and hp[left + 1] < hp[left]:
-            m = left + 1
-        if hp[i] <= hp[m]:
+        m = first
+        mv = heap[first, 0]
+        end = min(first + ARITY, n)
+        for ch in range(first + 1, end):
+            if heap[ch, 0] < mv:
+                m = ch
+                mv = heap[ch, 0]
+        if pri <= mv:
             break
-        hp[m], hp[i] = hp[i], hp[m]
-        hc[m], hc[i] = hc[i], hc[m]
+        heap[i, 0] = mv
+        heap[i, 1] = heap[m, 1]
         i = m
-    return pri, cell, n
+    heap[i, 0] = pri
+    heap[i, 1] = last
+    return cell, n
 
 
 @njit(cache=True, nogil=True)
@@ -71,19 +79,20 @@ def _astar(cost, order, use_order, start, goal, W):
     """A* over a flat grid whose outer ring is blocked (so no bounds checks are needed)."""
     n_cells = cost.shape[0]
     g = np.full(n_cells, np.inf)
-    parent = np.full(n_cells, -1, np.int64)
+    parent = np.full(n_cells, -1, np.int32)
     closed = np.zeros(n_cells, np.bool_)
-    hp = np.empty(4096, np.float64)
-    hc = np.empty(4096, np.int64)
+    heap = np.empty((4096, 2), np.float64)  # rows (priority, cell)
     gr = goal // W
     gc = goal - gr * W
     g[start] = 0.0
     offs = np.array([-W - 1, -W, -W + 1, -1, 1, W - 1, W, W + 1])
+    drs = np.array([-1, -1, -1, 0, 0, 1, 1, 1])
+    dcs = np.array([-1, 0, 1, -1, 1, -1, 0, 1])
     steps = np.array([SQRT2, 1.0, SQRT2, 1.0, 1.0, SQRT2, 1.0, SQRT2])
-    hp, hc, n = _push(hp, hc, 0, 0.0, start)
+    heap, n = _push(heap, 0, 0.0, start)
     expanded = 0
     while n > 0:
-        _, u, n = _pop(hp, hc, n)
+        u, n = _pop(heap, n)
         if closed[u]:
             continue  # a stale entry
         closed[u] = True
@@ -92,6 +101,8 @@ def _astar(cost, order, use_order, start, goal, W):
             break
         ou = order[u] if use_order else 0
         gu = g[u]
+        ur = u // W  # once per expansion; neighbours are offsets from it
+        uc = u - ur * W
         for k in range(8):
             v = u + offs[k]
             cv = cost[v]
@@ -105,11 +116,10 @@ def _astar(cost, order, use_order, start, goal, W):
             if ng < g[v]:
                 g[v] = ng
                 parent[v] = u
-                vr = v // W
-                dr = abs(vr - gr)
-                dc = abs(v - vr * W - gc)
+                dr = abs(ur + drs[k] - gr)
+                dc = abs(uc + dcs[k] - gc)
                 h = (max(dr, dc) - min(dr, dc)) + SQRT2 * min(dr, dc)
-                hp, hc, n = _push(hp, hc, n, ng + h * (1.0 + TIE_BREAK), v)
+                heap, n = _push(heap, n, ng + h * (1.0 + TIE_BREAK), v)
     if not closed[goal]:
         return np.empty(0, np.int64), np.inf, expanded
     length = 0
