@@ -272,6 +272,29 @@ def routes(source: Path = typer.Argument(..., metavar="TOPOLOGY_OR_MAPDIR",
     out.print(table)
 
 
+def plan_options(*, k, transit, rule, overlap, robot_radius, centre_weight, centre_range, selector, vlm_model,
+                 vlm_base_url, votes, temperature, vlm_timeout, quorum, vlm_retries, max_image_px, image_format,
+                 prompt, on_vlm_failure, no_cache, config, room_labels):
+    """PlanOptions from command-line values (None: not given) merged with env and config file."""
+    from .config import resolve
+    from .pipeline import PlanOptions
+    from .selection import VLMOptions
+
+    st = resolve({"model": vlm_model, "base_url": vlm_base_url, "votes": votes, "temperature": temperature,
+                  "timeout": vlm_timeout, "quorum": quorum, "retries": vlm_retries, "max_image_px": max_image_px,
+                  "image_format": image_format, "prompt": prompt, "on_failure": on_vlm_failure}, config_file=config)
+    vlm = None
+    if st.get("model"):
+        vlm = VLMOptions(st["model"], base_url=st.get("base_url"), votes=st.get("votes", 5),
+                         temperature=st.get("temperature", 0.5), timeout_s=st.get("timeout", 60.0),
+                         quorum=st.get("quorum"), retries=st.get("retries", 2), use_cache=not no_cache,
+                         prompt_file=st.get("prompt"))
+    return PlanOptions(k=k, transit=_transit(transit), detour_rule=rule, overlap=overlap, robot_radius_m=robot_radius,
+                       centre_weight=centre_weight, centre_range_m=centre_range, selector=selector, vlm=vlm,
+                       on_vlm_failure=st.get("on_failure", "error"), max_image_px=st.get("max_image_px", 2048),
+                       image_format=st.get("image_format", "png"), room_labels=room_labels)
+
+
 @app.command()
 def plan(mapdir: Path = typer.Argument(..., help="A map folder written by `panav build`."),
          start: str = typer.Option(..., "--start", help="Start room (e.g. office_3)."),
@@ -279,7 +302,7 @@ def plan(mapdir: Path = typer.Argument(..., help="A map folder written by `panav
          instruction: str = typer.Option("", "--instruction", help="What is carried, e.g. 'send medicine ...'."),
          output: Path = typer.Option(..., "-o", "--output", help="Folder for plan.json and the pictures."),
          k: int = typer.Option(5, "--k", help="Number of candidate routes."),
-         selector: str = typer.Option("shortest", "--selector", help="How to choose: shortest."),
+         selector: str = typer.Option("shortest", "--selector", help="shortest | privacy | vlm"),
          transit: str = typer.Option("hallway", "--transit", help="Room types a route may pass through."),
          rule: str = typer.Option("combined", "--detour-rule", help="combined | paper | overlap"),
          overlap: float = typer.Option(0.7, "--overlap", help="Overlap fraction that makes a route a detour."),
@@ -287,51 +310,71 @@ def plan(mapdir: Path = typer.Argument(..., help="A map folder written by `panav
          centre_weight: float = typer.Option(1.0, "--centre-weight",
                                              help="Extra cost near walls (0: no preference for the middle)."),
          centre_range: float = typer.Option(0.6, "--centre-range", help="Reach of that extra cost [m]."),
-         max_image_px: int = typer.Option(2048, "--max-image-px", help="Long side of the pictures [px]."),
+         vlm_model: Optional[str] = typer.Option(None, "--vlm-model", help="Model name (env PANAV_VLM_MODEL)."),
+         vlm_base_url: Optional[str] = typer.Option(None, "--vlm-base-url",
+                                                    help="OpenAI-compatible server, e.g. http://localhost:11434/v1 "
+                                                         "(env PANAV_VLM_BASE_URL; default: OpenAI)."),
+         votes: Optional[int] = typer.Option(None, "--votes", help="Independent samples (default 5)."),
+         temperature: Optional[float] = typer.Option(None, "--temperature", help="Sampling temperature (0.5)."),
+         vlm_timeout: Optional[float] = typer.Option(None, "--vlm-timeout", help="Per-request timeout [s] (60)."),
+         quorum: Optional[int] = typer.Option(None, "--quorum", help="Valid votes needed (a majority)."),
+         vlm_retries: Optional[int] = typer.Option(None, "--vlm-retries", help="Re-asks after an invalid answer (2)."),
+         max_image_px: Optional[int] = typer.Option(None, "--max-image-px", help="Long side of the pictures [px]."),
+         image_format: Optional[str] = typer.Option(None, "--image-format", help="png | jpeg (sent to the VLM)."),
+         prompt: Optional[Path] = typer.Option(None, "--prompt", help="Your own system prompt (text file)."),
+         on_vlm_failure: Optional[str] = typer.Option(None, "--on-vlm-failure", help="error | privacy | shortest"),
+         no_cache: bool = typer.Option(False, "--no-cache", help="Do not reuse cached VLM answers."),
+         config: Optional[Path] = typer.Option(None, "--config", help="TOML config file ([vlm] table)."),
          room_labels: bool = typer.Option(False, "--room-labels", help="Write room names on the candidate pictures."),
-         as_json: bool = typer.Option(False, "--json", help="Print plan.json's summary as JSON.")) -> None:
+         as_json: bool = typer.Option(False, "--json", help="Print a JSON summary.")) -> None:
     """Candidate routes as metric paths, their pictures, and the chosen one (plan.json)."""
-    from . import render
     from .maps import load_bundle
-    from .planning import plan_routes, save_plan
-    from .selection import select
+    from .pipeline import make_plan, write_plan
 
+    opts = plan_options(k=k, transit=transit, rule=rule, overlap=overlap, robot_radius=robot_radius,
+                        centre_weight=centre_weight, centre_range=centre_range, selector=selector,
+                        vlm_model=vlm_model, vlm_base_url=vlm_base_url, votes=votes, temperature=temperature,
+                        vlm_timeout=vlm_timeout, quorum=quorum, vlm_retries=vlm_retries, max_image_px=max_image_px,
+                        image_format=image_format, prompt=str(prompt) if prompt else None,
+                        on_vlm_failure=on_vlm_failure, no_cache=no_cache, config=config, room_labels=room_labels)
+    opts.validate()
     bundle = load_bundle(mapdir)
     with progress_bar() as prog:
         if prog:
             prog("plan", 0, 1)
-        p = plan_routes(bundle.maps, _graph_of(bundle).graph(), start, goal, instruction=instruction, k=k,
-                        transit=_transit(transit), rule=rule, overlap=overlap, robot_radius_m=robot_radius,
-                        centre_weight=centre_weight, centre_range_m=centre_range)
-        select(p, selector)
-        t = time.perf_counter()
-        render.save_plan_pictures(p, bundle.maps, output, max_side=max_image_px, room_labels=room_labels)
-        p.timings["pictures_s"] = time.perf_counter() - t
-        save_plan(p, output / "plan.json")  # last: its presence means the plan is complete
+        p, images = make_plan(bundle, start, goal, instruction, opts)
+        write_plan(p, bundle, images, output, opts)
         if prog:
             prog("plan", 1, 1)
     if p.search.bound:
         err.print(f"[yellow]warning:[/] route search stopped early ({p.search.bound})")
-    moved = [(c.id, c.path.start_moved_m, c.path.goal_moved_m) for c in p.candidates
-             if c.path.start_moved_m > 0 or c.path.goal_moved_m > 0]
-    if moved:
-        err.print(f"[yellow]note:[/] start/goal moved off blocked room centres by up to "
-                  f"{max(max(a, b) for _, a, b in moved):.2f} m")
+    fb = p.selection.get("fallback")
+    if fb:
+        err.print(f"[yellow]warning:[/] VLM failed ({fb['reason']}); used the {fb['selector']} selector instead")
+    moved = [max(c.path.start_moved_m, c.path.goal_moved_m) for c in p.candidates]
+    if moved and max(moved) > 0:
+        err.print(f"[yellow]note:[/] start/goal moved off blocked room centres by up to {max(moved):.2f} m")
     if as_json:
         _print_json({"plan": str(output / "plan.json"), "selected": p.selected, "selector": p.selector,
+                     "tally": p.selection.get("tally"), "fallback": fb,
                      "candidates": [{"id": c.id, "rooms": list(c.rooms), "length_m": round(c.path.length_m, 3)}
                                     for c in p.candidates]})
         return
+    tally = {int(i): n for i, n in (p.selection.get("tally") or {}).items()}
     table = Table(title=f"{len(p.candidates)} candidate(s) {start} -> {goal}")
-    for col in ("id", "length [m]", "cells", "rooms", ""):
+    for col in ("id", "length [m]", "cells", "rooms") + (("votes",) if tally else ()) + ("",):
         table.add_column(col)
     for c in p.candidates:
         table.add_row(str(c.id), f"{c.path.length_m:.1f}", str(c.path.length_cells), " -> ".join(c.rooms),
+                      *((str(tally.get(c.id, 0)),) if tally else ()),
                       f"[bold green]selected ({p.selector})[/]" if c.id == p.selected else "")
     out.print(table)
     b = p.baseline
     out.print(f"A* baseline: {b.length_m:.1f} m ({b.length_cells} cells); wrote {output}/plan.json, "
-              f"overview.png and {len(p.candidates)} candidate picture(s) in {p.timings['total_s']:.2f} s")
+              f"overview.png and {len(p.candidates)} candidate picture(s) in {sum(p.timings.values()):.2f} s")
+    if p.selector == "privacy" and not fb:
+        out.print("selector 'privacy' is an offline rule; for the paper's VLM choice use --selector vlm "
+                  "--vlm-model NAME [--vlm-base-url URL] (see README)")
 
 
 # --------------------------------------------------------------------------- entry point

@@ -5,6 +5,7 @@ picture in the output folder (default ``./panav-demo``).
 """
 from __future__ import annotations
 
+import os
 import shlex
 import sys
 import time
@@ -18,6 +19,19 @@ def run(*args: str) -> None:
     code = cli_main(list(args))
     if code != 0:
         raise SystemExit(code)
+
+
+def selector_args() -> list[str]:
+    """``--selector vlm`` when a model is configured (env or config file), else the offline rule."""
+    from .config import load_vlm_config
+
+    model = os.environ.get("PANAV_VLM_MODEL") or load_vlm_config().get("model")
+    if model:
+        print(f"VLM configured ({model}): the demo lets it choose (--selector vlm)")
+        return ["--selector", "vlm", "--on-vlm-failure", "privacy"]
+    print("no VLM configured: the demo uses the offline rule (--selector privacy). To let a VLM choose, set "
+          "PANAV_VLM_MODEL (and PANAV_VLM_BASE_URL for a local server, OPENAI_API_KEY for OpenAI); see README.")
+    return ["--selector", "privacy"]
 
 
 def _far_pair(mapdir: Path) -> tuple[str, str]:
@@ -42,7 +56,7 @@ def main(argv: list[str] | None = None) -> int:
     run("rooms", str(out / "maps_area3"))
     start, goal = _far_pair(out / "maps_area3")
     run("plan", str(out / "maps_area3"), "--start", start, "--goal", goal, "--instruction",
-        "send medicine from the office to the bathroom", "-o", str(out / "plan_area3"))
+        "send medicine from the office to the bathroom", "-o", str(out / "plan_area3"), *selector_args())
     print(f"\ndemo finished in {time.perf_counter() - t0:.1f} s; pictures:")
     for p in sorted(out.rglob("*.png")):
         print(f"  {p}")

@@ -5,6 +5,7 @@ Images are (H, W, 3) uint8 arrays in the map's image convention (row 0 = north).
 from __future__ import annotations
 
 import colorsys
+import io
 import os
 from functools import lru_cache
 from pathlib import Path
@@ -206,15 +207,32 @@ def overview_image(maps, paths, *, room_labels: bool = True, max_side: int = max
     return np.asarray(pil)
 
 
-def save_plan_pictures(plan, maps, outdir, *, max_side: int = max_side_default, room_labels: bool = False) -> list[Path]:
+def encode(img: np.ndarray, fmt: str = "png", *, quality: int = 90) -> bytes:
+    """PNG or JPEG bytes of an image."""
+    buf = io.BytesIO()
+    Image.fromarray(img).save(buf, format="PNG" if fmt == "png" else "JPEG", **({} if fmt == "png" else
+                                                                               {"quality": quality}))
+    return buf.getvalue()
+
+
+def save_plan_pictures(plan, maps, outdir, *, max_side: int = max_side_default, room_labels: bool = False,
+                       encoded: list[bytes] | None = None) -> list[Path]:
     """Write ``candidate_<id>.png`` for every candidate and ``overview.png``; stale candidate
-    pictures of an earlier, larger plan are removed. Returns the paths written."""
+    pictures of an earlier, larger plan are removed. ``encoded``: PNG bytes already made
+    (the VLM's input), written as they are. Returns the paths written."""
+    from ._io import write_bytes_atomic
+
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     written = []
-    for c in plan.candidates:
-        img = candidate_image(maps, c.path.cells, label=f"path_{c.id}", room_labels=room_labels, max_side=max_side)
-        written.append(save_png(img, outdir / f"candidate_{c.id}.png", max_side=max_side))
+    for i, c in enumerate(plan.candidates):
+        target = outdir / f"candidate_{c.id}.png"
+        if encoded is not None:
+            write_bytes_atomic(target, encoded[i])
+            written.append(target)
+        else:
+            img = candidate_image(maps, c.path.cells, label=f"path_{c.id}", room_labels=room_labels, max_side=max_side)
+            written.append(save_png(img, target, max_side=max_side))
     items = [(f"path_{c.id}", c.path.cells, f"{c.path.length_m:.1f} m via {', '.join(c.rooms[1:-1]) or 'direct'}")
              for c in plan.candidates]
     written.append(save_png(overview_image(maps, items, max_side=max_side), outdir / "overview.png", max_side=max_side))

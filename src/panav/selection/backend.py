@@ -1,0 +1,147 @@
+"""Chat backends: one small interface (messages in, text out) and the OpenAI-compatible one.
+
+Any server that speaks the OpenAI Chat Completions API with images works through
+:class:`OpenAICompatibleBackend`: OpenAI, Azure OpenAI (its ``/openai/v1`` endpoint),
+OpenRouter, vLLM, Ollama, llama.cpp server, LM Studio. Another API (Anthropic, Gemini)
+is one new class with a ``complete`` method.
+
+The API key comes from the environment only (``OPENAI_API_KEY`` or ``PANAV_API_KEY``);
+it is never logged, printed or written anywhere.
+"""
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass, field
+from email.utils import parsedate_to_datetime
+from typing import Protocol
+from urllib.parse import urlsplit, urlunsplit
+
+API_KEY_VARS = ("PANAV_API_KEY", "OPENAI_API_KEY")
+NO_KEY = "no-key"  # sent to servers that need none (local servers ignore it)
+
+
+@dataclass(frozen=True)
+class Completion:
+    """One answer: its text (None when the server sent none) and token usage."""
+
+    text: str | None
+    usage: dict = field(default_factory=dict)
+    finish_reason: str | None = None
+
+
+class BackendError(Exception):
+    """A failed call. ``retryable`` for 429, 5xx, timeouts and dropped connections."""
+
+    def __init__(self, message: str, *, retryable: bool, retry_after_s: float | None = None,
+                 status: int | None = None):
+        super().__init__(message)
+        self.retryable = retryable
+        self.retry_after_s = retry_after_s
+        self.status = status
+
+
+class ChatBackend(Protocol):
+    """What a selector needs from a model: messages in, text out."""
+
+    model: str
+
+    def complete(self, messages: list[dict], *, temperature: float, timeout_s: float) -> Completion:
+        """Send one chat request; raise :class:`BackendError` on failure."""
+        ...
+
+
+def api_key_from_env() -> str | None:
+    for var in API_KEY_VARS:
+        v = os.environ.get(var)
+        if v:
+            return v
+    return None
+
+
+def public_url(url: str | None) -> str | None:
+    """``url`` without user:password (safe to write into outputs)."""
+    if not url:
+        return url
+    parts = urlsplit(url)
+    netloc = parts.hostname or ""
+    if parts.port:
+        netloc += f":{parts.port}"
+    return urlunsplit((parts.scheme, netloc, parts.path, parts.query, parts.fragment))
+
+
+def _retry_after(headers) -> float | None:
+    if headers is None:
+        return None
+    v = headers.get("retry-after-ms")
+    if v:
+        try:
+            return float(v) / 1000.0
+        except ValueError:
+            pass
+    v = headers.get("retry-after")
+    if not v:
+        return None
+    try:
+        return max(0.0, float(v))
+    except ValueError:
+        try:
+            return max(0.0, parsedate_to_datetime(v).timestamp() - time.time())
+        except (TypeError, ValueError):
+            return None
+
+
+class OpenAICompatibleBackend:
+    """The official ``openai`` SDK pointed at any ``base_url``.
+
+    Parameters
+    ----------
+    model : str
+    base_url : str, optional
+        e.g. ``http://localhost:11434/v1`` (Ollama), ``http://localhost:8000/v1`` (vLLM);
+        default: OpenAI.
+    api_key : str, optional
+        Default: from the environment; a local server needs none.
+    """
+
+    def __init__(self, model: str, *, base_url: str | None = None, api_key: str | None = None):
+        import openai
+
+        self.model = model
+        self.base_url = base_url
+        self._openai = openai
+        # retries are ours (backoff with jitter, Retry-After, a total budget), so the SDK's are off
+        self._client = openai.OpenAI(base_url=base_url, api_key=api_key or api_key_from_env() or NO_KEY,
+                                     max_retries=0)
+
+    def complete(self, messages: list[dict], *, temperature: float, timeout_s: float) -> Completion:
+        oa = self._openai
+        try:
+            r = self._client.chat.completions.create(model=self.model, messages=messages, temperature=temperature,
+                                                     timeout=timeout_s)
+        except oa.APITimeoutError as e:
+            raise BackendError(f"timed out after {timeout_s:g} s", retryable=True) from e
+        except oa.APIConnectionError as e:
+            raise BackendError(f"connection failed ({type(e.__cause__ or e).__name__})", retryable=True) from e
+        except oa.APIStatusError as e:
+            status = e.status_code
+            retry = status == 429 or status >= 500 or status == 408
+            detail = "rate limited" if status == 429 else f"HTTP {status}"
+            if status in (401, 403):
+                detail += ": check the API key (OPENAI_API_KEY or PANAV_API_KEY)"
+            elif status == 404:
+                detail += f": unknown model '{self.model}' or wrong --vlm-base-url"
+            raise BackendError(detail, retryable=retry, retry_after_s=_retry_after(e.response.headers),
+                               status=status) from e
+        except oa.OpenAIError as e:
+            raise BackendError(f"{type(e).__name__}", retryable=False) from e
+        choice = r.choices[0] if r.choices else None
+        text = None
+        if choice is not None and choice.message is not None:
+            text = choice.message.content
+            if text is None and getattr(choice.message, "refusal", None):
+                text = None  # a refusal is an invalid vote
+        usage = {}
+        if r.usage is not None:
+            usage = {k: v for k, v in r.usage.model_dump().items() if isinstance(v, (int, float))}
+        return Completion(text, usage, choice.finish_reason if choice is not None else None)

@@ -1,0 +1,215 @@
+"""VLM selection (paper, METHOD, "Optimal Path Inference"; EXPERIMENTS, "Experiment Setting").
+
+Every candidate is shown to the model as a top-view picture with its id; N independent
+samples (default 5, temperature 0.5) are sent concurrently, so five votes take about
+the time of one call; the majority wins.
+
+* Zero-shot chain of thought (Kojima et al.): the prompt asks for the reasoning before
+  the answer, as JSON ``{"observation", "reasoning", "path_id"}``.
+* Tie rule: among the ids with the most votes, the shortest candidate wins (then the
+  lower id).
+* An answer with no readable id, an id that is not a candidate, a refusal or an empty
+  answer is an invalid vote and is asked again (a new sample) up to ``retries`` times.
+* HTTP 429 and 5xx, timeouts and dropped connections are retried with exponential
+  backoff and jitter, honouring Retry-After, up to ``transport_tries`` times per request
+  and within ``deadline_s`` for the whole vote.
+* Fewer than ``quorum`` valid votes (default: a majority of ``votes``) is a failure.
+"""
+from __future__ import annotations
+
+import base64
+import random
+import threading
+import time
+from collections import Counter
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import asdict, dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Callable
+
+from ..errors import InputError, VLMError
+from .backend import BackendError, ChatBackend, public_url
+from .cache import AnswerCache, cache_key
+from .parse import parse_answer
+
+votes_default = 5
+temperature_default = 0.5  # as the paper (GPT-4 Turbo, temperature 0.5)
+timeout_default = 60.0  # [s] one request
+retries_default = 2  # re-asks after an invalid answer, per vote
+deadline_default = 120.0  # [s] all attempts of one vote, backoff included
+transport_tries_default = 4  # tries of one request on 429/5xx/timeouts/dropped connections
+backoff_base = 0.5  # [s] first backoff; doubles per failed try
+backoff_cap = 30.0  # [s] longest single wait
+
+
+@dataclass(frozen=True)
+class VLMOptions:
+    """How to ask the model."""
+
+    model: str
+    base_url: str | None = None
+    votes: int = votes_default
+    temperature: float = temperature_default
+    timeout_s: float = timeout_default
+    quorum: int | None = None  # default: a majority of votes
+    retries: int = retries_default
+    deadline_s: float = deadline_default
+    transport_tries: int = transport_tries_default
+    use_cache: bool = True
+    prompt_file: str | None = None  # a system prompt of your own (the user template stays)
+
+    def validate(self) -> None:
+        if not self.model:
+            raise InputError("no VLM model given", hint="use --vlm-model NAME or set PANAV_VLM_MODEL")
+        if self.votes < 1:
+            raise InputError(f"--votes must be >= 1, got {self.votes}")
+        if not 0 <= self.temperature <= 2:
+            raise InputError(f"--temperature must be in [0, 2], got {self.temperature}")
+        if self.timeout_s <= 0:
+            raise InputError(f"--vlm-timeout must be > 0 s, got {self.timeout_s}")
+        if self.quorum is not None and not 1 <= self.quorum <= self.votes:
+            raise InputError(f"--quorum must be in [1, votes], got {self.quorum}")
+
+    @property
+    def needed(self) -> int:
+        return self.quorum if self.quorum is not None else self.votes // 2 + 1
+
+
+@dataclass
+class Vote:
+    """One sample's outcome (as written to plan.json)."""
+
+    sample: int
+    path_id: int | None
+    valid: bool
+    observation: str = ""
+    reasoning: str = ""
+    raw: str | None = None
+    latency_s: float = 0.0
+    usage: dict = field(default_factory=dict)
+    attempts: int = 0
+    cached: bool = False
+    error: str | None = None
+
+
+@dataclass
+class VoteResult:
+    votes: list[Vote]
+    tally: dict[int, int]
+    winner: int | None
+    failure: str | None = None
+
+    @property
+    def valid(self) -> int:
+        return sum(v.valid for v in self.votes)
+
+
+def load_prompts(prompt_file: str | None = None) -> tuple[str, str]:
+    """(system prompt, user template); the system prompt may come from a file of your own."""
+    pkg = resources.files("panav") / "data"
+    system = (pkg / "prompt_system.txt").read_text(encoding="utf-8")
+    user = (pkg / "prompt_user.txt").read_text(encoding="utf-8")
+    if prompt_file:
+        p = Path(prompt_file)
+        if not p.is_file():
+            raise InputError(f"prompt file not found: {p}")
+        system = p.read_text(encoding="utf-8")
+    return system, user
+
+
+def build_messages(*, system: str, user_template: str, instruction: str, start: str, goal: str, ids: list[int],
+                   images: list[bytes], mime: str) -> list[dict]:
+    """Chat messages: the system prompt, then the instruction and one image per candidate, in id order."""
+    text = user_template.format(instruction=instruction or "(none given)", start=start, goal=goal, n=len(ids),
+                                ids=", ".join(f"path_{i}" for i in ids))
+    content: list[dict] = [{"type": "text", "text": text}]
+    for cid, img in zip(ids, images):
+        content.append({"type": "text", "text": f"path_{cid}:"})
+        content.append({"type": "image_url",
+                        "image_url": {"url": f"data:{mime};base64,{base64.b64encode(img).decode()}"}})
+    return [{"role": "system", "content": system}, {"role": "user", "content": content}]
+
+
+def majority(tally: dict[int, int], lengths: dict[int, float]) -> int | None:
+    """The id with most votes; ties: the shorter candidate, then the lower id."""
+    if not tally:
+        return None
+    top = max(tally.values())
+    return min((i for i, n in tally.items() if n == top), key=lambda i: (lengths.get(i, float("inf")), i))
+
+
+def run_votes(backend: ChatBackend, opts: VLMOptions, *, messages: list[dict], prompt_text: str,
+              images: list[bytes], candidate_ids: list[int], lengths: dict[int, float],
+              cache: AnswerCache | None = None, sleep: Callable[[float], None] = time.sleep,
+              seed: int = 0) -> VoteResult:
+    """Collect ``opts.votes`` samples concurrently and take the majority."""
+    opts.validate()
+    ids = set(candidate_ids)
+    base_url = public_url(opts.base_url)
+    lock = threading.Lock()
+
+    def one(sample: int) -> Vote:
+        rng = random.Random(seed * 1000 + sample)
+        vote = Vote(sample, None, False)
+        t_end = time.monotonic() + opts.deadline_s
+        for attempt in range(opts.retries + 1):
+            key = cache_key(model=opts.model, base_url=base_url, prompt=prompt_text, images=images,
+                            temperature=opts.temperature, sample=sample * 100 + attempt)
+            hit = cache.get(key) if cache is not None else None
+            if hit is not None:
+                text, usage, latency, cached = hit["text"], hit.get("usage", {}), hit.get("latency_s", 0.0), True
+            else:
+                tries = 0
+                while True:
+                    tries += 1
+                    t0 = time.monotonic()
+                    try:
+                        c = backend.complete(messages, temperature=opts.temperature, timeout_s=opts.timeout_s)
+                        text, usage, latency, cached = c.text, c.usage, time.monotonic() - t0, False
+                        break
+                    except BackendError as e:
+                        vote.error = str(e)
+                        wait = min(backoff_cap, backoff_base * 2 ** (tries - 1)) * rng.uniform(0.5, 1.0)
+                        if e.retry_after_s is not None:
+                            wait = max(wait, e.retry_after_s)
+                        if (not e.retryable or tries >= opts.transport_tries
+                                or time.monotonic() + wait > t_end):
+                            vote.attempts += tries
+                            return vote
+                        sleep(wait)
+                vote.attempts += tries
+                if cache is not None:
+                    with lock:
+                        cache.put(key, {"text": text, "usage": usage, "latency_s": latency, "model": opts.model})
+            ans = parse_answer(text)
+            vote.raw, vote.usage, vote.latency_s, vote.cached = text, usage, round(latency, 3), cached
+            vote.path_id, vote.observation, vote.reasoning = ans.path_id, ans.observation, ans.reasoning
+            vote.valid = ans.path_id is not None and ans.path_id in ids
+            vote.error = None if vote.valid else ("no readable path_id" if ans.path_id is None
+                                                  else f"path_id {ans.path_id} is not a candidate")
+            if vote.valid or time.monotonic() > t_end:
+                break
+        return vote
+
+    with ThreadPoolExecutor(max_workers=min(opts.votes, 16)) as pool:
+        votes = list(pool.map(one, range(opts.votes)))
+    tally = dict(Counter(v.path_id for v in votes if v.valid))
+    valid = sum(v.valid for v in votes)
+    failure = None
+    if valid < opts.needed:
+        errors = Counter(v.error for v in votes if not v.valid and v.error)
+        why = "; ".join(f"{e} ({n}x)" for e, n in errors.most_common(3)) or "no valid answer"
+        failure = f"{valid} valid vote(s) of {opts.votes}, {opts.needed} needed: {why}"
+    return VoteResult(votes, tally, None if failure else majority(tally, lengths), failure)
+
+
+def vote_record(result: VoteResult, opts: VLMOptions) -> dict:
+    """The plan.json fields of a VLM selection (no secrets: the base URL without credentials)."""
+    valid = result.valid
+    return {"model": opts.model,
+            "vlm": {"base_url": public_url(opts.base_url), "temperature": opts.temperature, "votes": opts.votes,
+                    "quorum": opts.needed, "valid_votes": valid,
+                    "vote_agreement": (max(result.tally.values()) / valid) if valid else None},
+            "votes": [asdict(v) for v in result.votes],
+            "tally": {str(k): n for k, n in sorted(result.tally.items())}}
