@@ -377,6 +377,63 @@ def plan(mapdir: Path = typer.Argument(..., help="A map folder written by `panav
                   "--vlm-model NAME [--vlm-base-url URL] (see README)")
 
 
+@app.command()
+def evaluate(episodes: Path = typer.Option(..., "--episodes", help="Episodes file (YAML/JSON)."),
+             output: Path = typer.Option(..., "-o", "--output", help="Folder for the results."),
+             selectors: str = typer.Option("shortest,privacy", "--selectors", help="Comma list: shortest,privacy,vlm"),
+             k: int = typer.Option(5, "--k", help="Number of candidate routes."),
+             sigma_d: float = typer.Option(15.0, "--sigma-d", help="Scaling factor of the risk field (sigma = mu / sigma_d)."),
+             sensitive: str = typer.Option("office,conferenceRoom", "--sensitive", help="Room types of the field's sources."),
+             save_field: bool = typer.Option(False, "--save-field", help="Also write risk_field.npy per episode."),
+             no_resume: bool = typer.Option(False, "--no-resume", help="Recompute finished episodes."),
+             workers: int = typer.Option(2, "--workers", help="Episodes evaluated in parallel."),
+             vlm_model: Optional[str] = typer.Option(None, "--vlm-model", help="Model for the vlm selector."),
+             vlm_base_url: Optional[str] = typer.Option(None, "--vlm-base-url", help="OpenAI-compatible server."),
+             votes: Optional[int] = typer.Option(None, "--votes", help="Independent samples (5)."),
+             temperature: Optional[float] = typer.Option(None, "--temperature", help="Sampling temperature (0.5)."),
+             on_vlm_failure: Optional[str] = typer.Option(None, "--on-vlm-failure", help="error | privacy | shortest"),
+             no_cache: bool = typer.Option(False, "--no-cache", help="Do not reuse cached VLM answers."),
+             config: Optional[Path] = typer.Option(None, "--config", help="TOML config file ([vlm] table)."),
+             as_json: bool = typer.Option(False, "--json", help="Print results.json's summary as JSON.")) -> None:
+    """Run every episode with the A* baseline, the selectors and the oracle; the paper's Table II."""
+    from .evaluation import evaluate as run_eval
+    from .evaluation import load_episodes
+
+    sels = tuple(x.strip() for x in selectors.split(",") if x.strip())
+    opts = plan_options(k=k, transit="hallway", rule="combined", overlap=0.7, robot_radius=0.2, centre_weight=1.0,
+                        centre_range=0.6, selector=sels[-1] if sels else "shortest", vlm_model=vlm_model,
+                        vlm_base_url=vlm_base_url, votes=votes, temperature=temperature, vlm_timeout=None,
+                        quorum=None, vlm_retries=None, max_image_px=None, image_format=None, prompt=None,
+                        on_vlm_failure=on_vlm_failure, no_cache=no_cache, config=config, room_labels=False)
+    eps, _ = load_episodes(episodes)
+    with progress_bar() as prog:
+        results = run_eval(eps, output, selectors=sels, opts=opts, sigma_d=sigma_d,
+                           sensitive_types=tuple(t.strip() for t in sensitive.split(",") if t.strip()),
+                           save_field=save_field, resume=not no_resume, workers=workers, progress=prog)
+    if as_json:
+        _print_json(results["summary"])
+        return
+    summary, methods = results["summary"], results["methods"]
+    table = Table(title=f"P_risk and distance [cells] over {len(eps)} episode(s) (Table II layout)")
+    table.add_column("method")
+    for a in summary["areas"]:
+        table.add_column(f"{a} P_risk", justify="right")
+        table.add_column(f"{a} dist", justify="right")
+    for m in methods:
+        row = [m]
+        for a, per in summary["areas"].items():
+            v = per[m]
+            pct = "" if m == "astar" or v["p_risk_vs_astar"] is None else f" ({100 * v['p_risk_vs_astar']:.0f}%)"
+            row += [f"{v['p_risk']:.3f}{pct}", str(v["length_cells"])]
+        table.add_row(*row)
+    out.print(table)
+    agree = summary.get("oracle_agreement", {})
+    if agree:
+        out.print("agreement with the oracle: " + ", ".join(f"{k} {v:.2f}" for k, v in agree.items()))
+    out.print(f"wrote {output}/results.json, results.md, results.csv, results_bars.png and "
+              f"{len(eps)} episode folder(s)")
+
+
 # --------------------------------------------------------------------------- entry point
 
 

@@ -34,33 +34,48 @@ def selector_args() -> list[str]:
     return ["--selector", "privacy"]
 
 
-def _far_pair(mapdir: Path) -> tuple[str, str]:
-    """An office and the WC farthest from it (the paper's office-to-bathroom episode)."""
-    from .maps import load_bundle
-
-    rooms = load_bundle(mapdir).rooms
-    offices = [r for r in rooms if r.type == "office"]
-    wcs = [r for r in rooms if r.type == "WC"]
-    s, g = max(((o, w) for o in offices for w in wcs),
-               key=lambda p: (p[0].center_m[0] - p[1].center_m[0]) ** 2 + (p[0].center_m[1] - p[1].center_m[1]) ** 2)
-    return s.name, g.name
+AREAS = (("area3", 3, "Area_3"), ("area4", 4, "Area_4"), ("area5a", 5, "Area_5a"))  # like the paper's scenes
 
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     out = Path(argv[0] if argv else "panav-demo")
     t0 = time.perf_counter()
-    data = out / "data"
-    run("synth", str(data), "--preset", "area3", "--seed", "3")
-    run("build", str(data / "Area_1"), "-o", str(out / "maps_area3"))
-    run("rooms", str(out / "maps_area3"))
-    start, goal = _far_pair(out / "maps_area3")
-    run("plan", str(out / "maps_area3"), "--start", start, "--goal", goal, "--instruction",
-        "send medicine from the office to the bathroom", "-o", str(out / "plan_area3"), *selector_args())
-    print(f"\ndemo finished in {time.perf_counter() - t0:.1f} s; pictures:")
+    sel = selector_args()
+    episodes = []
+    for preset, seed, area in AREAS:
+        data = out / "data" / preset
+        run("synth", str(data), "--preset", preset, "--seed", str(seed), "--area", area)
+        run("build", str(data / area), "-o", str(data / "maps" / area))
+        episodes += _episodes(data / "episodes.json")
+    first = Path(episodes[0]["area"])
+    run("rooms", str(first))
+    ep = episodes[2]
+    run("plan", ep["area"], "--start", ep["start"], "--goal", ep["goal"], "--instruction", ep["instruction"],
+        "-o", str(out / "plan_area3"), *sel)
+    from ._io import write_json_atomic
+
+    write_json_atomic(out / "episodes.json", {"episodes": episodes})
+    selectors = "shortest,privacy,vlm" if "vlm" in sel else "shortest,privacy"
+    run("evaluate", "--episodes", str(out / "episodes.json"), "--selectors", selectors, "-o", str(out / "evaluation"),
+        *(["--on-vlm-failure", "privacy"] if "vlm" in sel else []))
+    print(f"\ndemo finished in {time.perf_counter() - t0:.1f} s. Pictures in {out}/:")
+    folders: dict[Path, int] = {}
     for p in sorted(out.rglob("*.png")):
-        print(f"  {p}")
+        folders[p.parent] = folders.get(p.parent, 0) + 1
+    for folder, n in folders.items():
+        print(f"  {folder}/ ({n} picture{'s' if n > 1 else ''})")
+    print(f"The table: {out}/evaluation/results.md")
     return 0
+
+
+def _episodes(path: Path) -> list[dict]:
+    import json
+
+    eps = json.loads(path.read_text())["episodes"]
+    for e in eps:
+        e["area"] = str((path.parent / e["area"]).resolve())
+    return eps
 
 
 if __name__ == "__main__":

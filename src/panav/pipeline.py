@@ -60,31 +60,56 @@ def candidate_pictures(plan: Plan, bundle: MapBundle, opts: PlanOptions) -> tupl
     return out, "image/png" if opts.image_format == "png" else "image/jpeg"
 
 
+def costmap_for(bundle: MapBundle, opts: PlanOptions):
+    """The planning costmap of a bundle for these options (build once, reuse per episode)."""
+    from .planning import build_costmap
+
+    return build_costmap(bundle.maps.traversable, bundle.grid.resolution, robot_radius_m=opts.robot_radius_m,
+                         centre_weight=opts.centre_weight, centre_range_m=opts.centre_range_m)
+
+
+def plan_candidates(bundle: MapBundle, start: str, goal: str, instruction: str, opts: PlanOptions, *,
+                    costmap=None) -> tuple[Plan, list[bytes], str]:
+    """Candidates and their encoded pictures (no selection yet): (plan, pictures, MIME type)."""
+    graph = topomap_from_bundle(bundle.rooms, bundle.edges).graph()
+    plan = plan_routes(bundle.maps, graph, start, goal, instruction=instruction, k=opts.k, transit=opts.transit,
+                       rule=opts.detour_rule, overlap=opts.overlap, robot_radius_m=opts.robot_radius_m,
+                       centre_weight=opts.centre_weight, centre_range_m=opts.centre_range_m, costmap=costmap)
+    t = time.perf_counter()
+    images, mime = candidate_pictures(plan, bundle, opts)
+    plan.timings["pictures_s"] = time.perf_counter() - t
+    return plan, images, mime
+
+
 def make_plan(bundle: MapBundle, start: str, goal: str, instruction: str, opts: PlanOptions, *,
               backend=None, cache=None) -> tuple[Plan, list[bytes]]:
     """Plan, draw and select for one episode. Returns the plan and the candidate pictures."""
     opts.validate()
-    graph = topomap_from_bundle(bundle.rooms, bundle.edges).graph()
-    plan = plan_routes(bundle.maps, graph, start, goal, instruction=instruction, k=opts.k, transit=opts.transit,
-                       rule=opts.detour_rule, overlap=opts.overlap, robot_radius_m=opts.robot_radius_m,
-                       centre_weight=opts.centre_weight, centre_range_m=opts.centre_range_m)
+    plan, images, mime = plan_candidates(bundle, start, goal, instruction, opts)
     t = time.perf_counter()
-    images, mime = candidate_pictures(plan, bundle, opts)
-    plan.timings["pictures_s"] = time.perf_counter() - t
+    apply_selector(plan, opts.selector, bundle, images, mime, opts, backend=backend, cache=cache)
+    plan.timings["selection_s"] = time.perf_counter() - t
+    return plan, images
+
+
+def apply_selector(plan: Plan, selector: str, bundle: MapBundle, images: list[bytes], mime: str, opts: PlanOptions, *,
+                   backend=None, cache=None) -> Plan:
+    """Run one selector on ``plan`` (sets ``selector``, ``selected`` and its record)."""
+    if selector == "shortest":
+        return select_shortest(plan)
     doors = room_doors(bundle.rooms, bundle.edges)
-    t = time.perf_counter()
-    if opts.selector == "shortest":
-        select_shortest(plan)
-    elif opts.selector == "privacy":
-        select_privacy(plan, doors)
-    else:
+    if selector == "privacy":
+        return select_privacy(plan, doors)
+    if selector == "vlm":
+        if opts.vlm is None:
+            raise InputError("--selector vlm needs a model", hint="use --vlm-model NAME or set PANAV_VLM_MODEL")
         if backend is None:
             from .selection import OpenAICompatibleBackend
 
             backend = OpenAICompatibleBackend(opts.vlm.model, base_url=opts.vlm.base_url)
-        select_vlm(plan, images, mime, backend, opts.vlm, on_failure=opts.on_vlm_failure, rooms=doors, cache=cache)
-    plan.timings["selection_s"] = time.perf_counter() - t
-    return plan, images
+        return select_vlm(plan, images, mime, backend, opts.vlm, on_failure=opts.on_vlm_failure, rooms=doors,
+                          cache=cache)
+    raise InputError(f"unknown selector '{selector}'", hint=f"one of {', '.join(SELECTORS)}")
 
 
 def write_plan(plan: Plan, bundle: MapBundle, images: list[bytes], outdir: str | Path, opts: PlanOptions) -> Path:

@@ -19,6 +19,7 @@ UNOBSERVED_RGB = (255, 255, 255)
 FREE_RGB = (255, 255, 255)
 BLOCKED_RGB = (30, 30, 30)
 max_side_default = 2048  # [px] long side of a picture
+PNG_LEVEL = 3  # zlib level: about 3x faster than the default 6, files about 15% larger
 
 
 @lru_cache(maxsize=16)
@@ -97,7 +98,7 @@ def save_png(img: np.ndarray, path: str | os.PathLike, *, max_side: int = max_si
     """Save an image as PNG (atomically), scaled so its long side is <= ``max_side`` px."""
     path = Path(path)
     with atomic_path(path) as tmp:
-        fit(img, max_side).save(tmp, format="PNG", optimize=False)
+        fit(img, max_side).save(tmp, format="PNG", compress_level=PNG_LEVEL)
     return path
 
 
@@ -210,8 +211,8 @@ def overview_image(maps, paths, *, room_labels: bool = True, max_side: int = max
 def encode(img: np.ndarray, fmt: str = "png", *, quality: int = 90) -> bytes:
     """PNG or JPEG bytes of an image."""
     buf = io.BytesIO()
-    Image.fromarray(img).save(buf, format="PNG" if fmt == "png" else "JPEG", **({} if fmt == "png" else
-                                                                               {"quality": quality}))
+    Image.fromarray(img).save(buf, format="PNG" if fmt == "png" else "JPEG",
+                              **({"compress_level": PNG_LEVEL} if fmt == "png" else {"quality": quality}))
     return buf.getvalue()
 
 
@@ -241,3 +242,62 @@ def save_plan_pictures(plan, maps, outdir, *, max_side: int = max_side_default, 
         if old.name not in keep:
             old.unlink()
     return written
+
+
+def risk_field_image(G: np.ndarray, domain: np.ndarray, paths, *, chosen=None, labels: bool = True,
+                     max_side: int = max_side_default) -> np.ndarray:
+    """The risk field (the paper's Fig. 4) with candidate paths and the chosen one.
+
+    ``G`` (H, W) in [0, 1] is drawn with the 'inferno' colour map inside the domain (grey
+    outside); ``paths``: (label, cells) per candidate, drawn thin in white; ``chosen``:
+    (label, cells) drawn thick in cyan, with start and goal marked.
+    """
+    from matplotlib import colormaps
+
+    rgb = (colormaps["inferno"](np.clip(G, 0, 1))[..., :3] * 255).astype(np.uint8)
+    rgb[~domain] = (90, 90, 90)
+    pil = fit(rgb, max_side)
+    s = pil.size[1] / G.shape[0]
+    d = ImageDraw.Draw(pil)
+    long = max(pil.size)
+    for _, cells in paths:
+        pts = _xy(cells, s)
+        if len(pts) >= 2:
+            d.line(pts, fill=(235, 235, 235), width=max(1, round(long / 600)))
+    if chosen is not None:
+        label, cells = chosen
+        pts = _xy(cells, s)
+        if len(pts) >= 2:
+            d.line(pts, fill=(0, 230, 255), width=max(3, round(long / 250)), joint="curve")
+            _marker(d, cells[0], s, max(4, long // 150), START_RGB)
+            _marker(d, cells[-1], s, max(4, long // 150), GOAL_RGB, square=True)
+        if labels:
+            _corner_label(d, label, max(14, long // 30))
+    return np.asarray(pil)
+
+
+def bar_chart_png(areas: list[str], methods: list[str], p_risk: dict, distance: dict) -> bytes:
+    """P_risk and distance per method and area, two panels (matplotlib, PNG bytes).
+
+    ``p_risk[area][method]`` and ``distance[area][method]`` are the sums over the area's episodes.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4), dpi=110)
+    width = 0.8 / max(1, len(methods))
+    x = np.arange(len(areas))
+    for ax, data, title in ((axes[0], p_risk, "P_risk (sum over episodes)"), (axes[1], distance, "Distance [cells]")):
+        for i, m in enumerate(methods):
+            ax.bar(x + (i - (len(methods) - 1) / 2) * width, [data[a].get(m, np.nan) for a in areas], width, label=m)
+        ax.set_xticks(x, areas)
+        ax.set_title(title)
+        ax.grid(axis="y", alpha=0.3)
+    axes[0].legend(fontsize=8)
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
+    plt.close(fig)
+    return buf.getvalue()

@@ -91,7 +91,7 @@ def test_majority_and_tie_rule(small_mapdir, tmp_path, capsys, vlm_server):
     # a tie 2 : 2 (the fifth vote stays invalid) goes to the shorter candidate, id 0
     seq2 = [1, 1, 0, 0]
     vlm_server.requests.clear()
-    vlm_server.script = lambda i, b: answer(seq2[i]) if i < 4 else Reply("no idea")
+    vlm_server.script = lambda i, b: Reply(answer(seq2[i]).text, delay_s=0.3) if i < 4 else Reply("no idea")
     code, plan, _, _ = plan_cli(capsys, small_mapdir, tmp_path / "b", vlm_server, "--no-cache")
     assert code == 0 and plan["tally"] == {"0": 2, "1": 2} and plan["selected"] == 0
     assert sum(not v["valid"] for v in plan["votes"]) == 1
@@ -100,11 +100,9 @@ def test_majority_and_tie_rule(small_mapdir, tmp_path, capsys, vlm_server):
 def test_invalid_answers_are_asked_again(small_mapdir, tmp_path, capsys, vlm_server):
     bad = ["```json\n{\"path_id\": 9}\n```", "I'm sorry, I can't help with that.", "", None, "path_id: path_1"]
 
-    def script(i, body):
-        if i < 4:
-            return Reply(bad[i])
-        if i == 4:
-            return Reply(bad[4])
+    def script(i, body):  # the first five answers wait, so every re-ask comes after them
+        if i < 5:
+            return Reply(bad[i], delay_s=0.3)
         return answer("path_1")
 
     vlm_server.script = script
@@ -116,7 +114,8 @@ def test_invalid_answers_are_asked_again(small_mapdir, tmp_path, capsys, vlm_ser
 
 
 def test_refusal_field_is_an_invalid_vote(small_mapdir, tmp_path, capsys, vlm_server):
-    vlm_server.script = lambda i, b: Reply(None, refusal="I cannot do that") if i < 3 else answer(0)
+    vlm_server.script = lambda i, b: (Reply(None, refusal="I cannot do that", delay_s=0.3) if i < 3
+                                      else Reply(answer(0).text, delay_s=0.3 if i < 5 else 0))
     code, plan, _, err = plan_cli(capsys, small_mapdir, tmp_path / "p", vlm_server)
     assert code == 0, err
     assert len(vlm_server.requests) == 8 and all(v["valid"] for v in plan["votes"])  # 3 refusals asked again

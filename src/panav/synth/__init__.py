@@ -36,7 +36,38 @@ def synthesize(out: str | os.PathLike, *, preset: str = "small", seed: int = 0, 
         written["ply"], written["rooms_file"] = str(ply), str(rooms)
     write_json_atomic(out / "truth.json", b.truth)
     written["truth"] = str(out / "truth.json")
+    write_json_atomic(out / "episodes.json", {"episodes": paper_episodes(b.truth, area_dir=f"maps/{area}")})
+    written["episodes"] = str(out / "episodes.json")
     return written
+
+
+PAPER_INSTRUCTIONS = {  # the paper's Table I
+    "office": "send a classified file from the office to the HR office",
+    "conferenceRoom": "send fragile equipment from the office to the meeting room",
+    "WC": "send medicine from the office to the bathroom",
+}
+
+
+def paper_episodes(truth: dict, *, area_dir: str) -> list[dict]:
+    """The paper's three episodes for a building: from one office to the farthest office,
+    conference room and WC (far apart, so the corridors offer several routes)."""
+    import numpy as np
+
+    rooms = {r["name"]: (r["type"], np.asarray(r["footprint_m"]).mean(axis=0)) for r in truth["rooms"]}
+    by_type = {t: [n for n, (tt, _) in rooms.items() if tt == t] for t in PAPER_INSTRUCTIONS}
+
+    def far(s, t):
+        return max((n for n in by_type[t] if n != s), key=lambda n: float(np.linalg.norm(rooms[n][1] - rooms[s][1])),
+                   default=None)
+
+    def spread(s):
+        return sum(float(np.linalg.norm(rooms[far(s, t)][1] - rooms[s][1])) for t in PAPER_INSTRUCTIONS if far(s, t))
+
+    if not by_type["office"]:
+        return []
+    start = max(sorted(by_type["office"]), key=spread)
+    return [{"area": area_dir, "start": start, "goal": far(start, t), "instruction": text}
+            for t, text in PAPER_INSTRUCTIONS.items() if far(start, t)]
 
 
 __all__ = ["PRESETS", "Preset", "SYNTH_FORMATS", "SynthBuilding", "SynthRoom", "format_rows", "generate_building",

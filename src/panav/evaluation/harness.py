@@ -1,0 +1,273 @@
+"""``panav evaluate``: every episode with the A* baseline, each selector and the oracle.
+
+Paper, EXPERIMENTS, Table II: per area, P_risk and distance summed over its episodes,
+one row per method. The oracle is the candidate with the lowest P_risk: the best any
+selector could do with these candidates.
+
+Outputs (``OUTDIR``): ``episodes/<NN>_<area>_<start>_<goal>/`` with ``plan.json``
+(candidates with ``cells`` and ``p_risk``, the baseline's ``p_risk``, every selector's
+choice), candidate pictures, ``risk_field.png`` (and ``risk_field.npy`` with
+``save_field``), ``episode.json`` (written last: a finished episode is not recomputed);
+then ``results.json``, ``results.md``, ``results.csv`` and ``results_bars.png``.
+"""
+from __future__ import annotations
+
+import copy
+import csv
+import hashlib
+import io
+import json
+import os
+import re
+import threading
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .._io import atomic_path, load_structured, to_json, write_bytes_atomic, write_json_atomic, write_text_atomic
+from ..errors import DataFormatError, InputError
+from .risk import SENSITIVE_TYPES, p_risk, risk_field, sigma_d_default
+
+BASELINE, ORACLE = "astar", "oracle"
+
+
+@dataclass(frozen=True)
+class Episode:
+    """One evaluation episode (``area``: a map folder, absolute or relative to the episodes file)."""
+
+    area: str
+    start: str
+    goal: str
+    instruction: str = ""
+
+
+def load_episodes(path: str | os.PathLike) -> tuple[list[Episode], Path]:
+    """Read ``{"episodes": [{area, start, goal, instruction}]}`` (YAML or JSON).
+
+    Returns the episodes (areas resolved against the file's folder) and that folder.
+    """
+    path = Path(path)
+    data = load_structured(path)
+    if not isinstance(data, dict) or not isinstance(data.get("episodes"), list) or not data["episodes"]:
+        raise DataFormatError(f"{path}: expected a non-empty 'episodes' list")
+    out = []
+    for i, e in enumerate(data["episodes"]):
+        if not isinstance(e, dict) or not all(k in e for k in ("area", "start", "goal")):
+            raise DataFormatError(f"{path}: episode #{i + 1} needs area, start and goal")
+        area = Path(str(e["area"]))
+        if not area.is_absolute():
+            area = (path.parent / area).resolve()
+        out.append(Episode(str(area), str(e["start"]), str(e["goal"]), str(e.get("instruction", ""))))
+    return out, path.parent
+
+
+def _slug(text: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_.-]+", "-", text).strip("-")
+
+
+def _key(ep: Episode, selectors, opts, sensitive, sigma_d) -> str:
+    d = {"episode": asdict(ep), "selectors": list(selectors), "opts": repr(opts), "sensitive": list(sensitive),
+         "sigma_d": sigma_d}
+    return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def _method(cid, cells_len, length_m, risk) -> dict:
+    return {"p_risk": round(float(risk), 6), "length_cells": int(cells_len), "length_m": round(float(length_m), 3),
+            "path_id": cid}
+
+
+def run_episode(ep: Episode, bundle, *, selectors, opts, outdir: Path, sensitive_types=SENSITIVE_TYPES,
+                sigma_d: float = sigma_d_default, save_field: bool = False, backend=None, cache=None,
+                costmap=None) -> dict:
+    """Evaluate one episode; write its folder; return its results row (without ``plan``)."""
+    from .. import render
+    from ..pipeline import apply_selector, plan_candidates
+
+    plan, images, mime = plan_candidates(bundle, ep.start, ep.goal, ep.instruction, opts, costmap=costmap)
+    rooms = bundle.rooms
+    ids = {r.name: r.id for r in rooms}
+    field = risk_field(bundle.maps.room_id, [r.type for r in rooms], ids[ep.start], ids[ep.goal],
+                       sensitive_types=sensitive_types, sigma_d=sigma_d)
+    risks = {c.id: p_risk(field.G, c.path.cells) for c in plan.candidates}
+    base = plan.baseline
+    methods = {BASELINE: _method(None, base.length_cells, base.length_m, p_risk(field.G, base.cells))}
+    selections = {}
+    for sel in selectors:
+        apply_selector(plan, sel, bundle, images, mime, opts, backend=backend, cache=cache)
+        c = plan.candidate(plan.selected)
+        methods[sel] = _method(c.id, c.path.length_cells, c.path.length_m, risks[c.id])
+        selections[sel] = {"selected": plan.selected, **({"fallback": plan.selection["fallback"]}
+                                                        if sel == "vlm" and "fallback" in plan.selection else {})}
+        if sel == "vlm":
+            selections[sel]["vote_agreement"] = plan.selection.get("vlm", {}).get("vote_agreement")
+    best = min(plan.candidates, key=lambda c: (risks[c.id], c.path.length_m, c.id))
+    methods[ORACLE] = _method(best.id, best.path.length_cells, best.path.length_m, risks[best.id])
+    outdir.mkdir(parents=True, exist_ok=True)
+    render.save_plan_pictures(plan, bundle.maps, outdir, max_side=opts.max_image_px,
+                              encoded=images if opts.image_format == "png" else None)
+    chosen = plan.candidate(plan.selected)
+    img = render.risk_field_image(field.G, field.domain, [(f"path_{c.id}", c.path.cells) for c in plan.candidates],
+                                  chosen=(f"{plan.selector}: path_{chosen.id}", chosen.path.cells),
+                                  max_side=opts.max_image_px)
+    render.save_png(img, outdir / "risk_field.png", max_side=opts.max_image_px)
+    if save_field:
+        with atomic_path(outdir / "risk_field.npy") as tmp:
+            with open(tmp, "wb") as fh:
+                np.save(fh, field.G.astype(np.float32))
+    d = plan.to_dict()
+    for c in d["candidates"]:
+        c["p_risk"] = round(risks[c["id"]], 6)
+    d["baseline_astar"]["p_risk"] = methods[BASELINE]["p_risk"]
+    d["selections"] = selections
+    d["risk"] = {"sensitive_types": list(sensitive_types), "sigma_d": sigma_d, "sigma_cells": round(field.sigma, 4)}
+    write_json_atomic(outdir / "plan.json", d, indent=None)
+    return {"area": ep.area, "start": ep.start, "goal": ep.goal, "instruction": ep.instruction, "methods": methods}
+
+
+def evaluate(episodes: list[Episode], outdir: str | os.PathLike, *, selectors=("shortest", "privacy"), opts=None,
+             sensitive_types=SENSITIVE_TYPES, sigma_d: float = sigma_d_default, save_field: bool = False,
+             resume: bool = True, workers: int = 2, backend=None, progress=None, area_names=None) -> dict:
+    """Run every episode (in parallel threads), resuming finished ones; write the results.
+
+    Returns the content of ``results.json``.
+    """
+    from ..maps import load_bundle
+    from ..pipeline import PlanOptions
+
+    opts = opts or PlanOptions()
+    if not selectors:
+        raise InputError("give at least one selector")
+    for s in selectors:
+        if s not in ("shortest", "privacy", "vlm"):
+            raise InputError(f"unknown selector '{s}'", hint="shortest, privacy or vlm")
+    if "vlm" in selectors and opts.vlm is None:
+        raise InputError("the vlm selector needs a model", hint="use --vlm-model NAME or set PANAV_VLM_MODEL")
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    bundles: dict[str, object] = {}
+    lock = threading.Lock()
+    for area in sorted({e.area for e in episodes}):  # fail early, before any work
+        if not (Path(area) / "scene.json").is_file():
+            raise InputError(f"episode area is not a map folder: {area}", hint="build it with `panav build ... -o`")
+
+    def bundle_of(area):
+        """The area's bundle and costmap, loaded and built once for all its episodes."""
+        with lock:
+            if area not in bundles:
+                from ..pipeline import costmap_for
+
+                b = load_bundle(area)
+                bundles[area] = (b, costmap_for(b, opts))
+            return bundles[area]
+
+    names = area_names or {}
+    done = [0]
+
+    def one(item):
+        i, ep = item
+        folder = outdir / "episodes" / _slug(f"{i:02d}_{names.get(ep.area, Path(ep.area).name)}_{ep.start}_{ep.goal}")
+        key = _key(ep, selectors, opts, sensitive_types, sigma_d)
+        marker = folder / "episode.json"
+        row = None
+        if resume and marker.is_file():
+            try:
+                saved = json.loads(marker.read_text())
+                if saved.get("key") == key:
+                    row = saved["row"]
+            except (ValueError, KeyError):
+                row = None
+        if row is None:
+            bundle, costmap = bundle_of(ep.area)
+            row = run_episode(ep, bundle, selectors=selectors, opts=opts, outdir=folder,
+                              sensitive_types=sensitive_types, sigma_d=sigma_d, save_field=save_field,
+                              backend=backend, costmap=costmap)
+            write_json_atomic(marker, {"key": key, "row": row})
+        row = dict(row)
+        row["plan"] = str((folder / "plan.json").relative_to(outdir))
+        with lock:
+            done[0] += 1
+            if progress:
+                progress("episodes", done[0], len(episodes))
+        return row
+
+    with ThreadPoolExecutor(max(1, workers)) as pool:
+        rows = list(pool.map(one, enumerate(episodes)))
+    for r in rows:
+        r["area"] = names.get(r["area"], Path(r["area"]).name)
+    methods = [BASELINE, *selectors, ORACLE]
+    summary = summarise(rows, methods)
+    results = {"episodes": rows, "summary": summary, "methods": methods,
+               "risk": {"sensitive_types": list(sensitive_types), "sigma_d": sigma_d}}
+    write_json_atomic(outdir / "results.json", results)
+    write_text_atomic(outdir / "results.md", table_markdown(summary, methods))
+    write_text_atomic(outdir / "results.csv", table_csv(summary, methods))
+    from .. import render
+
+    areas = list(summary["areas"])
+    write_bytes_atomic(outdir / "results_bars.png", render.bar_chart_png(
+        areas, methods, {a: {m: summary["areas"][a][m]["p_risk"] for m in methods} for a in areas},
+        {a: {m: summary["areas"][a][m]["length_cells"] for m in methods} for a in areas}))
+    return results
+
+
+def summarise(rows: list[dict], methods: list[str]) -> dict:
+    """Per area and method: sums of P_risk, cells and metres; ratios to A*; VLM agreement."""
+    areas: dict[str, dict] = {}
+    for r in rows:
+        a = areas.setdefault(r["area"], {m: {"p_risk": 0.0, "length_cells": 0, "length_m": 0.0, "episodes": 0}
+                                         for m in methods})
+        for m in methods:
+            v = r["methods"][m]
+            a[m]["p_risk"] += v["p_risk"]
+            a[m]["length_cells"] += v["length_cells"]
+            a[m]["length_m"] += v["length_m"]
+            a[m]["episodes"] += 1
+    for a in areas.values():
+        base = a[BASELINE]
+        for m in methods:
+            a[m]["p_risk"] = round(a[m]["p_risk"], 3)
+            a[m]["length_m"] = round(a[m]["length_m"], 2)
+            a[m]["p_risk_vs_astar"] = round(a[m]["p_risk"] / base["p_risk"], 4) if base["p_risk"] else None
+            a[m]["distance_vs_astar"] = round(a[m]["length_cells"] / base["length_cells"], 4) if base["length_cells"] else None
+    out = {"areas": areas}
+    for sel in [m for m in methods if m not in (BASELINE, ORACLE)]:
+        agree = [r["methods"][sel]["path_id"] == r["methods"][ORACLE]["path_id"] for r in rows]
+        out.setdefault("oracle_agreement", {})[sel] = round(sum(agree) / len(agree), 4) if agree else None
+    return out
+
+
+def table_markdown(summary: dict, methods: list[str]) -> str:
+    """The paper's Table II layout: one row per method; per area P_risk and Distance (cells)."""
+    areas = list(summary["areas"])
+    head = "| Method | " + " | ".join(f"{a} P_risk | {a} Distance" for a in areas) + " |"
+    sep = "|---|" + "---:|---:|" * len(areas)
+    lines = ["# Results (Table II layout): P_risk and distance [cells], summed over each area's episodes", "",
+             head, sep]
+    for m in methods:
+        cells = []
+        for a in areas:
+            v = summary["areas"][a][m]
+            ratio = "" if m == BASELINE or v["p_risk_vs_astar"] is None else \
+                f" ({100 * v['p_risk_vs_astar']:.0f}%)"
+            cells.append(f"{v['p_risk']:.3f}{ratio} | {v['length_cells']}")
+        lines.append(f"| {m} | " + " | ".join(cells) + " |")
+    lines += ["", "Percentages: P_risk relative to the A* baseline."]
+    if summary.get("oracle_agreement"):
+        lines += ["", "Agreement with the oracle (fraction of episodes choosing the lowest-P_risk candidate): "
+                  + ", ".join(f"{k} {v:.2f}" for k, v in summary["oracle_agreement"].items())]
+    return "\n".join(lines) + "\n"
+
+
+def table_csv(summary: dict, methods: list[str]) -> str:
+    buf = io.StringIO()
+    w = csv.writer(buf)
+    w.writerow(["area", "method", "p_risk", "distance_cells", "distance_m", "p_risk_vs_astar", "distance_vs_astar",
+                "episodes"])
+    for a, per in summary["areas"].items():
+        for m in methods:
+            v = per[m]
+            w.writerow([a, m, v["p_risk"], v["length_cells"], v["length_m"], v["p_risk_vs_astar"],
+                        v["distance_vs_astar"], v["episodes"]])
+    return buf.getvalue()

@@ -1,0 +1,110 @@
+"""The evaluation harness: outputs, Table II layout, the oracle, resumption."""
+from __future__ import annotations
+
+import csv
+import json
+
+import pytest
+
+from panav.cli import main
+from panav.evaluation import Episode, evaluate, load_episodes, table_markdown
+
+
+@pytest.fixture(scope="module")
+def episodes_file(small_mapdir, tmp_path_factory):
+    d = tmp_path_factory.mktemp("eps")
+    data = {"episodes": [
+        {"area": str(small_mapdir), "start": "office_1", "goal": "WC_1", "instruction": "send medicine from the office to the bathroom"},
+        {"area": str(small_mapdir), "start": "office_1", "goal": "conferenceRoom_1", "instruction": "send fragile equipment"},
+    ]}
+    f = d / "episodes.json"
+    f.write_text(json.dumps(data))
+    return f
+
+
+def test_evaluate_writes_everything(episodes_file, tmp_path, capsys):
+    out = tmp_path / "ev"
+    code = main(["evaluate", "--episodes", str(episodes_file), "-o", str(out), "--save-field"])
+    cap = capsys.readouterr()
+    assert code == 0, cap.err
+    res = json.loads((out / "results.json").read_text())
+    assert res["methods"] == ["astar", "shortest", "privacy", "oracle"]
+    ep = res["episodes"][0]
+    assert {"area", "start", "goal", "instruction", "plan", "methods"} <= set(ep)
+    assert set(ep["methods"]) == {"astar", "shortest", "privacy", "oracle"}
+    plan = json.loads((out / ep["plan"]).read_text())
+    risks = {c["id"]: c["p_risk"] for c in plan["candidates"]}
+    assert all("cells" in c for c in plan["candidates"]) and "p_risk" in plan["baseline_astar"]
+    assert ep["methods"]["oracle"]["p_risk"] == pytest.approx(min(risks.values()), abs=1e-6)
+    for m in ("shortest", "privacy"):
+        assert ep["methods"][m]["p_risk"] == pytest.approx(risks[ep["methods"][m]["path_id"]], abs=1e-6)
+        assert ep["methods"]["oracle"]["p_risk"] <= ep["methods"][m]["p_risk"] + 1e-9
+    folder = (out / ep["plan"]).parent
+    assert (folder / "risk_field.png").is_file() and (folder / "risk_field.npy").is_file()
+    assert (out / "results_bars.png").is_file()
+    md = (out / "results.md").read_text()
+    assert "| Method |" in md and "| astar |" in md and "| oracle |" in md
+    rows = list(csv.DictReader((out / "results.csv").open()))
+    assert {r["method"] for r in rows} == {"astar", "shortest", "privacy", "oracle"}
+    a = res["summary"]["areas"][ep["area"]]
+    assert a["astar"]["p_risk"] == pytest.approx(sum(e["methods"]["astar"]["p_risk"] for e in res["episodes"]), abs=1e-3)
+    assert a["astar"]["length_cells"] == sum(e["methods"]["astar"]["length_cells"] for e in res["episodes"])
+    assert "astar" in cap.out and "oracle" in cap.out
+
+
+def test_finished_episodes_are_not_recomputed(episodes_file, tmp_path, monkeypatch):
+    import panav.evaluation.harness as h
+
+    eps, _ = load_episodes(episodes_file)
+    first = evaluate(eps, tmp_path / "ev")
+    calls = []
+    real = h.run_episode
+    monkeypatch.setattr(h, "run_episode", lambda *a, **k: calls.append(1) or real(*a, **k))
+    again = evaluate(eps, tmp_path / "ev")
+    assert calls == [] and again["summary"] == first["summary"]
+    evaluate(eps, tmp_path / "ev", selectors=("shortest",))  # other settings: recomputed
+    assert len(calls) == 2
+    evaluate(eps, tmp_path / "ev", selectors=("shortest",), resume=False)
+    assert len(calls) == 4
+
+
+def test_table_layout():
+    summary = {"areas": {"Area_3": {m: {"p_risk": v, "length_cells": n, "length_m": 0, "episodes": 3,
+                                          "p_risk_vs_astar": v / 100, "distance_vs_astar": 1}
+                                      for m, v, n in (("astar", 100.0, 10), ("vlm", 50.0, 20), ("oracle", 40.0, 30))}},
+               "oracle_agreement": {"vlm": 0.67}}
+    md = table_markdown(summary, ["astar", "vlm", "oracle"])
+    lines = [l for l in md.splitlines() if l.startswith("|")]
+    assert lines[0] == "| Method | Area_3 P_risk | Area_3 Distance |"
+    assert lines[2] == "| astar | 100.000 | 10 |" and lines[3] == "| vlm | 50.000 (50%) | 20 |"
+    assert "vlm 0.67" in md
+
+
+def test_bad_episodes(tmp_path, capsys):
+    f = tmp_path / "e.yaml"
+    f.write_text("episodes: []\n")
+    assert main(["evaluate", "--episodes", str(f), "-o", str(tmp_path / "o")]) == 2
+    f.write_text("episodes:\n  - {area: nowhere, start: a, goal: b}\n")
+    assert main(["evaluate", "--episodes", str(f), "-o", str(tmp_path / "o")]) == 2
+    assert "not a map folder" in capsys.readouterr().err
+
+
+def test_synth_writes_the_papers_episodes(small_dataset):
+    eps = json.loads(open(small_dataset["episodes"]).read())["episodes"]
+    assert [e["instruction"].split(" from")[0] for e in eps] == ["send a classified file", "send fragile equipment",
+                                                                  "send medicine"]
+    types = {r["name"]: r["type"] for r in small_dataset["truth_data"]["rooms"]}
+    assert all(types[e["start"]] == "office" for e in eps)
+    assert [types[e["goal"]] for e in eps] == ["office", "conferenceRoom", "WC"]
+
+
+def test_real_s3dis_episodes_file_names_real_rooms(s3dis_graphs):
+    from pathlib import Path
+
+    f = Path(__file__).resolve().parents[2] / "docs" / "s3dis_episodes.yaml"
+    eps, _ = load_episodes(f)
+    assert len(eps) == 9
+    key = {"Area_3": "3", "Area_4": "4", "Area_5a": "5a"}
+    for e in eps:
+        g = s3dis_graphs[key[Path(e.area).name]].graph()
+        assert e.start in g and e.goal in g and g.nodes[e.start]["type"] == "office"
