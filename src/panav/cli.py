@@ -434,6 +434,72 @@ def evaluate(episodes: Path = typer.Option(..., "--episodes", help="Episodes fil
               f"{len(eps)} episode folder(s)")
 
 
+export_app = typer.Typer(help="Export a map and a plan for a robot.", no_args_is_help=True)
+app.add_typer(export_app, name="export")
+
+
+@export_app.command("nav2")
+def export_nav2_cmd(mapdir: Path = typer.Argument(..., help="A map folder written by `panav build`."),
+                    output: Path = typer.Option(..., "-o", "--output", help="Folder for the Nav2 files."),
+                    plan: Optional[Path] = typer.Option(None, "--plan", help="plan.json of the route to follow."),
+                    align: Optional[str] = typer.Option(None, "--align",
+                                                        help="x,y,yaw [m, m, rad] scan -> robot map "
+                                                             "(default: the one `panav align` stored)."),
+                    spacing: float = typer.Option(1.0, "--spacing", help="Waypoint spacing [m]."),
+                    privacy_costs: bool = typer.Option(False, "--privacy-weighted-costs",
+                                                       help="Route graph edge costs weighted by privacy exposure."),
+                    privacy_max_cost: int = typer.Option(60, "--privacy-max-cost",
+                                                         help="Mask cost (0-100) at an office door."),
+                    as_json: bool = typer.Option(False, "--json", help="Print the files written as JSON.")) -> None:
+    """Nav2 map (map.pgm/yaml), waypoints, path, rooms and route graph (GeoJSON), privacy mask."""
+    import json as _json
+
+    from .export import Alignment, ExportOptions, export_nav2
+    from .maps import load_bundle
+
+    bundle = load_bundle(mapdir)
+    plan_d = None
+    if plan is not None:
+        if not plan.is_file():
+            raise InputError(f"plan file not found: {plan}")
+        try:
+            plan_d = _json.loads(plan.read_text())
+        except ValueError as exc:
+            raise InputError(f"{plan}: not valid JSON ({exc})") from None
+    written = export_nav2(bundle, output, plan=plan_d, alignment=Alignment.parse(align) if align else None,
+                          opts=ExportOptions(spacing_m=spacing, privacy_weighted_costs=privacy_costs,
+                                             privacy_max_cost=privacy_max_cost))
+    if as_json:
+        _print_json(written)
+        return
+    for name, path in written.items():
+        out.print(f"  {name:<28} {path}")
+    if plan is None:
+        out.print("no --plan given: wrote the map, room graph and privacy mask only (no waypoints)")
+
+
+@app.command()
+def align(mapdir: Path = typer.Argument(..., help="A map folder written by `panav build`."),
+          pairs: List[str] = typer.Option(..., "--pair", help="scan_x,scan_y:map_x,map_y [m]; two or more."),
+          as_json: bool = typer.Option(False, "--json", help="Print the alignment as JSON.")) -> None:
+    """Estimate the scan -> robot map transform from point pairs and store it in the bundle."""
+    from .export import estimate_alignment, parse_pair
+    from .maps import load_bundle, update_scene_json
+
+    load_bundle(mapdir)  # a real bundle, or a clear error
+    parsed = [parse_pair(p) for p in pairs]
+    a = estimate_alignment([p[0] for p in parsed], [p[1] for p in parsed])
+    update_scene_json(mapdir, alignment=a.to_dict())
+    if as_json:
+        _print_json(a.to_dict())
+        return
+    import math as _math
+
+    out.print(f"alignment scan -> map: x {a.x_m:.3f} m, y {a.y_m:.3f} m, yaw {_math.degrees(a.yaw_rad):.2f} deg "
+              f"({a.yaw_rad:.5f} rad); RMS residual {a.residual_m:.3f} m over {a.pairs} pairs")
+    out.print(f"stored in {mapdir}/scene.json; `panav export nav2` uses it")
+
+
 # --------------------------------------------------------------------------- entry point
 
 
