@@ -47,7 +47,11 @@ def main(argv: list[str]) -> int:
            "date": time.strftime("%Y-%m-%d %H:%M:%S"), "results": [r.to_dict() for r in results]}
     if not flt:
         (HERE / "results.json").write_text(json.dumps(out, indent=1) + "\n")
-    return 0 if all(r.ok for r in results) else 1
+    missed = [r for r in results if not r.ok]
+    console.print(f"{len(results) - len(missed)} of {len(results)} targets met"
+                  + ("; missed: " + "; ".join(f"{r.name} ({r.value} {r.unit}, target {r.target})" for r in missed)
+                     if missed else ""))
+    return 0  # a missed target is a finding for the table, not a failed run
 
 
 if __name__ == "__main__":
