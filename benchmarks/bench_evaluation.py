@@ -1,7 +1,6 @@
 """Issue 5: the risk field on a 2000 x 3000 grid; nine episodes end to end (no VLM)."""
 from __future__ import annotations
 
-import json
 import tempfile
 import time
 from pathlib import Path
@@ -15,7 +14,7 @@ def _rooms_grid(H=2000, W=3000, seed=0):
     """A 2000 x 3000 room map: a lattice of 4 m rooms (offices, meeting rooms, WCs) and corridors."""
     rng = np.random.default_rng(seed)
     room_id = np.full((H, W), -1, np.int32)
-    types, k = [], 0
+    types = []
     for r0 in range(0, H - 200, 250):
         room_id[r0 + 200:r0 + 250, :] = len(types)  # a corridor row
         types.append("hallway")

@@ -1,11 +1,9 @@
 """Issue 2: TXT ingest speed, map building speed (vs a per-point Python loop) and memory."""
 from __future__ import annotations
 
-import os
 import tempfile
 import time
 import tracemalloc
-import warnings
 from pathlib import Path
 
 import numpy as np

@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import heapq
-import json
+import os
 import math
 import time
 from pathlib import Path
@@ -12,7 +12,7 @@ from scipy.spatial import cKDTree
 
 from common import Result, best_of, scene
 
-SHARED = Path(__file__).resolve().parents[2] / "shared" / "data" / "s3dis_topology"
+SHARED = Path(os.environ.get("PANAV_SHARED_DIR") or Path(__file__).resolve().parents[2] / "shared") / "data" / "s3dis_topology"
 
 
 def _paper_topology_seconds(sc, sample_pairs: int = 6) -> float:
@@ -145,7 +145,6 @@ def bench_astar() -> list[Result]:
     sc = scene("area3", 0.042)
     m = build_maps(sc)
     cm = build_costmap(m.traversable, m.grid.resolution)
-    rooms = {r.name: r for r in m.rooms}
     offices = sorted((r for r in m.rooms if r.type == "office"), key=lambda r: r.center_m[0])
     a, b = offices[0], offices[-1]  # across the building
     start, goal = tuple(a.center_cell), tuple(b.center_cell)

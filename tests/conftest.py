@@ -58,7 +58,14 @@ def small_mapdir(small_maps, small_topology, tmp_path_factory) -> Path:
     return d
 
 
-SHARED = Path(__file__).resolve().parents[2] / "shared" / "data" / "s3dis_topology"
+def _shared_dir() -> Path:
+    """shared/ beside the checkout (as CI lays it), or $PANAV_SHARED_DIR."""
+    env = os.environ.get("PANAV_SHARED_DIR")
+    base = Path(env) if env else Path(__file__).resolve().parents[2] / "shared"
+    return base / "data" / "s3dis_topology"
+
+
+SHARED = _shared_dir()
 
 
 @pytest.fixture(scope="session")

@@ -6,7 +6,6 @@ Each :class:`~panav.errors.PanavError` becomes one line on stderr and its
 from __future__ import annotations
 
 import contextlib
-import json
 import sys
 import time
 import warnings
@@ -172,6 +171,10 @@ def _summary(bundle, mapdir: Path) -> None:
     out.print(f"  rooms     {len(m.rooms)}: " + ", ".join(f"{n} {t}" for t, n in sorted(types.items())))
     if bundle.edges:
         out.print(f"  topology  {len(bundle.edges)} edges")
+    al = bundle.extra.get("alignment")
+    if al:
+        out.print(f"  alignment scan -> map: x {al['x_m']:.3f} m, y {al['y_m']:.3f} m, yaw {al['yaw_rad']:.4f} rad "
+                  f"(RMS {al['residual_m']:.3f} m, {al['pairs']} pairs)")
     blocked = [r.name for r in m.rooms if not r.center_free]
     if blocked:
         err.print(f"[yellow]warning:[/] rooms with no traversable cell: {', '.join(blocked)}")

@@ -7,7 +7,7 @@ import json
 import pytest
 
 from panav.cli import main
-from panav.evaluation import Episode, evaluate, load_episodes, table_markdown
+from panav.evaluation import evaluate, load_episodes, table_markdown
 
 
 @pytest.fixture(scope="module")

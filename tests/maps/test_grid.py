@@ -1,7 +1,6 @@
 """The grid frame (Nav2 map_server convention): row 0 north, origin = lower-left corner."""
 from __future__ import annotations
 
-import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st

@@ -12,7 +12,6 @@ then ``results.json``, ``results.md``, ``results.csv`` and ``results_bars.png``.
 """
 from __future__ import annotations
 
-import copy
 import csv
 import hashlib
 import io
@@ -26,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._io import atomic_path, load_structured, to_json, write_bytes_atomic, write_json_atomic, write_text_atomic
+from .._io import atomic_path, load_structured, write_bytes_atomic, write_json_atomic, write_text_atomic
 from ..errors import DataFormatError, InputError
 from .risk import SENSITIVE_TYPES, p_risk, risk_field, sigma_d_default
 

@@ -35,6 +35,7 @@ from .._io import atomic_dir, to_json
 from ..errors import InputError
 from ..maps.bundle import MapBundle
 from ..maps.grid import Grid
+from ..selection.privacy import WEIGHTS
 from .frames import Alignment
 
 FREE_PIXEL = 254  #: map.pgm value of a free cell
@@ -46,9 +47,8 @@ NODE_ID_START, EDGE_ID_START = 0, 10000
 spacing_default = 1.0  # [m] between waypoints
 privacy_radius_default = 3.0  # [m] a door's exposure falls to zero this far away
 privacy_max_cost_default = 60  # mask cost (0-100) at an office door; < 100 keeps it non-lethal
-#: exposure weight of a door of each room type (the privacy selector's default row)
-DOOR_WEIGHTS = {"office": 1.0, "conferenceRoom": 1.0, "openspace": 1.0, "lounge": 0.7, "pantry": 0.7, "lobby": 0.7,
-                "copyRoom": 0.5, "WC": 0.2, "storage": 0.1}
+#: exposure weight of a door of each room type: the privacy selector's default row
+DOOR_WEIGHTS = WEIGHTS["default"]
 
 
 def occupancy_image(maps) -> np.ndarray:

@@ -4,8 +4,10 @@ Paper, METHOD, "Metric Map": the top view keeps the highest point per cell after
 ceiling is removed; traversable cells are where the floor was seen and no structure
 stands in a high band (walls reach it; open doors and furniture do not).
 
-Every step is vectorised over points (``np.maximum.at``, ``np.bincount``) and cells
-(scipy.ndimage); the only Python loops run over rooms.
+The per-point pass is one compiled kernel per room (:mod:`._kernels`: highest point,
+floor and obstacle hits and the room vote in one read of the points, rooms split over
+threads); grid-level steps (closing, hole filling, room statistics) are compiled passes
+over the cells. The only Python loops run over rooms.
 """
 from __future__ import annotations
 
@@ -16,7 +18,6 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
-from scipy import ndimage
 
 from ..errors import EmptyDataError, InputError
 from ..ingest.scene import CLASS_INDEX, Scene

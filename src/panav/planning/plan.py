@@ -5,7 +5,6 @@ import time
 from dataclasses import dataclass, field
 
 import networkx as nx
-import numpy as np
 
 from ..maps.grid import Grid
 from ..maps.metric import MetricMaps

@@ -28,7 +28,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Callable
 
-from ..errors import InputError, VLMError
+from ..errors import InputError
 from .backend import BackendError, ChatBackend, public_url
 from .cache import AnswerCache, cache_key
 from .parse import parse_answer
