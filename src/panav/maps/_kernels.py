@@ -14,7 +14,7 @@ from numba import njit, prange
 
 HEIGHT_OFFSET_MM = 1 << 20  # keys hold height + this [mm], so heights down to -1 km stay positive
 INDEX_BITS = 32  # point indices below 2**32 per scene
-NO_KEY = -1
+NO_KEY = 0  # every real key is > 0 (its height part is >= 1), so a zeroed array means "no point"
 
 
 @njit(cache=True, nogil=True)
@@ -85,8 +85,8 @@ def project_room(pts, ox, oy, res, H, W, floor_z, cut, floor_band, ob_lo, ob_hi,
         if h < cut:
             seen[c] = True
             hmm = int(np.round(h * 1000.0)) + HEIGHT_OFFSET_MM
-            if hmm < 0:
-                hmm = 0
+            if hmm < 1:
+                hmm = 1
             k = (np.int64(hmm) << INDEX_BITS) | np.int64(point_offset + i)
             if k > key[c]:
                 key[c] = k
@@ -104,13 +104,31 @@ def project_room(pts, ox, oy, res, H, W, floor_z, cut, floor_band, ob_lo, ob_hi,
             count[c] = 0  # each cell is decided once per room, and the scratch is clean again
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, parallel=True)
+def merge_accumulators(key, floor_hit, obst_hit, seen, best_count, room_of,
+                       key2, floor_hit2, obst_hit2, seen2, best_count2, room_of2):
+    """Fold a second thread's accumulators into the first, exactly as one sequential pass
+    over all rooms would: max key, OR of hits, and the vote (more points wins; a tie goes
+    to the lower room id)."""
+    for c in prange(key.shape[0]):
+        if key2[c] > key[c]:
+            key[c] = key2[c]
+        floor_hit[c] |= floor_hit2[c]
+        obst_hit[c] |= obst_hit2[c]
+        seen[c] |= seen2[c]
+        b2 = best_count2[c]
+        if b2 > best_count[c] or (b2 == best_count[c] and b2 > 0 and room_of2[c] < room_of[c]):
+            best_count[c] = b2
+            room_of[c] = room_of2[c]
+
+
+@njit(cache=True, nogil=True, parallel=True)
 def decode_keys(key, colors, top, height):
     """Colour (uint8 (n_cells, 3)) and height [m] (float32) of each cell's winning point."""
     mask = (np.int64(1) << INDEX_BITS) - 1
-    for c in range(key.shape[0]):
+    for c in prange(key.shape[0]):
         k = key[c]
-        if k >= 0:
+        if k > 0:
             idx = k & mask
             top[c, 0] = colors[idx, 0]
             top[c, 1] = colors[idx, 1]

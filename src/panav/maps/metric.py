@@ -153,7 +153,7 @@ def estimate_floor_z(scene: Scene) -> float:
     points within 5 cm of it.
     """
     floor_cls = CLASS_INDEX["floor"]
-    step = max(1, scene.n_points // 2_000_000)  # a strided subsample is plenty for a median
+    step = max(1, scene.n_points // 500_000)  # a strided subsample is plenty for a median
     zs = [r.points[::step][r.labels[::step] == floor_cls, 2] for r in scene.rooms if r.labels is not None]
     zs = [z for z in zs if z.size]
     if zs:
@@ -182,19 +182,14 @@ class _Acc:
 
     @classmethod
     def empty(cls, n: int) -> "_Acc":
-        return cls(np.full(n, _kernels.NO_KEY, np.int64), np.zeros(n, bool), np.zeros(n, bool), np.zeros(n, bool),
+        # zeroed arrays are allocated lazily by the OS; NO_KEY is 0 for that reason
+        return cls(np.zeros(n, np.int64), np.zeros(n, bool), np.zeros(n, bool), np.zeros(n, bool),
                    np.zeros(n, np.int32), np.zeros(n, np.int32), np.full(n, NO_ROOM, np.int32))
 
     def merge(self, o: "_Acc") -> None:
         """Combine with another thread's rooms exactly as one sequential pass would."""
-        np.maximum(self.key, o.key, out=self.key)
-        self.floor_hit |= o.floor_hit
-        self.obst_hit |= o.obst_hit
-        self.seen |= o.seen
-        better = (o.best_count > self.best_count) | ((o.best_count == self.best_count) & (o.best_count > 0)
-                                                     & (o.room_of < self.room_of))
-        self.best_count[better] = o.best_count[better]
-        self.room_of[better] = o.room_of[better]
+        _kernels.merge_accumulators(self.key, self.floor_hit, self.obst_hit, self.seen, self.best_count,
+                                    self.room_of, o.key, o.floor_hit, o.obst_hit, o.seen, o.best_count, o.room_of)
 
 
 def _balance(sizes: list[int], workers: int | None) -> list[list[int]]:
