@@ -59,7 +59,7 @@ class PointTable:
 def _parse_clean(buf: bytes) -> pa.Table:
     """pyarrow parse of space-separated rows; raises pa.ArrowInvalid on any irregularity."""
     return pacsv.read_csv(
-        io.BytesIO(buf) if isinstance(buf, (bytes, bytearray, memoryview)) else buf,
+        io.BytesIO(buf),
         read_options=pacsv.ReadOptions(column_names=_COLS, use_threads=True, block_size=_BLOCK),
         parse_options=pacsv.ParseOptions(delimiter=" ", quote_char=False, double_quote=False,
                                          escape_char=False, newlines_in_values=False,

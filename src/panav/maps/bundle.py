@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import json
 import os
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -59,9 +59,6 @@ class MapBundle:
              "rooms": [r.to_dict() for r in m.rooms], "edges": list(self.edges)}
         d.update(self.extra)
         return d
-
-    def with_edges(self, edges) -> "MapBundle":
-        return replace(self, edges=tuple(edges))
 
 
 def _params_dict(p: MapParams) -> dict:
