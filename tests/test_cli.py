@@ -90,3 +90,12 @@ def test_console_script_and_module_entry_point(tmp_path):
     assert r.returncode == 2 and r.stderr.count("\n") <= 3 and "Traceback" not in r.stderr
     r = subprocess.run([sys.executable, "-m", "panav", "--version"], capture_output=True, text=True)
     assert r.returncode == 0 and r.stdout.startswith("panav ")
+
+
+def test_brackets_in_paths_and_units_in_help_survive(tmp_path, capsys):
+    weird = tmp_path / "we[ird]"
+    weird.mkdir()
+    code, _, err = run(capsys, "info", str(weird))
+    assert code == 2 and "we[ird]" in err
+    code, out, _ = run(capsys, "build", "--help")
+    assert code == 0 and "Cell side [m]" in out

@@ -14,6 +14,7 @@ from typing import Iterator, List, Optional
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
@@ -21,6 +22,7 @@ from . import __version__
 from .errors import ExitStatus, InputError, PanavError, PanavWarning
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
+                  rich_markup_mode=None,  # help texts hold units in brackets: [m], [s], [px]
                   help="panav: privacy-aware robot navigation (point clouds -> maps -> routes -> VLM choice -> robot).",
                   context_settings={"help_option_names": ["-h", "--help"]})
 out = Console(highlight=False, soft_wrap=True)
@@ -164,7 +166,7 @@ def _summary(bundle, mapdir: Path) -> None:
     types: dict[str, int] = {}
     for r in m.rooms:
         types[r.type] = types.get(r.type, 0) + 1
-    out.print(f"[bold]{mapdir}[/]  ({bundle.source})")
+    out.print(f"[bold]{escape(str(mapdir))}[/]  ({escape(bundle.source)})")
     out.print(f"  grid      {H} x {W} cells at {m.grid.resolution} m, origin ({m.grid.origin_m[0]:.3f}, "
               f"{m.grid.origin_m[1]:.3f}) m, {W * m.grid.resolution:.1f} x {H * m.grid.resolution:.1f} m")
     out.print(f"  floor     z = {m.floor_z:.3f} m; traversable {m.traversable.sum() * m.grid.resolution ** 2:.1f} m2")
@@ -177,7 +179,7 @@ def _summary(bundle, mapdir: Path) -> None:
                   f"(RMS {al['residual_m']:.3f} m, {al['pairs']} pairs)")
     blocked = [r.name for r in m.rooms if not r.center_free]
     if blocked:
-        err.print(f"[yellow]warning:[/] rooms with no traversable cell: {', '.join(blocked)}")
+        err.print(f"[yellow]warning:[/] rooms with no traversable cell: {escape(', '.join(blocked))}")
 
 
 @app.command()
@@ -216,7 +218,7 @@ def rooms(mapdir: Path = typer.Argument(..., help="A map folder written by `pana
         _print_json({"rooms": rows})
         return
     table = Table(title=f"{len(rows)} rooms of {mapdir}")
-    for col in ("room", "type", "centre [m]", "neighbours"):
+    for col in ("room", "type", escape("centre [m]"), "neighbours"):
         table.add_column(col)
     for r in rows:
         table.add_row(r["name"], r["type"], f"({r['center_m'][0]:.2f}, {r['center_m'][1]:.2f})",
@@ -267,7 +269,7 @@ def routes(source: Path = typer.Argument(..., metavar="TOPOLOGY_OR_MAPDIR",
         _print_json({"routes": rows, "examined": search.examined, "bound": search.bound, "rule": search.rule})
         return
     table = Table(title=f"{len(rows)} route(s) {start} -> {goal} ({search.examined} examined, rule {search.rule})")
-    for col in ("#", "hops", "length [m]", "rooms"):
+    for col in ("#", "hops", escape("length [m]"), "rooms"):
         table.add_column(col)
     for i, r in enumerate(rows):
         table.add_row(str(i), str(r["hops"]), "-" if r["length_m"] is None else f"{r['length_m']:.1f}",
@@ -353,7 +355,7 @@ def plan(mapdir: Path = typer.Argument(..., help="A map folder written by `panav
         err.print(f"[yellow]warning:[/] route search stopped early ({p.search.bound})")
     fb = p.selection.get("fallback")
     if fb:
-        err.print(f"[yellow]warning:[/] VLM failed ({fb['reason']}); used the {fb['selector']} selector instead")
+        err.print(f"[yellow]warning:[/] VLM failed ({escape(fb['reason'])}); used the {fb['selector']} selector instead")
     moved = [max(c.path.start_moved_m, c.path.goal_moved_m) for c in p.candidates]
     if moved and max(moved) > 0:
         err.print(f"[yellow]note:[/] start/goal moved off blocked room centres by up to {max(moved):.2f} m")
@@ -365,7 +367,7 @@ def plan(mapdir: Path = typer.Argument(..., help="A map folder written by `panav
         return
     tally = {int(i): n for i, n in (p.selection.get("tally") or {}).items()}
     table = Table(title=f"{len(p.candidates)} candidate(s) {start} -> {goal}")
-    for col in ("id", "length [m]", "cells", "rooms") + (("votes",) if tally else ()) + ("",):
+    for col in ("id", escape("length [m]"), "cells", "rooms") + (("votes",) if tally else ()) + ("",):
         table.add_column(col)
     for c in p.candidates:
         table.add_row(str(c.id), f"{c.path.length_m:.1f}", str(c.path.length_cells), " -> ".join(c.rooms),
@@ -417,7 +419,7 @@ def evaluate(episodes: Path = typer.Option(..., "--episodes", help="Episodes fil
         _print_json(results["summary"])
         return
     summary, methods = results["summary"], results["methods"]
-    table = Table(title=f"P_risk and distance [cells] over {len(eps)} episode(s) (Table II layout)")
+    table = Table(title=f"P_risk and distance (cells) over {len(eps)} episode(s), Table II layout")
     table.add_column("method")
     for a in summary["areas"]:
         table.add_column(f"{a} P_risk", justify="right")
@@ -437,7 +439,7 @@ def evaluate(episodes: Path = typer.Option(..., "--episodes", help="Episodes fil
               f"{len(eps)} episode folder(s)")
 
 
-export_app = typer.Typer(help="Export a map and a plan for a robot.", no_args_is_help=True)
+export_app = typer.Typer(help="Export a map and a plan for a robot.", no_args_is_help=True, rich_markup_mode=None)
 app.add_typer(export_app, name="export")
 
 
@@ -508,7 +510,7 @@ def align(mapdir: Path = typer.Argument(..., help="A map folder written by `pana
 
 def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
     if issubclass(category, PanavWarning):
-        err.print(f"[yellow]warning:[/] {message}", markup=True, highlight=False)
+        err.print(f"[yellow]warning:[/] {escape(str(message))}", markup=True, highlight=False)
     else:
         err.print(f"warning: {category.__name__}: {message}", markup=False)
 
@@ -529,13 +531,13 @@ def main(argv: Optional[List[str]] = None) -> int:
     except PanavError as e:
         if _state["debug"]:
             err.print_exception()
-        err.print(f"[red]error:[/] {e.message}" + (f"\n  hint: {e.hint}" if e.hint else ""), markup=True,
-                  highlight=False)
+        err.print(f"[red]error:[/] {escape(e.message)}" + (f"\n  hint: {escape(e.hint)}" if e.hint else ""),
+                  markup=True, highlight=False)
         return e.exit_status
     except Exception as e:  # a bug: one line, the traceback with --debug
         if _state["debug"]:
             err.print_exception()
-        err.print(f"[red]internal error:[/] {type(e).__name__}: {e} (run with --debug for the traceback)",
+        err.print(f"[red]internal error:[/] {type(e).__name__}: {escape(str(e))} (run with --debug for the traceback)",
                   markup=True, highlight=False)
         return ExitStatus.ERROR
 
