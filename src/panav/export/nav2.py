@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 from PIL import Image
+from scipy import ndimage
 
 from .._io import atomic_dir, to_json
 from ..errors import InputError
@@ -147,8 +148,6 @@ def room_polygons(maps, *, tol_m: float | None = None) -> list[tuple[str, str, n
     grid = maps.grid
     out = []
     tol = tol_m if tol_m is not None else grid.resolution
-    from scipy import ndimage
-
     objs = ndimage.find_objects(maps.room_id + 1, max_label=len(maps.rooms))
     for r, sl in zip(maps.rooms, objs):  # loop over rooms, each on its bounding box
         if sl is None:

@@ -143,7 +143,6 @@ class PathPlanner:
         self.costmap = costmap
         self.simplify_tol_m = simplify_tol_m
         self.room_index = {r.name: r for r in maps.rooms}
-        H, W = self.grid.shape
         # room bounding boxes in cells, from the room map (one pass)
         objs = ndimage.find_objects(maps.room_id + 1, max_label=len(maps.rooms))
         self.boxes = [None if o is None else (o[0].start, o[0].stop, o[1].start, o[1].stop) for o in objs]

@@ -38,7 +38,7 @@ KEYWORDS: dict[str, tuple[str, ...]] = {
 def object_kind(instruction: str) -> str:
     """Which row of :data:`WEIGHTS` an instruction asks for (the first keyword found)."""
     words = re.findall(r"[a-z]+", (instruction or "").lower())
-    for i, w in enumerate(words):
+    for w in words:
         for kind, keys in KEYWORDS.items():
             if any(w.startswith(k) for k in keys):
                 return kind

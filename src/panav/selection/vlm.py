@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import base64
 import random
-import threading
 import time
 from collections import Counter
 from concurrent.futures import ThreadPoolExecutor
@@ -147,7 +146,6 @@ def run_votes(backend: ChatBackend, opts: VLMOptions, *, messages: list[dict], p
     opts.validate()
     ids = set(candidate_ids)
     base_url = public_url(opts.base_url)
-    lock = threading.Lock()
 
     def one(sample: int) -> Vote:
         rng = random.Random(seed * 1000 + sample)
@@ -179,9 +177,8 @@ def run_votes(backend: ChatBackend, opts: VLMOptions, *, messages: list[dict], p
                             return vote
                         sleep(wait)
                 vote.attempts += tries
-                if cache is not None:
-                    with lock:
-                        cache.put(key, {"text": text, "usage": usage, "latency_s": latency, "model": opts.model})
+                if cache is not None:  # each vote writes its own key, atomically: no lock needed
+                    cache.put(key, {"text": text, "usage": usage, "latency_s": latency, "model": opts.model})
             ans = parse_answer(text)
             vote.raw, vote.usage, vote.latency_s, vote.cached = text, usage, round(latency, 3), cached
             vote.path_id, vote.observation, vote.reasoning = ans.path_id, ans.observation, ans.reasoning
