@@ -2,17 +2,15 @@
 from __future__ import annotations
 
 import heapq
-import os
 import math
 import time
-from pathlib import Path
 
 import numpy as np
 from scipy.spatial import cKDTree
 
 from common import Result, best_of, scene
 
-SHARED = Path(os.environ.get("PANAV_SHARED_DIR") or Path(__file__).resolve().parents[2] / "shared") / "data" / "s3dis_topology"
+from panav import data_path
 
 
 def _paper_topology_seconds(sc, sample_pairs: int = 6) -> float:
@@ -67,7 +65,7 @@ def bench_routes() -> list[Result]:
 
     out = []
     for area in ("4", "5a"):
-        topo = load_topology(SHARED / f"area_{area}.json")
+        topo = load_topology(data_path(f"s3dis_topology/area_{area}.json"))
         g = topo.graph()
         offices = [n.name for n in topo.nodes if n.type == "office" and g.degree(n.name)]
         goals = [n.name for n in topo.nodes if n.type in ("office", "WC", "conferenceRoom") and g.degree(n.name)]

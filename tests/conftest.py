@@ -58,22 +58,10 @@ def small_mapdir(small_maps, small_topology, tmp_path_factory) -> Path:
     return d
 
 
-def _shared_dir() -> Path:
-    """shared/ beside the checkout (as CI lays it), or $PANAV_SHARED_DIR."""
-    env = os.environ.get("PANAV_SHARED_DIR")
-    base = Path(env) if env else Path(__file__).resolve().parents[2] / "shared"
-    return base / "data" / "s3dis_topology"
-
-
-SHARED = _shared_dir()
-
-
 @pytest.fixture(scope="session")
 def s3dis_graphs() -> dict:
-    """The real S3DIS room graphs published with the paper's code (Areas 3, 4, 5a)."""
+    """The real S3DIS room graphs published with the paper's code (Areas 3, 4, 5a), vendored in the package."""
+    from panav import data_path
     from panav.topology import load_topology
 
-    files = {a: SHARED / f"area_{a}.json" for a in ("3", "4", "5a")}
-    if not all(f.is_file() for f in files.values()):
-        pytest.skip(f"shared S3DIS topologies not found in {SHARED}")
-    return {a: load_topology(f) for a, f in files.items()}
+    return {a: load_topology(data_path(f"s3dis_topology/area_{a}.json")) for a in ("3", "4", "5a")}

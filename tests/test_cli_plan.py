@@ -25,11 +25,9 @@ def test_rooms_lists_neighbours(small_mapdir, capsys):
 
 
 def test_routes_on_a_topology_file(capsys):
-    from tests.conftest import SHARED
+    from panav import data_path
 
-    f = SHARED / "area_4.json"
-    if not f.is_file():
-        pytest.skip("no shared topologies")
+    f = data_path("s3dis_topology/area_4.json")
     code, out, _ = run(capsys, "routes", f, "--start", "office_14", "--goal", "office_9", "--json")
     assert code == 0
     res = json.loads(out)

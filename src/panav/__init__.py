@@ -11,5 +11,12 @@ from .errors import (DataFormatError, EmptyDataError, ExitStatus, InputError, Ma
 
 __version__ = "0.1.0"
 
+
+def data_path(name: str):
+    """Path of a file shipped in the package's ``data`` folder (e.g. ``"s3dis_topology/area_4.json"``)."""
+    from importlib import resources
+
+    return resources.files("panav") / "data" / name
+
 __all__ = ["DataFormatError", "EmptyDataError", "ExitStatus", "InputError", "MalformedRowsWarning", "NoRouteError",
-           "PanavError", "PanavWarning", "UnknownRoomError", "VLMError", "__version__"]
+           "PanavError", "PanavWarning", "UnknownRoomError", "VLMError", "__version__", "data_path"]

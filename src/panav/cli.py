@@ -85,7 +85,9 @@ def _print_json(obj) -> None:
 @app.command()
 def synth(out_dir: Path = typer.Argument(..., metavar="OUT", help="Folder to write the dataset into."),
           seed: int = typer.Option(0, "--seed", help="Random seed (same seed, same building)."),
-          preset: str = typer.Option("small", "--preset", help="small | area3 | area4 | area5a"),
+          preset: str = typer.Option("small", "--preset", help="Room counts: small | area3 | area4 | area5a."),
+          archetype: str = typer.Option(None, "--archetype",
+                                        help="Floor plan: double-loaded | core | wings | ring (default: the preset's)."),
           spacing: float = typer.Option(0.04, "--spacing", help="Point spacing on surfaces [m]."),
           area: str = typer.Option("Area_1", "--area", help="Area folder name (Area_<x>)."),
           formats: str = typer.Option("s3dis", "--format", help="Comma list of s3dis, mat, ply."),
@@ -94,13 +96,13 @@ def synth(out_dir: Path = typer.Argument(..., metavar="OUT", help="Folder to wri
     from .synth import synthesize
 
     t0 = time.perf_counter()
-    written = synthesize(out_dir, preset=preset, seed=seed, spacing_m=spacing, area=area,
+    written = synthesize(out_dir, preset=preset, archetype=archetype, seed=seed, spacing_m=spacing, area=area,
                          formats=tuple(f.strip() for f in formats.split(",") if f.strip()))
     written["seconds"] = round(time.perf_counter() - t0, 3)
     if as_json:
         _print_json(written)
         return
-    out.print(f"[bold]{preset}[/] building, seed {seed}: {written['rooms']} rooms, {written['points']:,} points "
+    out.print(f"[bold]{preset}[/] building ({written['archetype']}), seed {seed}: {written['rooms']} rooms, {written['points']:,} points "
               f"in {written['seconds']:.1f} s")
     for k in ("s3dis", "mat", "ply", "rooms_file", "truth"):
         if k in written:
@@ -435,8 +437,12 @@ def evaluate(episodes: Path = typer.Option(..., "--episodes", help="Episodes fil
     agree = summary.get("oracle_agreement", {})
     if agree:
         out.print("agreement with the oracle: " + ", ".join(f"{k} {v:.2f}" for k, v in agree.items()))
+    from .evaluation import choice_line
+
+    for a in summary["areas"]:
+        out.print(f"{a}: {choice_line(a, summary)}", markup=False)
     out.print(f"wrote {output}/results.json, results.md, results.csv, results_bars.png and "
-              f"{len(eps)} episode folder(s)")
+              f"{len(eps)} episode folder(s), each with pareto.png")
 
 
 export_app = typer.Typer(help="Export a map and a plan for a robot.", no_args_is_help=True, rich_markup_mode=None)

@@ -301,3 +301,48 @@ def bar_chart_png(areas: list[str], methods: list[str], p_risk: dict, distance: 
     fig.savefig(buf, format="png")
     plt.close(fig)
     return buf.getvalue()
+
+
+def pareto_png(points: list[tuple[int, float, float]], front: list[int], marks: dict[str, tuple[float, float]], *,
+               title: str = "", curve: list[tuple[float, float, str]] | None = None) -> bytes:
+    """The price of privacy of one episode (matplotlib, PNG bytes).
+
+    ``points``: every candidate as (id, distance [m], P_risk); ``front``: the ids on the
+    Pareto front (no other candidate is both shorter and lower in P_risk); ``marks``:
+    named methods (A*, the oracle, each selector) at (distance [m], P_risk); ``curve``:
+    optional (distance [m], P_risk, label) points of a parameter sweep, joined by a line.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.6), dpi=110)
+    if points:
+        _, d, r = zip(*points)
+        ax.scatter(d, r, s=36, c="#9aa5b1", label="candidates", zorder=2)
+        for cid, dd, rr in points:
+            ax.annotate(f"path_{cid}", (dd, rr), textcoords="offset points", xytext=(5, 4), fontsize=7, color="#52606d")
+        fr = sorted((dd, rr) for cid, dd, rr in points if cid in front)
+        if fr:
+            ax.plot(*zip(*fr), "-", color="#3e4c59", lw=1.2, label="Pareto front", zorder=3)
+    if curve:
+        cd, cr, cl = zip(*curve)
+        ax.plot(cd, cr, "--o", color="#7b2cbf", ms=4, lw=1.2, label="privacy-path sweep", zorder=3)
+        for dd, rr, lab in curve:
+            ax.annotate(lab, (dd, rr), textcoords="offset points", xytext=(4, -10), fontsize=7, color="#7b2cbf")
+    styles = {"astar": ("X", "#d64545", 110), "oracle": ("*", "#f0b429", 180)}
+    others = ["o", "s", "D", "^", "v", "P"]
+    for i, (name, (dd, rr)) in enumerate(marks.items()):
+        m, col, size = styles.get(name, (others[i % len(others)], f"C{i % 10}", 70))
+        ax.scatter([dd], [rr], marker=m, s=size, color=col, edgecolor="black", linewidth=0.6, label=name, zorder=4)
+    ax.set_xlabel("distance [m]")
+    ax.set_ylabel("P_risk")
+    ax.set_title(title, fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="best")
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
+    plt.close(fig)
+    return buf.getvalue()

@@ -1,9 +1,10 @@
-"""Synthetic buildings: S3DIS layout, determinism, walls, doors and junctions as promised."""
+"""Synthetic buildings: S3DIS layout, determinism, presets, archetypes, walls, doors and junctions."""
 from __future__ import annotations
 
 import itertools
 import json
 import re
+from collections import Counter
 
 import numpy as np
 import pytest
@@ -11,7 +12,7 @@ from scipy.spatial import cKDTree
 
 from panav.errors import InputError
 from panav.ingest import S3DIS_CLASSES
-from panav.synth import PRESETS, generate_building, synthesize
+from panav.synth import ARCHETYPES, PRESETS, generate_building, synthesize
 
 NAME_RE = re.compile(r"^(office|conferenceRoom|hallway|WC|lobby|storage|pantry|lounge|copyRoom|openspace)_\d+$")
 
@@ -39,7 +40,7 @@ def test_on_disk_layout_is_s3dis(small_dataset, tmp_path):
     first = (area / rooms[0] / f"{rooms[0]}.txt").read_text().splitlines()[0].split(" ")
     assert len(first) == 6 and all(v.lstrip("-").replace(".", "").isdigit() for v in first)
     truth = json.loads((area.parent / "truth.json").read_text())
-    assert {"rooms", "edges", "doors", "junctions", "floor_z"} <= set(truth)
+    assert {"rooms", "edges", "doors", "junctions", "floor_z", "archetype"} <= set(truth)
 
 
 def test_same_seed_same_building_other_seed_other_building(tmp_path):
@@ -52,15 +53,91 @@ def test_same_seed_same_building_other_seed_other_building(tmp_path):
     assert a["points"] == b["points"] != c["points"]
 
 
-@pytest.mark.parametrize("preset,lo,hi", [("small", 8, 12), ("area3", 20, 30), ("area4", 35, 50), ("area5a", 58, 72)])
-def test_presets_are_sized_like_the_papers_scenes(preset, lo, hi):
-    b = generate_building(preset, seed=1, spacing_m=0.25)
-    n = len(b.rooms)
-    assert lo <= n <= hi
-    types = [r.type for r in b.rooms]
-    assert types.count("office") >= 2 and "conferenceRoom" in types and "WC" in types
-    hall = PRESETS[preset]
-    assert types.count("hallway") == (hall.blocks_y + 1) * hall.blocks_x + (hall.blocks_x + 1) * hall.blocks_y
+def _s3dis_counts(area):
+    from importlib import resources
+
+    nodes = json.loads((resources.files("panav") / "data" / "s3dis_topology" / f"area_{area}.json").read_text())["nodes"]
+    return Counter(n["type"] for n in nodes)
+
+
+@pytest.mark.parametrize("preset,area,archetype", [("area3", "3", "double-loaded"), ("area4", "4", "wings"),
+                                                   ("area5a", "5a", "core")])
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_area_presets_keep_the_real_areas_counts_by_type(preset, area, archetype, seed):
+    b = generate_building(preset, seed=seed, spacing_m=0.5, furniture=False)
+    assert PRESETS[preset].archetype == archetype == b.truth["archetype"]
+    assert Counter(r.type for r in b.rooms) == _s3dis_counts(area)
+
+
+@pytest.mark.parametrize("archetype", sorted(ARCHETYPES))
+@pytest.mark.parametrize("seed", range(4))
+def test_every_archetype_keeps_counts_and_its_layout_invariants(archetype, seed):
+    b = generate_building("area4", archetype=archetype, seed=seed, spacing_m=0.5, furniture=False)
+    counts = Counter(r.type for r in b.rooms)
+    want = _s3dis_counts("4")
+    assert {t: n for t, n in counts.items() if t != "hallway"} == {t: n for t, n in want.items() if t != "hallway"}
+    assert counts["hallway"] >= 4
+    b.layout.validate()
+    import networkx as nx
+
+    g = nx.Graph([tuple(e) for e in b.truth["edges"]])
+    assert nx.is_connected(g) and set(g) == {r.name for r in b.rooms}
+    halls = [r.name for r in b.rooms if r.type == "hallway"]
+    assert len(nx.cycle_basis(g.subgraph(halls))) >= 1  # every archetype offers at least two ways round
+    for name, n in Counter(d["room"] for d in b.truth["doors"]).items():
+        ty = next(r.type for r in b.rooms if r.name == name)
+        assert n == 1 or (n == 2 and ty in ("conferenceRoom", "openspace", "lobby", "auditorium")), (name, n)
+
+
+def _inside_any(xy, rects):
+    xy = np.atleast_2d(xy)
+    out = np.zeros(len(xy), bool)
+    for fp in rects:
+        fp = np.asarray(fp)
+        lo, hi = fp.min(0), fp.max(0)
+        out |= ((xy >= lo) & (xy <= hi)).all(1)
+    return out
+
+
+@pytest.mark.parametrize("archetype", sorted(ARCHETYPES))
+def test_exterior_walls_carry_no_door_and_only_they_carry_windows(archetype):
+    b = generate_building("area3", archetype=archetype, seed=11, spacing_m=0.1)
+    t = b.truth["wall_thickness_m"]
+    foot = {r["name"]: r["footprint_m"] for r in b.truth["rooms"]}
+    inside = list(foot.values()) + b.truth["voids_m"]
+    normals = {"S": (0, -1), "N": (0, 1), "W": (-1, 0), "E": (1, 0)}
+    for d in b.truth["doors"]:  # beyond every door lies the hallway it opens onto, never the outside
+        beyond = np.asarray(d["center_m"]) + np.asarray(normals[d["side"]]) * (t / 2 + 0.1)
+        assert _inside_any(beyond, [foot[d["hallway"]]])[0], d
+    windows = np.concatenate([o.points[:, :2] for r in b.rooms for o in r.objects if o.cls == "window"])
+    walls = np.concatenate([o.points[:, :2] for r in b.rooms for o in r.objects if o.cls == "wall"])
+    assert len(windows) > 100
+    # a window point has the outside right behind it: no room, hallway or void within a wall and a bit
+    behind = np.stack([windows + np.asarray(n) * (t + 0.1) for n in normals.values()])
+    outside = np.stack([~_inside_any(p, inside) for p in behind]).any(0)
+    assert outside.mean() > 0.99
+    # and every door is far from every window
+    doors = np.asarray([d["center_m"] for d in b.truth["doors"]])
+    dist, _ = cKDTree(windows).query(doors)
+    assert dist.min() > 0.3
+    assert len(walls) > len(windows)
+
+
+def test_double_loaded_back_corridor_has_only_service_doors():
+    b = generate_building("area3", seed=2, spacing_m=0.5, furniture=False)
+    types = {r["name"]: r["type"] for r in b.truth["rooms"]}
+    by_hall: dict[str, set] = {}
+    for d in b.truth["doors"]:
+        by_hall.setdefault(d["hallway"], set()).add(types[d["room"]])
+    service = {h for h, ts in by_hall.items() if ts <= {"WC", "storage", "copyRoom", "pantry"}}
+    assert service, by_hall  # some hallway pieces are reached only by service rooms: the back corridor
+    assert all("office" not in by_hall[h] for h in service)
+
+
+def test_corridor_widths_vary_within_the_documented_range():
+    widths = [generate_building("area3", seed=s, spacing_m=0.5, furniture=False).truth["corridor_width_m"]
+              for s in range(6)]
+    assert all(1.5 <= w <= 2.5 for w in widths) and len(set(widths)) > 3
 
 
 def test_floor_is_not_at_zero_and_matches_truth(small_building):
@@ -84,16 +161,6 @@ def test_walls_doors_and_junctions_give_the_promised_gaps(small_building):
             assert d >= 0.15, (a, b, d)  # a 0.2 m wall between their clouds
 
 
-def test_hallway_network_has_loops(small_building):
-    import networkx as nx
-
-    g = nx.Graph([tuple(e) for e in small_building.truth["edges"]])
-    halls = [r.name for r in small_building.rooms if r.type == "hallway"]
-    assert len(nx.cycle_basis(g.subgraph(halls))) >= 1
-    for r in small_building.rooms:
-        assert g.degree(r.name) >= 1
-
-
 def test_furniture_stands_in_rooms(small_building):
     classes = {o.cls for r in small_building.rooms for o in r.objects}
     assert {"table", "chair", "bookcase", "door", "window", "beam"} <= classes
@@ -102,5 +169,7 @@ def test_furniture_stands_in_rooms(small_building):
 def test_bad_options():
     with pytest.raises(InputError, match="preset"):
         generate_building("huge")
+    with pytest.raises(InputError, match="archetype"):
+        generate_building("small", archetype="pyramid")
     with pytest.raises(InputError, match="spacing"):
         generate_building("small", spacing_m=0)

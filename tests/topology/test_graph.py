@@ -11,9 +11,11 @@ from panav.topology import (IsolatedRoomsWarning, apply_given_topology, build_to
                             parse_topology)
 
 
-@pytest.mark.parametrize("preset,seed", [("small", 7), ("small", 2), ("area3", 4), ("area4", 1)])
-def test_graph_equals_the_generators_truth(preset, seed):
-    b = generate_building(preset, seed=seed, spacing_m=0.05)
+@pytest.mark.parametrize("preset,archetype,seed", [
+    ("small", None, 7), ("small", None, 2), ("area3", None, 4), ("area4", None, 1), ("area3", "ring", 3),
+    ("area3", "core", 5), ("area4", "double-loaded", 2), ("area3", "wings", 6)])
+def test_graph_equals_the_generators_truth(preset, archetype, seed):
+    b = generate_building(preset, archetype=archetype, seed=seed, spacing_m=0.05)
     topo = build_topology(b.scene())
     assert {(e.a, e.b) for e in topo.edges} == {tuple(e) for e in b.truth["edges"]}
     kinds = {(e.a, e.b): e.kind for e in topo.edges}

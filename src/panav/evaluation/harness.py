@@ -30,6 +30,26 @@ from ..errors import DataFormatError, InputError
 from .risk import SENSITIVE_TYPES, p_risk, risk_field, sigma_d_default
 
 BASELINE, ORACLE = "astar", "oracle"
+choice_threshold = 0.10  # a building "offers a discreet alternative" when the oracle saves at least this share of P_risk
+
+
+def pareto_front(points: list[tuple[int, float, float]]) -> list[int]:
+    """Ids of the (id, distance, P_risk) points that no other point dominates (both <=, one <).
+
+    Sorted by distance; ties in both values keep the lower id only.
+    """
+    front: list[int] = []
+    best = np.inf
+    for cid, _, risk in sorted(points, key=lambda p: (p[1], p[2], p[0])):
+        if risk < best:
+            front.append(cid)
+            best = risk
+    return front
+
+
+def choice_of(astar_risk: float, oracle_risk: float) -> float | None:
+    """``1 - oracle / A*``: the share of A*'s P_risk that the best candidate avoids (None when A* has none)."""
+    return round(1.0 - oracle_risk / astar_risk, 4) if astar_risk > 0 else None
 
 
 @dataclass(frozen=True)
@@ -103,7 +123,12 @@ def run_episode(ep: Episode, bundle, *, selectors, opts, outdir: Path, sensitive
             selections[sel]["vote_agreement"] = plan.selection.get("vlm", {}).get("vote_agreement")
     best = min(plan.candidates, key=lambda c: (risks[c.id], c.path.length_m, c.id))
     methods[ORACLE] = _method(best.id, best.path.length_cells, best.path.length_m, risks[best.id])
+    points = [(c.id, c.path.length_m, risks[c.id]) for c in plan.candidates]
+    front = pareto_front(points)
     outdir.mkdir(parents=True, exist_ok=True)
+    marks = {m: (v["length_m"], v["p_risk"]) for m, v in methods.items()}
+    write_bytes_atomic(outdir / "pareto.png", render.pareto_png(
+        points, front, marks, title=f"{Path(ep.area).name}: {ep.start} -> {ep.goal}"))
     render.save_plan_pictures(plan, bundle.maps, outdir, max_side=opts.max_image_px,
                               encoded=images if opts.image_format == "png" else None)
     chosen = plan.candidate(plan.selected)
@@ -121,8 +146,12 @@ def run_episode(ep: Episode, bundle, *, selectors, opts, outdir: Path, sensitive
     d["baseline_astar"]["p_risk"] = methods[BASELINE]["p_risk"]
     d["selections"] = selections
     d["risk"] = {"sensitive_types": list(sensitive_types), "sigma_d": sigma_d, "sigma_cells": round(field.sigma, 4)}
+    d["pareto_front"] = front
     write_json_atomic(outdir / "plan.json", d, indent=None)
-    return {"area": ep.area, "start": ep.start, "goal": ep.goal, "instruction": ep.instruction, "methods": methods}
+    return {"area": ep.area, "start": ep.start, "goal": ep.goal, "instruction": ep.instruction, "methods": methods,
+            "choice": choice_of(methods[BASELINE]["p_risk"], methods[ORACLE]["p_risk"]),
+            "candidates": [{"id": cid, "length_m": round(dist, 3), "p_risk": round(r, 6)} for cid, dist, r in points],
+            "pareto_front": front}
 
 
 def evaluate(episodes: list[Episode], outdir: str | os.PathLike, *, selectors=("shortest", "privacy"), opts=None,
@@ -230,7 +259,9 @@ def summarise(rows: list[dict], methods: list[str]) -> dict:
             a[m]["length_m"] = round(a[m]["length_m"], 2)
             a[m]["p_risk_vs_astar"] = round(a[m]["p_risk"] / base["p_risk"], 4) if base["p_risk"] else None
             a[m]["distance_vs_astar"] = round(a[m]["length_cells"] / base["length_cells"], 4) if base["length_cells"] else None
-    out = {"areas": areas}
+    choice = {name: choice_of(a[BASELINE]["p_risk"], a[ORACLE]["p_risk"]) for name, a in areas.items()}
+    out = {"areas": areas, "choice": choice,
+           "discreet_alternative": {name: c is not None and c >= choice_threshold for name, c in choice.items()}}
     for sel in [m for m in methods if m not in (BASELINE, ORACLE)]:
         agree = [r["methods"][sel]["path_id"] == r["methods"][ORACLE]["path_id"] for r in rows]
         out.setdefault("oracle_agreement", {})[sel] = round(sum(agree) / len(agree), 4) if agree else None
@@ -253,10 +284,27 @@ def table_markdown(summary: dict, methods: list[str]) -> str:
             cells.append(f"{v['p_risk']:.3f}{ratio} | {v['length_cells']}")
         lines.append(f"| {m} | " + " | ".join(cells) + " |")
     lines += ["", "Percentages: P_risk relative to the A* baseline."]
+    if summary.get("choice"):
+        lines += ["", f"Choice (1 - oracle / A* P_risk: the share of A*'s exposure the best candidate avoids; "
+                  f">= {choice_threshold:.2f} means the building offers a discreet alternative):", ""]
+        for a in areas:
+            lines.append(f"- {a}: {choice_line(a, summary)}")
     if summary.get("oracle_agreement"):
         lines += ["", "Agreement with the oracle (fraction of episodes choosing the lowest-P_risk candidate): "
                   + ", ".join(f"{k} {v:.2f}" for k, v in summary["oracle_agreement"].items())]
     return "\n".join(lines) + "\n"
+
+
+def choice_line(area: str, summary: dict) -> str:
+    """One sentence: does this area offer a discreet alternative, at what distance."""
+    c = summary["choice"].get(area)
+    o = summary["areas"][area][ORACLE]
+    if c is None:
+        return "no P_risk on the A* path: nothing to avoid"
+    if c >= choice_threshold:
+        return (f"choice {c:.2f}: a discreet alternative exists (best candidate at {100 * (1 - c):.0f}% of A*'s "
+                f"P_risk, {o['distance_vs_astar']:.2f}x its distance)")
+    return f"choice {c:.2f}: no discreet alternative (every route passes about as many occupied rooms as A*)"
 
 
 def table_csv(summary: dict, methods: list[str]) -> str:

@@ -109,8 +109,9 @@ def _pose(x: float, y: float, yaw: float) -> dict:
 
 
 def thin_path(cells: np.ndarray, room_id: np.ndarray, xy: np.ndarray, spacing_m: float) -> np.ndarray:
-    """Indices of the waypoints along a path: every ``spacing_m`` of arc length, every portal
-    (the first cell in the next room) and the goal; the start is left out (the robot is there)."""
+    """Indices of the waypoints along a path: every portal (the first cell in the next room),
+    the goal, and between them points evenly spaced at most ``spacing_m`` [m] of arc length
+    apart; the start is left out (the robot is there)."""
     if spacing_m <= 0:
         raise InputError(f"--spacing must be > 0 m, got {spacing_m}")
     n = len(cells)
@@ -120,13 +121,13 @@ def thin_path(cells: np.ndarray, room_id: np.ndarray, xy: np.ndarray, spacing_m:
     s = np.concatenate([[0.0], np.cumsum(seg)])
     rooms = room_id[cells[:, 0], cells[:, 1]]
     portals = np.flatnonzero(rooms[1:] != rooms[:-1]) + 1
-    regular = np.searchsorted(s, np.arange(spacing_m, s[-1], spacing_m))
-    keep = np.unique(np.concatenate([regular, portals, [n - 1]]))
-    keep = keep[keep > 0]
-    # drop regular points crowding a portal or the goal (closer than a quarter spacing)
-    fixed = np.concatenate([portals, [n - 1]])
-    crowding = np.abs(s[keep][:, None] - s[fixed][None, :]).min(axis=1) < spacing_m / 4
-    return keep[~crowding | np.isin(keep, fixed)]
+    # between consecutive fixed points (start, portals, goal): evenly spaced, never more than spacing_m apart
+    fixed = np.unique(np.concatenate([[0], portals, [n - 1]]))
+    targets = [np.linspace(s[a], s[b], int(np.ceil((s[b] - s[a]) / spacing_m - 1e-9)) + 1)[1:-1]
+               for a, b in zip(fixed[:-1], fixed[1:])]
+    regular = np.searchsorted(s, np.concatenate(targets)) if targets else np.empty(0, int)
+    keep = np.unique(np.concatenate([regular, fixed]))
+    return keep[keep > 0]
 
 
 def _yaws(xy: np.ndarray, idx: np.ndarray, start_xy: np.ndarray) -> np.ndarray:

@@ -5,14 +5,15 @@ import os
 from pathlib import Path
 
 from .._io import write_json_atomic
+from .archetypes import ARCHETYPE_HELP, ARCHETYPES
 from .building import PRESETS, Preset, SynthBuilding, SynthRoom, generate_building
 from .writers import format_rows, write_mat, write_ply_scan, write_s3dis
 
 SYNTH_FORMATS = ("s3dis", "mat", "ply")
 
 
-def synthesize(out: str | os.PathLike, *, preset: str = "small", seed: int = 0, spacing_m: float = 0.04,
-               area: str = "Area_1", formats: tuple[str, ...] = ("s3dis",)) -> dict:
+def synthesize(out: str | os.PathLike, *, preset: str = "small", archetype: str | None = None, seed: int = 0,
+               spacing_m: float = 0.04, area: str = "Area_1", formats: tuple[str, ...] = ("s3dis",)) -> dict:
     """Generate a building and write it to ``out`` in the given formats, plus ``truth.json``.
 
     Returns a dict of what was written (paths) and the building's size.
@@ -22,10 +23,10 @@ def synthesize(out: str | os.PathLike, *, preset: str = "small", seed: int = 0, 
     bad = [f for f in formats if f not in SYNTH_FORMATS]
     if bad:
         raise InputError(f"unknown synth format(s): {', '.join(bad)}", hint=f"use {', '.join(SYNTH_FORMATS)}")
-    b = generate_building(preset, seed=seed, spacing_m=spacing_m, area=area)
+    b = generate_building(preset, archetype=archetype, seed=seed, spacing_m=spacing_m, area=area)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    written: dict = {"area": area, "rooms": len(b.rooms), "points": b.n_points}
+    written: dict = {"area": area, "archetype": b.truth["archetype"], "rooms": len(b.rooms), "points": b.n_points}
     if "s3dis" in formats:
         written["s3dis"] = str(write_s3dis(b, out))
     if "mat" in formats:
@@ -70,5 +71,5 @@ def paper_episodes(truth: dict, *, area_dir: str) -> list[dict]:
             for t, text in PAPER_INSTRUCTIONS.items() if far(start, t)]
 
 
-__all__ = ["PRESETS", "Preset", "SYNTH_FORMATS", "SynthBuilding", "SynthRoom", "format_rows", "generate_building",
+__all__ = ["ARCHETYPES", "ARCHETYPE_HELP", "PRESETS", "Preset", "SYNTH_FORMATS", "SynthBuilding", "SynthRoom", "format_rows", "generate_building",
            "synthesize", "write_mat", "write_ply_scan", "write_s3dis"]
