@@ -14,7 +14,7 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
-MODULES = ["bench_ingest_maps", "bench_planning", "bench_evaluation"]
+MODULES = ["bench_ingest_maps", "bench_planning", "bench_evaluation", "bench_privacy"]
 
 
 def main(argv: list[str]) -> int:
@@ -43,6 +43,9 @@ def main(argv: list[str]) -> int:
         table.add_row(str(r.issue), r.name, f"{r.value} {r.unit}", r.target, base,
                       "[green]yes[/]" if r.ok else "[red]NO[/]")
     console.print(table)
+    for r in results:
+        if "table_md" in r.details:
+            console.print(f"\n{r.name}:\n{r.details['table_md']}", markup=False)
     out = {"machine": {"python": platform.python_version(), "cpus": os.cpu_count(), "platform": platform.platform()},
            "date": time.strftime("%Y-%m-%d %H:%M:%S"), "results": [r.to_dict() for r in results]}
     if not flt:

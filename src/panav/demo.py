@@ -12,6 +12,7 @@ import time
 from pathlib import Path
 
 from .cli import main as cli_main
+from .synth import PRESETS
 
 
 def run(*args: str) -> None:
@@ -35,6 +36,7 @@ def selector_args() -> list[str]:
 
 
 AREAS = (("area3", 3, "Area_3"), ("area4", 4, "Area_4"), ("area5a", 5, "Area_5a"))  # like the paper's scenes
+ARCHETYPE_OF = {p: PRESETS[p].archetype for p, _, _ in AREAS}  # double-loaded, wings, core
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -59,13 +61,22 @@ def main(argv: list[str] | None = None) -> int:
     selectors = "shortest,privacy,vlm" if "vlm" in sel else "shortest,privacy"
     run("evaluate", "--episodes", str(out / "episodes.json"), "--selectors", selectors, "-o", str(out / "evaluation"),
         *(["--on-vlm-failure", "privacy"] if "vlm" in sel else []))
+    import json
+
+    from .evaluation import choice_line
+
+    summary = json.loads((out / "evaluation" / "results.json").read_text())["summary"]
+    print("\nDoes each building offer a discreet alternative to the A* route?")
+    for (preset, _, _), area in zip(AREAS, summary["areas"]):
+        print(f"  {area} ({ARCHETYPE_OF[preset]}): {choice_line(area, summary)}")
     print(f"\ndemo finished in {time.perf_counter() - t0:.1f} s. Pictures in {out}/:")
     folders: dict[Path, int] = {}
     for p in sorted(out.rglob("*.png")):
         folders[p.parent] = folders.get(p.parent, 0) + 1
     for folder, n in folders.items():
         print(f"  {folder}/ ({n} picture{'s' if n > 1 else ''})")
-    print(f"The table: {out}/evaluation/results.md")
+    print(f"The table: {out}/evaluation/results.md; the price of privacy per episode: "
+          f"{out}/evaluation/episodes/*/pareto.png")
     return 0
 
 

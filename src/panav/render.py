@@ -331,11 +331,15 @@ def pareto_png(points: list[tuple[int, float, float]], front: list[int], marks: 
         ax.plot(cd, cr, "--o", color="#7b2cbf", ms=4, lw=1.2, label="privacy-path sweep", zorder=3)
         for dd, rr, lab in curve:
             ax.annotate(lab, (dd, rr), textcoords="offset points", xytext=(4, -10), fontsize=7, color="#7b2cbf")
-    styles = {"astar": ("X", "#d64545", 110), "oracle": ("*", "#f0b429", 180)}
-    others = ["o", "s", "D", "^", "v", "P"]
-    for i, (name, (dd, rr)) in enumerate(marks.items()):
-        m, col, size = styles.get(name, (others[i % len(others)], f"C{i % 10}", 70))
-        ax.scatter([dd], [rr], marker=m, s=size, color=col, edgecolor="black", linewidth=0.6, label=name, zorder=4)
+    others = ["s", "D", "^", "v", "P", "h"]
+    for i, (name, (dd, rr)) in enumerate(marks.items()):  # A* and the oracle as rings, so a method on them shows
+        if name in ("astar", "oracle"):
+            col, size = ("#d64545", 260) if name == "astar" else ("#f0b429", 170)
+            ax.scatter([dd], [rr], marker="o", s=size, facecolors="none", edgecolors=col, linewidths=2.2, label=name,
+                       zorder=5)
+        else:
+            ax.scatter([dd], [rr], marker=others[i % len(others)], s=55, color=f"C{i % 10}", edgecolor="black",
+                       linewidth=0.6, label=name, zorder=4)
     ax.set_xlabel("distance [m]")
     ax.set_ylabel("P_risk")
     ax.set_title(title, fontsize=9)

@@ -41,6 +41,16 @@ def test_evaluate_writes_everything(episodes_file, tmp_path, capsys):
         assert ep["methods"]["oracle"]["p_risk"] <= ep["methods"][m]["p_risk"] + 1e-9
     folder = (out / ep["plan"]).parent
     assert (folder / "risk_field.png").is_file() and (folder / "risk_field.npy").is_file()
+    assert (folder / "pareto.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert set(plan["pareto_front"]) <= set(risks) and ep["pareto_front"] == plan["pareto_front"]
+    astar, oracle = ep["methods"]["astar"]["p_risk"], ep["methods"]["oracle"]["p_risk"]
+    assert ep["choice"] == (pytest.approx(1 - oracle / astar, abs=1e-4) if astar else None)
+    area = res["summary"]["areas"][ep["area"]]
+    a_r, o_r = area["astar"]["p_risk"], area["oracle"]["p_risk"]
+    assert res["summary"]["choice"][ep["area"]] == (pytest.approx(1 - o_r / a_r, abs=1e-4) if a_r else None)
+    assert isinstance(res["summary"]["discreet_alternative"][ep["area"]], bool)
+    assert "Choice (1 - oracle / A* P_risk" in (out / "results.md").read_text()
+    assert "choice" in cap.out
     assert (out / "results_bars.png").is_file()
     md = (out / "results.md").read_text()
     assert "| Method |" in md and "| astar |" in md and "| oracle |" in md
@@ -108,3 +118,33 @@ def test_real_s3dis_episodes_file_names_real_rooms(s3dis_graphs):
     for e in eps:
         g = s3dis_graphs[key[Path(e.area).name]].graph()
         assert e.start in g and e.goal in g and g.nodes[e.start]["type"] == "office"
+
+
+from hypothesis import given, strategies as st  # noqa: E402
+
+
+@given(st.lists(st.tuples(st.floats(1, 100), st.floats(0, 1000)), min_size=1, max_size=12))
+def test_pareto_front_is_exactly_the_undominated_candidates(pts):
+    from panav.evaluation import pareto_front
+
+    points = [(i, d, r) for i, (d, r) in enumerate(pts)]
+    front = set(pareto_front(points))
+
+    def dominated(p):
+        return any(q[1] <= p[1] and q[2] <= p[2] and (q[1] < p[1] or q[2] < p[2]) for q in points)
+
+    for p in points:
+        if p[0] in front:
+            assert not dominated(p)
+        elif not dominated(p):  # an exact tie with a front point of lower id
+            assert any(q[0] in front and q[1] == p[1] and q[2] == p[2] and q[0] < p[0] for q in points)
+
+
+def test_choice_says_whether_a_discreet_alternative_exists():
+    from panav.evaluation import choice_line, choice_of
+
+    assert choice_of(200.0, 50.0) == 0.75 and choice_of(0.0, 0.0) is None
+    summary = {"choice": {"A": 0.75, "B": 0.02},
+               "areas": {"A": {"oracle": {"distance_vs_astar": 1.5}}, "B": {"oracle": {"distance_vs_astar": 1.0}}}}
+    assert "discreet alternative exists" in choice_line("A", summary) and "1.50x" in choice_line("A", summary)
+    assert "no discreet alternative" in choice_line("B", summary)

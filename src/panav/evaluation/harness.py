@@ -300,7 +300,7 @@ def choice_line(area: str, summary: dict) -> str:
     c = summary["choice"].get(area)
     o = summary["areas"][area][ORACLE]
     if c is None:
-        return "no P_risk on the A* path: nothing to avoid"
+        return "choice n/a: the A* path has no P_risk, so there is nothing to avoid"
     if c >= choice_threshold:
         return (f"choice {c:.2f}: a discreet alternative exists (best candidate at {100 * (1 - c):.0f}% of A*'s "
                 f"P_risk, {o['distance_vs_astar']:.2f}x its distance)")

@@ -1,0 +1,118 @@
+"""Issue 9: the privacy benchmark. Every archetype x 5 seeds x 3 episodes (the paper's:
+office to the farthest office, conference room and WC), the same room program for
+every archetype (S3DIS Area_3's 21 rooms by type), so that only the floor plan differs.
+
+Per archetype and selector: P_risk relative to A* and to the oracle (ratios of sums over
+the 15 episodes, as Table II sums per area), distance relative to A*, and the share of
+episodes where the selector picks the oracle's candidate; per archetype the choice
+(1 - oracle / A*). A report, not a test: no thresholds.
+"""
+from __future__ import annotations
+
+import os
+import tempfile
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+from common import Result
+
+ARCHETYPES = ("double-loaded", "core", "wings", "ring")
+SEEDS = range(5)
+PRESET = "area3"
+SPACING_M = 0.05  # [m] surface point spacing (coarser than the demo's 0.04 m, same maps)
+
+
+def selectors() -> tuple[str, ...]:
+    from panav.selection import SELECTORS
+
+    return tuple(s for s in SELECTORS if s != "vlm" and not s.endswith("-vlm"))
+
+
+def _one(args) -> list[dict]:
+    archetype, seed, tmp = args
+    from panav.evaluation import evaluate, load_episodes
+    from panav.ingest import load_scene
+    from panav.maps import MapBundle, build_maps, save_bundle
+    from panav.synth import synthesize
+    from panav.topology import build_topology
+
+    root = Path(tmp) / f"{archetype}_{seed}"
+    w = synthesize(root, preset=PRESET, archetype=archetype, seed=seed, spacing_m=SPACING_M, area="Area_1")
+    sc = load_scene(w["s3dis"])
+    save_bundle(MapBundle(build_maps(sc), edges=tuple(e.to_dict() for e in build_topology(sc).edges)),
+                root / "maps" / "Area_1")
+    eps = load_episodes(w["episodes"])[0]
+    res = evaluate(eps, root / "ev", selectors=selectors(), resume=False, workers=1)
+    return [{"archetype": archetype, "seed": seed, **r} for r in res["episodes"]]
+
+
+def run_benchmark(archetypes=ARCHETYPES, seeds=SEEDS) -> tuple[list[dict], float]:
+    """Every episode's row (archetype, seed, methods, choice); and the wall time [s]."""
+    os.environ.setdefault("PANAV_CACHE_DIR", tempfile.mkdtemp(prefix="panav-bench-cache-"))
+    t0 = time.perf_counter()
+    with tempfile.TemporaryDirectory() as tmp, ProcessPoolExecutor(2) as pool:
+        rows = [r for part in pool.map(_one, [(a, s, tmp) for a in archetypes for s in seeds]) for r in part]
+    return rows, time.perf_counter() - t0
+
+
+def summarise(rows: list[dict], sels: tuple[str, ...]) -> dict:
+    """Per archetype: choice, and per selector the ratios to A* and to the oracle and the oracle matches."""
+    out = {}
+    for a in dict.fromkeys(r["archetype"] for r in rows):
+        rs = [r for r in rows if r["archetype"] == a]
+
+        def total(m, key):
+            return sum(r["methods"][m][key] for r in rs)
+
+        astar_r, oracle_r, astar_d = total("astar", "p_risk"), total("oracle", "p_risk"), total("astar", "length_m")
+        per = {"episodes": len(rs), "choice": round(1 - oracle_r / astar_r, 4) if astar_r else None,
+               "oracle": {"p_risk_vs_astar": round(oracle_r / astar_r, 4),
+                          "distance_vs_astar": round(total("oracle", "length_m") / astar_d, 4)},
+               "episodes_with_choice": sum(1 for r in rs if (r.get("choice") or 0) >= 0.10)}
+        for s in sels:
+            per[s] = {"p_risk_vs_astar": round(total(s, "p_risk") / astar_r, 4),
+                      "p_risk_vs_oracle": round(total(s, "p_risk") / oracle_r, 4) if oracle_r else None,
+                      "distance_vs_astar": round(total(s, "length_m") / astar_d, 4),
+                      "oracle_match": round(sum(r["methods"][s]["path_id"] == r["methods"]["oracle"]["path_id"]
+                                                for r in rs) / len(rs), 4)}
+        out[a] = per
+    return out
+
+
+def table_markdown(summary: dict, sels: tuple[str, ...]) -> str:
+    lines = ["| archetype | choice | oracle P_risk / A* (dist) | " + " | ".join(
+        f"{s}: P_risk / A*, / oracle, dist / A*, matches" for s in sels) + " |",
+        "|---|---:|---:|" + "---:|" * len(sels)]
+    for a, per in summary.items():
+        cells = [f"{per[s]['p_risk_vs_astar']:.2f}, {per[s]['p_risk_vs_oracle']:.2f}, "
+                 f"{per[s]['distance_vs_astar']:.2f}x, {per[s]['oracle_match']:.2f}" for s in sels]
+        lines.append(f"| {a} | {per['choice']:.2f} | {per['oracle']['p_risk_vs_astar']:.2f} "
+                     f"({per['oracle']['distance_vs_astar']:.2f}x) | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def bench_privacy() -> list[Result]:
+    sels = selectors()
+    rows, wall = run_benchmark()
+    summary = summarise(rows, sels)
+    out = []
+    for a, per in summary.items():
+        for s in sels:
+            v = per[s]
+            out.append(Result(9, f"privacy {a}: {s} P_risk / A*", v["p_risk_vs_astar"], "x", "report (no target)", True,
+                              details={**v, "choice": per["choice"], "oracle": per["oracle"],
+                                       "episodes": per["episodes"], "episodes_with_choice": per["episodes_with_choice"]}))
+    out.append(Result(9, "privacy benchmark wall time", round(wall, 1), "s", "report", True,
+                      details={"table_md": table_markdown(summary, sels), "summary": summary,
+                               "buildings": len(ARCHETYPES) * len(SEEDS), "episodes": len(rows)}))
+    return out
+
+
+BENCHES = [bench_privacy]
+
+if __name__ == "__main__":
+    s = selectors()
+    r, wall = run_benchmark()
+    print(table_markdown(summarise(r, s), s))
+    print(f"{len(r)} episodes in {wall:.1f} s")
