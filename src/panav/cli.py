@@ -6,6 +6,7 @@ Each :class:`~panav.errors.PanavError` becomes one line on stderr and its
 from __future__ import annotations
 
 import contextlib
+import math
 import sys
 import time
 import warnings
@@ -20,6 +21,13 @@ from rich.table import Table
 
 from . import __version__
 from .errors import ExitStatus, InputError, PanavError, PanavWarning
+from .selection import fallback_names, selectors_help
+
+SELECTOR_HELP = "One of: " + selectors_help() + "."
+FALLBACK_HELP = "What to do when the VLM fails: " + " | ".join(fallback_names()) + "."
+PRIVACY_WEIGHT_HELP = ("privacy-path's lambda: metres of detour accepted to avoid walking 1 m at exposure 1 "
+                       "(default 4).")
+EXPOSURE_RANGE_HELP = "Walking distance [m] at which an occupied room's exposure falls to 0 (default 3)."
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                   rich_markup_mode=None,  # help texts hold units in brackets: [m], [s], [px]
@@ -281,7 +289,7 @@ def routes(source: Path = typer.Argument(..., metavar="TOPOLOGY_OR_MAPDIR",
 
 def plan_options(*, k, transit, rule, overlap, robot_radius, centre_weight, centre_range, selector, vlm_model,
                  vlm_base_url, votes, temperature, vlm_timeout, quorum, vlm_retries, max_image_px, image_format,
-                 prompt, on_vlm_failure, no_cache, config, room_labels):
+                 prompt, on_vlm_failure, no_cache, config, room_labels, privacy_weight=None, exposure_range=None):
     """PlanOptions from command-line values (None: not given) merged with env and config file."""
     from .config import resolve
     from .pipeline import PlanOptions
@@ -299,7 +307,19 @@ def plan_options(*, k, transit, rule, overlap, robot_radius, centre_weight, cent
     return PlanOptions(k=k, transit=_transit(transit), detour_rule=rule, overlap=overlap, robot_radius_m=robot_radius,
                        centre_weight=centre_weight, centre_range_m=centre_range, selector=selector, vlm=vlm,
                        on_vlm_failure=st.get("on_failure", "error"), max_image_px=st.get("max_image_px", 2048),
-                       image_format=st.get("image_format", "png"), room_labels=room_labels)
+                       image_format=st.get("image_format", "png"), room_labels=room_labels,
+                       **({} if privacy_weight is None else {"privacy_weight": privacy_weight}),
+                       **({} if exposure_range is None else {"exposure_range_m": exposure_range}))
+
+
+def _float_list(text: str, option: str) -> tuple[float, ...]:
+    try:
+        vals = tuple(float(v) for v in text.split(",") if v.strip())
+    except ValueError:
+        raise InputError(f"{option} takes a comma list of numbers, got {text!r}") from None
+    if not vals or not all(math.isfinite(v) and v >= 0 for v in vals):
+        raise InputError(f"{option} takes numbers >= 0, got {text!r}")
+    return vals
 
 
 @app.command()
@@ -309,7 +329,7 @@ def plan(mapdir: Path = typer.Argument(..., help="A map folder written by `panav
          instruction: str = typer.Option("", "--instruction", help="What is carried, e.g. 'send medicine ...'."),
          output: Path = typer.Option(..., "-o", "--output", help="Folder for plan.json and the pictures."),
          k: int = typer.Option(5, "--k", help="Number of candidate routes."),
-         selector: str = typer.Option("shortest", "--selector", help="shortest | privacy | vlm"),
+         selector: str = typer.Option("shortest", "--selector", help=SELECTOR_HELP),
          transit: str = typer.Option("hallway", "--transit", help="Room types a route may pass through."),
          rule: str = typer.Option("combined", "--detour-rule", help="combined | paper | overlap"),
          overlap: float = typer.Option(0.7, "--overlap", help="Overlap fraction that makes a route a detour."),
@@ -329,10 +349,12 @@ def plan(mapdir: Path = typer.Argument(..., help="A map folder written by `panav
          max_image_px: Optional[int] = typer.Option(None, "--max-image-px", help="Long side of the pictures [px]."),
          image_format: Optional[str] = typer.Option(None, "--image-format", help="png | jpeg (sent to the VLM)."),
          prompt: Optional[Path] = typer.Option(None, "--prompt", help="Your own system prompt (text file)."),
-         on_vlm_failure: Optional[str] = typer.Option(None, "--on-vlm-failure", help="error | privacy | shortest"),
+         on_vlm_failure: Optional[str] = typer.Option(None, "--on-vlm-failure", help=FALLBACK_HELP),
          no_cache: bool = typer.Option(False, "--no-cache", help="Do not reuse cached VLM answers."),
          config: Optional[Path] = typer.Option(None, "--config", help="TOML config file ([vlm] table)."),
          room_labels: bool = typer.Option(False, "--room-labels", help="Write room names on the candidate pictures."),
+         privacy_weight: Optional[float] = typer.Option(None, "--privacy-weight", help=PRIVACY_WEIGHT_HELP),
+         exposure_range: Optional[float] = typer.Option(None, "--exposure-range", help=EXPOSURE_RANGE_HELP),
          as_json: bool = typer.Option(False, "--json", help="Print a JSON summary.")) -> None:
     """Candidate routes as metric paths, their pictures, and the chosen one (plan.json)."""
     from .maps import load_bundle
@@ -343,7 +365,8 @@ def plan(mapdir: Path = typer.Argument(..., help="A map folder written by `panav
                         vlm_model=vlm_model, vlm_base_url=vlm_base_url, votes=votes, temperature=temperature,
                         vlm_timeout=vlm_timeout, quorum=quorum, vlm_retries=vlm_retries, max_image_px=max_image_px,
                         image_format=image_format, prompt=str(prompt) if prompt else None,
-                        on_vlm_failure=on_vlm_failure, no_cache=no_cache, config=config, room_labels=room_labels)
+                        on_vlm_failure=on_vlm_failure, no_cache=no_cache, config=config, room_labels=room_labels,
+                        privacy_weight=privacy_weight, exposure_range=exposure_range)
     opts.validate()
     bundle = load_bundle(mapdir)
     with progress_bar() as prog:
@@ -364,15 +387,16 @@ def plan(mapdir: Path = typer.Argument(..., help="A map folder written by `panav
     if as_json:
         _print_json({"plan": str(output / "plan.json"), "selected": p.selected, "selector": p.selector,
                      "tally": p.selection.get("tally"), "fallback": fb,
-                     "candidates": [{"id": c.id, "rooms": list(c.rooms), "length_m": round(c.path.length_m, 3)}
-                                    for c in p.candidates]})
+                     "candidates": [{"id": c.id, "kind": c.kind, "rooms": list(c.rooms),
+                                     "length_m": round(c.path.length_m, 3)} for c in p.candidates]})
         return
     tally = {int(i): n for i, n in (p.selection.get("tally") or {}).items()}
     table = Table(title=f"{len(p.candidates)} candidate(s) {start} -> {goal}")
     for col in ("id", escape("length [m]"), "cells", "rooms") + (("votes",) if tally else ()) + ("",):
         table.add_column(col)
     for c in p.candidates:
-        table.add_row(str(c.id), f"{c.path.length_m:.1f}", str(c.path.length_cells), " -> ".join(c.rooms),
+        table.add_row(str(c.id) + ("" if c.kind == "route" else f" ({c.kind})"), f"{c.path.length_m:.1f}",
+                      str(c.path.length_cells), " -> ".join(c.rooms),
                       *((str(tally.get(c.id, 0)),) if tally else ()),
                       f"[bold green]selected ({p.selector})[/]" if c.id == p.selected else "")
     out.print(table)
@@ -387,7 +411,8 @@ def plan(mapdir: Path = typer.Argument(..., help="A map folder written by `panav
 @app.command()
 def evaluate(episodes: Path = typer.Option(..., "--episodes", help="Episodes file (YAML/JSON)."),
              output: Path = typer.Option(..., "-o", "--output", help="Folder for the results."),
-             selectors: str = typer.Option("shortest,privacy", "--selectors", help="Comma list: shortest,privacy,vlm"),
+             selectors: str = typer.Option("shortest,privacy", "--selectors",
+                                           help="Comma list of selectors. " + SELECTOR_HELP),
              k: int = typer.Option(5, "--k", help="Number of candidate routes."),
              sigma_d: float = typer.Option(15.0, "--sigma-d", help="Scaling factor of the risk field (sigma = mu / sigma_d)."),
              sensitive: str = typer.Option("office,conferenceRoom", "--sensitive", help="Room types of the field's sources."),
@@ -398,9 +423,15 @@ def evaluate(episodes: Path = typer.Option(..., "--episodes", help="Episodes fil
              vlm_base_url: Optional[str] = typer.Option(None, "--vlm-base-url", help="OpenAI-compatible server."),
              votes: Optional[int] = typer.Option(None, "--votes", help="Independent samples (5)."),
              temperature: Optional[float] = typer.Option(None, "--temperature", help="Sampling temperature (0.5)."),
-             on_vlm_failure: Optional[str] = typer.Option(None, "--on-vlm-failure", help="error | privacy | shortest"),
+             on_vlm_failure: Optional[str] = typer.Option(None, "--on-vlm-failure", help=FALLBACK_HELP),
              no_cache: bool = typer.Option(False, "--no-cache", help="Do not reuse cached VLM answers."),
              config: Optional[Path] = typer.Option(None, "--config", help="TOML config file ([vlm] table)."),
+             privacy_weight: Optional[float] = typer.Option(None, "--privacy-weight", help=PRIVACY_WEIGHT_HELP),
+             privacy_weights: Optional[str] = typer.Option(
+                 None, "--privacy-weights",
+                 help="Comma list of lambdas, e.g. 0,0.5,1,2,4,8: run privacy-path at each and draw its "
+                      "P_risk-distance curve in pareto.png."),
+             exposure_range: Optional[float] = typer.Option(None, "--exposure-range", help=EXPOSURE_RANGE_HELP),
              as_json: bool = typer.Option(False, "--json", help="Print results.json's summary as JSON.")) -> None:
     """Run every episode with the A* baseline, the selectors and the oracle; the paper's Table II."""
     from .evaluation import evaluate as run_eval
@@ -411,10 +442,12 @@ def evaluate(episodes: Path = typer.Option(..., "--episodes", help="Episodes fil
                         centre_range=0.6, selector=sels[-1] if sels else "shortest", vlm_model=vlm_model,
                         vlm_base_url=vlm_base_url, votes=votes, temperature=temperature, vlm_timeout=None,
                         quorum=None, vlm_retries=None, max_image_px=None, image_format=None, prompt=None,
-                        on_vlm_failure=on_vlm_failure, no_cache=no_cache, config=config, room_labels=False)
+                        on_vlm_failure=on_vlm_failure, no_cache=no_cache, config=config, room_labels=False,
+                        privacy_weight=privacy_weight, exposure_range=exposure_range)
+    sweep = _float_list(privacy_weights, "--privacy-weights") if privacy_weights else ()
     eps, _ = load_episodes(episodes)
     with progress_bar() as prog:
-        results = run_eval(eps, output, selectors=sels, opts=opts, sigma_d=sigma_d,
+        results = run_eval(eps, output, selectors=sels, opts=opts, sigma_d=sigma_d, privacy_weights=sweep,
                            sensitive_types=tuple(t.strip() for t in sensitive.split(",") if t.strip()),
                            save_field=save_field, resume=not no_resume, workers=workers, progress=prog)
     if as_json:
@@ -460,26 +493,22 @@ def export_nav2_cmd(mapdir: Path = typer.Argument(..., help="A map folder writte
                     privacy_costs: bool = typer.Option(False, "--privacy-weighted-costs",
                                                        help="Route graph edge costs weighted by privacy exposure."),
                     privacy_max_cost: int = typer.Option(60, "--privacy-max-cost",
-                                                         help="Mask cost (0-100) at an office door."),
+                                                         help="Mask cost (0-100) at exposure 1 (an office door)."),
+                    exposure_range: Optional[float] = typer.Option(None, "--exposure-range",
+                                                                   help=EXPOSURE_RANGE_HELP),
                     as_json: bool = typer.Option(False, "--json", help="Print the files written as JSON.")) -> None:
     """Nav2 map (map.pgm/yaml), waypoints, path, rooms and route graph (GeoJSON), privacy mask."""
-    import json as _json
-
     from .export import Alignment, ExportOptions, export_nav2
     from .maps import load_bundle
 
+    from .planning import load_plan
+
     bundle = load_bundle(mapdir)
-    plan_d = None
-    if plan is not None:
-        if not plan.is_file():
-            raise InputError(f"plan file not found: {plan}")
-        try:
-            plan_d = _json.loads(plan.read_text())
-        except ValueError as exc:
-            raise InputError(f"{plan}: not valid JSON ({exc})") from None
-    written = export_nav2(bundle, output, plan=plan_d, alignment=Alignment.parse(align) if align else None,
+    saved = load_plan(plan) if plan is not None else None
+    written = export_nav2(bundle, output, plan=saved, alignment=Alignment.parse(align) if align else None,
                           opts=ExportOptions(spacing_m=spacing, privacy_weighted_costs=privacy_costs,
-                                             privacy_max_cost=privacy_max_cost))
+                                             privacy_max_cost=privacy_max_cost,
+                                             **({} if exposure_range is None else {"exposure_range_m": exposure_range})))
     if as_json:
         _print_json(written)
         return

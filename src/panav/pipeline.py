@@ -13,7 +13,8 @@ from . import render
 from .errors import InputError
 from .maps.bundle import MapBundle
 from .planning import Plan, plan_routes, save_plan
-from .selection import (SELECTORS, VLMOptions, room_doors, select_privacy, select_shortest, select_vlm)
+from .planning import exposure_range_default, privacy_weight_default
+from .selection import SelectionInput, SelectionOptions, VLMOptions, check_selectors, run_selector
 from .topology import topomap_from_bundle
 
 IMAGE_FORMATS = ("png", "jpeg")
@@ -36,24 +37,26 @@ class PlanOptions:
     max_image_px: int = render.max_side_default
     image_format: str = "png"
     room_labels: bool = False
+    privacy_weight: float = privacy_weight_default  # lambda [m of detour per m at exposure 1]
+    exposure_range_m: float = exposure_range_default
 
-    def validate(self) -> None:
-        if self.selector not in SELECTORS:
-            raise InputError(f"unknown selector '{self.selector}'", hint=f"one of {', '.join(SELECTORS)}")
+    def selection_options(self) -> SelectionOptions:
+        return SelectionOptions(vlm=self.vlm, on_vlm_failure=self.on_vlm_failure, privacy_weight=self.privacy_weight,
+                                exposure_range_m=self.exposure_range_m, transit=self.transit)
+
+    def validate(self, selectors: tuple[str, ...] | None = None) -> None:
+        """Check the options for running ``selectors`` (default: ``selector``); InputError otherwise."""
+        check_selectors(selectors or (self.selector,), self.selection_options())
         if self.image_format not in IMAGE_FORMATS:
             raise InputError(f"unknown image format '{self.image_format}'", hint="png or jpeg")
         if self.max_image_px < 64:
             raise InputError(f"--max-image-px must be >= 64, got {self.max_image_px}")
-        if self.selector == "vlm":
-            if self.vlm is None:
-                raise InputError("--selector vlm needs a model", hint="use --vlm-model NAME or set PANAV_VLM_MODEL")
-            self.vlm.validate()
 
 
 def candidate_pictures(plan: Plan, bundle: MapBundle, opts: PlanOptions) -> tuple[list[bytes], str]:
-    """Encoded pictures of the candidates (the VLM's input), in candidate order, and their MIME type."""
+    """Encoded pictures of the candidate routes (the VLM's input), in candidate order, and their MIME type."""
     out = []
-    for c in plan.candidates:
+    for c in plan.routes:
         img = render.candidate_image(bundle.maps, c.path.cells, label=f"path_{c.id}", room_labels=opts.room_labels,
                                      max_side=opts.max_image_px)
         out.append(render.encode(img, opts.image_format))
@@ -83,33 +86,27 @@ def plan_candidates(bundle: MapBundle, start: str, goal: str, instruction: str, 
 
 def make_plan(bundle: MapBundle, start: str, goal: str, instruction: str, opts: PlanOptions, *,
               backend=None, cache=None) -> tuple[Plan, list[bytes]]:
-    """Plan, draw and select for one episode. Returns the plan and the candidate pictures."""
+    """Plan, draw and select for one episode. Returns the plan (with its selection) and the route pictures."""
     opts.validate()
     plan, images, mime = plan_candidates(bundle, start, goal, instruction, opts)
     t = time.perf_counter()
-    apply_selector(plan, opts.selector, bundle, images, mime, opts, backend=backend, cache=cache)
+    plan = apply_selector(plan, opts.selector, bundle, images, mime, opts, backend=backend, cache=cache)
     plan.timings["selection_s"] = time.perf_counter() - t
     return plan, images
 
 
-def apply_selector(plan: Plan, selector: str, bundle: MapBundle, images: list[bytes], mime: str, opts: PlanOptions, *,
-                   backend=None, cache=None) -> Plan:
-    """Run one selector on ``plan`` (sets ``selector``, ``selected`` and its record)."""
-    if selector == "shortest":
-        return select_shortest(plan)
-    doors = room_doors(bundle.rooms, bundle.edges)
-    if selector == "privacy":
-        return select_privacy(plan, doors)
-    if selector == "vlm":
-        if opts.vlm is None:
-            raise InputError("--selector vlm needs a model", hint="use --vlm-model NAME or set PANAV_VLM_MODEL")
-        if backend is None:
-            from .selection import OpenAICompatibleBackend
+def selection_input(plan: Plan, bundle: MapBundle, images: list[bytes], mime: str, opts: PlanOptions, *,
+                    backend=None, cache=None, costmap=None) -> SelectionInput:
+    """What the selectors of one episode read (share it between selectors: the exposure layer is computed once)."""
+    return SelectionInput(plan, bundle.maps, opts.selection_options(), images, mime, backend, cache,
+                          costmap if costmap is not None else costmap_for(bundle, opts))
 
-            backend = OpenAICompatibleBackend(opts.vlm.model, base_url=opts.vlm.base_url)
-        return select_vlm(plan, images, mime, backend, opts.vlm, on_failure=opts.on_vlm_failure, rooms=doors,
-                          cache=cache)
-    raise InputError(f"unknown selector '{selector}'", hint=f"one of {', '.join(SELECTORS)}")
+
+def apply_selector(plan: Plan, selector: str, bundle: MapBundle, images: list[bytes], mime: str, opts: PlanOptions, *,
+                   backend=None, cache=None, inp: SelectionInput | None = None) -> Plan:
+    """Run one registered selector; returns a new plan that records its selection (``plan`` is unchanged)."""
+    inp = inp or selection_input(plan, bundle, images, mime, opts, backend=backend, cache=cache)
+    return plan.with_selection(run_selector(selector, inp))
 
 
 def write_plan(plan: Plan, bundle: MapBundle, images: list[bytes], outdir: str | Path, opts: PlanOptions) -> Path:

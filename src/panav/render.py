@@ -121,6 +121,11 @@ def _scaled_base(maps, max_side: int, room_labels: bool):
     return pil.convert("RGB"), s
 
 
+def labelled_top_view(maps, *, max_side: int = max_side_default) -> np.ndarray:
+    """The top-view colour map with every room's name at its centre (the room-sensitivity request's picture)."""
+    return np.asarray(_scaled_base(maps, max_side, True)[0])
+
+
 def _xy(cells: np.ndarray, s: float) -> list[tuple[float, float]]:
     return [((c + 0.5) * s, (r + 0.5) * s) for r, c in np.asarray(cells).tolist()]
 
@@ -226,16 +231,18 @@ def save_plan_pictures(plan, maps, outdir, *, max_side: int = max_side_default, 
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     written = []
-    for i, c in enumerate(plan.candidates):
+    route_ids = [c.id for c in plan.candidates if c.kind == "route"]
+    for c in plan.candidates:
         target = outdir / f"candidate_{c.id}.png"
-        if encoded is not None:
-            write_bytes_atomic(target, encoded[i])
+        if encoded is not None and c.kind == "route":
+            write_bytes_atomic(target, encoded[route_ids.index(c.id)])
             written.append(target)
         else:
-            img = candidate_image(maps, c.path.cells, label=f"path_{c.id}", room_labels=room_labels, max_side=max_side)
+            label = f"path_{c.id}" if c.kind == "route" else f"path_{c.id} ({c.kind})"
+            img = candidate_image(maps, c.path.cells, label=label, room_labels=room_labels, max_side=max_side)
             written.append(save_png(img, target, max_side=max_side))
-    items = [(f"path_{c.id}", c.path.cells, f"{c.path.length_m:.1f} m via {', '.join(c.rooms[1:-1]) or 'direct'}")
-             for c in plan.candidates]
+    items = [(f"path_{c.id}" + ("" if c.kind == "route" else f" ({c.kind})"), c.path.cells,
+              f"{c.path.length_m:.1f} m via {', '.join(c.rooms[1:-1]) or 'direct'}") for c in plan.candidates]
     written.append(save_png(overview_image(maps, items, max_side=max_side), outdir / "overview.png", max_side=max_side))
     keep = {p.name for p in written}
     for old in outdir.glob("candidate_*.png"):

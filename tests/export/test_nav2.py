@@ -92,10 +92,17 @@ def test_privacy_mask_and_filter_params(small_mapdir, exported):
     assert meta["mode"] == "scale" and meta["origin"][2] == 0.0
     img = np.asarray(Image.open(exported / meta["image"]))
     cost = decode_scale(img)
-    from panav.selection import room_doors
+    from panav.planning import exposure_layer
+    from panav.selection import room_weights
 
-    doors = [(d.name, d.type, d.doors_m) for d in room_doors(b.rooms, b.edges)]
-    expect = np.round(privacy_exposure(b.maps, doors) * 60)
+    # the mask is the planner's exposure layer: the plan's instruction, its start and goal left out
+    _, w = room_weights([r.type for r in b.rooms], "send a classified file")
+    ids = {r.name: r.id for r in b.rooms}
+    E = exposure_layer(b.maps.room_id, b.maps.traversable, w, resolution=b.grid.resolution,
+                       exclude=(ids["office_1"], ids["WC_1"]))
+    np.testing.assert_allclose(E, privacy_exposure(b, instruction="send a classified file",
+                                                   exclude=("office_1", "WC_1")))
+    expect = np.round(np.minimum(E, 1.0) * 60)
     np.testing.assert_array_equal(cost, expect.astype(np.int8))
     assert cost.max() == 60 and cost[~b.maps.traversable].max() == 0
     params = yaml.safe_load((exported / "privacy_filter_params.yaml").read_text())
@@ -127,8 +134,11 @@ def test_alignment_is_recovered_and_applied(small_mapdir, planned, tmp_path):
     assert abs(est.x_m - 3) < 0.05 and abs(est.y_m + 2) < 0.05 and abs(est.yaw_rad - 0.4) < 0.01
     assert 0 < est.residual_m < 0.03
     b = load_bundle(small_mapdir)
-    plain = export_nav2(b, tmp_path / "a", plan=planned[0])
-    turned = export_nav2(b, tmp_path / "b", plan=planned[0], alignment=truth)
+    from panav.planning import load_plan
+
+    saved = load_plan(planned[1])
+    plain = export_nav2(b, tmp_path / "a", plan=saved)
+    turned = export_nav2(b, tmp_path / "b", plan=saved, alignment=truth)
     wa = json.loads(open(plain["waypoints.json"]).read())["poses"]
     wb = json.loads(open(turned["waypoints.json"]).read())["poses"]
     xa = np.array([[p["position"]["x"], p["position"]["y"]] for p in wa])

@@ -1,16 +1,18 @@
-"""The offline privacy selector: exposure to occupied rooms' doors, weighted by what is carried."""
+"""The offline privacy selectors: rule weights, the exposure layer they share, privacy-path."""
 from __future__ import annotations
 
 import ast
 import inspect
+import pathlib
 
 import numpy as np
 import pytest
 
-import panav.selection.privacy as privacy_mod
+import panav.selection as selection_pkg
 from panav.maps import load_bundle
-from panav.selection import WEIGHTS, object_kind, room_doors, select_privacy
-from panav.topology import topomap_from_bundle
+from panav.pipeline import PlanOptions, apply_selector, plan_candidates, selection_input
+from panav.planning import exposure_layer, path_exposure
+from panav.selection import REGISTRY, WEIGHTS, object_kind, room_weights, run_selector
 
 
 @pytest.mark.parametrize("text,kind", [
@@ -24,41 +26,98 @@ def test_object_kind_table(text, kind):
     assert object_kind(text) == kind
 
 
-def test_scores_match_a_direct_computation_and_the_lowest_wins(small_mapdir):
-    from panav.planning import plan_routes
+def test_room_weights_come_from_the_table_and_hallways_weigh_nothing():
+    kind, w = room_weights(["office", "hallway", "WC", "spaceship"], "send a classified file")
+    assert kind == "confidential"
+    assert w.tolist() == [WEIGHTS["confidential"]["office"], 0.0, WEIGHTS["confidential"]["WC"], 0.0]
 
+
+@pytest.fixture(scope="module")
+def episode(small_mapdir):
     b = load_bundle(small_mapdir)
-    g = topomap_from_bundle(b.rooms, b.edges).graph()
-    doors = room_doors(b.rooms, b.edges)
-    plan = plan_routes(b.maps, g, "office_1", "WC_1", instruction="send a classified file", k=5)
-    select_privacy(plan, doors)
-    rec = plan.selection["privacy"]
+    opts = PlanOptions()
+    plan, images, mime = plan_candidates(b, "office_1", "WC_1", "send a classified file", opts)
+    return b, opts, plan, images, mime
+
+
+def test_privacy_scores_are_the_exposure_integrated_along_each_route(episode):
+    b, opts, plan, images, mime = episode
+    inp = selection_input(plan, b, images, mime, opts)
+    sel = run_selector("privacy", inp)
+    rec = sel.record["privacy"]
     assert rec["object"] == "confidential" and rec["weights"] == WEIGHTS["confidential"]
-    types = {r.name: r.type for r in b.rooms}
-    for c, s in zip(plan.candidates, rec["scores"]):
-        xy = np.column_stack(b.grid.cell_to_world(c.path.cells[:, 0], c.path.cells[:, 1]))
-        expect = 0.0
-        for d in doors:
-            if d.name in ("office_1", "WC_1"):
-                continue
-            dist = np.sqrt(((xy[:, None, :] - d.doors_m[None]) ** 2).sum(-1)).min(axis=1)
-            expect += WEIGHTS["confidential"].get(d.type, 0) * (dist <= 2.0).sum() * b.grid.resolution
-        assert s["score"] == pytest.approx(expect, abs=1e-3)
-        assert all(types[n] != "hallway" for n in s["rooms"])
+    _, w = room_weights([r.type for r in b.rooms], plan.instruction)
+    ids = {r.name: r.id for r in b.rooms}
+    E = exposure_layer(b.maps.room_id, inp.costmap.free, w, resolution=b.grid.resolution,
+                       exclude=(ids["office_1"], ids["WC_1"]))
+    for s in rec["scores"]:
+        c = plan.candidate(s["id"])
+        assert s["score"] == pytest.approx(path_exposure(E, c.path.cells, b.grid.resolution), abs=1e-3)
     best = min(rec["scores"], key=lambda s: (s["score"], plan.candidate(s["id"]).path.length_m))
-    assert plan.selected == best["id"] and plan.selector == "privacy"
+    assert sel.selected == best["id"] and sel.selector == "privacy"
 
 
-def test_door_points_come_from_the_topology_portals(small_mapdir):
-    b = load_bundle(small_mapdir)
-    doors = {d.name: d for d in room_doors(b.rooms, b.edges)}
-    office = doors["office_1"]
-    portals = [e["portal_m"] for e in b.edges if "office_1" in (e["a"], e["b"])]
-    assert len(office.doors_m) == len(portals) and np.allclose(sorted(map(tuple, office.doors_m)), sorted(map(tuple, portals)))
+def test_selectors_never_change_the_plan(episode):
+    b, opts, plan, images, mime = episode
+    before = plan.to_dict()
+    for name in ("shortest", "privacy", "privacy-path"):
+        new = apply_selector(plan, name, b, images, mime, opts)
+        assert new is not plan and new.selector == name
+    assert plan.to_dict() == before
 
 
-def test_privacy_rule_never_reads_the_risk_field():
-    tree = ast.parse(inspect.getsource(privacy_mod))
-    mods = [n.module or "" for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)]
-    mods += [a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names]
-    assert not any("evaluation" in m for m in mods)
+def test_privacy_path_is_a_candidate_of_its_own_through_transit_rooms_only(episode):
+    b, opts, plan, images, mime = episode
+    new = apply_selector(plan, "privacy-path", b, images, mime, opts)
+    c = new.candidate(new.selected)
+    assert c.kind == "privacy-path" and c.id == max(x.id for x in plan.candidates) + 1
+    types = {r.name: r.type for r in b.rooms}
+    assert c.rooms[0] == "office_1" and c.rooms[-1] == "WC_1"
+    assert all(types[n] == "hallway" for n in c.rooms[1:-1])
+    rid = b.maps.room_id[c.path.cells[:, 0], c.path.cells[:, 1]]
+    assert set(rid.tolist()) <= {r.id for r in b.rooms if r.name in c.rooms}
+    steps = np.abs(np.diff(c.path.cells.astype(int), axis=0)).max(axis=1)
+    assert steps.max() == 1  # 8-connected
+    rec = new.to_dict()["privacy_path"]
+    assert rec["weights_source"] == "rule" and rec["privacy_weight"] == opts.privacy_weight
+    assert new.to_dict()["candidates"][-1]["kind"] == "privacy-path"
+
+
+def test_privacy_weight_trades_distance_for_exposure(episode):
+    b, opts, plan, images, mime = episode
+    from dataclasses import replace
+
+    out = []
+    for lam in (0.0, 2.0, 20.0):
+        inp = selection_input(plan, b, images, mime, replace(opts, privacy_weight=lam))
+        sel = run_selector("privacy-path", inp)
+        out.append((sel.candidate.path.length_m, sel.record["privacy_path"]["exposure"]))
+    lengths, exposures = zip(*out)
+    assert exposures[0] >= exposures[1] >= exposures[2]  # more weight, never more exposure
+    assert lengths[0] <= lengths[1] + 1e-6 <= lengths[2] + 2e-6  # and never a shorter path
+
+
+def test_selector_names_live_in_the_registry_only():
+    assert set(REGISTRY) == {"shortest", "privacy", "vlm", "privacy-path", "privacy-path-vlm"}
+    src = pathlib.Path(selection_pkg.__file__).parent.parent
+    for f in ("cli.py", "pipeline.py", "evaluation/harness.py", "demo.py"):
+        text = (src / f).read_text()
+        assert '"privacy-path-vlm"' not in text and "shortest | privacy" not in text, f
+
+
+def test_planning_and_selection_never_read_the_metric():
+    root = pathlib.Path(selection_pkg.__file__).parent.parent
+    for pkg in ("planning", "selection"):
+        for f in (root / pkg).glob("*.py"):
+            tree = ast.parse(f.read_text())
+            mods = [n.module or "" for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)]
+            mods += [a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names]
+            assert not any("evaluation" in m for m in mods), f
+
+
+def test_unknown_selector_says_which_exist():
+    from panav.errors import InputError
+
+    with pytest.raises(InputError, match="unknown selector") as e:
+        PlanOptions(selector="privacy_path").validate()
+    assert "privacy-path" in e.value.hint

@@ -86,49 +86,73 @@ def _slug(text: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.-]+", "-", text).strip("-")
 
 
-def _key(ep: Episode, selectors, opts, sensitive, sigma_d) -> str:
+def _key(ep: Episode, selectors, opts, sensitive, sigma_d, privacy_weights=()) -> str:
     d = {"episode": asdict(ep), "selectors": list(selectors), "opts": repr(opts), "sensitive": list(sensitive),
-         "sigma_d": sigma_d}
+         "sigma_d": sigma_d, "privacy_weights": list(privacy_weights)}
     return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
 
 
-def _method(cid, cells_len, length_m, risk) -> dict:
+def _method(cid, cells_len, length_m, risk, kind: str = "route") -> dict:
     return {"p_risk": round(float(risk), 6), "length_cells": int(cells_len), "length_m": round(float(length_m), 3),
-            "path_id": cid}
+            "path_id": cid, "kind": kind}
 
 
 def run_episode(ep: Episode, bundle, *, selectors, opts, outdir: Path, sensitive_types=SENSITIVE_TYPES,
                 sigma_d: float = sigma_d_default, save_field: bool = False, backend=None, cache=None,
-                costmap=None) -> dict:
-    """Evaluate one episode; write its folder; return its results row (without ``plan``)."""
+                costmap=None, privacy_weights: tuple[float, ...] = ()) -> dict:
+    """Evaluate one episode; write its folder; return its results row (without ``plan``).
+
+    The oracle chooses among the candidate routes (kind ``route``, the paper's candidates);
+    a privacy-path selector's own path is scored like any method and may beat it.
+    ``privacy_weights``: lambdas at which ``privacy-path`` also runs, for the curve in
+    ``pareto.png`` (rule weights).
+    """
+    from dataclasses import replace
+
     from .. import render
-    from ..pipeline import apply_selector, plan_candidates
+    from ..pipeline import plan_candidates, selection_input
+    from ..selection import run_selector
 
     plan, images, mime = plan_candidates(bundle, ep.start, ep.goal, ep.instruction, opts, costmap=costmap)
+    inp = selection_input(plan, bundle, images, mime, opts, backend=backend, cache=cache, costmap=costmap)
     rooms = bundle.rooms
     ids = {r.name: r.id for r in rooms}
     field = risk_field(bundle.maps.room_id, [r.type for r in rooms], ids[ep.start], ids[ep.goal],
                        sensitive_types=sensitive_types, sigma_d=sigma_d)
-    risks = {c.id: p_risk(field.G, c.path.cells) for c in plan.candidates}
     base = plan.baseline
     methods = {BASELINE: _method(None, base.length_cells, base.length_m, p_risk(field.G, base.cells))}
     selections = {}
-    for sel in selectors:
-        apply_selector(plan, sel, bundle, images, mime, opts, backend=backend, cache=cache)
-        c = plan.candidate(plan.selected)
-        methods[sel] = _method(c.id, c.path.length_cells, c.path.length_m, risks[c.id])
-        selections[sel] = {"selected": plan.selected, **({"fallback": plan.selection["fallback"]}
-                                                        if sel == "vlm" and "fallback" in plan.selection else {})}
-        if sel == "vlm":
-            selections[sel]["vote_agreement"] = plan.selection.get("vlm", {}).get("vote_agreement")
-    best = min(plan.candidates, key=lambda c: (risks[c.id], c.path.length_m, c.id))
+    for name in selectors:
+        sel = run_selector(name, inp)
+        plan = plan.with_selection(sel)
+        inp.plan = plan
+        c = plan.candidate(sel.selected)
+        methods[name] = _method(c.id, c.path.length_cells, c.path.length_m, p_risk(field.G, c.path.cells), c.kind)
+        selections[name] = {"selected": sel.selected, "selector": sel.selector, "kind": c.kind,
+                            **({"fallback": dict(sel.fallback)} if sel.fallback else {})}
+        vlm = sel.record.get("vlm")
+        if isinstance(vlm, dict) and "vote_agreement" in vlm:
+            selections[name]["vote_agreement"] = vlm["vote_agreement"]
+        if c.kind != "route":
+            selections[name]["record"] = dict(sel.record)
+    risks = {c.id: p_risk(field.G, c.path.cells) for c in plan.candidates}
+    routes = plan.routes
+    best = min(routes, key=lambda c: (risks[c.id], c.path.length_m, c.id))
     methods[ORACLE] = _method(best.id, best.path.length_cells, best.path.length_m, risks[best.id])
-    points = [(c.id, c.path.length_m, risks[c.id]) for c in plan.candidates]
+    points = [(c.id, c.path.length_m, risks[c.id]) for c in routes]
     front = pareto_front(points)
+    sweep = []
+    for lam in privacy_weights:
+        s2 = run_selector("privacy-path", replace(inp, options=replace(inp.options, privacy_weight=float(lam))))
+        path = s2.candidate.path
+        sweep.append({"privacy_weight": float(lam), "length_m": round(path.length_m, 3),
+                      "length_cells": path.length_cells, "p_risk": round(p_risk(field.G, path.cells), 6),
+                      "rooms": list(path.rooms)})
     outdir.mkdir(parents=True, exist_ok=True)
     marks = {m: (v["length_m"], v["p_risk"]) for m, v in methods.items()}
+    curve = [(p["length_m"], p["p_risk"], f"λ={p['privacy_weight']:g}") for p in sweep]
     write_bytes_atomic(outdir / "pareto.png", render.pareto_png(
-        points, front, marks, title=f"{Path(ep.area).name}: {ep.start} -> {ep.goal}"))
+        points, front, marks, title=f"{Path(ep.area).name}: {ep.start} -> {ep.goal}", curve=curve or None))
     render.save_plan_pictures(plan, bundle.maps, outdir, max_side=opts.max_image_px,
                               encoded=images if opts.image_format == "png" else None)
     chosen = plan.candidate(plan.selected)
@@ -147,16 +171,22 @@ def run_episode(ep: Episode, bundle, *, selectors, opts, outdir: Path, sensitive
     d["selections"] = selections
     d["risk"] = {"sensitive_types": list(sensitive_types), "sigma_d": sigma_d, "sigma_cells": round(field.sigma, 4)}
     d["pareto_front"] = front
+    if sweep:
+        d["privacy_sweep"] = sweep
     write_json_atomic(outdir / "plan.json", d, indent=None)
-    return {"area": ep.area, "start": ep.start, "goal": ep.goal, "instruction": ep.instruction, "methods": methods,
-            "choice": choice_of(methods[BASELINE]["p_risk"], methods[ORACLE]["p_risk"]),
-            "candidates": [{"id": cid, "length_m": round(dist, 3), "p_risk": round(r, 6)} for cid, dist, r in points],
-            "pareto_front": front}
+    row = {"area": ep.area, "start": ep.start, "goal": ep.goal, "instruction": ep.instruction, "methods": methods,
+           "choice": choice_of(methods[BASELINE]["p_risk"], methods[ORACLE]["p_risk"]),
+           "candidates": [{"id": cid, "length_m": round(dist, 3), "p_risk": round(r, 6)} for cid, dist, r in points],
+           "pareto_front": front}
+    if sweep:
+        row["privacy_sweep"] = [{k: v for k, v in p.items() if k != "rooms"} for p in sweep]
+    return row
 
 
 def evaluate(episodes: list[Episode], outdir: str | os.PathLike, *, selectors=("shortest", "privacy"), opts=None,
              sensitive_types=SENSITIVE_TYPES, sigma_d: float = sigma_d_default, save_field: bool = False,
-             resume: bool = True, workers: int = 2, backend=None, progress=None, area_names=None) -> dict:
+             resume: bool = True, workers: int = 2, backend=None, progress=None, area_names=None,
+             privacy_weights: tuple[float, ...] = ()) -> dict:
     """Run every episode (in parallel threads), resuming finished ones; write the results.
 
     Returns the content of ``results.json``.
@@ -167,11 +197,12 @@ def evaluate(episodes: list[Episode], outdir: str | os.PathLike, *, selectors=("
     opts = opts or PlanOptions()
     if not selectors:
         raise InputError("give at least one selector")
-    for s in selectors:
-        if s not in ("shortest", "privacy", "vlm"):
-            raise InputError(f"unknown selector '{s}'", hint="shortest, privacy or vlm")
-    if "vlm" in selectors and opts.vlm is None:
-        raise InputError("the vlm selector needs a model", hint="use --vlm-model NAME or set PANAV_VLM_MODEL")
+    if len(set(selectors)) != len(selectors):
+        raise InputError("a selector is named twice in --selectors")
+    opts.validate(tuple(selectors))
+    privacy_weights = tuple(float(v) for v in privacy_weights)
+    if not all(np.isfinite(v) and v >= 0 for v in privacy_weights):
+        raise InputError(f"--privacy-weights must be numbers >= 0, got {privacy_weights}")
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     bundles: dict[str, object] = {}
@@ -196,7 +227,7 @@ def evaluate(episodes: list[Episode], outdir: str | os.PathLike, *, selectors=("
     def one(item):
         i, ep = item
         folder = outdir / "episodes" / _slug(f"{i:02d}_{names.get(ep.area, Path(ep.area).name)}_{ep.start}_{ep.goal}")
-        key = _key(ep, selectors, opts, sensitive_types, sigma_d)
+        key = _key(ep, selectors, opts, sensitive_types, sigma_d, privacy_weights)
         marker = folder / "episode.json"
         row = None
         if resume and marker.is_file():
@@ -210,7 +241,7 @@ def evaluate(episodes: list[Episode], outdir: str | os.PathLike, *, selectors=("
             bundle, costmap = bundle_of(ep.area)
             row = run_episode(ep, bundle, selectors=selectors, opts=opts, outdir=folder,
                               sensitive_types=sensitive_types, sigma_d=sigma_d, save_field=save_field,
-                              backend=backend, costmap=costmap)
+                              backend=backend, costmap=costmap, privacy_weights=privacy_weights)
             write_json_atomic(marker, {"key": key, "row": row})
         row = dict(row)
         row["plan"] = str((folder / "plan.json").relative_to(outdir))
@@ -253,16 +284,32 @@ def summarise(rows: list[dict], methods: list[str]) -> dict:
             a[m]["length_m"] += v["length_m"]
             a[m]["episodes"] += 1
     for a in areas.values():
-        base = a[BASELINE]
+        base, orc = a[BASELINE], a[ORACLE]
         for m in methods:
+            a[m]["p_risk_vs_oracle"] = round(a[m]["p_risk"] / orc["p_risk"], 4) if orc["p_risk"] else None
             a[m]["p_risk"] = round(a[m]["p_risk"], 3)
             a[m]["length_m"] = round(a[m]["length_m"], 2)
             a[m]["p_risk_vs_astar"] = round(a[m]["p_risk"] / base["p_risk"], 4) if base["p_risk"] else None
             a[m]["distance_vs_astar"] = round(a[m]["length_cells"] / base["length_cells"], 4) if base["length_cells"] else None
+    sweep: dict[str, dict[float, dict]] = {}
+    for r in rows:
+        for pt in r.get("privacy_sweep", ()):
+            acc = sweep.setdefault(r["area"], {}).setdefault(pt["privacy_weight"], {"p_risk": 0.0, "length_cells": 0})
+            acc["p_risk"] += pt["p_risk"]
+            acc["length_cells"] += pt["length_cells"]
     choice = {name: choice_of(a[BASELINE]["p_risk"], a[ORACLE]["p_risk"]) for name, a in areas.items()}
     out = {"areas": areas, "choice": choice,
            "discreet_alternative": {name: c is not None and c >= choice_threshold for name, c in choice.items()}}
+    if sweep:
+        out["privacy_sweep"] = {
+            a: [{"privacy_weight": lam, "p_risk": round(v["p_risk"], 3), "length_cells": v["length_cells"],
+                 "p_risk_vs_astar": round(v["p_risk"] / areas[a][BASELINE]["p_risk"], 4)
+                 if areas[a][BASELINE]["p_risk"] else None,
+                 "distance_vs_astar": round(v["length_cells"] / areas[a][BASELINE]["length_cells"], 4)}
+                for lam, v in sorted(per.items())] for a, per in sweep.items()}
     for sel in [m for m in methods if m not in (BASELINE, ORACLE)]:
+        if any(r["methods"][sel].get("kind", "route") != "route" for r in rows):
+            continue  # a path of its own (privacy-path): compared by P_risk / oracle, never "agrees"
         agree = [r["methods"][sel]["path_id"] == r["methods"][ORACLE]["path_id"] for r in rows]
         out.setdefault("oracle_agreement", {})[sel] = round(sum(agree) / len(agree), 4) if agree else None
     return out
@@ -289,6 +336,12 @@ def table_markdown(summary: dict, methods: list[str]) -> str:
                   f">= {choice_threshold:.2f} means the building offers a discreet alternative):", ""]
         for a in areas:
             lines.append(f"- {a}: {choice_line(a, summary)}")
+    if summary.get("privacy_sweep"):
+        lines += ["", "privacy-path along the lambda sweep (P_risk / A*, distance / A*):", ""]
+        for a, pts in summary["privacy_sweep"].items():
+            lines.append(f"- {a}: " + "; ".join(
+                f"λ={p['privacy_weight']:g}: {p['p_risk_vs_astar']:.2f}, {p['distance_vs_astar']:.2f}x"
+                for p in pts if p["p_risk_vs_astar"] is not None))
     if summary.get("oracle_agreement"):
         lines += ["", "Agreement with the oracle (fraction of episodes choosing the lowest-P_risk candidate): "
                   + ", ".join(f"{k} {v:.2f}" for k, v in summary["oracle_agreement"].items())]

@@ -12,11 +12,14 @@
 * ``route_graph.geojson``: the room graph in the Nav2 Route Server's GeoJSON form:
   ``Point`` nodes (room centres, portals) with ``id`` and ``frame: map``; directed
   ``MultiLineString`` edges with ``id``, ``startid``, ``endid``, ``cost`` (metres, optionally
-  weighted by privacy exposure) and float ``metadata``; node ids from 0, edge ids from 10000.
+  times 1 + the mean exposure along the edge) and float ``metadata``; node ids from 0, edge
+  ids from 10000.
 * ``privacy_mask.pgm`` + ``.yaml`` (``mode: scale``) and ``privacy_filter_params.yaml``: a
-  costmap filter mask for the Keepout Filter used as weighted preferred lanes: cells near
-  the doors of occupied rooms cost more, so the robot's own planner keeps to discreet
-  corridors when it replans. Pixel = round(255 * (1 - v / 100)) for a cost v in 0-100.
+  costmap filter mask for the Keepout Filter used as weighted preferred lanes: the
+  planner's exposure layer (:func:`panav.planning.exposure_layer`, the rule's room weights
+  for the plan's instruction, its start and goal rooms left out), capped at 1 and scaled to
+  ``privacy_max_cost``, so the robot's own planner keeps to discreet corridors when it
+  replans. Pixel = round(255 * (1 - v / 100)) for a cost v in 0-100.
 
 An :class:`~panav.export.frames.Alignment` (scan -> robot map) is applied to every output.
 """
@@ -36,7 +39,8 @@ from .._io import atomic_dir, to_json
 from ..errors import InputError
 from ..maps.bundle import MapBundle
 from ..maps.grid import Grid
-from ..selection.privacy import WEIGHTS
+from ..planning import Plan, exposure_layer, exposure_range_default
+from ..selection.privacy import room_weights
 from .frames import Alignment
 
 FREE_PIXEL = 254  #: map.pgm value of a free cell
@@ -46,10 +50,7 @@ OCCUPIED_THRESH = 0.65
 FREE_THRESH = 0.196
 NODE_ID_START, EDGE_ID_START = 0, 10000
 spacing_default = 1.0  # [m] between waypoints
-privacy_radius_default = 3.0  # [m] a door's exposure falls to zero this far away
 privacy_max_cost_default = 60  # mask cost (0-100) at an office door; < 100 keeps it non-lethal
-#: exposure weight of a door of each room type: the privacy selector's default row
-DOOR_WEIGHTS = WEIGHTS["default"]
 
 
 def occupancy_image(maps) -> np.ndarray:
@@ -168,27 +169,18 @@ def room_polygons(maps, *, tol_m: float | None = None) -> list[tuple[str, str, n
     return out
 
 
-def privacy_exposure(maps, doors, *, radius_m: float = privacy_radius_default) -> np.ndarray:
-    """Exposure in [0, 1] per cell (float32 (H, W)): max over doors of weight x (1 - d / radius)."""
-    grid = maps.grid
-    H, W = grid.shape
-    exp = np.zeros((H, W), np.float32)
-    rad = int(math.ceil(radius_m / grid.resolution))
-    for name, rtype, pts in doors:  # loop over doors; each touches a window of cells
-        w = DOOR_WEIGHTS.get(rtype, 0.0)
-        if w <= 0:
-            continue
-        for x, y in np.asarray(pts, float).reshape(-1, 2):
-            r, c = (int(v) for v in grid.world_to_cell(x, y))
-            ra, rb, ca, cb = max(0, r - rad), min(H, r + rad + 1), max(0, c - rad), min(W, c + rad + 1)
-            if ra >= rb or ca >= cb:
-                continue
-            rr, cc = np.ogrid[ra:rb, ca:cb]
-            d = np.hypot(rr - r, cc - c) * grid.resolution
-            np.maximum(exp[ra:rb, ca:cb], (w * np.clip(1.0 - d / radius_m, 0.0, 1.0)).astype(np.float32),
-                       out=exp[ra:rb, ca:cb])
-    exp[~maps.traversable] = 0.0
-    return exp
+def privacy_exposure(bundle: MapBundle, *, instruction: str = "", exclude: tuple[str, ...] = (),
+                     range_m: float = exposure_range_default) -> np.ndarray:
+    """The planner's exposure layer (float32 (H, W)) with the rule's room weights for ``instruction``.
+
+    The same layer ``privacy`` and ``privacy-path`` use (:func:`panav.planning.exposure_layer`):
+    the mask and the weighted route graph show the robot's planner what panav's planner avoids.
+    """
+    maps = bundle.maps
+    _, w = room_weights([r.type for r in maps.rooms], instruction)
+    ids = {r.name: r.id for r in maps.rooms}
+    return exposure_layer(maps.room_id, maps.traversable, w, resolution=maps.grid.resolution, range_m=range_m,
+                          exclude=tuple(ids[n] for n in exclude if n in ids))
 
 
 @dataclass(frozen=True)
@@ -196,18 +188,14 @@ class ExportOptions:
     spacing_m: float = spacing_default
     privacy_weighted_costs: bool = False
     privacy_max_cost: int = privacy_max_cost_default
-    privacy_radius_m: float = privacy_radius_default
+    exposure_range_m: float = exposure_range_default
 
 
-def _check_plan(plan: dict, grid: Grid) -> np.ndarray:
-    try:
-        pgrid = Grid.from_dict(plan["grid"])
-        sel = plan["selected"]
-        cand = next(c for c in plan["candidates"] if c["id"] == sel)
-        cells = np.asarray(cand["cells"], dtype=np.int64).reshape(-1, 2)
-    except (KeyError, TypeError, StopIteration, ValueError) as exc:
-        raise InputError(f"not a panav plan.json (or no selected candidate): {exc}") from None
-    if not pgrid.same_as(grid):
+def _check_plan(plan: Plan, grid: Grid) -> np.ndarray:
+    if plan.selected is None:
+        raise InputError("the plan has no selected candidate", hint="plan with --selector")
+    cells = plan.candidate(plan.selected).path.cells.astype(np.int64)
+    if not plan.grid.same_as(grid):
         raise InputError("the plan was made on another map (its grid differs from the bundle's)",
                          hint="plan again with `panav plan` on this MAPDIR")
     if len(cells) == 0 or not grid.contains(cells[:, 0], cells[:, 1]).all():
@@ -219,14 +207,12 @@ def _yaml(obj, header: str = "") -> str:
     return header + yaml.safe_dump(obj, sort_keys=False, default_flow_style=None)
 
 
-def export_nav2(bundle: MapBundle, outdir: str | os.PathLike, *, plan: dict | None = None,
+def export_nav2(bundle: MapBundle, outdir: str | os.PathLike, *, plan: Plan | None = None,
                 alignment: Alignment | None = None, opts: ExportOptions = ExportOptions()) -> dict:
     """Write the Nav2 files (see the module docstring) into ``outdir``, atomically as a folder.
 
     Returns the paths written, by name.
     """
-    from ..selection import room_doors
-
     maps = bundle.maps
     align = alignment or Alignment.from_dict(bundle.extra.get("alignment"))
     if not 0 < opts.privacy_max_cost <= 100:
@@ -234,10 +220,10 @@ def export_nav2(bundle: MapBundle, outdir: str | os.PathLike, *, plan: dict | No
     cells = _check_plan(plan, maps.grid) if plan is not None else None
     if cells is not None and opts.spacing_m <= 0:
         raise InputError(f"--spacing must be > 0 m, got {opts.spacing_m}")
-    doors = [(d.name, d.type, d.doors_m) for d in room_doors(bundle.rooms, bundle.edges)
-             if any(e.get("portal_m") for e in bundle.edges if d.name in (e["a"], e["b"]))]
-    exposure = privacy_exposure(maps, doors, radius_m=opts.privacy_radius_m)
-    cost = np.round(exposure * opts.privacy_max_cost).astype(np.uint8)
+    exposure = privacy_exposure(bundle, instruction=plan.instruction if plan is not None else "",
+                                exclude=(plan.start, plan.goal) if plan is not None else (),
+                                range_m=opts.exposure_range_m)
+    cost = np.round(np.minimum(exposure, 1.0) * opts.privacy_max_cost).astype(np.uint8)
     mask_img = np.round(255.0 * (1.0 - cost / 100.0)).astype(np.uint8)
     grid_m, arrs = resample(maps.grid, {"map": occupancy_image(maps), "mask": mask_img},
                             {"map": UNKNOWN_PIXEL, "mask": 255}, align)
@@ -256,7 +242,7 @@ def export_nav2(bundle: MapBundle, outdir: str | os.PathLike, *, plan: dict | No
             "# panav: privacy costmap-filter mask (Keepout Filter, weighted preferred lanes); "
             "pixel = round(255 * (1 - cost / 100))\n"))
         (tmp / "privacy_filter_params.yaml").write_text(_filter_params())
-        (tmp / "route_graph.geojson").write_text(to_json(route_graph(bundle, align, weighted=opts.privacy_weighted_costs),
+        (tmp / "route_graph.geojson").write_text(to_json(route_graph(bundle, align, exposure=exposure if opts.privacy_weighted_costs else None),
                                                          indent=1))
         polys = [(n, t, align.apply(p)) for n, t, p in room_polygons(maps)]
         route_xy = None
@@ -306,8 +292,12 @@ def _filter_params() -> str:
     return _yaml(params, head)
 
 
-def route_graph(bundle: MapBundle, align: Alignment, *, weighted: bool = False) -> dict:
-    """The room graph as a Nav2 Route Server GeoJSON FeatureCollection (map frame)."""
+def route_graph(bundle: MapBundle, align: Alignment, *, exposure: np.ndarray | None = None) -> dict:
+    """The room graph as a Nav2 Route Server GeoJSON FeatureCollection (map frame).
+
+    With ``exposure`` (the exposure layer, float32 (H, W)), an edge costs its length x
+    (1 + the mean exposure along it); else its length [m].
+    """
     rooms = {r.name: r for r in bundle.rooms}
     feats, node_of = [], {}
     nid = NODE_ID_START
@@ -337,17 +327,26 @@ def route_graph(bundle: MapBundle, align: Alignment, *, weighted: bool = False) 
         for u, v, room in legs:
             for s, t in ((u, v), (v, u)):  # both directions
                 edges.append((s, t, room))
+    grid = bundle.maps.grid
     for s, t, room in edges:
         (si, sxy), (ti, txy) = node_of[s], node_of[t]
         length = max(float(math.dist(sxy, txy)), 1e-3)
-        exposure = float(DOOR_WEIGHTS.get(rooms[room].type, 0.0)) if room and rooms[room].type != "hallway" else 0.0
-        cost = length * (1.0 + exposure) if weighted else length
+        mean_e = 0.0
+        if exposure is not None:  # sampled along the leg in the scan frame, where the layer lives
+            a_xy, b_xy = align.inverse(np.asarray([sxy, txy], float))
+            f = np.linspace(0.0, 1.0, max(2, int(length / grid.resolution / 4)))[:, None]
+            pts = a_xy[None] * (1 - f) + b_xy[None] * f
+            r, c = grid.world_to_cell(pts[:, 0], pts[:, 1])
+            ok = grid.contains(r, c)
+            mean_e = float(exposure[r[ok], c[ok]].mean()) if ok.any() else 0.0
+        cost = length * (1.0 + mean_e)
         feats.append({"type": "Feature",
                       "geometry": {"type": "MultiLineString", "coordinates": [[list(map(lambda v: round(v, 4), sxy)),
                                                                                list(map(lambda v: round(v, 4), txy))]]},
                       "properties": {"id": eid, "startid": si, "endid": ti, "cost": round(cost, 4),
                                      "overridable": True,
-                                     "metadata": {"length_m": round(length, 4), "privacy_exposure": float(exposure)}}})
+                                     "metadata": {"length_m": round(length, 4),
+                                                  "privacy_exposure": round(mean_e, 4)}}})
         eid += 1
     return {"type": "FeatureCollection", "name": "graph",
             "crs": {"type": "name", "properties": {"name": "urn:ogc:def:crs:EPSG::3857"}}, "features": feats}
@@ -360,8 +359,8 @@ def rooms_geojson(polys, route_xy, plan) -> dict:
         feats.append({"type": "Feature", "geometry": {"type": "Polygon", "coordinates": [ring]},
                       "properties": {"name": name, "type": rtype}})
     if route_xy is not None:
-        sel = next(c for c in plan["candidates"] if c["id"] == plan["selected"])
+        sel = plan.candidate(plan.selected)
         feats.append({"type": "Feature", "geometry": {"type": "LineString", "coordinates": route_xy.round(4).tolist()},
-                      "properties": {"route": sel["rooms"], "candidate": sel["id"], "selector": plan.get("selector"),
-                                     "length_m": sel.get("length_m")}})
+                      "properties": {"route": list(sel.rooms), "candidate": sel.id, "kind": sel.kind,
+                                     "selector": plan.selector, "length_m": round(sel.path.length_m, 3)}})
     return {"type": "FeatureCollection", "features": feats}

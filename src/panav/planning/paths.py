@@ -218,6 +218,34 @@ class PathPlanner:
         return self._run((), cost, free, *whole, a, b, free & (self.maps.room_id == a.id),
                          free & (self.maps.room_id == b.id), use_order=False)
 
+    def least_cost(self, start: str, goal: str, cost: np.ndarray, rooms_allowed: list[str]) -> MetricPath:
+        """The cheapest path from ``start``'s centre to ``goal``'s on ``cost`` (float32 (H, W), >= 1),
+        inside the cells of ``rooms_allowed`` (start and goal included); its route is read off its cells.
+
+        Raises
+        ------
+        NoRouteError
+            The allowed rooms do not connect start and goal on the map.
+        """
+        a, b = self.room(start), self.room(goal)
+        ids = sorted({self.room(n).id for n in rooms_allowed} | {a.id, b.id})
+        rs, cs = self._crop(ids)
+        sub = np.where(np.isin(self.maps.room_id[rs, cs], ids), cost[rs, cs], np.inf).astype(np.float32)
+        free = np.isfinite(sub)
+        rid = self.maps.room_id[rs, cs]
+        path = self._run((), sub, free, rs, cs, a, b, free & (rid == a.id), free & (rid == b.id), use_order=False)
+        return MetricPath(self.rooms_along(path.cells), path.cells, path.waypoints_m, path.length_m,
+                          path.start_moved_m, path.goal_moved_m)
+
+    def rooms_along(self, cells: np.ndarray) -> tuple[str, ...]:
+        """The rooms a cell path (K, 2) passes through, in order (consecutive repeats merged)."""
+        rid = self.maps.room_id[cells[:, 0], cells[:, 1]]
+        rid = rid[rid >= 0]
+        if rid.size == 0:
+            return ()
+        keep = np.concatenate([[True], rid[1:] != rid[:-1]])
+        return tuple(self.maps.rooms[int(i)].name for i in rid[keep])
+
     def _run(self, rooms, cost, order, rs, cs, a, b, first_mask, last_mask, *, use_order) -> MetricPath:
         """A* between the (moved) centres of rooms a and b on a crop (rs, cs) of the map."""
         off = np.array([rs.start, cs.start])

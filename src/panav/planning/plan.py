@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import networkx as nx
 
@@ -15,19 +15,37 @@ from .routes import RouteSearch, candidate_routes, overlap_default
 PLAN_VERSION = 1
 
 
+ROUTE, PRIVACY_PATH = "route", "privacy-path"  #: candidate kinds
+
+
 @dataclass(frozen=True)
 class Candidate:
-    """A candidate: its id (0 = shortest) and metric path."""
+    """A candidate: its id (0 = shortest) and metric path.
+
+    ``kind``: ``"route"`` for the k candidate routes of the topological map (the paper's
+    candidates, the ones a VLM is shown and the oracle chooses among), ``"privacy-path"``
+    for the least-cost path a privacy-path selector adds.
+    """
 
     id: int
     path: MetricPath
+    kind: str = ROUTE
 
     @property
     def rooms(self) -> tuple[str, ...]:
         return self.path.rooms
 
     def to_dict(self) -> dict:
-        return {"id": self.id, **self.path.to_dict()}
+        return {"id": self.id, "kind": self.kind, **self.path.to_dict()}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "Candidate":
+        import numpy as np
+
+        path = MetricPath(tuple(d.get("rooms", ())), np.asarray(d["cells"], np.int32).reshape(-1, 2),
+                          np.asarray(d.get("waypoints_m", []), np.float64).reshape(-1, 2), float(d["length_m"]),
+                          float(d.get("start_moved_m", 0.0)), float(d.get("goal_moved_m", 0.0)))
+        return cls(int(d["id"]), path, str(d.get("kind", ROUTE)))
 
 
 @dataclass
@@ -52,6 +70,25 @@ class Plan:
             if c.id == cid:
                 return c
         raise KeyError(cid)
+
+    @property
+    def routes(self) -> list[Candidate]:
+        """The candidate routes (kind ``route``): what a VLM is shown and the oracle chooses among."""
+        return [c for c in self.candidates if c.kind == ROUTE]
+
+    def with_selection(self, selection) -> "Plan":
+        """A new plan that records ``selection`` (a :class:`panav.selection.Selection`); this one is unchanged.
+
+        A candidate the selector added (privacy-path) joins the candidates.
+        """
+        cands = list(self.candidates)
+        if selection.candidate is not None and all(c.id != selection.candidate.id for c in cands):
+            cands.append(selection.candidate)
+        record = dict(selection.record)
+        if selection.fallback is not None:
+            record["fallback"] = dict(selection.fallback)
+        return replace(self, candidates=cands, selector=selection.selector, selected=selection.selected,
+                       selection=record, timings=dict(self.timings))
 
     def to_dict(self) -> dict:
         d = {"version": PLAN_VERSION, "start": self.start, "goal": self.goal, "instruction": self.instruction,
@@ -137,3 +174,50 @@ def save_plan(plan: Plan, path) -> None:
     from .._io import write_json_atomic
 
     write_json_atomic(path, plan.to_dict(), indent=None)
+
+
+_PLAN_KEYS = {"version", "start", "goal", "instruction", "selector", "selected", "candidates", "baseline_astar", "grid",
+              "search", "params", "timings"}
+
+
+def load_plan(path) -> Plan:
+    """Read a ``plan.json`` written by :func:`save_plan` back into a :class:`Plan`.
+
+    Raises
+    ------
+    InputError
+        The file is not a panav plan (or names no selected candidate that exists).
+    """
+    import json
+    from pathlib import Path
+
+    import numpy as np
+
+    from ..errors import InputError
+    from .routes import Route
+
+    path = Path(path)
+    try:
+        d = json.loads(path.read_text(encoding="utf-8"))
+        grid = Grid.from_dict(d["grid"])
+        cands = [Candidate.from_dict(c) for c in d["candidates"]]
+        b = d.get("baseline_astar")
+        base = None if b is None else MetricPath((), np.asarray(b["cells"], np.int32).reshape(-1, 2),
+                                                  np.asarray(b.get("waypoints_m", []), np.float64).reshape(-1, 2),
+                                                  float(b["length_m"]))
+        s = d.get("search") or {}
+        search = RouteSearch([Route(c.rooms, c.path.length_m) for c in cands if c.kind == ROUTE], int(s.get("examined", 0)),
+                             str(s.get("rule", "")), s.get("bound"),
+                             rejected=[(tuple(r["route"]), tuple(r["detour_of"])) for r in s.get("rejected_detours", [])],
+                             metric=bool(s.get("metric_overlap", False)))
+        plan = Plan(str(d["start"]), str(d["goal"]), str(d.get("instruction", "")), grid, cands, base, search,
+                    dict(d.get("params", {})), dict(d.get("timings", {})), d.get("selector"),
+                    None if d.get("selected") is None else int(d["selected"]),
+                    {k: v for k, v in d.items() if k not in _PLAN_KEYS})
+    except FileNotFoundError:
+        raise InputError(f"plan file not found: {path}") from None
+    except (ValueError, KeyError, TypeError, IndexError) as exc:
+        raise InputError(f"{path} is not a panav plan.json ({type(exc).__name__}: {exc})") from None
+    if plan.selected is not None and all(c.id != plan.selected for c in cands):
+        raise InputError(f"{path}: the selected candidate {plan.selected} is not among its candidates")
+    return plan

@@ -90,6 +90,7 @@ class Vote:
     attempts: int = 0
     cached: bool = False
     error: str | None = None
+    value: object = None  # what a non-vote sample answered (e.g. room sensitivities)
 
 
 @dataclass
@@ -138,13 +139,17 @@ def majority(tally: dict[int, int], lengths: dict[int, float]) -> int | None:
     return min((i for i, n in tally.items() if n == top), key=lambda i: (lengths.get(i, float("inf")), i))
 
 
-def run_votes(backend: ChatBackend, opts: VLMOptions, *, messages: list[dict], prompt_text: str,
-              images: list[bytes], candidate_ids: list[int], lengths: dict[int, float],
-              cache: AnswerCache | None = None, sleep: Callable[[float], None] = time.sleep,
-              seed: int = 0) -> VoteResult:
-    """Collect ``opts.votes`` samples concurrently and take the majority."""
+def collect_samples(backend: ChatBackend, opts: VLMOptions, *, messages: list[dict], prompt_text: str,
+                    images: list[bytes], parse: Callable[[str], tuple[object, str | None, str, str]],
+                    cache: AnswerCache | None = None, sleep: Callable[[float], None] = time.sleep,
+                    seed: int = 0) -> list[Vote]:
+    """Ask ``opts.votes`` independent samples concurrently; each is parsed by ``parse``.
+
+    ``parse(text)`` returns (value, error, observation, reasoning): a sample is valid when
+    ``error`` is None; an invalid one is asked again (a new sample) up to ``opts.retries``
+    times. Transport faults are retried with backoff (see the module docstring).
+    """
     opts.validate()
-    ids = set(candidate_ids)
     base_url = public_url(opts.base_url)
 
     def one(sample: int) -> Vote:
@@ -179,25 +184,47 @@ def run_votes(backend: ChatBackend, opts: VLMOptions, *, messages: list[dict], p
                 vote.attempts += tries
                 if cache is not None:  # each vote writes its own key, atomically: no lock needed
                     cache.put(key, {"text": text, "usage": usage, "latency_s": latency, "model": opts.model})
-            ans = parse_answer(text)
+            value, error, observation, reasoning = parse(text)
             vote.raw, vote.usage, vote.latency_s, vote.cached = text, usage, round(latency, 3), cached
-            vote.path_id, vote.observation, vote.reasoning = ans.path_id, ans.observation, ans.reasoning
-            vote.valid = ans.path_id is not None and ans.path_id in ids
-            vote.error = None if vote.valid else ("no readable path_id" if ans.path_id is None
-                                                  else f"path_id {ans.path_id} is not a candidate")
+            vote.value, vote.observation, vote.reasoning = value, observation, reasoning
+            vote.valid, vote.error = error is None, error
             if vote.valid or time.monotonic() > t_end:
                 break
         return vote
 
     with ThreadPoolExecutor(max_workers=min(opts.votes, 16)) as pool:
-        votes = list(pool.map(one, range(opts.votes)))
-    tally = dict(Counter(v.path_id for v in votes if v.valid))
+        return list(pool.map(one, range(opts.votes)))
+
+
+def quorum_failure(votes: list[Vote], opts: VLMOptions) -> str | None:
+    """Why the samples fall short of the quorum, or None."""
     valid = sum(v.valid for v in votes)
-    failure = None
-    if valid < opts.needed:
-        errors = Counter(v.error for v in votes if not v.valid and v.error)
-        why = "; ".join(f"{e} ({n}x)" for e, n in errors.most_common(3)) or "no valid answer"
-        failure = f"{valid} valid vote(s) of {opts.votes}, {opts.needed} needed: {why}"
+    if valid >= opts.needed:
+        return None
+    errors = Counter(v.error for v in votes if not v.valid and v.error)
+    why = "; ".join(f"{e} ({n}x)" for e, n in errors.most_common(3)) or "no valid answer"
+    return f"{valid} valid vote(s) of {opts.votes}, {opts.needed} needed: {why}"
+
+
+def run_votes(backend: ChatBackend, opts: VLMOptions, *, messages: list[dict], prompt_text: str,
+              images: list[bytes], candidate_ids: list[int], lengths: dict[int, float],
+              cache: AnswerCache | None = None, sleep: Callable[[float], None] = time.sleep,
+              seed: int = 0) -> VoteResult:
+    """Collect ``opts.votes`` samples concurrently and take the majority."""
+    ids = set(candidate_ids)
+
+    def parse(text):
+        ans = parse_answer(text)
+        err = None if ans.path_id is not None and ans.path_id in ids else (
+            "no readable path_id" if ans.path_id is None else f"path_id {ans.path_id} is not a candidate")
+        return ans.path_id, err, ans.observation, ans.reasoning
+
+    votes = collect_samples(backend, opts, messages=messages, prompt_text=prompt_text, images=images, parse=parse,
+                            cache=cache, sleep=sleep, seed=seed)
+    for v in votes:
+        v.path_id, v.value = v.value, None
+    tally = dict(Counter(v.path_id for v in votes if v.valid))
+    failure = quorum_failure(votes, opts)
     return VoteResult(votes, tally, None if failure else majority(tally, lengths), failure)
 
 
@@ -208,5 +235,5 @@ def vote_record(result: VoteResult, opts: VLMOptions) -> dict:
             "vlm": {"base_url": public_url(opts.base_url), "temperature": opts.temperature, "votes": opts.votes,
                     "quorum": opts.needed, "valid_votes": valid,
                     "vote_agreement": (max(result.tally.values()) / valid) if valid else None},
-            "votes": [asdict(v) for v in result.votes],
+            "votes": [{k: x for k, x in asdict(v).items() if k != "value"} for v in result.votes],
             "tally": {str(k): n for k, n in sorted(result.tally.items())}}
