@@ -21,6 +21,7 @@ ARCHETYPES = ("double-loaded", "core", "wings", "ring")
 SEEDS = range(5)
 PRESET = "area3"
 SPACING_M = 0.05  # [m] surface point spacing (coarser than the demo's 0.04 m, same maps)
+SWEEP = (0.0, 0.5, 1.0, 2.0, 4.0, 8.0)  # privacy-path's lambda [m of detour per m at exposure 1]
 
 
 def selectors() -> tuple[str, ...]:
@@ -43,7 +44,7 @@ def _one(args) -> list[dict]:
     save_bundle(MapBundle(build_maps(sc), edges=tuple(e.to_dict() for e in build_topology(sc).edges)),
                 root / "maps" / "Area_1")
     eps = load_episodes(w["episodes"])[0]
-    res = evaluate(eps, root / "ev", selectors=selectors(), resume=False, workers=1)
+    res = evaluate(eps, root / "ev", selectors=selectors(), resume=False, workers=1, privacy_weights=SWEEP)
     return [{"archetype": archetype, "seed": seed, **r} for r in res["episodes"]]
 
 
@@ -76,8 +77,25 @@ def summarise(rows: list[dict], sels: tuple[str, ...]) -> dict:
                       "distance_vs_astar": round(total(s, "length_m") / astar_d, 4),
                       "oracle_match": round(sum(r["methods"][s]["path_id"] == r["methods"]["oracle"]["path_id"]
                                                 for r in rs) / len(rs), 4)}
+        per["privacy_sweep"] = [
+            {"privacy_weight": lam,
+             "p_risk_vs_astar": round(sum(p["p_risk"] for r in rs for p in r["privacy_sweep"]
+                                          if p["privacy_weight"] == lam) / astar_r, 4),
+             "p_risk_vs_oracle": round(sum(p["p_risk"] for r in rs for p in r["privacy_sweep"]
+                                           if p["privacy_weight"] == lam) / oracle_r, 4) if oracle_r else None,
+             "distance_vs_astar": round(sum(p["length_m"] for r in rs for p in r["privacy_sweep"]
+                                            if p["privacy_weight"] == lam) / astar_d, 4)} for lam in SWEEP]
         out[a] = per
     return out
+
+
+def sweep_markdown(summary: dict) -> str:
+    lams = [p["privacy_weight"] for p in next(iter(summary.values()))["privacy_sweep"]]
+    lines = ["| archetype | " + " | ".join(f"λ={lam:g}" for lam in lams) + " |", "|---|" + "---:|" * len(lams)]
+    for a, per in summary.items():
+        lines.append(f"| {a} | " + " | ".join(f"{p['p_risk_vs_astar']:.2f} / {p['p_risk_vs_oracle']:.2f} / "
+                                               f"{p['distance_vs_astar']:.2f}x" for p in per["privacy_sweep"]) + " |")
+    return "\n".join(lines)
 
 
 def table_markdown(summary: dict, sels: tuple[str, ...]) -> str:
@@ -104,7 +122,9 @@ def bench_privacy() -> list[Result]:
                               details={**v, "choice": per["choice"], "oracle": per["oracle"],
                                        "episodes": per["episodes"], "episodes_with_choice": per["episodes_with_choice"]}))
     out.append(Result(9, "privacy benchmark wall time", round(wall, 1), "s", "report", True,
-                      details={"table_md": table_markdown(summary, sels), "summary": summary,
+                      details={"table_md": table_markdown(summary, sels) + "\n\nprivacy-path along the lambda sweep "
+                               "(P_risk / A*, P_risk / oracle, distance / A*):\n\n" + sweep_markdown(summary),
+                               "summary": summary,
                                "buildings": len(ARCHETYPES) * len(SEEDS), "episodes": len(rows)}))
     return out
 
@@ -114,5 +134,7 @@ BENCHES = [bench_privacy]
 if __name__ == "__main__":
     s = selectors()
     r, wall = run_benchmark()
-    print(table_markdown(summarise(r, s), s))
+    summ = summarise(r, s)
+    print(table_markdown(summ, s))
+    print(sweep_markdown(summ))
     print(f"{len(r)} episodes in {wall:.1f} s")

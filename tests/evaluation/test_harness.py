@@ -148,3 +148,53 @@ def test_choice_says_whether_a_discreet_alternative_exists():
                "areas": {"A": {"oracle": {"distance_vs_astar": 1.5}}, "B": {"oracle": {"distance_vs_astar": 1.0}}}}
     assert "discreet alternative exists" in choice_line("A", summary) and "1.50x" in choice_line("A", summary)
     assert "no discreet alternative" in choice_line("B", summary)
+
+
+def test_privacy_path_rows_and_the_lambda_sweep(episodes_file, tmp_path, capsys):
+    out = tmp_path / "ev"
+    code = main(["evaluate", "--episodes", str(episodes_file), "-o", str(out), "--selectors",
+                 "shortest,privacy,privacy-path", "--privacy-weights", "0,2,8"])
+    cap = capsys.readouterr()
+    assert code == 0, cap.err
+    res = json.loads((out / "results.json").read_text())
+    assert res["methods"] == ["astar", "shortest", "privacy", "privacy-path", "oracle"]
+    for ep in res["episodes"]:
+        m = ep["methods"]["privacy-path"]
+        assert m["kind"] == "privacy-path"
+        plan = json.loads((out / ep["plan"]).read_text())
+        cand = next(c for c in plan["candidates"] if c["id"] == m["path_id"])
+        assert cand["kind"] == "privacy-path" and cand["p_risk"] == pytest.approx(m["p_risk"], abs=1e-6)
+        routes = [c for c in plan["candidates"] if c["kind"] == "route"]
+        assert ep["methods"]["oracle"]["p_risk"] == pytest.approx(min(c["p_risk"] for c in routes), abs=1e-6)
+        assert [p["privacy_weight"] for p in ep["privacy_sweep"]] == [0.0, 2.0, 8.0]
+    assert "privacy-path" not in res["summary"].get("oracle_agreement", {})
+    area = next(iter(res["summary"]["areas"].values()))
+    assert area["privacy-path"]["p_risk_vs_oracle"] is not None or area["oracle"]["p_risk"] == 0
+    sweep = next(iter(res["summary"]["privacy_sweep"].values()))
+    assert [p["privacy_weight"] for p in sweep] == [0.0, 2.0, 8.0]
+    assert "lambda sweep" in (out / "results.md").read_text()
+
+
+def test_the_metric_settings_change_no_chosen_path(episodes_file, tmp_path, capsys):
+    """Planning and selection never see the evaluation's risk field: --sigma-d and --sensitive move no path."""
+    chosen = []
+    for extra in ([], ["--sigma-d", "3", "--sensitive", "WC,storage"]):
+        out = tmp_path / f"ev{len(chosen)}"
+        assert main(["evaluate", "--episodes", str(episodes_file), "-o", str(out), "--selectors",
+                     "shortest,privacy,privacy-path", *extra]) == 0
+        res = json.loads((out / "results.json").read_text())
+        chosen.append([{m: (v["path_id"], v["length_cells"]) for m, v in e["methods"].items() if m != "oracle"}
+                       for e in res["episodes"]])
+        risks = [e["methods"]["astar"]["p_risk"] for e in res["episodes"]]
+        chosen[-1].append(risks)
+    capsys.readouterr()
+    assert chosen[0][:-1] == chosen[1][:-1]  # same choices, same paths
+    assert chosen[0][-1] != chosen[1][-1]  # while the metric itself did change
+
+
+def test_bad_sweep_and_selector_values_exit_2(episodes_file, tmp_path, capsys):
+    for extra in (["--privacy-weights", "1,x"], ["--privacy-weights", "-1"], ["--selectors", "privacy_path"],
+                  ["--selectors", "shortest,shortest"], ["--privacy-weight", "nan"]):
+        code = main(["evaluate", "--episodes", str(episodes_file), "-o", str(tmp_path / "x"), *extra])
+        assert code == 2, extra
+        assert capsys.readouterr().err.count("\n") <= 2

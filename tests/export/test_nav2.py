@@ -204,3 +204,26 @@ def test_own_scan_workflow(small_dataset, tmp_path, capsys):
         assert (n / name).is_file(), name
     wp = yaml.safe_load((n / "waypoints.yaml").read_text())
     assert len(wp["poses"]) >= 3
+
+
+def test_weighted_route_graph_costs_come_from_the_exposure_layer(small_mapdir, planned, tmp_path):
+    from panav.planning import load_plan
+
+    b = load_bundle(small_mapdir)
+    plain = export_nav2(b, tmp_path / "a", plan=load_plan(planned[1]))
+    from panav.export import ExportOptions
+
+    weighted = export_nav2(b, tmp_path / "b", plan=load_plan(planned[1]),
+                           opts=ExportOptions(privacy_weighted_costs=True))
+    ga = json.loads(open(plain["route_graph.geojson"]).read())["features"]
+    gb = json.loads(open(weighted["route_graph.geojson"]).read())["features"]
+    ea = {f["properties"]["id"]: f["properties"] for f in ga if "startid" in f["properties"]}
+    eb = {f["properties"]["id"]: f["properties"] for f in gb if "startid" in f["properties"]}
+    assert ea.keys() == eb.keys()
+    exposed = 0
+    for k, p in eb.items():
+        e = p["metadata"]["privacy_exposure"]
+        assert p["cost"] == pytest.approx(p["metadata"]["length_m"] * (1 + e), rel=1e-3, abs=1e-3)
+        assert ea[k]["cost"] == pytest.approx(ea[k]["metadata"]["length_m"], abs=1e-3)
+        exposed += e > 0
+    assert 0 < exposed < len(eb)  # legs past occupied rooms cost more, others do not
