@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from common import Result, best_of, scene
+from common import SPEED_ARCHETYPE, Result, best_of, scene
 
 BIG = ("area5a", 0.027)  # about 10 million points
 
@@ -17,7 +17,7 @@ def bench_ingest() -> list[Result]:
     from panav.ingest import load_s3dis
     from panav.synth import generate_building, write_s3dis
 
-    b = generate_building("area4", seed=3, spacing_m=0.025)
+    b = generate_building("area4", archetype=SPEED_ARCHETYPE, seed=3, spacing_m=0.025)
     with tempfile.TemporaryDirectory() as tmp:
         area = write_s3dis(b, tmp, annotations=False)
         n = b.n_points

@@ -9,6 +9,7 @@ episodes where the selector picks the oracle's candidate; per archetype the choi
 """
 from __future__ import annotations
 
+import multiprocessing as mp
 import os
 import tempfile
 import time
@@ -52,7 +53,8 @@ def run_benchmark(archetypes=ARCHETYPES, seeds=SEEDS) -> tuple[list[dict], float
     """Every episode's row (archetype, seed, methods, choice); and the wall time [s]."""
     os.environ.setdefault("PANAV_CACHE_DIR", tempfile.mkdtemp(prefix="panav-bench-cache-"))
     t0 = time.perf_counter()
-    with tempfile.TemporaryDirectory() as tmp, ProcessPoolExecutor(2) as pool:
+    # spawn, not fork: the compiled kernels' OpenMP threads must not be forked
+    with tempfile.TemporaryDirectory() as tmp, ProcessPoolExecutor(2, mp_context=mp.get_context("spawn")) as pool:
         rows = [r for part in pool.map(_one, [(a, s, tmp) for a in archetypes for s in seeds]) for r in part]
     return rows, time.perf_counter() - t0
 

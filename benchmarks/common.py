@@ -38,11 +38,16 @@ def best_of(fn, repeat: int = 3) -> float:
     return best
 
 
+#: the speed benchmarks' floor plan: panav 0.1's lattice, so that their figures stay comparable across releases
+#: (grid cells per point depend on the plan; the privacy benchmark covers every archetype)
+SPEED_ARCHETYPE = "ring"
+
+
 @functools.lru_cache(maxsize=4)
 def building(preset: str, spacing_m: float, seed: int = 11):
     from panav.synth import generate_building
 
-    return generate_building(preset, seed=seed, spacing_m=spacing_m)
+    return generate_building(preset, archetype=SPEED_ARCHETYPE, seed=seed, spacing_m=spacing_m)
 
 
 @functools.lru_cache(maxsize=4)

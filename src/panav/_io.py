@@ -89,28 +89,163 @@ def write_json_atomic(target: str | os.PathLike, obj: Any, *, indent: int | None
     write_text_atomic(target, to_json(obj, indent=indent))
 
 
-@contextlib.contextmanager
-def atomic_dir(target: str | os.PathLike) -> Iterator[Path]:
-    """Yield a temporary folder beside ``target``; swap it into place on success.
+MARKER = ".panav-output"  #: the file inside every folder panav writes as a whole
+_LEGACY = ((("scene.json", "maps.npz"), "map bundle"), (("map.yaml", "privacy_mask.yaml"), "Nav2 export"),
+           (("plan.json", "overview.png"), "plan"), (("results.json", "episodes"), "evaluation"))
 
-    An existing ``target`` is replaced only once the new content is complete.
+
+def panav_kind(path: str | os.PathLike) -> str | None:
+    """What panav wrote at ``path`` (its marker's kind, or a panav 0.1 folder's), or None if not panav's."""
+    path = Path(path)
+    if not path.is_dir():
+        return None
+    marker = path / MARKER
+    if marker.is_file():
+        try:
+            return str(json.loads(marker.read_text(encoding="utf-8")).get("kind", "output"))
+        except (ValueError, OSError, AttributeError):
+            return "output"
+    for names, kind in _LEGACY:
+        if all((path / n).exists() for n in names):
+            return kind
+    return None
+
+
+def _inside(a: Path, b: Path) -> bool:
+    """True when ``a`` is ``b`` or lies inside it (both resolved)."""
+    return a == b or b in a.parents
+
+
+def check_output_dir(target: str | os.PathLike, *, force: bool = False, sources=(), what: str = "-o") -> bool:
+    """Refuse, before any work, an output folder panav must not replace; return True if it exists.
+
+    ``target`` may be missing, an empty folder, or a folder panav wrote (its marker, or a
+    panav 0.1 layout). Anything else (a file, a folder of the user's) is refused unless
+    ``force``, and never when it is, holds or lies inside one of ``sources``, the current
+    folder or one of its parents. The nearest existing parent must be writable.
+
+    Raises
+    ------
+    InputError
+    """
+    from .errors import InputError
+
+    target = Path(target)
+    full = target.resolve()
+    cwd = Path.cwd().resolve()
+    if _inside(cwd, full):
+        raise InputError(f"{what} {target} is the current folder or one of its parents; panav replaces its output "
+                         "folder as a whole", hint="give a new folder, e.g. -o ./out")
+    for src in sources:
+        if src is None:
+            continue
+        s = Path(src).resolve()
+        if _inside(s, full) or _inside(full, s):
+            raise InputError(f"{what} {target} would replace the input {src}", hint="write the output elsewhere")
+    if target.is_symlink() or (target.exists() and not target.is_dir()):
+        raise InputError(f"{what} {target} exists and is not a folder; panav will not replace it",
+                         hint="give a new folder name")
+    exists = target.is_dir()
+    if exists and any(target.iterdir()) and panav_kind(target) is None:
+        if not force:
+            raise InputError(f"{what} {target} is a folder panav did not write; refusing to replace it",
+                             hint="give a new or empty folder, or --force to replace it")
+        import warnings
+
+        from .errors import PanavWarning
+
+        warnings.warn(f"--force: replacing {target}, a folder panav did not write", PanavWarning, stacklevel=2)
+    parent = full.parent if not exists else full
+    while not parent.exists():
+        parent = parent.parent
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise InputError(f"cannot write {target}: {parent} is not writable")
+    return exists
+
+
+def _renameat2_exchange():
+    """libc's renameat2(RENAME_EXCHANGE), or None where it is not available."""
+    import ctypes
+    import ctypes.util
+
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+        fn = libc.renameat2
+    except (OSError, AttributeError):
+        return None
+    fn.argtypes = [ctypes.c_int, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_uint]
+    fn.restype = ctypes.c_int
+
+    def exchange(a: Path, b: Path) -> bool:
+        at_fdcwd, rename_exchange = -100, 2
+        if fn(at_fdcwd, os.fsencode(a), at_fdcwd, os.fsencode(b), rename_exchange) == 0:
+            return True
+        return False
+
+    return exchange
+
+
+_EXCHANGE = _renameat2_exchange() if os.name == "posix" else None
+
+
+def _recover(target: Path) -> None:
+    """Undo what a killed run left beside ``target``: restore ``.NAME.old`` when ``target`` is gone,
+    remove finished swaps and unfinished temporary folders (callers hold the target's lock)."""
+    old = target.parent / f".{target.name}.old"
+    if old.is_dir() and not target.exists():
+        os.replace(old, target)
+    if old.exists():
+        shutil.rmtree(old, ignore_errors=True)
+    for stale in target.parent.glob(f".{target.name}.*.tmp"):
+        if stale.is_dir():
+            shutil.rmtree(stale, ignore_errors=True)
+
+
+@contextlib.contextmanager
+def _locked(target: Path) -> Iterator[None]:
+    """Hold an exclusive lock on ``target``'s parent folder (writers into one folder queue up; no file is left)."""
+    import fcntl
+
+    fd = os.open(target.parent, os.O_RDONLY)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)  # releases the lock
+
+
+@contextlib.contextmanager
+def atomic_dir(target: str | os.PathLike, *, kind: str = "output") -> Iterator[Path]:
+    """Yield a temporary folder beside ``target``; swap it into place, whole, on success.
+
+    The new folder gets panav's marker (``kind``). The swap is one atomic exchange of the
+    two folders where the system has it (Linux renameat2), else two renames through a
+    fixed sibling ``.NAME.old`` that the next run restores if a kill fell between them.
+    Writers into the same parent folder queue on a lock on it; leftovers of killed runs are
+    cleaned at the next run. On an exception ``target`` is untouched.
     """
     target = Path(target)
     target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent))
-    try:
-        yield tmp
-        os.chmod(tmp, 0o777 & ~_umask())
-        if target.exists():
-            old = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".old", dir=target.parent))
-            os.replace(target, old / "x")
-            os.replace(tmp, target)
-            shutil.rmtree(old, ignore_errors=True)
-        else:
-            os.replace(tmp, target)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+    with _locked(target):
+        _recover(target)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent))
+        try:
+            yield tmp
+            (tmp / MARKER).write_text(json.dumps({"tool": "panav", "kind": kind}) + "\n", encoding="utf-8")
+            os.chmod(tmp, 0o777 & ~_umask())
+            if target.exists():
+                if _EXCHANGE is not None and _EXCHANGE(tmp, target):
+                    shutil.rmtree(tmp, ignore_errors=True)  # now holds the old content
+                    return
+                old = target.parent / f".{target.name}.old"
+                os.replace(target, old)
+                os.replace(tmp, target)
+                shutil.rmtree(old, ignore_errors=True)
+            else:
+                os.replace(tmp, target)
+        except BaseException:
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise
 
 
 def load_structured(path: str | os.PathLike) -> Any:

@@ -27,6 +27,7 @@ SELECTOR_HELP = "One of: " + selectors_help() + "."
 FALLBACK_HELP = "What to do when the VLM fails: " + " | ".join(fallback_names()) + "."
 PRIVACY_WEIGHT_HELP = ("privacy-path's lambda: metres of detour accepted to avoid walking 1 m at exposure 1 "
                        "(default 4).")
+FORCE_HELP = "Replace -o even when it is a folder panav did not write (never the input itself)."
 EXPOSURE_RANGE_HELP = "Walking distance [m] at which an occupied room's exposure falls to 0 (default 3)."
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
@@ -138,12 +139,15 @@ def build(source: Path = typer.Argument(..., help="S3DIS Area or room folder, po
           topology: Optional[Path] = typer.Option(None, "--topology",
                                                   help="Use this room graph (JSON/YAML nodes + edges) instead."),
           no_cache: bool = typer.Option(False, "--no-cache", help="Do not use panav's cache of parsed files."),
+          force: bool = typer.Option(False, "--force", help=FORCE_HELP),
           as_json: bool = typer.Option(False, "--json", help="Print scene.json instead of a summary.")) -> None:
     """Build the map bundle (maps.npz, scene.json, pictures) and the room graph of a point cloud."""
+    from ._io import check_output_dir
     from .ingest import load_scene
     from .maps import MapBundle, build_maps, save_bundle
     from .topology import apply_given_topology, build_topology, load_topology
 
+    check_output_dir(output, force=force, sources=(source, rooms, topology))
     t0 = time.perf_counter()
     with progress_bar() as prog:
         scene = load_scene(source, fmt=fmt, rooms=rooms, cache=not no_cache, progress=prog,
@@ -355,8 +359,10 @@ def plan(mapdir: Path = typer.Argument(..., help="A map folder written by `panav
          room_labels: bool = typer.Option(False, "--room-labels", help="Write room names on the candidate pictures."),
          privacy_weight: Optional[float] = typer.Option(None, "--privacy-weight", help=PRIVACY_WEIGHT_HELP),
          exposure_range: Optional[float] = typer.Option(None, "--exposure-range", help=EXPOSURE_RANGE_HELP),
+         force: bool = typer.Option(False, "--force", help=FORCE_HELP),
          as_json: bool = typer.Option(False, "--json", help="Print a JSON summary.")) -> None:
     """Candidate routes as metric paths, their pictures, and the chosen one (plan.json)."""
+    from ._io import check_output_dir
     from .maps import load_bundle
     from .pipeline import make_plan, write_plan
 
@@ -368,6 +374,7 @@ def plan(mapdir: Path = typer.Argument(..., help="A map folder written by `panav
                         on_vlm_failure=on_vlm_failure, no_cache=no_cache, config=config, room_labels=room_labels,
                         privacy_weight=privacy_weight, exposure_range=exposure_range)
     opts.validate()
+    check_output_dir(output, force=force, sources=(mapdir, prompt))
     bundle = load_bundle(mapdir)
     with progress_bar() as prog:
         if prog:
@@ -432,6 +439,7 @@ def evaluate(episodes: Path = typer.Option(..., "--episodes", help="Episodes fil
                  help="Comma list of lambdas, e.g. 0,0.5,1,2,4,8: run privacy-path at each and draw its "
                       "P_risk-distance curve in pareto.png."),
              exposure_range: Optional[float] = typer.Option(None, "--exposure-range", help=EXPOSURE_RANGE_HELP),
+             force: bool = typer.Option(False, "--force", help=FORCE_HELP),
              as_json: bool = typer.Option(False, "--json", help="Print results.json's summary as JSON.")) -> None:
     """Run every episode with the A* baseline, the selectors and the oracle; the paper's Table II."""
     from .evaluation import evaluate as run_eval
@@ -446,6 +454,9 @@ def evaluate(episodes: Path = typer.Option(..., "--episodes", help="Episodes fil
                         privacy_weight=privacy_weight, exposure_range=exposure_range)
     sweep = _float_list(privacy_weights, "--privacy-weights") if privacy_weights else ()
     eps, _ = load_episodes(episodes)
+    from ._io import check_output_dir
+
+    check_output_dir(output, force=force, sources=(episodes, *sorted({e.area for e in eps})))
     with progress_bar() as prog:
         results = run_eval(eps, output, selectors=sels, opts=opts, sigma_d=sigma_d, privacy_weights=sweep,
                            sensitive_types=tuple(t.strip() for t in sensitive.split(",") if t.strip()),
@@ -496,13 +507,16 @@ def export_nav2_cmd(mapdir: Path = typer.Argument(..., help="A map folder writte
                                                          help="Mask cost (0-100) at exposure 1 (an office door)."),
                     exposure_range: Optional[float] = typer.Option(None, "--exposure-range",
                                                                    help=EXPOSURE_RANGE_HELP),
+                    force: bool = typer.Option(False, "--force", help=FORCE_HELP),
                     as_json: bool = typer.Option(False, "--json", help="Print the files written as JSON.")) -> None:
     """Nav2 map (map.pgm/yaml), waypoints, path, rooms and route graph (GeoJSON), privacy mask."""
+    from ._io import check_output_dir
     from .export import Alignment, ExportOptions, export_nav2
     from .maps import load_bundle
 
     from .planning import load_plan
 
+    check_output_dir(output, force=force, sources=(mapdir, plan))
     bundle = load_bundle(mapdir)
     saved = load_plan(plan) if plan is not None else None
     written = export_nav2(bundle, output, plan=saved, alignment=Alignment.parse(align) if align else None,
@@ -557,11 +571,13 @@ def main(argv: Optional[List[str]] = None) -> int:
     try:
         app(args=argv, prog_name="panav", standalone_mode=True)
         return ExitStatus.OK
-    except SystemExit as e:  # typer's own exits: --help, usage errors (2)
+    except SystemExit as e:  # typer's own exits: --help, usage errors (2), Ctrl-C (130)
         code = e.code
+        if code == ExitStatus.INTERRUPTED:
+            err.print("interrupted: nothing half-written was left behind")
         return code if isinstance(code, int) else (ExitStatus.OK if code is None else ExitStatus.ERROR)
     except KeyboardInterrupt:
-        err.print("interrupted")
+        err.print("interrupted: nothing half-written was left behind")
         return ExitStatus.INTERRUPTED
     except PanavError as e:
         if _state["debug"]:

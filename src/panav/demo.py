@@ -58,9 +58,9 @@ def main(argv: list[str] | None = None) -> int:
     from ._io import write_json_atomic
 
     write_json_atomic(out / "episodes.json", {"episodes": episodes})
-    selectors = "shortest,privacy,vlm" if "vlm" in sel else "shortest,privacy"
+    selectors = "shortest,privacy,privacy-path" + (",vlm" if "vlm" in sel else "")
     run("evaluate", "--episodes", str(out / "episodes.json"), "--selectors", selectors, "-o", str(out / "evaluation"),
-        *(["--on-vlm-failure", "privacy"] if "vlm" in sel else []))
+        "--privacy-weights", "0,1,2,4,8", *(["--on-vlm-failure", "privacy"] if "vlm" in sel else []))
     import json
 
     from .evaluation import choice_line

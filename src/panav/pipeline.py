@@ -110,9 +110,12 @@ def apply_selector(plan: Plan, selector: str, bundle: MapBundle, images: list[by
 
 
 def write_plan(plan: Plan, bundle: MapBundle, images: list[bytes], outdir: str | Path, opts: PlanOptions) -> Path:
-    """Write the candidate pictures, overview.png and (last) plan.json into ``outdir``."""
+    """Write the candidate pictures, overview.png and plan.json as the folder ``outdir``, whole and atomically."""
+    from ._io import atomic_dir
+
     outdir = Path(outdir)
-    render.save_plan_pictures(plan, bundle.maps, outdir, max_side=opts.max_image_px, room_labels=opts.room_labels,
-                              encoded=images if opts.image_format == "png" else None)
-    save_plan(plan, outdir / "plan.json")
+    with atomic_dir(outdir, kind="plan") as tmp:
+        render.save_plan_pictures(plan, bundle.maps, tmp, max_side=opts.max_image_px, room_labels=opts.room_labels,
+                                  encoded=images if opts.image_format == "png" else None)
+        save_plan(plan, tmp / "plan.json")
     return outdir / "plan.json"

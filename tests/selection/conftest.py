@@ -21,6 +21,9 @@ class Reply:
     headers: dict = field(default_factory=dict)
     drop: bool = False  # close the connection without answering
     refusal: str | None = None
+    raw: bytes | None = None  # send this body as it is (status 200), instead of a chat completion
+    drip_s: float = 0.0  # send the body one byte every drip_s seconds
+    no_choices: bool = False  # a chat completion with an empty choices list
 
 
 def answer(path_id, reasoning="the corridor is quiet") -> Reply:
@@ -32,6 +35,7 @@ class FakeVLM:
 
     def __init__(self):
         self.requests: list[dict] = []
+        self.closing = False
         self.script: Callable[[int, dict], Reply] = lambda i, body: answer(0)
         self._lock = threading.Lock()
         fake = self
@@ -56,8 +60,13 @@ class FakeVLM:
                     self.close_connection = True
                     self.connection.close()
                     return
-                if r.status != 200:
+                if r.raw is not None:
+                    payload = r.raw
+                elif r.status != 200:
                     payload = json.dumps({"error": {"message": "scripted failure", "type": "server_error"}}).encode()
+                elif r.no_choices:
+                    payload = json.dumps({"id": f"chatcmpl-{i}", "object": "chat.completion", "created": 0,
+                                          "model": body.get("model", "?"), "choices": []}).encode()
                 else:
                     msg = {"role": "assistant", "content": r.text}
                     if r.refusal is not None:
@@ -73,7 +82,18 @@ class FakeVLM:
                 for k, v in r.headers.items():
                     self.send_header(k, v)
                 self.end_headers()
-                self.wfile.write(payload)
+                if r.drip_s:
+                    try:
+                        for k in range(len(payload)):
+                            self.wfile.write(payload[k:k + 1])
+                            self.wfile.flush()
+                            time.sleep(r.drip_s)
+                            if fake.closing:
+                                return
+                    except OSError:  # the client gave up
+                        return
+                else:
+                    self.wfile.write(payload)
 
         class Server(ThreadingHTTPServer):
             def handle_error(self, request, client_address):  # a client that hung up (timeout tests)
@@ -92,6 +112,7 @@ class FakeVLM:
         return f"http://127.0.0.1:{self.server.server_address[1]}/v1"
 
     def close(self):
+        self.closing = True
         self.server.shutdown()
         self.server.server_close()
 

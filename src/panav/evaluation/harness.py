@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._io import atomic_path, load_structured, write_bytes_atomic, write_json_atomic, write_text_atomic
+from .._io import MARKER, atomic_path, load_structured, write_bytes_atomic, write_json_atomic, write_text_atomic
 from ..errors import DataFormatError, InputError
 from .risk import SENSITIVE_TYPES, p_risk, risk_field, sigma_d_default
 
@@ -205,6 +205,8 @@ def evaluate(episodes: list[Episode], outdir: str | os.PathLike, *, selectors=("
         raise InputError(f"--privacy-weights must be numbers >= 0, got {privacy_weights}")
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
+    if not (outdir / MARKER).exists():  # panav's from now on: a rerun may resume and rewrite it
+        write_text_atomic(outdir / MARKER, json.dumps({"tool": "panav", "kind": "evaluation"}) + "\n")
     bundles: dict[str, object] = {}
     lock = threading.Lock()
     for area in sorted({e.area for e in episodes}):  # fail early, before any work

@@ -229,7 +229,7 @@ def export_nav2(bundle: MapBundle, outdir: str | os.PathLike, *, plan: Plan | No
                             {"map": UNKNOWN_PIXEL, "mask": 255}, align)
     written = {}
     outdir = Path(outdir)
-    with atomic_dir(outdir) as tmp:
+    with atomic_dir(outdir, kind="Nav2 export") as tmp:
         origin = [round(grid_m.origin_m[0], 6), round(grid_m.origin_m[1], 6), 0.0]
         Image.fromarray(arrs["map"], mode="L").save(tmp / "map.pgm", format="PPM")
         (tmp / "map.yaml").write_text(_yaml({"image": "map.pgm", "mode": "trinary", "resolution": grid_m.resolution,

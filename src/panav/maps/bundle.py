@@ -72,7 +72,7 @@ def save_bundle(bundle: MapBundle, mapdir: str | os.PathLike, *, pictures: bool 
     """Write ``bundle`` to ``mapdir`` (atomically, as a whole folder)."""
     mapdir = Path(mapdir)
     m = bundle.maps
-    with atomic_dir(mapdir) as tmp:
+    with atomic_dir(mapdir, kind="map bundle") as tmp:
         with open(tmp / MAPS_FILE, "wb") as fh:
             np.savez_compressed(fh, top_view=m.top_view, traversable=m.traversable, room_id=m.room_id,
                                 height=m.height)

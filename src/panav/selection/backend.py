@@ -19,6 +19,8 @@ from urllib.parse import urlsplit, urlunsplit
 
 API_KEY_VARS = ("PANAV_API_KEY", "OPENAI_API_KEY")
 NO_KEY = "no-key"  # sent to servers that need none (local servers ignore it)
+max_answer_bytes_default = 2_000_000  # [bytes] a reply larger than this is refused (a VLM answer is a few kB)
+INSECURE_KEY_VAR = "PANAV_ALLOW_INSECURE_KEY"  # =1: send the key over plain http to a non-loopback host
 
 
 @dataclass(frozen=True)
@@ -60,14 +62,38 @@ def api_key_from_env() -> str | None:
 
 
 def public_url(url: str | None) -> str | None:
-    """``url`` without user:password (safe to write into outputs)."""
+    """``url`` without user:password, query string or fragment (safe to write into outputs: keys hide there)."""
     if not url:
         return url
     parts = urlsplit(url)
     netloc = parts.hostname or ""
     if parts.port:
         netloc += f":{parts.port}"
-    return urlunsplit((parts.scheme, netloc, parts.path, parts.query, parts.fragment))
+    return urlunsplit((parts.scheme, netloc, parts.path, "", ""))
+
+
+def is_loopback(host: str | None) -> bool:
+    """True for localhost and loopback addresses (127.0.0.0/8, ::1)."""
+    import ipaddress
+
+    if not host:
+        return False
+    if host.lower() in ("localhost", "localhost.localdomain") or host.lower().endswith(".localhost"):
+        return True
+    try:
+        return ipaddress.ip_address(host.strip("[]")).is_loopback
+    except ValueError:
+        return False
+
+
+def key_may_be_sent(base_url: str | None) -> bool:
+    """Whether the API key may go to ``base_url``: over https, to a loopback host, or when the user opts in."""
+    if not base_url:
+        return True  # the OpenAI API, over https
+    parts = urlsplit(base_url)
+    if parts.scheme == "https" or is_loopback(parts.hostname):
+        return True
+    return os.environ.get(INSECURE_KEY_VAR, "") == "1"
 
 
 def _retry_after(headers) -> float | None:
@@ -104,21 +130,54 @@ class OpenAICompatibleBackend:
         Default: from the environment; a local server needs none.
     """
 
-    def __init__(self, model: str, *, base_url: str | None = None, api_key: str | None = None):
+    def __init__(self, model: str, *, base_url: str | None = None, api_key: str | None = None,
+                 max_answer_bytes: int = max_answer_bytes_default):
         import openai
 
         self.model = model
         self.base_url = base_url
+        self.max_answer_bytes = max_answer_bytes
         self._openai = openai
+        key = api_key or api_key_from_env()
+        if key and not key_may_be_sent(base_url):
+            import warnings
+
+            from ..errors import PanavWarning
+
+            warnings.warn(f"not sending the API key to {public_url(base_url)} over plain http (set "
+                          f"{INSECURE_KEY_VAR}=1 to allow it)", PanavWarning, stacklevel=2)
+            key = None
         # retries are ours (backoff with jitter, Retry-After, a total budget), so the SDK's are off
-        self._client = openai.OpenAI(base_url=base_url, api_key=api_key or api_key_from_env() or NO_KEY,
-                                     max_retries=0)
+        self._client = openai.OpenAI(base_url=base_url, api_key=key or NO_KEY, max_retries=0)
 
     def complete(self, messages: list[dict], *, temperature: float, timeout_s: float) -> Completion:
+        """One request, ended after ``timeout_s`` of wall time whatever the server does (trickling
+        included), refused past :attr:`max_answer_bytes`; a reply that is not a chat completion
+        is a non-retryable :class:`BackendError`."""
+        import json
+
         oa = self._openai
+        deadline = time.monotonic() + timeout_s
         try:
-            r = self._client.chat.completions.create(model=self.model, messages=messages, temperature=temperature,
-                                                     timeout=timeout_s)
+            with self._client.chat.completions.with_streaming_response.create(
+                    model=self.model, messages=messages, temperature=temperature,
+                    timeout=oa.Timeout(timeout_s, connect=min(timeout_s, 10.0))) as resp:
+                body = bytearray()
+                try:
+                    for chunk in resp.iter_bytes():
+                        body += chunk
+                        if len(body) > self.max_answer_bytes:
+                            raise BackendError(f"answer larger than {self.max_answer_bytes:,} bytes",
+                                               retryable=False)
+                        if time.monotonic() > deadline:
+                            raise BackendError(f"timed out after {timeout_s:g} s (the answer was still arriving)",
+                                               retryable=True)
+                except BackendError:
+                    raise
+                except Exception as e:  # the transport's own errors while the body streams in
+                    kind = "timed out" if "timeout" in type(e).__name__.lower() else "connection failed"
+                    raise BackendError(f"{kind} while reading the answer ({type(e).__name__})",
+                                       retryable=True) from e
         except oa.APITimeoutError as e:
             raise BackendError(f"timed out after {timeout_s:g} s", retryable=True) from e
         except oa.APIConnectionError as e:
@@ -135,6 +194,12 @@ class OpenAICompatibleBackend:
                                status=status) from e
         except oa.OpenAIError as e:
             raise BackendError(f"{type(e).__name__}", retryable=False) from e
+        try:
+            from openai.types.chat import ChatCompletion
+
+            r = ChatCompletion.model_validate(json.loads(bytes(body)))
+        except (ValueError, TypeError) as e:  # not JSON, or not a chat completion
+            raise BackendError("malformed reply (not a chat completion)", retryable=False) from e
         choice = r.choices[0] if r.choices else None
         text = None
         if choice is not None and choice.message is not None:

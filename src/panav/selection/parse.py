@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 _FENCE = re.compile(r"```(?:json|JSON)?\s*(.*?)```", re.S)
 _ID = re.compile(r"^\s*(?:path[\s_#-]*|route[\s_#-]*|id[\s_#-]*)?(\d+)\s*$", re.I)
-_LOOSE_ID = re.compile(r'"?path_id"?\s*[:=]\s*"?(?:path[\s_#-]*)?(\d+)', re.I)
+_LOOSE_ID = re.compile(r'"?path_id"?\s*[:=]\s*"?(?:path[\s_#-]*)?(\d+)(?![\d.eE])', re.I)
 
 
 @dataclass(frozen=True)

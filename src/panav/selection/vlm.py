@@ -21,7 +21,6 @@ import base64
 import random
 import time
 from collections import Counter
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -40,6 +39,9 @@ deadline_default = 120.0  # [s] all attempts of one vote, backoff included
 transport_tries_default = 4  # tries of one request on 429/5xx/timeouts/dropped connections
 backoff_base = 0.5  # [s] first backoff; doubles per failed try
 backoff_cap = 30.0  # [s] longest single wait
+max_votes = 50  # more samples than this buy nothing but cost
+max_retries = 10  # re-asks after an invalid answer, per vote
+max_timeout_s = 3600.0  # [s] one request
 
 
 @dataclass(frozen=True)
@@ -59,16 +61,29 @@ class VLMOptions:
     prompt_file: str | None = None  # a system prompt of your own (the user template stays)
 
     def validate(self) -> None:
+        """Every value checked for type, finiteness and range, naming its option (InputError)."""
+        import math
+
         if not self.model:
             raise InputError("no VLM model given", hint="use --vlm-model NAME or set PANAV_VLM_MODEL")
-        if self.votes < 1:
-            raise InputError(f"--votes must be >= 1, got {self.votes}")
-        if not 0 <= self.temperature <= 2:
-            raise InputError(f"--temperature must be in [0, 2], got {self.temperature}")
-        if self.timeout_s <= 0:
-            raise InputError(f"--vlm-timeout must be > 0 s, got {self.timeout_s}")
-        if self.quorum is not None and not 1 <= self.quorum <= self.votes:
-            raise InputError(f"--quorum must be in [1, votes], got {self.quorum}")
+
+        def whole(name, v, lo, hi):
+            if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
+                raise InputError(f"{name} must be a whole number from {lo} to {hi}, got {v!r}")
+
+        def real(name, v, lo, hi, *, lo_open=False):
+            ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+            if not ok or not (lo < v if lo_open else lo <= v) or not v <= hi:
+                raise InputError(f"{name} must be a number in {'(' if lo_open else '['}{lo:g}, {hi:g}], got {v!r}")
+
+        whole("--votes", self.votes, 1, max_votes)
+        whole("--vlm-retries", self.retries, 0, max_retries)
+        whole("transport tries", self.transport_tries, 1, 10)
+        real("--temperature", self.temperature, 0.0, 2.0)
+        real("--vlm-timeout", self.timeout_s, 0.0, max_timeout_s, lo_open=True)
+        real("vote deadline", self.deadline_s, 0.0, 24 * 3600.0, lo_open=True)
+        if self.quorum is not None:
+            whole("--quorum", self.quorum, 1, self.votes)
 
     @property
     def needed(self) -> int:
@@ -152,6 +167,34 @@ def collect_samples(backend: ChatBackend, opts: VLMOptions, *, messages: list[di
     opts.validate()
     base_url = public_url(opts.base_url)
 
+    def ask(vote: Vote, t_end: float, rng: random.Random):
+        """One answer, retrying transport faults with backoff within the vote's deadline.
+
+        Returns (text, usage, latency) or (None, malformed) with ``vote.error`` set.
+        """
+        tries = 0
+        while True:
+            left = t_end - time.monotonic()
+            if left <= 0:
+                vote.error = vote.error or f"no answer within the vote's {opts.deadline_s:g} s"
+                return None, False
+            tries += 1
+            vote.attempts += 1
+            t0 = time.monotonic()
+            try:
+                c = backend.complete(messages, temperature=opts.temperature, timeout_s=min(opts.timeout_s, left))
+                return (c.text, c.usage, time.monotonic() - t0), False
+            except BackendError as e:
+                vote.error = str(e)
+                if not e.retryable:
+                    return None, e.status is None  # a malformed or oversized reply, not an HTTP refusal
+                wait = min(backoff_cap, backoff_base * 2 ** (tries - 1)) * rng.uniform(0.5, 1.0)
+                if e.retry_after_s is not None:
+                    wait = max(wait, e.retry_after_s)
+                if tries >= opts.transport_tries or time.monotonic() + wait > t_end:
+                    return None, False
+                sleep(wait)
+
     def one(sample: int) -> Vote:
         rng = random.Random(seed * 1000 + sample)
         vote = Vote(sample, None, False)
@@ -163,28 +206,15 @@ def collect_samples(backend: ChatBackend, opts: VLMOptions, *, messages: list[di
             if hit is not None:
                 text, usage, latency, cached = hit["text"], hit.get("usage", {}), hit.get("latency_s", 0.0), True
             else:
-                tries = 0
-                while True:
-                    tries += 1
-                    t0 = time.monotonic()
-                    try:
-                        c = backend.complete(messages, temperature=opts.temperature, timeout_s=opts.timeout_s)
-                        text, usage, latency, cached = c.text, c.usage, time.monotonic() - t0, False
-                        break
-                    except BackendError as e:
-                        vote.error = str(e)
-                        wait = min(backoff_cap, backoff_base * 2 ** (tries - 1)) * rng.uniform(0.5, 1.0)
-                        if e.retry_after_s is not None:
-                            wait = max(wait, e.retry_after_s)
-                        if (not e.retryable or tries >= opts.transport_tries
-                                or time.monotonic() + wait > t_end):
-                            vote.attempts += tries
-                            return vote
-                        sleep(wait)
-                vote.attempts += tries
-                if cache is not None:  # each vote writes its own key, atomically: no lock needed
-                    cache.put(key, {"text": text, "usage": usage, "latency_s": latency, "model": opts.model})
+                got, malformed = ask(vote, t_end, rng)
+                if got is None:
+                    if malformed:
+                        continue  # an unreadable reply is an invalid vote: ask again as a new sample
+                    return vote
+                (text, usage, latency), cached = got, False
             value, error, observation, reasoning = parse(text)
+            if error is None and not cached and cache is not None:  # only valid answers are replayed
+                cache.put(key, {"text": text, "usage": usage, "latency_s": latency, "model": opts.model})
             vote.raw, vote.usage, vote.latency_s, vote.cached = text, usage, round(latency, 3), cached
             vote.value, vote.observation, vote.reasoning = value, observation, reasoning
             vote.valid, vote.error = error is None, error
@@ -192,8 +222,43 @@ def collect_samples(backend: ChatBackend, opts: VLMOptions, *, messages: list[di
                 break
         return vote
 
-    with ThreadPoolExecutor(max_workers=min(opts.votes, 16)) as pool:
-        return list(pool.map(one, range(opts.votes)))
+    return _run_concurrently(one, opts.votes)
+
+
+def _run_concurrently(fn, n: int) -> list:
+    """``[fn(0), ..., fn(n - 1)]`` on daemon threads (at most 16 at once).
+
+    The caller waits in short slices, so Ctrl-C reaches it at once; the threads are
+    daemons, so the process can exit (130) without waiting for a request in flight.
+    """
+    import queue
+    import threading
+
+    results: dict[int, object] = {}
+    errors: "queue.Queue[tuple[int, BaseException]]" = queue.Queue()
+    todo = list(range(n))
+    lock = threading.Lock()
+
+    def worker():
+        while True:
+            with lock:
+                if not todo:
+                    return
+                i = todo.pop(0)
+            try:
+                results[i] = fn(i)
+            except BaseException as e:  # re-raised in the caller
+                errors.put((i, e))
+
+    threads = [threading.Thread(target=worker, daemon=True) for _ in range(min(n, 16))]
+    for t in threads:
+        t.start()
+    for t in threads:
+        while t.is_alive():
+            t.join(0.1)
+    if not errors.empty():
+        raise errors.get()[1]
+    return [results[i] for i in range(n)]
 
 
 def quorum_failure(votes: list[Vote], opts: VLMOptions) -> str | None:
