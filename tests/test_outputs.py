@@ -26,7 +26,7 @@ def test_build_refuses_a_folder_of_the_users_and_keeps_every_file(small_dataset,
     mine.mkdir()
     (mine / "thesis.tex").write_text("my thesis")
     code, _, err = run(capsys, "build", small_dataset["s3dis"], "-o", mine)
-    assert code == 2 and "did not write" in err and "--force" in err and err.count("\n") == 1
+    assert code == 2 and "did not write" in err and "--force" in err and err.count("\n") <= 2  # error + hint
     assert (mine / "thesis.tex").read_text() == "my thesis"
     f = tmp_path / "notes.txt"
     f.write_text("x")
@@ -75,20 +75,17 @@ def test_plan_is_written_whole_and_refuses_a_user_folder(small_mapdir, tmp_path,
     assert code == 0 and "warning" in err and not (user / "keep.txt").exists()
 
 
-def test_empty_and_missing_folders_are_fine_and_unwritable_parents_are_refused(tmp_path):
+def test_empty_and_missing_folders_are_fine_and_unwritable_parents_are_refused(tmp_path, monkeypatch):
     assert check_output_dir(tmp_path / "new") is False
     (tmp_path / "empty").mkdir()
     assert check_output_dir(tmp_path / "empty") is True
     ro = tmp_path / "ro"
     ro.mkdir()
-    os.chmod(ro, 0o555)
-    try:
-        if os.access(ro, os.W_OK):  # root ignores permissions
-            pytest.skip("running as a user that can write anywhere")
-        with pytest.raises(InputError, match="not writable"):
-            check_output_dir(ro / "x")
-    finally:
-        os.chmod(ro, 0o755)
+    real = os.access
+    # as root every folder is writable, so the kernel's answer is stood in for: ro/ denies writing
+    monkeypatch.setattr(os, "access", lambda p, mode: False if Path(p) == ro else real(p, mode))
+    with pytest.raises(InputError, match="not writable"):
+        check_output_dir(ro / "x" / "y")
 
 
 def test_a_failing_write_leaves_the_old_folder(tmp_path):
