@@ -77,8 +77,9 @@ def summarise(rows: list[dict], sels: tuple[str, ...]) -> dict:
             per[s] = {"p_risk_vs_astar": round(total(s, "p_risk") / astar_r, 4),
                       "p_risk_vs_oracle": round(total(s, "p_risk") / oracle_r, 4) if oracle_r else None,
                       "distance_vs_astar": round(total(s, "length_m") / astar_d, 4),
-                      "oracle_match": round(sum(r["methods"][s]["path_id"] == r["methods"]["oracle"]["path_id"]
-                                                for r in rs) / len(rs), 4)}
+                      "oracle_match": None if any(r["methods"][s].get("kind", "route") != "route" for r in rs) else
+                      round(sum(r["methods"][s]["path_id"] == r["methods"]["oracle"]["path_id"] for r in rs) / len(rs),
+                            4)}
         per["privacy_sweep"] = [
             {"privacy_weight": lam,
              "p_risk_vs_astar": round(sum(p["p_risk"] for r in rs for p in r["privacy_sweep"]
@@ -106,7 +107,8 @@ def table_markdown(summary: dict, sels: tuple[str, ...]) -> str:
         "|---|---:|---:|" + "---:|" * len(sels)]
     for a, per in summary.items():
         cells = [f"{per[s]['p_risk_vs_astar']:.2f}, {per[s]['p_risk_vs_oracle']:.2f}, "
-                 f"{per[s]['distance_vs_astar']:.2f}x, {per[s]['oracle_match']:.2f}" for s in sels]
+                 f"{per[s]['distance_vs_astar']:.2f}x, "
+                 + ("n/a" if per[s]["oracle_match"] is None else f"{per[s]['oracle_match']:.2f}") for s in sels]
         lines.append(f"| {a} | {per['choice']:.2f} | {per['oracle']['p_risk_vs_astar']:.2f} "
                      f"({per['oracle']['distance_vs_astar']:.2f}x) | " + " | ".join(cells) + " |")
     return "\n".join(lines)
