@@ -49,8 +49,17 @@ def test_build_a_ply_scan_with_rooms(small_dataset, tmp_path, capsys):
 
 @pytest.mark.parametrize("args,needle", [
     (["build", "/no/such/dir", "-o", "X"], "no such file"),
-    (["build", "SRC", "-o", "X", "--resolution", "0"], "resolution must be > 0"),
-    (["build", "SRC", "-o", "X", "--resolution", "-1"], "resolution must be > 0"),
+    (["build", "SRC", "-o", "X", "--resolution", "0"], "--resolution must be a finite number"),
+    (["build", "SRC", "-o", "X", "--resolution", "-1"], "--resolution must be a finite number"),
+    (["build", "SRC", "-o", "X", "--resolution", "nan"], "--resolution"),
+    (["build", "SRC", "-o", "X", "--ceiling-cut", "nan"], "--ceiling-cut"),
+    (["build", "SRC", "-o", "X", "--close-holes", "nan"], "--close-holes"),
+    (["build", "SRC", "-o", "X", "--close-holes", "-1"], "--close-holes"),
+    (["build", "SRC", "-o", "X", "--door-gap", "-1"], "--door-gap"),
+    (["build", "SRC", "-o", "X", "--door-gap", "nan"], "--door-gap"),
+    (["build", "SRC", "-o", "X", "--room-tolerance", "-5"], "--room-tolerance"),
+    (["build", "SRC", "-o", "X", "--room-tolerance", "nan"], "--room-tolerance"),
+    (["build", "SRC", "-o", "X", "--obstacle-band", "nan,2"], "--obstacle-band"),
     (["build", "SRC", "-o", "X", "--format", "xyz"], "unknown format"),
     (["build", "SRC", "-o", "X", "--obstacle-band", "1.8"], "--obstacle-band"),
     (["info", "NOTAMAP"], "not a panav map folder"),
@@ -99,3 +108,43 @@ def test_brackets_in_paths_and_units_in_help_survive(tmp_path, capsys):
     assert code == 2 and "we[ird]" in err
     code, out, _ = run(capsys, "build", "--help")
     assert code == 0 and "Cell side [m]" in out
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["plan", "MAP", "--start", "office_1", "--goal", "WC_1", "-o", "X", "--centre-weight", "nan"], "--centre-weight"),
+    (["plan", "MAP", "--start", "office_1", "--goal", "WC_1", "-o", "X", "--robot-radius", "inf"], "--robot-radius"),
+    (["plan", "MAP", "--start", "office_1", "--goal", "WC_1", "-o", "X", "--k", "0"], "--k"),
+    (["export", "nav2", "MAP", "-o", "X", "--align", "nan,0,0"], "--align"),
+    (["export", "nav2", "MAP", "-o", "X", "--align", "inf,0,0"], "--align"),
+    (["align", "MAP", "--pair", "nan,0:1,1", "--pair", "1,1:2,2"], "--pair"),
+])
+def test_bad_values_name_their_option_and_exit_2(small_mapdir, tmp_path, capsys, args, needle):
+    args = [a.replace("MAP", str(small_mapdir)).replace("X", str(tmp_path / "x")) for a in args]
+    code, out, err = run(capsys, *args)
+    assert code == ExitStatus.BAD_INPUT, err
+    assert needle in err and "internal error" not in err
+    assert not (tmp_path / "x").exists()
+
+
+def test_evaluate_refuses_unknown_sensitive_types(small_mapdir, tmp_path, capsys):
+    import json
+
+    eps = tmp_path / "e.json"
+    eps.write_text(json.dumps({"episodes": [{"area": str(small_mapdir), "start": "office_1", "goal": "WC_1"}]}))
+    for extra, needle in ((["--sensitive", "spaceship"], "--sensitive"), (["--sigma-d", "nan"], "--sigma-d")):
+        code, _, err = run(capsys, "evaluate", "--episodes", str(eps), "-o", str(tmp_path / "ev"), *extra)
+        assert code == ExitStatus.BAD_INPUT and needle in err
+
+
+@pytest.mark.parametrize("rooms,needle", [
+    ("rooms: [{name: null, type: office, polygon: [[0,0],[1,0],[1,1]]}]", "needs a name"),
+    ("rooms: [{name: office_1, polygon: [[0,0],[1e308,0],[1,1]]}]", "finite metres"),
+    ("rooms: [{name: office_1, polygon: [[0,0],[1,0],[2,0]]}]", "no area"),
+    ("rooms: [{name: office_1, polygon: [[0,0],[1,1],[1,0],[0,1]]}]", "cross"),
+    ("rooms: [{name: office_1, polygon: [[0,0],[1,0],[1,1]]}, {name: office_2, polygon: [[1,0],[1,1],[0,0]]}]", "same polygon"),
+])
+def test_rooms_files_are_validated(small_dataset, tmp_path, capsys, rooms, needle):
+    f = tmp_path / "rooms.yaml"
+    f.write_text(rooms + "\n")
+    code, _, err = run(capsys, "build", small_dataset["ply"], "--rooms", str(f), "-o", str(tmp_path / "m"))
+    assert code == ExitStatus.BAD_INPUT and needle in err and "internal error" not in err

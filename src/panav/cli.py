@@ -148,6 +148,14 @@ def build(source: Path = typer.Argument(..., help="S3DIS Area or room folder, po
     from .topology import apply_given_topology, build_topology, load_topology
 
     check_output_dir(output, force=force, sources=(source, rooms, topology))
+    from .errors import check_number
+    from .maps import MapParams
+
+    MapParams(resolution=resolution, ceiling_cut_m=ceiling_cut, obstacle_band_m=_floats(obstacle_band, 2, "--obstacle-band"),
+              furniture_band_m=_floats(furniture_band, 2, "--furniture-band"), close_holes_m=close_holes).validate()
+    check_number("--door-gap", door_gap, lo=0.0, hi=10.0, lo_open=True, unit="m")
+    check_number("--hall-gap", hall_gap, lo=0.0, hi=100.0, lo_open=True, unit="m")
+    check_number("--room-tolerance", room_tolerance, lo=0.0, hi=10.0, unit="m")
     t0 = time.perf_counter()
     with progress_bar() as prog:
         scene = load_scene(source, fmt=fmt, rooms=rooms, cache=not no_cache, progress=prog,

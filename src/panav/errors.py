@@ -81,3 +81,27 @@ class MalformedRowsWarning(PanavWarning):
 
 class UnassignedPointsWarning(PanavWarning):
     """Points of a scan fell outside every room polygon (beyond the tolerance)."""
+
+
+def check_number(name: str, value, *, lo: float | None = None, hi: float | None = None, lo_open: bool = False,
+                 hi_open: bool = False, unit: str = "") -> float:
+    """``value`` as a float if it is a finite number in range, else InputError naming ``name`` (the option).
+
+    ``lo``/``hi``: bounds (None: unbounded); ``lo_open``/``hi_open``: exclude the bound.
+    """
+    import math
+
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        v = math.nan
+    ok = math.isfinite(v) and not isinstance(value, bool)
+    if ok and lo is not None:
+        ok = v > lo if lo_open else v >= lo
+    if ok and hi is not None:
+        ok = v < hi if hi_open else v <= hi
+    if not ok:
+        rng = ("(" if lo_open else "[") + ("-inf" if lo is None else f"{lo:g}") + ", " + \
+              ("inf" if hi is None else f"{hi:g}") + (")" if hi_open or hi is None else "]")
+        raise InputError(f"{name} must be a finite number in {rng}{' ' + unit if unit else ''}, got {value!r}")
+    return v

@@ -46,7 +46,13 @@ class PlanOptions:
 
     def validate(self, selectors: tuple[str, ...] | None = None) -> None:
         """Check the options for running ``selectors`` (default: ``selector``); InputError otherwise."""
+        from .errors import check_number
+        from .planning import CostmapParams
+
         check_selectors(selectors or (self.selector,), self.selection_options())
+        CostmapParams(self.robot_radius_m, self.centre_weight, self.centre_range_m).validate()
+        check_number("--k", self.k, lo=1, hi=100)
+        check_number("--overlap", self.overlap, lo=0.0, hi=1.0)
         if self.image_format not in IMAGE_FORMATS:
             raise InputError(f"unknown image format '{self.image_format}'", hint="png or jpeg")
         if self.max_image_px < 64:

@@ -72,5 +72,5 @@ def test_p_risk_of_a_known_path_counts_every_visit():
 
 def test_bad_sigma_d():
     room_id, types = _corridor()
-    with pytest.raises(Exception, match="sigma_d"):
+    with pytest.raises(Exception, match="sigma-d"):
         risk_field(room_id, types, 2, 2, sigma_d=0)

@@ -76,3 +76,58 @@ def test_bad_mat_files(tmp_path):
         load_mat(tmp_path / "y.mat")
     with pytest.raises(InputError):
         load_mat(tmp_path / "missing.mat")
+
+
+@pytest.mark.parametrize("damage", ["drop_names", "wrong_shape", "truncate", "superblock"])
+def test_a_damaged_mat_exits_2(small_dataset, tmp_path, capsys, damage):
+    import shutil
+
+    from panav.cli import main
+
+    path = tmp_path / "pointcloud.mat"
+    shutil.copy(small_dataset["mat"], path)
+    if damage == "truncate":
+        data = path.read_bytes()
+        path.write_bytes(data[: len(data) // 3])
+    elif damage == "superblock":  # the HDF5 superblock follows MATLAB's 512-byte header
+        data = bytearray(path.read_bytes())
+        data[512:560] = bytes(48)
+        path.write_bytes(bytes(data))
+    else:
+        with h5py.File(path, "r+") as f:
+            area = next(k for k in f if not k.startswith("#"))
+            ds = f[area]["Disjoint_Space"]
+            if damage == "drop_names":
+                del ds["name"]
+            else:
+                obj = f[ds["object"][0, 0]]
+                name = f[obj["points"][0, 0]].name
+                del f[name]
+                f.create_dataset(name, data=np.zeros((2, 2, 2)))
+                obj["points"][0, 0] = f[name].ref
+    code = main(["build", str(path), "-o", str(tmp_path / "m")])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert "internal error" not in err and not (tmp_path / "m").exists()
+
+
+def test_nan_and_inf_points_are_skipped_and_counted(small_building, tmp_path):
+    import warnings
+
+    from plyfile import PlyData, PlyElement
+
+    from panav.errors import MalformedRowsWarning
+    from panav.ingest import load_scene
+    from panav.synth import write_ply_scan
+
+    ply, rooms = write_ply_scan(small_building, tmp_path / "s")
+    v = PlyData.read(str(ply))["vertex"].data.copy()
+    v["x"][5], v["y"][7], v["z"][9] = np.nan, np.inf, -np.inf
+    PlyData([PlyElement.describe(v, "vertex")]).write(str(ply))
+    with warnings.catch_warnings(record=True) as got:
+        warnings.simplefilter("always")
+        sc = load_scene(ply, rooms=rooms)
+    msgs = [str(w.message) for w in got if issubclass(w.category, MalformedRowsWarning)]
+    assert msgs and "3 point(s)" in msgs[0] and "6, 8, 10" in msgs[0]
+    assert sum(len(r.points) for r in sc.rooms) + sc.unassigned_points == len(v) - 3
+    assert all(np.isfinite(r.points).all() for r in sc.rooms)

@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import ast
-import inspect
 import pathlib
 
 import numpy as np

@@ -200,6 +200,11 @@ def evaluate(episodes: list[Episode], outdir: str | os.PathLike, *, selectors=("
     if len(set(selectors)) != len(selectors):
         raise InputError("a selector is named twice in --selectors")
     opts.validate(tuple(selectors))
+    from ..errors import check_number
+    from .risk import check_risk_options
+
+    check_risk_options(sensitive_types, sigma_d)
+    check_number("--workers", workers, lo=1, hi=256)
     privacy_weights = tuple(float(v) for v in privacy_weights)
     if not all(np.isfinite(v) and v >= 0 for v in privacy_weights):
         raise InputError(f"--privacy-weights must be numbers >= 0, got {privacy_weights}")

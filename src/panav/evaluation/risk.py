@@ -59,6 +59,18 @@ class RiskField:
         return float(np.exp(-self.sigma_d ** 2 / 2))
 
 
+def check_risk_options(sensitive_types, sigma_d) -> None:
+    """InputError unless ``sigma_d`` is a finite number > 0 and ``sensitive_types`` are S3DIS room types."""
+    from ..errors import check_number
+    from ..ingest.scene import ROOM_TYPES
+
+    check_number("--sigma-d", sigma_d, lo=0.0, hi=1e4, lo_open=True)
+    unknown = [t for t in sensitive_types if t not in ROOM_TYPES]
+    if unknown or not sensitive_types:
+        raise InputError(f"--sensitive takes room types, got {', '.join(unknown) or 'none'}",
+                         hint=f"from {', '.join(ROOM_TYPES)}")
+
+
 def risk_field(room_id: np.ndarray, room_types: list[str], start_id: int, goal_id: int, *,
                sensitive_types: tuple[str, ...] = SENSITIVE_TYPES, sigma_d: float = sigma_d_default) -> RiskField:
     """The Gaussian-modulated distance field of one episode.
@@ -77,8 +89,7 @@ def risk_field(room_id: np.ndarray, room_types: list[str], start_id: int, goal_i
     """
     import skfmm
 
-    if sigma_d <= 0:
-        raise InputError(f"sigma_d must be > 0, got {sigma_d}")
+    check_risk_options(sensitive_types, sigma_d)
     types = np.asarray(list(room_types) + ["<none>"], dtype=object)
     is_sensitive_room = np.array([t in sensitive_types for t in types], dtype=bool)
     excluded = np.zeros(len(types), dtype=bool)

@@ -57,6 +57,8 @@ class Alignment:
             x, y, yaw = (float(v) for v in text.split(","))
         except ValueError:
             raise InputError(f"--align must be x,y,yaw (metres, metres, radians), got '{text}'") from None
+        if not all(math.isfinite(v) and abs(v) < 1e7 for v in (x, y, yaw)):
+            raise InputError(f"--align needs finite numbers under 1e7 (metres, metres, radians), got '{text}'")
         return cls(x, y, yaw)
 
 
@@ -68,6 +70,8 @@ def parse_pair(text: str) -> tuple[tuple[float, float], tuple[float, float]]:
         mx, my = (float(v) for v in b.split(","))
     except ValueError:
         raise InputError(f"a point pair is scan_x,scan_y:map_x,map_y in metres, got '{text}'") from None
+    if not all(math.isfinite(v) and abs(v) < 1e7 for v in (sx, sy, mx, my)):
+        raise InputError(f"--pair needs finite coordinates under 1e7 m, got '{text}'")
     return (sx, sy), (mx, my)
 
 

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import DataFormatError, EmptyDataError, InputError
+from ..errors import DataFormatError, EmptyDataError, InputError, PanavError
 from .scene import Room, Scene, class_from_name, room_type_from_name
 
 
@@ -77,40 +77,58 @@ def load_mat(path: str | os.PathLike, *, area: str | None = None) -> Scene:
         f = h5py.File(path, "r")
     except OSError as exc:
         raise DataFormatError(f"{path}: not a MATLAB v7.3 (HDF5) file") from exc
-    with f:
-        keys = [k for k in f.keys() if not k.startswith("#")]
-        if area is None:
-            if len(keys) != 1:
-                raise DataFormatError(f"{path}: expected one area key, found {keys}")
-            area = keys[0]
-        if area not in f:
-            raise InputError(f"{path}: no area '{area}'", hint=f"keys: {', '.join(keys)}")
-        top = f[area]
-        spaces = top["Disjoint_Space"] if "Disjoint_Space" in top else None
-        if spaces is None:
-            raise DataFormatError(f"{path}: {area} has no Disjoint_Space")
-        names = [_char(d) for d in _elements(f, spaces, "name")]
-        objects = _elements(f, spaces, "object")
-        if len(names) != len(objects):
-            raise DataFormatError(f"{path}: {len(names)} room names but {len(objects)} object lists")
-        rooms = []
-        for name, obj in zip(names, objects):
-            onames = [_char(d) for d in _elements(f, obj, "name")]
-            pts = [_matrix(d, 3) for d in _elements(f, obj, "points")]
-            cols = [_matrix(d, 3) for d in _elements(f, obj, "RGB_color")]
-            if not (len(onames) == len(pts) == len(cols)):
-                raise DataFormatError(f"{path}: room {name}: object fields differ in length")
-            n = [len(p) for p in pts]
-            if sum(n) == 0:
-                raise EmptyDataError(f"room {name} has no points ({path})")
-            xyz = np.concatenate(pts).astype(np.float32)
-            rgb = np.concatenate(cols)
-            if rgb.size and (np.nanmax(rgb) <= 1.0) and rgb.dtype.kind == "f":
-                rgb = rgb * 255.0
-            rgb = np.clip(np.nan_to_num(rgb), 0, 255).round().astype(np.uint8)
-            labels = np.concatenate([np.full(k, class_from_name(o), np.int8) for o, k in zip(onames, n)])
-            ok = np.isfinite(xyz).all(axis=1)
-            rname = name[: -len(area) - 1] if name.endswith("_" + area) else name
-            rooms.append(Room(rname, room_type_from_name(rname), xyz[ok], rgb[ok], labels[ok]))
+    try:
+        with f:
+            return _read_mat(f, path, area)
+    except PanavError:
+        raise
+    except (KeyError, ValueError, TypeError, IndexError, OSError, RuntimeError, AttributeError) as exc:
+        raise DataFormatError(f"{path}: damaged or not a 2D-3D-S pointcloud.mat ({type(exc).__name__}: "
+                              f"{str(exc).splitlines()[0] if str(exc) else ''})") from exc
+
+
+def _read_mat(f, path: Path, area: str | None) -> Scene:
+    keys = [k for k in f.keys() if not k.startswith("#")]
+    if area is None:
+        if len(keys) != 1:
+            raise DataFormatError(f"{path}: expected one area key, found {keys}")
+        area = keys[0]
+    if area not in f:
+        raise InputError(f"{path}: no area '{area}'", hint=f"keys: {', '.join(keys)}")
+    top = f[area]
+    spaces = top["Disjoint_Space"] if "Disjoint_Space" in top else None
+    if spaces is None:
+        raise DataFormatError(f"{path}: {area} has no Disjoint_Space")
+    names = [_char(d) for d in _elements(f, spaces, "name")]
+    objects = _elements(f, spaces, "object")
+    if len(names) != len(objects):
+        raise DataFormatError(f"{path}: {len(names)} room names but {len(objects)} object lists")
+    rooms = []
+    for name, obj in zip(names, objects):
+        onames = [_char(d) for d in _elements(f, obj, "name")]
+        pts = [_matrix(d, 3) for d in _elements(f, obj, "points")]
+        cols = [_matrix(d, 3) for d in _elements(f, obj, "RGB_color")]
+        if not (len(onames) == len(pts) == len(cols)):
+            raise DataFormatError(f"{path}: room {name}: object fields differ in length")
+        n = [len(p) for p in pts]
+        if sum(n) == 0:
+            raise EmptyDataError(f"room {name} has no points ({path})")
+        xyz = np.concatenate(pts).astype(np.float32)
+        rgb = np.concatenate(cols)
+        if rgb.size and (np.nanmax(rgb) <= 1.0) and rgb.dtype.kind == "f":
+            rgb = rgb * 255.0
+        rgb = np.clip(np.nan_to_num(rgb), 0, 255).round().astype(np.uint8)
+        labels = np.concatenate([np.full(k, class_from_name(o), np.int8) for o, k in zip(onames, n)])
+        ok = np.isfinite(xyz).all(axis=1)
+        rname = name[: -len(area) - 1] if name.endswith("_" + area) else name
+        rooms.append(Room(rname, room_type_from_name(rname), xyz[ok], rgb[ok], labels[ok]))
+        bad = int((~ok).sum())
+        if bad:
+            import warnings
+
+            from ..errors import MalformedRowsWarning
+
+            warnings.warn(MalformedRowsWarning(f"{path}: room {rname}: skipped {bad} point(s) with a NaN or "
+                                               "infinite coordinate"), stacklevel=3)
     rooms.sort(key=lambda r: r.name)
     return Scene(name=area, rooms=tuple(rooms), source=f"mat:{path}")

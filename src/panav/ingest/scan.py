@@ -41,29 +41,86 @@ class RoomPolygon:
     polygon: np.ndarray
 
 
+max_coordinate_m = 1e7  # [m] beyond any building (UTM northings stay below this)
+_NAME_RE = __import__("re").compile(r"^[A-Za-z][A-Za-z0-9_.-]{0,63}$")
+
+
+def _self_intersects(poly: np.ndarray) -> bool:
+    """True when two non-adjacent edges of the closed polygon (K, 2) cross (vectorised over edge pairs)."""
+    a, b = poly, np.roll(poly, -1, axis=0)
+    k = len(poly)
+    i, j = np.triu_indices(k, 2)
+    keep = ~((i == 0) & (j == k - 1))  # the first and last edges share a vertex
+    i, j = i[keep], j[keep]
+    if i.size == 0:
+        return False
+
+    def cross(o, p, q):
+        return (p[..., 0] - o[..., 0]) * (q[..., 1] - o[..., 1]) - (p[..., 1] - o[..., 1]) * (q[..., 0] - o[..., 0])
+
+    d1, d2 = cross(a[i], b[i], a[j]), cross(a[i], b[i], b[j])
+    d3, d4 = cross(a[j], b[j], a[i]), cross(a[j], b[j], b[i])
+    return bool(np.any((d1 * d2 < 0) & (d3 * d4 < 0)))
+
+
 def load_rooms_file(path: str | os.PathLike) -> list[RoomPolygon]:
-    """Read ``rooms: [{name, type, polygon}]`` (YAML or JSON)."""
+    """Read ``rooms: [{name, type, polygon}]`` (YAML or JSON) and check every entry.
+
+    Names must be S3DIS-like words (``office_3``); a type outside the S3DIS set is kept
+    with a warning; a polygon needs >= 3 finite vertices within 1e7 m, a non-zero area,
+    no crossing edges, and must differ from every other room's.
+
+    Raises
+    ------
+    DataFormatError, EmptyDataError
+    """
+    import warnings
+
+    from ..errors import PanavWarning
+    from .scene import ROOM_TYPES
+
     data = load_structured(path)
     if not isinstance(data, dict) or not isinstance(data.get("rooms"), list):
         raise DataFormatError(f"{path}: expected a mapping with a 'rooms' list")
-    out, seen = [], set()
+    out, seen, shapes = [], set(), {}
     for i, r in enumerate(data["rooms"]):
-        if not isinstance(r, dict) or "name" not in r:
-            raise DataFormatError(f"{path}: room #{i + 1} has no name")
-        name = str(r["name"])
+        if not isinstance(r, dict) or not isinstance(r.get("name"), str) or not _NAME_RE.match(r["name"]):
+            got = r.get("name") if isinstance(r, dict) else r
+            raise DataFormatError(f"{path}: room #{i + 1} needs a name like office_3 (letters, digits, _ . -), "
+                                  f"got {got!r}")
+        name = r["name"]
         if name in seen:
             raise DataFormatError(f"{path}: room {name} is listed twice")
         seen.add(name)
+        rtype = r.get("type") or room_type_from_name(name)
+        if not isinstance(rtype, str):
+            raise DataFormatError(f"{path}: room {name}: type must be a word, got {rtype!r}")
+        if rtype not in ROOM_TYPES:
+            warnings.warn(f"{path}: room {name} has the type '{rtype}', not an S3DIS type "
+                          f"({', '.join(ROOM_TYPES)}); kept as given", PanavWarning, stacklevel=2)
         poly = r.get("polygon")
         try:
             arr = np.asarray(poly, dtype=np.float64)
         except (TypeError, ValueError):
             arr = np.empty((0,))
-        if arr.ndim != 2 or arr.shape[1] != 2 or len(arr) < 3 or not np.isfinite(arr).all():
-            raise DataFormatError(f"{path}: room {name}: polygon must be >= 3 [x, y] pairs in metres")
+        if arr.ndim != 2 or arr.shape[1] != 2 or len(arr) < 3 or not np.isfinite(arr).all() \
+                or np.abs(arr).max() >= max_coordinate_m:
+            raise DataFormatError(f"{path}: room {name}: polygon must be >= 3 [x, y] pairs of finite metres "
+                                  f"(|x|, |y| < {max_coordinate_m:g})")
         if np.allclose(arr[0], arr[-1]):
             arr = arr[:-1]
-        out.append(RoomPolygon(name, str(r.get("type") or room_type_from_name(name)), arr))
+        if _self_intersects(arr):
+            raise DataFormatError(f"{path}: room {name}: polygon edges cross each other",
+                                  hint="list the corners in order round the room")
+        x, y = arr[:, 0], arr[:, 1]
+        area = 0.5 * abs(float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
+        if len(arr) < 3 or area < 1e-4:
+            raise DataFormatError(f"{path}: room {name}: polygon has no area")
+        key = tuple(sorted(map(tuple, np.round(arr, 3).tolist())))
+        if key in shapes:
+            raise DataFormatError(f"{path}: rooms {shapes[key]} and {name} have the same polygon")
+        shapes[key] = name
+        out.append(RoomPolygon(name, rtype, arr))
     if not out:
         raise EmptyDataError(f"{path}: no rooms")
     return out
@@ -208,10 +265,19 @@ def load_scan(path: str | os.PathLike, *, rooms: str | os.PathLike | list[RoomPo
         raise InputError(f"unknown scan format: {path.name}", hint="use .ply, .las or .laz, or --format")
     polys = load_rooms_file(rooms) if isinstance(rooms, (str, os.PathLike)) else rooms
     ok = np.isfinite(xyz).all(axis=1)
+    bad = int((~ok).sum())
+    if bad:  # NaN/inf points are malformed rows: skipped and counted, with where they are
+        from ..errors import MalformedRowsWarning
+
+        first = np.flatnonzero(~ok)[:5] + 1
+        warnings.warn(MalformedRowsWarning(
+            f"{path.name}: skipped {bad} point(s) with a NaN or infinite coordinate (points "
+            f"{', '.join(map(str, first))}{', ...' if bad > 5 else ''})"), stacklevel=2)
     if label is None:
         if not polys:
             raise InputError(f"{path.name} has no per-point room label", hint="give the rooms with --rooms FILE")
-        label = assign_rooms(xyz[:, :2].astype(np.float64), polys, tolerance_m=tolerance_m)
+        label = np.full(len(xyz), -1, np.int32)
+        label[ok] = assign_rooms(xyz[ok, :2].astype(np.float64), polys, tolerance_m=tolerance_m)
         names = [(p.name, p.type) for p in polys]
     else:
         n_lab = int(label.max()) + 1 if label.size else 0
@@ -220,6 +286,7 @@ def load_scan(path: str | os.PathLike, *, rooms: str | os.PathLike | list[RoomPo
         names = ([(p.name, p.type) for p in polys] if polys is not None
                  else [(f"room_{k + 1}", "room") for k in range(n_lab)])
     label = np.where(ok, label, -1)
+    unassigned_bad = bad
     rgb8 = _to_uint8(rgb)
     order = np.argsort(label, kind="stable")
     bounds = np.searchsorted(label[order], np.arange(len(names) + 1))
@@ -228,10 +295,10 @@ def load_scan(path: str | os.PathLike, *, rooms: str | os.PathLike | list[RoomPo
         idx = order[bounds[k]:bounds[k + 1]]
         if idx.size:
             room_list.append(Room(name, rtype, xyz[idx], rgb8[idx], None))
-    unassigned = int((label < 0).sum())
+    unassigned = int((label < 0).sum()) - unassigned_bad
     if not room_list:
         raise EmptyDataError(f"{path.name}: no point falls in any room", hint="check that the rooms file uses the scan's frame")
-    if unassigned:
+    if unassigned > 0:
         warnings.warn(UnassignedPointsWarning(
             f"{path.name}: {unassigned} of {len(label)} points ({100 * unassigned / len(label):.1f}%) "
             f"fall in no room (beyond {tolerance_m} m of every polygon) and are left out"), stacklevel=2)

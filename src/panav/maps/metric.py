@@ -48,15 +48,19 @@ class MapParams:
     margin_m: float = margin_default  # [m]
 
     def validate(self) -> None:
-        if not (self.resolution > 0 and np.isfinite(self.resolution)):
-            raise InputError(f"resolution must be > 0 m, got {self.resolution}")
-        lo, hi = self.obstacle_band_m
-        if not lo < hi:
-            raise InputError(f"obstacle band must be low < high, got {self.obstacle_band_m}")
-        if self.furniture_band_m is not None and not self.furniture_band_m[0] < self.furniture_band_m[1]:
-            raise InputError(f"furniture band must be low < high, got {self.furniture_band_m}")
-        if self.ceiling_cut_m <= 0:
-            raise InputError(f"ceiling cut must be > 0 m, got {self.ceiling_cut_m}")
+        from ..errors import check_number
+
+        check_number("--resolution", self.resolution, lo=0.001, hi=10.0, unit="m")
+        check_number("--ceiling-cut", self.ceiling_cut_m, lo=0.0, hi=100.0, lo_open=True, unit="m")
+        check_number("--close-holes", self.close_holes_m, lo=0.0, hi=5.0, unit="m")
+        check_number("floor band", self.floor_band_m, lo=0.0, hi=5.0, lo_open=True, unit="m")
+        check_number("margin", self.margin_m, lo=0.0, hi=100.0, unit="m")
+        for name, band in (("--obstacle-band", self.obstacle_band_m), ("--furniture-band", self.furniture_band_m)):
+            if band is None:
+                continue
+            lo, hi = (check_number(name, v, lo=-100.0, hi=100.0, unit="m") for v in band)
+            if not lo < hi:
+                raise InputError(f"{name} must be LOW,HIGH with low < high [m], got {band}")
 
 
 @dataclass(frozen=True)

@@ -12,7 +12,6 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
-from ..errors import InputError
 from .astar import FREE_COST
 
 LETHAL = np.inf  #: cost of a blocked cell
@@ -30,10 +29,11 @@ class CostmapParams:
     centre_range_m: float = centre_range_default
 
     def validate(self) -> None:
-        if self.robot_radius_m < 0:
-            raise InputError(f"robot radius must be >= 0 m, got {self.robot_radius_m}")
-        if self.centre_weight < 0 or self.centre_range_m < 0:
-            raise InputError("centre weight and range must be >= 0")
+        from ..errors import check_number
+
+        check_number("--robot-radius", self.robot_radius_m, lo=0.0, hi=10.0, unit="m")
+        check_number("--centre-weight", self.centre_weight, lo=0.0, hi=1000.0)
+        check_number("--centre-range", self.centre_range_m, lo=0.0, hi=100.0, unit="m")
 
 
 @dataclass(frozen=True)

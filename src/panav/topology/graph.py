@@ -192,6 +192,10 @@ def build_topology(scene: Scene, *, door_gap_m: float = door_gap_default, hall_g
     TopoMap
         Edges sorted by name; rooms with no edge trigger an :class:`IsolatedRoomsWarning`.
     """
+    from ..errors import check_number
+
+    check_number("--door-gap", door_gap_m, lo=0.0, hi=10.0, lo_open=True, unit="m")
+    check_number("--hall-gap", hall_gap_m, lo=0.0, hi=100.0, lo_open=True, unit="m")
     rooms = scene.rooms
     hall = np.array([r.type in hallway_types for r in rooms])
     with ThreadPoolExecutor(max(1, min(4, os.cpu_count() or 1))) as pool:  # the kernel releases the GIL
