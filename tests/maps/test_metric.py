@@ -103,3 +103,38 @@ def test_bad_parameters_and_empty_scene():
         build_maps(Scene("t", (room,)), obstacle_band_m=(2.0, 1.0))
     with pytest.raises(EmptyDataError):
         build_maps(Scene("t", ()))
+
+
+def test_a_point_kilometres_away_does_not_size_the_grid(small_building):
+    import warnings
+
+    from panav.ingest import Room, Scene
+    from panav.maps.metric import OutliersWarning
+
+    sc = small_building.scene()
+    r0 = sc.rooms[0]
+    far = np.array([[3000.0, 5.0, r0.points[0, 2]]], np.float32)
+    rooms = (Room(r0.name, r0.type, np.vstack([r0.points, far]), np.vstack([r0.colors, [[0, 0, 0]]]).astype(np.uint8),
+                  np.append(r0.labels, r0.labels[0])),) + sc.rooms[1:]
+    plain = build_maps(sc)
+    with warnings.catch_warnings(record=True) as got:
+        warnings.simplefilter("always")
+        m = build_maps(Scene(sc.name, rooms))
+    w = [str(x.message) for x in got if issubclass(x.category, OutliersWarning)]
+    assert w and "1 point(s)" in w[0] and "x=3000.0" in w[0]
+    assert m.grid.shape == plain.grid.shape and m.grid.origin_m == plain.grid.origin_m
+    np.testing.assert_array_equal(m.room_id, plain.room_id)
+    np.testing.assert_array_equal(m.traversable, plain.traversable)
+
+
+def test_a_grid_that_would_not_fit_in_memory_is_refused_naming_a_resolution(small_building, monkeypatch):
+    import panav.maps.metric as metric
+
+    monkeypatch.setattr(metric, "_available_memory", lambda: 50_000_000)  # 50 MB
+    with pytest.raises(InputError, match="GB") as e:
+        build_maps(small_building.scene(), resolution=0.005)
+    hint = e.value.hint
+    assert "--resolution" in hint
+    fit = float(hint.split("--resolution ")[1].split()[0])
+    assert fit > 0.005
+    build_maps(small_building.scene(), resolution=fit)  # and that resolution does fit

@@ -76,6 +76,9 @@ def project_room(pts, ox, oy, res, H, W, floor_z, cut, floor_band, ob_lo, ob_hi,
     for i in range(n):
         col = int(np.floor((np.float64(pts[i, 0]) - ox) * inv))
         row = H - 1 - int(np.floor((np.float64(pts[i, 1]) - oy) * inv))
+        if col < 0 or col >= W or row < 0 or row >= H:  # an outlier beyond the building's grid
+            cells[i] = -1
+            continue
         c = row * W + col
         h = np.float64(pts[i, 2]) - floor_z
         if abs(h) < floor_band:

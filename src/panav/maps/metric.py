@@ -19,7 +19,7 @@ from typing import Callable
 
 import numpy as np
 
-from ..errors import EmptyDataError, InputError
+from ..errors import EmptyDataError, InputError, PanavWarning
 from ..ingest.scene import CLASS_INDEX, Scene
 from . import _kernels
 from .grid import Grid
@@ -172,6 +172,80 @@ def estimate_floor_z(scene: Scene) -> float:
     return float(np.median(near)) if near.size else float(peak)
 
 
+outlier_quantile = 0.0005  # the bulk of a building: between these quantiles of x and y, per axis
+outlier_margin_m = 5.0  # [m] and this much beyond them (or 10 % of the bulk's extent, if more)
+bytes_per_cell = 40  # [bytes] final maps, morphology and room statistics, per cell
+bytes_per_cell_thread = 23  # [bytes] the per-point pass's accumulators, per cell and thread
+
+
+class OutliersWarning(PanavWarning):
+    """Points far from the building's bulk were left out of the maps."""
+
+
+def _drop_outliers(scene: Scene, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The x, y extent [m] of the building's bulk; warns how many points lie beyond it (they are skipped).
+
+    The bulk: the 0.05 %-99.95 % quantiles of x and y over a strided sample of every
+    room's points, grown by max(5 m, 10 % of its extent). A lone point kilometres away no
+    longer sizes the grid.
+    """
+    step = max(1, scene.n_points // 400_000)
+    sample = np.concatenate([r.points[::step, :2] for r in scene.rooms]).astype(np.float64)
+    qlo, qhi = np.quantile(sample, [outlier_quantile, 1 - outlier_quantile], axis=0)
+    grow = np.maximum(outlier_margin_m, 0.1 * (qhi - qlo))
+    blo, bhi = np.maximum(lo, qlo - grow), np.minimum(hi, qhi + grow)
+    if np.all(blo <= lo) and np.all(bhi >= hi):
+        return lo, hi
+    n_out, far, where = 0, 0.0, None
+    tlo, thi = np.full(2, np.inf), np.full(2, -np.inf)  # the inliers' own extent
+    for r in scene.rooms:  # loop over rooms, vectorised over their points
+        xy = r.points[:, :2]
+        out = ((xy < blo) | (xy > bhi)).any(axis=1)
+        k = int(out.sum())
+        if k < len(xy):
+            keep = xy[~out] if k else xy
+            tlo, thi = np.minimum(tlo, keep.min(axis=0)), np.maximum(thi, keep.max(axis=0))
+        if k:
+            n_out += k
+            d = np.hypot(*np.maximum(np.maximum(blo - xy[out], xy[out] - bhi), 0).T)
+            if d.max() > far:
+                far, where = float(d.max()), xy[out][int(np.argmax(d))]
+    if n_out:
+        import warnings
+
+        warnings.warn(OutliersWarning(
+            f"left out {n_out:,} point(s) beyond the building's bulk (up to {far:,.0f} m away, e.g. at "
+            f"x={where[0]:.1f}, y={where[1]:.1f} m); the maps cover x {tlo[0]:.1f}..{thi[0]:.1f}, "
+            f"y {tlo[1]:.1f}..{thi[1]:.1f} m"), stacklevel=3)
+    return tlo.astype(np.float64), thi.astype(np.float64)
+
+
+def _available_memory() -> int | None:
+    """Bytes of memory available now (Linux MemAvailable), or None when unknown."""
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return None
+
+
+def _check_memory(H: int, W: int, res: float, threads: int) -> None:
+    """Refuse a grid whose maps would not fit in memory, naming a resolution that would."""
+    cells = H * W
+    need = cells * (bytes_per_cell + bytes_per_cell_thread * threads)
+    avail = _available_memory()
+    limit = 0.8 * avail if avail else 64e9
+    if need > limit or cells > 2_000_000_000:
+        fit = res * float(np.sqrt(need / limit)) if need > limit else res * float(np.sqrt(cells / 2e9))
+        fit = float(np.ceil(fit * 1000) / 1000)
+        raise InputError(f"a {H:,} x {W:,} grid at {res:g} m needs about {need / 1e9:.1f} GB; "
+                         f"{(avail or 0) / 1e9:.1f} GB are available",
+                         hint=f"use --resolution {fit:g} or coarser")
+
+
 @dataclass
 class _Acc:
     """Per-cell accumulators of the per-point pass (flat arrays of n_cells)."""
@@ -262,12 +336,12 @@ def build_maps(scene: Scene, *, resolution: float = resolution_default, ceiling_
     with ThreadPoolExecutor(workers) as pool:  # (R, 6): xmin ymin zmin xmax ymax zmax per room
         bounds = np.array(list(pool.map(lambda r: _kernels.bounds(np.ascontiguousarray(r.points)), scene.rooms)))
     lo, hi = bounds[:, :2].min(axis=0), bounds[:, 3:5].max(axis=0)
+    lo, hi = _drop_outliers(scene, lo, hi)
     origin = (round(float(np.floor((lo[0] - margin_m) / res) * res), 9),
               round(float(np.floor((lo[1] - margin_m) / res) * res), 9))
     W = int(np.ceil((hi[0] + margin_m - origin[0]) / res)) + 1
     H = int(np.ceil((hi[1] + margin_m - origin[1]) / res)) + 1
-    if H * W > 400_000_000:
-        raise InputError(f"grid of {H} x {W} cells is too large", hint="use a coarser --resolution")
+    _check_memory(H, W, res, min(workers, 2))
     grid = Grid(res, origin, (H, W))
     n_cells = H * W
     ob_lo, ob_hi = params.obstacle_band_m
