@@ -198,3 +198,53 @@ def test_bad_sweep_and_selector_values_exit_2(episodes_file, tmp_path, capsys):
         code = main(["evaluate", "--episodes", str(episodes_file), "-o", str(tmp_path / "x"), *extra])
         assert code == 2, extra
         assert capsys.readouterr().err.count("\n") <= 2
+
+
+def test_a_rebuilt_map_is_not_resumed_from_the_old_results(small_dataset, tmp_path, capsys):
+    """Rebuild the map at another resolution: the episodes are recomputed, not replayed."""
+    m = tmp_path / "maps" / "Area_1"
+    assert main(["build", small_dataset["s3dis"], "-o", str(m)]) == 0
+    eps = tmp_path / "e.json"
+    eps.write_text(json.dumps({"episodes": [{"area": str(m), "start": "office_1", "goal": "WC_1"}]}))
+    out = tmp_path / "ev"
+    assert main(["evaluate", "--episodes", str(eps), "-o", str(out)]) == 0
+    first = json.loads((out / "results.json").read_text())
+    assert main(["build", small_dataset["s3dis"], "-o", str(m), "--resolution", "0.04"]) == 0
+    assert main(["evaluate", "--episodes", str(eps), "-o", str(out)]) == 0
+    second = json.loads((out / "results.json").read_text())
+    capsys.readouterr()
+    a1 = first["episodes"][0]["methods"]["astar"]["length_cells"]
+    a2 = second["episodes"][0]["methods"]["astar"]["length_cells"]
+    assert a2 < 0.7 * a1  # cells twice as large: about half as many
+    assert first["run_key"] != second["run_key"]
+    assert second["areas"]["Area_1"]["maps_sha256"] != first["areas"]["Area_1"]["maps_sha256"]
+
+
+def test_map_folders_sharing_a_name_are_separate_rows(small_mapdir, tmp_path, capsys):
+    import shutil
+
+    a, b = tmp_path / "one" / "Area_1", tmp_path / "two" / "Area_1"
+    shutil.copytree(small_mapdir, a)
+    shutil.copytree(small_mapdir, b)
+    eps = tmp_path / "e.json"
+    eps.write_text(json.dumps({"episodes": [{"area": str(p), "start": "office_1", "goal": "WC_1"} for p in (a, b)]}))
+    assert main(["evaluate", "--episodes", str(eps), "-o", str(tmp_path / "ev")]) == 0
+    capsys.readouterr()
+    res = json.loads((tmp_path / "ev" / "results.json").read_text())
+    assert set(res["summary"]["areas"]) == {"one/Area_1", "two/Area_1"}
+    assert {r["area"] for r in res["episodes"]} == {"one/Area_1", "two/Area_1"}
+
+
+def test_stale_results_never_stand_beside_new_episodes(episodes_file, tmp_path, capsys, monkeypatch):
+    out = tmp_path / "ev"
+    assert main(["evaluate", "--episodes", str(episodes_file), "-o", str(out)]) == 0
+    assert (out / "results.json").is_file()
+    import panav.evaluation.harness as h
+
+    def boom(*a, **k):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(h, "run_episode", boom)  # a rerun with new settings, interrupted in its first episode
+    assert main(["evaluate", "--episodes", str(episodes_file), "-o", str(out), "--sigma-d", "7"]) == 130
+    capsys.readouterr()
+    assert not (out / "results.json").exists() and not (out / "results.md").exists()

@@ -86,9 +86,32 @@ def _slug(text: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.-]+", "-", text).strip("-")
 
 
-def _key(ep: Episode, selectors, opts, sensitive, sigma_d, privacy_weights=()) -> str:
+def map_identity(area: str) -> str:
+    """A content hash [hex] of a map folder's maps.npz and scene.json: a rebuilt map is a new map."""
+    h = hashlib.sha256()
+    for name in ("scene.json", "maps.npz"):
+        with open(Path(area) / name, "rb") as fh:
+            for block in iter(lambda: fh.read(1 << 20), b""):
+                h.update(block)
+    return h.hexdigest()
+
+
+def unique_names(paths: list[str]) -> dict[str, str]:
+    """Short labels for map folders: the folder name, with as many parent names as it takes to be unique."""
+    parts = {p: Path(p).parts for p in paths}
+    out: dict[str, str] = {}
+    for p in paths:
+        for k in range(1, len(parts[p]) + 1):
+            label = "/".join(parts[p][-k:])
+            if sum(1 for q in paths if "/".join(parts[q][-k:]) == label) == 1:
+                break
+        out[p] = label
+    return out
+
+
+def _key(ep: Episode, selectors, opts, sensitive, sigma_d, privacy_weights=(), map_id: str = "") -> str:
     d = {"episode": asdict(ep), "selectors": list(selectors), "opts": repr(opts), "sensitive": list(sensitive),
-         "sigma_d": sigma_d, "privacy_weights": list(privacy_weights)}
+         "sigma_d": sigma_d, "privacy_weights": list(privacy_weights), "map": map_id}
     return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
 
 
@@ -208,15 +231,15 @@ def evaluate(episodes: list[Episode], outdir: str | os.PathLike, *, selectors=("
     privacy_weights = tuple(float(v) for v in privacy_weights)
     if not all(np.isfinite(v) and v >= 0 for v in privacy_weights):
         raise InputError(f"--privacy-weights must be numbers >= 0, got {privacy_weights}")
+    for area in sorted({e.area for e in episodes}):  # fail early, before any work
+        if not all((Path(area) / f).is_file() for f in ("scene.json", "maps.npz")):
+            raise InputError(f"episode area is not a map folder: {area}", hint="build it with `panav build ... -o`")
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     if not (outdir / MARKER).exists():  # panav's from now on: a rerun may resume and rewrite it
         write_text_atomic(outdir / MARKER, json.dumps({"tool": "panav", "kind": "evaluation"}) + "\n")
     bundles: dict[str, object] = {}
     lock = threading.Lock()
-    for area in sorted({e.area for e in episodes}):  # fail early, before any work
-        if not (Path(area) / "scene.json").is_file():
-            raise InputError(f"episode area is not a map folder: {area}", hint="build it with `panav build ... -o`")
 
     def bundle_of(area):
         """The area's bundle and costmap, loaded and built once for all its episodes."""
@@ -228,13 +251,26 @@ def evaluate(episodes: list[Episode], outdir: str | os.PathLike, *, selectors=("
                 bundles[area] = (b, costmap_for(b, opts))
             return bundles[area]
 
-    names = area_names or {}
+    names = {**unique_names(sorted({e.area for e in episodes})), **(area_names or {})}
+    identity = {a: map_identity(a) for a in sorted({e.area for e in episodes})}
+    keys = [_key(ep, selectors, opts, sensitive_types, sigma_d, privacy_weights, identity[ep.area])
+            for ep in episodes]
+    run_key = hashlib.sha256("".join(keys).encode()).hexdigest()[:16]
+    old = outdir / "results.json"
+    if old.is_file():  # results of other settings or maps must never stand beside this run's episodes
+        try:
+            stale = json.loads(old.read_text()).get("run_key") != run_key
+        except ValueError:
+            stale = True
+        if stale:
+            for f in ("results.json", "results.md", "results.csv", "results_bars.png"):
+                (outdir / f).unlink(missing_ok=True)
     done = [0]
 
     def one(item):
         i, ep = item
         folder = outdir / "episodes" / _slug(f"{i:02d}_{names.get(ep.area, Path(ep.area).name)}_{ep.start}_{ep.goal}")
-        key = _key(ep, selectors, opts, sensitive_types, sigma_d, privacy_weights)
+        key = keys[i]
         marker = folder / "episode.json"
         row = None
         if resume and marker.is_file():
@@ -264,7 +300,8 @@ def evaluate(episodes: list[Episode], outdir: str | os.PathLike, *, selectors=("
         r["area"] = names.get(r["area"], Path(r["area"]).name)
     methods = [BASELINE, *selectors, ORACLE]
     summary = summarise(rows, methods)
-    results = {"episodes": rows, "summary": summary, "methods": methods,
+    results = {"run_key": run_key, "areas": {names[a]: {"path": a, "maps_sha256": identity[a]} for a in identity},
+               "episodes": rows, "summary": summary, "methods": methods,
                "risk": {"sensitive_types": list(sensitive_types), "sigma_d": sigma_d}}
     write_json_atomic(outdir / "results.json", results)
     write_text_atomic(outdir / "results.md", table_markdown(summary, methods))
