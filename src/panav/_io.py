@@ -35,6 +35,84 @@ def cache_dir(*parts: str) -> Path:
     return path
 
 
+cache_max_default = 2 * 1024 ** 3  # [bytes] the cache is pruned (least recently used first) above this
+CACHE_KINDS = ("s3dis", "vlm")  # the cache's sub-folders, all panav's
+
+
+def cache_max_bytes() -> int:
+    """The cache's size cap [bytes]: ``$PANAV_CACHE_MAX`` (e.g. ``500M``, ``2G``, bytes) or 2 GiB."""
+    from .errors import InputError
+
+    text = os.environ.get("PANAV_CACHE_MAX", "").strip()
+    if not text:
+        return cache_max_default
+    units = {"K": 1024, "M": 1024 ** 2, "G": 1024 ** 3, "T": 1024 ** 4}
+    mult = units.get(text[-1].upper(), 1)
+    num = text[:-1] if text[-1].upper() in units else text
+    try:
+        v = float(num) * mult
+    except ValueError:
+        raise InputError(f"PANAV_CACHE_MAX must be a size like 500M or 2G, got {text!r}") from None
+    if not (v >= 0 and v < 1e18):
+        raise InputError(f"PANAV_CACHE_MAX must be a size like 500M or 2G, got {text!r}")
+    return int(v)
+
+
+def cache_entries() -> list[tuple[Path, int, float]]:
+    """Every file of panav's cache: (path, bytes, last use as mtime [s])."""
+    root = cache_dir()
+    out = []
+    for kind in CACHE_KINDS:
+        for f in (root / kind).rglob("*"):
+            try:
+                st = f.stat()
+            except OSError:
+                continue
+            if f.is_file() and not f.name.endswith(".tmp"):
+                out.append((f, st.st_size, st.st_mtime))
+    return out
+
+
+def touch_cache_entry(path: Path) -> None:
+    """Mark a cache entry as just used (the LRU order is the files' mtimes)."""
+    with contextlib.suppress(OSError):
+        os.utime(path)
+
+
+def prune_cache(max_bytes: int | None = None) -> tuple[int, int]:
+    """Delete the least recently used cache files until the cache holds at most ``max_bytes``.
+
+    Returns (files removed, bytes freed). Only panav's cache folders are touched.
+    """
+    limit = cache_max_bytes() if max_bytes is None else max_bytes
+    entries = cache_entries()
+    total = sum(e[1] for e in entries)
+    removed = freed = 0
+    for f, size, _ in sorted(entries, key=lambda e: e[2]):
+        if total <= limit:
+            break
+        with contextlib.suppress(OSError):
+            f.unlink()
+            total -= size
+            freed += size
+            removed += 1
+    return removed, freed
+
+
+def file_fingerprint(path: Path) -> str:
+    """Size, mtime and a hash of the first and last 64 KiB [hex]: a cache key that notices edited content."""
+    import hashlib
+
+    st = path.stat()
+    h = hashlib.sha1(f"{path.resolve()}|{st.st_size}|{st.st_mtime_ns}".encode())
+    with open(path, "rb") as fh:
+        h.update(fh.read(65536))
+        if st.st_size > 65536:
+            fh.seek(max(65536, st.st_size - 65536))
+            h.update(fh.read(65536))
+    return h.hexdigest()
+
+
 @contextlib.contextmanager
 def atomic_path(target: str | os.PathLike) -> Iterator[Path]:
     """Yield a temporary path beside ``target``; rename it over ``target`` on success.

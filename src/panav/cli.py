@@ -56,7 +56,15 @@ def _root(debug: bool = typer.Option(False, "--debug", help="Show tracebacks on 
 
 @contextlib.contextmanager
 def progress_bar() -> Iterator:
-    """A ``progress(stage, done, total)`` callback drawing rich bars on stderr."""
+    """A ``progress(stage, done, total)`` callback drawing rich bars on stderr.
+
+    On the first run in a fresh environment it first says that the kernels are being
+    compiled (once; cached afterwards), so a still bar is not mistaken for a hang.
+    """
+    from ._warm import needs_compile
+
+    if not _state["quiet"] and needs_compile():
+        err.print("compiling panav's kernels (first run only, about 15 s; `make venv` does it ahead)")
     if _state["quiet"] or not err.is_terminal:
         yield None
         return
@@ -417,7 +425,8 @@ def plan(mapdir: Path = typer.Argument(..., help="A map folder written by `panav
     out.print(table)
     b = p.baseline
     out.print(f"A* baseline: {b.length_m:.1f} m ({b.length_cells} cells); wrote {output}/plan.json, "
-              f"overview.png and {len(p.candidates)} candidate picture(s) in {sum(p.timings.values()):.2f} s")
+              f"overview.png and {len(p.candidates)} candidate picture(s) in "
+              f"{sum(v for k, v in p.timings.items() if k != 'total_s'):.2f} s")
     if p.selector == "privacy" and not fb:
         out.print("selector 'privacy' is an offline rule; for the paper's VLM choice use --selector vlm "
                   "--vlm-model NAME [--vlm-base-url URL] (see README)")
@@ -495,6 +504,46 @@ def evaluate(episodes: Path = typer.Option(..., "--episodes", help="Episodes fil
         out.print(f"{a}: {choice_line(a, summary)}", markup=False)
     out.print(f"wrote {output}/results.json, results.md, results.csv, results_bars.png and "
               f"{len(eps)} episode folder(s), each with pareto.png")
+
+
+cache_app = typer.Typer(help="panav's cache of parsed point clouds and VLM answers.", no_args_is_help=True,
+                        rich_markup_mode=None)
+app.add_typer(cache_app, name="cache")
+
+
+@cache_app.command("info")
+def cache_info(as_json: bool = typer.Option(False, "--json", help="Print as JSON.")) -> None:
+    """Where the cache is, what it holds and its size cap (PANAV_CACHE_MAX)."""
+    from ._io import CACHE_KINDS, cache_dir, cache_entries, cache_max_bytes
+
+    root = cache_dir()
+    entries = cache_entries()
+    kinds = {k: [e for e in entries if e[0].is_relative_to(root / k)] for k in CACHE_KINDS}
+    info = {"folder": str(root), "max_bytes": cache_max_bytes(), "bytes": sum(e[1] for e in entries),
+            "kinds": {k: {"files": len(v), "bytes": sum(e[1] for e in v)} for k, v in kinds.items()}}
+    if as_json:
+        _print_json(info)
+        return
+    out.print(f"cache {info['folder']}: {info['bytes'] / 1e6:.1f} MB of {info['max_bytes'] / 1e6:.0f} MB "
+              f"(PANAV_CACHE_MAX); least recently used files go first", markup=False)
+    for k, v in info["kinds"].items():
+        out.print(f"  {k:<6} {v['files']:>6} files  {v['bytes'] / 1e6:10.1f} MB", markup=False)
+
+
+@cache_app.command("clear")
+def cache_clear(kind: str = typer.Option("all", "--kind", help="all | s3dis | vlm")) -> None:
+    """Delete the cache's files (only panav's own cache folders)."""
+    from ._io import CACHE_KINDS, cache_dir, cache_entries
+
+    if kind != "all" and kind not in CACHE_KINDS:
+        raise InputError(f"unknown cache kind '{kind}'", hint=f"all, {', '.join(CACHE_KINDS)}")
+    root = cache_dir()
+    n = b = 0
+    for f, size, _ in cache_entries():
+        if kind == "all" or f.is_relative_to(root / kind):
+            f.unlink(missing_ok=True)
+            n, b = n + 1, b + size
+    out.print(f"removed {n} cache file(s), {b / 1e6:.1f} MB", markup=False)
 
 
 export_app = typer.Typer(help="Export a map and a plan for a robot.", no_args_is_help=True, rich_markup_mode=None)

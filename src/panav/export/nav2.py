@@ -50,6 +50,9 @@ OCCUPIED_THRESH = 0.65
 FREE_THRESH = 0.196
 NODE_ID_START, EDGE_ID_START = 0, 10000
 spacing_default = 1.0  # [m] between waypoints
+#: GeoJSON's (2008) ``crs`` member for map-frame metres. A local frame has no EPSG code; a projected CRS in metres
+#: (Web Mercator, as the Nav2 Route Server's sample graphs use) keeps GIS tools from reading metres as degrees.
+MAP_FRAME_CRS = {"type": "name", "properties": {"name": "urn:ogc:def:crs:EPSG::3857"}}
 privacy_max_cost_default = 60  # mask cost (0-100) at an office door; < 100 keeps it non-lethal
 
 
@@ -348,8 +351,7 @@ def route_graph(bundle: MapBundle, align: Alignment, *, exposure: np.ndarray | N
                                      "metadata": {"length_m": round(length, 4),
                                                   "privacy_exposure": round(mean_e, 4)}}})
         eid += 1
-    return {"type": "FeatureCollection", "name": "graph",
-            "crs": {"type": "name", "properties": {"name": "urn:ogc:def:crs:EPSG::3857"}}, "features": feats}
+    return {"type": "FeatureCollection", "name": "graph", "crs": MAP_FRAME_CRS, "features": feats}
 
 
 def rooms_geojson(polys, route_xy, plan) -> dict:
@@ -363,4 +365,4 @@ def rooms_geojson(polys, route_xy, plan) -> dict:
         feats.append({"type": "Feature", "geometry": {"type": "LineString", "coordinates": route_xy.round(4).tolist()},
                       "properties": {"route": list(sel.rooms), "candidate": sel.id, "kind": sel.kind,
                                      "selector": plan.selector, "length_m": round(sel.path.length_m, 3)}})
-    return {"type": "FeatureCollection", "features": feats}
+    return {"type": "FeatureCollection", "name": "rooms", "crs": MAP_FRAME_CRS, "features": feats}

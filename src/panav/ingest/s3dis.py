@@ -15,14 +15,14 @@ from typing import Callable, Literal
 
 import numpy as np
 
-from .._io import atomic_path, cache_dir
+from .._io import atomic_path, cache_dir, file_fingerprint, prune_cache, touch_cache_entry
 from ..errors import DataFormatError, EmptyDataError, InputError, MalformedRowsWarning
 from .scene import Room, Scene, class_from_name, room_type_from_name
 from .txt import PointTable, format_bad_lines, read_xyzrgb
 
 Source = Literal["auto", "annotations", "room"]
 Progress = Callable[[str, int, int], None]
-_CACHE_VERSION = "s3dis-v1"
+_CACHE_VERSION = "s3dis-v2"  # v2: keys hold a content fingerprint
 
 
 def _is_room_dir(path: Path) -> bool:
@@ -73,8 +73,7 @@ def _cache_key(files: list[Path], annotated: bool) -> str:
     h = hashlib.sha1(_CACHE_VERSION.encode())
     h.update(b"A" if annotated else b"R")
     for f in files:
-        st = f.stat()
-        h.update(f"{f.resolve()}|{st.st_size}|{st.st_mtime_ns}\n".encode())
+        h.update(file_fingerprint(f).encode())
     return h.hexdigest()
 
 
@@ -82,6 +81,7 @@ def _load_cached(key: str):
     path = cache_dir("s3dis") / f"{key}.npz"
     if not path.is_file():
         return None
+    touch_cache_entry(path)
     try:
         with np.load(path, allow_pickle=False) as z:
             labels = z["labels"] if z["has_labels"] else None
@@ -105,8 +105,21 @@ def _store_cached(key: str, xyz, rgb, labels, bad) -> None:
                          bad_files=np.array([b[0] for b in bad], dtype=str),
                          bad_counts=np.array([len(b[1]) for b in bad], dtype=np.int64),
                          bad_lines=np.array([v for b in bad for v in b[1]], dtype=np.int64))
+        _maybe_prune()
     except OSError:
         pass  # a read-only cache only costs speed
+
+
+_pruned_at = [0.0]
+
+
+def _maybe_prune() -> None:
+    """Keep the cache under its cap, checking at most every 10 s."""
+    import time
+
+    if time.monotonic() - _pruned_at[0] > 10.0:
+        _pruned_at[0] = time.monotonic()
+        prune_cache()
 
 
 def load_room(room_dir: str | os.PathLike, *, source: Source = "auto", cache: bool = True) -> tuple[Room, int]:

@@ -10,7 +10,7 @@ import hashlib
 import json
 from pathlib import Path
 
-from .._io import cache_dir, write_json_atomic
+from .._io import cache_dir, touch_cache_entry, write_json_atomic
 
 
 def cache_key(*, model: str, base_url: str | None, prompt: str, images: list[bytes], temperature: float,
@@ -37,9 +37,12 @@ class AnswerCache:
         p = self._path(key)
         try:
             d = json.loads(p.read_text())
-            return d if isinstance(d, dict) and "text" in d else None
         except (OSError, ValueError):
             return None
+        if not (isinstance(d, dict) and isinstance(d.get("text"), str)):
+            return None
+        touch_cache_entry(p)
+        return d
 
     def put(self, key: str, value: dict) -> None:
         try:
