@@ -117,4 +117,46 @@ def bench_maps() -> list[Result]:
     ]
 
 
-BENCHES = [bench_ingest, bench_maps]
+
+
+def _bare_parse_seconds(files: list[Path]) -> float:
+    """The floor: pyarrow's CSV reader on the same files, nothing else (6 float columns, space separated)."""
+    import pyarrow as pa
+    from pyarrow import csv
+
+    opts = csv.ReadOptions(autogenerate_column_names=True, use_threads=True, block_size=1 << 24)
+    parse = csv.ParseOptions(delimiter=" ")
+    conv = csv.ConvertOptions(column_types={f"f{i}": pa.float32() for i in range(6)})
+    t0 = time.perf_counter()
+    for f in files:
+        csv.read_csv(f, read_options=opts, parse_options=parse, convert_options=conv)
+    return time.perf_counter() - t0
+
+
+def bench_build() -> list[Result]:
+    """The whole `panav build` (cold cache: parse, cache writes, maps, topology, bundle) vs a bare pyarrow parse."""
+    import os
+
+    from panav.cli import main
+    from panav.synth import generate_building, write_s3dis
+
+    b = generate_building("area4", archetype=SPEED_ARCHETYPE, seed=3, spacing_m=0.025)
+    with tempfile.TemporaryDirectory() as tmp:
+        area = write_s3dis(b, Path(tmp) / "data")
+        files = sorted(Path(area).glob("*/Annotations/*.txt"))
+        _bare_parse_seconds(files[:3])
+        t_parse = min(_bare_parse_seconds(files) for _ in range(2))
+        times = []
+        for k in range(2):
+            os.environ["PANAV_CACHE_DIR"] = str(Path(tmp) / f"cache{k}")  # cold: nothing parsed yet
+            t0 = time.perf_counter()
+            assert main(["-q", "build", str(area), "-o", str(Path(tmp) / f"m{k}")]) == 0
+            times.append(time.perf_counter() - t0)
+        t_build = min(times)
+    ratio = t_build / t_parse
+    return [Result(14, f"panav build, {b.n_points / 1e6:.1f} M points, cold cache", round(t_build, 2), "s",
+                   "<= 3x a bare pyarrow parse", ratio <= 3.0, baseline="pyarrow.csv.read_csv of the same files",
+                   ratio=round(ratio, 2), details={"parse_s": round(t_parse, 2), "points": b.n_points})]
+
+
+BENCHES = [bench_ingest, bench_maps, bench_build]

@@ -169,15 +169,19 @@ def build(source: Path = typer.Argument(..., help="S3DIS Area or room folder, po
         scene = load_scene(source, fmt=fmt, rooms=rooms, cache=not no_cache, progress=prog,
                            tolerance_m=room_tolerance)
         t1 = time.perf_counter()
-        maps = build_maps(scene, resolution=resolution, ceiling_cut_m=ceiling_cut,
-                          obstacle_band_m=_floats(obstacle_band, 2, "--obstacle-band"),
-                          furniture_band_m=_floats(furniture_band, 2, "--furniture-band"),
-                          close_holes_m=close_holes, progress=prog)
-        t2 = time.perf_counter()
-        if topology is not None:
-            topo = apply_given_topology(scene.room_names(), load_topology(topology))
-        else:
-            topo = build_topology(scene, door_gap_m=door_gap, hall_gap_m=hall_gap, progress=prog)
+        from concurrent.futures import ThreadPoolExecutor
+
+        with ThreadPoolExecutor(1) as pool:  # the room graph needs only the scene: built beside the maps
+            if topology is not None:
+                topo_f = pool.submit(lambda: apply_given_topology(scene.room_names(), load_topology(topology)))
+            else:
+                topo_f = pool.submit(build_topology, scene, door_gap_m=door_gap, hall_gap_m=hall_gap)
+            maps = build_maps(scene, resolution=resolution, ceiling_cut_m=ceiling_cut,
+                              obstacle_band_m=_floats(obstacle_band, 2, "--obstacle-band"),
+                              furniture_band_m=_floats(furniture_band, 2, "--furniture-band"),
+                              close_holes_m=close_holes, progress=prog)
+            t2 = time.perf_counter()
+            topo = topo_f.result()
     t3 = time.perf_counter()
     bundle = MapBundle(maps, source=scene.source, edges=tuple(e.to_dict() for e in topo.edges))
     save_bundle(bundle, output)
@@ -186,8 +190,8 @@ def build(source: Path = typer.Argument(..., help="S3DIS Area or room folder, po
         _print_json(bundle.scene_dict())
         return
     _summary(bundle, output)
-    out.print(f"read {scene.n_points:,} points in {t1 - t0:.2f} s, maps in {t2 - t1:.2f} s, "
-              f"topology in {t3 - t2:.2f} s, wrote {output} in {t4 - t3:.2f} s")
+    out.print(f"read {scene.n_points:,} points in {t1 - t0:.2f} s, maps and topology (side by side) in "
+              f"{t3 - t1:.2f} s, wrote {output} in {t4 - t3:.2f} s; {t4 - t0:.2f} s in all")
 
 
 def _summary(bundle, mapdir: Path) -> None:

@@ -80,3 +80,20 @@ def test_yaml_topology_file(tmp_path):
     p.write_text("nodes:\n  - {name: office_1}\n  - {name: hallway_1, x: 0.5, y: 1.5}\nedges:\n  - [office_1, hallway_1]\n")
     topo = load_topology(p)
     assert topo.neighbours("office_1") == ["hallway_1"]
+
+
+@pytest.mark.parametrize("data,needle", [
+    ({"nodes": [{"name": None}], "edges": []}, "needs a name"),
+    ({"nodes": [{"name": "office_1", "x": float("nan"), "y": 0}], "edges": []}, "finite"),
+    ({"nodes": [{"name": "office_1", "type": 3}], "edges": []}, "type must be a word"),
+])
+def test_topology_files_are_validated(data, needle):
+    with pytest.raises(DataFormatError, match=needle):
+        parse_topology(data)
+
+
+def test_unknown_room_types_in_a_topology_warn():
+    from panav.errors import PanavWarning
+
+    with pytest.warns(PanavWarning, match="not an S3DIS type"):
+        parse_topology({"nodes": [{"name": "lab_1", "type": "lab"}, "hallway_1"], "edges": [["lab_1", "hallway_1"]]})

@@ -72,18 +72,35 @@ def save_bundle(bundle: MapBundle, mapdir: str | os.PathLike, *, pictures: bool 
     """Write ``bundle`` to ``mapdir`` (atomically, as a whole folder)."""
     mapdir = Path(mapdir)
     m = bundle.maps
+    from concurrent.futures import ThreadPoolExecutor
+
     with atomic_dir(mapdir, kind="map bundle") as tmp:
-        with open(tmp / MAPS_FILE, "wb") as fh:
-            np.savez_compressed(fh, top_view=m.top_view, traversable=m.traversable, room_id=m.room_id,
-                                height=m.height)
-        write_json_atomic(tmp / SCENE_FILE, bundle.scene_dict())
+        jobs = [lambda: _write_layers(tmp / MAPS_FILE, top_view=m.top_view, traversable=m.traversable,
+                                      room_id=m.room_id, height=m.height)]
         if pictures:
             from .. import render
 
-            render.save_png(render.top_view_image(m), tmp / "top_view.png")
-            render.save_png(render.traversable_image(m), tmp / "traversable.png")
-            render.save_png(render.room_map_image(m), tmp / "rooms.png")
+            jobs += [lambda: render.save_png(render.top_view_image(m), tmp / "top_view.png"),
+                     lambda: render.save_png(render.traversable_image(m), tmp / "traversable.png"),
+                     lambda: render.save_png(render.room_map_image(m), tmp / "rooms.png")]
+        with ThreadPoolExecutor(2) as pool:  # zlib releases the GIL: layers and pictures encode side by side
+            for f in [pool.submit(j) for j in jobs]:
+                f.result()
+        write_json_atomic(tmp / SCENE_FILE, bundle.scene_dict())
     return mapdir
+
+
+layers_zlib_level = 1  # fast deflate: the layers are mostly runs, level 1 is within a few % of level 6's size
+
+
+def _write_layers(path: Path, **arrays: np.ndarray) -> None:
+    """An .npz (read by ``np.load``) deflated at :data:`layers_zlib_level` rather than numpy's slower default."""
+    import zipfile
+
+    with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=layers_zlib_level) as zf:
+        for name, arr in arrays.items():
+            with zf.open(f"{name}.npy", "w", force_zip64=True) as fh:
+                np.lib.format.write_array(fh, np.asarray(arr), allow_pickle=False)
 
 
 def update_scene_json(mapdir: str | os.PathLike, **keys) -> None:

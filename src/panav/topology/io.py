@@ -1,15 +1,17 @@
 """Topology files: ``nodes`` [{name, type, optional x, y}] and ``edges`` [[a, b], ...] (JSON or YAML).
 
-This is the form of ``shared/data/s3dis_topology/*.json`` and of a graph marked by hand
-(the paper's real-office experiment).
+This is the form of the S3DIS room graphs in ``panav/data/s3dis_topology/*.json`` and of
+a graph marked by hand (the paper's real-office experiment).
 """
 from __future__ import annotations
 
+import math
 import os
+import warnings
 
 from .._io import load_structured, to_json, write_text_atomic
-from ..errors import DataFormatError
-from ..ingest.scene import room_type_from_name
+from ..errors import DataFormatError, PanavWarning
+from ..ingest.scene import ROOM_TYPES, room_type_from_name
 from .graph import Edge, Node, TopoMap
 
 
@@ -21,9 +23,9 @@ def parse_topology(data, *, source: str = "topology") -> TopoMap:
     for i, n in enumerate(data["nodes"]):
         if isinstance(n, str):
             n = {"name": n}
-        if not isinstance(n, dict) or "name" not in n:
-            raise DataFormatError(f"{source}: node #{i + 1} has no name")
-        name = str(n["name"])
+        if not isinstance(n, dict) or not isinstance(n.get("name"), str) or not n["name"].strip():
+            raise DataFormatError(f"{source}: node #{i + 1} needs a name (a word like office_3)")
+        name = n["name"]
         if name in names:
             raise DataFormatError(f"{source}: node {name} is listed twice")
         names.add(name)
@@ -33,7 +35,15 @@ def parse_topology(data, *, source: str = "topology") -> TopoMap:
                 pos = (float(n["x"]), float(n["y"]))
             except (TypeError, ValueError):
                 raise DataFormatError(f"{source}: node {name}: x, y must be numbers [m]") from None
-        nodes.append(Node(name, str(n.get("type") or room_type_from_name(name)), pos))
+            if not all(math.isfinite(v) and abs(v) < 1e7 for v in pos):
+                raise DataFormatError(f"{source}: node {name}: x, y must be finite metres under 1e7")
+        rtype = n.get("type") or room_type_from_name(name)
+        if not isinstance(rtype, str):
+            raise DataFormatError(f"{source}: node {name}: type must be a word, got {rtype!r}")
+        if rtype not in ROOM_TYPES:
+            warnings.warn(f"{source}: room {name} has the type '{rtype}', not an S3DIS type; kept as given",
+                          PanavWarning, stacklevel=2)
+        nodes.append(Node(name, rtype, pos))
     edges, seen = [], set()
     for i, e in enumerate(data["edges"]):
         try:
