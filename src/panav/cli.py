@@ -331,7 +331,7 @@ def plan_options(*, k, transit, rule, overlap, robot_radius, centre_weight, cent
     return PlanOptions(k=k, transit=_transit(transit), detour_rule=rule, overlap=overlap, robot_radius_m=robot_radius,
                        centre_weight=centre_weight, centre_range_m=centre_range, selector=selector, vlm=vlm,
                        on_vlm_failure=st.get("on_failure", "error"), max_image_px=st.get("max_image_px", 2048),
-                       image_format=st.get("image_format", "png"), room_labels=room_labels,
+                       image_format=st.get("image_format", "jpeg"), room_labels=room_labels,
                        **({} if privacy_weight is None else {"privacy_weight": privacy_weight}),
                        **({} if exposure_range is None else {"exposure_range_m": exposure_range}))
 
@@ -371,12 +371,16 @@ def plan(mapdir: Path = typer.Argument(..., help="A map folder written by `panav
          quorum: Optional[int] = typer.Option(None, "--quorum", help="Valid votes needed (a majority)."),
          vlm_retries: Optional[int] = typer.Option(None, "--vlm-retries", help="Re-asks after an invalid answer (2)."),
          max_image_px: Optional[int] = typer.Option(None, "--max-image-px", help="Long side of the pictures [px]."),
-         image_format: Optional[str] = typer.Option(None, "--image-format", help="png | jpeg (sent to the VLM)."),
+         image_format: Optional[str] = typer.Option(None, "--image-format",
+                                                    help="jpeg | png: what the VLM is sent (default jpeg; the files "
+                                                         "on disk are PNG)."),
          prompt: Optional[Path] = typer.Option(None, "--prompt", help="Your own system prompt (text file)."),
          on_vlm_failure: Optional[str] = typer.Option(None, "--on-vlm-failure", help=FALLBACK_HELP),
          no_cache: bool = typer.Option(False, "--no-cache", help="Do not reuse cached VLM answers."),
          config: Optional[Path] = typer.Option(None, "--config", help="TOML config file ([vlm] table)."),
-         room_labels: bool = typer.Option(False, "--room-labels", help="Write room names on the candidate pictures."),
+         room_labels: bool = typer.Option(True, "--room-labels/--no-room-labels",
+                                          help="Room names on the candidate pictures (--no-room-labels: the paper's "
+                                               "pictures)."),
          privacy_weight: Optional[float] = typer.Option(None, "--privacy-weight", help=PRIVACY_WEIGHT_HELP),
          exposure_range: Optional[float] = typer.Option(None, "--exposure-range", help=EXPOSURE_RANGE_HELP),
          force: bool = typer.Option(False, "--force", help=FORCE_HELP),
@@ -399,8 +403,8 @@ def plan(mapdir: Path = typer.Argument(..., help="A map folder written by `panav
     with progress_bar() as prog:
         if prog:
             prog("plan", 0, 1)
-        p, images = make_plan(bundle, start, goal, instruction, opts)
-        write_plan(p, bundle, images, output, opts)
+        p, pics = make_plan(bundle, start, goal, instruction, opts)
+        write_plan(p, bundle, pics, output, opts, map_dir=mapdir)
         if prog:
             prog("plan", 1, 1)
     if p.search.bound:
@@ -430,7 +434,7 @@ def plan(mapdir: Path = typer.Argument(..., help="A map folder written by `panav
     b = p.baseline
     out.print(f"A* baseline: {b.length_m:.1f} m ({b.length_cells} cells); wrote {output}/plan.json, "
               f"overview.png and {len(p.candidates)} candidate picture(s) in "
-              f"{sum(v for k, v in p.timings.items() if k != 'total_s'):.2f} s")
+              f"{sum(v for k, v in p.timings.items() if k != 'total_s'):.2f} s; open {output}/report.html")
     if p.selector == "privacy" and not fb:
         out.print("selector 'privacy' is an offline rule; for the paper's VLM choice use --selector vlm "
                   "--vlm-model NAME [--vlm-base-url URL] (see README)")
@@ -471,7 +475,7 @@ def evaluate(episodes: Path = typer.Option(..., "--episodes", help="Episodes fil
                         centre_range=0.6, selector=sels[-1] if sels else "shortest", vlm_model=vlm_model,
                         vlm_base_url=vlm_base_url, votes=votes, temperature=temperature, vlm_timeout=None,
                         quorum=None, vlm_retries=None, max_image_px=None, image_format=None, prompt=None,
-                        on_vlm_failure=on_vlm_failure, no_cache=no_cache, config=config, room_labels=False,
+                        on_vlm_failure=on_vlm_failure, no_cache=no_cache, config=config, room_labels=True,
                         privacy_weight=privacy_weight, exposure_range=exposure_range)
     sweep = _float_list(privacy_weights, "--privacy-weights") if privacy_weights else ()
     eps, _ = load_episodes(episodes)
@@ -508,6 +512,15 @@ def evaluate(episodes: Path = typer.Option(..., "--episodes", help="Episodes fil
         out.print(f"{a}: {choice_line(a, summary)}", markup=False)
     out.print(f"wrote {output}/results.json, results.md, results.csv, results_bars.png and "
               f"{len(eps)} episode folder(s), each with pareto.png")
+
+
+@app.command()
+def report(folder: Path = typer.Argument(..., help="A folder written by `panav plan` or `panav evaluate`.")) -> None:
+    """(Re)write report.html, the page to look at a plan or an evaluation in a browser."""
+    from .report import rewrite
+
+    target = rewrite(folder)
+    out.print(f"wrote {target} ({target.stat().st_size / 1e6:.1f} MB); open it in a browser", markup=False)
 
 
 cache_app = typer.Typer(help="panav's cache of parsed point clouds and VLM answers.", no_args_is_help=True,

@@ -77,6 +77,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  {folder}/ ({n} picture{'s' if n > 1 else ''})")
     print(f"The table: {out}/evaluation/results.md; the price of privacy per episode: "
           f"{out}/evaluation/episodes/*/pareto.png")
+    print(f"Look at them in a browser: {out}/evaluation/report.html and {out}/plan_area3/report.html")
     return 0
 
 

@@ -35,8 +35,8 @@ class PlanOptions:
     vlm: VLMOptions | None = None
     on_vlm_failure: str = "error"
     max_image_px: int = render.max_side_default
-    image_format: str = "png"
-    room_labels: bool = False
+    image_format: str = "jpeg"  # what the VLM is sent; the files on disk are always PNG
+    room_labels: bool = True
     privacy_weight: float = privacy_weight_default  # lambda [m of detour per m at exposure 1]
     exposure_range_m: float = exposure_range_default
 
@@ -59,14 +59,25 @@ class PlanOptions:
             raise InputError(f"--max-image-px must be >= 64, got {self.max_image_px}")
 
 
-def candidate_pictures(plan: Plan, bundle: MapBundle, opts: PlanOptions) -> tuple[list[bytes], str]:
-    """Encoded pictures of the candidate routes (the VLM's input), in candidate order, and their MIME type."""
-    out = []
+@dataclass(frozen=True)
+class CandidatePictures:
+    """The candidate routes' pictures, in candidate order: ``payload`` (what a VLM is sent, of type
+    ``mime``: JPEG by default) and ``png`` (the files written to disk)."""
+
+    payload: list[bytes]
+    mime: str
+    png: list[bytes]
+
+
+def candidate_pictures(plan: Plan, bundle: MapBundle, opts: PlanOptions) -> CandidatePictures:
+    """Draw every candidate route once and encode it for the VLM and for the disk."""
+    payload, png = [], []
     for c in plan.routes:
         img = render.candidate_image(bundle.maps, c.path.cells, label=f"path_{c.id}", room_labels=opts.room_labels,
                                      max_side=opts.max_image_px)
-        out.append(render.encode(img, opts.image_format))
-    return out, "image/png" if opts.image_format == "png" else "image/jpeg"
+        png.append(render.encode(img, "png"))
+        payload.append(png[-1] if opts.image_format == "png" else render.encode(img, "jpeg"))
+    return CandidatePictures(payload, "image/png" if opts.image_format == "png" else "image/jpeg", png)
 
 
 def costmap_for(bundle: MapBundle, opts: PlanOptions):
@@ -78,27 +89,27 @@ def costmap_for(bundle: MapBundle, opts: PlanOptions):
 
 
 def plan_candidates(bundle: MapBundle, start: str, goal: str, instruction: str, opts: PlanOptions, *,
-                    costmap=None) -> tuple[Plan, list[bytes], str]:
-    """Candidates and their encoded pictures (no selection yet): (plan, pictures, MIME type)."""
+                    costmap=None) -> tuple[Plan, CandidatePictures]:
+    """Candidates and their pictures (no selection yet)."""
     graph = topomap_from_bundle(bundle.rooms, bundle.edges).graph()
     plan = plan_routes(bundle.maps, graph, start, goal, instruction=instruction, k=opts.k, transit=opts.transit,
                        rule=opts.detour_rule, overlap=opts.overlap, robot_radius_m=opts.robot_radius_m,
                        centre_weight=opts.centre_weight, centre_range_m=opts.centre_range_m, costmap=costmap)
     t = time.perf_counter()
-    images, mime = candidate_pictures(plan, bundle, opts)
+    pics = candidate_pictures(plan, bundle, opts)
     plan.timings["pictures_s"] = time.perf_counter() - t
-    return plan, images, mime
+    return plan, pics
 
 
 def make_plan(bundle: MapBundle, start: str, goal: str, instruction: str, opts: PlanOptions, *,
-              backend=None, cache=None) -> tuple[Plan, list[bytes]]:
+              backend=None, cache=None) -> tuple[Plan, CandidatePictures]:
     """Plan, draw and select for one episode. Returns the plan (with its selection) and the route pictures."""
     opts.validate()
-    plan, images, mime = plan_candidates(bundle, start, goal, instruction, opts)
+    plan, pics = plan_candidates(bundle, start, goal, instruction, opts)
     t = time.perf_counter()
-    plan = apply_selector(plan, opts.selector, bundle, images, mime, opts, backend=backend, cache=cache)
+    plan = apply_selector(plan, opts.selector, bundle, pics.payload, pics.mime, opts, backend=backend, cache=cache)
     plan.timings["selection_s"] = time.perf_counter() - t
-    return plan, images
+    return plan, pics
 
 
 def selection_input(plan: Plan, bundle: MapBundle, images: list[bytes], mime: str, opts: PlanOptions, *,
@@ -115,13 +126,18 @@ def apply_selector(plan: Plan, selector: str, bundle: MapBundle, images: list[by
     return plan.with_selection(run_selector(selector, inp))
 
 
-def write_plan(plan: Plan, bundle: MapBundle, images: list[bytes], outdir: str | Path, opts: PlanOptions) -> Path:
-    """Write the candidate pictures, overview.png and plan.json as the folder ``outdir``, whole and atomically."""
+def write_plan(plan: Plan, bundle: MapBundle, pics: CandidatePictures, outdir: str | Path, opts: PlanOptions,
+               *, map_dir: str | Path | None = None) -> Path:
+    """Write the candidate pictures, overview.png, plan.json and report.html as the folder ``outdir``,
+    whole and atomically. ``map_dir``: the bundle's folder, recorded so ``panav report`` can redraw."""
+    from . import report
     from ._io import atomic_dir
 
     outdir = Path(outdir)
     with atomic_dir(outdir, kind="plan") as tmp:
         render.save_plan_pictures(plan, bundle.maps, tmp, max_side=opts.max_image_px, room_labels=opts.room_labels,
-                                  encoded=images if opts.image_format == "png" else None)
-        save_plan(plan, tmp / "plan.json")
+                                  encoded=pics.png)
+        save_plan(plan, tmp / "plan.json", map_dir=map_dir)
+        report.write_plan_report(tmp, bundle, plan.to_dict() | ({"map_dir": str(Path(map_dir).resolve())}
+                                                                if map_dir else {}))
     return outdir / "plan.json"

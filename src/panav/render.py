@@ -103,11 +103,57 @@ def save_png(img: np.ndarray, path: str | os.PathLike, *, max_side: int = max_si
 
 
 PATH_RGB = (220, 20, 20)  # a candidate on its own picture: red, as the paper's Fig. 3
-START_RGB = (20, 170, 60)
-GOAL_RGB = (30, 80, 230)
-#: distinct colours of the overview's candidates
-CANDIDATE_RGB = [(220, 20, 20), (30, 110, 230), (20, 160, 60), (230, 140, 0), (150, 40, 190), (0, 170, 170),
-                 (200, 60, 140), (120, 120, 0), (90, 60, 30), (0, 0, 0)]
+START_RGB = (20, 170, 60)  # green circle
+GOAL_RGB = (30, 80, 230)  # blue square
+#: distinct colours of the overview's candidates: no green or blue, the start's and goal's colours
+CANDIDATE_RGB = [(220, 20, 20), (230, 140, 0), (150, 40, 190), (200, 60, 140), (120, 120, 0), (90, 60, 30),
+                 (0, 0, 0), (250, 90, 70), (170, 110, 60), (110, 60, 130)]
+jpeg_quality_default = 85  # VLM payloads: sharp paths and labels at a fraction of the PNG's bytes
+
+
+def scale_bar_m(width_px: int, m_per_px: float) -> float:
+    """A round length [m] (1, 2 or 5 x 10^k) whose bar is about a fifth of ``width_px``."""
+    target = width_px / 5 * m_per_px
+    k = 10 ** np.floor(np.log10(max(target, 1e-9)))
+    return float(max((m for m in (k, 2 * k, 5 * k) if m <= target), default=k))
+
+
+def _scale_bar(d: ImageDraw.ImageDraw, size: tuple[int, int], m_per_px: float, font_px: int) -> None:
+    """A black-and-white scale bar in the lower-left corner of an image of ``size`` (w, h) px."""
+    w, h = size
+    length = scale_bar_m(w, m_per_px)
+    px = length / m_per_px
+    x0, y0 = font_px, h - font_px * 1.2
+    thick = max(3, font_px // 4)
+    f = font(font_px)
+    label = f"{length:g} m"
+    tb = d.textbbox((0, 0), label, font=f)
+    d.rectangle((x0 - 6, y0 - tb[3] - thick - 10, x0 + max(px, tb[2]) + 6, y0 + thick + 6), fill=(255, 255, 255))
+    d.rectangle((x0, y0, x0 + px, y0 + thick), fill=(0, 0, 0))
+    d.text((x0, y0 - tb[3] - 6), label, fill=(0, 0, 0), font=f)
+
+
+def _header(pil: Image.Image, text: str, font_px: int, *, legend: bool = True) -> Image.Image:
+    """``pil`` below a white strip holding ``text`` (the candidate's id) and the start/goal legend."""
+    f = font(font_px)
+    band = int(font_px * 1.6)
+    canvas = Image.new("RGB", (pil.size[0], pil.size[1] + band), (255, 255, 255))
+    canvas.paste(pil, (0, band))
+    d = ImageDraw.Draw(canvas)
+    d.text((font_px // 2, (band - font_px) // 2), text, fill=(0, 0, 0), font=f)
+    if legend:
+        small = font(max(10, font_px * 2 // 3))
+        r = max(5, font_px // 4)
+        x = canvas.size[0] - 12 * font_px
+        y = band // 2
+        if x > d.textbbox((0, 0), text, font=f)[2] + font_px:
+            d.ellipse((x - r, y - r, x + r, y + r), fill=START_RGB)
+            d.text((x + 2 * r, y - font_px // 3), "start", fill=(0, 0, 0), font=small)
+            x += 5 * font_px
+            d.rectangle((x - r, y - r, x + r, y + r), fill=GOAL_RGB)
+            d.text((x + 2 * r, y - font_px // 3), "goal", fill=(0, 0, 0), font=small)
+    d.line((0, band - 1, canvas.size[0], band - 1), fill=(0, 0, 0), width=2)
+    return canvas
 
 
 def _scaled_base(maps, max_side: int, room_labels: bool):
@@ -136,17 +182,13 @@ def _marker(d: ImageDraw.ImageDraw, cell, s: float, radius: int, fill, square: b
     (d.rectangle if square else d.ellipse)(box, fill=fill, outline=(255, 255, 255), width=max(1, radius // 4))
 
 
-def _corner_label(d: ImageDraw.ImageDraw, text: str, size: int) -> None:
-    f = font(size)
-    pad = size // 4
-    x0, y0, x1, y1 = d.textbbox((pad * 2, pad * 2), text, font=f)
-    d.rectangle((x0 - pad, y0 - pad, x1 + pad, y1 + pad), fill=(255, 255, 255), outline=(0, 0, 0), width=2)
-    d.text((pad * 2, pad * 2), text, fill=(0, 0, 0), font=f)
-
-
 def candidate_image(maps, cells: np.ndarray, *, label: str, start_cell=None, goal_cell=None,
-                    color=PATH_RGB, room_labels: bool = False, max_side: int = max_side_default) -> np.ndarray:
-    """One candidate on the top-view map: a thick line, start (circle) and goal (square), its id top left.
+                    color=PATH_RGB, room_labels: bool = True, max_side: int = max_side_default) -> np.ndarray:
+    """One candidate on the top-view map: a thick line, start (green circle) and goal (blue square).
+
+    The id (``label``) and the start/goal legend sit in a header strip above the map,
+    never on it, so no marker or metre of the route is hidden; a scale bar is drawn in
+    the lower-left corner; room names are written at the sent size (``room_labels``).
 
     Parameters
     ----------
@@ -154,11 +196,11 @@ def candidate_image(maps, cells: np.ndarray, *, label: str, start_cell=None, goa
     cells : ndarray of int, shape (K, 2)
         (row, col) of the path.
     label : str
-        Written in large type in the top-left corner (e.g. ``path_2``).
+        Written in large type in the header strip (e.g. ``path_2``).
     start_cell, goal_cell : (int, int), optional
         Default: the path's ends.
     max_side : int
-        Long side of the picture [px].
+        Long side of the map part of the picture [px].
 
     Returns
     -------
@@ -174,8 +216,9 @@ def candidate_image(maps, cells: np.ndarray, *, label: str, start_cell=None, goa
     if len(cells):
         _marker(d, start_cell if start_cell is not None else cells[0], s, width * 2, START_RGB)
         _marker(d, goal_cell if goal_cell is not None else cells[-1], s, width * 2, GOAL_RGB, square=True)
-    _corner_label(d, label, max(16, long // 16))
-    return np.asarray(pil)
+    font_px = max(16, long // 40)
+    _scale_bar(d, pil.size, maps.grid.resolution / s, max(12, long // 60))
+    return np.asarray(_header(pil, label, font_px))
 
 
 def overview_image(maps, paths, *, room_labels: bool = True, max_side: int = max_side_default) -> np.ndarray:
@@ -197,8 +240,10 @@ def overview_image(maps, paths, *, room_labels: bool = True, max_side: int = max
         _marker(d, paths[0][1][0], s, width * 3, START_RGB)
         _marker(d, paths[0][1][-1], s, width * 3, GOAL_RGB, square=True)
     size = max(12, long // 60)
+    _scale_bar(d, pil.size, maps.grid.resolution / s, size)
     f = font(size)
     lines = [(CANDIDATE_RGB[i % len(CANDIDATE_RGB)], f"{label}: {text}") for i, (label, _, text) in enumerate(paths)]
+    lines += [(START_RGB, "start (circle)"), (GOAL_RGB, "goal (square)")] if paths else []
     if lines:  # the legend goes in a band below the map, never over it
         band = int(len(lines) * size * 1.4 + size)
         canvas = Image.new("RGB", (pil.size[0], pil.size[1] + band), (255, 255, 255))
@@ -213,7 +258,7 @@ def overview_image(maps, paths, *, room_labels: bool = True, max_side: int = max
     return np.asarray(pil)
 
 
-def encode(img: np.ndarray, fmt: str = "png", *, quality: int = 90) -> bytes:
+def encode(img: np.ndarray, fmt: str = "png", *, quality: int = jpeg_quality_default) -> bytes:
     """PNG or JPEG bytes of an image."""
     buf = io.BytesIO()
     Image.fromarray(img).save(buf, format="PNG" if fmt == "png" else "JPEG",
@@ -221,7 +266,7 @@ def encode(img: np.ndarray, fmt: str = "png", *, quality: int = 90) -> bytes:
     return buf.getvalue()
 
 
-def save_plan_pictures(plan, maps, outdir, *, max_side: int = max_side_default, room_labels: bool = False,
+def save_plan_pictures(plan, maps, outdir, *, max_side: int = max_side_default, room_labels: bool = True,
                        encoded: list[bytes] | None = None) -> list[Path]:
     """Write ``candidate_<id>.png`` for every candidate and ``overview.png``; stale candidate
     pictures of an earlier, larger plan are removed. ``encoded``: PNG bytes already made
@@ -278,8 +323,8 @@ def risk_field_image(G: np.ndarray, domain: np.ndarray, paths, *, chosen=None, l
             d.line(pts, fill=(0, 230, 255), width=max(3, round(long / 250)), joint="curve")
             _marker(d, cells[0], s, max(4, long // 150), START_RGB)
             _marker(d, cells[-1], s, max(4, long // 150), GOAL_RGB, square=True)
-        if labels:
-            _corner_label(d, label, max(14, long // 30))
+    if chosen is not None and labels:
+        return np.asarray(_header(pil, chosen[0], max(14, long // 40)))
     return np.asarray(pil)
 
 

@@ -35,8 +35,8 @@ def test_room_weights_come_from_the_table_and_hallways_weigh_nothing():
 def episode(small_mapdir):
     b = load_bundle(small_mapdir)
     opts = PlanOptions()
-    plan, images, mime = plan_candidates(b, "office_1", "WC_1", "send a classified file", opts)
-    return b, opts, plan, images, mime
+    plan, pics = plan_candidates(b, "office_1", "WC_1", "send a classified file", opts)
+    return b, opts, plan, pics.payload, pics.mime
 
 
 def test_privacy_scores_are_the_exposure_integrated_along_each_route(episode):

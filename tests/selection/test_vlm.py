@@ -6,6 +6,7 @@ import io
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 from PIL import Image
 
@@ -53,11 +54,16 @@ def test_request_holds_instruction_temperature_and_one_image_per_candidate(small
         assert labels == [f"path_{i}:" for i in range(n)] and len(images) == n
         for i, url in enumerate(images):
             head, data = url.split(",", 1)
-            assert head == "data:image/png;base64"
-            img = Image.open(io.BytesIO(base64.b64decode(data)))
-            assert img.format == "PNG" and max(img.size) <= 2048
-            # the picture sent is the one written for that id
-            assert base64.b64decode(data) == (tmp_path / "p" / f"candidate_{i}.png").read_bytes()
+            assert head == "data:image/jpeg;base64"  # JPEG is sent by default, PNG is written to disk
+            raw = base64.b64decode(data)
+            img = Image.open(io.BytesIO(raw))
+            assert img.format == "JPEG" and len(raw) < 500_000
+            # the picture sent is the one written for that id (the same drawing, another encoding)
+            disk = Image.open(tmp_path / "p" / f"candidate_{i}.png")
+            assert disk.format == "PNG" and disk.size == img.size
+            small = [np.asarray(x.convert("RGB").resize((x.size[0] // 8, x.size[1] // 8), Image.Resampling.BOX),
+                                np.int16) for x in (disk, img)]
+            assert np.abs(small[0] - small[1]).mean() < 3  # JPEG's noise averages out, the drawing does not
     assert plan["selector"] == "vlm" and plan["model"] == "test-vlm" and plan["selected"] == 0
     assert len(plan["votes"]) == 5 and all(v["valid"] for v in plan["votes"])
     v = plan["votes"][0]
@@ -71,7 +77,19 @@ def test_jpeg_pictures_and_smaller_size(small_mapdir, tmp_path, capsys, vlm_serv
     assert code == 0, err
     url = next(p for p in vlm_server.requests[0]["body"]["messages"][1]["content"] if p["type"] == "image_url")
     img = Image.open(io.BytesIO(base64.b64decode(url["image_url"]["url"].split(",", 1)[1])))
-    assert img.format == "JPEG" and max(img.size) <= 512
+    assert img.format == "JPEG" and img.size[0] <= 512 and img.size[1] <= 512 + 40  # the map, and its header strip
+
+
+def test_png_pictures_on_request_are_the_files_on_disk(small_mapdir, tmp_path, capsys, vlm_server):
+    code, plan, _, err = plan_cli(capsys, small_mapdir, tmp_path / "p", vlm_server, "--image-format", "png",
+                                  "--votes", "1", "--quorum", "1")
+    assert code == 0, err
+    urls = [p["image_url"]["url"] for p in vlm_server.requests[0]["body"]["messages"][1]["content"]
+            if p["type"] == "image_url"]
+    for i, url in enumerate(urls):
+        head, data = url.split(",", 1)
+        assert head == "data:image/png;base64"
+        assert base64.b64decode(data) == (tmp_path / "p" / f"candidate_{i}.png").read_bytes()
 
 
 def test_five_votes_are_concurrent(small_mapdir, tmp_path, capsys, vlm_server):

@@ -136,8 +136,8 @@ def run_episode(ep: Episode, bundle, *, selectors, opts, outdir: Path, sensitive
     from ..pipeline import plan_candidates, selection_input
     from ..selection import run_selector
 
-    plan, images, mime = plan_candidates(bundle, ep.start, ep.goal, ep.instruction, opts, costmap=costmap)
-    inp = selection_input(plan, bundle, images, mime, opts, backend=backend, cache=cache, costmap=costmap)
+    plan, pics = plan_candidates(bundle, ep.start, ep.goal, ep.instruction, opts, costmap=costmap)
+    inp = selection_input(plan, bundle, pics.payload, pics.mime, opts, backend=backend, cache=cache, costmap=costmap)
     rooms = bundle.rooms
     ids = {r.name: r.id for r in rooms}
     field = risk_field(bundle.maps.room_id, [r.type for r in rooms], ids[ep.start], ids[ep.goal],
@@ -176,13 +176,16 @@ def run_episode(ep: Episode, bundle, *, selectors, opts, outdir: Path, sensitive
     curve = [(p["length_m"], p["p_risk"], f"λ={p['privacy_weight']:g}") for p in sweep]
     write_bytes_atomic(outdir / "pareto.png", render.pareto_png(
         points, front, marks, title=f"{Path(ep.area).name}: {ep.start} -> {ep.goal}", curve=curve or None))
-    render.save_plan_pictures(plan, bundle.maps, outdir, max_side=opts.max_image_px,
-                              encoded=images if opts.image_format == "png" else None)
+    render.save_plan_pictures(plan, bundle.maps, outdir, max_side=opts.max_image_px, room_labels=opts.room_labels,
+                              encoded=pics.png)
     chosen = plan.candidate(plan.selected)
     img = render.risk_field_image(field.G, field.domain, [(f"path_{c.id}", c.path.cells) for c in plan.candidates],
                                   chosen=(f"{plan.selector}: path_{chosen.id}", chosen.path.cells),
                                   max_side=opts.max_image_px)
     render.save_png(img, outdir / "risk_field.png", max_side=opts.max_image_px)
+    from ..report import field_png
+
+    write_bytes_atomic(outdir / "risk_layer.png", field_png(field.G, field.domain))  # the report's layer
     if save_field:
         with atomic_path(outdir / "risk_field.npy") as tmp:
             with open(tmp, "wb") as fh:
@@ -312,6 +315,9 @@ def evaluate(episodes: list[Episode], outdir: str | os.PathLike, *, selectors=("
     write_bytes_atomic(outdir / "results_bars.png", render.bar_chart_png(
         areas, methods, {a: {m: summary["areas"][a][m]["p_risk"] for m in methods} for a in areas},
         {a: {m: summary["areas"][a][m]["length_cells"] for m in methods} for a in areas}))
+    from ..report import write_evaluation_report
+
+    write_evaluation_report(outdir, results)
     return results
 
 

@@ -169,15 +169,20 @@ def plan_routes(maps: MetricMaps, graph: nx.Graph, start: str, goal: str, *, ins
                 {"costmap_s": t1 - t0, "routes_s": t2 - t1, "baseline_s": t3 - t2, "total_s": t3 - t0})
 
 
-def save_plan(plan: Plan, path) -> None:
-    """Write ``plan.json`` atomically."""
+def save_plan(plan: Plan, path, *, map_dir=None) -> None:
+    """Write ``plan.json`` atomically (``map_dir``: the map folder it was planned on, recorded as ``map_dir``)."""
+    from pathlib import Path
+
     from .._io import write_json_atomic
 
-    write_json_atomic(path, plan.to_dict(), indent=None)
+    d = plan.to_dict()
+    if map_dir is not None:
+        d["map_dir"] = str(Path(map_dir).resolve())
+    write_json_atomic(path, d, indent=None)
 
 
 _PLAN_KEYS = {"version", "start", "goal", "instruction", "selector", "selected", "candidates", "baseline_astar", "grid",
-              "search", "params", "timings"}
+              "search", "params", "timings", "map_dir"}
 
 
 def load_plan(path) -> Plan:

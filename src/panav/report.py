@@ -1,0 +1,225 @@
+"""``report.html``: one self-contained page to look at a plan or an evaluation in a browser.
+
+Everything the page needs is inside the file: the map layers as data URIs, the routes,
+rooms and votes as JSON, the viewer's script and styles inline (``panav/data/report.html``).
+It opens from ``file://``, keeps working after the folder is moved or zipped, and loads
+nothing from the network. The viewer pans (drag) and zooms (wheel), shows a scale bar and
+the map-frame coordinates [m] under the pointer with the room there, and switches layers
+(top view, rooms, traversability, exposure or risk field) and every candidate on and off.
+
+Library code: builds the page from a plan's or an evaluation's records and the map
+bundles; it never prints.
+"""
+from __future__ import annotations
+
+import base64
+import html
+import io
+import json
+import os
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from . import render
+from ._io import to_json, write_text_atomic
+from .errors import InputError
+
+layer_max_px = 1600  # [px] long side of each map layer in the page
+room_grid_max = 512  # [cells] long side of the room-lookup grid behind the hover text
+path_tolerance_m = 0.05  # [m] routes are drawn from their simplified polylines
+
+
+def _encode_layer(img: np.ndarray, fmt: str) -> bytes:
+    pil = render.fit(img, layer_max_px)
+    buf = io.BytesIO()
+    if fmt == "png":
+        pil.save(buf, format="PNG", compress_level=6)
+    else:
+        pil.convert("RGB").save(buf, format="JPEG", quality=82)
+    return buf.getvalue()
+
+
+def _uri(data: bytes, mime: str) -> str:
+    return f"data:{mime};base64," + base64.b64encode(data).decode()
+
+
+def _data_uri(img: np.ndarray, fmt: str) -> str:
+    return _uri(_encode_layer(img, fmt), "image/png" if fmt == "png" else "image/jpeg")
+
+
+def field_png(values: np.ndarray, mask: np.ndarray) -> bytes:
+    """A field (values in [0, 1]; float (H, W)) as a page layer: inferno colours, transparent outside ``mask``."""
+    return _encode_layer(_field_image(values, mask, "inferno"), "png")
+
+
+def _rgba(rgb: np.ndarray, alpha: np.ndarray) -> np.ndarray:
+    return np.dstack([rgb, alpha.astype(np.uint8)])
+
+
+def _field_image(values: np.ndarray, mask: np.ndarray, cmap: str) -> np.ndarray:
+    """A colour-mapped field (values in [0, 1]) with transparency outside ``mask``."""
+    from matplotlib import colormaps
+
+    rgb = (colormaps[cmap](np.clip(values, 0, 1))[..., :3] * 255).astype(np.uint8)
+    return _rgba(rgb, np.where(mask, 200, 0))
+
+
+def area_data(maps) -> dict:
+    """The map part of a page: extent [m], image layers, rooms and the room-lookup grid."""
+    g = maps.grid
+    H, W = g.shape
+    x0, y0 = g.origin_m
+    extent = [x0, y0, x0 + W * g.resolution, y0 + H * g.resolution]
+    pal = render.room_palette(len(maps.rooms))
+    has = maps.room_id >= 0
+    rooms_rgb = np.zeros((H, W, 3), np.uint8)
+    rooms_rgb[has] = pal[maps.room_id[has]]
+    trav = np.where(maps.traversable[..., None], np.uint8(255), np.uint8(40)).repeat(3, axis=2)
+    layers = [{"id": "top", "name": "top view", "src": _data_uri(render.top_view_image(maps), "jpeg"), "on": True},
+              {"id": "rooms", "name": "rooms", "src": _data_uri(_rgba(rooms_rgb, np.where(has, 150, 0)), "png"),
+               "on": False},
+              {"id": "trav", "name": "traversability", "src": _data_uri(_rgba(trav, np.full((H, W), 170)), "png"),
+               "on": False}]
+    step = max(1, int(np.ceil(max(H, W) / room_grid_max)))
+    grid = maps.room_id[::step, ::step].astype(np.int16)
+    return {"extent": [round(v, 4) for v in extent], "resolution": g.resolution,
+            "layers": layers,
+            "rooms": [{"id": r.id, "name": r.name, "type": r.type, "center": [round(r.center_m[0], 3),
+                                                                             round(r.center_m[1], 3)]}
+                      for r in maps.rooms],
+            "room_grid": {"rows": int(grid.shape[0]), "cols": int(grid.shape[1]), "cell_m": step * g.resolution,
+                          "data": base64.b64encode(grid.tobytes()).decode()}}
+
+
+def _xy(d: dict) -> list:
+    return [[round(float(x), 3), round(float(y), 3)] for x, y in d.get("waypoints_m", [])]
+
+
+def episode_data(plan: dict, *, area: str, title: str, pareto_png: bytes | None = None,
+                 field: tuple[str, bytes] | None = None) -> dict:
+    """The route part of a page from a plan.json (with ``p_risk`` per candidate when evaluated)."""
+    cands = []
+    for c in plan.get("candidates", []):
+        cands.append({"id": c["id"], "kind": c.get("kind", "route"), "rooms": c.get("rooms", []),
+                      "length_m": c.get("length_m"), "p_risk": c.get("p_risk"), "xy": _xy(c)})
+    base = plan.get("baseline_astar")
+    votes = [{"sample": v.get("sample"), "path_id": v.get("path_id"), "valid": v.get("valid"),
+              "observation": v.get("observation", ""), "reasoning": v.get("reasoning", ""),
+              "error": v.get("error"), "latency_s": v.get("latency_s")} for v in plan.get("votes", [])]
+    sel = next((c for c in cands if c["id"] == plan.get("selected")), None)
+    ends = sel or (cands[0] if cands else None)
+    out = {"title": title, "area": area, "start": plan.get("start"), "goal": plan.get("goal"),
+           "instruction": plan.get("instruction", ""), "selector": plan.get("selector"),
+           "selected": plan.get("selected"), "candidates": cands,
+           "baseline": None if base is None else {"xy": _xy(base), "length_m": base.get("length_m"),
+                                                  "p_risk": base.get("p_risk")},
+           "start_xy": ends["xy"][0] if ends and ends["xy"] else None,
+           "goal_xy": ends["xy"][-1] if ends and ends["xy"] else None,
+           "votes": votes, "tally": plan.get("tally"), "model": plan.get("model"),
+           "vote_agreement": (plan.get("vlm") or {}).get("vote_agreement"), "fallback": plan.get("fallback"),
+           "selections": plan.get("selections"), "privacy_path": plan.get("privacy_path"),
+           "privacy": (plan.get("privacy") or {}).get("scores")}
+    if pareto_png:
+        out["pareto"] = _uri(pareto_png, "image/png")
+    if field:
+        out["field"] = {"name": field[0], "src": _uri(field[1], "image/png")}
+    return out
+
+
+def page(data: dict, *, title: str) -> str:
+    """The HTML text: the template with ``data`` (JSON) and ``title`` filled in."""
+    tpl = (resources.files("panav") / "data" / "report.html").read_text(encoding="utf-8")
+    payload = to_json(data, indent=None).replace("</", "<\\/")  # never closes the script element
+    return tpl.replace("__TITLE__", html.escape(title)).replace("__DATA__", payload)
+
+
+def _exposure_for(bundle, plan: dict) -> tuple[np.ndarray, np.ndarray]:
+    from .planning import exposure_layer, exposure_range_default
+    from .selection import room_weights
+
+    maps = bundle.maps
+    _, w = room_weights([r.type for r in maps.rooms], plan.get("instruction", ""))
+    ids = {r.name: r.id for r in maps.rooms}
+    rng = (plan.get("privacy_path") or {}).get("exposure_range_m", exposure_range_default)
+    E = exposure_layer(maps.room_id, maps.traversable, w, resolution=maps.grid.resolution, range_m=rng,
+                       exclude=tuple(ids[n] for n in (plan.get("start"), plan.get("goal")) if n in ids))
+    return np.minimum(E, 1.0), maps.traversable & (E > 0)
+
+
+def write_plan_report(outdir: str | os.PathLike, bundle, plan: dict) -> Path:
+    """Write ``outdir/report.html`` for one plan (its map bundle and its plan.json content)."""
+    E, mask = _exposure_for(bundle, plan)
+    title = f"panav plan: {plan.get('start')} -> {plan.get('goal')}"
+    data = {"kind": "plan", "title": title, "areas": {"map": area_data(bundle.maps)},
+            "episodes": [episode_data(plan, area="map", title=title,
+                                      field=("exposure (rule weights)", field_png(E, mask)))]}
+    target = Path(outdir) / "report.html"
+    write_text_atomic(target, page(data, title=title))
+    return target
+
+
+def write_evaluation_report(outdir: str | os.PathLike, results: dict) -> Path:
+    """Write ``outdir/report.html`` for an evaluation: the table, the choice per area, every episode."""
+    from .maps import load_bundle
+
+    outdir = Path(outdir)
+    areas, episodes = {}, []
+    paths = {name: a["path"] for name, a in (results.get("areas") or {}).items()}
+    bundles = {}
+    for i, row in enumerate(results["episodes"]):
+        plan_path = outdir / row["plan"]
+        try:
+            plan = json.loads(plan_path.read_text())
+        except (OSError, ValueError):
+            raise InputError(f"{plan_path}: missing or not JSON; rerun `panav evaluate`") from None
+        name = row["area"]
+        if name not in bundles:
+            bundles[name] = load_bundle(paths.get(name, name))
+        folder = plan_path.parent
+        if name not in areas:
+            areas[name] = area_data(bundles[name].maps)
+        layer = folder / "risk_layer.png"
+        pareto = (folder / "pareto.png").read_bytes() if (folder / "pareto.png").is_file() else None
+        ep = episode_data(plan, area=name, title=f"{name}: {row['start']} -> {row['goal']}", pareto_png=pareto,
+                          field=("risk field (P_risk)", layer.read_bytes()) if layer.is_file() else None)
+        ep["methods"] = row["methods"]
+        ep["choice"] = row.get("choice")
+        ep["folder"] = str(folder.relative_to(outdir))
+        episodes.append(ep)
+    from .evaluation.harness import choice_line
+
+    summary = results["summary"]
+    title = "panav evaluation"
+    data = {"kind": "evaluation", "title": title, "areas": areas, "episodes": episodes,
+            "methods": results["methods"], "summary": summary,
+            "choice_lines": {a: choice_line(a, summary) for a in summary["areas"]}}
+    target = outdir / "report.html"
+    write_text_atomic(target, page(data, title=title))
+    return target
+
+
+def rewrite(folder: str | os.PathLike) -> Path:
+    """``panav report DIR``: (re)write report.html of a plan or an evaluation output folder."""
+    from .maps import load_bundle
+
+    folder = Path(folder)
+    if (folder / "results.json").is_file():
+        try:
+            results = json.loads((folder / "results.json").read_text())
+        except ValueError:
+            raise InputError(f"{folder}/results.json is not JSON") from None
+        return write_evaluation_report(folder, results)
+    if (folder / "plan.json").is_file():
+        try:
+            plan = json.loads((folder / "plan.json").read_text())
+        except ValueError:
+            raise InputError(f"{folder}/plan.json is not JSON") from None
+        mapdir = plan.get("map_dir")
+        if not mapdir or not Path(mapdir, "scene.json").is_file():
+            raise InputError(f"the map folder of {folder}/plan.json is not found ({mapdir})",
+                             hint="plan again with `panav plan MAPDIR ...`")
+        return write_plan_report(folder, load_bundle(mapdir), plan)
+    raise InputError(f"{folder} holds neither plan.json nor results.json",
+                     hint="give a folder written by `panav plan` or `panav evaluate`")
