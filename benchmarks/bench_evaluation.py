@@ -1,6 +1,7 @@
 """Issue 5: the risk field on a 2000 x 3000 grid; nine episodes end to end (no VLM)."""
 from __future__ import annotations
 
+import json
 import tempfile
 import time
 from pathlib import Path
@@ -76,4 +77,33 @@ def bench_nine_episodes() -> list[Result]:
                    details={"plan_only_s": round(t_plan, 2)})]
 
 
-BENCHES = [bench_risk_field, bench_nine_episodes]
+
+
+def bench_vlm_pictures() -> list[Result]:
+    """Issue 11: bytes of one candidate picture as sent to the VLM (JPEG) vs the PNG written to disk."""
+    from panav.ingest import load_scene
+    from panav.maps import MapBundle, build_maps
+    from panav.pipeline import PlanOptions, plan_candidates
+    from panav.synth import synthesize
+    from panav.topology import build_topology
+
+    out = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for preset, seed in (("area3", 3), ("area5a", 5)):
+            w = synthesize(Path(tmp) / preset, preset=preset, seed=seed)
+            sc = load_scene(w["s3dis"])
+            b = MapBundle(build_maps(sc), edges=tuple(e.to_dict() for e in build_topology(sc).edges))
+            eps = json.loads(Path(w["episodes"]).read_text())["episodes"]
+            t0 = time.perf_counter()
+            _, pics = plan_candidates(b, eps[0]["start"], eps[0]["goal"], eps[0]["instruction"], PlanOptions())
+            t = time.perf_counter() - t0
+            jpeg = max(len(x) for x in pics.payload)
+            png = max(len(x) for x in pics.png)
+            out.append(Result(11, f"VLM picture bytes, {preset} ({len(pics.payload)} candidates)", round(jpeg / 1e6, 3),
+                              "MB", "< 0.5 MB per image", jpeg < 500_000, baseline="the PNG of the same picture",
+                              ratio=round(jpeg / png, 3),
+                              details={"png_MB": round(png / 1e6, 3), "plan_and_pictures_s": round(t, 2)}))
+    return out
+
+
+BENCHES = [bench_risk_field, bench_nine_episodes, bench_vlm_pictures]

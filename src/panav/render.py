@@ -108,7 +108,7 @@ GOAL_RGB = (30, 80, 230)  # blue square
 #: distinct colours of the overview's candidates: no green or blue, the start's and goal's colours
 CANDIDATE_RGB = [(220, 20, 20), (230, 140, 0), (150, 40, 190), (200, 60, 140), (120, 120, 0), (90, 60, 30),
                  (0, 0, 0), (250, 90, 70), (170, 110, 60), (110, 60, 130)]
-jpeg_quality_default = 85  # VLM payloads: sharp paths and labels at a fraction of the PNG's bytes
+jpeg_quality_default = 80  # VLM payloads: sharp paths and labels at a sixth of the PNG's bytes
 
 
 def scale_bar_m(width_px: int, m_per_px: float) -> float:
