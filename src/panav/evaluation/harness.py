@@ -27,6 +27,7 @@ import numpy as np
 
 from .._io import MARKER, atomic_path, load_structured, write_bytes_atomic, write_json_atomic, write_text_atomic
 from ..errors import DataFormatError, InputError
+from .results import EpisodeResult, MethodResult, SweepPoint
 from .risk import SENSITIVE_TYPES, p_risk, risk_field, sigma_d_default
 
 BASELINE, ORACLE = "astar", "oracle"
@@ -115,9 +116,8 @@ def _key(ep: Episode, selectors, opts, sensitive, sigma_d, privacy_weights=(), m
     return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
 
 
-def _method(cid, cells_len, length_m, risk, kind: str = "route") -> dict:
-    return {"p_risk": round(float(risk), 6), "length_cells": int(cells_len), "length_m": round(float(length_m), 3),
-            "path_id": cid, "kind": kind}
+def _method(cid, cells_len, length_m, risk, kind: str = "route") -> MethodResult:
+    return MethodResult(round(float(risk), 6), int(cells_len), round(float(length_m), 3), cid, kind)
 
 
 def run_episode(ep: Episode, bundle, *, selectors, opts, outdir: Path, sensitive_types=SENSITIVE_TYPES,
@@ -172,7 +172,7 @@ def run_episode(ep: Episode, bundle, *, selectors, opts, outdir: Path, sensitive
                       "length_cells": path.length_cells, "p_risk": round(p_risk(field.G, path.cells), 6),
                       "rooms": list(path.rooms)})
     outdir.mkdir(parents=True, exist_ok=True)
-    marks = {m: (v["length_m"], v["p_risk"]) for m, v in methods.items()}
+    marks = {m: (v.length_m, v.p_risk) for m, v in methods.items()}
     curve = [(p["length_m"], p["p_risk"], f"λ={p['privacy_weight']:g}") for p in sweep]
     write_bytes_atomic(outdir / "pareto.png", render.pareto_png(
         points, front, marks, title=f"{Path(ep.area).name}: {ep.start} -> {ep.goal}", curve=curve or None))
@@ -193,20 +193,18 @@ def run_episode(ep: Episode, bundle, *, selectors, opts, outdir: Path, sensitive
     d = plan.to_dict()
     for c in d["candidates"]:
         c["p_risk"] = round(risks[c["id"]], 6)
-    d["baseline_astar"]["p_risk"] = methods[BASELINE]["p_risk"]
+    d["baseline_astar"]["p_risk"] = methods[BASELINE].p_risk
     d["selections"] = selections
     d["risk"] = {"sensitive_types": list(sensitive_types), "sigma_d": sigma_d, "sigma_cells": round(field.sigma, 4)}
     d["pareto_front"] = front
     if sweep:
         d["privacy_sweep"] = sweep
     write_json_atomic(outdir / "plan.json", d, indent=None)
-    row = {"area": ep.area, "start": ep.start, "goal": ep.goal, "instruction": ep.instruction, "methods": methods,
-           "choice": choice_of(methods[BASELINE]["p_risk"], methods[ORACLE]["p_risk"]),
-           "candidates": [{"id": cid, "length_m": round(dist, 3), "p_risk": round(r, 6)} for cid, dist, r in points],
-           "pareto_front": front}
-    if sweep:
-        row["privacy_sweep"] = [{k: v for k, v in p.items() if k != "rooms"} for p in sweep]
-    return row
+    return EpisodeResult(ep.area, ep.start, ep.goal, ep.instruction, methods,
+                         choice_of(methods[BASELINE].p_risk, methods[ORACLE].p_risk),
+                         tuple((cid, dist, r) for cid, dist, r in points), tuple(front),
+                         tuple(SweepPoint(p["privacy_weight"], p["p_risk"], p["length_cells"], p["length_m"])
+                               for p in sweep))
 
 
 def evaluate(episodes: list[Episode], outdir: str | os.PathLike, *, selectors=("shortest", "privacy"), opts=None,
@@ -280,17 +278,16 @@ def evaluate(episodes: list[Episode], outdir: str | os.PathLike, *, selectors=("
             try:
                 saved = json.loads(marker.read_text())
                 if saved.get("key") == key:
-                    row = saved["row"]
-            except (ValueError, KeyError):
+                    row = EpisodeResult.from_dict(saved["row"])
+            except (ValueError, KeyError, TypeError):
                 row = None
         if row is None:
             bundle, costmap = bundle_of(ep.area)
             row = run_episode(ep, bundle, selectors=selectors, opts=opts, outdir=folder,
                               sensitive_types=sensitive_types, sigma_d=sigma_d, save_field=save_field,
                               backend=backend, costmap=costmap, privacy_weights=privacy_weights)
-            write_json_atomic(marker, {"key": key, "row": row})
-        row = dict(row)
-        row["plan"] = str((folder / "plan.json").relative_to(outdir))
+            write_json_atomic(marker, {"key": key, "row": row.to_dict()})
+        row = row.with_(plan=str((folder / "plan.json").relative_to(outdir)))
         with lock:
             done[0] += 1
             if progress:
@@ -299,12 +296,11 @@ def evaluate(episodes: list[Episode], outdir: str | os.PathLike, *, selectors=("
 
     with ThreadPoolExecutor(max(1, workers)) as pool:
         rows = list(pool.map(one, enumerate(episodes)))
-    for r in rows:
-        r["area"] = names.get(r["area"], Path(r["area"]).name)
+    rows = [r.with_(area=names.get(r.area, Path(r.area).name)) for r in rows]
     methods = [BASELINE, *selectors, ORACLE]
     summary = summarise(rows, methods)
     results = {"run_key": run_key, "areas": {names[a]: {"path": a, "maps_sha256": identity[a]} for a in identity},
-               "episodes": rows, "summary": summary, "methods": methods,
+               "episodes": [r.to_dict() for r in rows], "summary": summary, "methods": methods,
                "risk": {"sensitive_types": list(sensitive_types), "sigma_d": sigma_d}}
     write_json_atomic(outdir / "results.json", results)
     write_text_atomic(outdir / "results.md", table_markdown(summary, methods))
@@ -321,17 +317,20 @@ def evaluate(episodes: list[Episode], outdir: str | os.PathLike, *, selectors=("
     return results
 
 
-def summarise(rows: list[dict], methods: list[str]) -> dict:
-    """Per area and method: sums of P_risk, cells and metres; ratios to A*; VLM agreement."""
+def summarise(rows: list[EpisodeResult], methods: list[str]) -> dict:
+    """Per area and method: sums of P_risk, cells and metres; ratios to A* and the oracle; choice; agreement.
+
+    Returns results.json's ``summary`` (JSON-shaped: it is written as it is).
+    """
     areas: dict[str, dict] = {}
     for r in rows:
-        a = areas.setdefault(r["area"], {m: {"p_risk": 0.0, "length_cells": 0, "length_m": 0.0, "episodes": 0}
-                                         for m in methods})
+        a = areas.setdefault(r.area, {m: {"p_risk": 0.0, "length_cells": 0, "length_m": 0.0, "episodes": 0}
+                                      for m in methods})
         for m in methods:
-            v = r["methods"][m]
-            a[m]["p_risk"] += v["p_risk"]
-            a[m]["length_cells"] += v["length_cells"]
-            a[m]["length_m"] += v["length_m"]
+            v = r.methods[m]
+            a[m]["p_risk"] += v.p_risk
+            a[m]["length_cells"] += v.length_cells
+            a[m]["length_m"] += v.length_m
             a[m]["episodes"] += 1
     for a in areas.values():
         base, orc = a[BASELINE], a[ORACLE]
@@ -343,10 +342,10 @@ def summarise(rows: list[dict], methods: list[str]) -> dict:
             a[m]["distance_vs_astar"] = round(a[m]["length_cells"] / base["length_cells"], 4) if base["length_cells"] else None
     sweep: dict[str, dict[float, dict]] = {}
     for r in rows:
-        for pt in r.get("privacy_sweep", ()):
-            acc = sweep.setdefault(r["area"], {}).setdefault(pt["privacy_weight"], {"p_risk": 0.0, "length_cells": 0})
-            acc["p_risk"] += pt["p_risk"]
-            acc["length_cells"] += pt["length_cells"]
+        for pt in r.privacy_sweep:
+            acc = sweep.setdefault(r.area, {}).setdefault(pt.privacy_weight, {"p_risk": 0.0, "length_cells": 0})
+            acc["p_risk"] += pt.p_risk
+            acc["length_cells"] += pt.length_cells
     choice = {name: choice_of(a[BASELINE]["p_risk"], a[ORACLE]["p_risk"]) for name, a in areas.items()}
     out = {"areas": areas, "choice": choice,
            "discreet_alternative": {name: c is not None and c >= choice_threshold for name, c in choice.items()}}
@@ -358,9 +357,9 @@ def summarise(rows: list[dict], methods: list[str]) -> dict:
                  "distance_vs_astar": round(v["length_cells"] / areas[a][BASELINE]["length_cells"], 4)}
                 for lam, v in sorted(per.items())] for a, per in sweep.items()}
     for sel in [m for m in methods if m not in (BASELINE, ORACLE)]:
-        if any(r["methods"][sel].get("kind", "route") != "route" for r in rows):
+        if any(r.methods[sel].kind != "route" for r in rows):
             continue  # a path of its own (privacy-path): compared by P_risk / oracle, never "agrees"
-        agree = [r["methods"][sel]["path_id"] == r["methods"][ORACLE]["path_id"] for r in rows]
+        agree = [r.methods[sel].path_id == r.methods[ORACLE].path_id for r in rows]
         out.setdefault("oracle_agreement", {})[sel] = round(sum(agree) / len(agree), 4) if agree else None
     return out
 
