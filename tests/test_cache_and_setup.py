@@ -6,7 +6,6 @@ import re
 import time
 from pathlib import Path
 
-import pytest
 
 from panav.cli import main
 

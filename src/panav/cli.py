@@ -180,7 +180,6 @@ def build(source: Path = typer.Argument(..., help="S3DIS Area or room folder, po
                               obstacle_band_m=_floats(obstacle_band, 2, "--obstacle-band"),
                               furniture_band_m=_floats(furniture_band, 2, "--furniture-band"),
                               close_holes_m=close_holes, progress=prog)
-            t2 = time.perf_counter()
             topo = topo_f.result()
     t3 = time.perf_counter()
     bundle = MapBundle(maps, source=scene.source, edges=tuple(e.to_dict() for e in topo.edges))
