@@ -145,3 +145,14 @@ def test_the_report_works_in_a_real_browser(planned, evaluated):
         finally:
             browser.close()
     assert (ARTIFACTS / "report_plan.png").stat().st_size > 10_000
+
+
+def test_user_text_is_never_markup(small_mapdir, tmp_path):
+    """An instruction with HTML in it stays text: inside the JSON, and never closes the script element."""
+    out = tmp_path / "p"
+    evil = "</script><img src=x onerror=alert(1)> send a file"
+    assert main(["-q", "plan", str(small_mapdir), "--start", "office_1", "--goal", "WC_1", "--instruction", evil,
+                 "-o", str(out)]) == 0
+    text = (out / "report.html").read_text()
+    assert "<img src=x" not in text
+    assert _data(text)["episodes"][0]["instruction"] == evil

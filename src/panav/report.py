@@ -131,7 +131,8 @@ def episode_data(plan: dict, *, area: str, title: str, pareto_png: bytes | None 
 def page(data: dict, *, title: str) -> str:
     """The HTML text: the template with ``data`` (JSON) and ``title`` filled in."""
     tpl = (resources.files("panav") / "data" / "report.html").read_text(encoding="utf-8")
-    payload = to_json(data, indent=None).replace("</", "<\\/")  # never closes the script element
+    # JSON with <, > and & as \u escapes: inert inside the script element whatever the user's text holds
+    payload = to_json(data, indent=None).replace("<", "\\u003c").replace(">", "\\u003e").replace("&", "\\u0026")
     return tpl.replace("__TITLE__", html.escape(title)).replace("__DATA__", payload)
 
 
