@@ -313,8 +313,11 @@ def routes(source: Path = typer.Argument(..., metavar="TOPOLOGY_OR_MAPDIR",
 def plan_options(*, k, transit, rule, overlap, robot_radius, centre_weight, centre_range, selector, vlm_model,
                  vlm_base_url, votes, temperature, vlm_timeout, quorum, vlm_retries, max_image_px, image_format,
                  prompt, on_vlm_failure, no_cache, config, room_labels, privacy_weight=None, exposure_range=None):
-    """PlanOptions from command-line values (None: not given) merged with env and config file."""
-    from .config import resolve
+    """PlanOptions from command-line values (None: not given) merged with env and config file.
+
+    The config file's ``[vlm.NAME]`` profiles become ``profiles`` (the selectors ``vlm:NAME``).
+    """
+    from .config import load_profiles, resolve
     from .pipeline import PlanOptions
     from .selection import VLMOptions
 
@@ -327,10 +330,19 @@ def plan_options(*, k, transit, rule, overlap, robot_radius, centre_weight, cent
                          temperature=st.get("temperature", 0.5), timeout_s=st.get("timeout", 60.0),
                          quorum=st.get("quorum"), retries=st.get("retries", 2), use_cache=not no_cache,
                          prompt_file=st.get("prompt"))
+    profiles = tuple(
+        (name, VLMOptions(p["model"], base_url=p.get("base_url"), votes=p.get("votes", 5),
+                          temperature=p.get("temperature", 0.5), timeout_s=p.get("timeout", 60.0),
+                          quorum=p.get("quorum"), retries=p.get("retries", 2), use_cache=not no_cache,
+                          prompt_file=p.get("prompt"), name=name, api_key_env=p.get("api_key_env"),
+                          max_concurrency=p.get("max_concurrency"), requests_per_minute=p.get("requests_per_minute"),
+                          price_per_1k_input_tokens=p.get("price_per_1k_input_tokens"),
+                          price_per_1k_output_tokens=p.get("price_per_1k_output_tokens")))
+        for name, p in load_profiles(config).items())
     return PlanOptions(k=k, transit=_transit(transit), detour_rule=rule, overlap=overlap, robot_radius_m=robot_radius,
                        centre_weight=centre_weight, centre_range_m=centre_range, selector=selector, vlm=vlm,
                        on_vlm_failure=st.get("on_failure", "error"), max_image_px=st.get("max_image_px", 2048),
-                       image_format=st.get("image_format", "jpeg"), room_labels=room_labels,
+                       image_format=st.get("image_format", "jpeg"), room_labels=room_labels, profiles=profiles,
                        **({} if privacy_weight is None else {"privacy_weight": privacy_weight}),
                        **({} if exposure_range is None else {"exposure_range_m": exposure_range}))
 
@@ -454,9 +466,20 @@ def evaluate(episodes: Path = typer.Option(..., "--episodes", help="Episodes fil
              vlm_base_url: Optional[str] = typer.Option(None, "--vlm-base-url", help="OpenAI-compatible server."),
              votes: Optional[int] = typer.Option(None, "--votes", help="Independent samples (5)."),
              temperature: Optional[float] = typer.Option(None, "--temperature", help="Sampling temperature (0.5)."),
+             vlm_timeout: Optional[float] = typer.Option(None, "--vlm-timeout", help="Per-request timeout [s] (60)."),
+             quorum: Optional[int] = typer.Option(None, "--quorum", help="Valid votes needed (a majority)."),
+             vlm_retries: Optional[int] = typer.Option(None, "--vlm-retries", help="Re-asks after an invalid answer (2)."),
+             max_image_px: Optional[int] = typer.Option(None, "--max-image-px", help="Long side of the pictures [px]."),
+             image_format: Optional[str] = typer.Option(None, "--image-format",
+                                                        help="jpeg | png: what the VLM is sent (default jpeg)."),
+             prompt: Optional[Path] = typer.Option(None, "--prompt", help="Your own system prompt (text file)."),
+             room_labels: bool = typer.Option(True, "--room-labels/--no-room-labels",
+                                              help="Room names on the candidate pictures."),
              on_vlm_failure: Optional[str] = typer.Option(None, "--on-vlm-failure", help=FALLBACK_HELP),
              no_cache: bool = typer.Option(False, "--no-cache", help="Do not reuse cached VLM answers."),
-             config: Optional[Path] = typer.Option(None, "--config", help="TOML config file ([vlm] table)."),
+             config: Optional[Path] = typer.Option(None, "--config",
+                                                   help="TOML config file ([vlm] table; [vlm.NAME] profiles for "
+                                                        "--selectors vlm:NAME)."),
              privacy_weight: Optional[float] = typer.Option(None, "--privacy-weight", help=PRIVACY_WEIGHT_HELP),
              privacy_weights: Optional[str] = typer.Option(
                  None, "--privacy-weights",
@@ -472,9 +495,10 @@ def evaluate(episodes: Path = typer.Option(..., "--episodes", help="Episodes fil
     sels = tuple(x.strip() for x in selectors.split(",") if x.strip())
     opts = plan_options(k=k, transit="hallway", rule="combined", overlap=0.7, robot_radius=0.2, centre_weight=1.0,
                         centre_range=0.6, selector=sels[-1] if sels else "shortest", vlm_model=vlm_model,
-                        vlm_base_url=vlm_base_url, votes=votes, temperature=temperature, vlm_timeout=None,
-                        quorum=None, vlm_retries=None, max_image_px=None, image_format=None, prompt=None,
-                        on_vlm_failure=on_vlm_failure, no_cache=no_cache, config=config, room_labels=True,
+                        vlm_base_url=vlm_base_url, votes=votes, temperature=temperature, vlm_timeout=vlm_timeout,
+                        quorum=quorum, vlm_retries=vlm_retries, max_image_px=max_image_px, image_format=image_format,
+                        prompt=str(prompt) if prompt else None, on_vlm_failure=on_vlm_failure, no_cache=no_cache,
+                        config=config, room_labels=room_labels,
                         privacy_weight=privacy_weight, exposure_range=exposure_range)
     sweep = _float_list(privacy_weights, "--privacy-weights") if privacy_weights else ()
     eps, _ = load_episodes(episodes)

@@ -16,8 +16,21 @@ Config file (TOML): ``--config FILE``, else ``$PANAV_CONFIG``, else
     on_failure = "error"  # or "privacy", "shortest"
     prompt = "my_prompt.txt"
 
+    [vlm.gpt4]            # a profile: evaluate it with --selectors vlm:gpt4
+    model = "gpt-4-turbo"
+    api_key_env = "OPENAI_API_KEY"          # the NAME of the variable that holds its key, never a key
+    max_concurrency = 4                     # requests in flight at once
+    requests_per_minute = 60
+    price_per_1k_input_tokens = 0.01        # optional, for the leaderboard's cost column
+    price_per_1k_output_tokens = 0.03
+
+    [vlm.qwen]
+    model = "Qwen/Qwen2-VL-7B-Instruct"
+    base_url = "http://localhost:8000/v1"
+
 Environment: ``PANAV_VLM_MODEL``, ``PANAV_VLM_BASE_URL``. API keys come from the
-environment only (``OPENAI_API_KEY`` or ``PANAV_API_KEY``), never from this file.
+environment only (``OPENAI_API_KEY`` or ``PANAV_API_KEY``, or a profile's ``api_key_env``),
+never from this file.
 """
 from __future__ import annotations
 
@@ -35,6 +48,10 @@ else:  # pragma: no cover
 KEYS = {"model": str, "base_url": str, "votes": int, "temperature": float, "timeout": float, "quorum": int,
         "retries": int, "max_image_px": int, "image_format": str, "on_failure": str, "prompt": str}
 ENV = {"model": "PANAV_VLM_MODEL", "base_url": "PANAV_VLM_BASE_URL"}
+PROFILE_KEYS = {**{k: t for k, t in KEYS.items() if k not in ("max_image_px", "image_format", "on_failure")},
+                "api_key_env": str, "max_concurrency": int, "requests_per_minute": float,
+                "price_per_1k_input_tokens": float, "price_per_1k_output_tokens": float}
+_ENV_NAME = __import__("re").compile(r"^[A-Za-z_][A-Za-z0-9_]{0,127}$")
 
 
 def config_path(explicit: str | os.PathLike | None = None) -> Path | None:
@@ -51,11 +68,10 @@ def config_path(explicit: str | os.PathLike | None = None) -> Path | None:
     return p if p.is_file() else None
 
 
-def load_vlm_config(explicit: str | os.PathLike | None = None) -> dict:
-    """The ``[vlm]`` table of the config file (empty when there is none)."""
+def _vlm_table(explicit) -> tuple[Path | None, dict]:
     p = config_path(explicit)
     if p is None:
-        return {}
+        return None, {}
     try:
         data = tomllib.loads(p.read_text(encoding="utf-8"))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
@@ -63,17 +79,46 @@ def load_vlm_config(explicit: str | os.PathLike | None = None) -> dict:
     vlm = data.get("vlm", {})
     if not isinstance(vlm, dict):
         raise DataFormatError(f"{p}: [vlm] must be a table")
-    if any("key" in k.lower() for k in vlm):
-        raise DataFormatError(f"{p}: API keys are not read from files",
-                              hint="set OPENAI_API_KEY or PANAV_API_KEY in the environment")
+    return p, vlm
+
+
+def _typed(p: Path, table: str, items: dict, keys: dict) -> dict:
     out = {}
-    for k, v in vlm.items():
-        if k not in KEYS:
-            raise DataFormatError(f"{p}: unknown [vlm] setting '{k}'", hint=f"known: {', '.join(KEYS)}")
+    for k, v in items.items():
+        if k not in keys:
+            if "key" in k.lower():
+                raise DataFormatError(f"{p}: API keys are not read from files",
+                                      hint="set OPENAI_API_KEY or PANAV_API_KEY (or a profile's api_key_env) in "
+                                           "the environment")
+            raise DataFormatError(f"{p}: unknown [{table}] setting '{k}'", hint=f"known: {', '.join(keys)}")
         try:
-            out[k] = KEYS[k](v)
+            out[k] = keys[k](v)
         except (TypeError, ValueError):
-            raise DataFormatError(f"{p}: [vlm] {k} must be a {KEYS[k].__name__}") from None
+            raise DataFormatError(f"{p}: [{table}] {k} must be a {keys[k].__name__}") from None
+    return out
+
+
+def load_vlm_config(explicit: str | os.PathLike | None = None) -> dict:
+    """The ``[vlm]`` table of the config file, without its profiles (empty when there is none)."""
+    p, vlm = _vlm_table(explicit)
+    return _typed(p, "vlm", {k: v for k, v in vlm.items() if not isinstance(v, dict)}, KEYS) if p else {}
+
+
+def load_profiles(explicit: str | os.PathLike | None = None) -> dict[str, dict]:
+    """The ``[vlm.NAME]`` profiles of the config file: name -> settings (``api_key_env`` is a variable's name)."""
+    p, vlm = _vlm_table(explicit)
+    out = {}
+    for name, table in vlm.items():
+        if not isinstance(table, dict):
+            continue
+        st = _typed(p, f"vlm.{name}", table, PROFILE_KEYS)
+        if not st.get("model"):
+            raise DataFormatError(f"{p}: [vlm.{name}] needs a model")
+        env = st.get("api_key_env")
+        if env is not None and not _ENV_NAME.match(env):
+            raise DataFormatError(f"{p}: [vlm.{name}] api_key_env must name an environment variable "
+                                  f"(like OPENAI_API_KEY), not hold a key")
+        out[name] = st
     return out
 
 

@@ -39,10 +39,12 @@ class PlanOptions:
     room_labels: bool = True
     privacy_weight: float = privacy_weight_default  # lambda [m of detour per m at exposure 1]
     exposure_range_m: float = exposure_range_default
+    profiles: tuple[tuple[str, VLMOptions], ...] = ()  # [vlm.NAME] profiles, run as vlm:NAME
 
     def selection_options(self) -> SelectionOptions:
-        return SelectionOptions(vlm=self.vlm, on_vlm_failure=self.on_vlm_failure, privacy_weight=self.privacy_weight,
-                                exposure_range_m=self.exposure_range_m, transit=self.transit)
+        return SelectionOptions(vlm=self.vlm, profiles=dict(self.profiles), on_vlm_failure=self.on_vlm_failure,
+                                privacy_weight=self.privacy_weight, exposure_range_m=self.exposure_range_m,
+                                transit=self.transit)
 
     def validate(self, selectors: tuple[str, ...] | None = None) -> None:
         """Check the options for running ``selectors`` (default: ``selector``); InputError otherwise."""

@@ -120,6 +120,23 @@ def _method(cid, cells_len, length_m, risk, kind: str = "route") -> MethodResult
     return MethodResult(round(float(risk), 6), int(cells_len), round(float(length_m), 3), cid, kind)
 
 
+def _vote_stats(sel, vlm_opts) -> dict:
+    """One VLM selection's figures for the leaderboard: votes, valid ones, fallback, tokens, latencies [s], cost."""
+    votes = sel.record.get("votes", [])
+    prompt = sum(int((v.get("usage") or {}).get("prompt_tokens", 0)) for v in votes)
+    completion = sum(int((v.get("usage") or {}).get("completion_tokens", 0)) for v in votes)
+    cost = None
+    if vlm_opts is not None and (vlm_opts.price_per_1k_input_tokens is not None
+                                 or vlm_opts.price_per_1k_output_tokens is not None):
+        cost = round(prompt / 1000 * (vlm_opts.price_per_1k_input_tokens or 0.0)
+                     + completion / 1000 * (vlm_opts.price_per_1k_output_tokens or 0.0), 6)
+    return {"votes": len(votes), "valid": sum(1 for v in votes if v.get("valid")),
+            "fallback": sel.fallback is not None, "vote_agreement": (sel.record.get("vlm") or {}).get("vote_agreement"),
+            "prompt_tokens": prompt, "completion_tokens": completion, "cost": cost,
+            "latencies_s": [round(float(v.get("latency_s", 0.0)), 4) for v in votes
+                            if v.get("valid") and not v.get("cached")]}
+
+
 def run_episode(ep: Episode, bundle, *, selectors, opts, outdir: Path, sensitive_types=SENSITIVE_TYPES,
                 sigma_d: float = sigma_d_default, save_field: bool = False, backend=None, cache=None,
                 costmap=None, privacy_weights: tuple[float, ...] = ()) -> dict:
@@ -144,7 +161,7 @@ def run_episode(ep: Episode, bundle, *, selectors, opts, outdir: Path, sensitive
                        sensitive_types=sensitive_types, sigma_d=sigma_d)
     base = plan.baseline
     methods = {BASELINE: _method(None, base.length_cells, base.length_m, p_risk(field.G, base.cells))}
-    selections = {}
+    selections, vlm_stats = {}, {}
     for name in selectors:
         sel = run_selector(name, inp)
         plan = plan.with_selection(sel)
@@ -158,6 +175,9 @@ def run_episode(ep: Episode, bundle, *, selectors, opts, outdir: Path, sensitive
             selections[name]["vote_agreement"] = vlm["vote_agreement"]
         if c.kind != "route":
             selections[name]["record"] = dict(sel.record)
+        if "votes" in sel.record:
+            vlm_stats[name] = _vote_stats(sel, inp.options.profiles.get(name[4:]) if name.startswith("vlm:")
+                                          else inp.options.vlm)
     risks = {c.id: p_risk(field.G, c.path.cells) for c in plan.candidates}
     routes = plan.routes
     best = min(routes, key=lambda c: (risks[c.id], c.path.length_m, c.id))
@@ -204,7 +224,7 @@ def run_episode(ep: Episode, bundle, *, selectors, opts, outdir: Path, sensitive
                          choice_of(methods[BASELINE].p_risk, methods[ORACLE].p_risk),
                          tuple((cid, dist, r) for cid, dist, r in points), tuple(front),
                          tuple(SweepPoint(p["privacy_weight"], p["p_risk"], p["length_cells"], p["length_m"])
-                               for p in sweep))
+                               for p in sweep), vlm=vlm_stats)
 
 
 def evaluate(episodes: list[Episode], outdir: str | os.PathLike, *, selectors=("shortest", "privacy"), opts=None,
@@ -347,7 +367,8 @@ def summarise(rows: list[EpisodeResult], methods: list[str]) -> dict:
             acc["p_risk"] += pt.p_risk
             acc["length_cells"] += pt.length_cells
     choice = {name: choice_of(a[BASELINE]["p_risk"], a[ORACLE]["p_risk"]) for name, a in areas.items()}
-    out = {"areas": areas, "choice": choice,
+    leaderboard = _leaderboard(rows, [m for m in methods if m not in (BASELINE, ORACLE)])
+    out = {"areas": areas, "choice": choice, "leaderboard": leaderboard,
            "discreet_alternative": {name: c is not None and c >= choice_threshold for name, c in choice.items()}}
     if sweep:
         out["privacy_sweep"] = {
@@ -361,6 +382,38 @@ def summarise(rows: list[EpisodeResult], methods: list[str]) -> dict:
             continue  # a path of its own (privacy-path): compared by P_risk / oracle, never "agrees"
         agree = [r.methods[sel].path_id == r.methods[ORACLE].path_id for r in rows]
         out.setdefault("oracle_agreement", {})[sel] = round(sum(agree) / len(agree), 4) if agree else None
+    return out
+
+
+def _leaderboard(rows: list[EpisodeResult], selectors: list[str]) -> list[dict]:
+    """One row per selector over every episode: P_risk and distance / A*, oracle agreement, and the VLM figures."""
+    out = []
+    a_r = sum(r.methods[BASELINE].p_risk for r in rows)
+    a_d = sum(r.methods[BASELINE].length_cells for r in rows)
+    o_r = sum(r.methods[ORACLE].p_risk for r in rows)
+    for s in selectors:
+        pr = sum(r.methods[s].p_risk for r in rows)
+        row = {"selector": s, "episodes": len(rows),
+               "p_risk_vs_astar": round(pr / a_r, 4) if a_r else None,
+               "p_risk_vs_oracle": round(pr / o_r, 4) if o_r else None,
+               "distance_vs_astar": round(sum(r.methods[s].length_cells for r in rows) / a_d, 4) if a_d else None,
+               "oracle_agreement": None if any(r.methods[s].kind != "route" for r in rows) else
+               round(sum(r.methods[s].path_id == r.methods[ORACLE].path_id for r in rows) / len(rows), 4)}
+        stats = [r.vlm[s] for r in rows if s in r.vlm]
+        if stats:
+            lat = [x for st in stats for x in st["latencies_s"]]
+            agree = [st["vote_agreement"] for st in stats if st["vote_agreement"] is not None]
+            votes = sum(st["votes"] for st in stats)
+            costs = [st["cost"] for st in stats if st["cost"] is not None]
+            row.update({"vote_agreement": round(float(np.mean(agree)), 4) if agree else None,
+                        "valid_votes": round(sum(st["valid"] for st in stats) / votes, 4) if votes else None,
+                        "fallbacks": sum(bool(st["fallback"]) for st in stats),
+                        "prompt_tokens": sum(st["prompt_tokens"] for st in stats),
+                        "completion_tokens": sum(st["completion_tokens"] for st in stats),
+                        "latency_p50_s": round(float(np.percentile(lat, 50)), 3) if lat else None,
+                        "latency_p95_s": round(float(np.percentile(lat, 95)), 3) if lat else None,
+                        "cost": round(sum(costs), 6) if costs else None})
+        out.append(row)
     return out
 
 
@@ -391,6 +444,22 @@ def table_markdown(summary: dict, methods: list[str]) -> str:
             lines.append(f"- {a}: " + "; ".join(
                 f"λ={p['privacy_weight']:g}: {p['p_risk_vs_astar']:.2f}, {p['distance_vs_astar']:.2f}x"
                 for p in pts if p["p_risk_vs_astar"] is not None))
+    board = summary.get("leaderboard") or []
+    if any("prompt_tokens" in r for r in board):
+        lines += ["", "Leaderboard (all episodes):", "",
+                  "| selector | P_risk / A* | / oracle | distance / A* | oracle agreement | vote agreement | valid votes | "
+                  "fallbacks | prompt tokens | completion tokens | latency p50 [s] | p95 [s] | cost |",
+                  "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+
+        def f(v, d=2):
+            return "–" if v is None else (f"{v:.{d}f}" if isinstance(v, float) else str(v))
+
+        for r in board:
+            lines.append(f"| {r['selector']} | {f(r['p_risk_vs_astar'])} | {f(r['p_risk_vs_oracle'])} | "
+                         f"{f(r['distance_vs_astar'])} | {f(r['oracle_agreement'])} | {f(r.get('vote_agreement'))} | "
+                         f"{f(r.get('valid_votes'))} | {f(r.get('fallbacks'))} | {f(r.get('prompt_tokens'))} | "
+                         f"{f(r.get('completion_tokens'))} | {f(r.get('latency_p50_s'), 3)} | "
+                         f"{f(r.get('latency_p95_s'), 3)} | {f(r.get('cost'), 4)} |")
     if summary.get("oracle_agreement"):
         lines += ["", "Agreement with the oracle (fraction of episodes choosing the lowest-P_risk candidate): "
                   + ", ".join(f"{k} {v:.2f}" for k, v in summary["oracle_agreement"].items())]

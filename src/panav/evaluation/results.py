@@ -60,7 +60,7 @@ class EpisodeResult:
     pareto_front: tuple[int, ...] = ()
     privacy_sweep: tuple[SweepPoint, ...] = ()
     plan: str | None = None
-    extra: Mapping = field(default_factory=dict)
+    vlm: Mapping[str, Mapping] = field(default_factory=dict)  # per VLM selector: votes, tokens, latencies, cost
 
     def with_(self, **kw) -> "EpisodeResult":
         return replace(self, **kw)
@@ -72,6 +72,8 @@ class EpisodeResult:
              "pareto_front": list(self.pareto_front)}
         if self.privacy_sweep:
             d["privacy_sweep"] = [p.to_dict() for p in self.privacy_sweep]
+        if self.vlm:
+            d["vlm"] = {k: dict(v) for k, v in self.vlm.items()}
         if self.plan is not None:
             d["plan"] = self.plan
         return d
@@ -84,4 +86,4 @@ class EpisodeResult:
                    tuple(int(i) for i in d.get("pareto_front", [])),
                    tuple(SweepPoint(float(p["privacy_weight"]), float(p["p_risk"]), int(p["length_cells"]),
                                     float(p["length_m"])) for p in d.get("privacy_sweep", [])),
-                   d.get("plan"))
+                   d.get("plan"), dict(d.get("vlm", {})))

@@ -24,13 +24,15 @@ FAIL_ERROR = "error"  #: --on-vlm-failure: stop with exit 4
 class SelectionOptions:
     """What selectors may be told (units in brackets).
 
-    ``vlm``: the model to ask (None: no VLM selector can run); ``on_vlm_failure``:
+    ``vlm``: the model to ask (None: no VLM selector can run); ``profiles``: named models
+    (``[vlm.NAME]`` tables), run as the selector ``vlm:NAME``; ``on_vlm_failure``:
     ``"error"`` or the name of a selector that needs no model; ``privacy_weight``: lambda
     [m of detour per m at exposure 1]; ``exposure_range_m`` [m]; ``transit``: room types
     a privacy path may pass through.
     """
 
     vlm: VLMOptions | None = None
+    profiles: Mapping[str, VLMOptions] = field(default_factory=dict)  # [vlm.NAME] of the config: vlm:NAME
     on_vlm_failure: str = FAIL_ERROR
     privacy_weight: float = privacy_weight_default
     exposure_range_m: float = exposure_range_default
@@ -67,6 +69,7 @@ class SelectionInput:
     backend: Any = None
     cache: Any = None
     costmap: Any = None
+    backends: dict = field(default_factory=dict)  # per VLM profile, built on first use
     _exposure: dict = field(default_factory=dict, repr=False)
     _planner: Any = field(default=None, repr=False)
 
@@ -132,8 +135,36 @@ def fallback_names() -> tuple[str, ...]:
     return (FAIL_ERROR, *selector_names(vlm=False))
 
 
+PROFILE_PREFIX = "vlm:"  #: ``vlm:NAME`` runs the ``vlm`` selector with the profile NAME
+
+
+def profile_of(name: str) -> str | None:
+    """NAME for ``vlm:NAME``, else None."""
+    return name[len(PROFILE_PREFIX):] if name.startswith(PROFILE_PREFIX) else None
+
+
+def _with_profile(spec: SelectorSpec, profile: str) -> SelectorSpec:
+    from dataclasses import replace as _replace
+
+    def run(inp: SelectionInput) -> Selection:
+        prof = inp.options.profiles.get(profile)
+        if prof is None:
+            raise InputError(f"no VLM profile '{profile}'", hint="add a [vlm.NAME] table to the config file")
+        sub = _replace(inp, options=_replace(inp.options, vlm=prof), backend=inp.backends.get(profile))
+        sel = spec.run(sub)
+        inp.backends[profile] = sub.backend
+        inp.cache = inp.cache or sub.cache
+        name = f"{PROFILE_PREFIX}{profile}"
+        return _replace(sel, selector=name if sel.selector == spec.name else sel.selector)
+
+    return SelectorSpec(f"{PROFILE_PREFIX}{profile}", f"{spec.help} (profile {profile})", run, True)
+
+
 def get_selector(name: str) -> SelectorSpec:
-    """The registered selector ``name``; InputError naming the choices otherwise."""
+    """The registered selector ``name`` (or ``vlm:NAME``, a VLM profile); InputError naming the choices otherwise."""
+    prof = profile_of(name)
+    if prof:
+        return _with_profile(REGISTRY["vlm"], prof)
     try:
         return REGISTRY[name]
     except KeyError:
@@ -153,7 +184,14 @@ def check_selectors(names, options: SelectionOptions) -> None:
     """Refuse unknown names, a VLM selector without a model and an unknown fallback (InputError)."""
     for n in names:
         spec = get_selector(n)
-        if spec.needs_vlm:
+        prof = profile_of(n)
+        if prof is not None:
+            if prof not in options.profiles:
+                known = ", ".join(options.profiles) or "none"
+                raise InputError(f"no VLM profile '{prof}' in the config file (profiles: {known})",
+                                 hint="add a [vlm.NAME] table with at least model = ...")
+            options.profiles[prof].validate()
+        elif spec.needs_vlm:
             if options.vlm is None:
                 raise InputError(f"the {n} selector needs a model", hint="use --vlm-model NAME or set PANAV_VLM_MODEL")
             options.vlm.validate()

@@ -69,7 +69,8 @@ def _backend(inp: SelectionInput):
     if inp.backend is None:
         from .backend import OpenAICompatibleBackend
 
-        inp.backend = OpenAICompatibleBackend(inp.options.vlm.model, base_url=inp.options.vlm.base_url)
+        inp.backend = OpenAICompatibleBackend(inp.options.vlm.model, base_url=inp.options.vlm.base_url,
+                                              api_key=inp.options.vlm.api_key())
     return inp.backend
 
 

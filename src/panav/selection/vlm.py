@@ -59,6 +59,12 @@ class VLMOptions:
     transport_tries: int = transport_tries_default
     use_cache: bool = True
     prompt_file: str | None = None  # a system prompt of your own (the user template stays)
+    name: str | None = None  # the profile's name ([vlm.NAME] in the config), None for the plain settings
+    api_key_env: str | None = None  # the NAME of the environment variable holding this profile's key
+    max_concurrency: int | None = None  # requests of this profile in flight at once, across episodes
+    requests_per_minute: float | None = None  # this profile's request rate, across episodes
+    price_per_1k_input_tokens: float | None = None
+    price_per_1k_output_tokens: float | None = None
 
     def validate(self) -> None:
         """Every value checked for type, finiteness and range, naming its option (InputError)."""
@@ -84,6 +90,32 @@ class VLMOptions:
         real("vote deadline", self.deadline_s, 0.0, 24 * 3600.0, lo_open=True)
         if self.quorum is not None:
             whole("--quorum", self.quorum, 1, self.votes)
+        if self.max_concurrency is not None:
+            whole("max_concurrency", self.max_concurrency, 1, 256)
+        if self.requests_per_minute is not None:
+            real("requests_per_minute", self.requests_per_minute, 0.0, 1e6, lo_open=True)
+        for name in ("price_per_1k_input_tokens", "price_per_1k_output_tokens"):
+            if getattr(self, name) is not None:
+                real(name, getattr(self, name), 0.0, 1e6)
+
+    @property
+    def label(self) -> str:
+        """How the selector is named in results: ``vlm`` or ``vlm:NAME``."""
+        return f"vlm:{self.name}" if self.name else "vlm"
+
+    def api_key(self) -> str | None:
+        """This profile's key from the environment (``api_key_env``), else the default variables'."""
+        import os
+
+        from .backend import api_key_from_env
+
+        if self.api_key_env:
+            key = os.environ.get(self.api_key_env)
+            if not key:
+                raise InputError(f"profile {self.name}: the environment variable {self.api_key_env} is not set",
+                                 hint=f"export {self.api_key_env}=... (keys are never read from files)")
+            return key
+        return api_key_from_env()
 
     @property
     def needed(self) -> int:
@@ -166,6 +198,7 @@ def collect_samples(backend: ChatBackend, opts: VLMOptions, *, messages: list[di
     """
     opts.validate()
     base_url = public_url(opts.base_url)
+    limiter = limiter_for(opts)
 
     def ask(vote: Vote, t_end: float, rng: random.Random):
         """One answer, retrying transport faults with backoff within the vote's deadline.
@@ -180,20 +213,28 @@ def collect_samples(backend: ChatBackend, opts: VLMOptions, *, messages: list[di
                 return None, False
             tries += 1
             vote.attempts += 1
+            if not limiter.acquire(t_end):
+                vote.error = f"no request slot within the vote's {opts.deadline_s:g} s (rate limit)"
+                return None, False
             t0 = time.monotonic()
             try:
                 c = backend.complete(messages, temperature=opts.temperature, timeout_s=min(opts.timeout_s, left))
                 return (c.text, c.usage, time.monotonic() - t0), False
             except BackendError as e:
-                vote.error = str(e)
-                if not e.retryable:
-                    return None, e.status is None  # a malformed or oversized reply, not an HTTP refusal
-                wait = min(backoff_cap, backoff_base * 2 ** (tries - 1)) * rng.uniform(0.5, 1.0)
-                if e.retry_after_s is not None:
-                    wait = max(wait, e.retry_after_s)
-                if tries >= opts.transport_tries or time.monotonic() + wait > t_end:
-                    return None, False
-                sleep(wait)
+                err = e
+            finally:
+                limiter.release()  # before any backoff: a waiting vote holds no slot
+            vote.error = str(err)
+            if err.retry_after_s is not None:
+                limiter.pause(err.retry_after_s)  # the server said so: every episode of this profile waits
+            if not err.retryable:
+                return None, err.status is None  # a malformed or oversized reply, not an HTTP refusal
+            wait = min(backoff_cap, backoff_base * 2 ** (tries - 1)) * rng.uniform(0.5, 1.0)
+            if err.retry_after_s is not None:
+                wait = max(wait, err.retry_after_s)
+            if tries >= opts.transport_tries or time.monotonic() + wait > t_end:
+                return None, False
+            sleep(wait)
 
     def one(sample: int) -> Vote:
         rng = random.Random(seed * 1000 + sample)
@@ -261,6 +302,60 @@ def _run_concurrently(fn, n: int) -> list:
     return [results[i] for i in range(n)]
 
 
+class RateLimiter:
+    """One profile's request budget, shared by every episode in the process.
+
+    At most ``max_concurrency`` requests in flight, at most ``requests_per_minute`` started per
+    minute (evenly spaced), and a pause for everyone when a server answers 429 with Retry-After.
+    """
+
+    def __init__(self, max_concurrency: int | None, requests_per_minute: float | None):
+        import threading
+
+        self._slots = threading.BoundedSemaphore(max_concurrency) if max_concurrency else None
+        self._interval = 60.0 / requests_per_minute if requests_per_minute else 0.0
+        self._lock = threading.Lock()
+        self._next = 0.0  # monotonic time the next request may start
+        self.waited_s = 0.0
+
+    def acquire(self, until: float) -> bool:
+        """Wait for a slot and the rate (and any pause); False when ``until`` (monotonic) comes first."""
+        if self._slots is not None and not self._slots.acquire(timeout=max(0.0, until - time.monotonic())):
+            return False
+        with self._lock:
+            start = max(time.monotonic(), self._next)
+            self._next = start + self._interval
+        wait = start - time.monotonic()
+        if wait > 0:
+            if time.monotonic() + wait > until:
+                if self._slots is not None:
+                    self._slots.release()
+                return False
+            self.waited_s += wait
+            time.sleep(wait)
+        return True
+
+    def release(self) -> None:
+        if self._slots is not None:
+            self._slots.release()
+
+    def pause(self, seconds: float) -> None:
+        """No request of this profile starts for ``seconds`` (a 429's Retry-After)."""
+        with self._lock:
+            self._next = max(self._next, time.monotonic() + seconds)
+
+
+_LIMITERS: dict[tuple, RateLimiter] = {}
+
+
+def limiter_for(opts: VLMOptions) -> RateLimiter:
+    """The process-wide limiter of a profile (keyed by model, URL and limits)."""
+    key = (opts.name, opts.model, public_url(opts.base_url), opts.max_concurrency, opts.requests_per_minute)
+    if key not in _LIMITERS:
+        _LIMITERS[key] = RateLimiter(opts.max_concurrency, opts.requests_per_minute)
+    return _LIMITERS[key]
+
+
 def quorum_failure(votes: list[Vote], opts: VLMOptions) -> str | None:
     """Why the samples fall short of the quorum, or None."""
     valid = sum(v.valid for v in votes)
@@ -297,7 +392,8 @@ def vote_record(result: VoteResult, opts: VLMOptions) -> dict:
     """The plan.json fields of a VLM selection (no secrets: the base URL without credentials)."""
     valid = result.valid
     return {"model": opts.model,
-            "vlm": {"base_url": public_url(opts.base_url), "temperature": opts.temperature, "votes": opts.votes,
+            "vlm": {"profile": opts.name, "base_url": public_url(opts.base_url), "temperature": opts.temperature,
+                    "votes": opts.votes,
                     "quorum": opts.needed, "valid_votes": valid,
                     "vote_agreement": (max(result.tally.values()) / valid) if valid else None},
             "votes": [{k: x for k, x in asdict(v).items() if k != "value"} for v in result.votes],
