@@ -14,7 +14,7 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
-MODULES = ["bench_ingest_maps", "bench_planning", "bench_evaluation", "bench_exposure", "bench_privacy"]
+MODULES = ["bench_ingest_maps", "bench_planning", "bench_evaluation", "bench_exposure", "bench_privacy", "bench_scale"]
 
 
 def main(argv: list[str]) -> int:

@@ -486,6 +486,12 @@ def evaluate(episodes: Path = typer.Option(..., "--episodes", help="Episodes fil
                  help="Comma list of lambdas, e.g. 0,0.5,1,2,4,8: run privacy-path at each and draw its "
                       "P_risk-distance curve in pareto.png."),
              exposure_range: Optional[float] = typer.Option(None, "--exposure-range", help=EXPOSURE_RANGE_HELP),
+             executor: str = typer.Option("local", "--executor",
+                                          help="local (threads of this process) | ray (Ray tasks; pip install "
+                                               "'panav[ray]')."),
+             ray_address: Optional[str] = typer.Option(None, "--ray-address",
+                                                       help="An existing Ray cluster (e.g. ray://head:10001 or "
+                                                            "auto); default: start a local Ray instance."),
              force: bool = typer.Option(False, "--force", help=FORCE_HELP),
              as_json: bool = typer.Option(False, "--json", help="Print results.json's summary as JSON.")) -> None:
     """Run every episode with the A* baseline, the selectors and the oracle; the paper's Table II."""
@@ -508,7 +514,8 @@ def evaluate(episodes: Path = typer.Option(..., "--episodes", help="Episodes fil
     with progress_bar() as prog:
         results = run_eval(eps, output, selectors=sels, opts=opts, sigma_d=sigma_d, privacy_weights=sweep,
                            sensitive_types=tuple(t.strip() for t in sensitive.split(",") if t.strip()),
-                           save_field=save_field, resume=not no_resume, workers=workers, progress=prog)
+                           save_field=save_field, resume=not no_resume, workers=workers, progress=prog,
+                           executor=executor, ray_address=ray_address)
     if as_json:
         _print_json(results["summary"])
         return

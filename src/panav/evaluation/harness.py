@@ -230,7 +230,7 @@ def run_episode(ep: Episode, bundle, *, selectors, opts, outdir: Path, sensitive
 def evaluate(episodes: list[Episode], outdir: str | os.PathLike, *, selectors=("shortest", "privacy"), opts=None,
              sensitive_types=SENSITIVE_TYPES, sigma_d: float = sigma_d_default, save_field: bool = False,
              resume: bool = True, workers: int = 2, backend=None, progress=None, area_names=None,
-             privacy_weights: tuple[float, ...] = ()) -> dict:
+             privacy_weights: tuple[float, ...] = (), executor: str = "local", ray_address: str | None = None) -> dict:
     """Run every episode (in parallel threads), resuming finished ones; write the results.
 
     Returns the content of ``results.json``.
@@ -249,6 +249,12 @@ def evaluate(episodes: list[Episode], outdir: str | os.PathLike, *, selectors=("
 
     check_risk_options(sensitive_types, sigma_d)
     check_number("--workers", workers, lo=1, hi=256)
+    from .executors import EXECUTORS
+
+    if executor not in EXECUTORS:
+        raise InputError(f"unknown --executor '{executor}'", hint=f"one of {', '.join(EXECUTORS)}")
+    if executor == "ray" and backend is not None:
+        raise InputError("a backend object cannot be sent to Ray tasks; give the VLM settings instead")
     privacy_weights = tuple(float(v) for v in privacy_weights)
     if not all(np.isfinite(v) and v >= 0 for v in privacy_weights):
         raise InputError(f"--privacy-weights must be numbers >= 0, got {privacy_weights}")
@@ -288,34 +294,57 @@ def evaluate(episodes: list[Episode], outdir: str | os.PathLike, *, selectors=("
                 (outdir / f).unlink(missing_ok=True)
     done = [0]
 
-    def one(item):
-        i, ep = item
-        folder = outdir / "episodes" / _slug(f"{i:02d}_{names.get(ep.area, Path(ep.area).name)}_{ep.start}_{ep.goal}")
-        key = keys[i]
-        marker = folder / "episode.json"
-        row = None
+    def folder_of(i, ep):
+        return outdir / "episodes" / _slug(f"{i:02d}_{names.get(ep.area, Path(ep.area).name)}_{ep.start}_{ep.goal}")
+
+    def resumed(i, ep):
+        """The saved result of episode i when its settings and map are unchanged, else None."""
+        marker = folder_of(i, ep) / "episode.json"
         if resume and marker.is_file():
             try:
                 saved = json.loads(marker.read_text())
-                if saved.get("key") == key:
-                    row = EpisodeResult.from_dict(saved["row"])
+                if saved.get("key") == keys[i]:
+                    return EpisodeResult.from_dict(saved["row"])
             except (ValueError, KeyError, TypeError):
-                row = None
-        if row is None:
+                return None
+        return None
+
+    def finish(i, ep, row, fresh):
+        folder = folder_of(i, ep)
+        if fresh:
+            write_json_atomic(folder / "episode.json", {"key": keys[i], "row": row.to_dict()})
+        return row.with_(plan=str((folder / "plan.json").relative_to(outdir)))
+
+    def one(item):
+        i, ep = item
+        row = resumed(i, ep)
+        fresh = row is None
+        if fresh:
             bundle, costmap = bundle_of(ep.area)
-            row = run_episode(ep, bundle, selectors=selectors, opts=opts, outdir=folder,
+            row = run_episode(ep, bundle, selectors=selectors, opts=opts, outdir=folder_of(i, ep),
                               sensitive_types=sensitive_types, sigma_d=sigma_d, save_field=save_field,
                               backend=backend, costmap=costmap, privacy_weights=privacy_weights)
-            write_json_atomic(marker, {"key": key, "row": row.to_dict()})
-        row = row.with_(plan=str((folder / "plan.json").relative_to(outdir)))
+        row = finish(i, ep, row, fresh)
         with lock:
             done[0] += 1
             if progress:
                 progress("episodes", done[0], len(episodes))
         return row
 
-    with ThreadPoolExecutor(max(1, workers)) as pool:
-        rows = list(pool.map(one, enumerate(episodes)))
+    if executor == "ray":
+        from .executors import run_on_ray
+
+        rows: list = [resumed(i, ep) for i, ep in enumerate(episodes)]
+        todo = [i for i, r in enumerate(rows) if r is None]
+        jobs = [{"episode": episodes[i], "area": episodes[i].area, "folder": folder_of(i, episodes[i]).resolve(),
+                 "selectors": tuple(selectors), "opts": opts, "sensitive_types": tuple(sensitive_types),
+                 "sigma_d": sigma_d, "save_field": save_field, "privacy_weights": privacy_weights} for i in todo]
+        for i, d in zip(todo, run_on_ray(jobs, address=ray_address, progress=progress) if jobs else []):
+            rows[i] = EpisodeResult.from_dict(d)
+        rows = [finish(i, ep, r, i in todo) for i, (ep, r) in enumerate(zip(episodes, rows))]
+    else:
+        with ThreadPoolExecutor(max(1, workers)) as pool:
+            rows = list(pool.map(one, enumerate(episodes)))
     rows = [r.with_(area=names.get(r.area, Path(r.area).name)) for r in rows]
     methods = [BASELINE, *selectors, ORACLE]
     summary = summarise(rows, methods)

@@ -346,10 +346,18 @@ class RateLimiter:
 
 
 _LIMITERS: dict[tuple, RateLimiter] = {}
+_LIMITER_FACTORY: list = [None]  # set by an executor whose limits live elsewhere (a Ray actor per profile)
+
+
+def set_limiter_factory(factory) -> None:
+    """Make :func:`limiter_for` return ``factory(opts)`` (None: the process-wide limiters again)."""
+    _LIMITER_FACTORY[0] = factory
 
 
 def limiter_for(opts: VLMOptions) -> RateLimiter:
-    """The process-wide limiter of a profile (keyed by model, URL and limits)."""
+    """The limiter of a profile: process-wide (keyed by model, URL and limits), or the executor's."""
+    if _LIMITER_FACTORY[0] is not None:
+        return _LIMITER_FACTORY[0](opts)
     key = (opts.name, opts.model, public_url(opts.base_url), opts.max_concurrency, opts.requests_per_minute)
     if key not in _LIMITERS:
         _LIMITERS[key] = RateLimiter(opts.max_concurrency, opts.requests_per_minute)

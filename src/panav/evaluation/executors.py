@@ -1,0 +1,139 @@
+"""Where the episodes of ``panav evaluate`` run: threads of this process, or Ray tasks.
+
+``local`` (the default) needs nothing; ``ray`` (``pip install 'panav[ray]'``) runs each
+episode (planning, risk field, pictures, selection) as a Ray task on a local Ray instance
+or an existing cluster (``--ray-address``). The output folder and the map folders must be
+on a file system every Ray node sees (a local instance always does). Results are the same
+as the local executor's, and resumable the same way.
+
+VLM requests keep to each profile's limits across all tasks: the limits live in one named
+Ray actor per profile, which every task's requests ask before they start.
+"""
+from __future__ import annotations
+
+import time
+
+from ..errors import InputError
+
+EXECUTORS = ("local", "ray")
+
+
+def _ray():
+    try:
+        import ray
+    except ImportError:
+        raise InputError("--executor ray needs Ray", hint="pip install 'panav[ray]'") from None
+    return ray
+
+
+class _Limits:
+    """The actor's state: in-flight requests and the next allowed start, on the actor's own clock."""
+
+    def __init__(self, max_concurrency, requests_per_minute):
+        self.max = max_concurrency or 0
+        self.interval = 60.0 / requests_per_minute if requests_per_minute else 0.0
+        self.inflight = 0
+        self.next = 0.0
+
+    def try_acquire(self) -> float:
+        """0.0 when a request may start now (and counts it), else the seconds to wait before asking again."""
+        now = time.monotonic()
+        if self.max and self.inflight >= self.max:
+            return 0.02
+        if now < self.next:
+            return self.next - now
+        self.inflight += 1
+        self.next = max(now, self.next) + self.interval
+        return 0.0
+
+    def release(self) -> None:
+        self.inflight = max(0, self.inflight - 1)
+
+    def pause(self, seconds: float) -> None:
+        self.next = max(self.next, time.monotonic() + seconds)
+
+
+class _ActorLimiter:
+    """A :class:`~panav.selection.vlm.RateLimiter` look-alike that asks the profile's Ray actor."""
+
+    def __init__(self, actor):
+        self.actor = actor
+        self.waited_s = 0.0
+
+    def acquire(self, until: float) -> bool:
+        ray = _ray()
+        while True:
+            wait = ray.get(self.actor.try_acquire.remote())
+            if wait <= 0:
+                return True
+            if time.monotonic() + wait > until:
+                return False
+            time.sleep(min(wait, 0.25))
+            self.waited_s += min(wait, 0.25)
+
+    def release(self) -> None:
+        self.actor.release.remote()
+
+    def pause(self, seconds: float) -> None:
+        self.actor.pause.remote(seconds)
+
+
+def _actor_name(opts) -> str:
+    import hashlib
+
+    from ..selection.vlm import public_url
+
+    key = repr((opts.name, opts.model, public_url(opts.base_url), opts.max_concurrency, opts.requests_per_minute))
+    return "panav-vlm-limits-" + hashlib.sha1(key.encode()).hexdigest()[:12]
+
+
+def _episode_task(job: dict) -> dict:
+    """One episode in a Ray worker: the same :func:`run_episode` the local executor calls."""
+    from ..maps import load_bundle
+    from ..pipeline import costmap_for
+    from ..selection import vlm
+    from .harness import run_episode
+
+    ray = _ray()
+    vlm.set_limiter_factory(lambda opts: _ActorLimiter(ray.get_actor(_actor_name(opts), namespace="panav")))
+    bundle = load_bundle(job["area"])
+    row = run_episode(job["episode"], bundle, selectors=job["selectors"], opts=job["opts"], outdir=job["folder"],
+                      sensitive_types=job["sensitive_types"], sigma_d=job["sigma_d"], save_field=job["save_field"],
+                      costmap=costmap_for(bundle, job["opts"]), privacy_weights=job["privacy_weights"])
+    return row.to_dict()
+
+
+def run_on_ray(jobs: list[dict], *, address: str | None = None, progress=None) -> list[dict]:
+    """Run the episode ``jobs`` as Ray tasks (starting a local Ray instance unless ``address`` names one);
+    returns their rows in order."""
+    ray = _ray()
+    started = not ray.is_initialized()
+    if started:
+        ray.init(address=address or None, namespace="panav", include_dashboard=False, log_to_driver=False,
+                 configure_logging=False)
+    try:
+        profiles = {}
+        for job in jobs:
+            opts = job["opts"]
+            for p in [opts.vlm, *dict(opts.profiles).values()]:
+                if p is not None:
+                    profiles[_actor_name(p)] = p
+        actor_cls = ray.remote(_Limits)
+        actors = [actor_cls.options(name=name, namespace="panav", get_if_exists=True, lifetime=None)
+                  .remote(p.max_concurrency, p.requests_per_minute) for name, p in profiles.items()]
+        task = ray.remote(_episode_task)
+        refs = [task.remote(job) for job in jobs]
+        index = {r: i for i, r in enumerate(refs)}
+        out: list = [None] * len(refs)
+        pending = list(refs)
+        while pending:
+            done, pending = ray.wait(pending, num_returns=1)
+            for r in done:
+                out[index[r]] = ray.get(r)
+            if progress:
+                progress("episodes", len(refs) - len(pending), len(refs))
+        del actors
+        return out
+    finally:
+        if started:
+            ray.shutdown()
