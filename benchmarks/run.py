@@ -1,6 +1,7 @@
 """Run every benchmark, print a table and write benchmarks/results.json.
 
-Usage: ``make bench`` (or ``python benchmarks/run.py [name-filter]``).
+Usage: ``make bench`` (or ``python benchmarks/run.py [name-filter] [--merge]``; ``--merge`` replaces the
+filtered benchmarks' entries in results.json, marked ``re-measured``).
 """
 from __future__ import annotations
 
@@ -22,6 +23,8 @@ def main(argv: list[str]) -> int:
     from rich.table import Table
 
     os.environ.setdefault("PANAV_CACHE_DIR", str(HERE / ".cache"))
+    merge = "--merge" in argv  # re-run the matching benchmarks and replace their entries in results.json
+    argv = [a for a in argv if a != "--merge"]
     flt = argv[0] if argv else ""
     console = Console()
     results = []
@@ -50,6 +53,13 @@ def main(argv: list[str]) -> int:
            "date": time.strftime("%Y-%m-%d %H:%M:%S"), "results": [r.to_dict() for r in results]}
     if not flt:
         (HERE / "results.json").write_text(json.dumps(out, indent=1) + "\n")
+    elif merge and (HERE / "results.json").is_file():
+        old = json.loads((HERE / "results.json").read_text())
+        new = {r["name"]: r for r in out["results"]}
+        for r in new.values():
+            r["details"]["re-measured"] = out["date"]
+        old["results"] = [new.pop(r["name"], r) for r in old["results"]] + list(new.values())
+        (HERE / "results.json").write_text(json.dumps(old, indent=1) + "\n")
     missed = [r for r in results if not r.ok]
     console.print(f"{len(results) - len(missed)} of {len(results)} targets met"
                   + ("; missed: " + "; ".join(f"{r.name} ({r.value} {r.unit}, target {r.target})" for r in missed)

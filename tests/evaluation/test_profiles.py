@@ -80,6 +80,11 @@ def test_two_profiles_in_one_evaluation_give_two_rows_and_a_leaderboard(two_serv
     assert slow["latency_p50_s"] >= 0.04 and slow["latency_p95_s"] >= slow["latency_p50_s"]
     for ep in res["episodes"]:
         assert ep["methods"]["vlm:fast"]["path_id"] == 0 and ep["methods"]["vlm:slow"]["path_id"] == 1
+    import csv
+
+    rows = {r["selector"]: r for r in csv.DictReader((out / "leaderboard.csv").open())}
+    assert set(rows) == {"shortest", "vlm:fast", "vlm:slow"} and rows["vlm:fast"]["prompt_tokens"] == "600"
+    assert rows["shortest"]["prompt_tokens"] == ""
     md = (out / "results.md").read_text()
     assert "Leaderboard" in md and "| vlm:fast |" in md and "| vlm:slow |" in md
     text = (out / "report.html").read_text() + md + (out / "results.json").read_text()

@@ -22,13 +22,15 @@ def test_ray_gives_the_local_results_and_keeps_a_profiles_limits(small_mapdir, t
         {"area": str(small_mapdir), "start": "office_1", "goal": "WC_1", "instruction": "send medicine"},
         {"area": str(small_mapdir), "start": "office_1", "goal": "conferenceRoom_1", "instruction": "a file"},
         {"area": str(small_mapdir), "start": "WC_1", "goal": "office_1", "instruction": "a file"}]}))
-    server = FakeVLM()
+    server, other = FakeVLM(), FakeVLM()
     try:
         server.script = lambda i, body: Reply(answer(0).text, delay_s=0.2)
+        other.script = lambda i, body: answer(1)
         cfg = tmp_path / "c.toml"
-        cfg.write_text(f'[vlm.one]\nmodel = "m"\nbase_url = "{server.url}"\nvotes = 2\nmax_concurrency = 1\n')
-        args = ["evaluate", "--episodes", str(eps), "--selectors", "shortest,privacy-path,vlm:one", "--config",
-                str(cfg), "--no-cache"]
+        cfg.write_text(f'[vlm.one]\nmodel = "m"\nbase_url = "{server.url}"\nvotes = 2\nmax_concurrency = 1\n'
+                       f'[vlm.two]\nmodel = "n"\nbase_url = "{other.url}"\nvotes = 3\n')
+        args = ["evaluate", "--episodes", str(eps), "--selectors", "shortest,privacy-path,vlm:one,vlm:two",
+                "--config", str(cfg), "--no-cache"]
         assert main([*args, "-o", str(tmp_path / "local")]) == 0
         n_local = len(server.requests)
         assert main([*args, "-o", str(tmp_path / "ray"), "--executor", "ray"]) == 0
@@ -41,6 +43,9 @@ def test_ray_gives_the_local_results_and_keeps_a_profiles_limits(small_mapdir, t
         for r in ray_["summary"]["leaderboard"] + local["summary"]["leaderboard"]:
             r.pop("latency_p50_s", None), r.pop("latency_p95_s", None)
         assert _strip(ray_) == _strip(local)
+        board = {r["selector"]: r for r in ray_["summary"]["leaderboard"]}
+        assert board["vlm:one"]["prompt_tokens"] == 3 * 2 * 100 and board["vlm:two"]["prompt_tokens"] == 3 * 3 * 100
+        assert all(ep["methods"]["vlm:two"]["path_id"] == 1 for ep in ray_["episodes"])
         assert (tmp_path / "ray" / "report.html").is_file()
         ray_requests = server.requests[n_local:]
         assert len(ray_requests) == 3 * 2
@@ -52,6 +57,7 @@ def test_ray_gives_the_local_results_and_keeps_a_profiles_limits(small_mapdir, t
         assert len(server.requests) == before
     finally:
         server.close()
+        other.close()
 
 
 def test_unknown_executor_exits_2(small_mapdir, tmp_path, capsys):

@@ -354,6 +354,7 @@ def evaluate(episodes: list[Episode], outdir: str | os.PathLike, *, selectors=("
     write_json_atomic(outdir / "results.json", results)
     write_text_atomic(outdir / "results.md", table_markdown(summary, methods))
     write_text_atomic(outdir / "results.csv", table_csv(summary, methods))
+    write_text_atomic(outdir / "leaderboard.csv", leaderboard_csv(summary.get("leaderboard") or []))
     from .. import render
 
     areas = list(summary["areas"])
@@ -505,6 +506,21 @@ def choice_line(area: str, summary: dict) -> str:
         return (f"choice {c:.2f}: a discreet alternative exists (best candidate at {100 * (1 - c):.0f}% of A*'s "
                 f"P_risk, {o['distance_vs_astar']:.2f}x its distance)")
     return f"choice {c:.2f}: no discreet alternative (every route passes about as many occupied rooms as A*)"
+
+
+LEADERBOARD_COLUMNS = ("selector", "episodes", "p_risk_vs_astar", "p_risk_vs_oracle", "distance_vs_astar",
+                       "oracle_agreement", "vote_agreement", "valid_votes", "fallbacks", "prompt_tokens",
+                       "completion_tokens", "latency_p50_s", "latency_p95_s", "cost")
+
+
+def leaderboard_csv(board: list[dict]) -> str:
+    """The leaderboard as CSV: one row per selector (VLM columns empty for the others)."""
+    buf = io.StringIO()
+    w = csv.writer(buf)
+    w.writerow(LEADERBOARD_COLUMNS)
+    for r in board:
+        w.writerow(["" if r.get(c) is None else r.get(c) for c in LEADERBOARD_COLUMNS])
+    return buf.getvalue()
 
 
 def table_csv(summary: dict, methods: list[str]) -> str:

@@ -84,6 +84,19 @@ def _accumulate(free, room, sources, src_start, src_room, weights, radius, W, n_
     return outs
 
 
+@njit(cache=True, parallel=True)
+def _combine(parts, free, room, own):
+    """The threads' partial sums added up, plus each room's own weight on its free cells (d = 0); 0 elsewhere."""
+    n = parts.shape[1]
+    out = np.empty(n, np.float32)
+    for i in prange(n):
+        v = np.float32(0.0)
+        for c in range(parts.shape[0]):
+            v += parts[c, i]
+        out[i] = v + own[room[i] + 1] if free[i] else np.float32(0.0)
+    return out
+
+
 @njit(cache=True, nogil=True)
 def _openings(free, room, active, W):
     """Free cells of an active room with a free 8-neighbour in another room (flat padded grid)."""
@@ -161,8 +174,7 @@ def exposure_layer(room_id: np.ndarray, free: np.ndarray, weights: np.ndarray, *
         wr[ids + 1] = weights[ids]
         parts = _accumulate(flat_f, flat_r, idx, src_start, ids.astype(np.int32), weights[ids].astype(np.float64),
                             float(range_m / resolution), Wp, max(1, min(len(ids), numba.get_num_threads())))
-        out = parts.sum(axis=0, dtype=np.float32)
-        out += np.where(flat_f, wr[flat_r + 1], 0.0).astype(np.float32)  # a room's own cells: d = 0
+        out = _combine(parts, flat_f, flat_r, wr.astype(np.float32))
     E = out.reshape(H + 2, Wp)[1:-1, 1:-1].astype(np.float32)
     E[~free] = 0.0
     return E
