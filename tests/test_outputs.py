@@ -153,3 +153,16 @@ def test_concurrent_writers_to_one_target_queue_up(tmp_path):
     assert all(p.returncode == 0 for p in procs), errs
     assert (target / "who.txt").read_text() in {"0", "1", "2", "3"}
     assert not list(tmp_path.glob(".out.*.tmp")) and not (tmp_path / ".out.old").exists()
+
+
+def test_synth_refuses_a_folder_of_the_users_and_writes_its_own_whole(tmp_path, capsys):
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "truth.json").write_text("my own truth")
+    code, _, err = run(capsys, "synth", mine)
+    assert code == 2 and "did not write" in err and (mine / "truth.json").read_text() == "my own truth"
+    out = tmp_path / "b"
+    assert run(capsys, "synth", out, "--seed", "1")[0] == 0 and panav_kind(out) == "synthetic dataset"
+    first = (out / "truth.json").read_text()
+    assert run(capsys, "synth", out, "--seed", "2")[0] == 0  # its own folder: replaced whole
+    assert (out / "truth.json").read_text() != first

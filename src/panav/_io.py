@@ -169,7 +169,8 @@ def write_json_atomic(target: str | os.PathLike, obj: Any, *, indent: int | None
 
 MARKER = ".panav-output"  #: the file inside every folder panav writes as a whole
 _LEGACY = ((("scene.json", "maps.npz"), "map bundle"), (("map.yaml", "privacy_mask.yaml"), "Nav2 export"),
-           (("plan.json", "overview.png"), "plan"), (("results.json", "episodes"), "evaluation"))
+           (("plan.json", "overview.png"), "plan"), (("results.json", "episodes"), "evaluation"),
+           (("truth.json", "episodes.json"), "synthetic dataset"))
 
 
 def panav_kind(path: str | os.PathLike) -> str | None:

@@ -108,9 +108,13 @@ def synth(out_dir: Path = typer.Argument(..., metavar="OUT", help="Folder to wri
           spacing: float = typer.Option(0.04, "--spacing", help="Point spacing on surfaces [m]."),
           area: str = typer.Option("Area_1", "--area", help="Area folder name (Area_<x>)."),
           formats: str = typer.Option("s3dis", "--format", help="Comma list of s3dis, mat, ply."),
+          force: bool = typer.Option(False, "--force", help=FORCE_HELP),
           as_json: bool = typer.Option(False, "--json", help="Print what was written as JSON.")) -> None:
     """Generate a synthetic building in the S3DIS on-disk layout (plus truth.json)."""
+    from ._io import check_output_dir
     from .synth import synthesize
+
+    check_output_dir(out_dir, force=force, what="OUT")
 
     t0 = time.perf_counter()
     written = synthesize(out_dir, preset=preset, archetype=archetype, seed=seed, spacing_m=spacing, area=area,

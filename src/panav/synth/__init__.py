@@ -4,7 +4,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from .._io import write_json_atomic
+from .._io import atomic_dir, write_json_atomic
 from .archetypes import ARCHETYPE_HELP, ARCHETYPES
 from .building import PRESETS, Preset, SynthBuilding, SynthRoom, generate_building
 from .writers import format_rows, write_mat, write_ply_scan, write_s3dis
@@ -14,9 +14,10 @@ SYNTH_FORMATS = ("s3dis", "mat", "ply")
 
 def synthesize(out: str | os.PathLike, *, preset: str = "small", archetype: str | None = None, seed: int = 0,
                spacing_m: float = 0.04, area: str = "Area_1", formats: tuple[str, ...] = ("s3dis",)) -> dict:
-    """Generate a building and write it to ``out`` in the given formats, plus ``truth.json``.
+    """Generate a building and write it to ``out`` in the given formats, plus ``truth.json`` and ``episodes.json``.
 
-    Returns a dict of what was written (paths) and the building's size.
+    ``out`` is written as a whole folder (atomically; it replaces an earlier one). Returns a dict of what was
+    written (paths) and the building's size.
     """
     from ..errors import InputError
 
@@ -25,20 +26,24 @@ def synthesize(out: str | os.PathLike, *, preset: str = "small", archetype: str 
         raise InputError(f"unknown synth format(s): {', '.join(bad)}", hint=f"use {', '.join(SYNTH_FORMATS)}")
     b = generate_building(preset, archetype=archetype, seed=seed, spacing_m=spacing_m, area=area)
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
     written: dict = {"area": area, "archetype": b.truth["archetype"], "rooms": len(b.rooms), "points": b.n_points}
-    if "s3dis" in formats:
-        written["s3dis"] = str(write_s3dis(b, out))
-    if "mat" in formats:
-        written["mat"] = str(write_mat(b, out / f"area_{area.split('_', 1)[-1].lower()}" / "3d" / "pointcloud.mat",
-                                       area=area))
-    if "ply" in formats:
-        ply, rooms = write_ply_scan(b, out / "scan", seed=seed)
-        written["ply"], written["rooms_file"] = str(ply), str(rooms)
-    write_json_atomic(out / "truth.json", b.truth)
-    written["truth"] = str(out / "truth.json")
-    write_json_atomic(out / "episodes.json", {"episodes": paper_episodes(b.truth, area_dir=f"maps/{area}")})
-    written["episodes"] = str(out / "episodes.json")
+    with atomic_dir(out, kind="synthetic dataset") as tmp:  # written whole, like every panav output folder
+
+        def final(p) -> str:
+            return str(out / Path(p).relative_to(tmp))
+
+        if "s3dis" in formats:
+            written["s3dis"] = final(write_s3dis(b, tmp))
+        if "mat" in formats:
+            written["mat"] = final(write_mat(b, tmp / f"area_{area.split('_', 1)[-1].lower()}" / "3d" /
+                                             "pointcloud.mat", area=area))
+        if "ply" in formats:
+            ply, rooms = write_ply_scan(b, tmp / "scan", seed=seed)
+            written["ply"], written["rooms_file"] = final(ply), final(rooms)
+        write_json_atomic(tmp / "truth.json", b.truth)
+        written["truth"] = str(out / "truth.json")
+        write_json_atomic(tmp / "episodes.json", {"episodes": paper_episodes(b.truth, area_dir=f"maps/{area}")})
+        written["episodes"] = str(out / "episodes.json")
     return written
 
 
