@@ -137,16 +137,11 @@ def page(data: dict, *, title: str) -> str:
 
 
 def _exposure_for(bundle, plan: dict) -> tuple[np.ndarray, np.ndarray]:
-    from .planning import exposure_layer, exposure_range_default
-    from .selection import room_weights
+    from .selection.privacy import rule_exposure
 
-    maps = bundle.maps
-    _, w = room_weights([r.type for r in maps.rooms], plan.get("instruction", ""))
-    ids = {r.name: r.id for r in maps.rooms}
-    rng = (plan.get("privacy_path") or {}).get("exposure_range_m", exposure_range_default)
-    E = exposure_layer(maps.room_id, maps.traversable, w, resolution=maps.grid.resolution, range_m=rng,
-                       exclude=tuple(ids[n] for n in (plan.get("start"), plan.get("goal")) if n in ids))
-    return np.minimum(E, 1.0), maps.traversable & (E > 0)
+    E = rule_exposure(bundle.maps, plan.get("instruction", ""), exclude=(plan.get("start"), plan.get("goal")),
+                      range_m=(plan.get("privacy_path") or {}).get("exposure_range_m"))
+    return np.minimum(E, 1.0), bundle.maps.traversable & (E > 0)
 
 
 def write_plan_report(outdir: str | os.PathLike, bundle, plan: dict) -> Path:

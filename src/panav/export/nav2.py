@@ -39,8 +39,8 @@ from .._io import atomic_dir, to_json
 from ..errors import InputError
 from ..maps.bundle import MapBundle
 from ..maps.grid import Grid
-from ..planning import Plan, exposure_layer, exposure_range_default
-from ..selection.privacy import room_weights
+from ..planning import Plan, exposure_range_default
+from ..selection.privacy import rule_exposure
 from .frames import Alignment
 
 FREE_PIXEL = 254  #: map.pgm value of a free cell
@@ -179,11 +179,7 @@ def privacy_exposure(bundle: MapBundle, *, instruction: str = "", exclude: tuple
     The same layer ``privacy`` and ``privacy-path`` use (:func:`panav.planning.exposure_layer`):
     the mask and the weighted route graph show the robot's planner what panav's planner avoids.
     """
-    maps = bundle.maps
-    _, w = room_weights([r.type for r in maps.rooms], instruction)
-    ids = {r.name: r.id for r in maps.rooms}
-    return exposure_layer(maps.room_id, maps.traversable, w, resolution=maps.grid.resolution, range_m=range_m,
-                          exclude=tuple(ids[n] for n in exclude if n in ids))
+    return rule_exposure(bundle.maps, instruction, exclude=exclude, range_m=range_m)
 
 
 @dataclass(frozen=True)

@@ -50,3 +50,18 @@ def room_weights(room_types: list[str], instruction: str) -> tuple[str, np.ndarr
     kind = object_kind(instruction)
     table = WEIGHTS[kind]
     return kind, np.array([0.0 if t == "hallway" else float(table.get(t, 0.0)) for t in room_types], np.float64)
+
+
+def rule_exposure(maps, instruction: str, *, exclude: tuple[str, ...] = (), range_m: float | None = None) -> np.ndarray:
+    """The exposure layer (float32 (H, W)) of a map with the rule's room weights for ``instruction``.
+
+    ``exclude``: room names left out (a plan's start and goal); ``range_m`` [m] defaults to the planner's.
+    What the Nav2 mask, the weighted route graph and the report's exposure layer show.
+    """
+    from ..planning import exposure_layer, exposure_range_default
+
+    _, w = room_weights([r.type for r in maps.rooms], instruction)
+    ids = {r.name: r.id for r in maps.rooms}
+    return exposure_layer(maps.room_id, maps.traversable, w, resolution=maps.grid.resolution,
+                          range_m=exposure_range_default if range_m is None else range_m,
+                          exclude=tuple(ids[n] for n in exclude if n in ids))
