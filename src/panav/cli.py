@@ -138,7 +138,8 @@ def build(source: Path = typer.Argument(..., help="S3DIS Area or room folder, po
           output: Path = typer.Option(..., "-o", "--output", help="Map folder to write (MAPDIR)."),
           resolution: float = typer.Option(0.02, "--resolution", help="Cell side [m]."),
           fmt: str = typer.Option("auto", "--format", help="auto | s3dis | mat | ply | las"),
-          rooms: Optional[Path] = typer.Option(None, "--rooms", help="Room polygons (YAML/JSON) for a scan."),
+          rooms: Optional[Path] = typer.Option(None, "--rooms",
+                                               help="Room polygons (YAML/JSON) of a scan, or 'auto' to find them."),
           room_tolerance: float = typer.Option(0.25, "--room-tolerance",
                                                help="Scan points this close to a polygon join it [m]."),
           ceiling_cut: float = typer.Option(1.5, "--ceiling-cut", help="Drop points above this height [m]."),
@@ -146,20 +147,37 @@ def build(source: Path = typer.Argument(..., help="S3DIS Area or room folder, po
           furniture_band: Optional[str] = typer.Option(None, "--furniture-band",
                                                        help="LOW,HIGH [m]: also block furniture (e.g. 0.1,1.2)."),
           close_holes: float = typer.Option(0.06, "--close-holes", help="Radius of hole closing [m]."),
+          door_width_max: float = typer.Option(1.3, "--door-width-max",
+                                               help="--rooms auto: widest door [m]; wider openings join rooms."),
+          hall_width_max: float = typer.Option(3.0, "--hall-width-max", help="--rooms auto: widest corridor [m]."),
+          min_room_area: float = typer.Option(1.0, "--min-room-area",
+                                              help="--rooms auto: smaller regions join a neighbour [m2]."),
+          seg_resolution: float = typer.Option(0.05, "--seg-resolution",
+                                               help="--rooms auto: cell side of the segmentation [m]."),
+          topology_rule: str = typer.Option("auto", "--topology-rule",
+                                            help="auto | clouds (the paper's, S3DIS) | free-space (own scans)."),
           door_gap: float = typer.Option(0.1, "--door-gap", help="Room-hallway clouds closer than this share a door [m]."),
           hall_gap: float = typer.Option(3.5, "--hall-gap", help="Hallway clouds closer than this meet [m]."),
+          min_passage: float = typer.Option(0.3, "--min-passage",
+                                            help="free-space rule: shortest shared free boundary of a door [m]."),
           topology: Optional[Path] = typer.Option(None, "--topology",
                                                   help="Use this room graph (JSON/YAML nodes + edges) instead."),
           no_cache: bool = typer.Option(False, "--no-cache", help="Do not use panav's cache of parsed files."),
           force: bool = typer.Option(False, "--force", help=FORCE_HELP),
           as_json: bool = typer.Option(False, "--json", help="Print scene.json instead of a summary.")) -> None:
-    """Build the map bundle (maps.npz, scene.json, pictures) and the room graph of a point cloud."""
+    """Build the map bundle (maps.npz, scene.json, pictures) and the room graph of a point cloud.
+
+    With --rooms auto, panav finds the rooms and corridor segments itself and writes
+    them to MAPDIR/rooms.yaml: correct names and types there, then build again with
+    --rooms MAPDIR/rooms.yaml -o NEWDIR.
+    """
     from ._io import check_output_dir
     from .ingest import load_scene
     from .maps import MapBundle, build_maps, save_bundle
-    from .topology import apply_given_topology, build_topology, load_topology
+    from .topology import apply_given_topology, build_topology, load_topology, topology_from_maps
 
-    check_output_dir(output, force=force, sources=(source, rooms, topology))
+    auto = rooms is not None and str(rooms) == "auto"
+    check_output_dir(output, force=force, sources=(source, None if auto else rooms, topology))
     from .errors import check_number
     from .maps import MapParams
 
@@ -168,33 +186,80 @@ def build(source: Path = typer.Argument(..., help="S3DIS Area or room folder, po
     check_number("--door-gap", door_gap, lo=0.0, hi=10.0, lo_open=True, unit="m")
     check_number("--hall-gap", hall_gap, lo=0.0, hi=100.0, lo_open=True, unit="m")
     check_number("--room-tolerance", room_tolerance, lo=0.0, hi=10.0, unit="m")
+    check_number("--min-passage", min_passage, lo=0.0, hi=10.0, unit="m")
+    if topology_rule not in ("auto", "clouds", "free-space"):
+        raise InputError(f"--topology-rule must be auto, clouds or free-space, got '{topology_rule}'")
+    seg_kw = dict(resolution_m=seg_resolution, door_width_max_m=door_width_max, min_region_m2=min_room_area,
+                  hall_width_max_m=hall_width_max)
+    map_kw = dict(resolution=resolution, ceiling_cut_m=ceiling_cut,
+                  obstacle_band_m=_floats(obstacle_band, 2, "--obstacle-band"),
+                  furniture_band_m=_floats(furniture_band, 2, "--furniture-band"), close_holes_m=close_holes)
+    if auto:  # options checked before the points are read
+        from .maps.segment import check_segment_options
+
+        check_segment_options(resolution_m=seg_resolution, door_width_max_m=door_width_max,
+                              min_region_m2=min_room_area, hall_width_max_m=hall_width_max, map_resolution=resolution)
+    rooms_text = None
+    if rooms is not None and not auto and rooms.is_file():
+        rooms_text = rooms.read_text(errors="replace")
     t0 = time.perf_counter()
+    found = None
     with progress_bar() as prog:
-        scene = load_scene(source, fmt=fmt, rooms=rooms, cache=not no_cache, progress=prog,
+        scene = load_scene(source, fmt=fmt, rooms="auto" if auto else rooms, cache=not no_cache, progress=prog,
                            tolerance_m=room_tolerance)
         t1 = time.perf_counter()
+        if auto:
+            from .maps import auto_rooms
+
+            found = auto_rooms(scene, map_options=map_kw, segment_options=seg_kw, tolerance_m=room_tolerance,
+                               progress=prog)
+            scene = found.scene
+        own_scan = scene.source.split(":", 1)[0] in ("ply", "las") or auto
+        rule = topology_rule if topology_rule != "auto" else ("free-space" if own_scan else "clouds")
         from concurrent.futures import ThreadPoolExecutor
 
-        with ThreadPoolExecutor(1) as pool:  # the room graph needs only the scene: built beside the maps
+        with ThreadPoolExecutor(1) as pool:  # the cloud rule needs only the scene: built beside the maps
+            topo_f = None
             if topology is not None:
                 topo_f = pool.submit(lambda: apply_given_topology(scene.room_names(), load_topology(topology)))
-            else:
+            elif rule == "clouds":
                 topo_f = pool.submit(build_topology, scene, door_gap_m=door_gap, hall_gap_m=hall_gap)
-            maps = build_maps(scene, resolution=resolution, ceiling_cut_m=ceiling_cut,
-                              obstacle_band_m=_floats(obstacle_band, 2, "--obstacle-band"),
-                              furniture_band_m=_floats(furniture_band, 2, "--furniture-band"),
-                              close_holes_m=close_holes, progress=prog)
-            topo = topo_f.result()
+            maps = build_maps(scene, progress=prog, **map_kw)
+            topo = topo_f.result() if topo_f is not None else topology_from_maps(maps, min_passage_m=min_passage)
     t3 = time.perf_counter()
-    bundle = MapBundle(maps, source=scene.source, edges=tuple(e.to_dict() for e in topo.edges))
-    save_bundle(bundle, output)
+    extra: dict = {"topology_rule": "given" if topology is not None else rule}
+    if any(scene.offset_m):
+        extra["frame_offset_m"] = [round(float(v), 3) for v in scene.offset_m]
+    files = {}
+    if found is not None:
+        from .ingest.scan import format_rooms_file
+        from .maps.segment import segmentation_dict
+
+        extra["segmentation"] = segmentation_dict(found.segmentation, seg_kw)
+        files["rooms.yaml"] = format_rooms_file(found.polygons, header=_ROOMS_HEADER.format(source=source))
+    elif rooms_text is not None:
+        files["rooms.yaml"] = rooms_text
+    bundle = MapBundle(maps, source=scene.source, edges=tuple(e.to_dict() for e in topo.edges), extra=extra)
+    save_bundle(bundle, output, files=files)
     t4 = time.perf_counter()
     if as_json:
         _print_json(bundle.scene_dict())
         return
     _summary(bundle, output)
-    out.print(f"read {scene.n_points:,} points in {t1 - t0:.2f} s, maps and topology (side by side) in "
+    if found is not None:
+        n_hall = sum(r.type == "hallway" for r in found.segmentation.regions)
+        out.print(f"  found     {len(found.segmentation.regions) - n_hall} rooms and {n_hall} hallway segments, "
+                  f"{len(found.segmentation.passages)} passages; outlines in {escape(str(output / 'rooms.yaml'))}")
+        out.print(f"            check rooms.png, correct names and types in rooms.yaml (or `panav label {escape(str(output))}`),"
+                  f" then: panav build {escape(str(source))} --rooms {escape(str(output / 'rooms.yaml'))} -o NEWDIR")
+    out.print(f"read {scene.n_points:,} points in {t1 - t0:.2f} s, {'rooms found, ' if found else ''}maps and topology in "
               f"{t3 - t1:.2f} s, wrote {output} in {t4 - t3:.2f} s; {t4 - t0:.2f} s in all")
+
+
+_ROOMS_HEADER = """panav: rooms and hallway segments found by `panav build {source} --rooms auto`
+(polygons in metres, in the scan's frame). Correct names and types (office, conferenceRoom, WC,
+storage, ... ; 'room' is a room of unknown use), or run `panav label MAPDIR`; then rebuild with
+`panav build {source} --rooms THIS_FILE -o NEWDIR`."""
 
 
 def _summary(bundle, mapdir: Path) -> None:
@@ -210,6 +275,10 @@ def _summary(bundle, mapdir: Path) -> None:
     out.print(f"  rooms     {len(m.rooms)}: " + ", ".join(f"{n} {t}" for t, n in sorted(types.items())))
     if bundle.edges:
         out.print(f"  topology  {len(bundle.edges)} edges")
+    off = bundle.extra.get("frame_offset_m")
+    if off:
+        out.print(f"  frame     georeferenced scan shifted to a local origin: scan = map + ({off[0]:,.1f}, {off[1]:,.1f}, "
+                  f"{off[2]:,.1f}) m; exports add it back")
     al = bundle.extra.get("alignment")
     if al:
         out.print(f"  alignment scan -> map: x {al['x_m']:.3f} m, y {al['y_m']:.3f} m, yaw {al['yaw_rad']:.4f} rad "

@@ -148,7 +148,7 @@ def room_polygons(maps, *, tol_m: float | None = None) -> list[tuple[str, str, n
     """(name, type, outline (K, 2) [m] scan frame) per room, traced on the room map (contourpy)."""
     import contourpy
 
-    from ..planning.paths import simplify
+    from .._geometry import simplify
 
     grid = maps.grid
     out = []

@@ -7,7 +7,7 @@ from pathlib import Path
 from ..errors import InputError
 from .mat import load_mat
 from .s3dis import find_rooms, load_room, load_s3dis
-from .scan import RoomPolygon, assign_rooms, load_rooms_file, load_scan
+from .scan import RoomPolygon, assign_rooms, load_rooms_file, load_scan, local_offset, merge_rooms, split_scene
 from .scene import CLASS_INDEX, ROOM_TYPES, S3DIS_CLASSES, Room, Scene, room_type_from_name
 from .txt import PointTable, read_xyzrgb
 
@@ -28,20 +28,25 @@ def detect_format(path: str | os.PathLike) -> str:
 
 def load_scene(path: str | os.PathLike, *, fmt: str = "auto", rooms: str | os.PathLike | None = None,
                cache: bool = True, progress=None, tolerance_m: float = 0.25) -> Scene:
-    """Load any supported source into a :class:`Scene` (see the format loaders)."""
+    """Load any supported source into a :class:`Scene` (see the format loaders).
+
+    ``rooms='auto'`` gives every point as one room, to be segmented
+    (:func:`panav.maps.segment_free_space`), whatever rooms the source has.
+    """
     path = Path(path)
     if not path.exists():
         raise InputError(f"no such file or folder: {path}")
     if fmt not in FORMATS:
         raise InputError(f"unknown format '{fmt}'", hint=f"one of {', '.join(FORMATS)}")
     fmt = detect_format(path) if fmt == "auto" else fmt
-    if fmt == "s3dis":
-        return load_s3dis(path, cache=cache, progress=progress)
-    if fmt == "mat":
-        return load_mat(path)
+    auto = isinstance(rooms, str) and rooms == "auto"
+    if fmt in ("s3dis", "mat"):  # rooms come with the data; 'auto' ignores them
+        scene = load_s3dis(path, cache=cache, progress=progress) if fmt == "s3dis" else load_mat(path)
+        return merge_rooms(scene) if auto else scene
     return load_scan(path, rooms=rooms, fmt=fmt, tolerance_m=tolerance_m)
 
 
 __all__ = ["CLASS_INDEX", "FORMATS", "ROOM_TYPES", "S3DIS_CLASSES", "PointTable", "Room", "RoomPolygon",
            "Scene", "assign_rooms", "detect_format", "find_rooms", "load_mat", "load_room", "load_rooms_file",
-           "load_s3dis", "load_scan", "load_scene", "read_xyzrgb", "room_type_from_name"]
+           "load_s3dis", "load_scan", "load_scene", "local_offset", "merge_rooms", "read_xyzrgb",
+           "room_type_from_name", "split_scene"]

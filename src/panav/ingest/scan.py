@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial import cKDTree
 
+from .._geometry import self_intersects
 from .._io import load_structured
 from ..errors import DataFormatError, EmptyDataError, InputError, UnassignedPointsWarning
 from .scene import Room, Scene, room_type_from_name
@@ -45,24 +46,6 @@ max_coordinate_m = 1e7  # [m] beyond any building (UTM northings stay below this
 _NAME_RE = __import__("re").compile(r"^[A-Za-z][A-Za-z0-9_.-]{0,63}$")
 
 
-def _self_intersects(poly: np.ndarray) -> bool:
-    """True when two non-adjacent edges of the closed polygon (K, 2) cross (vectorised over edge pairs)."""
-    a, b = poly, np.roll(poly, -1, axis=0)
-    k = len(poly)
-    i, j = np.triu_indices(k, 2)
-    keep = ~((i == 0) & (j == k - 1))  # the first and last edges share a vertex
-    i, j = i[keep], j[keep]
-    if i.size == 0:
-        return False
-
-    def cross(o, p, q):
-        return (p[..., 0] - o[..., 0]) * (q[..., 1] - o[..., 1]) - (p[..., 1] - o[..., 1]) * (q[..., 0] - o[..., 0])
-
-    d1, d2 = cross(a[i], b[i], a[j]), cross(a[i], b[i], b[j])
-    d3, d4 = cross(a[j], b[j], a[i]), cross(a[j], b[j], b[i])
-    return bool(np.any((d1 * d2 < 0) & (d3 * d4 < 0)))
-
-
 def load_rooms_file(path: str | os.PathLike) -> list[RoomPolygon]:
     """Read ``rooms: [{name, type, polygon}]`` (YAML or JSON) and check every entry.
 
@@ -77,7 +60,7 @@ def load_rooms_file(path: str | os.PathLike) -> list[RoomPolygon]:
     import warnings
 
     from ..errors import PanavWarning
-    from .scene import ROOM_TYPES
+    from .scene import ROOM_TYPES, UNKNOWN_ROOM_TYPE
 
     data = load_structured(path)
     if not isinstance(data, dict) or not isinstance(data.get("rooms"), list):
@@ -95,7 +78,7 @@ def load_rooms_file(path: str | os.PathLike) -> list[RoomPolygon]:
         rtype = r.get("type") or room_type_from_name(name)
         if not isinstance(rtype, str):
             raise DataFormatError(f"{path}: room {name}: type must be a word, got {rtype!r}")
-        if rtype not in ROOM_TYPES:
+        if rtype not in ROOM_TYPES and rtype != UNKNOWN_ROOM_TYPE:
             warnings.warn(f"{path}: room {name} has the type '{rtype}', not an S3DIS type "
                           f"({', '.join(ROOM_TYPES)}); kept as given", PanavWarning, stacklevel=2)
         poly = r.get("polygon")
@@ -109,7 +92,7 @@ def load_rooms_file(path: str | os.PathLike) -> list[RoomPolygon]:
                                   f"(|x|, |y| < {max_coordinate_m:g})")
         if np.allclose(arr[0], arr[-1]):
             arr = arr[:-1]
-        if _self_intersects(arr):
+        if self_intersects(arr):
             raise DataFormatError(f"{path}: room {name}: polygon edges cross each other",
                                   hint="list the corners in order round the room")
         x, y = arr[:, 0], arr[:, 1]
@@ -124,6 +107,25 @@ def load_rooms_file(path: str | os.PathLike) -> list[RoomPolygon]:
     if not out:
         raise EmptyDataError(f"{path}: no rooms")
     return out
+
+
+def format_rooms_file(rooms: list[RoomPolygon], *, header: str = "", comments: dict[str, str] | None = None) -> str:
+    """The text of a rooms file (YAML, the ``--rooms`` format) listing ``rooms``.
+
+    One block per room (``- name:``, ``type:``, ``polygon:`` on one line, metres, 3
+    decimals), so that names and types are easy to edit by hand; ``comments`` (room name
+    -> text) go on a ``#`` line above the room's type. Read back by :func:`load_rooms_file`.
+    """
+    lines = [f"# {h}".rstrip() for h in header.splitlines()] if header else []
+    lines.append("rooms:")
+    for r in rooms:
+        lines.append(f"- name: {r.name}")
+        for c in (comments or {}).get(r.name, "").splitlines():
+            lines.append(f"  # {c}".rstrip())
+        lines.append(f"  type: {r.type}")
+        pts = ", ".join(f"[{x:.3f}, {y:.3f}]" for x, y in np.asarray(r.polygon, np.float64))
+        lines.append(f"  polygon: [{pts}]")
+    return "\n".join(lines) + "\n"
 
 
 def points_in_polygon(xy: np.ndarray, polygon: np.ndarray) -> np.ndarray:
@@ -195,7 +197,7 @@ def _read_ply(path: Path):
     names = v.dtype.names or ()
     if not {"x", "y", "z"} <= set(names):
         raise DataFormatError(f"{path}: PLY vertices have no x, y, z")
-    xyz = np.column_stack([v["x"], v["y"], v["z"]]).astype(np.float32)
+    xyz = np.column_stack([v["x"], v["y"], v["z"]]).astype(np.float64)
     for trio in (("red", "green", "blue"), ("r", "g", "b"), ("diffuse_red", "diffuse_green", "diffuse_blue")):
         if set(trio) <= set(names):
             rgb = np.column_stack([v[c] for c in trio])
@@ -215,7 +217,7 @@ def _read_las(path: Path):
         las = laspy.read(str(path))
     except Exception as exc:
         raise DataFormatError(f"{path}: not a readable LAS/LAZ file ({exc})") from exc
-    xyz = np.column_stack([las.x, las.y, las.z]).astype(np.float32)
+    xyz = np.column_stack([np.asarray(las.x), np.asarray(las.y), np.asarray(las.z)]).astype(np.float64)
     dims = set(las.point_format.dimension_names)
     if {"red", "green", "blue"} <= dims:
         rgb = np.column_stack([las.red, las.green, las.blue]).astype(np.int64)
@@ -234,6 +236,77 @@ def _to_uint8(rgb: np.ndarray) -> np.ndarray:
     return np.clip(np.nan_to_num(rgb), 0, 255).round().astype(np.uint8)
 
 
+far_coordinate_m = 1e4  # [m] scans with coordinates beyond this (UTM, state planes) are shifted to a local origin
+offset_rounding_m = 100.0  # [m] the local origin is a round number of this many metres
+
+
+def local_offset(xyz: np.ndarray) -> np.ndarray:
+    """The shift [m] (float64 (3,)) that brings a georeferenced scan near zero, or zeros.
+
+    Each axis whose median |coordinate| exceeds :data:`far_coordinate_m` is shifted by
+    its median rounded to :data:`offset_rounding_m`; float32 keeps millimetres only
+    within about 16 km of zero (at 5,000,000 m its step is 0.5 m).
+    """
+    finite = xyz[np.isfinite(xyz).all(axis=1)]
+    if finite.size == 0:
+        return np.zeros(3)
+    med = np.median(finite[:: max(1, len(finite) // 200_000)], axis=0)
+    return np.where(np.abs(med) > far_coordinate_m, np.round(med / offset_rounding_m) * offset_rounding_m, 0.0)
+
+
+def split_scene(scene: Scene, rooms: list[RoomPolygon], *, tolerance_m: float = 0.25, name: str | None = None) -> Scene:
+    """The points of ``scene`` (all its rooms together) split into the given rooms.
+
+    Polygons are in the scan's frame (:attr:`Scene.offset_m` is subtracted first).
+    Points in no room are dropped and counted (``unassigned_points``, with a warning);
+    rooms with no point are named in a warning and left out.
+    """
+    xyz = np.concatenate([r.points for r in scene.rooms])
+    rgb = np.concatenate([r.colors for r in scene.rooms])
+    labels = None
+    if all(r.labels is not None for r in scene.rooms):
+        labels = np.concatenate([r.labels for r in scene.rooms])
+    off = np.asarray(scene.offset_m[:2], np.float64)
+    local = [RoomPolygon(p.name, p.type, p.polygon - off) for p in rooms]
+    label = assign_rooms(xyz[:, :2].astype(np.float64), local, tolerance_m=tolerance_m)
+    return _rooms_from_labels(name or scene.name, xyz, rgb, labels, label, [(p.name, p.type) for p in rooms],
+                              source=scene.source, tolerance_m=tolerance_m, offset_m=scene.offset_m)
+
+
+def _rooms_from_labels(name, xyz, rgb8, cls, label, names, *, source, tolerance_m, offset_m, skipped=0) -> Scene:
+    order = np.argsort(label, kind="stable")
+    bounds = np.searchsorted(label[order], np.arange(len(names) + 1))
+    room_list = []
+    for k, (rname, rtype) in enumerate(names):  # loop over rooms
+        idx = order[bounds[k]:bounds[k + 1]]
+        if idx.size:
+            room_list.append(Room(rname, rtype, xyz[idx], rgb8[idx], None if cls is None else cls[idx]))
+    unassigned = int((label < 0).sum()) - skipped
+    if not room_list:
+        raise EmptyDataError(f"{name}: no point falls in any room", hint="check that the rooms file uses the scan's frame")
+    if unassigned > 0:
+        warnings.warn(UnassignedPointsWarning(
+            f"{name}: {unassigned} of {len(label)} points ({100 * unassigned / len(label):.1f}%) "
+            f"fall in no room (beyond {tolerance_m} m of every polygon) and are left out"), stacklevel=3)
+    empty = [n for (n, _), k in zip(names, range(len(names))) if bounds[k] == bounds[k + 1]]
+    if empty:
+        warnings.warn(UnassignedPointsWarning(f"{name}: rooms with no points: {', '.join(empty)}"), stacklevel=3)
+    return Scene(name=name, rooms=tuple(room_list), source=source, unassigned_points=unassigned,
+                 offset_m=tuple(float(v) for v in offset_m))
+
+
+def merge_rooms(scene: Scene, *, name: str = "scan") -> Scene:
+    """The scene as one room of every point (``type`` 'unknown'): the input of :func:`panav.maps.segment_free_space`."""
+    if len(scene.rooms) == 1 and scene.rooms[0].name == name:
+        return scene
+    labels = None
+    if all(r.labels is not None for r in scene.rooms):
+        labels = np.concatenate([r.labels for r in scene.rooms])
+    room = Room(name, "unknown", np.concatenate([r.points for r in scene.rooms]),
+                np.concatenate([r.colors for r in scene.rooms]), labels)
+    return Scene(scene.name, (room,), scene.source, 0, scene.malformed_rows, dict(scene.meta), scene.offset_m)
+
+
 def load_scan(path: str | os.PathLike, *, rooms: str | os.PathLike | list[RoomPolygon] | None = None,
               fmt: str = "auto", tolerance_m: float = 0.25) -> Scene:
     """Load a PLY or LAS/LAZ scan and split it into rooms.
@@ -242,8 +315,10 @@ def load_scan(path: str | os.PathLike, *, rooms: str | os.PathLike | list[RoomPo
     ----------
     path : path-like
         ``.ply``, ``.las`` or ``.laz``.
-    rooms : path-like or list of RoomPolygon, keyword-only
-        The room annotation file. Required unless the scan has a per-point room label.
+    rooms : path-like, list of RoomPolygon or 'auto', keyword-only
+        The room annotation file (polygons in the scan's frame). Required unless the
+        scan has a per-point room label; ``'auto'`` returns every point as one room
+        (to be segmented, see :func:`panav.maps.segment_free_space`).
     fmt : {'auto', 'ply', 'las'}, keyword-only
     tolerance_m : float, keyword-only
         See :func:`assign_rooms` [m].
@@ -251,6 +326,8 @@ def load_scan(path: str | os.PathLike, *, rooms: str | os.PathLike | list[RoomPo
     Returns
     -------
     Scene
+        Points are float32 in a local frame: scan = local + ``offset_m`` (zero unless the
+        scan's coordinates are georeferenced, see :func:`local_offset`).
         ``unassigned_points`` counts the points in no room (a warning says how many).
     """
     path = Path(path)
@@ -263,7 +340,8 @@ def load_scan(path: str | os.PathLike, *, rooms: str | os.PathLike | list[RoomPo
         xyz, rgb, label = _read_las(path)
     else:
         raise InputError(f"unknown scan format: {path.name}", hint="use .ply, .las or .laz, or --format")
-    polys = load_rooms_file(rooms) if isinstance(rooms, (str, os.PathLike)) else rooms
+    auto = isinstance(rooms, str) and rooms == "auto"
+    polys = None if auto else load_rooms_file(rooms) if isinstance(rooms, (str, os.PathLike)) else rooms
     ok = np.isfinite(xyz).all(axis=1)
     bad = int((~ok).sum())
     if bad:  # NaN/inf points are malformed rows: skipped and counted, with where they are
@@ -273,11 +351,23 @@ def load_scan(path: str | os.PathLike, *, rooms: str | os.PathLike | list[RoomPo
         warnings.warn(MalformedRowsWarning(
             f"{path.name}: skipped {bad} point(s) with a NaN or infinite coordinate (points "
             f"{', '.join(map(str, first))}{', ...' if bad > 5 else ''})"), stacklevel=2)
+    offset = local_offset(xyz)
+    if offset.any():  # shifted in float64, before the one cast to float32
+        xyz = xyz - offset
+    xyz = xyz.astype(np.float32)
+    rgb8 = _to_uint8(rgb)
+    source = f"{fmt}:{path}"
+    if auto:
+        keep = np.flatnonzero(ok)
+        room = Room("scan", "unknown", xyz[keep], rgb8[keep], None)
+        return Scene(name=path.stem, rooms=(room,), source=source, offset_m=tuple(float(v) for v in offset))
     if label is None:
         if not polys:
-            raise InputError(f"{path.name} has no per-point room label", hint="give the rooms with --rooms FILE")
+            raise InputError(f"{path.name} has no per-point room label",
+                             hint="give the rooms with --rooms FILE, or let panav find them: --rooms auto")
         label = np.full(len(xyz), -1, np.int32)
-        label[ok] = assign_rooms(xyz[ok, :2].astype(np.float64), polys, tolerance_m=tolerance_m)
+        local = [RoomPolygon(p.name, p.type, p.polygon - offset[:2]) for p in polys]
+        label[ok] = assign_rooms(xyz[ok, :2].astype(np.float64), local, tolerance_m=tolerance_m)
         names = [(p.name, p.type) for p in polys]
     else:
         n_lab = int(label.max()) + 1 if label.size else 0
@@ -286,23 +376,5 @@ def load_scan(path: str | os.PathLike, *, rooms: str | os.PathLike | list[RoomPo
         names = ([(p.name, p.type) for p in polys] if polys is not None
                  else [(f"room_{k + 1}", "room") for k in range(n_lab)])
     label = np.where(ok, label, -1)
-    unassigned_bad = bad
-    rgb8 = _to_uint8(rgb)
-    order = np.argsort(label, kind="stable")
-    bounds = np.searchsorted(label[order], np.arange(len(names) + 1))
-    room_list = []
-    for k, (name, rtype) in enumerate(names):  # loop over rooms
-        idx = order[bounds[k]:bounds[k + 1]]
-        if idx.size:
-            room_list.append(Room(name, rtype, xyz[idx], rgb8[idx], None))
-    unassigned = int((label < 0).sum()) - unassigned_bad
-    if not room_list:
-        raise EmptyDataError(f"{path.name}: no point falls in any room", hint="check that the rooms file uses the scan's frame")
-    if unassigned > 0:
-        warnings.warn(UnassignedPointsWarning(
-            f"{path.name}: {unassigned} of {len(label)} points ({100 * unassigned / len(label):.1f}%) "
-            f"fall in no room (beyond {tolerance_m} m of every polygon) and are left out"), stacklevel=2)
-    empty = [n for (n, _), k in zip(names, range(len(names))) if bounds[k] == bounds[k + 1]]
-    if empty:
-        warnings.warn(UnassignedPointsWarning(f"{path.name}: rooms with no points: {', '.join(empty)}"), stacklevel=2)
-    return Scene(name=path.stem, rooms=tuple(room_list), source=f"{fmt}:{path}", unassigned_points=unassigned)
+    return _rooms_from_labels(path.stem, xyz, rgb8, None, label, names, source=source, tolerance_m=tolerance_m,
+                              offset_m=offset, skipped=bad)

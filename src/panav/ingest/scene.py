@@ -20,6 +20,9 @@ ROOM_TYPES: tuple[str, ...] = (
     "lounge", "copyRoom", "openspace", "auditorium",
 )
 
+#: Type of a room whose use is not known (``--rooms auto`` before ``panav label``).
+UNKNOWN_ROOM_TYPE = "room"
+
 _NAME_RE = re.compile(r"^(?P<type>.+?)_(?P<n>\d+)$")
 
 
@@ -90,6 +93,10 @@ class Scene:
         Points of a scan that fell in no room (own scans only).
     malformed_rows : int
         Rows skipped while reading (all files).
+    meta : dict
+    offset_m : tuple of float
+        (x, y, z) [m]: scan frame = points + this. Non-zero for georeferenced scans,
+        shifted to a local origin so that float32 points keep their millimetres.
     """
 
     name: str
@@ -98,6 +105,7 @@ class Scene:
     unassigned_points: int = 0
     malformed_rows: int = 0
     meta: dict = field(default_factory=dict)
+    offset_m: tuple[float, float, float] = (0.0, 0.0, 0.0)  # [m] scan frame = points + this (georeferenced scans)
 
     @property
     def n_points(self) -> int:

@@ -9,6 +9,8 @@ and compiled it is one read of the points.
 """
 from __future__ import annotations
 
+import heapq
+
 import numpy as np
 from numba import njit, prange
 
@@ -233,3 +235,31 @@ def fill_nearest(fill, seen, r, room_id, top, height):
                 top[i, j, 1] = top[bi, bj, 1]
                 top[i, j, 2] = top[bi, bj, 2]
                 height[i, j] = height[bi, bj]
+
+
+@njit(cache=True, nogil=True)
+def flood_regions(labels, free, depth):
+    """Marker-based watershed: grow the labels (> 0) of ``labels`` over the ``free``
+    cells, deepest first (priority ``depth``, float32 (H, W), e.g. the distance to the
+    nearest obstacle), 4-connected, in place. Regions then meet where depth is lowest
+    between them: in doorways. Ties go to the region that reached the cell first."""
+    H, W = labels.shape
+    heap = [(np.float32(0.0), np.int64(0), np.int64(0))]
+    heap.pop()
+    order = np.int64(0)
+    for r in range(H):
+        for c in range(W):
+            if labels[r, c] > 0:
+                heapq.heappush(heap, (-depth[r, c], order, np.int64(r * W + c)))
+                order += 1
+    while len(heap) > 0:
+        _, _, idx = heapq.heappop(heap)
+        r, c = idx // W, idx % W
+        lab = labels[r, c]
+        for k in range(4):
+            rr = r + (1 if k == 0 else -1 if k == 1 else 0)
+            cc = c + (1 if k == 2 else -1 if k == 3 else 0)
+            if 0 <= rr < H and 0 <= cc < W and free[rr, cc] and labels[rr, cc] == 0:
+                labels[rr, cc] = lab
+                heapq.heappush(heap, (-depth[rr, cc], order, np.int64(rr * W + cc)))
+                order += 1

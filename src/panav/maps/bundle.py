@@ -3,7 +3,10 @@
 ``MAPDIR/maps.npz``: ``top_view`` (H, W, 3) uint8, ``traversable`` (H, W) bool,
 ``room_id`` (H, W) int32, ``height`` (H, W) float32 [m above the floor, NaN unobserved].
 ``MAPDIR/scene.json``: ``version``, ``source``, ``floor_z``, ``grid``, ``rooms``,
-``params`` and (once the topology is built) ``edges``.
+``params``, (once the topology is built) ``edges``, and where they apply
+``frame_offset_m`` (a georeferenced scan's shift: scan frame = map frame + it),
+``segmentation`` (``--rooms auto``) and ``alignment``. ``MAPDIR/rooms.yaml``: the
+rooms' polygons in the ``--rooms`` format (own scans).
 A bundle is written into a temporary folder and swapped into place when complete.
 """
 from __future__ import annotations
@@ -68,8 +71,12 @@ def _params_dict(p: MapParams) -> dict:
     return d
 
 
-def save_bundle(bundle: MapBundle, mapdir: str | os.PathLike, *, pictures: bool = True) -> Path:
-    """Write ``bundle`` to ``mapdir`` (atomically, as a whole folder)."""
+def save_bundle(bundle: MapBundle, mapdir: str | os.PathLike, *, pictures: bool = True,
+                files: dict[str, str] | None = None) -> Path:
+    """Write ``bundle`` to ``mapdir`` (atomically, as a whole folder).
+
+    ``files``: further text files of the folder, by name (e.g. ``rooms.yaml``).
+    """
     mapdir = Path(mapdir)
     m = bundle.maps
     from concurrent.futures import ThreadPoolExecutor
@@ -86,6 +93,8 @@ def save_bundle(bundle: MapBundle, mapdir: str | os.PathLike, *, pictures: bool 
         with ThreadPoolExecutor(2) as pool:  # zlib releases the GIL: layers and pictures encode side by side
             for f in [pool.submit(j) for j in jobs]:
                 f.result()
+        for name, text in (files or {}).items():
+            (tmp / name).write_text(text)
         write_json_atomic(tmp / SCENE_FILE, bundle.scene_dict())
     return mapdir
 

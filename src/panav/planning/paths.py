@@ -12,7 +12,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 from scipy import ndimage
 
 from ..errors import NoRouteError, UnknownRoomError
@@ -21,6 +20,7 @@ from ..maps.metric import MetricMaps
 from .astar import SQRT2, astar
 from .costmap import Costmap
 from .routes import close_names
+from .._geometry import simplify  # noqa: F401  (re-exported: panav.planning.simplify)
 
 simplify_tol_default = 0.05  # [m] max deviation of the simplified polyline from the cell path
 crop_margin = 4  # [cells] around the rooms of a route
@@ -69,42 +69,6 @@ def cell_path_length_m(cells: np.ndarray, resolution: float) -> float:
         return 0.0
     d = np.abs(np.diff(cells.astype(np.int64), axis=0)).sum(axis=1)
     return float((np.count_nonzero(d == 1) + SQRT2 * np.count_nonzero(d == 2)) * resolution)
-
-
-@njit(cache=True)
-def _rdp_keep(x, y, tol):
-    n = x.shape[0]
-    keep = np.zeros(n, np.bool_)
-    keep[0] = True
-    keep[n - 1] = True
-    stack = [(0, n - 1)]
-    while len(stack) > 0:
-        a, b = stack.pop()
-        if b <= a + 1:
-            continue
-        dx, dy = x[b] - x[a], y[b] - y[a]
-        norm = np.hypot(dx, dy)
-        best, bi = -1.0, -1
-        for i in range(a + 1, b):
-            if norm > 0:
-                d = abs(dy * (x[i] - x[a]) - dx * (y[i] - y[a])) / norm
-            else:
-                d = np.hypot(x[i] - x[a], y[i] - y[a])
-            if d > best:
-                best, bi = d, i
-        if best > tol:
-            keep[bi] = True
-            stack.append((a, bi))
-            stack.append((bi, b))
-    return keep
-
-
-def simplify(points_m: np.ndarray, tol_m: float = simplify_tol_default) -> np.ndarray:
-    """Ramer-Douglas-Peucker simplification of a polyline (N, 2) [m]."""
-    if len(points_m) <= 2:
-        return points_m.copy()
-    keep = _rdp_keep(points_m[:, 0].astype(np.float64), points_m[:, 1].astype(np.float64), float(tol_m))
-    return points_m[keep]
 
 
 def _shift_views(arr: np.ndarray, dr: int, dc: int):

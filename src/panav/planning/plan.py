@@ -186,7 +186,7 @@ _PLAN_KEYS = {"version", "start", "goal", "instruction", "selector", "selected",
 
 
 def load_plan(path) -> Plan:
-    """Read a ``plan.json`` written by :func:`save_plan` back into a :class:`Plan`.
+    """Read a ``plan.json`` written by :func:`save_plan` (or its folder) back into a :class:`Plan`.
 
     Raises
     ------
@@ -202,6 +202,10 @@ def load_plan(path) -> Plan:
     from .routes import Route
 
     path = Path(path)
+    if path.is_dir():  # a plan folder: its plan.json
+        path = path / "plan.json"
+    if not path.is_file():
+        raise InputError(f"no such plan: {path}", hint="give a plan.json or the folder `panav plan -o` wrote")
     try:
         d = json.loads(path.read_text(encoding="utf-8"))
         grid = Grid.from_dict(d["grid"])

@@ -11,6 +11,8 @@ import re
 
 import numpy as np
 
+from ..ingest.scene import UNKNOWN_ROOM_TYPE
+
 #: sensitivity in [0, 1] of a room of each type, per kind of object carried
 WEIGHTS: dict[str, dict[str, float]] = {
     "confidential": {"office": 1.0, "conferenceRoom": 1.0, "openspace": 1.0, "lobby": 0.8, "copyRoom": 0.6,
@@ -45,10 +47,12 @@ def room_weights(room_types: list[str], instruction: str) -> tuple[str, np.ndarr
 
     The weight of a room is the :data:`WEIGHTS` row of what is carried (from the
     instruction's words, :func:`object_kind`) at the room's type; hallways and unknown
-    types weigh 0.
+    types weigh 0, except ``room`` (a room ``--rooms auto`` found and nobody labelled
+    yet), which weighs as an office: assumed occupied.
     """
     kind = object_kind(instruction)
-    table = WEIGHTS[kind]
+    table = dict(WEIGHTS[kind])
+    table.setdefault(UNKNOWN_ROOM_TYPE, table["office"])  # not yet labelled: assumed occupied, like an office
     return kind, np.array([0.0 if t == "hallway" else float(table.get(t, 0.0)) for t in room_types], np.float64)
 
 

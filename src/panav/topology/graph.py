@@ -229,6 +229,76 @@ def build_topology(scene: Scene, *, door_gap_m: float = door_gap_default, hall_g
     return topo
 
 
+min_passage_default = 0.3  # [m] free boundary two rooms must share to be joined (free-space rule)
+
+
+def topology_from_maps(maps, *, min_passage_m: float = min_passage_default,
+                       hallway_types: tuple[str, ...] = HALLWAY_TYPES) -> TopoMap:
+    """The topological map from the metric maps: rooms joined where their free cells touch.
+
+    The free-space rule (for own scans and ``--rooms auto``): a room and a hallway, or
+    two hallways, are joined when traversable cells of one are 4-adjacent to traversable
+    cells of the other along at least ``min_passage_m`` [m]; the portal is the boundary
+    cell nearest to the middle of the shared boundary. Unlike the cloud rule it needs no
+    wall thickness and joins no two hallways across a room. Room-room passages are left
+    out, as in the paper's graph.
+
+    Parameters
+    ----------
+    maps : MetricMaps
+    min_passage_m : float, keyword-only
+        Shortest shared free boundary [m].
+    hallway_types : tuple of str, keyword-only
+
+    Returns
+    -------
+    TopoMap
+    """
+    from ..errors import check_number
+
+    check_number("--min-passage", min_passage_m, lo=0.0, hi=10.0, unit="m")
+    rid, free = maps.room_id, maps.traversable
+    n = len(maps.rooms)
+    hall = np.array([r.type in hallway_types for r in maps.rooms] + [False])
+    keys, rows, cols = [], [], []
+    for dr, dc in ((0, 1), (1, 0)):  # 4-neighbours: east and south cover every pair once
+        a, b = rid[: rid.shape[0] - dr, : rid.shape[1] - dc], rid[dr:, dc:]
+        fa, fb = free[: rid.shape[0] - dr, : rid.shape[1] - dc], free[dr:, dc:]
+        m = fa & fb & (a != b) & (a >= 0) & (b >= 0)
+        m &= hall[a] | hall[b]
+        r, c = np.nonzero(m)
+        lo, hi = np.minimum(a[m], b[m]).astype(np.int64), np.maximum(a[m], b[m]).astype(np.int64)
+        keys.append(lo * (n + 1) + hi)
+        rows.append(r + dr / 2)
+        cols.append(c + dc / 2)
+    key = np.concatenate(keys)
+    edges = []
+    if key.size:
+        rows, cols = np.concatenate(rows), np.concatenate(cols)
+        uniq, inv = np.unique(key, return_inverse=True)
+        count = np.bincount(inv)
+        mr, mc = np.bincount(inv, rows) / count, np.bincount(inv, cols) / count
+        d2 = (rows - mr[inv]) ** 2 + (cols - mc[inv]) ** 2
+        order = np.lexsort((d2, inv))  # per pair, the boundary cell nearest the middle first
+        first = order[np.searchsorted(inv[order], np.arange(len(uniq)))]
+        res = maps.grid.resolution
+        for k, u in enumerate(uniq.tolist()):  # loop over room pairs
+            if count[k] * res < min_passage_m:
+                continue
+            i, j = divmod(u, n + 1)
+            x, y = maps.grid.cell_to_world(rows[first[k]], cols[first[k]])
+            a, b = sorted((maps.rooms[i].name, maps.rooms[j].name))
+            edges.append(Edge(a, b, "junction" if hall[i] and hall[j] else "door", 0.0, (float(x), float(y))))
+    topo = TopoMap(tuple(Node(r.name, r.type, tuple(r.center_m)) for r in maps.rooms),
+                   tuple(sorted(edges, key=lambda e: (e.a, e.b))))
+    lonely = topo.isolated()
+    if lonely:
+        warnings.warn(IsolatedRoomsWarning(
+            f"{len(lonely)} room(s) with no door or junction are left out of routing: {', '.join(lonely)}"),
+            stacklevel=2)
+    return topo
+
+
 def topomap_from_bundle(rooms, edges) -> TopoMap:
     """The topological map stored in a map bundle (``RoomInfo`` rooms, ``edges`` dicts)."""
     return TopoMap(tuple(Node(r.name, r.type, tuple(r.center_m)) for r in rooms),

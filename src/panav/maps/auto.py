@@ -1,0 +1,72 @@
+"""``--rooms auto``: rooms and corridors of an unlabelled scan, found on its own maps.
+
+One pass builds the maps of the whole cloud as a single room; :mod:`.segment` splits
+its free space; the points are then divided among the traced polygons exactly as a
+hand-drawn rooms file would divide them (:func:`panav.ingest.split_scene`), so that
+``build --rooms MAP/rooms.yaml`` reproduces the same rooms.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..ingest.scan import RoomPolygon, merge_rooms, split_scene
+from ..ingest.scene import Scene
+from .metric import MetricMaps, build_maps
+from .segment import Segmentation, overhead_map, segment_free_space
+
+
+@dataclass(frozen=True)
+class AutoRooms:
+    """The outcome of :func:`auto_rooms`.
+
+    Attributes
+    ----------
+    scene : Scene
+        The points split into the found rooms.
+    segmentation : Segmentation
+        Regions and passages on the first pass's grid (map frame).
+    polygons : list of RoomPolygon
+        The regions' outlines in the scan's frame [m] (map frame + ``scene.offset_m``).
+    first_pass : MetricMaps
+        The maps of the unsegmented cloud.
+    """
+
+    scene: Scene
+    segmentation: Segmentation
+    polygons: list[RoomPolygon]
+    first_pass: MetricMaps
+
+
+def auto_rooms(scene: Scene, *, map_options: dict | None = None, segment_options: dict | None = None,
+               tolerance_m: float = 0.25, progress=None) -> AutoRooms:
+    """Find the rooms and corridor segments of ``scene`` (whatever rooms it has).
+
+    Parameters
+    ----------
+    scene : Scene
+    map_options : dict, optional, keyword-only
+        Keywords of :func:`panav.maps.build_maps` (resolution, bands, ...).
+    segment_options : dict, optional, keyword-only
+        Keywords of :func:`panav.maps.segment_free_space`.
+    tolerance_m : float, keyword-only
+        Points this close [m] to a polygon join it (wall points, see
+        :func:`panav.ingest.assign_rooms`).
+
+    Returns
+    -------
+    AutoRooms
+    """
+    whole = merge_rooms(scene)
+    maps = build_maps(whole, progress=progress, **(map_options or {}))
+    if progress:
+        progress("segment rooms", 0, 1)
+    over = overhead_map(whole, maps.grid, maps.floor_z)
+    seg = segment_free_space(maps.traversable, grid=maps.grid, overhead=over, **(segment_options or {}))
+    if progress:
+        progress("segment rooms", 1, 1)
+    off = np.asarray(scene.offset_m[:2], np.float64)
+    polys = [RoomPolygon(r.name, r.type, np.round(r.polygon_m + off, 3)) for r in seg.regions]
+    split = split_scene(whole, polys, tolerance_m=tolerance_m, name=scene.name)
+    return AutoRooms(split, seg, polys, maps)

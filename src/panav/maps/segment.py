@@ -1,0 +1,703 @@
+"""Automatic room and corridor segmentation of a traversability map (``--rooms auto``).
+
+The method, in the family of the distance-transform segmentations of
+ipa_room_segmentation (Bormann et al., ICRA 2016), on a coarse copy of the
+traversability map (``resolution_m``, 5 cm):
+
+1. **Clean.** Obstacles enclosed by free space and no longer than ``furniture_max_m``
+   (clutter, columns, not a wall between two doors) count as free; free specks smaller than
+   ``speck_max_m2`` are dropped.
+2. **Depth.** D = Euclidean distance [m] from every free cell to the nearest obstacle.
+3. **Cores.** The free space is thresholded at rising levels D > t, t = 0.25 m ...
+   ``door_width_max_m`` / 2 in 5 cm steps. A door of width w is where a room's core
+   comes apart from the corridor's (at t = w / 2). Each maximal core that never splits
+   again into two significant parts (>= ``min_core_m2``) before the top level becomes
+   the seed of one region, taken at the lowest level at which it stands alone.
+4. **Flooding.** Seeds grow over the free space deepest first (a marker watershed on
+   -D, compiled), so neighbouring regions meet in the doorway between them.
+5. **Merging.** Two regions that meet over an opening wider than ``door_width_max_m``
+   (an alcove, an open-plan corner, a corridor broken by clutter), or share more than
+   ``opening_factor`` x that much boundary with no lintel over it (a room parted by a
+   free-standing cabinet with a gap on each side; two doors side by side have a wall
+   over them, seen in the cloud's points between door height and the ceiling), become one; regions
+   under ``min_region_m2`` join the neighbour they share most boundary with.
+6. **Corridors.** A region is a hallway when it is narrow (width, 2 x the 95th
+   percentile of D, at most ``hall_width_max_m``), long (area / width^2 >=
+   ``hall_elongation``) and joins at least two others. Hallways are split into
+   segments, as S3DIS does, at junctions and corners: every hallway cell is an
+   east-west arm cell, a north-south arm cell (by its longer free run along the grid
+   axes, inside its region) or a junction cell (both runs longer than
+   ``junction_factor`` x the corridor's width). Connected arm pieces are segments;
+   junction squares and pieces under ``hall_segment_min_m2`` join their neighbour;
+   arms longer than ``hall_segment_max_m`` are cut across into about equal segments,
+   each cut ``cut_clearance_m`` clear of any doorway (so that a room's door opens onto
+   one segment, and a loop of corridors offers two ways round).
+7. **Types.** Every other region is a ``room``, or ``storage`` when smaller than
+   ``storage_max_m2``. Names follow S3DIS (``hallway_3``, ``room_7``), numbered in
+   reading order (north to south, west to east).
+8. **Outlines.** Regions grow ``grow_m`` into the walls (half a thin wall) and are
+   traced into polygons (contourpy, simplified to ``resolution_m``), in the map frame.
+
+Failure modes: double doors and openings wider than ``door_width_max_m`` join the
+rooms on both sides; rooms narrower than 0.5 m vanish; corridors that run at an
+angle to the grid axes are split by their bounding runs, which can over-split them;
+a long narrow room (a 1.5 x 6 m storeroom with two doors) may be typed hallway. See
+the README's segmentation benchmark for how often these happen on synthetic floors.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+from ..errors import EmptyDataError
+from . import _kernels
+from .grid import Grid
+
+resolution_default = 0.05  # [m] cell side of the segmentation
+door_width_max_default = 1.3  # [m] passages up to this wide are doors; wider openings join regions
+door_width_min = 0.5  # [m] passages narrower than this are ignored (the lowest core level is half of it)
+level_step = 0.05  # [m] between core levels
+min_core_m2 = 0.5  # [m2] a core smaller than this is noise, not a room
+min_region_default = 1.0  # [m2] smaller regions join a neighbour
+furniture_max_m = 0.6  # [m] enclosed obstacles no longer than this count as free space (not a wall between doors)
+speck_max_m2 = 0.25  # [m2] free specks up to this size are dropped
+grow_m = 0.1  # [m] regions grow this far into walls before they are traced
+hall_width_max_default = 3.0  # [m] widest corridor
+hall_elongation_default = 3.0  # area / width^2 of a corridor, at least
+hall_segment_min_m2 = 2.0  # [m2] smaller corridor pieces join a neighbour
+hall_segment_max_m = 10.0  # [m] longer corridor arms are cut into segments (S3DIS-like), clear of doors
+cut_clearance_m = 0.5  # [m] a cut keeps this far from any doorway onto the arm
+junction_factor = 1.5  # a corridor cell with both free runs longer than this x the corridor's width is a junction
+storage_max_m2 = 4.0  # [m2] rooms smaller than this are typed storage
+min_passage_m = 0.3  # [m] shortest shared boundary that counts as a passage
+opening_factor = 1.5  # regions sharing more boundary than this x door_width_max_m are one (furniture between them)
+lintel_share = 0.5  # ... unless structure overhead (a lintel) covers this share of the boundary
+lintel_reach_m = 0.1  # [m] a boundary cell this close to overhead structure is under a lintel
+NO_REGION = -1  #: label of a cell in no region
+
+HALLWAY, ROOM, STORAGE = "hallway", "room", "storage"
+
+
+@dataclass(frozen=True)
+class Region:
+    """One segmented region.
+
+    Attributes
+    ----------
+    name, type : str
+        S3DIS-style name (``hallway_3``) and type (``hallway``, ``room`` or ``storage``).
+    area_m2 : float
+        Free area [m2].
+    width_m : float
+        Typical width [m]: twice the 95th percentile of the distance to the walls.
+    center_m : tuple of float
+        (x, y) [m] map frame: centroid of its cells.
+    polygon_m : ndarray of float64, shape (K, 2)
+        Outline (x, y) [m] map frame, open ring.
+    """
+
+    name: str
+    type: str
+    area_m2: float
+    width_m: float
+    center_m: tuple[float, float]
+    polygon_m: np.ndarray
+
+
+@dataclass(frozen=True)
+class Passage:
+    """Where two regions meet.
+
+    Attributes
+    ----------
+    a, b : str
+        Region names, a < b.
+    kind : str
+        'door' (a room and a hallway, or two rooms) or 'junction' (two hallways).
+    center_m : tuple of float
+        (x, y) [m] map frame: the middle of the shared boundary.
+    width_m : float
+        Width of the passage [m] (twice the largest distance to the walls on the boundary).
+    """
+
+    a: str
+    b: str
+    kind: str
+    center_m: tuple[float, float]
+    width_m: float
+
+
+@dataclass(frozen=True)
+class Segmentation:
+    """Regions and passages of a traversability map.
+
+    Attributes
+    ----------
+    grid : Grid
+        The map grid the labels are on.
+    labels : ndarray of int32, shape (H, W)
+        Region index per cell (into ``regions``), :data:`NO_REGION` for none; regions
+        reach ``grow_m`` into the walls.
+    regions : tuple of Region
+    passages : tuple of Passage
+    """
+
+    grid: Grid
+    labels: np.ndarray
+    regions: tuple[Region, ...]
+    passages: tuple[Passage, ...]
+
+    def region(self, name: str) -> Region:
+        return next(r for r in self.regions if r.name == name)
+
+
+# --------------------------------------------------------------------------- helpers
+
+
+def _downsample(free: np.ndarray, k: int) -> np.ndarray:
+    """Free where at least half of each k x k block is free (blocks past the edge count as blocked)."""
+    H, W = free.shape
+    Hc, Wc = -(-H // k), -(-W // k)
+    pad = np.zeros((Hc * k, Wc * k), np.float32)
+    pad[:H, :W] = free
+    return pad.reshape(Hc, k, Wc, k).mean(axis=(1, 3)) >= 0.5
+
+
+def _downsample_any(mask: np.ndarray, k: int) -> np.ndarray:
+    """Set where any cell of each k x k block is set."""
+    H, W = mask.shape
+    Hc, Wc = -(-H // k), -(-W // k)
+    pad = np.zeros((Hc * k, Wc * k), bool)
+    pad[:H, :W] = mask
+    return pad.reshape(Hc, k, Wc, k).any(axis=(1, 3))
+
+
+def _clean(free: np.ndarray, res: float) -> np.ndarray:
+    cell_m2 = res * res
+    obst, n = ndimage.label(~free)
+    border = np.unique(np.concatenate([obst[0], obst[-1], obst[:, 0], obst[:, -1]]))
+    small = np.zeros(n + 1, bool)
+    for j, sl in enumerate(ndimage.find_objects(obst), start=1):  # loop over obstacle pieces (boxes only)
+        small[j] = sl is not None and max(sl[0].stop - sl[0].start, sl[1].stop - sl[1].start) * res <= furniture_max_m
+    small[border] = False
+    free = free | small[obst]
+    lab, n = ndimage.label(free)
+    size = np.bincount(lab.ravel(), minlength=n + 1) * cell_m2
+    keep = size > speck_max_m2
+    keep[0] = False
+    return keep[lab]
+
+
+def _seeds(depth: np.ndarray, levels: np.ndarray, cell_m2: float) -> np.ndarray:
+    """Seed labels (int32, 0 none): maximal cores that never split again below the top level."""
+    labs, sig, parents = [], [], []
+    for i, t in enumerate(levels):  # loop over levels (a handful), vectorised over cells
+        lab, n = ndimage.label(depth > t)
+        area = np.bincount(lab.ravel(), minlength=n + 1) * cell_m2
+        s = area >= min_core_m2
+        s[0] = False
+        labs.append(lab)
+        sig.append(s)
+        if i:
+            par = np.zeros(n + 1, np.int64)
+            m = lab > 0
+            par[lab[m]] = labs[i - 1][m]  # a core lies inside one core of the level below
+            parents.append(par)
+    children: list[dict[int, list[int]]] = []
+    for i in range(len(levels) - 1):
+        kids: dict[int, list[int]] = {}
+        for j in np.flatnonzero(sig[i + 1]):
+            kids.setdefault(int(parents[i][j]), []).append(int(j))
+        children.append(kids)
+
+    def seeds_of(i: int, j: int) -> list[tuple[int, int]]:
+        if i == len(levels) - 1:
+            return [(i, j)]
+        kids = children[i].get(j, [])
+        if len(kids) == 1:
+            sub = seeds_of(i + 1, kids[0])
+            return [(i, j)] if len(sub) == 1 else sub
+        if not kids:
+            return [(i, j)]
+        return [s for k in kids for s in seeds_of(i + 1, k)]
+
+    found = [s for j in np.flatnonzero(sig[0]) for s in seeds_of(0, int(j))]
+    markers = np.zeros(depth.shape, np.int32)
+    for i in range(len(levels)):  # seeds of different levels never overlap
+        table = np.zeros(len(sig[i]), np.int32)
+        for n, (li, j) in enumerate(found):
+            if li == i:
+                table[j] = n + 1
+        if table.any():
+            markers += table[labs[i]]
+    return markers
+
+
+def _pairs(labels: np.ndarray, depth: np.ndarray, extra: np.ndarray | None = None):
+    """Adjacent label pairs (a < b, both > 0) with boundary cell count, deepest boundary D and its mean cell
+    (and, with ``extra``, the share of boundary cell pairs where ``extra`` is set on either side)."""
+    keys, ds, rows, cols, ex = [], [], [], [], []
+    H, W = labels.shape
+    for (a, b, da, db, sl), ea, eb in zip(
+            ((labels[:, :-1], labels[:, 1:], depth[:, :-1], depth[:, 1:], (0, 1)),
+             (labels[:-1, :], labels[1:, :], depth[:-1, :], depth[1:, :], (1, 0))),
+            (None, None) if extra is None else (extra[:, :-1], extra[:-1, :]),
+            (None, None) if extra is None else (extra[:, 1:], extra[1:, :])):
+        m = (a > 0) & (b > 0) & (a != b)
+        if not m.any():
+            continue
+        if extra is not None:
+            ex.append((ea[m] | eb[m]).astype(np.float64))
+        lo, hi = np.minimum(a[m], b[m]).astype(np.int64), np.maximum(a[m], b[m]).astype(np.int64)
+        keys.append((lo << 32) | hi)
+        ds.append(np.minimum(da[m], db[m]))
+        r, c = np.nonzero(m)
+        rows.append(r + 0.5 * sl[0])
+        cols.append(c + 0.5 * sl[1])
+    if not keys:
+        e = np.empty(0)
+        return (np.empty((0, 2), np.int64), e, e, e, e) + ((e,) if extra is not None else ())
+    key = np.concatenate(keys)
+    uniq, inv = np.unique(key, return_inverse=True)
+    count = np.bincount(inv).astype(np.float64)
+    dmax = np.zeros(len(uniq))
+    np.maximum.at(dmax, inv, np.concatenate(ds))
+    mr = np.bincount(inv, np.concatenate(rows)) / count
+    mc = np.bincount(inv, np.concatenate(cols)) / count
+    out = (np.column_stack([uniq >> 32, uniq & 0xFFFFFFFF]), count, dmax, mr, mc)
+    return out + ((np.bincount(inv, np.concatenate(ex)) / count,) if extra is not None else ())
+
+
+class _Union:
+    def __init__(self, n: int):
+        self.p = list(range(n))
+
+    def find(self, a: int) -> int:
+        while self.p[a] != a:
+            self.p[a] = self.p[self.p[a]]
+            a = self.p[a]
+        return a
+
+    def join(self, a: int, b: int) -> None:
+        a, b = self.find(a), self.find(b)
+        if a != b:
+            self.p[max(a, b)] = min(a, b)
+
+    def table(self) -> np.ndarray:
+        roots = np.array([self.find(i) for i in range(len(self.p))])
+        _, dense = np.unique(roots, return_inverse=True)
+        out = dense.astype(np.int32)
+        return out - out[0]  # label 0 (none) stays 0
+
+
+def _merge_small(labels: np.ndarray, depth: np.ndarray, min_cells: float, allowed=None) -> np.ndarray:
+    """Join every label with fewer than ``min_cells`` cells to the neighbour it shares most boundary with."""
+    for _ in range(8):  # a few rounds: a merged region may still be small
+        n = int(labels.max())
+        size = np.bincount(labels.ravel(), minlength=n + 1)
+        small = np.flatnonzero((size < min_cells) & (np.arange(n + 1) > 0))
+        if allowed is not None:
+            small = small[allowed[small]]
+        if small.size == 0:
+            break
+        pairs, count, _, _, _ = _pairs(labels, depth)
+        u = _Union(n + 1)
+        best: dict[int, tuple[float, int]] = {}
+        for (a, b), c in zip(pairs.tolist(), count.tolist()):
+            for x, y in ((a, b), (b, a)):
+                if c > best.get(x, (0.0, 0))[0]:
+                    best[x] = (c, y)
+        changed = False
+        for s in sorted(small.tolist(), key=lambda s: size[s]):
+            if s in best:
+                u.join(s, best[s][1])
+                changed = True
+        if not changed:
+            break
+        labels = u.table()[labels]
+    return labels
+
+
+def _runs(labels: np.ndarray) -> np.ndarray:
+    """Length [cells] of the run of equal non-zero labels along each row that holds each cell."""
+    H, W = labels.shape
+    pad = np.zeros((H, W + 1), labels.dtype)
+    pad[:, :W] = labels
+    flat = pad.ravel()
+    start = np.ones(flat.size, bool)
+    start[1:] = flat[1:] != flat[:-1]
+    run = np.cumsum(start)
+    length = np.bincount(run)
+    out = length[run].reshape(H, W + 1)[:, :W]
+    return np.where(labels > 0, out, 0)
+
+
+def _cut_long_arms(piece: np.ndarray, kind: np.ndarray, labels: np.ndarray, is_hall: np.ndarray,
+                   max_cells: float, clear_cells: float) -> np.ndarray:
+    """Cut corridor arms longer than ``max_cells`` across their axis into about equal
+    segments, each cut where no room opens onto the arm within ``cut_clearance_m``."""
+    room = (labels > 0) & ~is_hall
+    near = np.zeros(labels.shape, bool)  # hallway cells next to a room cell: doorways
+    near[:, :-1] |= room[:, 1:]
+    near[:, 1:] |= room[:, :-1]
+    near[:-1, :] |= room[1:, :]
+    near[1:, :] |= room[:-1, :]
+    near &= is_hall
+    out = piece.copy()
+    nxt = int(piece.max()) + 1
+    for p, sl in enumerate(ndimage.find_objects(piece), start=1):  # loop over arms, each on its box
+        if sl is None or kind[p] not in (1, 2):
+            continue
+        axis = 1 if kind[p] == 1 else 0  # east-west arms run along columns
+        mine = piece[sl] == p
+        pos = np.nonzero(mine)[axis]
+        lo, hi = int(pos.min()), int(pos.max())
+        length = hi - lo + 1
+        n_seg = int(np.ceil(length / max_cells))
+        if n_seg < 2:
+            continue
+        doors = np.unique(np.nonzero(mine & near[sl])[axis])
+        allowed = np.ones(length, bool)
+        clear = int(round(clear_cells))
+        for d in doors - lo:  # loop over doorway positions (a few per arm)
+            allowed[max(0, d - clear):d + clear + 1] = False
+        cand = np.flatnonzero(allowed)
+        cuts = []
+        for i in range(1, n_seg):
+            if cand.size == 0:
+                break
+            ideal = i * length / n_seg
+            c = int(cand[np.argmin(np.abs(cand - ideal))])
+            if cuts and c <= cuts[-1]:
+                continue
+            cuts.append(c)
+        if not cuts:
+            continue
+        seg_of = np.searchsorted(np.array(cuts), np.arange(length), side="right")
+        coords = np.nonzero(mine)
+        sub = out[sl]
+        ids = np.concatenate([[p], np.arange(nxt, nxt + len(cuts))])
+        sub[coords] = ids[seg_of[coords[axis] - lo]]
+        nxt += len(cuts)
+    return out
+
+
+def _split_corridors(labels: np.ndarray, hall: np.ndarray, width_cells: np.ndarray, depth: np.ndarray,
+                     min_cells: float, max_cells: float, clear_cells: float) -> tuple[np.ndarray, np.ndarray]:
+    """Split hallway regions into arms and junctions; returns new labels and which of them are hallways."""
+    is_hall = hall[labels] & (labels > 0)
+    hl = np.where(is_hall, labels, 0)
+    hrun, vrun = _runs(hl), _runs(hl.T).T
+    w = width_cells[hl]
+    junction = is_hall & (np.minimum(hrun, vrun) > junction_factor * w)
+    cls = np.where(junction, 3, np.where(hrun >= vrun, 1, 2)) * is_hall
+    n_reg = int(labels.max())
+    seg = np.zeros(labels.shape, np.int64)
+    offset = 0
+    for c in (1, 2, 3):  # arm pieces and junction squares, each split by region
+        lab, n = ndimage.label(cls == c)
+        m = lab > 0
+        seg[m] = (lab[m] + offset).astype(np.int64) * (n_reg + 1) + hl[m]
+        offset += n
+    keys, inv = np.unique(seg[is_hall], return_inverse=True)
+    piece = np.zeros(labels.shape, np.int32)
+    piece[is_hall] = inv + 1
+    kind = np.zeros(len(keys) + 1, np.int8)  # 3 for junction pieces
+    kind[inv + 1] = cls[is_hall]
+    region = np.zeros(len(keys) + 1, np.int64)
+    region[inv + 1] = hl[is_hall]
+    # junction squares and short pieces join the piece of their region they touch most
+    for _ in range(8):
+        n = int(piece.max())
+        size = np.bincount(piece.ravel(), minlength=n + 1)
+        pairs, count, _, _, _ = _pairs(piece, depth)
+        best: dict[int, tuple[float, int]] = {}
+        for (a, b), cnt in zip(pairs.tolist(), count.tolist()):
+            if region[a] != region[b]:
+                continue
+            for x, y in ((a, b), (b, a)):
+                if kind[y] == 3 and kind[x] != 3:
+                    continue  # an arm never joins a junction square: the square joins the arm
+                if cnt > best.get(x, (0.0, 0))[0]:
+                    best[x] = (cnt, y)
+        u = _Union(n + 1)
+        changed = False
+        for p in range(1, n + 1):
+            if (kind[p] == 3 or size[p] < min_cells) and p in best:
+                u.join(p, best[p][1])
+                changed = True
+        if not changed:
+            break
+        t = u.table()
+        new_kind = np.zeros(int(t.max()) + 1, np.int8)
+        new_region = np.zeros(int(t.max()) + 1, np.int64)
+        for p in range(1, n + 1):  # a merged piece is an arm if any of its parts was one
+            q = t[p]
+            new_region[q] = region[p]
+            new_kind[q] = kind[p] if new_kind[q] in (0, 3) else new_kind[q]
+        piece, kind, region = t[piece], new_kind, new_region
+    piece = _cut_long_arms(piece, kind, labels, is_hall, max_cells, clear_cells)
+    out = labels.copy()
+    out[is_hall] = piece[is_hall] + n_reg
+    out = _compact(out)
+    hall_out = np.zeros(int(out.max()) + 1, bool)
+    hall_out[np.unique(out[is_hall])] = True
+    hall_out[0] = False
+    return out, hall_out
+
+
+def _compact(labels: np.ndarray) -> np.ndarray:
+    """Renumber the labels > 0 as 1..n (0 stays 0)."""
+    used = np.unique(labels[labels > 0])
+    table = np.zeros(int(labels.max()) + 1, np.int32)
+    table[used] = np.arange(1, len(used) + 1, dtype=np.int32)
+    return table[labels]
+
+
+def _trace(mask: np.ndarray, to_world, tol_m: float) -> np.ndarray | None:
+    """The outer outline of the largest 4-connected part of ``mask`` as (K, 2) [m], or None."""
+    import contourpy
+
+    from .._geometry import self_intersects, simplify
+
+    lab, n = ndimage.label(mask)
+    if n == 0:
+        return None
+    if n > 1:
+        mask = lab == (np.argmax(np.bincount(lab.ravel())[1:]) + 1)
+    rs, cs = np.nonzero(mask)
+    r0, c0 = rs.min() - 1, cs.min() - 1
+    sub = np.zeros((rs.max() - r0 + 2, cs.max() - c0 + 2))
+    sub[rs - r0, cs - c0] = 1.0
+    lines = contourpy.contour_generator(z=sub).lines(0.5)
+    if not lines:
+        return None
+
+    def area(l):
+        x, y = l[:, 0], l[:, 1]
+        return 0.5 * abs(float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
+
+    ring = max(lines, key=area)
+    xy = to_world(ring[:, 1] + r0, ring[:, 0] + c0)
+    if np.allclose(xy[0], xy[-1]):
+        xy = xy[:-1]
+    for tol in (tol_m, tol_m / 2, tol_m / 4, 0.0):  # simplify as far as the outline stays simple
+        poly = simplify(np.vstack([xy, xy[:1]]), tol)[:-1] if tol > 0 else xy
+        if len(poly) >= 3 and not self_intersects(poly):
+            return poly
+    return None
+
+
+# --------------------------------------------------------------------------- overhead structure
+
+door_top_m = 2.1  # [m] above the floor: structure between this and the ceiling is over a door (a lintel)
+ceiling_gap_m = 0.15  # [m] the ceiling's own points: within this below the ceiling height
+
+
+def overhead_map(scene, grid: Grid, floor_z: float) -> np.ndarray | None:
+    """Cells (bool (H, W)) with points above door height and clearly below the ceiling.
+
+    The ceiling height is the densest 5 cm layer of points above door height. Returns
+    None when the scan has no ceiling above door height (then no lintel can be told).
+    """
+    zs = np.concatenate([r.points[:: max(1, scene.n_points // 1_000_000), 2] for r in scene.rooms]) - floor_z
+    high = zs[zs > door_top_m]
+    if high.size < 100:
+        return None
+    bins = np.arange(door_top_m, float(high.max()) + 0.1, 0.05)
+    hist, edges = np.histogram(high, bins=bins)
+    top = float(edges[int(np.argmax(hist))]) - ceiling_gap_m
+    if top <= door_top_m + 0.05:
+        return None
+    H, W = grid.shape
+    out = np.zeros(H * W, bool)
+    for r in scene.rooms:  # loop over rooms, vectorised over their points
+        z = r.points[:, 2] - floor_z
+        m = (z > door_top_m) & (z < top)
+        if m.any():
+            row, col = grid.world_to_cell(r.points[m, 0], r.points[m, 1])
+            ok = grid.contains(row, col)
+            out[row[ok] * W + col[ok]] = True
+    return out.reshape(H, W)
+
+
+# --------------------------------------------------------------------------- main entry
+
+
+def check_segment_options(*, resolution_m: float, door_width_max_m: float, min_region_m2: float,
+                          hall_width_max_m: float, map_resolution: float) -> None:
+    """InputError naming the option unless every segmentation option is a finite number in range."""
+    from ..errors import check_number
+
+    check_number("--seg-resolution", resolution_m, lo=0.0, hi=0.5, lo_open=True, unit="m")
+    if resolution_m < map_resolution:
+        from ..errors import InputError
+
+        raise InputError(f"--seg-resolution ({resolution_m:g} m) must not be finer than --resolution "
+                         f"({map_resolution:g} m)")
+    check_number("--door-width-max", door_width_max_m, lo=door_width_min, hi=5.0, lo_open=True, unit="m")
+    check_number("--min-room-area", min_region_m2, lo=0.0, hi=1000.0, unit="m2")
+    check_number("--hall-width-max", hall_width_max_m, lo=0.5, hi=20.0, unit="m")
+
+
+def segmentation_dict(seg: Segmentation, options: dict | None = None) -> dict:
+    """scene.json's record of a segmentation: its options, regions (no outlines) and passages."""
+    return {"method": "distance-transform cores + watershed (panav.maps.segment)",
+            "options": {k: float(v) for k, v in (options or {}).items()},
+            "regions": [{"name": r.name, "type": r.type, "area_m2": round(r.area_m2, 2), "width_m": round(r.width_m, 2),
+                         "center_m": [round(v, 3) for v in r.center_m]} for r in seg.regions],
+            "passages": [{"a": p.a, "b": p.b, "kind": p.kind, "center_m": [round(v, 3) for v in p.center_m],
+                          "width_m": round(p.width_m, 2)} for p in seg.passages]}
+
+
+def segment_free_space(traversable: np.ndarray, *, grid: Grid, resolution_m: float = resolution_default,
+                       door_width_max_m: float = door_width_max_default, min_region_m2: float = min_region_default,
+                       hall_width_max_m: float = hall_width_max_default,
+                       hall_elongation: float = hall_elongation_default,
+                       overhead: np.ndarray | None = None) -> Segmentation:
+    """Split the free space of a traversability map into rooms and corridor segments.
+
+    Parameters
+    ----------
+    traversable : ndarray of bool, shape (H, W)
+        Free cells of the map (row 0 north), on ``grid``.
+    grid : Grid, keyword-only
+        The map grid [m].
+    resolution_m : float, keyword-only
+        Cell side of the segmentation [m] (a whole multiple of the map's is used).
+    door_width_max_m : float, keyword-only
+        Widest passage that is a door [m]; wider openings join the regions on both sides.
+    min_region_m2 : float, keyword-only
+        Smaller regions join a neighbour [m2].
+    hall_width_max_m, hall_elongation : float, keyword-only
+        A hallway is at most this wide [m] and at least this long per width (area / width^2).
+    overhead : ndarray of bool, shape (H, W), optional, keyword-only
+        Cells with structure above door height but below the ceiling (lintels, beams;
+        :func:`overhead_map`). Without it, every long boundary of several gaps counts
+        as doors.
+
+    Returns
+    -------
+    Segmentation
+
+    Raises
+    ------
+    EmptyDataError
+        No region is large enough to be a room.
+    """
+    check_segment_options(resolution_m=resolution_m, door_width_max_m=door_width_max_m, min_region_m2=min_region_m2,
+                          hall_width_max_m=hall_width_max_m, map_resolution=grid.resolution)
+    k = max(1, int(round(resolution_m / grid.resolution)))
+    res = k * grid.resolution
+    cell = res * res
+    free = _clean(_downsample(np.asarray(traversable, bool), k), res)
+    depth = (ndimage.distance_transform_edt(free) * res).astype(np.float32)
+    levels = np.arange(door_width_min / 2, door_width_max_m / 2 + 1e-9, level_step)
+    markers = _seeds(depth, levels, cell)
+    if not markers.any():
+        raise EmptyDataError("no free area large enough for a room was found",
+                             hint="check the traversability map (traversable.png) or --obstacle-band")
+    labels = markers.copy()
+    _kernels.flood_regions(labels, free, depth)
+    labels = _compact(labels)
+    # openings wider than a door join the regions on both sides; so do long boundaries of
+    # several gaps, unless a wall runs over them (lintels: doors, not gaps round furniture)
+    if overhead is None:
+        over = np.ones(free.shape, bool)
+    else:
+        over = ndimage.binary_dilation(_downsample_any(np.asarray(overhead, bool), k),
+                                       iterations=max(1, int(round(lintel_reach_m / res))))
+    pairs, count, dmax, _, _, lintel = _pairs(labels, depth, over)
+    u = _Union(int(labels.max()) + 1)
+    for (a, b), d, c, li in zip(pairs.tolist(), dmax.tolist(), count.tolist(), lintel.tolist()):
+        if 2 * d > door_width_max_m or (c * res > opening_factor * door_width_max_m and li < lintel_share):
+            u.join(a, b)
+    labels = u.table()[labels]
+    labels = _merge_small(labels, depth, min_region_m2 / cell)
+    n = int(labels.max())
+    idx = np.arange(1, n + 1)
+    area = np.bincount(labels.ravel(), minlength=n + 1)[1:] * cell
+    width = np.zeros(n + 1)
+    order = np.argsort(labels.ravel(), kind="stable")
+    bounds = np.searchsorted(labels.ravel()[order], np.arange(n + 2))
+    dflat = depth.ravel()[order]
+    for j in idx:  # loop over regions (tens): the 95th percentile of their depth
+        dj = dflat[bounds[j]:bounds[j + 1]]
+        width[j] = 2 * float(np.percentile(dj, 95)) if dj.size else 0.0
+    pairs, count, _, _, _ = _pairs(labels, depth)
+    real = count * res >= min_passage_m
+    degree = np.bincount(pairs[real].ravel(), minlength=n + 1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        elong = np.concatenate([[0.0], area / np.maximum(width[1:], res) ** 2])
+    hall = (width <= hall_width_max_m) & (elong >= hall_elongation) & (degree >= 2)
+    hall[0] = False
+    labels, hall = _split_corridors(labels, hall, np.maximum(width / res, 1.0), depth, hall_segment_min_m2 / cell,
+                                    hall_segment_max_m / res, cut_clearance_m / res)
+    return _finish(labels, hall, depth, free, grid, k, res)
+
+
+def _finish(labels, hall, depth, free, grid: Grid, k: int, res: float) -> Segmentation:
+    n = int(labels.max())
+    cell = res * res
+    # grow into the walls (not into other regions' free cells)
+    dist, (ir, ic) = ndimage.distance_transform_edt(labels == 0, return_indices=True)
+    grown = np.where((labels == 0) & (dist * res <= grow_m), labels[ir, ic], labels)
+    H, W = grid.shape
+
+    def to_world(rows, cols):
+        x, y = grid.cell_to_world(np.asarray(rows) * k + (k - 1) / 2, np.asarray(cols) * k + (k - 1) / 2)
+        return np.column_stack([x, y])
+
+    count = np.bincount(labels.ravel(), minlength=n + 1)
+    rr, cc = np.indices(labels.shape)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mr = np.bincount(labels.ravel(), rr.ravel(), minlength=n + 1) / count
+        mc = np.bincount(labels.ravel(), cc.ravel(), minlength=n + 1) / count
+    width = np.zeros(n + 1)
+    order = np.argsort(labels.ravel(), kind="stable")
+    bounds = np.searchsorted(labels.ravel()[order], np.arange(n + 2))
+    dflat = depth.ravel()[order]
+    for j in range(1, n + 1):  # loop over regions
+        dj = dflat[bounds[j]:bounds[j + 1]]
+        width[j] = 2 * float(np.percentile(dj, 95)) if dj.size else 0.0
+    # names in reading order (north to south, then west to east, by centroid rows of 1 m bands)
+    band = np.floor(mr * res / 1.0)
+    ids = sorted(range(1, n + 1), key=lambda j: (band[j], mc[j]))
+    counters: dict[str, int] = {}
+    regions, new_id = [], np.full(n + 1, NO_REGION, np.int32)
+    objs = ndimage.find_objects(grown)
+    for j in ids:  # loop over regions, each traced on its bounding box
+        rtype = HALLWAY if hall[j] else (STORAGE if count[j] * cell < storage_max_m2 else ROOM)
+        sl = objs[j - 1]
+        if sl is None or count[j] == 0:
+            continue
+        sub = grown[sl] == j
+
+        def world(r, c, sl=sl):
+            return to_world(np.asarray(r) + sl[0].start, np.asarray(c) + sl[1].start)
+
+        poly = _trace(sub, world, res)
+        if poly is None:
+            continue
+        counters[rtype] = counters.get(rtype, 0) + 1
+        new_id[j] = len(regions)
+        cx, cy = to_world(mr[j], mc[j])[0]
+        regions.append(Region(f"{rtype}_{counters[rtype]}", rtype, float(count[j] * cell), float(width[j]),
+                              (float(cx), float(cy)), poly))
+    final = np.where(grown > 0, new_id[grown], NO_REGION).astype(np.int32)
+    pairs, cnt, dmax, pr, pc = _pairs(np.where(labels > 0, new_id[labels] + 1, 0), depth)
+    passages = []
+    for (a, b), c, d, r, cl in zip(pairs.tolist(), cnt.tolist(), dmax.tolist(), pr.tolist(), pc.tolist()):
+        if c * res < min_passage_m:
+            continue
+        ra, rb = regions[a - 1], regions[b - 1]
+        kind = "junction" if ra.type == HALLWAY and rb.type == HALLWAY else "door"
+        x, y = to_world(r, cl)[0]
+        na, nb = sorted((ra.name, rb.name))
+        passages.append(Passage(na, nb, kind, (float(x), float(y)), float(2 * d)))
+    fine = final[np.arange(H)[:, None] // k, np.arange(W)[None, :] // k]
+    if not regions:
+        raise EmptyDataError("no region could be outlined")
+    return Segmentation(grid, fine, tuple(regions), tuple(sorted(passages, key=lambda p: (p.a, p.b))))
