@@ -40,6 +40,19 @@ class Alignment:
         c, s = math.cos(self.yaw_rad), math.sin(self.yaw_rad)
         return xy @ np.array([[c, -s], [s, c]])
 
+    def after_shift(self, offset_xy) -> "Alignment":
+        """The transform of points first shifted by ``offset_xy`` [m], then by this one.
+
+        A georeferenced scan's maps live in a local frame (scan = local + offset); the
+        export applies ``align.after_shift(offset)`` to local coordinates, so that
+        every output is in the scan's own frame (or the robot's, when aligned).
+        """
+        ox, oy = (float(v) for v in offset_xy)
+        if ox == 0 and oy == 0:
+            return self
+        sx, sy = self.apply(np.array([[ox, oy]]))[0] - np.array([self.x_m, self.y_m])  # R @ offset
+        return Alignment(self.x_m + float(sx), self.y_m + float(sy), self.yaw_rad, self.residual_m, self.pairs)
+
     def to_dict(self) -> dict:
         return {"x_m": round(self.x_m, 6), "y_m": round(self.y_m, 6), "yaw_rad": round(self.yaw_rad, 9),
                 "residual_m": None if self.residual_m is None else round(self.residual_m, 6), "pairs": self.pairs}

@@ -21,7 +21,9 @@
   ``privacy_max_cost``, so the robot's own planner keeps to discreet corridors when it
   replans. Pixel = round(255 * (1 - v / 100)) for a cost v in 0-100.
 
-An :class:`~panav.export.frames.Alignment` (scan -> robot map) is applied to every output.
+An :class:`~panav.export.frames.Alignment` (scan -> robot map) is applied to every output,
+after a georeferenced scan's shift to a local origin (scene.json ``frame_offset_m``) is
+undone: outputs are in the scan's own coordinates unless an alignment says otherwise.
 """
 from __future__ import annotations
 
@@ -213,7 +215,8 @@ def export_nav2(bundle: MapBundle, outdir: str | os.PathLike, *, plan: Plan | No
     Returns the paths written, by name.
     """
     maps = bundle.maps
-    align = alignment or Alignment.from_dict(bundle.extra.get("alignment"))
+    align = (alignment or Alignment.from_dict(bundle.extra.get("alignment"))).after_shift(
+        (bundle.extra.get("frame_offset_m") or (0.0, 0.0))[:2])
     if not 0 < opts.privacy_max_cost <= 100:
         raise InputError(f"--privacy-max-cost must be in (0, 100], got {opts.privacy_max_cost}")
     cells = _check_plan(plan, maps.grid) if plan is not None else None

@@ -16,17 +16,21 @@ traversability map (``resolution_m``, 5 cm):
 4. **Flooding.** Seeds grow over the free space deepest first (a marker watershed on
    -D, compiled), so neighbouring regions meet in the doorway between them.
 5. **Merging.** Two regions that meet over an opening wider than ``door_width_max_m``
-   (an alcove, an open-plan corner, a corridor broken by clutter), or share more than
-   ``opening_factor`` x that much boundary with no lintel over it (a room parted by a
-   free-standing cabinet with a gap on each side; two doors side by side have a wall
-   over them, seen in the cloud's points between door height and the ceiling), become one; regions
+   (an alcove, an open-plan corner, a corridor broken by clutter) become one; so do two
+   that meet only through gaps with no wall over them: a door has a lintel, seen in the
+   cloud's points between ``door_top_m`` and the ceiling (``overhead``), while the gaps
+   either side of a free-standing cabinet do not. Without a ceiling in the scan, no
+   lintel can be seen: then enclosed obstacles up to ``cabinet_max_m`` long count as
+   free space in step 1 instead (a longer cabinet can split a room; two doors less than
+   that apart join their room to the corridor); regions
    under ``min_region_m2`` join the neighbour they share most boundary with.
 6. **Corridors.** A region is a hallway when it is narrow (width, 2 x the 95th
    percentile of D, at most ``hall_width_max_m``), long (area / width^2 >=
    ``hall_elongation``) and joins at least two others. Hallways are split into
-   segments, as S3DIS does, at junctions and corners: every hallway cell is an
-   east-west arm cell, a north-south arm cell (by its longer free run along the grid
-   axes, inside its region) or a junction cell (both runs longer than
+   segments, as S3DIS does, at junctions and corners: every hallway cell is an arm
+   cell of the building's first or second axis (by its longer free run along the axes,
+   inside its region; the axes are the peak of the free space's edge orientations, so a
+   scan turned in its frame is handled) or a junction cell (both runs longer than
    ``junction_factor`` x the corridor's width). Connected arm pieces are segments;
    junction squares and pieces under ``hall_segment_min_m2`` join their neighbour;
    arms longer than ``hall_segment_max_m`` are cut across into about equal segments,
@@ -39,8 +43,9 @@ traversability map (``resolution_m``, 5 cm):
    traced into polygons (contourpy, simplified to ``resolution_m``), in the map frame.
 
 Failure modes: double doors and openings wider than ``door_width_max_m`` join the
-rooms on both sides; rooms narrower than 0.5 m vanish; corridors that run at an
-angle to the grid axes are split by their bounding runs, which can over-split them;
+rooms on both sides, and so does a door that reaches the ceiling (no lintel); rooms
+narrower than 0.5 m vanish; corridors at an angle to the building's main axes (a
+diagonal wing) are split by runs along the main axes, which over-splits them;
 a long narrow room (a 1.5 x 6 m storeroom with two doors) may be typed hallway. See
 the README's segmentation benchmark for how often these happen on synthetic floors.
 """
@@ -62,6 +67,7 @@ level_step = 0.05  # [m] between core levels
 min_core_m2 = 0.5  # [m2] a core smaller than this is noise, not a room
 min_region_default = 1.0  # [m2] smaller regions join a neighbour
 furniture_max_m = 0.6  # [m] enclosed obstacles no longer than this count as free space (not a wall between doors)
+cabinet_max_m = 1.2  # [m] the same when the scan shows no ceiling (no lintels tell doors from gaps round furniture)
 speck_max_m2 = 0.25  # [m2] free specks up to this size are dropped
 grow_m = 0.1  # [m] regions grow this far into walls before they are traced
 hall_width_max_default = 3.0  # [m] widest corridor
@@ -69,11 +75,11 @@ hall_elongation_default = 3.0  # area / width^2 of a corridor, at least
 hall_segment_min_m2 = 2.0  # [m2] smaller corridor pieces join a neighbour
 hall_segment_max_m = 10.0  # [m] longer corridor arms are cut into segments (S3DIS-like), clear of doors
 cut_clearance_m = 0.5  # [m] a cut keeps this far from any doorway onto the arm
+axis_tolerance_deg = 1.0  # [deg] a building turned less than this from the grid is taken as aligned
 junction_factor = 1.5  # a corridor cell with both free runs longer than this x the corridor's width is a junction
 storage_max_m2 = 4.0  # [m2] rooms smaller than this are typed storage
 min_passage_m = 0.3  # [m] shortest shared boundary that counts as a passage
-opening_factor = 1.5  # regions sharing more boundary than this x door_width_max_m are one (furniture between them)
-lintel_share = 0.5  # ... unless structure overhead (a lintel) covers this share of the boundary
+lintel_share = 0.5  # a passage is a door when structure overhead (a lintel) covers this share of its boundary
 lintel_reach_m = 0.1  # [m] a boundary cell this close to overhead structure is under a lintel
 NO_REGION = -1  #: label of a cell in no region
 
@@ -174,13 +180,13 @@ def _downsample_any(mask: np.ndarray, k: int) -> np.ndarray:
     return pad.reshape(Hc, k, Wc, k).any(axis=(1, 3))
 
 
-def _clean(free: np.ndarray, res: float) -> np.ndarray:
+def _clean(free: np.ndarray, res: float, longest_m: float) -> np.ndarray:
     cell_m2 = res * res
     obst, n = ndimage.label(~free)
     border = np.unique(np.concatenate([obst[0], obst[-1], obst[:, 0], obst[:, -1]]))
     small = np.zeros(n + 1, bool)
     for j, sl in enumerate(ndimage.find_objects(obst), start=1):  # loop over obstacle pieces (boxes only)
-        small[j] = sl is not None and max(sl[0].stop - sl[0].start, sl[1].stop - sl[1].start) * res <= furniture_max_m
+        small[j] = sl is not None and max(sl[0].stop - sl[0].start, sl[1].stop - sl[1].start) * res <= longest_m
     small[border] = False
     free = free | small[obst]
     lab, n = ndimage.label(free)
@@ -270,6 +276,39 @@ def _pairs(labels: np.ndarray, depth: np.ndarray, extra: np.ndarray | None = Non
     return out + ((np.bincount(inv, np.concatenate(ex)) / count,) if extra is not None else ())
 
 
+def _boundary_pieces(labels: np.ndarray, depth: np.ndarray):
+    """Connected pieces of the boundary between each pair of labels (two doors of one room
+    onto one corridor are two pieces): yields ((a, b), rows, cols, depth) per piece."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+    from scipy.spatial import cKDTree
+
+    keys, rows, cols, ds = [], [], [], []
+    for a, b, da, db, (dr, dc) in ((labels[:, :-1], labels[:, 1:], depth[:, :-1], depth[:, 1:], (0, 1)),
+                                   (labels[:-1, :], labels[1:, :], depth[:-1, :], depth[1:, :], (1, 0))):
+        m = (a > 0) & (b > 0) & (a != b)
+        r, c = np.nonzero(m)
+        lo, hi = np.minimum(a[m], b[m]).astype(np.int64), np.maximum(a[m], b[m]).astype(np.int64)
+        keys.append((lo << 32) | hi)
+        rows.append(r + 0.5 * dr)
+        cols.append(c + 0.5 * dc)
+        ds.append(np.minimum(da[m], db[m]))
+    key, rows, cols, ds = (np.concatenate(v) for v in (keys, rows, cols, ds))
+    order = np.argsort(key, kind="stable")
+    key, rows, cols, ds = key[order], rows[order], cols[order], ds[order]
+    uniq, start = np.unique(key, return_index=True)
+    stop = np.append(start[1:], len(key))
+    for u, i0, i1 in zip(uniq.tolist(), start.tolist(), stop.tolist()):  # loop over label pairs
+        pts = np.column_stack([rows[i0:i1], cols[i0:i1]])
+        pr = cKDTree(pts).query_pairs(1.5, output_type="ndarray")
+        n = len(pts)
+        g = coo_matrix((np.ones(len(pr)), (pr[:, 0], pr[:, 1])), shape=(n, n)) if len(pr) else coo_matrix((n, n))
+        _, comp = connected_components(g, directed=False)
+        for c in range(int(comp.max()) + 1):
+            sel = comp == c
+            yield (u >> 32, u & 0xFFFFFFFF), pts[sel, 0], pts[sel, 1], ds[i0:i1][sel]
+
+
 class _Union:
     def __init__(self, n: int):
         self.p = list(range(n))
@@ -334,10 +373,54 @@ def _runs(labels: np.ndarray) -> np.ndarray:
     return np.where(labels > 0, out, 0)
 
 
+def _dominant_angle(mask: np.ndarray) -> float:
+    """The building's axis [rad] in [-pi/4, pi/4): the peak of the edge orientations of ``mask`` modulo 90 deg."""
+    f = ndimage.gaussian_filter(mask.astype(np.float32), 1.0)
+    gy, gx = np.gradient(f)
+    mag = np.hypot(gx, gy)
+    strong = mag > 0.1
+    if strong.sum() < 50:
+        return 0.0
+    ang = np.mod(np.arctan2(gy[strong], gx[strong]), np.pi / 2)
+    hist, edges = np.histogram(ang, bins=180, range=(0, np.pi / 2), weights=mag[strong])
+    hist = hist + np.roll(hist, 1) + np.roll(hist, -1)  # circular smoothing over 1.5 deg
+    peak = (edges[int(np.argmax(hist))] + np.pi / 720) % (np.pi / 2)
+    theta = peak if peak < np.pi / 4 else peak - np.pi / 2
+    return 0.0 if abs(theta) < np.radians(axis_tolerance_deg) else float(theta)
+
+
+def _axis_runs(hl: np.ndarray, theta: float):
+    """Runs of equal labels along the building's two axes (rotated by ``theta`` [rad] from the
+    grid's), and every cell's coordinates (U along the first axis, V along the second) [cells]."""
+    H, W = hl.shape
+    rr, cc = np.indices((H, W), dtype=np.float64)
+    if theta == 0.0:
+        return _runs(hl), _runs(hl.T).T, cc, rr
+    c, s = np.cos(theta), np.sin(theta)
+    # the building frame: u along the rotated x axis, v along the rotated (southward) row axis
+    U = cc * c + rr * s  # projections on the axes (c, s) and (-s, c), in (col, row) cells
+    V = -cc * s + rr * c
+    u0, v0 = U.min(), V.min()
+    shape = (int(np.ceil(V.max() - v0)) + 1, int(np.ceil(U.max() - u0)) + 1)
+    # sample the labels on the rotated raster (nearest cell), runs there, read back per cell
+    ov, ou = np.indices(shape, dtype=np.float64)
+    ou, ov = ou + u0, ov + v0
+    src_c = np.rint(ou * c - ov * s).astype(np.int64)
+    src_r = np.rint(ou * s + ov * c).astype(np.int64)
+    ok = (src_r >= 0) & (src_r < H) & (src_c >= 0) & (src_c < W)
+    rot = np.zeros(shape, hl.dtype)
+    rot[ok] = hl[src_r[ok], src_c[ok]]
+    hr, vr = _runs(rot), _runs(rot.T).T
+    iv = np.clip(np.rint(V - v0).astype(np.int64), 0, shape[0] - 1)
+    iu = np.clip(np.rint(U - u0).astype(np.int64), 0, shape[1] - 1)
+    return np.where(hl > 0, hr[iv, iu], 0), np.where(hl > 0, vr[iv, iu], 0), U, V
+
+
 def _cut_long_arms(piece: np.ndarray, kind: np.ndarray, labels: np.ndarray, is_hall: np.ndarray,
-                   max_cells: float, clear_cells: float) -> np.ndarray:
+                   max_cells: float, clear_cells: float, U: np.ndarray, V: np.ndarray) -> np.ndarray:
     """Cut corridor arms longer than ``max_cells`` across their axis into about equal
-    segments, each cut where no room opens onto the arm within ``cut_clearance_m``."""
+    segments, each cut where no room opens onto the arm within ``cut_clearance_m``
+    (``U``, ``V``: every cell's coordinates along the building's axes [cells])."""
     room = (labels > 0) & ~is_hall
     near = np.zeros(labels.shape, bool)  # hallway cells next to a room cell: doorways
     near[:, :-1] |= room[:, 1:]
@@ -350,15 +433,15 @@ def _cut_long_arms(piece: np.ndarray, kind: np.ndarray, labels: np.ndarray, is_h
     for p, sl in enumerate(ndimage.find_objects(piece), start=1):  # loop over arms, each on its box
         if sl is None or kind[p] not in (1, 2):
             continue
-        axis = 1 if kind[p] == 1 else 0  # east-west arms run along columns
+        along = (U if kind[p] == 1 else V)[sl]  # arms of the first axis run along U
         mine = piece[sl] == p
-        pos = np.nonzero(mine)[axis]
+        pos = np.floor(along[mine]).astype(np.int64)
         lo, hi = int(pos.min()), int(pos.max())
         length = hi - lo + 1
         n_seg = int(np.ceil(length / max_cells))
         if n_seg < 2:
             continue
-        doors = np.unique(np.nonzero(mine & near[sl])[axis])
+        doors = np.unique(np.floor(along[mine & near[sl]]).astype(np.int64))
         allowed = np.ones(length, bool)
         clear = int(round(clear_cells))
         for d in doors - lo:  # loop over doorway positions (a few per arm)
@@ -376,10 +459,9 @@ def _cut_long_arms(piece: np.ndarray, kind: np.ndarray, labels: np.ndarray, is_h
         if not cuts:
             continue
         seg_of = np.searchsorted(np.array(cuts), np.arange(length), side="right")
-        coords = np.nonzero(mine)
         sub = out[sl]
         ids = np.concatenate([[p], np.arange(nxt, nxt + len(cuts))])
-        sub[coords] = ids[seg_of[coords[axis] - lo]]
+        sub[mine] = ids[seg_of[pos - lo]]
         nxt += len(cuts)
     return out
 
@@ -389,7 +471,8 @@ def _split_corridors(labels: np.ndarray, hall: np.ndarray, width_cells: np.ndarr
     """Split hallway regions into arms and junctions; returns new labels and which of them are hallways."""
     is_hall = hall[labels] & (labels > 0)
     hl = np.where(is_hall, labels, 0)
-    hrun, vrun = _runs(hl), _runs(hl.T).T
+    theta = _dominant_angle(labels > 0)
+    hrun, vrun, U, V = _axis_runs(hl, theta)
     w = width_cells[hl]
     junction = is_hall & (np.minimum(hrun, vrun) > junction_factor * w)
     cls = np.where(junction, 3, np.where(hrun >= vrun, 1, 2)) * is_hall
@@ -438,7 +521,7 @@ def _split_corridors(labels: np.ndarray, hall: np.ndarray, width_cells: np.ndarr
             new_region[q] = region[p]
             new_kind[q] = kind[p] if new_kind[q] in (0, 3) else new_kind[q]
         piece, kind, region = t[piece], new_kind, new_region
-    piece = _cut_long_arms(piece, kind, labels, is_hall, max_cells, clear_cells)
+    piece = _cut_long_arms(piece, kind, labels, is_hall, max_cells, clear_cells, U, V)
     out = labels.copy()
     out[is_hall] = piece[is_hall] + n_reg
     out = _compact(out)
@@ -592,7 +675,8 @@ def segment_free_space(traversable: np.ndarray, *, grid: Grid, resolution_m: flo
     k = max(1, int(round(resolution_m / grid.resolution)))
     res = k * grid.resolution
     cell = res * res
-    free = _clean(_downsample(np.asarray(traversable, bool), k), res)
+    free = _clean(_downsample(np.asarray(traversable, bool), k), res,
+                  furniture_max_m if overhead is not None else cabinet_max_m)
     depth = (ndimage.distance_transform_edt(free) * res).astype(np.float32)
     levels = np.arange(door_width_min / 2, door_width_max_m / 2 + 1e-9, level_step)
     markers = _seeds(depth, levels, cell)
@@ -602,18 +686,22 @@ def segment_free_space(traversable: np.ndarray, *, grid: Grid, resolution_m: flo
     labels = markers.copy()
     _kernels.flood_regions(labels, free, depth)
     labels = _compact(labels)
-    # openings wider than a door join the regions on both sides; so do long boundaries of
-    # several gaps, unless a wall runs over them (lintels: doors, not gaps round furniture)
+    # openings wider than a door join the regions on both sides; so do gaps with no wall
+    # over them (a door has a lintel; the gaps round a cabinet do not). A scan with no
+    # ceiling shows no lintels: then only long boundaries of several gaps are joined.
     if overhead is None:
-        over = np.ones(free.shape, bool)
+        over = np.zeros(free.shape, bool)
     else:
         over = ndimage.binary_dilation(_downsample_any(np.asarray(overhead, bool), k),
                                        iterations=max(1, int(round(lintel_reach_m / res))))
     pairs, count, dmax, _, _, lintel = _pairs(labels, depth, over)
     u = _Union(int(labels.max()) + 1)
     for (a, b), d, c, li in zip(pairs.tolist(), dmax.tolist(), count.tolist(), lintel.tolist()):
-        if 2 * d > door_width_max_m or (c * res > opening_factor * door_width_max_m and li < lintel_share):
+        if 2 * d > door_width_max_m:
             u.join(a, b)
+        elif overhead is not None and li < lintel_share:
+            u.join(a, b)
+
     labels = u.table()[labels]
     labels = _merge_small(labels, depth, min_region_m2 / cell)
     n = int(labels.max())
@@ -687,16 +775,16 @@ def _finish(labels, hall, depth, free, grid: Grid, k: int, res: float) -> Segmen
         regions.append(Region(f"{rtype}_{counters[rtype]}", rtype, float(count[j] * cell), float(width[j]),
                               (float(cx), float(cy)), poly))
     final = np.where(grown > 0, new_id[grown], NO_REGION).astype(np.int32)
-    pairs, cnt, dmax, pr, pc = _pairs(np.where(labels > 0, new_id[labels] + 1, 0), depth)
     passages = []
-    for (a, b), c, d, r, cl in zip(pairs.tolist(), cnt.tolist(), dmax.tolist(), pr.tolist(), pc.tolist()):
-        if c * res < min_passage_m:
+    for (a, b), r, cl, d in _boundary_pieces(np.where(labels > 0, new_id[labels] + 1, 0), depth):
+        if len(r) * res < min_passage_m:
             continue
         ra, rb = regions[a - 1], regions[b - 1]
         kind = "junction" if ra.type == HALLWAY and rb.type == HALLWAY else "door"
-        x, y = to_world(r, cl)[0]
+        j = int(np.argmin((r - r.mean()) ** 2 + (cl - cl.mean()) ** 2))  # the boundary cell nearest its middle
+        x, y = to_world(r[j], cl[j])[0]
         na, nb = sorted((ra.name, rb.name))
-        passages.append(Passage(na, nb, kind, (float(x), float(y)), float(2 * d)))
+        passages.append(Passage(na, nb, kind, (float(x), float(y)), float(2 * d.max())))
     fine = final[np.arange(H)[:, None] // k, np.arange(W)[None, :] // k]
     if not regions:
         raise EmptyDataError("no region could be outlined")

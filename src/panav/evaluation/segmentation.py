@@ -1,0 +1,151 @@
+"""How well ``--rooms auto`` found the rooms: scores of a segmentation against true outlines.
+
+Truth is a list of rooms (name, type, polygon [m]) and doors (room, hallway, centre
+[m]), as ``truth.json`` of :func:`panav.synth.synthesize` has them, or as a user's
+hand-drawn rooms file gives them. Every true room is matched to the found region that
+covers most of it; scores are over cells of the segmentation's grid:
+
+* room IoU: |true ∩ found| / |true ∪ found| per true non-hallway room (its mean, and
+  the share of rooms at IoU >= 0.5);
+* corridor IoU: the same for the union of all hallways against the union of all found
+  hallway segments (S3DIS splits corridors arbitrarily, so segments are not matched
+  one to one);
+* door recall: the share of true doors with a found door passage within
+  ``door_match_m`` that joins the true room's region to a hallway; door precision: the
+  share of found door passages that are such a match for some true door.
+"""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+door_match_m = 0.6  # [m] a found door passage this close to a true door's centre finds it
+
+
+@dataclass(frozen=True)
+class SegmentationScores:
+    """Scores of one segmentation (see the module docstring).
+
+    Attributes
+    ----------
+    mean_room_iou, share_iou_50, corridor_iou, door_recall, door_precision : float
+        In [0, 1].
+    rooms_true, rooms_found, hallways_true, hallways_found, doors_true, doors_found : int
+    room_iou : dict
+        True room name -> IoU.
+    """
+
+    mean_room_iou: float
+    share_iou_50: float
+    corridor_iou: float
+    door_recall: float
+    door_precision: float
+    rooms_true: int
+    rooms_found: int
+    hallways_true: int
+    hallways_found: int
+    doors_true: int
+    doors_found: int
+    room_iou: dict
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        return {k: (round(v, 4) if isinstance(v, float) else v) for k, v in d.items()} | {
+            "room_iou": {k: round(v, 4) for k, v in self.room_iou.items()}}
+
+
+def rasterise(polygons: list[np.ndarray], grid) -> np.ndarray:
+    """Index (int32 (H, W), -1 none) of the first polygon (K, 2) [m] holding each cell centre."""
+    from ..ingest.scan import points_in_polygon
+
+    H, W = grid.shape
+    out = np.full((H, W), -1, np.int32)
+    for k, poly in enumerate(polygons):  # loop over polygons, vectorised over the cells of their boxes
+        poly = np.asarray(poly, np.float64)
+        (xlo, ylo), (xhi, yhi) = poly.min(axis=0), poly.max(axis=0)
+        r_top, c_lo = grid.world_to_cell(xlo, yhi)  # row 0 is north
+        r_bot, c_hi = grid.world_to_cell(xhi, ylo)
+        rlo, rhi = max(0, int(r_top)), min(H - 1, int(r_bot))
+        clo, chi = max(0, int(c_lo)), min(W - 1, int(c_hi))
+        if rlo > rhi or clo > chi:
+            continue
+        rr, cc = np.mgrid[rlo:rhi + 1, clo:chi + 1]
+        x, y = grid.cell_to_world(rr.ravel(), cc.ravel())
+        inside = points_in_polygon(np.column_stack([x, y]), poly).reshape(rr.shape)
+        sub = out[rlo:rhi + 1, clo:chi + 1]
+        sub[inside & (sub < 0)] = k
+    return out
+
+
+def score_segmentation(seg, truth_rooms: list[dict], truth_doors: list[dict], *,
+                       offset_m=(0.0, 0.0)) -> SegmentationScores:
+    """Scores of a :class:`~panav.maps.segment.Segmentation` against true rooms and doors.
+
+    Parameters
+    ----------
+    seg : Segmentation
+    truth_rooms : list of dict
+        ``{"name", "type", "footprint_m" or "polygon": [[x, y], ...]}`` [m], scan frame.
+    truth_doors : list of dict
+        ``{"room", "hallway", "center_m": [x, y]}`` [m], scan frame.
+    offset_m : (float, float), keyword-only
+        The scan's shift to the map frame (scene ``offset_m``): map = scan - offset.
+
+    Returns
+    -------
+    SegmentationScores
+    """
+    off = np.asarray(offset_m[:2], np.float64)
+    polys = [np.asarray(r.get("footprint_m", r.get("polygon")), np.float64) - off for r in truth_rooms]
+    true = rasterise(polys, seg.grid)
+    found = seg.labels
+    n_found = len(seg.regions)
+    is_hall_t = np.array([r["type"] == "hallway" for r in truth_rooms])
+    is_hall_f = np.array([r.type == "hallway" for r in seg.regions] + [False])
+    # overlap counts of (true, found) pairs
+    both = (true >= 0) & (found >= 0)
+    key = true[both].astype(np.int64) * (n_found + 1) + found[both]
+    uk, cnt = np.unique(key, return_counts=True)
+    t_area = np.bincount(true[true >= 0], minlength=len(truth_rooms))
+    f_area = np.bincount(found[found >= 0], minlength=n_found)
+    best = np.full(len(truth_rooms), -1)
+    best_n = np.zeros(len(truth_rooms), np.int64)
+    for k, c in zip(uk.tolist(), cnt.tolist()):  # loop over overlapping pairs
+        t, f = divmod(k, n_found + 1)
+        if c > best_n[t]:
+            best[t], best_n[t] = f, c
+    iou = {}
+    for t, r in enumerate(truth_rooms):  # loop over true rooms
+        if is_hall_t[t]:
+            continue
+        f = best[t]
+        iou[r["name"]] = 0.0 if f < 0 else float(best_n[t] / (t_area[t] + f_area[f] - best_n[t]))
+    vals = np.array(list(iou.values())) if iou else np.zeros(1)
+    th = is_hall_t[true] & (true >= 0)
+    fh = is_hall_f[found] & (found >= 0)
+    union = int((th | fh).sum())
+    corridor = float((th & fh).sum() / union) if union else 1.0
+    # doors
+    names = {r.name: i for i, r in enumerate(seg.regions)}
+    region_of = {r["name"]: int(best[t]) for t, r in enumerate(truth_rooms)}
+    door_passages = [p for p in seg.passages if p.kind == "door"]
+    used = set()
+    hit = 0
+    for d in truth_doors:  # loop over true doors
+        want = region_of.get(d["room"], -1)
+        c = np.asarray(d["center_m"], np.float64) - off
+        for k, p in enumerate(door_passages):
+            a, b = names[p.a], names[p.b]
+            if want not in (a, b) or not (is_hall_f[a] or is_hall_f[b]):
+                continue
+            if np.hypot(*(np.asarray(p.center_m) - c)) <= door_match_m:
+                hit += 1
+                used.add(k)
+                break
+    recall = hit / len(truth_doors) if truth_doors else 1.0
+    precision = len(used) / len(door_passages) if door_passages else 1.0
+    return SegmentationScores(float(vals.mean()), float(np.mean(vals >= 0.5)), corridor, float(recall),
+                              float(precision), int((~is_hall_t).sum()), int((~is_hall_f[:-1]).sum()),
+                              int(is_hall_t.sum()), int(is_hall_f[:-1].sum()), len(truth_doors), len(door_passages),
+                              iou)
