@@ -301,6 +301,76 @@ def info(mapdir: Path = typer.Argument(..., help="A map folder written by `panav
     _summary(bundle, mapdir)
 
 
+@app.command()
+def label(mapdir: Path = typer.Argument(..., help="A map folder built with --rooms auto (it has rooms.yaml)."),
+          vlm_model: Optional[str] = typer.Option(None, "--vlm-model", help="Model name (env PANAV_VLM_MODEL)."),
+          vlm_base_url: Optional[str] = typer.Option(None, "--vlm-base-url",
+                                                     help="OpenAI-compatible server (env PANAV_VLM_BASE_URL; "
+                                                          "default: OpenAI)."),
+          votes: Optional[int] = typer.Option(None, "--votes", help="Independent samples per room (default 5)."),
+          temperature: Optional[float] = typer.Option(None, "--temperature", help="Sampling temperature (0.5)."),
+          vlm_timeout: Optional[float] = typer.Option(None, "--vlm-timeout", help="Per-request timeout [s] (60)."),
+          quorum: Optional[int] = typer.Option(None, "--quorum", help="Valid samples needed (a majority)."),
+          vlm_retries: Optional[int] = typer.Option(None, "--vlm-retries", help="Re-asks after an invalid answer (2)."),
+          room: Optional[str] = typer.Option(None, "--room", help="Only these rooms (comma list)."),
+          relabel: bool = typer.Option(False, "--relabel", help="Also ask for rooms whose type you set by hand."),
+          no_cache: bool = typer.Option(False, "--no-cache", help="Do not reuse cached VLM answers."),
+          config: Optional[Path] = typer.Option(None, "--config", help="TOML config file ([vlm] table)."),
+          as_json: bool = typer.Option(False, "--json", help="Print a JSON summary.")) -> None:
+    """Ask a VLM for the type of every room --rooms auto found, from a crop of the top view.
+
+    Writes the answers into MAPDIR/rooms.yaml (with the model's reason as a comment),
+    scene.json and labels.json; a type you set by hand is kept unless --relabel.
+    """
+    from .config import resolve
+    from .selection import VLMOptions
+    from .selection.labels import label_map
+
+    st = resolve({"model": vlm_model, "base_url": vlm_base_url, "votes": votes, "temperature": temperature,
+                  "timeout": vlm_timeout, "quorum": quorum, "retries": vlm_retries}, config_file=config)
+    if not st.get("model"):
+        raise InputError("panav label needs a model", hint="use --vlm-model NAME or set PANAV_VLM_MODEL")
+    opts = VLMOptions(st["model"], base_url=st.get("base_url"), votes=st.get("votes", 5),
+                      temperature=st.get("temperature", 0.5), timeout_s=st.get("timeout", 60.0),
+                      quorum=st.get("quorum"), retries=st.get("retries", 2), use_cache=not no_cache)
+    opts.validate()
+    cache = None
+    if not no_cache:
+        from .selection.cache import AnswerCache
+
+        cache = AnswerCache()
+    only = [r.strip() for r in room.split(",") if r.strip()] if room else None
+    t0 = time.perf_counter()
+    with progress_bar() as prog:
+        res = label_map(mapdir, opts, relabel=relabel, only=only, cache=cache, progress=prog)
+    if as_json:
+        _print_json({"changed": {k: {"from": a, "to": b} for k, (a, b) in res.changed.items()},
+                     "labels": [{"name": lb.name, "type": lb.type, "tally": lb.votes, "valid": lb.valid,
+                                 "asked": lb.asked, "failure": lb.failure} for lb in res.labels],
+                     "kept_user_types": res.kept_user_types, "not_on_map": res.not_on_map, "written": res.written})
+        return
+    table = Table(title=f"room types from {escape(opts.model)} ({len(res.labels)} room(s) asked)")
+    for col in ("room", "was", "now", "samples", "reason"):
+        table.add_column(col)
+    for lb in res.labels:
+        was = res.changed.get(lb.name, (None, None))[0]
+        table.add_row(lb.name, escape(was or (lb.type or "")), escape(lb.type or "(kept: no quorum)"),
+                      f"{lb.votes.get(lb.type, 0) if lb.type else 0}/{lb.asked}",
+                      escape((lb.failure or lb.reasoning)[:70]))
+    out.print(table)
+    if res.kept_user_types:
+        out.print(f"kept the types you set for {len(res.kept_user_types)} room(s): "
+                  f"{escape(', '.join(res.kept_user_types))} (--relabel asks for them too)")
+    if res.not_on_map:
+        err.print(f"[yellow]warning:[/] rooms.yaml names room(s) the map does not have (renamed?): "
+                  f"{escape(', '.join(res.not_on_map))}; rebuild with --rooms {escape(str(mapdir / 'rooms.yaml'))}")
+    failed = [lb.name for lb in res.labels if lb.type is None]
+    if failed:
+        err.print(f"[yellow]warning:[/] no quorum for {escape(', '.join(failed))}: their types are unchanged")
+    out.print(f"{len(res.changed)} type(s) changed in {time.perf_counter() - t0:.1f} s; wrote "
+              f"{escape(', '.join(res.written))}")
+
+
 # --------------------------------------------------------------------------- rooms, routes, plan
 
 

@@ -172,6 +172,45 @@ def labelled_top_view(maps, *, max_side: int = max_side_default) -> np.ndarray:
     return np.asarray(_scaled_base(maps, max_side, True)[0])
 
 
+room_crop_margin_m = 1.0  # [m] of surroundings around a room's crop
+room_crop_side_px = 768  # [px] long side of a room's crop (upscaled when the room is small)
+ROOM_OUTLINE_RGB = (230, 30, 30)
+
+
+def room_crop_image(maps, name: str, *, margin_m: float = room_crop_margin_m,
+                    max_side: int = room_crop_side_px) -> np.ndarray:
+    """The top view around one room, its outline red and everything else dimmed, with a scale bar.
+
+    What ``panav label`` shows the VLM: the furniture in the room tells its use.
+    """
+    room = maps.room(name)
+    mask = maps.room_id == room.id
+    rows, cols = np.nonzero(mask)
+    if rows.size == 0:
+        raise ValueError(f"room {name} has no cell on the map")
+    res = maps.grid.resolution
+    m = int(round(margin_m / res))
+    H, W = mask.shape
+    r0, r1 = max(0, rows.min() - m), min(H, rows.max() + m + 1)
+    c0, c1 = max(0, cols.min() - m), min(W, cols.max() + m + 1)
+    img = top_view_image(maps)[r0:r1, c0:c1].astype(np.float32)
+    inside = mask[r0:r1, c0:c1]
+    img[~inside] = img[~inside] * 0.45 + 255 * 0.2  # surroundings dimmed
+    sub = img.astype(np.uint8)
+    scale = max_side / max(sub.shape[:2])
+    pil = Image.fromarray(sub).resize((max(1, round(sub.shape[1] * scale)), max(1, round(sub.shape[0] * scale))),
+                                      Image.NEAREST if scale > 1 else Image.BILINEAR)
+    # the outline: mask cells with a neighbour outside the room
+    edge = inside & ~(np.roll(inside, 1, 0) & np.roll(inside, -1, 0) & np.roll(inside, 1, 1) & np.roll(inside, -1, 1))
+    er, ec = np.nonzero(edge)
+    d = ImageDraw.Draw(pil)
+    w = max(2, int(round(scale * 1.5)))
+    for r, c in zip((er * scale).tolist(), (ec * scale).tolist()):  # loop over outline cells (a few thousand)
+        d.rectangle((c, r, c + w, r + w), fill=ROOM_OUTLINE_RGB)
+    _scale_bar(d, pil.size, res / scale, max(12, pil.size[0] // 40))
+    return np.asarray(pil.convert("RGB"))
+
+
 def _xy(cells: np.ndarray, s: float) -> list[tuple[float, float]]:
     return [((c + 0.5) * s, (r + 0.5) * s) for r, c in np.asarray(cells).tolist()]
 

@@ -128,6 +128,68 @@ def format_rooms_file(rooms: list[RoomPolygon], *, header: str = "", comments: d
     return "\n".join(lines) + "\n"
 
 
+_BLOCK_RE = __import__("re").compile(r"""^\s*-\s*name:\s*["']?([A-Za-z][A-Za-z0-9_.-]*)["']?\s*(#.*)?$""")
+_TYPE_RE = __import__("re").compile(r"""^(\s+)type:\s*["']?([^"'#\s]*)["']?\s*(#.*)?$""")
+LABEL_COMMENT = "panav label"  #: comment lines panav writes above a type it set (replaced on the next labelling)
+
+
+def retype_rooms_file(text: str, changes: dict[str, tuple[str, str]]) -> str:
+    """The rooms file ``text`` with the types of some rooms changed, everything else kept.
+
+    ``changes``: room name -> (new type, comment). The comment goes on ``# panav label:``
+    lines above the type (earlier such lines of that room are replaced); the user's own
+    comments, order and formatting stay as they were.
+
+    Raises
+    ------
+    DataFormatError
+        A room to change is not a ``- name:`` block of the file (it was reformatted).
+    """
+    lines = text.splitlines()
+    out: list[str] = []
+    current = None
+    seen = set()
+    i = 0
+    while i < len(lines):
+        line = lines[i]
+        m = _BLOCK_RE.match(line)
+        if m:
+            current = m.group(1)
+            out.append(line)
+            if current in changes:  # a block with no type line gets one right after its name
+                j = i + 1
+                has_type = False
+                while j < len(lines) and not _BLOCK_RE.match(lines[j]) and not lines[j].startswith("rooms"):
+                    if _TYPE_RE.match(lines[j]):
+                        has_type = True
+                        break
+                    j += 1
+                if not has_type:
+                    new, comment = changes[current]
+                    out += [f"  # {LABEL_COMMENT}: {c}".rstrip() for c in comment.splitlines()] + [f"  type: {new}"]
+                    seen.add(current)
+            i += 1
+            continue
+        t = _TYPE_RE.match(line)
+        if t and current in changes and current not in seen:
+            new, comment = changes[current]
+            while out and out[-1].strip().startswith(f"# {LABEL_COMMENT}"):
+                out.pop()
+            indent = t.group(1)
+            out += [f"{indent}# {LABEL_COMMENT}: {c}".rstrip() for c in comment.splitlines()]
+            out.append(f"{indent}type: {new}")
+            seen.add(current)
+            i += 1
+            continue
+        out.append(line)
+        i += 1
+    missing = sorted(set(changes) - seen)
+    if missing:
+        raise DataFormatError(f"rooms file: cannot find the '- name: {missing[0]}' block to change its type",
+                              hint="keep one '- name:' block per room (as panav writes it), or set the types by hand")
+    return "\n".join(out) + "\n"
+
+
 def points_in_polygon(xy: np.ndarray, polygon: np.ndarray) -> np.ndarray:
     """Even-odd test: which points (N, 2) [m] lie inside ``polygon`` (K, 2) [m]."""
     x, y = xy[:, 0], xy[:, 1]

@@ -266,8 +266,8 @@ def collect_samples(backend: ChatBackend, opts: VLMOptions, *, messages: list[di
     return _run_concurrently(one, opts.votes)
 
 
-def _run_concurrently(fn, n: int) -> list:
-    """``[fn(0), ..., fn(n - 1)]`` on daemon threads (at most 16 at once).
+def _run_concurrently(fn, n: int, workers: int = 16) -> list:
+    """``[fn(0), ..., fn(n - 1)]`` on daemon threads (at most ``workers`` at once).
 
     The caller waits in short slices, so Ctrl-C reaches it at once; the threads are
     daemons, so the process can exit (130) without waiting for a request in flight.
@@ -291,7 +291,7 @@ def _run_concurrently(fn, n: int) -> list:
             except BaseException as e:  # re-raised in the caller
                 errors.put((i, e))
 
-    threads = [threading.Thread(target=worker, daemon=True) for _ in range(min(n, 16))]
+    threads = [threading.Thread(target=worker, daemon=True) for _ in range(max(1, min(n, workers)))]
     for t in threads:
         t.start()
     for t in threads:
