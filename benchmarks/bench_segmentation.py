@@ -65,6 +65,53 @@ VARIANTS = (("ply-utm", {"shift": UTM_SHIFT}), ("ply-turned-30deg", {"yaw_deg": 
             ("ply-no-ceiling", {"drop_above_m": 2.3}))
 
 
+PRIVACY_SELECTORS = ("privacy", "privacy-path")
+
+
+def _privacy_rows(found, match: dict, episodes_file, truth: dict) -> list[dict]:
+    """The privacy benchmark's episodes on an auto-segmented map: the selectors on the map as found (every room
+    'room') and as a perfect `panav label` would leave it (each region typed as the true room it covers); P_risk
+    always from the true types (offices and conference rooms)."""
+    from dataclasses import replace
+
+    from panav.evaluation import load_episodes
+    from panav.evaluation.risk import p_risk, risk_field
+    from panav.maps import MapBundle, build_maps
+    from panav.pipeline import PlanOptions, plan_candidates, selection_input
+    from panav.selection import run_selector
+    from panav.topology import topology_from_maps
+
+    maps = build_maps(found.scene)
+    edges = tuple(e.to_dict() for e in topology_from_maps(maps).edges)
+    true_type = {match[r["name"]]: r["type"] for r in truth["rooms"] if match.get(r["name"]) and r["type"] != "hallway"}
+    labelled = replace(maps, rooms=tuple(replace(r, type=true_type.get(r.name, r.type)) for r in maps.rooms))
+    bundles = {"unlabelled": MapBundle(maps, edges=edges), "labelled": MapBundle(labelled, edges=edges)}
+    ids = {r.name: r.id for r in maps.rooms}
+    opts = PlanOptions(max_image_px=256)
+    rows = []
+    for ep in load_episodes(episodes_file)[0]:  # loop over episodes (3 per building)
+        s, g = match.get(ep.start), match.get(ep.goal)
+        if s is None or g is None or s == g:
+            continue
+        field = risk_field(maps.room_id, [r.type for r in labelled.rooms], ids[s], ids[g])
+        row = {}
+        for label, b in bundles.items():
+            plan, pics = plan_candidates(b, s, g, ep.instruction, opts)
+            inp = selection_input(plan, b, pics.payload, pics.mime, opts)
+            if label == "unlabelled":
+                risks = {c.id: p_risk(field.G, c.path.cells) for c in plan.routes}
+                best = min(plan.routes, key=lambda c: (risks[c.id], c.path.length_m))
+                row["astar"] = (p_risk(field.G, plan.baseline.cells), plan.baseline.length_m)
+                row["oracle"] = (risks[best.id], best.path.length_m)
+                row["candidates"] = len(plan.routes)
+            for name in PRIVACY_SELECTORS:
+                sel = run_selector(name, inp)
+                c = plan.with_selection(sel).candidate(sel.selected)
+                row[f"{name} ({label})"] = (p_risk(field.G, c.path.cells), c.path.length_m)
+        rows.append(row)
+    return rows
+
+
 def _score(src, truth: dict, *, route: str) -> dict:
     from panav.evaluation.segmentation import score_segmentation
     from panav.ingest import load_scene
@@ -75,7 +122,7 @@ def _score(src, truth: dict, *, route: str) -> dict:
     found = auto_rooms(sc)
     sec = time.perf_counter() - t0
     s = score_segmentation(found.segmentation, truth["rooms"], truth["doors"], offset_m=sc.offset_m)
-    return {"route": route, "points": sc.n_points, "seconds": round(sec, 3), **s.to_dict()}
+    return {"route": route, "points": sc.n_points, "seconds": round(sec, 3), **s.to_dict(), "_found": found}
 
 
 def run_cases(cases, tmp: Path) -> list[dict]:
@@ -93,6 +140,9 @@ def run_cases(cases, tmp: Path) -> list[dict]:
             warnings.simplefilter("ignore")
             for route, src in (("ply", w["ply"]), ("s3dis", w["s3dis"])):
                 rows.append(base | _score(src, truth, route=route))
+                if route == "ply" and preset == "area3":
+                    rows[-1]["privacy"] = _privacy_rows(rows[-1]["_found"], rows[-1]["match"], w["episodes"], truth)
+                rows[-1].pop("_found")
             labelled = load_scene(w["s3dis"])
             t0 = time.perf_counter()
             build_maps(labelled)
@@ -105,7 +155,41 @@ def run_cases(cases, tmp: Path) -> list[dict]:
                     _variant_ply(Path(w["ply"]), dst, **kw)
                     t = _variant_truth(truth, shift=kw.get("shift", (0.0, 0.0)), yaw_deg=kw.get("yaw_deg", 0.0))
                     rows.append(base | _score(dst, t, route=label))
+                    rows[-1].pop("_found")
     return rows
+
+
+def _privacy_summary(rows) -> dict:
+    """Per archetype: oracle and selectors as P_risk / A*, / oracle and distance / A* (sums over the episodes)."""
+    out = {}
+    for a in ARCHETYPES:
+        eps = [e for r in rows if r["archetype"] == a and "privacy" in r for e in r["privacy"]]
+        if not eps:
+            continue
+        ar, ad = sum(e["astar"][0] for e in eps), sum(e["astar"][1] for e in eps)
+        orc = sum(e["oracle"][0] for e in eps)
+        per = {"episodes": len(eps), "choice": round(1 - orc / ar, 4) if ar else None,
+               "candidates_mean": round(float(np.mean([e["candidates"] for e in eps])), 2)}
+        for m in [k for k in eps[0] if k not in ("astar", "candidates")]:
+            per[m] = {"p_risk_vs_astar": round(sum(e[m][0] for e in eps) / ar, 4) if ar else None,
+                      "p_risk_vs_oracle": round(sum(e[m][0] for e in eps) / orc, 4) if orc else None,
+                      "distance_vs_astar": round(sum(e[m][1] for e in eps) / ad, 4)}
+        out[a] = per
+    return out
+
+
+def _privacy_table(summary: dict) -> str:
+    if not summary:
+        return "(no episodes)"
+    methods = [k for k in next(iter(summary.values())) if k not in ("episodes", "choice", "candidates_mean")]
+    lines = ["| archetype | episodes | choice | " + " | ".join(f"{m}: P_risk / A*, / oracle, dist / A*"
+                                                             for m in methods) + " |",
+             "|---|---:|---:|" + "---:|" * len(methods)]
+    for a, per in summary.items():
+        cells = [f"{per[m]['p_risk_vs_astar']:.2f}, {per[m]['p_risk_vs_oracle']:.2f}, {per[m]['distance_vs_astar']:.2f}x"
+                 for m in methods]
+        lines.append(f"| {a} | {per['episodes']} | {per['choice']:.2f} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
 
 
 def _table(rows) -> str:
@@ -147,7 +231,10 @@ def bench_segmentation() -> list[Result]:
     variants = {label: {k: round(float(np.mean([r[k] for r in rows if r["route"] == label])), 4)
                         for k in ("mean_room_iou", "share_iou_50", "corridor_iou", "door_recall", "door_precision")}
                 for label, _ in VARIANTS}
-    details = {"cases": rows, "table_md": _table(rows), "per_archetype_mean_room_iou": per_arch, "variants": variants,
+    privacy = _privacy_summary(rows)
+    details = {"cases": rows, "table_md": _table(rows) + "\n\nprivacy on the auto-segmented area3 floors (PLY, "
+               "no hand-drawn rooms; P_risk from the true room types):\n\n" + _privacy_table(privacy),
+               "privacy_on_auto_maps": privacy, "per_archetype_mean_room_iou": per_arch, "variants": variants,
                "worst_case": {k: worst[k] for k in ("preset", "archetype", "seed", "route", "mean_room_iou")},
                "share_iou_50": round(share, 4), "corridor_iou": round(corridor, 4),
                "door_precision": round(precision, 4), "georeferenced_same_scores": utm_same}

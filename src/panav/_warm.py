@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-KERNEL_MODULES = ("maps/_kernels", "planning/astar", "planning/exposure", "planning/paths", "topology/_kernels")
+KERNEL_MODULES = ("maps/_kernels", "planning/astar", "planning/exposure", "_geometry", "topology/_kernels")
 
 
 def needs_compile() -> bool:
@@ -30,7 +30,7 @@ def warm() -> None:
     import numpy as np
 
     from .ingest.scene import Scene
-    from .maps import build_maps
+    from .maps import build_maps, segment_free_space
     from .planning import PathPlanner, astar, build_costmap, exposure_layer, simplify
     from .synth import generate_building
     from .topology import build_topology
@@ -46,6 +46,7 @@ def warm() -> None:
     exposure_layer(maps.room_id, cm.free, np.ones(len(maps.rooms)) * 0.5, resolution=maps.grid.resolution)
     PathPlanner(maps, cm)
     simplify(np.array([[0.0, 0.0], [1.0, 0.1], [2.0, 0.0]]))
+    segment_free_space(maps.traversable, grid=maps.grid, resolution_m=0.1)  # the watershed kernel
 
 
 if __name__ == "__main__":

@@ -97,3 +97,29 @@ def test_unknown_room_types_in_a_topology_warn():
 
     with pytest.warns(PanavWarning, match="not an S3DIS type"):
         parse_topology({"nodes": [{"name": "lab_1", "type": "lab"}, "hallway_1"], "edges": [["lab_1", "hallway_1"]]})
+
+
+def test_free_space_rule_finds_the_true_doors_and_junctions(small_maps, small_dataset):
+    """topology_from_maps on the small building's maps: exactly the truth's edges, portals in the doorways."""
+    from panav.topology import topology_from_maps
+
+    truth = small_dataset["truth_data"]
+    topo = topology_from_maps(small_maps)
+    assert {(e.a, e.b) for e in topo.edges} == {tuple(sorted(e)) for e in truth["edges"]}
+    doors: dict = {}
+    for d in truth["doors"]:  # a room may have two doors onto one hallway
+        doors.setdefault(tuple(sorted((d["room"], d["hallway"]))), []).append(d["center_m"])
+    for e in topo.edges:
+        assert e.kind == ("door" if (e.a, e.b) in doors else "junction")
+        if e.kind == "door":  # the portal is a cell of the shared free boundary: in one of the doorways
+            assert min(np.hypot(e.portal_m[0] - c[0], e.portal_m[1] - c[1]) for c in doors[(e.a, e.b)]) < 0.6
+
+
+def test_free_space_rule_needs_a_passage_as_wide_as_asked(small_maps):
+    from panav.errors import InputError
+    from panav.topology import topology_from_maps
+
+    wide = topology_from_maps(small_maps, min_passage_m=5.0)  # no doorway is 5 m wide
+    assert all(e.kind == "junction" for e in wide.edges)
+    with pytest.raises(InputError, match="--min-passage"):
+        topology_from_maps(small_maps, min_passage_m=-1)

@@ -34,6 +34,8 @@ class SegmentationScores:
     rooms_true, rooms_found, hallways_true, hallways_found, doors_true, doors_found : int
     room_iou : dict
         True room name -> IoU.
+    match : dict
+        True room name -> the found region covering most of it (None: none).
     """
 
     mean_room_iou: float
@@ -48,11 +50,12 @@ class SegmentationScores:
     doors_true: int
     doors_found: int
     room_iou: dict
+    match: dict
 
     def to_dict(self) -> dict:
         d = asdict(self)
         return {k: (round(v, 4) if isinstance(v, float) else v) for k, v in d.items()} | {
-            "room_iou": {k: round(v, 4) for k, v in self.room_iou.items()}}
+            "room_iou": {k: round(v, 4) for k, v in self.room_iou.items()}, "match": dict(self.match)}
 
 
 def rasterise(polygons: list[np.ndarray], grid) -> np.ndarray:
@@ -148,4 +151,5 @@ def score_segmentation(seg, truth_rooms: list[dict], truth_doors: list[dict], *,
     return SegmentationScores(float(vals.mean()), float(np.mean(vals >= 0.5)), corridor, float(recall),
                               float(precision), int((~is_hall_t).sum()), int((~is_hall_f[:-1]).sum()),
                               int(is_hall_t.sum()), int(is_hall_f[:-1].sum()), len(truth_doors), len(door_passages),
-                              iou)
+                              iou, {r["name"]: (seg.regions[best[t]].name if best[t] >= 0 else None)
+                                    for t, r in enumerate(truth_rooms)})

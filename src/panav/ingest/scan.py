@@ -316,10 +316,13 @@ def local_offset(xyz: np.ndarray) -> np.ndarray:
     return np.where(np.abs(med) > far_coordinate_m, np.round(med / offset_rounding_m) * offset_rounding_m, 0.0)
 
 
-def split_scene(scene: Scene, rooms: list[RoomPolygon], *, tolerance_m: float = 0.25, name: str | None = None) -> Scene:
+def split_scene(scene: Scene, rooms: list[RoomPolygon], *, tolerance_m: float = 0.25, name: str | None = None,
+                known: np.ndarray | None = None) -> Scene:
     """The points of ``scene`` (all its rooms together) split into the given rooms.
 
     Polygons are in the scan's frame (:attr:`Scene.offset_m` is subtracted first).
+    ``known`` (int32 (N,), -1 unknown): room indices already known for some points (a
+    label raster's); only the others are tested against the polygons.
     Points in no room are dropped and counted (``unassigned_points``, with a warning);
     rooms with no point are named in a warning and left out.
     """
@@ -330,7 +333,13 @@ def split_scene(scene: Scene, rooms: list[RoomPolygon], *, tolerance_m: float = 
         labels = np.concatenate([r.labels for r in scene.rooms])
     off = np.asarray(scene.offset_m[:2], np.float64)
     local = [RoomPolygon(p.name, p.type, p.polygon - off) for p in rooms]
-    label = assign_rooms(xyz[:, :2].astype(np.float64), local, tolerance_m=tolerance_m)
+    if known is None:
+        label = assign_rooms(xyz[:, :2].astype(np.float64), local, tolerance_m=tolerance_m)
+    else:
+        label = np.asarray(known, np.int32).copy()
+        rest = np.flatnonzero(label < 0)
+        if rest.size:
+            label[rest] = assign_rooms(xyz[rest, :2].astype(np.float64), local, tolerance_m=tolerance_m)
     return _rooms_from_labels(name or scene.name, xyz, rgb, labels, label, [(p.name, p.type) for p in rooms],
                               source=scene.source, tolerance_m=tolerance_m, offset_m=scene.offset_m)
 

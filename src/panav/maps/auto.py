@@ -1,9 +1,10 @@
 """``--rooms auto``: rooms and corridors of an unlabelled scan, found on its own maps.
 
 One pass builds the maps of the whole cloud as a single room; :mod:`.segment` splits
-its free space; the points are then divided among the traced polygons exactly as a
-hand-drawn rooms file would divide them (:func:`panav.ingest.split_scene`), so that
-``build --rooms MAP/rooms.yaml`` reproduces the same rooms.
+its free space; a point on a labelled cell joins that region, and the others are
+divided among the traced polygons as a hand-drawn rooms file would divide them
+(:func:`panav.ingest.split_scene`), so that ``build --rooms MAP/rooms.yaml`` reproduces
+the same rooms (up to the polygons' simplification, one segmentation cell).
 """
 from __future__ import annotations
 
@@ -68,5 +69,11 @@ def auto_rooms(scene: Scene, *, map_options: dict | None = None, segment_options
         progress("segment rooms", 1, 1)
     off = np.asarray(scene.offset_m[:2], np.float64)
     polys = [RoomPolygon(r.name, r.type, np.round(r.polygon_m + off, 3)) for r in seg.regions]
-    split = split_scene(whole, polys, tolerance_m=tolerance_m, name=scene.name)
+    # points on a labelled cell take its region (vectorised); the rest (wall cores, outer faces) the polygon rule
+    pts = whole.rooms[0].points
+    row, col = maps.grid.world_to_cell(pts[:, 0], pts[:, 1])
+    ok = maps.grid.contains(row, col)
+    known = np.full(len(pts), -1, np.int32)
+    known[ok] = seg.labels[row[ok], col[ok]]
+    split = split_scene(whole, polys, tolerance_m=tolerance_m, name=scene.name, known=known)
     return AutoRooms(split, seg, polys, maps)
