@@ -47,7 +47,8 @@ def main(argv: list[str] | None = None) -> int:
     episodes = []
     for preset, seed, area in AREAS:
         data = out / "data" / preset
-        run("synth", str(data), "--preset", preset, "--seed", str(seed), "--area", area)
+        run("synth", str(data), "--preset", preset, "--seed", str(seed), "--area", area,
+            *(["--format", "s3dis,ply"] if preset == "area3" else []))
         run("build", str(data / area), "-o", str(data / "maps" / area))
         episodes += _episodes(data / "episodes.json")
     first = Path(episodes[0]["area"])
@@ -55,6 +56,7 @@ def main(argv: list[str] | None = None) -> int:
     ep = episodes[2]
     run("plan", ep["area"], "--start", ep["start"], "--goal", ep["goal"], "--instruction", ep["instruction"],
         "-o", str(out / "plan_area3"), *sel)
+    _auto_rooms(out, ep, sel)
     from ._io import write_json_atomic
 
     write_json_atomic(out / "episodes.json", {"episodes": episodes})
@@ -78,7 +80,36 @@ def main(argv: list[str] | None = None) -> int:
     print(f"The table: {out}/evaluation/results.md; the price of privacy per episode: "
           f"{out}/evaluation/episodes/*/pareto.png")
     print(f"Look at them in a browser: {out}/evaluation/report.html and {out}/plan_area3/report.html")
+    print(f"Rooms panav found by itself: {out}/auto_area3/rooms.png and rooms.yaml; a plan on them: "
+          f"{out}/plan_auto_area3/report.html")
     return 0
+
+
+def _auto_rooms(out: Path, ep: dict, sel: list[str]) -> None:
+    """The same floor as an unlabelled scan: panav finds its rooms (--rooms auto), then plans the same episode."""
+    import json
+    import warnings
+
+    from .evaluation.segmentation import score_rooms
+    from .maps import load_bundle
+
+    data = out / "data" / "area3"
+    run("build", str(data / "scan" / "scan.ply"), "--rooms", "auto", "-o", str(out / "auto_area3"))
+    truth = json.loads((data / "truth.json").read_text())
+    b = load_bundle(out / "auto_area3")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        s = score_rooms(b.maps.room_id, b.grid, [(r.name, r.type) for r in b.rooms],
+                        [(p["a"], p["b"], p["kind"], p["center_m"]) for p in b.extra["segmentation"]["passages"]],
+                        truth["rooms"], truth["doors"])
+    print(f"\nfound {s.rooms_found} rooms (the truth has {s.rooms_true}) and {s.hallways_found} hallway segments "
+          f"with no hand-drawn room: mean room IoU of the room map {s.mean_room_iou:.2f}, door recall {s.door_recall:.2f}, "
+          f"precision {s.door_precision:.2f}")
+    start, goal = s.match.get(ep["start"]), s.match.get(ep["goal"])
+    if start and goal:
+        print(f"the same episode on the found rooms: {ep['start']} is {start}, {ep['goal']} is {goal}")
+        run("plan", str(out / "auto_area3"), "--start", start, "--goal", goal, "--instruction", ep["instruction"],
+            "-o", str(out / "plan_auto_area3"), *sel)
 
 
 def _episodes(path: Path) -> list[dict]:

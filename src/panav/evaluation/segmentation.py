@@ -99,11 +99,25 @@ def score_segmentation(seg, truth_rooms: list[dict], truth_doors: list[dict], *,
     -------
     SegmentationScores
     """
+    return score_rooms(seg.labels, seg.grid, [(r.name, r.type) for r in seg.regions],
+                       [(p.a, p.b, p.kind, p.center_m) for p in seg.passages], truth_rooms, truth_doors,
+                       offset_m=offset_m)
+
+
+def score_rooms(labels: np.ndarray, grid, regions: list[tuple[str, str]], passages: list[tuple], truth_rooms,
+                truth_doors, *, offset_m=(0.0, 0.0)) -> SegmentationScores:
+    """:func:`score_segmentation` of any room raster: ``labels`` (int32 (H, W), index into ``regions``, -1 none) on
+    ``grid``, ``regions`` (name, type), ``passages`` (a, b, kind, (x, y) [m] map frame) - e.g. a map bundle's
+    ``room_id`` and rooms with the passages its scene.json ``segmentation`` lists."""
+    from types import SimpleNamespace
+
     off = np.asarray(offset_m[:2], np.float64)
     polys = [np.asarray(r.get("footprint_m", r.get("polygon")), np.float64) - off for r in truth_rooms]
-    true = rasterise(polys, seg.grid)
-    found = seg.labels
-    n_found = len(seg.regions)
+    true = rasterise(polys, grid)
+    found = labels
+    n_found = len(regions)
+    seg = SimpleNamespace(regions=[SimpleNamespace(name=n, type=t) for n, t in regions],
+                          passages=[SimpleNamespace(a=a, b=b, kind=k, center_m=c) for a, b, k, c in passages])
     is_hall_t = np.array([r["type"] == "hallway" for r in truth_rooms])
     is_hall_f = np.array([r.type == "hallway" for r in seg.regions] + [False])
     # overlap counts of (true, found) pairs
