@@ -30,6 +30,17 @@ PRIVACY_WEIGHT_HELP = ("privacy-path's lambda: metres of detour accepted to avoi
 FORCE_HELP = "Replace -o even when it is a folder panav did not write (never the input itself)."
 EXPOSURE_RANGE_HELP = "Walking distance [m] at which an occupied room's exposure falls to 0 (default 3)."
 
+
+# the VLM client's options, shared by plan, evaluate and label (one declaration, one help text)
+VLM_MODEL_OPT = typer.Option(None, "--vlm-model", help="Model name (env PANAV_VLM_MODEL).")
+VLM_BASE_URL_OPT = typer.Option(None, "--vlm-base-url", help="OpenAI-compatible server, e.g. http://localhost:11434/v1 "
+                                                             "(env PANAV_VLM_BASE_URL; default: OpenAI).")
+VOTES_OPT = typer.Option(None, "--votes", help="Independent samples (default 5).")
+TEMPERATURE_OPT = typer.Option(None, "--temperature", help="Sampling temperature (0.5).")
+VLM_TIMEOUT_OPT = typer.Option(None, "--vlm-timeout", help="Per-request timeout [s] (60).")
+QUORUM_OPT = typer.Option(None, "--quorum", help="Valid votes needed (a majority).")
+VLM_RETRIES_OPT = typer.Option(None, "--vlm-retries", help="Re-asks after an invalid answer (2).")
+
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                   rich_markup_mode=None,  # help texts hold units in brackets: [m], [s], [px]
                   help="panav: privacy-aware robot navigation (point clouds -> maps -> routes -> VLM choice -> robot).",
@@ -303,15 +314,13 @@ def info(mapdir: Path = typer.Argument(..., help="A map folder written by `panav
 
 @app.command()
 def label(mapdir: Path = typer.Argument(..., help="A map folder built with --rooms auto (it has rooms.yaml)."),
-          vlm_model: Optional[str] = typer.Option(None, "--vlm-model", help="Model name (env PANAV_VLM_MODEL)."),
-          vlm_base_url: Optional[str] = typer.Option(None, "--vlm-base-url",
-                                                     help="OpenAI-compatible server (env PANAV_VLM_BASE_URL; "
-                                                          "default: OpenAI)."),
-          votes: Optional[int] = typer.Option(None, "--votes", help="Independent samples per room (default 5)."),
-          temperature: Optional[float] = typer.Option(None, "--temperature", help="Sampling temperature (0.5)."),
-          vlm_timeout: Optional[float] = typer.Option(None, "--vlm-timeout", help="Per-request timeout [s] (60)."),
-          quorum: Optional[int] = typer.Option(None, "--quorum", help="Valid samples needed (a majority)."),
-          vlm_retries: Optional[int] = typer.Option(None, "--vlm-retries", help="Re-asks after an invalid answer (2)."),
+          vlm_model: Optional[str] = VLM_MODEL_OPT,
+          vlm_base_url: Optional[str] = VLM_BASE_URL_OPT,
+          votes: Optional[int] = VOTES_OPT,
+          temperature: Optional[float] = TEMPERATURE_OPT,
+          vlm_timeout: Optional[float] = VLM_TIMEOUT_OPT,
+          quorum: Optional[int] = QUORUM_OPT,
+          vlm_retries: Optional[int] = VLM_RETRIES_OPT,
           room: Optional[str] = typer.Option(None, "--room", help="Only these rooms (comma list)."),
           relabel: bool = typer.Option(False, "--relabel", help="Also ask for rooms whose type you set by hand."),
           no_cache: bool = typer.Option(False, "--no-cache", help="Do not reuse cached VLM answers."),
@@ -515,15 +524,13 @@ def plan(mapdir: Path = typer.Argument(..., help="A map folder written by `panav
          centre_weight: float = typer.Option(1.0, "--centre-weight",
                                              help="Extra cost near walls (0: no preference for the middle)."),
          centre_range: float = typer.Option(0.6, "--centre-range", help="Reach of that extra cost [m]."),
-         vlm_model: Optional[str] = typer.Option(None, "--vlm-model", help="Model name (env PANAV_VLM_MODEL)."),
-         vlm_base_url: Optional[str] = typer.Option(None, "--vlm-base-url",
-                                                    help="OpenAI-compatible server, e.g. http://localhost:11434/v1 "
-                                                         "(env PANAV_VLM_BASE_URL; default: OpenAI)."),
-         votes: Optional[int] = typer.Option(None, "--votes", help="Independent samples (default 5)."),
-         temperature: Optional[float] = typer.Option(None, "--temperature", help="Sampling temperature (0.5)."),
-         vlm_timeout: Optional[float] = typer.Option(None, "--vlm-timeout", help="Per-request timeout [s] (60)."),
-         quorum: Optional[int] = typer.Option(None, "--quorum", help="Valid votes needed (a majority)."),
-         vlm_retries: Optional[int] = typer.Option(None, "--vlm-retries", help="Re-asks after an invalid answer (2)."),
+         vlm_model: Optional[str] = VLM_MODEL_OPT,
+         vlm_base_url: Optional[str] = VLM_BASE_URL_OPT,
+         votes: Optional[int] = VOTES_OPT,
+         temperature: Optional[float] = TEMPERATURE_OPT,
+         vlm_timeout: Optional[float] = VLM_TIMEOUT_OPT,
+         quorum: Optional[int] = QUORUM_OPT,
+         vlm_retries: Optional[int] = VLM_RETRIES_OPT,
          max_image_px: Optional[int] = typer.Option(None, "--max-image-px", help="Long side of the pictures [px]."),
          image_format: Optional[str] = typer.Option(None, "--image-format",
                                                     help="jpeg | png: what the VLM is sent (default jpeg; the files "
@@ -605,13 +612,13 @@ def evaluate(episodes: Path = typer.Option(..., "--episodes", help="Episodes fil
              save_field: bool = typer.Option(False, "--save-field", help="Also write risk_field.npy per episode."),
              no_resume: bool = typer.Option(False, "--no-resume", help="Recompute finished episodes."),
              workers: int = typer.Option(2, "--workers", help="Episodes evaluated in parallel."),
-             vlm_model: Optional[str] = typer.Option(None, "--vlm-model", help="Model for the vlm selector."),
-             vlm_base_url: Optional[str] = typer.Option(None, "--vlm-base-url", help="OpenAI-compatible server."),
-             votes: Optional[int] = typer.Option(None, "--votes", help="Independent samples (5)."),
-             temperature: Optional[float] = typer.Option(None, "--temperature", help="Sampling temperature (0.5)."),
-             vlm_timeout: Optional[float] = typer.Option(None, "--vlm-timeout", help="Per-request timeout [s] (60)."),
-             quorum: Optional[int] = typer.Option(None, "--quorum", help="Valid votes needed (a majority)."),
-             vlm_retries: Optional[int] = typer.Option(None, "--vlm-retries", help="Re-asks after an invalid answer (2)."),
+             vlm_model: Optional[str] = VLM_MODEL_OPT,
+             vlm_base_url: Optional[str] = VLM_BASE_URL_OPT,
+             votes: Optional[int] = VOTES_OPT,
+             temperature: Optional[float] = TEMPERATURE_OPT,
+             vlm_timeout: Optional[float] = VLM_TIMEOUT_OPT,
+             quorum: Optional[int] = QUORUM_OPT,
+             vlm_retries: Optional[int] = VLM_RETRIES_OPT,
              max_image_px: Optional[int] = typer.Option(None, "--max-image-px", help="Long side of the pictures [px]."),
              image_format: Optional[str] = typer.Option(None, "--image-format",
                                                         help="jpeg | png: what the VLM is sent (default jpeg)."),
