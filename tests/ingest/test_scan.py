@@ -80,6 +80,51 @@ def test_las_with_16_bit_colours(tmp_path):
     np.testing.assert_allclose(r.points[:, 2], [0, 0, 2])
 
 
+def test_a_georeferenced_las_is_shifted_to_a_local_origin_with_its_millimetres(tmp_path):
+    """UTM coordinates (500 km E, 5000 km N): the points come back near zero, exact to 1 mm once the recorded
+    shift is added; the rooms file's polygons, in the scan's UTM frame, still select the right points."""
+    hdr = laspy.LasHeader(point_format=3, version="1.2")
+    hdr.scales = [0.001] * 3
+    hdr.offsets = [500000.0, 5000000.0, 0.0]
+    las = laspy.LasData(hdr)
+    x = 500123.456 + np.array([0.0, 1.001, 0.002, 3.5])
+    y = 5000456.789 + np.array([0.0, 0.003, 1.004, 3.5])
+    las.x, las.y, las.z = x, y, np.array([0.0, 0.0, 2.0, 0.0])
+    las.write(str(tmp_path / "utm.las"))
+    box = np.array([[-1, -1], [2, -1], [2, 2], [-1, 2]], float) + [500123.456, 5000456.789]
+    scene = load_scan(tmp_path / "utm.las", rooms=[RoomPolygon("office_1", "office", box)])
+    off = np.array(scene.offset_m)
+    assert off[0] == 500100.0 and off[1] == 5000500.0 and off[2] == 0.0
+    r = scene.rooms[0]
+    assert r.n_points == 3 and scene.unassigned_points == 1  # the fourth point lies outside the polygon
+    assert np.abs(r.points[:, :2]).max() < 100
+    np.testing.assert_allclose(r.points[:, 0].astype(np.float64) + off[0], x[:3], atol=1e-3)
+    np.testing.assert_allclose(r.points[:, 1].astype(np.float64) + off[1], y[:3], atol=1e-3)
+
+
+def test_rooms_files_round_trip_and_retyping_keeps_the_rest(tmp_path):
+    from panav.errors import DataFormatError
+    from panav.ingest.scan import format_rooms_file, retype_rooms_file
+
+    rooms = [RoomPolygon("room_1", "room", np.array([[0, 0], [2, 0], [2, 2], [0, 2]], float)),
+             RoomPolygon("hallway_1", "hallway", np.array([[2, 0], [9, 0], [9, 2], [2, 2]], float))]
+    text = format_rooms_file(rooms, header="made by a test\nsecond line", comments={"room_1": "found by area"})
+    assert text.startswith("# made by a test\n# second line\nrooms:\n")
+    p = tmp_path / "rooms.yaml"
+    p.write_text(text.replace("- name: hallway_1", "# the long corridor\n- name: hallway_1"))
+    back = load_rooms_file(p)
+    assert [(r.name, r.type) for r in back] == [("room_1", "room"), ("hallway_1", "hallway")]
+    np.testing.assert_allclose(back[0].polygon, rooms[0].polygon)
+    new = retype_rooms_file(p.read_text(), {"room_1": ("office", "two desks\nby test-vlm")})
+    p.write_text(new)
+    assert [(r.name, r.type) for r in load_rooms_file(p)] == [("room_1", "office"), ("hallway_1", "hallway")]
+    assert "# the long corridor" in new and "  # panav label: two desks\n  # panav label: by test-vlm\n  type: office" in new
+    again = retype_rooms_file(new, {"room_1": ("WC", "tiles")})
+    assert again.count("panav label") == 1 and "type: WC" in again
+    with pytest.raises(DataFormatError, match="room_9"):
+        retype_rooms_file(new, {"room_9": ("WC", "")})
+
+
 def test_bad_scan_inputs(tmp_path):
     _ply(tmp_path / "s.ply", np.zeros((3, 3), np.float32))
     with pytest.raises(InputError, match="--rooms"):
