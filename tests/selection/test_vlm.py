@@ -149,7 +149,10 @@ def test_transport_faults_are_retried(small_mapdir, tmp_path, capsys, vlm_server
     vlm_server.script = lambda i, b: first if i < 5 else answer(1)
     code, plan, _, err = plan_cli(capsys, small_mapdir, tmp_path / "p", vlm_server, "--vlm-timeout", "0.7")
     assert code == 0, err
-    assert plan["selected"] == 1 and all(v["valid"] and v["attempts"] == 2 for v in plan["votes"])
+    # five faults, then answers: every vote ends valid and the faults were asked again (which vote met which
+    # fault depends on arrival order: a vote held back by the Retry-After pause may meet none, another two)
+    assert plan["selected"] == 1 and all(v["valid"] for v in plan["votes"])
+    assert sum(v["attempts"] for v in plan["votes"]) == len(vlm_server.requests) == 10
     if fault == "429":  # Retry-After honoured
         t = sorted(r["t"] for r in vlm_server.requests)
         assert t[5] - t[0] >= 0.95
