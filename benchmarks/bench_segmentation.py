@@ -5,8 +5,9 @@ Every archetype of ``panav synth`` with S3DIS Area_3's room program (21 rooms, a
 folder (its annotations ignored) and the unlabelled PLY scan; plus the Area_4 and
 Area_5a presets (their own archetypes, larger floors); and harder copies of the first
 seed's PLY of each archetype: turned by 30 degrees in its frame, with its ceiling cut
-off at 2.3 m (no lintel can be seen), and (double-loaded only) georeferenced, shifted
-to 500000 E, 5000000 N, which must score as its local twin does. The targets are
+off at 2.3 m (no lintel can be seen), with only 15 % of its points (built at 10 cm, as
+the sparse-scan warning advises), and (double-loaded only) georeferenced, shifted to
+500000 E, 5000000 N, which must score as its local twin does. The targets are
 judged on the plain PLY and S3DIS routes; the copies are reported beside them.
 
 Quality: mean room IoU, share of rooms at IoU >= 0.5, corridor IoU, door recall and
@@ -33,12 +34,16 @@ EXTRA = (("area4", None, 1), ("area5a", None, 1))  # (preset, archetype, seed): 
 UTM_SHIFT = (500000.0, 5000000.0)  # [m] a georeferenced copy's offset
 
 
-def _variant_ply(src: Path, dst: Path, *, shift=(0.0, 0.0), yaw_deg: float = 0.0, drop_above_m=None) -> None:
+def _variant_ply(src: Path, dst: Path, *, shift=(0.0, 0.0), yaw_deg: float = 0.0, drop_above_m=None,
+                 keep: float = 1.0, resolution=None) -> None:
     """A copy of a PLY scan turned by ``yaw_deg`` about the origin, shifted by ``shift`` [m] (float64
-    coordinates) and with points higher than ``drop_above_m`` above its lowest point removed."""
+    coordinates), with points higher than ``drop_above_m`` above its lowest point removed and a random
+    ``keep`` share of its points kept (seeded). ``resolution`` is for the build, not the copy."""
     from plyfile import PlyData, PlyElement
 
     v = PlyData.read(str(src))["vertex"].data
+    if keep < 1.0:
+        v = v[np.random.default_rng(0).random(len(v)) < keep]
     if drop_above_m is not None:
         v = v[v["z"] - v["z"].min() <= drop_above_m]
     dt = [(n, "f8") if n in ("x", "y", "z") else (n, v.dtype[n]) for n in v.dtype.names]
@@ -62,7 +67,7 @@ def _variant_truth(truth: dict, *, shift=(0.0, 0.0), yaw_deg: float = 0.0) -> di
 
 #: (route label, keywords of _variant_ply): the harder copies of the first seed's PLY of each archetype
 VARIANTS = (("ply-utm", {"shift": UTM_SHIFT}), ("ply-turned-30deg", {"yaw_deg": 30.0}),
-            ("ply-no-ceiling", {"drop_above_m": 2.3}))
+            ("ply-no-ceiling", {"drop_above_m": 2.3}), ("ply-15pct-points-10cm", {"keep": 0.15, "resolution": 0.1}))
 
 
 PRIVACY_SELECTORS = ("privacy", "privacy-path")
@@ -112,14 +117,15 @@ def _privacy_rows(found, match: dict, episodes_file, truth: dict) -> list[dict]:
     return rows
 
 
-def _score(src, truth: dict, *, route: str) -> dict:
+def _score(src, truth: dict, *, route: str, resolution=None) -> dict:
     from panav.evaluation.segmentation import score_segmentation
     from panav.ingest import load_scene
     from panav.maps import auto_rooms
 
     sc = load_scene(src, rooms="auto")
     t0 = time.perf_counter()
-    found = auto_rooms(sc)
+    found = auto_rooms(sc, **({} if resolution is None else {"map_options": {"resolution": resolution},
+                                                             "segment_options": {"resolution_m": resolution}}))
     sec = time.perf_counter() - t0
     s = score_segmentation(found.segmentation, truth["rooms"], truth["doors"], offset_m=sc.offset_m)
     return {"route": route, "points": sc.n_points, "seconds": round(sec, 3), **s.to_dict(), "_found": found}
@@ -152,9 +158,9 @@ def run_cases(cases, tmp: Path) -> list[dict]:
                     if label == "ply-utm" and truth["archetype"] != ARCHETYPES[0]:
                         continue
                     dst = root / f"{label}.ply"
-                    _variant_ply(Path(w["ply"]), dst, **kw)
+                    _variant_ply(Path(w["ply"]), dst, **{k: v for k, v in kw.items() if k != "resolution"})
                     t = _variant_truth(truth, shift=kw.get("shift", (0.0, 0.0)), yaw_deg=kw.get("yaw_deg", 0.0))
-                    rows.append(base | _score(dst, t, route=label))
+                    rows.append(base | _score(dst, t, route=label, resolution=kw.get("resolution")))
                     rows[-1].pop("_found")
     return rows
 

@@ -165,3 +165,22 @@ def test_auto_on_an_s3dis_folder_ignores_its_rooms(small_dataset, tmp_path, caps
     s = scene(tmp_path / "m")
     assert s["topology_rule"] == "free-space" and "segmentation" in s
     assert all(r["name"].split("_")[0] in ("hallway", "room", "storage") for r in s["rooms"])
+
+
+def test_a_sparse_scan_is_told_to_use_coarser_cells(small_dataset, tmp_path, capsys):
+    """15 % of the points at 2 cm cells: the floor is speckled with unseen cells. panav says so and names a
+    resolution; at that resolution the rooms are found."""
+    from plyfile import PlyData, PlyElement
+
+    v = PlyData.read(small_dataset["ply"])["vertex"].data
+    v = v[np.random.default_rng(1).random(len(v)) < 0.15]
+    PlyData([PlyElement.describe(v, "vertex")]).write(str(tmp_path / "sparse.ply"))
+    code, out, err = run(capsys, "build", tmp_path / "sparse.ply", "--rooms", "auto", "-o", tmp_path / "m")
+    assert "the scan is sparse for --resolution 0.02 m" in err and "try --resolution 0.1" in err
+    code, out, err = run(capsys, "-q", "build", tmp_path / "sparse.ply", "--rooms", "auto", "--resolution", "0.1",
+                         "--seg-resolution", "0.1", "-o", tmp_path / "m2")
+    assert code == 0, err
+    assert "the scan is sparse" not in err
+    truth = small_dataset["truth_data"]
+    s = scene(tmp_path / "m2")
+    assert len([r for r in s["rooms"] if r["type"] != "hallway"]) == sum(r["type"] != "hallway" for r in truth["rooms"])

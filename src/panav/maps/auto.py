@@ -12,10 +12,49 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import EmptyDataError, PanavWarning
+
 from ..ingest.scan import RoomPolygon, merge_rooms, split_scene
 from ..ingest.scene import Scene
 from .metric import MetricMaps, build_maps
 from .segment import Segmentation, overhead_map, segment_free_space
+
+
+sparse_share = 0.1  # unseen cells next to the free space, per free cell, above which the scan is too sparse
+
+
+class SparseScanWarning(PanavWarning):
+    """The scan's points are too far apart for the map's resolution: its floor is speckled with unseen cells."""
+
+
+def _check_density(maps: MetricMaps, whole: Scene, seg_resolution_m) -> str | None:
+    """Warn when the free space is riddled with unseen cells (a scan too sparse for the cell size);
+    returns the advice (None when the density is fine).
+
+    The advice: a cell side of at least the floor points' mean spacing
+    (sqrt(free area / floor points)), from 5, 10, 20 or 50 cm.
+    """
+    import warnings
+
+    from scipy import ndimage
+
+    t = maps.traversable
+    holes = ndimage.binary_dilation(t) & ~t & np.isnan(maps.height)
+    share = float(holes.sum()) / max(1, int(t.sum()))
+    if share <= sparse_share:
+        return None
+    res = maps.grid.resolution
+    z = whole.rooms[0].points[:, 2]
+    n_floor = int(np.count_nonzero(np.abs(z - maps.floor_z) < maps.params.floor_band_m))
+    spacing = float(np.sqrt(t.sum() * res * res / max(1, n_floor)))
+    want = max(res * 1.5, spacing)
+    coarser = next((r for r in (0.05, 0.1, 0.2, 0.5) if r >= want), 0.5)
+    seg = "" if seg_resolution_m is not None and seg_resolution_m >= coarser else f" --seg-resolution {coarser:g}"
+    advice = f"try --resolution {coarser:g}{seg} (floor points about {spacing * 100:.0f} cm apart)"
+    warnings.warn(SparseScanWarning(
+        f"the scan is sparse for --resolution {res:g} m: {share:.0%} as many unseen cells as free ones line "
+        f"the free space, so walls and doors may be lost; {advice}"), stacklevel=3)
+    return advice
 
 
 @dataclass(frozen=True)
@@ -63,8 +102,15 @@ def auto_rooms(scene: Scene, *, map_options: dict | None = None, segment_options
     maps = build_maps(whole, progress=progress, **(map_options or {}))
     if progress:
         progress("segment rooms", 0, 1)
+    advice = _check_density(maps, whole, (segment_options or {}).get("resolution_m"))
     over = overhead_map(whole, maps.grid, maps.floor_z)
-    seg = segment_free_space(maps.traversable, grid=maps.grid, overhead=over, **(segment_options or {}))
+    try:
+        seg = segment_free_space(maps.traversable, grid=maps.grid, overhead=over, unobserved=np.isnan(maps.height),
+                                 **(segment_options or {}))
+    except EmptyDataError as exc:
+        if advice is None:
+            raise
+        raise EmptyDataError(f"{exc.message}: the scan is too sparse for this resolution", hint=advice) from exc
     if progress:
         progress("segment rooms", 1, 1)
     off = np.asarray(scene.offset_m[:2], np.float64)

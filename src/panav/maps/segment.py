@@ -4,7 +4,8 @@ The method, in the family of the distance-transform segmentations of
 ipa_room_segmentation (Bormann et al., ICRA 2016), on a coarse copy of the
 traversability map (``resolution_m``, 5 cm):
 
-1. **Clean.** Obstacles enclosed by free space and no longer than ``furniture_max_m``
+1. **Clean.** Unobserved patches no longer than ``unseen_fill_m`` (a sparse scan's
+   speckle; a wall's unseen core is longer) are free. Obstacles enclosed by free space and no longer than ``furniture_max_m``
    (clutter, columns, not a wall between two doors) count as free; free specks smaller than
    ``speck_max_m2`` are dropped.
 2. **Depth.** D = Euclidean distance [m] from every free cell to the nearest obstacle.
@@ -180,13 +181,17 @@ def _downsample_any(mask: np.ndarray, k: int) -> np.ndarray:
     return pad.reshape(Hc, k, Wc, k).any(axis=(1, 3))
 
 
+def _extent_cells(lab: np.ndarray, n: int) -> np.ndarray:
+    """The longer side [cells] of the bounding box of each label 1..n (compiled, one pass)."""
+    _, _, _, box = _kernels.room_stats((lab - 1).astype(np.int32), n)
+    return np.maximum(box[:, 1] - box[:, 0], box[:, 3] - box[:, 2]) + 1
+
+
 def _clean(free: np.ndarray, res: float, longest_m: float) -> np.ndarray:
     cell_m2 = res * res
     obst, n = ndimage.label(~free)
     border = np.unique(np.concatenate([obst[0], obst[-1], obst[:, 0], obst[:, -1]]))
-    small = np.zeros(n + 1, bool)
-    for j, sl in enumerate(ndimage.find_objects(obst), start=1):  # loop over obstacle pieces (boxes only)
-        small[j] = sl is not None and max(sl[0].stop - sl[0].start, sl[1].stop - sl[1].start) * res <= longest_m
+    small = np.concatenate([[False], _extent_cells(obst, n) * res <= longest_m])
     small[border] = False
     free = free | small[obst]
     lab, n = ndimage.label(free)
@@ -577,13 +582,18 @@ def _trace(mask: np.ndarray, to_world, tol_m: float) -> np.ndarray | None:
 
 door_top_m = 2.1  # [m] above the floor: structure between this and the ceiling is over a door (a lintel)
 ceiling_gap_m = 0.15  # [m] the ceiling's own points: within this below the ceiling height
+overhead_close_spacings = 1.5  # gaps of this many point spacings between overhead points are closed ...
+overhead_sparse_m = 0.06  # [m] ... when the points are further apart than this
+unseen_fill_m = 0.15  # [m] unobserved patches no longer than this (speckle, not a wall's unseen core) count as free
 
 
 def overhead_map(scene, grid: Grid, floor_z: float) -> np.ndarray | None:
     """Cells (bool (H, W)) with points above door height and clearly below the ceiling.
 
-    The ceiling height is the densest 5 cm layer of points above door height. Returns
-    None when the scan has no ceiling above door height (then no lintel can be told).
+    The ceiling height is the densest 5 cm layer of points above door height. Gaps up to
+    :data:`overhead_close_spacings` point spacings (the median nearest-neighbour distance
+    of those points) are closed, so a sparse scan's lintels stay whole. Returns None
+    when the scan has no ceiling above door height (then no lintel can be told).
     """
     zs = np.concatenate([r.points[:: max(1, scene.n_points // 1_000_000), 2] for r in scene.rooms]) - floor_z
     high = zs[zs > door_top_m]
@@ -596,6 +606,7 @@ def overhead_map(scene, grid: Grid, floor_z: float) -> np.ndarray | None:
         return None
     H, W = grid.shape
     out = np.zeros(H * W, bool)
+    sample = []
     for r in scene.rooms:  # loop over rooms, vectorised over their points
         z = r.points[:, 2] - floor_z
         m = (z > door_top_m) & (z < top)
@@ -603,7 +614,19 @@ def overhead_map(scene, grid: Grid, floor_z: float) -> np.ndarray | None:
             row, col = grid.world_to_cell(r.points[m, 0], r.points[m, 1])
             ok = grid.contains(row, col)
             out[row[ok] * W + col[ok]] = True
-    return out.reshape(H, W)
+            sample.append(r.points[m][:: max(1, int(m.sum()) // 20_000)])
+    out = out.reshape(H, W)
+    # a sparse scan leaves gaps between its lintel points: close them (radius 1.5 point spacings)
+    pts = np.concatenate(sample) if sample else np.empty((0, 3))
+    if len(pts) > 10:
+        from scipy.spatial import cKDTree
+
+        d, _ = cKDTree(pts).query(pts, k=2)
+        spacing = float(np.median(d[:, 1]))
+        r_cells = int(np.ceil(overhead_close_spacings * spacing / grid.resolution))
+        if spacing > overhead_sparse_m:  # denser scans: the segmentation's own lintel reach bridges the gaps
+            out = ndimage.binary_closing(out, structure=np.ones((3, 3), bool), iterations=r_cells, border_value=0)
+    return out
 
 
 # --------------------------------------------------------------------------- main entry
@@ -639,7 +662,7 @@ def segment_free_space(traversable: np.ndarray, *, grid: Grid, resolution_m: flo
                        door_width_max_m: float = door_width_max_default, min_region_m2: float = min_region_default,
                        hall_width_max_m: float = hall_width_max_default,
                        hall_elongation: float = hall_elongation_default,
-                       overhead: np.ndarray | None = None) -> Segmentation:
+                       overhead: np.ndarray | None = None, unobserved: np.ndarray | None = None) -> Segmentation:
     """Split the free space of a traversability map into rooms and corridor segments.
 
     Parameters
@@ -658,8 +681,11 @@ def segment_free_space(traversable: np.ndarray, *, grid: Grid, resolution_m: flo
         A hallway is at most this wide [m] and at least this long per width (area / width^2).
     overhead : ndarray of bool, shape (H, W), optional, keyword-only
         Cells with structure above door height but below the ceiling (lintels, beams;
-        :func:`overhead_map`). Without it, every long boundary of several gaps counts
-        as doors.
+        :func:`overhead_map`). Without it, gaps are told from doors by step 1 only.
+    unobserved : ndarray of bool, shape (H, W), optional, keyword-only
+        Cells no point was seen in (``isnan(maps.height)``): patches of them no longer
+        than ``unseen_fill_m`` count as free, so a sparse scan's speckled floor is not
+        taken for clutter. Observed obstacles are never filled.
 
     Returns
     -------
@@ -675,7 +701,12 @@ def segment_free_space(traversable: np.ndarray, *, grid: Grid, resolution_m: flo
     k = max(1, int(round(resolution_m / grid.resolution)))
     res = k * grid.resolution
     cell = res * res
-    free = _clean(_downsample(np.asarray(traversable, bool), k), res,
+    trav = np.asarray(traversable, bool)
+    if unobserved is not None:  # a sparse scan's small unseen patches of floor are floor (not a wall's core)
+        lab, n = ndimage.label(np.asarray(unobserved, bool) & ~trav)
+        fill = np.concatenate([[False], _extent_cells(lab, n) <= int(np.ceil(unseen_fill_m / grid.resolution))])
+        trav = trav | fill[lab]
+    free = _clean(_downsample(trav, k), res,
                   furniture_max_m if overhead is not None else cabinet_max_m)
     depth = (ndimage.distance_transform_edt(free) * res).astype(np.float32)
     levels = np.arange(door_width_min / 2, door_width_max_m / 2 + 1e-9, level_step)
