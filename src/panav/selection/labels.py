@@ -244,14 +244,17 @@ def label_map(mapdir, opts: VLMOptions, *, relabel: bool = False, only: list[str
         changes[lb.name] = (lb.type, note + (f"\n{reason}" if reason else ""))
         if was != lb.type:
             changed[lb.name] = (was, lb.type)
+    # scene.json first: it records which types panav wrote, so a run killed before rooms.yaml is rewritten
+    # leaves those rooms still "ours" (asked again next time, from the cache), never taken for the user's
     written = []
-    if changes:
-        write_text_atomic(rooms_path, retype_rooms_file(rooms_path.read_text(), changes))
-        written.append(str(rooms_path))
+    new_text = retype_rooms_file(rooms_path.read_text(), changes) if changes else None  # refuses before any write
     new_types = {n: t for n, (t, _) in changes.items()}
     scene_rooms = [dict(r.to_dict(), type=new_types.get(r.name, r.type)) for r in bundle.rooms]
     update_scene_json(mapdir, rooms=scene_rooms, labels={**(bundle.extra.get("labels") or {}), **new_types})
     written.append(str(mapdir / "scene.json"))
+    if new_text is not None:
+        write_text_atomic(rooms_path, new_text)
+        written.append(str(rooms_path))
     record = {"model": opts.model, "base_url": public_url(opts.base_url), "votes": opts.votes,
               "temperature": opts.temperature, "comment_tag": LABEL_COMMENT,
               "rooms": [{"name": lb.name, "type": lb.type, "was": old[lb.name], "tally": lb.votes, "valid": lb.valid,
