@@ -155,3 +155,21 @@ def test_the_type_parser_matches_types_loosely_and_refuses_others():
     assert parse_room_type('{"type": "bunker"}')[1].startswith("type 'bunker'")
     assert parse_room_type("")[1] == "empty answer"
     assert parse_room_type('{"kind": "office"}')[1] == "no type in the answer"
+
+
+def test_a_hand_drawn_map_keeps_its_types_and_relabel_measures_the_room(small_dataset, tmp_path, vlm_server,
+                                                                         capsys):
+    import re
+
+    d = tmp_path / "hand"
+    assert main(["-q", "build", small_dataset["ply"], "--rooms", small_dataset["rooms_file"], "-o", str(d)]) == 0
+    capsys.readouterr()
+    vlm_server.script = lambda i, body: typed("storage")
+    code, cap = label(capsys, d, vlm_server)
+    assert code == 0 and not vlm_server.requests and "kept the types you set" in cap.out
+    room = next(n for n, t in rooms_of(d).items() if t == "office")
+    code, cap = label(capsys, d, vlm_server, "--relabel", "--room", room)
+    assert code == 0 and len(vlm_server.requests) == 5 and rooms_of(d)[room] == "storage"
+    text = vlm_server.requests[0]["body"]["messages"][1]["content"][0]["text"]
+    width = float(re.search(r"about ([0-9.]+) m wide", text).group(1))
+    assert 1.0 < width < 10.0

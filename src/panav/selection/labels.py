@@ -152,6 +152,22 @@ def label_rooms(crops: dict[str, bytes], facts: dict[str, RoomFacts], opts: VLMO
     return _run_concurrently(lambda i: one(names[i]), len(names), workers=rooms_in_flight)
 
 
+def _typical_width_m(maps, room_id: int) -> float:
+    """Twice the 95th percentile of the distance [m] from the room's free cells to its edge (as the segmentation's)."""
+    import numpy as np
+    from scipy import ndimage
+
+    rows, cols = np.nonzero(maps.room_id == room_id)
+    if rows.size == 0:
+        return 0.0
+    sl = (slice(rows.min(), rows.max() + 1), slice(cols.min(), cols.max() + 1))
+    mask = (maps.room_id[sl] == room_id) & maps.traversable[sl]
+    if not mask.any():
+        return 0.0
+    d = ndimage.distance_transform_edt(np.pad(mask, 1)) * maps.grid.resolution
+    return float(2 * np.percentile(d[1:-1, 1:-1][mask], 95))
+
+
 @dataclass
 class LabelOutcome:
     """What ``panav label`` did to a map folder."""
@@ -223,8 +239,10 @@ def label_map(mapdir, opts: VLMOptions, *, relabel: bool = False, only: list[str
         info = on_map[r.name]
         s = seg_regions.get(r.name, {})
         doors = sum(1 for e in bundle.edges if r.name in (e["a"], e["b"]))
-        facts[r.name] = RoomFacts(r.name, float(s.get("area_m2", info.n_cells * res * res)),
-                                  float(s.get("width_m", 0.0)), doors)
+        width = s.get("width_m")
+        if width is None:  # a map built from a rooms file: measured on its room map
+            width = _typical_width_m(bundle.maps, info.id)
+        facts[r.name] = RoomFacts(r.name, float(s.get("area_m2", info.n_cells * res * res)), float(width), doors)
         crops[r.name] = render.encode(render.room_crop_image(bundle.maps, r.name), "jpeg")
     labels = label_rooms(crops, facts, opts, backend=backend, cache=cache, progress=progress) if todo else []
     if todo and not any(lb.type for lb in labels):
