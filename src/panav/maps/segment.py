@@ -336,14 +336,12 @@ class _Union:
         return out - out[0]  # label 0 (none) stays 0
 
 
-def _merge_small(labels: np.ndarray, depth: np.ndarray, min_cells: float, allowed=None) -> np.ndarray:
+def _merge_small(labels: np.ndarray, depth: np.ndarray, min_cells: float) -> np.ndarray:
     """Join every label with fewer than ``min_cells`` cells to the neighbour it shares most boundary with."""
     for _ in range(8):  # a few rounds: a merged region may still be small
         n = int(labels.max())
         size = np.bincount(labels.ravel(), minlength=n + 1)
         small = np.flatnonzero((size < min_cells) & (np.arange(n + 1) > 0))
-        if allowed is not None:
-            small = small[allowed[small]]
         if small.size == 0:
             break
         pairs, count, _, _, _ = _pairs(labels, depth)
