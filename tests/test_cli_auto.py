@@ -121,6 +121,11 @@ def test_a_georeferenced_scan_is_shifted_and_every_export_is_in_its_frame(auto_m
         assert main(["-q", "export", "nav2", str(d), "--plan", str(d.parent / f"p_{d.name}"),
                      "-o", str(d.parent / f"n_{d.name}")]) == 0
     capsys.readouterr()
+    import re  # the viewer reads the pointer in the scan frame too
+
+    page = (tmp_path / "p_geo" / "report.html").read_text()
+    assert re.search(r'"frame_offset":\s*\[\s*%d' % int(off[0]), page)
+    assert re.search(r'"frame_offset":\s*null', (auto_map.parent / "p_map" / "report.html").read_text())
     ng, na = tmp_path / "n_geo", auto_map.parent / "n_map"
     og = yaml.safe_load((ng / "map.yaml").read_text())["origin"]
     oa = yaml.safe_load((na / "map.yaml").read_text())["origin"]

@@ -66,8 +66,12 @@ def _field_image(values: np.ndarray, mask: np.ndarray, cmap: str) -> np.ndarray:
     return _rgba(rgb, np.where(mask, 200, 0))
 
 
-def area_data(maps) -> dict:
-    """The map part of a page: extent [m], image layers, rooms and the room-lookup grid."""
+def area_data(maps, *, frame_offset_m=None) -> dict:
+    """The map part of a page: extent [m], image layers, rooms and the room-lookup grid.
+
+    ``frame_offset_m``: a georeferenced scan's shift (scene.json); the pointer then also
+    reads in the scan's own coordinates.
+    """
     g = maps.grid
     H, W = g.shape
     x0, y0 = g.origin_m
@@ -84,7 +88,9 @@ def area_data(maps) -> dict:
                "on": False}]
     step = max(1, int(np.ceil(max(H, W) / room_grid_max)))
     grid = maps.room_id[::step, ::step].astype(np.int16)
+    off = [float(v) for v in (frame_offset_m or (0.0, 0.0))[:2]]
     return {"extent": [round(v, 4) for v in extent], "resolution": g.resolution,
+            "frame_offset": off if any(off) else None,
             "layers": layers,
             "rooms": [{"id": r.id, "name": r.name, "type": r.type, "center": [round(r.center_m[0], 3),
                                                                              round(r.center_m[1], 3)]}
@@ -148,7 +154,8 @@ def write_plan_report(outdir: str | os.PathLike, bundle, plan: dict) -> Path:
     """Write ``outdir/report.html`` for one plan (its map bundle and its plan.json content)."""
     E, mask = _exposure_for(bundle, plan)
     title = f"panav plan: {plan.get('start')} -> {plan.get('goal')}"
-    data = {"kind": "plan", "title": title, "areas": {"map": area_data(bundle.maps)},
+    area = area_data(bundle.maps, frame_offset_m=bundle.extra.get("frame_offset_m"))
+    data = {"kind": "plan", "title": title, "areas": {"map": area},
             "episodes": [episode_data(plan, area="map", title=title,
                                       field=("exposure (rule weights)", field_png(E, mask)))]}
     target = Path(outdir) / "report.html"
@@ -175,7 +182,7 @@ def write_evaluation_report(outdir: str | os.PathLike, results: dict) -> Path:
             bundles[name] = load_bundle(paths.get(name, name))
         folder = plan_path.parent
         if name not in areas:
-            areas[name] = area_data(bundles[name].maps)
+            areas[name] = area_data(bundles[name].maps, frame_offset_m=bundles[name].extra.get("frame_offset_m"))
         layer = folder / "risk_layer.png"
         pareto = (folder / "pareto.png").read_bytes() if (folder / "pareto.png").is_file() else None
         ep = episode_data(plan, area=name, title=f"{name}: {row['start']} -> {row['goal']}", pareto_png=pareto,
