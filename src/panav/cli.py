@@ -323,6 +323,8 @@ def label(mapdir: Path = typer.Argument(..., help="A map folder built with --roo
           vlm_retries: Optional[int] = VLM_RETRIES_OPT,
           room: Optional[str] = typer.Option(None, "--room", help="Only these rooms (comma list)."),
           relabel: bool = typer.Option(False, "--relabel", help="Also ask for rooms whose type you set by hand."),
+          profile: Optional[str] = typer.Option(None, "--profile",
+                                                help="Use this [vlm.NAME] profile of the config file instead."),
           no_cache: bool = typer.Option(False, "--no-cache", help="Do not reuse cached VLM answers."),
           config: Optional[Path] = typer.Option(None, "--config", help="TOML config file ([vlm] table)."),
           as_json: bool = typer.Option(False, "--json", help="Print a JSON summary.")) -> None:
@@ -335,13 +337,23 @@ def label(mapdir: Path = typer.Argument(..., help="A map folder built with --roo
     from .selection import VLMOptions
     from .selection.labels import label_map
 
-    st = resolve({"model": vlm_model, "base_url": vlm_base_url, "votes": votes, "temperature": temperature,
-                  "timeout": vlm_timeout, "quorum": quorum, "retries": vlm_retries}, config_file=config)
-    if not st.get("model"):
-        raise InputError("panav label needs a model", hint="use --vlm-model NAME or set PANAV_VLM_MODEL")
-    opts = VLMOptions(st["model"], base_url=st.get("base_url"), votes=st.get("votes", 5),
-                      temperature=st.get("temperature", 0.5), timeout_s=st.get("timeout", 60.0),
-                      quorum=st.get("quorum"), retries=st.get("retries", 2), use_cache=not no_cache)
+    if profile is not None:  # a profile's settings are its own, as in evaluate
+        from .config import load_profiles
+
+        profs = load_profiles(config)
+        if profile not in profs:
+            raise InputError(f"no VLM profile '{profile}' in the config file "
+                             f"(profiles: {', '.join(sorted(profs)) or 'none'})", hint="see README, profiles")
+        opts = profile_options(profile, profs[profile], no_cache=no_cache)
+    else:
+        st = resolve({"model": vlm_model, "base_url": vlm_base_url, "votes": votes, "temperature": temperature,
+                      "timeout": vlm_timeout, "quorum": quorum, "retries": vlm_retries}, config_file=config)
+        if not st.get("model"):
+            raise InputError("panav label needs a model",
+                             hint="use --vlm-model NAME, --profile NAME or set PANAV_VLM_MODEL")
+        opts = VLMOptions(st["model"], base_url=st.get("base_url"), votes=st.get("votes", 5),
+                          temperature=st.get("temperature", 0.5), timeout_s=st.get("timeout", 60.0),
+                          quorum=st.get("quorum"), retries=st.get("retries", 2), use_cache=not no_cache)
     opts.validate()
     cache = None
     if not no_cache:
@@ -462,6 +474,19 @@ def routes(source: Path = typer.Argument(..., metavar="TOPOLOGY_OR_MAPDIR",
     out.print(table)
 
 
+def profile_options(name: str, p: dict, *, no_cache: bool = False):
+    """VLMOptions of one ``[vlm.NAME]`` profile of the config file (its settings are its own)."""
+    from .selection import VLMOptions
+
+    return VLMOptions(p["model"], base_url=p.get("base_url"), votes=p.get("votes", 5),
+                      temperature=p.get("temperature", 0.5), timeout_s=p.get("timeout", 60.0),
+                      quorum=p.get("quorum"), retries=p.get("retries", 2), use_cache=not no_cache,
+                      prompt_file=p.get("prompt"), name=name, api_key_env=p.get("api_key_env"),
+                      max_concurrency=p.get("max_concurrency"), requests_per_minute=p.get("requests_per_minute"),
+                      price_per_1k_input_tokens=p.get("price_per_1k_input_tokens"),
+                      price_per_1k_output_tokens=p.get("price_per_1k_output_tokens"))
+
+
 def plan_options(*, k, transit, rule, overlap, robot_radius, centre_weight, centre_range, selector, vlm_model,
                  vlm_base_url, votes, temperature, vlm_timeout, quorum, vlm_retries, max_image_px, image_format,
                  prompt, on_vlm_failure, no_cache, config, room_labels, privacy_weight=None, exposure_range=None):
@@ -482,15 +507,7 @@ def plan_options(*, k, transit, rule, overlap, robot_radius, centre_weight, cent
                          temperature=st.get("temperature", 0.5), timeout_s=st.get("timeout", 60.0),
                          quorum=st.get("quorum"), retries=st.get("retries", 2), use_cache=not no_cache,
                          prompt_file=st.get("prompt"))
-    profiles = tuple(
-        (name, VLMOptions(p["model"], base_url=p.get("base_url"), votes=p.get("votes", 5),
-                          temperature=p.get("temperature", 0.5), timeout_s=p.get("timeout", 60.0),
-                          quorum=p.get("quorum"), retries=p.get("retries", 2), use_cache=not no_cache,
-                          prompt_file=p.get("prompt"), name=name, api_key_env=p.get("api_key_env"),
-                          max_concurrency=p.get("max_concurrency"), requests_per_minute=p.get("requests_per_minute"),
-                          price_per_1k_input_tokens=p.get("price_per_1k_input_tokens"),
-                          price_per_1k_output_tokens=p.get("price_per_1k_output_tokens")))
-        for name, p in load_profiles(config).items())
+    profiles = tuple((name, profile_options(name, p, no_cache=no_cache)) for name, p in load_profiles(config).items())
     return PlanOptions(k=k, transit=_transit(transit), detour_rule=rule, overlap=overlap, robot_radius_m=robot_radius,
                        centre_weight=centre_weight, centre_range_m=centre_range, selector=selector, vlm=vlm,
                        on_vlm_failure=st.get("on_failure", "error"), max_image_px=st.get("max_image_px", 2048),

@@ -173,3 +173,24 @@ def test_a_hand_drawn_map_keeps_its_types_and_relabel_measures_the_room(small_da
     text = vlm_server.requests[0]["body"]["messages"][1]["content"][0]["text"]
     width = float(re.search(r"about ([0-9.]+) m wide", text).group(1))
     assert 1.0 < width < 10.0
+
+
+def test_a_config_profile_labels_with_its_own_server_and_key(mapdir, vlm_server, tmp_path, capsys, monkeypatch):
+    cfg = tmp_path / "panav.toml"
+    cfg.write_text(f'[vlm.local]\nmodel = "room-vlm"\nbase_url = "{vlm_server.url}"\napi_key_env = "ROOM_KEY"\n'
+                   'votes = 3\n')
+    monkeypatch.setenv("ROOM_KEY", "sk-room-SECRET")
+    vlm_server.script = lambda i, body: typed("WC")
+    code = main(["-q", "label", str(mapdir), "--profile", "local", "--config", str(cfg)])
+    cap = capsys.readouterr()
+    assert code == 0, cap.err
+    rooms = [n for n, t in rooms_of(mapdir).items() if t != "hallway"]
+    assert len(vlm_server.requests) == 3 * len(rooms)  # the profile's 3 votes
+    assert all(r["body"]["model"] == "room-vlm" for r in vlm_server.requests)
+    auth = [next((v for k, v in r["headers"].items() if k.lower() == "authorization"), "") for r in vlm_server.requests]
+    assert all(a == "Bearer sk-room-SECRET" for a in auth)  # the profile's own key variable
+    assert all(rooms_of(mapdir)[n] == "WC" for n in rooms)
+    files = "".join(p.read_text() for p in mapdir.iterdir() if p.suffix in (".json", ".yaml"))
+    assert "sk-room-SECRET" not in files  # the key is never written
+    code = main(["label", str(mapdir), "--profile", "nope", "--config", str(cfg)])
+    assert code == ExitStatus.BAD_INPUT and "profiles: local" in capsys.readouterr().err

@@ -13,12 +13,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import EmptyDataError, PanavWarning
-
 from ..ingest.scan import RoomPolygon, merge_rooms, split_scene
 from ..ingest.scene import Scene
 from .metric import MetricMaps, build_maps
 from .segment import Segmentation, overhead_map, segment_free_space
-
 
 sparse_share = 0.1  # unseen cells next to the free space, per free cell, above which the scan is too sparse
 
@@ -97,6 +95,16 @@ def auto_rooms(scene: Scene, *, map_options: dict | None = None, segment_options
     Returns
     -------
     AutoRooms
+
+    Warns
+    -----
+    SparseScanWarning
+        The points are too far apart for the cell size (the advice names a coarser one).
+
+    Raises
+    ------
+    EmptyDataError
+        No region large enough for a room (with the sparse-scan advice when it applies).
     """
     whole = merge_rooms(scene)
     maps = build_maps(whole, progress=progress, **(map_options or {}))
