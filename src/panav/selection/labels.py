@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from importlib import resources
 
 from ..ingest.scene import ROOM_TYPES, UNKNOWN_ROOM_TYPE
-from .parse import _FENCE, _objects
+from .parse import json_objects
 from .vlm import VLMOptions, _run_concurrently, collect_samples, quorum_failure
 
 #: what a room may be labelled (hallways are found by geometry and never relabelled)
@@ -41,7 +41,7 @@ def parse_room_type(text: str | None) -> tuple[str | None, str | None, str, str]
     """
     if not text or not text.strip():
         return None, "empty answer", "", ""
-    for obj in [b for f in _FENCE.findall(text) for b in _objects(f)] + _objects(text):
+    for obj in json_objects(text):
         t = obj.get("type", obj.get("room_type"))
         if not isinstance(t, str):
             continue

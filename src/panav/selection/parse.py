@@ -65,6 +65,11 @@ def _objects(text: str):
     return found[::-1]
 
 
+def json_objects(text: str) -> list[dict]:
+    """The JSON objects of a model's reply: those in code fences first, then any in the text (last first)."""
+    return [b for f in _FENCE.findall(text) for b in _objects(f)] + _objects(text)
+
+
 def parse_answer(text: str | None) -> Answer:
     """Read ``path_id``, ``observation`` and ``reasoning`` from a model's reply.
 
@@ -73,8 +78,7 @@ def parse_answer(text: str | None) -> Answer:
     """
     if not text or not text.strip():
         return Answer(None)
-    blocks = [b for f in _FENCE.findall(text) for b in _objects(f)] + _objects(text)
-    for obj in blocks:
+    for obj in json_objects(text):
         key = next((k for k in obj if k.lower().replace(" ", "_") in ("path_id", "pathid", "id", "path")), None)
         if key is not None:
             pid = parse_id(obj[key])

@@ -20,7 +20,7 @@ from ..errors import InputError, VLMError
 from ..planning import PRIVACY_PATH, Candidate, path_exposure, privacy_path
 from .backend import public_url
 from .cache import AnswerCache
-from .parse import _FENCE, _objects
+from .parse import json_objects
 from .privacy import WEIGHTS, room_weights
 from .registry import FAIL_ERROR, Selection, SelectionInput, register, run_selector
 from .vlm import build_messages, collect_samples, load_prompts, quorum_failure, run_votes, vote_record
@@ -135,8 +135,7 @@ def parse_sensitivities(text: str | None, names: list[str]) -> tuple[dict | None
     if not text or not text.strip():
         return None, "empty answer", "", ""
     known = set(names)
-    blocks = [b for f in _FENCE.findall(text) for b in _objects(f)] + _objects(text)
-    for obj in blocks:
+    for obj in json_objects(text):
         sens = obj.get("sensitivity", obj.get("sensitivities"))
         if not isinstance(sens, dict):
             continue
