@@ -156,29 +156,27 @@ class Segmentation:
     regions: tuple[Region, ...]
     passages: tuple[Passage, ...]
 
-    def region(self, name: str) -> Region:
-        return next(r for r in self.regions if r.name == name)
-
 
 # --------------------------------------------------------------------------- helpers
 
 
-def _downsample(free: np.ndarray, k: int) -> np.ndarray:
-    """Free where at least half of each k x k block is free (blocks past the edge count as blocked)."""
-    H, W = free.shape
-    Hc, Wc = -(-H // k), -(-W // k)
-    pad = np.zeros((Hc * k, Wc * k), np.float32)
-    pad[:H, :W] = free
-    return pad.reshape(Hc, k, Wc, k).mean(axis=(1, 3)) >= 0.5
-
-
-def _downsample_any(mask: np.ndarray, k: int) -> np.ndarray:
-    """Set where any cell of each k x k block is set."""
+def _blocks(mask: np.ndarray, k: int) -> np.ndarray:
+    """``mask`` (H, W) as k x k blocks, shape (ceil(H/k), k, ceil(W/k), k); cells past the edge are False."""
     H, W = mask.shape
     Hc, Wc = -(-H // k), -(-W // k)
     pad = np.zeros((Hc * k, Wc * k), bool)
     pad[:H, :W] = mask
-    return pad.reshape(Hc, k, Wc, k).any(axis=(1, 3))
+    return pad.reshape(Hc, k, Wc, k)
+
+
+def _downsample(free: np.ndarray, k: int) -> np.ndarray:
+    """Free where at least half of each k x k block is free (blocks past the edge count as blocked)."""
+    return _blocks(free, k).mean(axis=(1, 3)) >= 0.5
+
+
+def _downsample_any(mask: np.ndarray, k: int) -> np.ndarray:
+    """Set where any cell of each k x k block is set."""
+    return _blocks(mask, k).any(axis=(1, 3))
 
 
 def _extent_cells(lab: np.ndarray, n: int) -> np.ndarray:
@@ -246,39 +244,38 @@ def _seeds(depth: np.ndarray, levels: np.ndarray, cell_m2: float) -> np.ndarray:
     return markers
 
 
-def _pairs(labels: np.ndarray, depth: np.ndarray, extra: np.ndarray | None = None):
-    """Adjacent label pairs (a < b, both > 0) with boundary cell count, deepest boundary D and its mean cell
-    (and, with ``extra``, the share of boundary cell pairs where ``extra`` is set on either side)."""
-    keys, ds, rows, cols, ex = [], [], [], [], []
-    H, W = labels.shape
-    for (a, b, da, db, sl), ea, eb in zip(
-            ((labels[:, :-1], labels[:, 1:], depth[:, :-1], depth[:, 1:], (0, 1)),
-             (labels[:-1, :], labels[1:, :], depth[:-1, :], depth[1:, :], (1, 0))),
-            (None, None) if extra is None else (extra[:, :-1], extra[:-1, :]),
-            (None, None) if extra is None else (extra[:, 1:], extra[1:, :])):
+def _boundary_cells(labels: np.ndarray, depth: np.ndarray, extra: np.ndarray | None = None):
+    """Every 4-neighbour pair of cells with different labels (both > 0), sorted by label pair: key (a << 32 | b,
+    a < b), row and column [cells] midway between the two, the smaller depth of the two, and (with ``extra``)
+    whether ``extra`` is set on either side."""
+    keys, rows, cols, ds, ex = [], [], [], [], []
+    for (dr, dc) in ((0, 1), (1, 0)):  # east and south neighbours cover every pair once
+        H, W = labels.shape
+        a, b = labels[:H - dr, :W - dc], labels[dr:, dc:]
         m = (a > 0) & (b > 0) & (a != b)
-        if not m.any():
-            continue
-        if extra is not None:
-            ex.append((ea[m] | eb[m]).astype(np.float64))
+        r, c = np.nonzero(m)
         lo, hi = np.minimum(a[m], b[m]).astype(np.int64), np.maximum(a[m], b[m]).astype(np.int64)
         keys.append((lo << 32) | hi)
-        ds.append(np.minimum(da[m], db[m]))
-        r, c = np.nonzero(m)
-        rows.append(r + 0.5 * sl[0])
-        cols.append(c + 0.5 * sl[1])
-    if not keys:
-        e = np.empty(0)
-        return (np.empty((0, 2), np.int64), e, e, e, e) + ((e,) if extra is not None else ())
-    key = np.concatenate(keys)
+        rows.append(r + 0.5 * dr)
+        cols.append(c + 0.5 * dc)
+        ds.append(np.minimum(depth[:H - dr, :W - dc][m], depth[dr:, dc:][m]))
+        if extra is not None:
+            ex.append(extra[:H - dr, :W - dc][m] | extra[dr:, dc:][m])
+    key, rows, cols, ds = (np.concatenate(v) for v in (keys, rows, cols, ds))
+    order = np.argsort(key, kind="stable")
+    return key[order], rows[order], cols[order], ds[order], (np.concatenate(ex)[order] if extra is not None else None)
+
+
+def _pairs(labels: np.ndarray, depth: np.ndarray, extra: np.ndarray | None = None):
+    """Adjacent label pairs (a < b) with their boundary cell count and deepest boundary D (and, with ``extra``,
+    the share of the boundary where ``extra`` is set on either side)."""
+    key, _, _, ds, ex = _boundary_cells(labels, depth, extra)
     uniq, inv = np.unique(key, return_inverse=True)
-    count = np.bincount(inv).astype(np.float64)
+    count = np.bincount(inv, minlength=len(uniq)).astype(np.float64)
     dmax = np.zeros(len(uniq))
-    np.maximum.at(dmax, inv, np.concatenate(ds))
-    mr = np.bincount(inv, np.concatenate(rows)) / count
-    mc = np.bincount(inv, np.concatenate(cols)) / count
-    out = (np.column_stack([uniq >> 32, uniq & 0xFFFFFFFF]), count, dmax, mr, mc)
-    return out + ((np.bincount(inv, np.concatenate(ex)) / count,) if extra is not None else ())
+    np.maximum.at(dmax, inv, ds)
+    out = (np.column_stack([uniq >> 32, uniq & 0xFFFFFFFF]), count, dmax)
+    return out + ((np.bincount(inv, ex, minlength=len(uniq)) / np.maximum(count, 1),) if extra is not None else ())
 
 
 def _boundary_pieces(labels: np.ndarray, depth: np.ndarray):
@@ -288,19 +285,7 @@ def _boundary_pieces(labels: np.ndarray, depth: np.ndarray):
     from scipy.sparse.csgraph import connected_components
     from scipy.spatial import cKDTree
 
-    keys, rows, cols, ds = [], [], [], []
-    for a, b, da, db, (dr, dc) in ((labels[:, :-1], labels[:, 1:], depth[:, :-1], depth[:, 1:], (0, 1)),
-                                   (labels[:-1, :], labels[1:, :], depth[:-1, :], depth[1:, :], (1, 0))):
-        m = (a > 0) & (b > 0) & (a != b)
-        r, c = np.nonzero(m)
-        lo, hi = np.minimum(a[m], b[m]).astype(np.int64), np.maximum(a[m], b[m]).astype(np.int64)
-        keys.append((lo << 32) | hi)
-        rows.append(r + 0.5 * dr)
-        cols.append(c + 0.5 * dc)
-        ds.append(np.minimum(da[m], db[m]))
-    key, rows, cols, ds = (np.concatenate(v) for v in (keys, rows, cols, ds))
-    order = np.argsort(key, kind="stable")
-    key, rows, cols, ds = key[order], rows[order], cols[order], ds[order]
+    key, rows, cols, ds, _ = _boundary_cells(labels, depth)
     uniq, start = np.unique(key, return_index=True)
     stop = np.append(start[1:], len(key))
     for u, i0, i1 in zip(uniq.tolist(), start.tolist(), stop.tolist()):  # loop over label pairs
@@ -336,6 +321,16 @@ class _Union:
         return out - out[0]  # label 0 (none) stays 0
 
 
+def _best_neighbours(pairs: np.ndarray, count: np.ndarray, may_join=None) -> dict[int, int]:
+    """Label -> the neighbour it shares most boundary with (``may_join(x, y)``: whether x may join y)."""
+    best: dict[int, tuple[float, int]] = {}
+    for (a, b), c in zip(pairs.tolist(), count.tolist()):  # loop over neighbouring pairs
+        for x, y in ((a, b), (b, a)):
+            if (may_join is None or may_join(x, y)) and c > best.get(x, (0.0, 0))[0]:
+                best[x] = (c, y)
+    return {x: y for x, (_, y) in best.items()}
+
+
 def _merge_small(labels: np.ndarray, depth: np.ndarray, min_cells: float) -> np.ndarray:
     """Join every label with fewer than ``min_cells`` cells to the neighbour it shares most boundary with."""
     for _ in range(8):  # a few rounds: a merged region may still be small
@@ -344,17 +339,12 @@ def _merge_small(labels: np.ndarray, depth: np.ndarray, min_cells: float) -> np.
         small = np.flatnonzero((size < min_cells) & (np.arange(n + 1) > 0))
         if small.size == 0:
             break
-        pairs, count, _, _, _ = _pairs(labels, depth)
+        best = _best_neighbours(*_pairs(labels, depth)[:2])
         u = _Union(n + 1)
-        best: dict[int, tuple[float, int]] = {}
-        for (a, b), c in zip(pairs.tolist(), count.tolist()):
-            for x, y in ((a, b), (b, a)):
-                if c > best.get(x, (0.0, 0))[0]:
-                    best[x] = (c, y)
         changed = False
         for s in sorted(small.tolist(), key=lambda s: size[s]):
             if s in best:
-                u.join(s, best[s][1])
+                u.join(s, best[s])
                 changed = True
         if not changed:
             break
@@ -498,21 +488,14 @@ def _split_corridors(labels: np.ndarray, hall: np.ndarray, width_cells: np.ndarr
     for _ in range(8):
         n = int(piece.max())
         size = np.bincount(piece.ravel(), minlength=n + 1)
-        pairs, count, _, _, _ = _pairs(piece, depth)
-        best: dict[int, tuple[float, int]] = {}
-        for (a, b), cnt in zip(pairs.tolist(), count.tolist()):
-            if region[a] != region[b]:
-                continue
-            for x, y in ((a, b), (b, a)):
-                if kind[y] == 3 and kind[x] != 3:
-                    continue  # an arm never joins a junction square: the square joins the arm
-                if cnt > best.get(x, (0.0, 0))[0]:
-                    best[x] = (cnt, y)
+        # within a region; an arm never joins a junction square: the square joins the arm
+        best = _best_neighbours(*_pairs(piece, depth)[:2],
+                                may_join=lambda x, y: region[x] == region[y] and (kind[y] != 3 or kind[x] == 3))
         u = _Union(n + 1)
         changed = False
         for p in range(1, n + 1):
             if (kind[p] == 3 or size[p] < min_cells) and p in best:
-                u.join(p, best[p][1])
+                u.join(p, best[p])
                 changed = True
         if not changed:
             break
@@ -532,6 +515,19 @@ def _split_corridors(labels: np.ndarray, hall: np.ndarray, width_cells: np.ndarr
     hall_out[np.unique(out[is_hall])] = True
     hall_out[0] = False
     return out, hall_out
+
+
+def _widths(labels: np.ndarray, depth: np.ndarray) -> np.ndarray:
+    """Typical width [m] of each label 0..n: twice the 95th percentile of its cells' depth (0 for none)."""
+    n = int(labels.max())
+    order = np.argsort(labels.ravel(), kind="stable")
+    bounds = np.searchsorted(labels.ravel()[order], np.arange(n + 2))
+    dflat = depth.ravel()[order]
+    width = np.zeros(n + 1)
+    for j in range(1, n + 1):  # loop over regions (tens)
+        dj = dflat[bounds[j]:bounds[j + 1]]
+        width[j] = 2 * float(np.percentile(dj, 95)) if dj.size else 0.0
+    return width
 
 
 def _compact(labels: np.ndarray) -> np.ndarray:
@@ -717,33 +713,22 @@ def segment_free_space(traversable: np.ndarray, *, grid: Grid, resolution_m: flo
     labels = _compact(labels)
     # openings wider than a door join the regions on both sides; so do gaps with no wall
     # over them (a door has a lintel; the gaps round a cabinet do not). A scan with no
-    # ceiling shows no lintels: then only long boundaries of several gaps are joined.
-    if overhead is None:
-        over = np.zeros(free.shape, bool)
-    else:
-        over = ndimage.binary_dilation(_downsample_any(np.asarray(overhead, bool), k),
-                                       iterations=max(1, int(round(lintel_reach_m / res))))
-    pairs, count, dmax, _, _, lintel = _pairs(labels, depth, over)
+    # ceiling shows no lintels: its cabinets were taken out in step 1 instead.
+    over = None if overhead is None else ndimage.binary_dilation(
+        _downsample_any(np.asarray(overhead, bool), k), iterations=max(1, int(round(lintel_reach_m / res))))
+    pairs, _, dmax, *lintel = _pairs(labels, depth, over)
+    no_lintel = lintel[0] < lintel_share if lintel else np.zeros(len(pairs), bool)
     u = _Union(int(labels.max()) + 1)
-    for (a, b), d, c, li in zip(pairs.tolist(), dmax.tolist(), count.tolist(), lintel.tolist()):
-        if 2 * d > door_width_max_m:
-            u.join(a, b)
-        elif overhead is not None and li < lintel_share:
+    for (a, b), d, bare in zip(pairs.tolist(), dmax.tolist(), no_lintel.tolist()):
+        if 2 * d > door_width_max_m or bare:
             u.join(a, b)
 
     labels = u.table()[labels]
     labels = _merge_small(labels, depth, min_region_m2 / cell)
     n = int(labels.max())
-    idx = np.arange(1, n + 1)
     area = np.bincount(labels.ravel(), minlength=n + 1)[1:] * cell
-    width = np.zeros(n + 1)
-    order = np.argsort(labels.ravel(), kind="stable")
-    bounds = np.searchsorted(labels.ravel()[order], np.arange(n + 2))
-    dflat = depth.ravel()[order]
-    for j in idx:  # loop over regions (tens): the 95th percentile of their depth
-        dj = dflat[bounds[j]:bounds[j + 1]]
-        width[j] = 2 * float(np.percentile(dj, 95)) if dj.size else 0.0
-    pairs, count, _, _, _ = _pairs(labels, depth)
+    width = _widths(labels, depth)
+    pairs, count, _ = _pairs(labels, depth)
     real = count * res >= min_passage_m
     degree = np.bincount(pairs[real].ravel(), minlength=n + 1)
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -752,10 +737,10 @@ def segment_free_space(traversable: np.ndarray, *, grid: Grid, resolution_m: flo
     hall[0] = False
     labels, hall = _split_corridors(labels, hall, np.maximum(width / res, 1.0), depth, hall_segment_min_m2 / cell,
                                     hall_segment_max_m / res, cut_clearance_m / res)
-    return _finish(labels, hall, depth, free, grid, k, res)
+    return _finish(labels, hall, depth, grid, k, res)
 
 
-def _finish(labels, hall, depth, free, grid: Grid, k: int, res: float) -> Segmentation:
+def _finish(labels, hall, depth, grid: Grid, k: int, res: float) -> Segmentation:
     n = int(labels.max())
     cell = res * res
     # grow into the walls (not into other regions' free cells)
@@ -772,13 +757,7 @@ def _finish(labels, hall, depth, free, grid: Grid, k: int, res: float) -> Segmen
     with np.errstate(invalid="ignore", divide="ignore"):
         mr = np.bincount(labels.ravel(), rr.ravel(), minlength=n + 1) / count
         mc = np.bincount(labels.ravel(), cc.ravel(), minlength=n + 1) / count
-    width = np.zeros(n + 1)
-    order = np.argsort(labels.ravel(), kind="stable")
-    bounds = np.searchsorted(labels.ravel()[order], np.arange(n + 2))
-    dflat = depth.ravel()[order]
-    for j in range(1, n + 1):  # loop over regions
-        dj = dflat[bounds[j]:bounds[j + 1]]
-        width[j] = 2 * float(np.percentile(dj, 95)) if dj.size else 0.0
+    width = _widths(labels, depth)
     # names in reading order (north to south, then west to east, by centroid rows of 1 m bands)
     band = np.floor(mr * res / 1.0)
     ids = sorted(range(1, n + 1), key=lambda j: (band[j], mc[j]))
