@@ -208,8 +208,7 @@ def build(source: Path = typer.Argument(..., help="S3DIS Area or room folder, po
     if auto:  # options checked before the points are read
         from .maps.segment import check_segment_options
 
-        check_segment_options(resolution_m=seg_resolution, door_width_max_m=door_width_max,
-                              min_region_m2=min_room_area, hall_width_max_m=hall_width_max, map_resolution=resolution)
+        check_segment_options(**seg_kw, map_resolution=resolution)
     rooms_text = None
     if rooms is not None and not auto and rooms.is_file():
         rooms_text = rooms.read_text(errors="replace")
@@ -334,7 +333,6 @@ def label(mapdir: Path = typer.Argument(..., help="A map folder built with --roo
     scene.json and labels.json; a type you set by hand is kept unless --relabel.
     """
     from .config import resolve
-    from .selection import VLMOptions
     from .selection.labels import label_map
 
     if profile is not None:  # a profile's settings are its own, as in evaluate
@@ -351,9 +349,7 @@ def label(mapdir: Path = typer.Argument(..., help="A map folder built with --roo
         if not st.get("model"):
             raise InputError("panav label needs a model",
                              hint="use --vlm-model NAME, --profile NAME or set PANAV_VLM_MODEL")
-        opts = VLMOptions(st["model"], base_url=st.get("base_url"), votes=st.get("votes", 5),
-                          temperature=st.get("temperature", 0.5), timeout_s=st.get("timeout", 60.0),
-                          quorum=st.get("quorum"), retries=st.get("retries", 2), use_cache=not no_cache)
+        opts = settings_options(st, no_cache=no_cache)
     opts.validate()
     cache = None
     if not no_cache:
@@ -474,6 +470,16 @@ def routes(source: Path = typer.Argument(..., metavar="TOPOLOGY_OR_MAPDIR",
     out.print(table)
 
 
+def settings_options(st: dict, *, no_cache: bool = False):
+    """VLMOptions of the plain VLM settings (command line, environment and the config's [vlm] table, merged)."""
+    from .selection import VLMOptions
+
+    return VLMOptions(st["model"], base_url=st.get("base_url"), votes=st.get("votes", 5),
+                      temperature=st.get("temperature", 0.5), timeout_s=st.get("timeout", 60.0),
+                      quorum=st.get("quorum"), retries=st.get("retries", 2), use_cache=not no_cache,
+                      prompt_file=st.get("prompt"))
+
+
 def profile_options(name: str, p: dict, *, no_cache: bool = False):
     """VLMOptions of one ``[vlm.NAME]`` profile of the config file (its settings are its own)."""
     from .selection import VLMOptions
@@ -496,17 +502,13 @@ def plan_options(*, k, transit, rule, overlap, robot_radius, centre_weight, cent
     """
     from .config import load_profiles, resolve
     from .pipeline import PlanOptions
-    from .selection import VLMOptions
 
     st = resolve({"model": vlm_model, "base_url": vlm_base_url, "votes": votes, "temperature": temperature,
                   "timeout": vlm_timeout, "quorum": quorum, "retries": vlm_retries, "max_image_px": max_image_px,
                   "image_format": image_format, "prompt": prompt, "on_failure": on_vlm_failure}, config_file=config)
     vlm = None
     if st.get("model"):
-        vlm = VLMOptions(st["model"], base_url=st.get("base_url"), votes=st.get("votes", 5),
-                         temperature=st.get("temperature", 0.5), timeout_s=st.get("timeout", 60.0),
-                         quorum=st.get("quorum"), retries=st.get("retries", 2), use_cache=not no_cache,
-                         prompt_file=st.get("prompt"))
+        vlm = settings_options(st, no_cache=no_cache)
     profiles = tuple((name, profile_options(name, p, no_cache=no_cache)) for name, p in load_profiles(config).items())
     return PlanOptions(k=k, transit=_transit(transit), detour_rule=rule, overlap=overlap, robot_radius_m=robot_radius,
                        centre_weight=centre_weight, centre_range_m=centre_range, selector=selector, vlm=vlm,

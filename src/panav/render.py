@@ -198,16 +198,16 @@ def room_crop_image(maps, name: str, *, margin_m: float = room_crop_margin_m,
     img[~inside] = img[~inside] * 0.45 + 255 * 0.2  # surroundings dimmed
     sub = img.astype(np.uint8)
     scale = max_side / max(sub.shape[:2])
-    pil = Image.fromarray(sub).resize((max(1, round(sub.shape[1] * scale)), max(1, round(sub.shape[0] * scale))),
-                                      Image.NEAREST if scale > 1 else Image.BILINEAR)
-    # the outline: mask cells with a neighbour outside the room
+    size = (max(1, round(sub.shape[1] * scale)), max(1, round(sub.shape[0] * scale)))
+    big = np.asarray(Image.fromarray(sub).resize(size, Image.NEAREST if scale > 1 else Image.BILINEAR)).copy()
+    # the outline: cells of the room with a neighbour outside it, scaled, then widened to about 4 px
+    from scipy import ndimage
+
     edge = inside & ~(np.roll(inside, 1, 0) & np.roll(inside, -1, 0) & np.roll(inside, 1, 1) & np.roll(inside, -1, 1))
-    er, ec = np.nonzero(edge)
-    d = ImageDraw.Draw(pil)
-    w = max(2, int(round(scale * 1.5)))
-    for r, c in zip((er * scale).tolist(), (ec * scale).tolist()):  # loop over outline cells (a few thousand)
-        d.rectangle((c, r, c + w, r + w), fill=ROOM_OUTLINE_RGB)
-    _scale_bar(d, pil.size, res / scale, max(12, pil.size[0] // 40))
+    line = np.asarray(Image.fromarray(edge).resize(size, Image.NEAREST))
+    big[ndimage.binary_dilation(line, iterations=max(1, int(round(3 / max(scale, 1.0)))))] = ROOM_OUTLINE_RGB
+    pil = Image.fromarray(big)
+    _scale_bar(ImageDraw.Draw(pil), pil.size, res / scale, max(12, pil.size[0] // 40))
     return np.asarray(pil.convert("RGB"))
 
 

@@ -109,17 +109,13 @@ def score_rooms(labels: np.ndarray, grid, regions: list[tuple[str, str]], passag
     """:func:`score_segmentation` of any room raster: ``labels`` (int32 (H, W), index into ``regions``, -1 none) on
     ``grid``, ``regions`` (name, type), ``passages`` (a, b, kind, (x, y) [m] map frame) - e.g. a map bundle's
     ``room_id`` and rooms with the passages its scene.json ``segmentation`` lists."""
-    from types import SimpleNamespace
-
     off = np.asarray(offset_m[:2], np.float64)
     polys = [np.asarray(r.get("footprint_m", r.get("polygon")), np.float64) - off for r in truth_rooms]
     true = rasterise(polys, grid)
     found = labels
     n_found = len(regions)
-    seg = SimpleNamespace(regions=[SimpleNamespace(name=n, type=t) for n, t in regions],
-                          passages=[SimpleNamespace(a=a, b=b, kind=k, center_m=c) for a, b, k, c in passages])
     is_hall_t = np.array([r["type"] == "hallway" for r in truth_rooms])
-    is_hall_f = np.array([r.type == "hallway" for r in seg.regions] + [False])
+    is_hall_f = np.array([t == "hallway" for _, t in regions] + [False])
     # overlap counts of (true, found) pairs
     both = (true >= 0) & (found >= 0)
     key = true[both].astype(np.int64) * (n_found + 1) + found[both]
@@ -144,19 +140,19 @@ def score_rooms(labels: np.ndarray, grid, regions: list[tuple[str, str]], passag
     union = int((th | fh).sum())
     corridor = float((th & fh).sum() / union) if union else 1.0
     # doors
-    names = {r.name: i for i, r in enumerate(seg.regions)}
+    names = {n: i for i, (n, _) in enumerate(regions)}
     region_of = {r["name"]: int(best[t]) for t, r in enumerate(truth_rooms)}
-    door_passages = [p for p in seg.passages if p.kind == "door"]
+    door_passages = [(a, b, c) for a, b, kind, c in passages if kind == "door"]
     used = set()
     hit = 0
     for d in truth_doors:  # loop over true doors
         want = region_of.get(d["room"], -1)
         c = np.asarray(d["center_m"], np.float64) - off
-        for k, p in enumerate(door_passages):
-            a, b = names[p.a], names[p.b]
+        for k, (pa, pb, pc) in enumerate(door_passages):
+            a, b = names[pa], names[pb]
             if want not in (a, b) or not (is_hall_f[a] or is_hall_f[b]):
                 continue
-            if np.hypot(*(np.asarray(p.center_m) - c)) <= door_match_m:
+            if np.hypot(*(np.asarray(pc) - c)) <= door_match_m:
                 hit += 1
                 used.add(k)
                 break
@@ -165,5 +161,5 @@ def score_rooms(labels: np.ndarray, grid, regions: list[tuple[str, str]], passag
     return SegmentationScores(float(vals.mean()), float(np.mean(vals >= 0.5)), corridor, float(recall),
                               float(precision), int((~is_hall_t).sum()), int((~is_hall_f[:-1]).sum()),
                               int(is_hall_t.sum()), int(is_hall_f[:-1].sum()), len(truth_doors), len(door_passages),
-                              iou, {r["name"]: (seg.regions[best[t]].name if best[t] >= 0 else None)
+                              iou, {r["name"]: (regions[best[t]][0] if best[t] >= 0 else None)
                                     for t, r in enumerate(truth_rooms)})

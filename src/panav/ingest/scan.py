@@ -326,11 +326,8 @@ def split_scene(scene: Scene, rooms: list[RoomPolygon], *, tolerance_m: float = 
     Points in no room are dropped and counted (``unassigned_points``, with a warning);
     rooms with no point are named in a warning and left out.
     """
-    xyz = np.concatenate([r.points for r in scene.rooms])
-    rgb = np.concatenate([r.colors for r in scene.rooms])
-    labels = None
-    if all(r.labels is not None for r in scene.rooms):
-        labels = np.concatenate([r.labels for r in scene.rooms])
+    whole = merge_rooms(scene).rooms[0]  # no copy when the scene is one room already
+    xyz, rgb, labels = whole.points, whole.colors, whole.labels
     off = np.asarray(scene.offset_m[:2], np.float64)
     local = [RoomPolygon(p.name, p.type, p.polygon - off) for p in rooms]
     if known is None:

@@ -20,9 +20,7 @@ from ..maps.metric import MetricMaps
 from .astar import SQRT2, astar
 from .costmap import Costmap
 from .routes import close_names
-from .._geometry import simplify  # noqa: F401  (re-exported: panav.planning.simplify)
-
-simplify_tol_default = 0.05  # [m] max deviation of the simplified polyline from the cell path
+from .._geometry import simplify, simplify_tol_default  # noqa: F401  (re-exported: panav.planning.simplify)
 crop_margin = 4  # [cells] around the rooms of a route
 
 
