@@ -14,17 +14,6 @@ def _isolated_cache(tmp_path_factory, monkeypatch):
     monkeypatch.setenv("PANAV_CACHE_DIR", str(tmp_path_factory.getbasetemp() / "cache"))
 
 
-@pytest.fixture(autouse=True)
-def _fresh_vlm_limits():
-    """Each test starts with no VLM rate-limit state: test servers reuse ports, so a pause one server asked for
-    (Retry-After) must not carry over to the next test's server as it would within one real run."""
-    from panav.selection import vlm
-
-    vlm._LIMITERS.clear()
-    yield
-    vlm._LIMITERS.clear()
-
-
 @pytest.fixture(scope="session")
 def small_dataset(tmp_path_factory) -> dict:
     """The 'small' preset (seed 7) in all three formats; returns synthesize()'s dict."""

@@ -686,29 +686,26 @@ def evaluate(episodes: Path = typer.Option(..., "--episodes", help="Episodes fil
                            save_field=save_field, resume=not no_resume, workers=workers, progress=prog,
                            executor=executor, ray_address=ray_address)
     if as_json:
-        _print_json(results["summary"])
+        _print_json(results.summary.to_dict())
         return
-    summary, methods = results["summary"], results["methods"]
+    summary, methods = results.summary, results.methods
     table = Table(title=f"P_risk and distance (cells) over {len(eps)} episode(s), Table II layout")
     table.add_column("method")
-    for a in summary["areas"]:
+    for a in summary.areas:
         table.add_column(f"{a} P_risk", justify="right")
         table.add_column(f"{a} dist", justify="right")
     for m in methods:
         row = [m]
-        for a, per in summary["areas"].items():
+        for a, per in summary.areas.items():
             v = per[m]
-            pct = "" if m == "astar" or v["p_risk_vs_astar"] is None else f" ({100 * v['p_risk_vs_astar']:.0f}%)"
-            row += [f"{v['p_risk']:.3f}{pct}", str(v["length_cells"])]
+            pct = "" if m == "astar" or v.p_risk_vs_astar is None else f" ({100 * v.p_risk_vs_astar:.0f}%)"
+            row += [f"{v.p_risk:.3f}{pct}", str(v.length_cells)]
         table.add_row(*row)
     out.print(table)
-    agree = summary.get("oracle_agreement", {})
-    if agree:
-        out.print("agreement with the oracle: " + ", ".join(f"{k} {v:.2f}" for k, v in agree.items()))
-    from .evaluation import choice_line
-
-    for a in summary["areas"]:
-        out.print(f"{a}: {choice_line(a, summary)}", markup=False)
+    if summary.oracle_agreement:
+        out.print("agreement with the oracle: " + ", ".join(f"{k} {v:.2f}" for k, v in summary.oracle_agreement.items()))
+    for a in summary.areas:
+        out.print(f"{a}: {summary.choice_line(a)}", markup=False)
     out.print(f"wrote {output}/results.json, results.md, results.csv, results_bars.png and "
               f"{len(eps)} episode folder(s), each with pareto.png")
 

@@ -63,14 +63,12 @@ def main(argv: list[str] | None = None) -> int:
     selectors = "shortest,privacy,privacy-path" + (",vlm" if "vlm" in sel else "")
     run("evaluate", "--episodes", str(out / "episodes.json"), "--selectors", selectors, "-o", str(out / "evaluation"),
         "--privacy-weights", "0,1,2,4,8", *(["--on-vlm-failure", "privacy"] if "vlm" in sel else []))
-    import json
+    from .records import read_results
 
-    from .evaluation import choice_line
-
-    summary = json.loads((out / "evaluation" / "results.json").read_text())["summary"]
+    summary = read_results(out / "evaluation" / "results.json").summary
     print("\nDoes each building offer a discreet alternative to the A* route?")
-    for (preset, _, _), area in zip(AREAS, summary["areas"]):
-        print(f"  {area} ({ARCHETYPE_OF[preset]}): {choice_line(area, summary)}")
+    for (preset, _, _), area in zip(AREAS, summary.areas):
+        print(f"  {area} ({ARCHETYPE_OF[preset]}): {summary.choice_line(area)}")
     print(f"\ndemo finished in {time.perf_counter() - t0:.1f} s. Pictures in {out}/:")
     folders: dict[Path, int] = {}
     for p in sorted(out.rglob("*.png")):

@@ -12,6 +12,7 @@ from pathlib import Path
 from . import render
 from .errors import InputError
 from .maps.bundle import MapBundle
+from .records import PlanFile
 from .planning import Plan, plan_routes, save_plan
 from .planning import exposure_range_default, privacy_weight_default
 from .selection import SelectionInput, SelectionOptions, VLMOptions, check_selectors, run_selector
@@ -115,10 +116,13 @@ def make_plan(bundle: MapBundle, start: str, goal: str, instruction: str, opts: 
 
 
 def selection_input(plan: Plan, bundle: MapBundle, images: list[bytes], mime: str, opts: PlanOptions, *,
-                    backend=None, cache=None, costmap=None) -> SelectionInput:
-    """What the selectors of one episode read (share it between selectors: the exposure layer is computed once)."""
-    return SelectionInput(plan, bundle.maps, opts.selection_options(), images, mime, backend, cache,
-                          costmap if costmap is not None else costmap_for(bundle, opts))
+                    backend=None, cache=None, costmap=None, limiters=None) -> SelectionInput:
+    """What the selectors of one episode read (share it between selectors: the exposure layer is computed once).
+
+    ``limiters``: VLM request limits shared with other episodes (None: this episode's own).
+    """
+    return SelectionInput(plan, bundle.maps, opts.selection_options(), tuple(images), mime, backend, cache,
+                          costmap if costmap is not None else costmap_for(bundle, opts), limiters)
 
 
 def apply_selector(plan: Plan, selector: str, bundle: MapBundle, images: list[bytes], mime: str, opts: PlanOptions, *,
@@ -140,6 +144,6 @@ def write_plan(plan: Plan, bundle: MapBundle, pics: CandidatePictures, outdir: s
         render.save_plan_pictures(plan, bundle.maps, tmp, max_side=opts.max_image_px, room_labels=opts.room_labels,
                                   encoded=pics.png)
         save_plan(plan, tmp / "plan.json", map_dir=map_dir)
-        report.write_plan_report(tmp, bundle, plan.to_dict() | ({"map_dir": str(Path(map_dir).resolve())}
-                                                                if map_dir else {}))
+        report.write_plan_report(tmp, bundle, PlanFile.from_dict(
+            plan.to_dict() | ({"map_dir": str(Path(map_dir).resolve())} if map_dir else {})))
     return outdir / "plan.json"

@@ -367,17 +367,31 @@ def risk_field_image(G: np.ndarray, domain: np.ndarray, paths, *, chosen=None, l
     return np.asarray(pil)
 
 
+def _figure(size_in: tuple[float, float]):
+    """A matplotlib :class:`~matplotlib.figure.Figure` of ``size_in`` [inch] at 110 dpi, on its own Agg
+    canvas: no pyplot, no global backend switch, safe in threads and beside a notebook's figures."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=size_in, dpi=110)
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def _png_of(fig) -> bytes:
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
+    return buf.getvalue()
+
+
 def bar_chart_png(areas: list[str], methods: list[str], p_risk: dict, distance: dict) -> bytes:
     """P_risk and distance per method and area, two panels (matplotlib, PNG bytes).
 
     ``p_risk[area][method]`` and ``distance[area][method]`` are the sums over the area's episodes.
     """
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4), dpi=110)
+    fig = _figure((11, 4))
+    axes = fig.subplots(1, 2)
     width = 0.8 / max(1, len(methods))
     x = np.arange(len(areas))
     for ax, data, title in ((axes[0], p_risk, "P_risk (sum over episodes)"), (axes[1], distance, "Distance [cells]")):
@@ -387,11 +401,7 @@ def bar_chart_png(areas: list[str], methods: list[str], p_risk: dict, distance: 
         ax.set_title(title)
         ax.grid(axis="y", alpha=0.3)
     axes[0].legend(fontsize=8)
-    fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png")
-    plt.close(fig)
-    return buf.getvalue()
+    return _png_of(fig)
 
 
 def pareto_png(points: list[tuple[int, float, float]], front: list[int], marks: dict[str, tuple[float, float]], *,
@@ -403,12 +413,8 @@ def pareto_png(points: list[tuple[int, float, float]], front: list[int], marks: 
     named methods (A*, the oracle, each selector) at (distance [m], P_risk); ``curve``:
     optional (distance [m], P_risk, label) points of a parameter sweep, joined by a line.
     """
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(6.4, 4.6), dpi=110)
+    fig = _figure((6.4, 4.6))
+    ax = fig.subplots()
     if points:
         _, d, r = zip(*points)
         ax.scatter(d, r, s=36, c="#9aa5b1", label="candidates", zorder=2)
@@ -436,8 +442,4 @@ def pareto_png(points: list[tuple[int, float, float]], front: list[int], marks: 
     ax.set_title(title, fontsize=9)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="best")
-    fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png")
-    plt.close(fig)
-    return buf.getvalue()
+    return _png_of(fig)

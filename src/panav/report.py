@@ -25,6 +25,9 @@ import numpy as np
 from . import render
 from ._io import to_json, write_text_atomic
 from .errors import InputError
+from .maps.bundle import load_bundle
+from .records import PlanFile, Results, read_plan_file, read_results
+from .selection.privacy import rule_exposure
 
 layer_max_px = 1600  # [px] long side of each map layer in the page
 room_grid_max = 512  # [cells] long side of the room-lookup grid behind the hover text
@@ -99,34 +102,33 @@ def area_data(maps, *, frame_offset_m=None) -> dict:
                           "data": base64.b64encode(grid.tobytes()).decode()}}
 
 
-def _xy(d: dict) -> list:
-    return [[round(float(x), 3), round(float(y), 3)] for x, y in d.get("waypoints_m", [])]
+def _xy(points) -> list:
+    return [[round(float(x), 3), round(float(y), 3)] for x, y in points]
 
 
-def episode_data(plan: dict, *, area: str, title: str, pareto_png: bytes | None = None,
+def episode_data(plan: PlanFile, *, area: str, title: str, pareto_png: bytes | None = None,
                  field: tuple[str, bytes] | None = None) -> dict:
-    """The route part of a page from a plan.json (with ``p_risk`` per candidate when evaluated)."""
-    cands = []
-    for c in plan.get("candidates", []):
-        cands.append({"id": c["id"], "kind": c.get("kind", "route"), "rooms": c.get("rooms", []),
-                      "length_m": c.get("length_m"), "p_risk": c.get("p_risk"), "xy": _xy(c)})
-    base = plan.get("baseline_astar")
+    """The route part of a page from a plan.json's record (with ``p_risk`` per candidate when evaluated)."""
+    cands = [{"id": c.id, "kind": c.kind, "rooms": list(c.rooms), "length_m": c.length_m, "p_risk": c.p_risk,
+              "xy": _xy(c.waypoints_m)} for c in plan.candidates]
+    sel = plan.selection
     votes = [{"sample": v.get("sample"), "path_id": v.get("path_id"), "valid": v.get("valid"),
               "observation": v.get("observation", ""), "reasoning": v.get("reasoning", ""),
-              "error": v.get("error"), "latency_s": v.get("latency_s")} for v in plan.get("votes", [])]
-    sel = next((c for c in cands if c["id"] == plan.get("selected")), None)
-    ends = sel or (cands[0] if cands else None)
-    out = {"title": title, "area": area, "start": plan.get("start"), "goal": plan.get("goal"),
-           "instruction": plan.get("instruction", ""), "selector": plan.get("selector"),
-           "selected": plan.get("selected"), "candidates": cands,
-           "baseline": None if base is None else {"xy": _xy(base), "length_m": base.get("length_m"),
-                                                  "p_risk": base.get("p_risk")},
+              "error": v.get("error"), "latency_s": v.get("latency_s")} for v in sel.get("votes", [])]
+    chosen = next((c for c in cands if c["id"] == plan.selected), None)
+    ends = chosen or (cands[0] if cands else None)
+    out = {"title": title, "area": area, "start": plan.start, "goal": plan.goal,
+           "instruction": plan.instruction, "selector": plan.selector,
+           "selected": plan.selected, "candidates": cands,
+           "baseline": None if plan.baseline_length_m is None else {
+               "xy": _xy(plan.baseline_waypoints_m), "length_m": plan.baseline_length_m,
+               "p_risk": plan.baseline_p_risk},
            "start_xy": ends["xy"][0] if ends and ends["xy"] else None,
            "goal_xy": ends["xy"][-1] if ends and ends["xy"] else None,
-           "votes": votes, "tally": plan.get("tally"), "model": plan.get("model"),
-           "vote_agreement": (plan.get("vlm") or {}).get("vote_agreement"), "fallback": plan.get("fallback"),
-           "selections": plan.get("selections"), "privacy_path": plan.get("privacy_path"),
-           "privacy": (plan.get("privacy") or {}).get("scores")}
+           "votes": votes, "tally": sel.get("tally"), "model": sel.get("model"),
+           "vote_agreement": (sel.get("vlm") or {}).get("vote_agreement"), "fallback": sel.get("fallback"),
+           "selections": None if plan.evaluation is None else plan.evaluation.to_dict()["selections"],
+           "privacy_path": sel.get("privacy_path"), "privacy": (sel.get("privacy") or {}).get("scores")}
     if pareto_png:
         out["pareto"] = _uri(pareto_png, "image/png")
     if field:
@@ -142,18 +144,16 @@ def page(data: dict, *, title: str) -> str:
     return tpl.replace("__TITLE__", html.escape(title)).replace("__DATA__", payload)
 
 
-def _exposure_for(bundle, plan: dict) -> tuple[np.ndarray, np.ndarray]:
-    from .selection.privacy import rule_exposure
-
-    E = rule_exposure(bundle.maps, plan.get("instruction", ""), exclude=(plan.get("start"), plan.get("goal")),
-                      range_m=(plan.get("privacy_path") or {}).get("exposure_range_m"))
+def _exposure_for(bundle, plan: PlanFile) -> tuple[np.ndarray, np.ndarray]:
+    E = rule_exposure(bundle.maps, plan.instruction, exclude=(plan.start, plan.goal),
+                      range_m=(plan.selection.get("privacy_path") or {}).get("exposure_range_m"))
     return np.minimum(E, 1.0), bundle.maps.traversable & (E > 0)
 
 
-def write_plan_report(outdir: str | os.PathLike, bundle, plan: dict) -> Path:
-    """Write ``outdir/report.html`` for one plan (its map bundle and its plan.json content)."""
+def write_plan_report(outdir: str | os.PathLike, bundle, plan: PlanFile) -> Path:
+    """Write ``outdir/report.html`` for one plan (its map bundle and its plan.json record)."""
     E, mask = _exposure_for(bundle, plan)
-    title = f"panav plan: {plan.get('start')} -> {plan.get('goal')}"
+    title = f"panav plan: {plan.start} -> {plan.goal}"
     area = area_data(bundle.maps, frame_offset_m=bundle.extra.get("frame_offset_m"))
     data = {"kind": "plan", "title": title, "areas": {"map": area},
             "episodes": [episode_data(plan, area="map", title=title,
@@ -163,41 +163,34 @@ def write_plan_report(outdir: str | os.PathLike, bundle, plan: dict) -> Path:
     return target
 
 
-def write_evaluation_report(outdir: str | os.PathLike, results: dict) -> Path:
+def write_evaluation_report(outdir: str | os.PathLike, results: Results) -> Path:
     """Write ``outdir/report.html`` for an evaluation: the table, the choice per area, every episode."""
-    from .maps import load_bundle
-
     outdir = Path(outdir)
     areas, episodes = {}, []
-    paths = {name: a["path"] for name, a in (results.get("areas") or {}).items()}
     bundles = {}
-    for i, row in enumerate(results["episodes"]):
-        plan_path = outdir / row["plan"]
-        try:
-            plan = json.loads(plan_path.read_text())
-        except (OSError, ValueError):
-            raise InputError(f"{plan_path}: missing or not JSON; rerun `panav evaluate`") from None
-        name = row["area"]
+    for row in results.episodes:
+        plan_path = outdir / (row.plan or "")
+        plan = read_plan_file(plan_path)
+        name = row.area
         if name not in bundles:
-            bundles[name] = load_bundle(paths.get(name, name))
+            ref = results.areas.get(name)
+            bundles[name] = load_bundle(ref.path if ref else name)
         folder = plan_path.parent
         if name not in areas:
             areas[name] = area_data(bundles[name].maps, frame_offset_m=bundles[name].extra.get("frame_offset_m"))
         layer = folder / "risk_layer.png"
         pareto = (folder / "pareto.png").read_bytes() if (folder / "pareto.png").is_file() else None
-        ep = episode_data(plan, area=name, title=f"{name}: {row['start']} -> {row['goal']}", pareto_png=pareto,
+        ep = episode_data(plan, area=name, title=f"{name}: {row.start} -> {row.goal}", pareto_png=pareto,
                           field=("risk field (P_risk)", layer.read_bytes()) if layer.is_file() else None)
-        ep["methods"] = row["methods"]
-        ep["choice"] = row.get("choice")
+        ep["methods"] = {m: v.to_dict() for m, v in row.methods.items()}
+        ep["choice"] = row.choice
         ep["folder"] = str(folder.relative_to(outdir))
         episodes.append(ep)
-    from .evaluation.harness import choice_line
-
-    summary = results["summary"]
+    summary = results.summary
     title = "panav evaluation"
     data = {"kind": "evaluation", "title": title, "areas": areas, "episodes": episodes,
-            "methods": results["methods"], "summary": summary,
-            "choice_lines": {a: choice_line(a, summary) for a in summary["areas"]}}
+            "methods": list(results.methods), "summary": summary.to_dict(),
+            "choice_lines": {a: summary.choice_line(a) for a in summary.areas}}
     target = outdir / "report.html"
     write_text_atomic(target, page(data, title=title))
     return target
@@ -205,24 +198,14 @@ def write_evaluation_report(outdir: str | os.PathLike, results: dict) -> Path:
 
 def rewrite(folder: str | os.PathLike) -> Path:
     """``panav report DIR``: (re)write report.html of a plan or an evaluation output folder."""
-    from .maps import load_bundle
-
     folder = Path(folder)
     if (folder / "results.json").is_file():
-        try:
-            results = json.loads((folder / "results.json").read_text())
-        except ValueError:
-            raise InputError(f"{folder}/results.json is not JSON") from None
-        return write_evaluation_report(folder, results)
+        return write_evaluation_report(folder, read_results(folder / "results.json"))
     if (folder / "plan.json").is_file():
-        try:
-            plan = json.loads((folder / "plan.json").read_text())
-        except ValueError:
-            raise InputError(f"{folder}/plan.json is not JSON") from None
-        mapdir = plan.get("map_dir")
-        if not mapdir or not Path(mapdir, "scene.json").is_file():
-            raise InputError(f"the map folder of {folder}/plan.json is not found ({mapdir})",
+        plan = read_plan_file(folder / "plan.json")
+        if not plan.map_dir or not Path(plan.map_dir, "scene.json").is_file():
+            raise InputError(f"the map folder of {folder}/plan.json is not found ({plan.map_dir})",
                              hint="plan again with `panav plan MAPDIR ...`")
-        return write_plan_report(folder, load_bundle(mapdir), plan)
+        return write_plan_report(folder, load_bundle(plan.map_dir), plan)
     raise InputError(f"{folder} holds neither plan.json nor results.json",
                      hint="give a folder written by `panav plan` or `panav evaluate`")

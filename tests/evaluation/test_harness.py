@@ -42,7 +42,8 @@ def test_evaluate_writes_everything(episodes_file, tmp_path, capsys):
     folder = (out / ep["plan"]).parent
     assert (folder / "risk_field.png").is_file() and (folder / "risk_field.npy").is_file()
     assert (folder / "pareto.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert set(plan["pareto_front"]) <= set(risks) and ep["pareto_front"] == plan["pareto_front"]
+    assert set(plan["evaluation"]["pareto_front"]) <= set(risks) and ep["pareto_front"] == plan["evaluation"]["pareto_front"]
+    assert plan["version"] == 2 and set(plan["evaluation"]["selections"]) == {"shortest", "privacy"}
     astar, oracle = ep["methods"]["astar"]["p_risk"], ep["methods"]["oracle"]["p_risk"]
     assert ep["choice"] == (pytest.approx(1 - oracle / astar, abs=1e-4) if astar else None)
     area = res["summary"]["areas"][ep["area"]]
@@ -71,7 +72,7 @@ def test_finished_episodes_are_not_recomputed(episodes_file, tmp_path, monkeypat
     real = h.run_episode
     monkeypatch.setattr(h, "run_episode", lambda *a, **k: calls.append(1) or real(*a, **k))
     again = evaluate(eps, tmp_path / "ev")
-    assert calls == [] and again["summary"] == first["summary"]
+    assert calls == [] and again.summary == first.summary
     evaluate(eps, tmp_path / "ev", selectors=("shortest",))  # other settings: recomputed
     assert len(calls) == 2
     evaluate(eps, tmp_path / "ev", selectors=("shortest",), resume=False)
@@ -79,10 +80,11 @@ def test_finished_episodes_are_not_recomputed(episodes_file, tmp_path, monkeypat
 
 
 def test_table_layout():
-    summary = {"areas": {"Area_3": {m: {"p_risk": v, "length_cells": n, "length_m": 0, "episodes": 3,
-                                          "p_risk_vs_astar": v / 100, "distance_vs_astar": 1}
-                                      for m, v, n in (("astar", 100.0, 10), ("vlm", 50.0, 20), ("oracle", 40.0, 30))}},
-               "oracle_agreement": {"vlm": 0.67}}
+    from panav.records import MethodTotals, Summary
+
+    summary = Summary({"Area_3": {m: MethodTotals(v, n, 0.0, 3, v / 100, None, 1.0)
+                                  for m, v, n in (("astar", 100.0, 10), ("vlm", 50.0, 20), ("oracle", 40.0, 30))}},
+                      {}, oracle_agreement={"vlm": 0.67})
     md = table_markdown(summary, ["astar", "vlm", "oracle"])
     lines = [l for l in md.splitlines() if l.startswith("|")]
     assert lines[0] == "| Method | Area_3 P_risk | Area_3 Distance |"
@@ -141,13 +143,14 @@ def test_pareto_front_is_exactly_the_undominated_candidates(pts):
 
 
 def test_choice_says_whether_a_discreet_alternative_exists():
-    from panav.evaluation import choice_line, choice_of
+    from panav.evaluation import choice_of
+    from panav.records import MethodTotals, Summary
 
     assert choice_of(200.0, 50.0) == 0.75 and choice_of(0.0, 0.0) is None
-    summary = {"choice": {"A": 0.75, "B": 0.02},
-               "areas": {"A": {"oracle": {"distance_vs_astar": 1.5}}, "B": {"oracle": {"distance_vs_astar": 1.0}}}}
-    assert "discreet alternative exists" in choice_line("A", summary) and "1.50x" in choice_line("A", summary)
-    assert "no discreet alternative" in choice_line("B", summary)
+    summary = Summary({"A": {"oracle": MethodTotals(1.0, 15, 1.5, 1, distance_vs_astar=1.5)},
+                       "B": {"oracle": MethodTotals(1.0, 10, 1.0, 1, distance_vs_astar=1.0)}}, {"A": 0.75, "B": 0.02})
+    assert "discreet alternative exists" in summary.choice_line("A") and "1.50x" in summary.choice_line("A")
+    assert "no discreet alternative" in summary.choice_line("B")
 
 
 def test_privacy_path_rows_and_the_lambda_sweep(episodes_file, tmp_path, capsys):

@@ -77,7 +77,7 @@ def test_privacy_path_is_a_candidate_of_its_own_through_transit_rooms_only(episo
     assert set(rid.tolist()) <= {r.id for r in b.rooms if r.name in c.rooms}
     steps = np.abs(np.diff(c.path.cells.astype(int), axis=0)).max(axis=1)
     assert steps.max() == 1  # 8-connected
-    rec = new.to_dict()["privacy_path"]
+    rec = new.to_dict()["selection"]["privacy_path"]
     assert rec["weights_source"] == "rule" and rec["privacy_weight"] == opts.privacy_weight
     assert new.to_dict()["candidates"][-1]["kind"] == "privacy-path"
 

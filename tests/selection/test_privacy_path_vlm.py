@@ -63,7 +63,7 @@ def test_one_labelled_picture_per_request_and_the_median_weights_are_used(small_
         head, data = images[0]["image_url"]["url"].split(",", 1)
         assert head == "data:image/jpeg;base64"
         assert Image.open(io.BytesIO(base64.b64decode(data))).format == "JPEG"
-    rec = plan["privacy_path"]
+    rec = plan["selection"]["privacy_path"]
     assert plan["selector"] == "privacy-path-vlm" and rec["weights_source"].startswith("vlm")
     assert rec["room_weights"][target] == pytest.approx(0.4)  # the median of 0.2, 0.9, 0.4, 0.9, 0.1
     assert rec["room_weights"][others[-1].name] == pytest.approx(0.3)  # "0.3" is read as a number
@@ -81,9 +81,9 @@ def test_bad_answers_fall_back_to_the_rule_weights_and_say_so(small_mapdir, tmp_
     code, plan, err = run(capsys, small_mapdir, tmp_path / "p", vlm_server, "--on-vlm-failure", "privacy",
                           "--vlm-retries", "0")
     assert code == 0, err
-    rec = plan["privacy_path"]
+    rec = plan["selection"]["privacy_path"]
     assert rec["weights_source"] == "rule (fallback)"
-    assert plan["fallback"]["selector"] == "privacy-path" and "valid vote" in plan["fallback"]["reason"]
+    assert plan["selection"]["fallback"]["selector"] == "privacy-path" and "valid vote" in plan["selection"]["fallback"]["reason"]
     assert "warning" in err
     code, plan, err = run(capsys, small_mapdir, tmp_path / "q", vlm_server, "--vlm-retries", "0", "--no-cache")
     assert code == ExitStatus.VLM_FAILURE and "VLM room weights failed" in err

@@ -64,11 +64,11 @@ def test_request_holds_instruction_temperature_and_one_image_per_candidate(small
             small = [np.asarray(x.convert("RGB").resize((x.size[0] // 8, x.size[1] // 8), Image.Resampling.BOX),
                                 np.int16) for x in (disk, img)]
             assert np.abs(small[0] - small[1]).mean() < 3  # JPEG's noise averages out, the drawing does not
-    assert plan["selector"] == "vlm" and plan["model"] == "test-vlm" and plan["selected"] == 0
-    assert len(plan["votes"]) == 5 and all(v["valid"] for v in plan["votes"])
-    v = plan["votes"][0]
+    assert plan["selector"] == "vlm" and plan["selection"]["model"] == "test-vlm" and plan["selected"] == 0
+    assert len(plan["selection"]["votes"]) == 5 and all(v["valid"] for v in plan["selection"]["votes"])
+    v = plan["selection"]["votes"][0]
     assert {"path_id", "observation", "reasoning", "raw", "latency_s", "usage", "valid"} <= set(v)
-    assert v["usage"]["total_tokens"] == 120 and plan["tally"] == {"0": 5}
+    assert v["usage"]["total_tokens"] == 120 and plan["selection"]["tally"] == {"0": 5}
 
 
 def test_jpeg_pictures_and_smaller_size(small_mapdir, tmp_path, capsys, vlm_server):
@@ -104,15 +104,15 @@ def test_majority_and_tie_rule(small_mapdir, tmp_path, capsys, vlm_server):
     seq = [1, 1, 0, 1, 0]
     vlm_server.script = lambda i, b: answer(seq[i] if i < 5 else 0)
     code, plan, _, _ = plan_cli(capsys, small_mapdir, tmp_path / "a", vlm_server)
-    assert code == 0 and plan["selected"] == 1 and plan["tally"] == {"0": 2, "1": 3}
-    assert plan["vlm"]["vote_agreement"] == pytest.approx(0.6)
+    assert code == 0 and plan["selected"] == 1 and plan["selection"]["tally"] == {"0": 2, "1": 3}
+    assert plan["selection"]["vlm"]["vote_agreement"] == pytest.approx(0.6)
     # a tie 2 : 2 (the fifth vote stays invalid) goes to the shorter candidate, id 0
     seq2 = [1, 1, 0, 0]
     vlm_server.requests.clear()
     vlm_server.script = lambda i, b: Reply(answer(seq2[i]).text, delay_s=0.3) if i < 4 else Reply("no idea")
     code, plan, _, _ = plan_cli(capsys, small_mapdir, tmp_path / "b", vlm_server, "--no-cache")
-    assert code == 0 and plan["tally"] == {"0": 2, "1": 2} and plan["selected"] == 0
-    assert sum(not v["valid"] for v in plan["votes"]) == 1
+    assert code == 0 and plan["selection"]["tally"] == {"0": 2, "1": 2} and plan["selected"] == 0
+    assert sum(not v["valid"] for v in plan["selection"]["votes"]) == 1
 
 
 def test_invalid_answers_are_asked_again(small_mapdir, tmp_path, capsys, vlm_server):
@@ -126,9 +126,9 @@ def test_invalid_answers_are_asked_again(small_mapdir, tmp_path, capsys, vlm_ser
     vlm_server.script = script
     code, plan, _, err = plan_cli(capsys, small_mapdir, tmp_path / "p", vlm_server)
     assert code == 0, err
-    assert plan["selected"] == 1 and all(v["valid"] for v in plan["votes"])
+    assert plan["selected"] == 1 and all(v["valid"] for v in plan["selection"]["votes"])
     assert len(vlm_server.requests) == 9  # 4 invalid answers re-asked once each
-    assert max(v["attempts"] for v in plan["votes"]) == 2
+    assert max(v["attempts"] for v in plan["selection"]["votes"]) == 2
 
 
 def test_refusal_field_is_an_invalid_vote(small_mapdir, tmp_path, capsys, vlm_server):
@@ -136,7 +136,7 @@ def test_refusal_field_is_an_invalid_vote(small_mapdir, tmp_path, capsys, vlm_se
                                       else Reply(answer(0).text, delay_s=0.3 if i < 5 else 0))
     code, plan, _, err = plan_cli(capsys, small_mapdir, tmp_path / "p", vlm_server)
     assert code == 0, err
-    assert len(vlm_server.requests) == 8 and all(v["valid"] for v in plan["votes"])  # 3 refusals asked again
+    assert len(vlm_server.requests) == 8 and all(v["valid"] for v in plan["selection"]["votes"])  # 3 refusals asked again
     vlm_server.requests.clear()
     code, plan, _, err = plan_cli(capsys, small_mapdir, tmp_path / "q", vlm_server, "--vlm-retries", "0", "--no-cache")
     assert code == ExitStatus.VLM_FAILURE and "2 valid vote(s) of 5" in err
@@ -151,8 +151,8 @@ def test_transport_faults_are_retried(small_mapdir, tmp_path, capsys, vlm_server
     assert code == 0, err
     # five faults, then answers: every vote ends valid and the faults were asked again (which vote met which
     # fault depends on arrival order: a vote held back by the Retry-After pause may meet none, another two)
-    assert plan["selected"] == 1 and all(v["valid"] for v in plan["votes"])
-    assert sum(v["attempts"] for v in plan["votes"]) == len(vlm_server.requests) == 10
+    assert plan["selected"] == 1 and all(v["valid"] for v in plan["selection"]["votes"])
+    assert sum(v["attempts"] for v in plan["selection"]["votes"]) == len(vlm_server.requests) == 10
     if fault == "429":  # Retry-After honoured
         t = sorted(r["t"] for r in vlm_server.requests)
         assert t[5] - t[0] >= 0.95
@@ -165,8 +165,8 @@ def test_too_few_valid_votes_fail_or_fall_back(small_mapdir, tmp_path, capsys, v
     assert "2 valid vote(s) of 5, 3 needed" in err and "Traceback" not in err
     code, plan, out, err = plan_cli(capsys, small_mapdir, tmp_path / "p", vlm_server, "--vlm-retries", "0",
                                     "--on-vlm-failure", "shortest")
-    assert code == 0 and plan["selector"] == "shortest" and plan["fallback"]["selector"] == "shortest"
-    assert "3 needed" in plan["fallback"]["reason"] and "used the shortest selector" in err
+    assert code == 0 and plan["selector"] == "shortest" and plan["selection"]["fallback"]["selector"] == "shortest"
+    assert "3 needed" in plan["selection"]["fallback"]["reason"] and "used the shortest selector" in err
 
 
 def test_unreachable_server(small_mapdir, tmp_path, capsys):
@@ -180,7 +180,7 @@ def test_cache_second_run_makes_no_request(small_mapdir, tmp_path, capsys, vlm_s
     code, first, _, _ = plan_cli(capsys, small_mapdir, tmp_path / "a", vlm_server)
     assert code == 0 and len(vlm_server.requests) == 5
     code, second, _, _ = plan_cli(capsys, small_mapdir, tmp_path / "b", vlm_server)
-    assert code == 0 and len(vlm_server.requests) == 5 and all(v["cached"] for v in second["votes"])
+    assert code == 0 and len(vlm_server.requests) == 5 and all(v["cached"] for v in second["selection"]["votes"])
     assert second["selected"] == first["selected"]
     code, _, _, _ = plan_cli(capsys, small_mapdir, tmp_path / "c", vlm_server, "--no-cache")
     assert len(vlm_server.requests) == 10

@@ -46,7 +46,7 @@ def test_a_reply_that_is_not_json_is_an_invalid_vote_and_fallbacks_apply(small_m
     code, p, err = plan(capsys, small_mapdir, tmp_path / "p", vlm_server.url, "--on-vlm-failure", "privacy",
                         "--vlm-retries", "0")
     assert code == 0, err
-    assert p["fallback"]["selector"] == "privacy" and "malformed" in p["fallback"]["reason"]
+    assert p["selection"]["fallback"]["selector"] == "privacy" and "malformed" in p["selection"]["fallback"]["reason"]
     code, _, err = plan(capsys, small_mapdir, tmp_path / "q", vlm_server.url, "--vlm-retries", "0")
     assert code == ExitStatus.VLM_FAILURE and "internal error" not in err
 
@@ -56,7 +56,7 @@ def test_an_oversized_answer_is_refused(small_mapdir, tmp_path, capsys, vlm_serv
     vlm_server.script = lambda i, body: Reply(big)
     code, p, err = plan(capsys, small_mapdir, tmp_path / "p", vlm_server.url, "--votes", "1", "--vlm-retries", "0",
                         "--on-vlm-failure", "shortest")
-    assert code == 0 and "larger than" in p["fallback"]["reason"]
+    assert code == 0 and "larger than" in p["selection"]["fallback"]["reason"]
     assert (tmp_path / "p" / "plan.json").stat().st_size < 1_000_000
 
 
@@ -70,7 +70,7 @@ def test_empty_answers_are_not_cached_and_a_working_server_is_asked_again(small_
     code, p, err = plan(capsys, small_mapdir, tmp_path / "q", vlm_server.url, "--vlm-retries", "0")
     assert code == 0, err
     assert len(vlm_server.requests) == n + 5 and p["selected"] == 0
-    assert not any(v["cached"] for v in p["votes"])
+    assert not any(v["cached"] for v in p["selection"]["votes"])
 
 
 @pytest.mark.parametrize("raw", ['{"path_id": 1.5}', '{"path_id": 1e400}', '{"path_id": "1e400"}',

@@ -54,7 +54,7 @@ class _Limits:
 
 
 class _ActorLimiter:
-    """A :class:`~panav.selection.vlm.RateLimiter` look-alike that asks the profile's Ray actor."""
+    """A :class:`~panav.selection.RateLimiter` look-alike that asks the profile's Ray actor."""
 
     def __init__(self, actor):
         self.actor = actor
@@ -78,28 +78,33 @@ class _ActorLimiter:
         self.actor.pause.remote(seconds)
 
 
+class ActorLimiters:
+    """A :class:`~panav.selection.RateLimiters` whose limits live in one named Ray actor per profile,
+    so that every task of a run keeps to them together."""
+
+    def for_options(self, opts) -> _ActorLimiter:
+        return _ActorLimiter(_ray().get_actor(_actor_name(opts), namespace="panav"))
+
+
 def _actor_name(opts) -> str:
     import hashlib
 
-    from ..selection.vlm import public_url
+    from ..selection import RateLimiters
 
-    key = repr((opts.name, opts.model, public_url(opts.base_url), opts.max_concurrency, opts.requests_per_minute))
-    return "panav-vlm-limits-" + hashlib.sha1(key.encode()).hexdigest()[:12]
+    return "panav-vlm-limits-" + hashlib.sha1(repr(RateLimiters.key(opts)).encode()).hexdigest()[:12]
 
 
 def _episode_task(job: dict) -> dict:
     """One episode in a Ray worker: the same :func:`run_episode` the local executor calls."""
     from ..maps import load_bundle
     from ..pipeline import costmap_for
-    from ..selection import vlm
-    from .harness import run_episode
+    from .episode import run_episode
 
-    ray = _ray()
-    vlm.set_limiter_factory(lambda opts: _ActorLimiter(ray.get_actor(_actor_name(opts), namespace="panav")))
     bundle = load_bundle(job["area"])
     row = run_episode(job["episode"], bundle, selectors=job["selectors"], opts=job["opts"], outdir=job["folder"],
                       sensitive_types=job["sensitive_types"], sigma_d=job["sigma_d"], save_field=job["save_field"],
-                      costmap=costmap_for(bundle, job["opts"]), privacy_weights=job["privacy_weights"])
+                      costmap=costmap_for(bundle, job["opts"]), privacy_weights=job["privacy_weights"],
+                      limiters=ActorLimiters())
     return row.to_dict()
 
 

@@ -11,8 +11,8 @@ from ..maps.metric import MetricMaps
 from .costmap import Costmap, build_costmap, centre_range_default, centre_weight_default, robot_radius_default
 from .paths import MetricPath, PathPlanner
 from .routes import RouteSearch, candidate_routes, overlap_default
+from ..records import PLAN_VERSION, plan_dict_v2
 
-PLAN_VERSION = 1
 
 
 ROUTE, PRIVACY_PATH = "route", "privacy-path"  #: candidate kinds
@@ -91,6 +91,7 @@ class Plan:
                        selection=record, timings=dict(self.timings))
 
     def to_dict(self) -> dict:
+        """plan.json (version 2): the plan, with the selector's record under ``selection``."""
         d = {"version": PLAN_VERSION, "start": self.start, "goal": self.goal, "instruction": self.instruction,
              "selector": self.selector, "selected": self.selected,
              "candidates": [c.to_dict() for c in self.candidates],
@@ -101,8 +102,8 @@ class Plan:
                         "metric_overlap": self.search.metric,
                         "rejected_detours": [{"route": list(a), "detour_of": list(b)}
                                              for a, b in self.search.rejected]},
-             "params": self.params, "timings": {k: round(v, 4) for k, v in self.timings.items()}}
-        d.update(self.selection)
+             "params": self.params, "timings": {k: round(v, 4) for k, v in self.timings.items()},
+             "selection": dict(self.selection)}
         return d
 
 
@@ -181,12 +182,10 @@ def save_plan(plan: Plan, path, *, map_dir=None) -> None:
     write_json_atomic(path, d, indent=None)
 
 
-_PLAN_KEYS = {"version", "start", "goal", "instruction", "selector", "selected", "candidates", "baseline_astar", "grid",
-              "search", "params", "timings", "map_dir"}
-
-
 def load_plan(path) -> Plan:
     """Read a ``plan.json`` written by :func:`save_plan` (or its folder) back into a :class:`Plan`.
+
+    Every version is read (0.1's plan.json had the selector's record at the top level).
 
     Raises
     ------
@@ -207,7 +206,10 @@ def load_plan(path) -> Plan:
     if not path.is_file():
         raise InputError(f"no such plan: {path}", hint="give a plan.json or the folder `panav plan -o` wrote")
     try:
-        d = json.loads(path.read_text(encoding="utf-8"))
+        d = plan_dict_v2(json.loads(path.read_text(encoding="utf-8")))
+        if int(d["version"]) > PLAN_VERSION:
+            raise InputError(f"{path}: plan.json version {d['version']} is newer than this panav reads "
+                             f"({PLAN_VERSION})", hint="upgrade panav")
         grid = Grid.from_dict(d["grid"])
         cands = [Candidate.from_dict(c) for c in d["candidates"]]
         b = d.get("baseline_astar")
@@ -222,7 +224,7 @@ def load_plan(path) -> Plan:
         plan = Plan(str(d["start"]), str(d["goal"]), str(d.get("instruction", "")), grid, cands, base, search,
                     dict(d.get("params", {})), dict(d.get("timings", {})), d.get("selector"),
                     None if d.get("selected") is None else int(d["selected"]),
-                    {k: v for k, v in d.items() if k not in _PLAN_KEYS})
+                    dict(d.get("selection") or {}))
     except FileNotFoundError:
         raise InputError(f"plan file not found: {path}") from None
     except (ValueError, KeyError, TypeError, IndexError) as exc:

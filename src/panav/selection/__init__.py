@@ -17,13 +17,13 @@ from .registry import (FAIL_ERROR, REGISTRY, Selection, SelectionInput, Selectio
                        selectors_help)
 from . import selectors as _builtin  # noqa: F401  (registers the built-in selectors)
 from .selectors import parse_sensitivities
-from .vlm import VLMOptions, Vote, build_messages, collect_samples, load_prompts, majority, run_votes, vote_record
+from .vlm import RateLimiter, RateLimiters, VLMOptions, Vote, build_messages, collect_samples, load_prompts, majority, run_votes, vote_record
 
 SELECTORS = selector_names()
 FALLBACKS = fallback_names()
 
 __all__ = ["Answer", "AnswerCache", "BackendError", "ChatBackend", "Completion", "FAIL_ERROR", "FALLBACKS", "KEYWORDS",
-           "OpenAICompatibleBackend", "REGISTRY", "SELECTORS", "Selection", "SelectionInput", "SelectionOptions",
+           "OpenAICompatibleBackend", "REGISTRY", "RateLimiter", "RateLimiters", "SELECTORS", "Selection", "SelectionInput", "SelectionOptions",
            "SelectorSpec", "VLMOptions", "Vote", "WEIGHTS", "build_messages", "check_selectors", "collect_samples",
            "fallback_names", "get_selector", "load_prompts", "majority", "object_kind", "parse_answer", "parse_id",
            "parse_sensitivities", "public_url", "register", "room_weights", "run_selector", "run_votes",

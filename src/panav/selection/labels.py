@@ -16,7 +16,7 @@ from importlib import resources
 
 from ..ingest.scene import ROOM_TYPES, UNKNOWN_ROOM_TYPE
 from .parse import json_objects
-from .vlm import VLMOptions, _run_concurrently, collect_samples, quorum_failure
+from .vlm import RateLimiters, VLMOptions, _run_concurrently, collect_samples, quorum_failure
 
 #: what a room may be labelled (hallways are found by geometry and never relabelled)
 LABEL_TYPES: tuple[str, ...] = tuple(t for t in ROOM_TYPES if t != "hallway") + (UNKNOWN_ROOM_TYPE,)
@@ -84,7 +84,7 @@ def load_label_prompts() -> tuple[str, str]:
 
 
 def label_rooms(crops: dict[str, bytes], facts: dict[str, RoomFacts], opts: VLMOptions, *, backend=None,
-                cache=None, progress=None) -> list[RoomLabel]:
+                cache=None, progress=None, limiters=None) -> list[RoomLabel]:
     """Ask the VLM for the type of every room in ``crops`` (room name -> JPEG bytes).
 
     Parameters
@@ -98,6 +98,8 @@ def label_rooms(crops: dict[str, bytes], facts: dict[str, RoomFacts], opts: VLMO
     cache : AnswerCache, optional, keyword-only
     progress : callable, optional, keyword-only
         ``progress("label rooms", done, total)``.
+    limiters : RateLimiters, optional, keyword-only
+        The request limits shared by every room's samples (default: one set for this call).
 
     Returns
     -------
@@ -112,6 +114,7 @@ def label_rooms(crops: dict[str, bytes], facts: dict[str, RoomFacts], opts: VLMO
 
         backend = OpenAICompatibleBackend(opts.model, base_url=opts.base_url, api_key=opts.api_key())
     system, user = load_label_prompts()
+    limiters = limiters if limiters is not None else RateLimiters()
     types = ", ".join(LABEL_TYPES)
     done = [0]
     lock = threading.Lock()
@@ -126,7 +129,7 @@ def label_rooms(crops: dict[str, bytes], facts: dict[str, RoomFacts], opts: VLMO
                         {"type": "image_url",
                          "image_url": {"url": "data:image/jpeg;base64," + base64.b64encode(img).decode()}}]}]
         votes = collect_samples(backend, opts, messages=messages, prompt_text=system + "\n" + text, images=[img],
-                                parse=parse_room_type, cache=cache)
+                                parse=parse_room_type, cache=cache, limiters=limiters)
         tally = Counter(v.value for v in votes if v.valid)
         failure = quorum_failure(votes, opts)
         winner = None

@@ -8,7 +8,8 @@ plan (:meth:`panav.planning.Plan.with_selection` makes a new one). The CLI's cho
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import threading
+from dataclasses import dataclass, field, replace
 from typing import Any, Callable, Mapping
 
 import numpy as np
@@ -52,26 +53,46 @@ class Selection:
 
 
 @dataclass
+class _Memo:
+    """What the selectors of one episode build once and share: exposure layers, the path planner, the
+    VLM clients (per profile), the answer cache and the request limits. Not part of the record's value."""
+
+    exposure: dict = field(default_factory=dict)
+    planner: Any = None
+    costmap: Any = None
+    backends: dict = field(default_factory=dict)
+    cache: Any = None
+    limiters: Any = None
+    lock: Any = field(default_factory=threading.RLock)
+
+
+@dataclass(frozen=True)
 class SelectionInput:
-    """Everything a selector may read for one episode.
+    """Everything a selector may read for one episode (immutable: make a changed copy with
+    :meth:`with_plan` or :func:`dataclasses.replace`; copies share what was built once).
 
     ``maps``: the bundle's :class:`~panav.maps.MetricMaps`; ``images``: the candidate routes'
     pictures (the VLM's input) in candidate order, ``mime`` their type; ``backend`` and
-    ``cache``: the VLM client and answer cache (None: built from the options); ``costmap``:
-    the planning costmap (the step cost of a privacy path).
+    ``cache``: the VLM client and answer cache (None: built from the options on first use);
+    ``costmap``: the planning costmap (the step cost of a privacy path); ``limiters``: the
+    VLM request limits shared with other episodes (:class:`~panav.selection.RateLimiters`;
+    None: this input's own).
     """
 
     plan: Plan
     maps: Any
     options: SelectionOptions
-    images: list[bytes] = field(default_factory=list)
+    images: tuple[bytes, ...] = ()
     mime: str = "image/png"
     backend: Any = None
     cache: Any = None
     costmap: Any = None
-    backends: dict = field(default_factory=dict)  # per VLM profile, built on first use
-    _exposure: dict = field(default_factory=dict, repr=False)
-    _planner: Any = field(default=None, repr=False)
+    limiters: Any = None
+    _memo: _Memo = field(default_factory=_Memo, repr=False, compare=False)
+
+    def with_plan(self, plan: Plan) -> "SelectionInput":
+        """This input for ``plan`` (the same episode with another selection recorded)."""
+        return replace(self, plan=plan)
 
     @property
     def room_types(self) -> list[str]:
@@ -79,25 +100,75 @@ class SelectionInput:
 
     def exposure(self, weights: np.ndarray) -> np.ndarray:
         """The exposure layer for these room weights (start and goal left out), computed once per weights."""
-        key = np.asarray(weights, np.float64).tobytes()
-        if key not in self._exposure:
-            ids = {r.name: r.id for r in self.maps.rooms}
-            free = self.maps.traversable if self.costmap is None else self.costmap.free
-            self._exposure[key] = exposure_layer(self.maps.room_id, free, weights,
-                                                 resolution=self.maps.grid.resolution,
-                                                 range_m=self.options.exposure_range_m,
-                                                 exclude=(ids[self.plan.start], ids[self.plan.goal]))
-        return self._exposure[key]
+        ids = {r.name: r.id for r in self.maps.rooms}
+        exclude = (ids[self.plan.start], ids[self.plan.goal])
+        key = (np.asarray(weights, np.float64).tobytes(), self.options.exposure_range_m, exclude)
+        with self._memo.lock:
+            if key not in self._memo.exposure:
+                free = self.maps.traversable if self.costmap is None else self.costmap.free
+                self._memo.exposure[key] = exposure_layer(self.maps.room_id, free, weights,
+                                                          resolution=self.maps.grid.resolution,
+                                                          range_m=self.options.exposure_range_m, exclude=exclude)
+            return self._memo.exposure[key]
+
+    def step_costmap(self):
+        """The planning costmap: the one given, else the default one of the map (built once)."""
+        if self.costmap is not None:
+            return self.costmap
+        with self._memo.lock:
+            if self._memo.costmap is None:
+                from ..planning import build_costmap
+
+                self._memo.costmap = build_costmap(self.maps.traversable, self.maps.grid.resolution)
+            return self._memo.costmap
 
     def planner(self):
         """The map's :class:`~panav.planning.PathPlanner` on the costmap (built once)."""
-        if self._planner is None:
-            from ..planning import PathPlanner, build_costmap
+        with self._memo.lock:
+            if self._memo.planner is None:
+                from ..planning import PathPlanner
 
-            if self.costmap is None:
-                self.costmap = build_costmap(self.maps.traversable, self.maps.grid.resolution)
-            self._planner = PathPlanner(self.maps, self.costmap)
-        return self._planner
+                self._memo.planner = PathPlanner(self.maps, self.step_costmap())
+            return self._memo.planner
+
+    def vlm_backend(self):
+        """The client of ``options.vlm``: ``backend`` when given, else one per profile, made on first use."""
+        if self.backend is not None:
+            return self.backend
+        from .backend import OpenAICompatibleBackend
+        from .vlm import RateLimiters
+
+        vlm = self.options.vlm
+        key = RateLimiters.key(vlm)
+        with self._memo.lock:
+            if key not in self._memo.backends:
+                self._memo.backends[key] = OpenAICompatibleBackend(vlm.model, base_url=vlm.base_url,
+                                                                   api_key=vlm.api_key())
+            return self._memo.backends[key]
+
+    def answer_cache(self):
+        """The VLM answer cache (None when ``options.vlm`` says not to use one)."""
+        if not self.options.vlm.use_cache:
+            return None
+        if self.cache is not None:
+            return self.cache
+        with self._memo.lock:
+            if self._memo.cache is None:
+                from .cache import AnswerCache
+
+                self._memo.cache = AnswerCache()
+            return self._memo.cache
+
+    def request_limits(self):
+        """The VLM request limits: ``limiters`` when given, else this input's own (made once)."""
+        if self.limiters is not None:
+            return self.limiters
+        with self._memo.lock:
+            if self._memo.limiters is None:
+                from .vlm import RateLimiters
+
+                self._memo.limiters = RateLimiters()
+            return self._memo.limiters
 
 
 @dataclass(frozen=True)
@@ -144,18 +215,13 @@ def profile_of(name: str) -> str | None:
 
 
 def _with_profile(spec: SelectorSpec, profile: str) -> SelectorSpec:
-    from dataclasses import replace as _replace
-
     def run(inp: SelectionInput) -> Selection:
         prof = inp.options.profiles.get(profile)
         if prof is None:
             raise InputError(f"no VLM profile '{profile}'", hint="add a [vlm.NAME] table to the config file")
-        sub = _replace(inp, options=_replace(inp.options, vlm=prof), backend=inp.backends.get(profile))
-        sel = spec.run(sub)
-        inp.backends[profile] = sub.backend
-        inp.cache = inp.cache or sub.cache
+        sel = spec.run(replace(inp, options=replace(inp.options, vlm=prof), backend=None))  # the profile's own client
         name = f"{PROFILE_PREFIX}{profile}"
-        return _replace(sel, selector=name if sel.selector == spec.name else sel.selector)
+        return replace(sel, selector=name if sel.selector == spec.name else sel.selector)
 
     return SelectorSpec(f"{PROFILE_PREFIX}{profile}", f"{spec.help} (profile {profile})", run, True)
 

@@ -19,7 +19,6 @@ import numpy as np
 from ..errors import InputError, VLMError
 from ..planning import PRIVACY_PATH, Candidate, path_exposure, privacy_path
 from .backend import public_url
-from .cache import AnswerCache
 from .parse import json_objects
 from .privacy import WEIGHTS, room_weights
 from .registry import FAIL_ERROR, Selection, SelectionInput, register, run_selector
@@ -57,23 +56,6 @@ def _fallback(inp: SelectionInput, failure: str, what: str) -> Selection:
     return run_selector(opts.on_vlm_failure, inp)
 
 
-def _cache(inp: SelectionInput):
-    if not inp.options.vlm.use_cache:
-        return None
-    if inp.cache is None:
-        inp.cache = AnswerCache()
-    return inp.cache
-
-
-def _backend(inp: SelectionInput):
-    if inp.backend is None:
-        from .backend import OpenAICompatibleBackend
-
-        inp.backend = OpenAICompatibleBackend(inp.options.vlm.model, base_url=inp.options.vlm.base_url,
-                                              api_key=inp.options.vlm.api_key())
-    return inp.backend
-
-
 @register("vlm", help="the paper's method: a vision-language model votes among the route pictures", needs_vlm=True)
 def select_vlm(inp: SelectionInput) -> Selection:
     plan, opts = inp.plan, inp.options
@@ -87,8 +69,9 @@ def select_vlm(inp: SelectionInput) -> Selection:
     messages = build_messages(system=system, user_template=user, instruction=plan.instruction, start=plan.start,
                               goal=plan.goal, ids=ids, images=inp.images, mime=inp.mime)
     prompt_text = system + "\n" + user + "\n" + plan.instruction + plan.start + plan.goal
-    result = run_votes(_backend(inp), opts.vlm, messages=messages, prompt_text=prompt_text, images=inp.images,
-                       candidate_ids=ids, lengths={c.id: c.path.length_m for c in routes}, cache=_cache(inp))
+    result = run_votes(inp.vlm_backend(), opts.vlm, messages=messages, prompt_text=prompt_text, images=inp.images,
+                       candidate_ids=ids, lengths={c.id: c.path.length_m for c in routes}, cache=inp.answer_cache(),
+                       limiters=inp.request_limits())
     record = vote_record(result, opts.vlm)
     if result.failure is None:
         return Selection("vlm", result.winner, record)
@@ -101,7 +84,7 @@ def _privacy_path_selection(inp: SelectionInput, name: str, weights: np.ndarray,
     plan, opts = inp.plan, inp.options
     E = inp.exposure(weights)
     path = privacy_path(inp.planner(), plan.start, plan.goal, E, privacy_weight=opts.privacy_weight,
-                        transit=opts.transit, costmap=inp.costmap)
+                        transit=opts.transit, costmap=inp.step_costmap())
     cid = max((c.id for c in plan.candidates), default=-1) + 1
     cand = Candidate(cid, path, PRIVACY_PATH)
     names = [r.name for r in inp.maps.rooms]
@@ -173,8 +156,9 @@ def select_privacy_path_vlm(inp: SelectionInput) -> Selection:
                 {"role": "user", "content": [
                     {"type": "text", "text": text},
                     {"type": "image_url", "image_url": {"url": "data:image/jpeg;base64," + base64.b64encode(img).decode()}}]}]
-    votes = collect_samples(_backend(inp), opts.vlm, messages=messages, prompt_text=system + "\n" + text, images=[img],
-                            parse=lambda t: parse_sensitivities(t, names), cache=_cache(inp))
+    votes = collect_samples(inp.vlm_backend(), opts.vlm, messages=messages, prompt_text=system + "\n" + text, images=[img],
+                            parse=lambda t: parse_sensitivities(t, names), cache=inp.answer_cache(),
+                            limiters=inp.request_limits())
     kind, rule = room_weights(inp.room_types, plan.instruction)
     failure = quorum_failure(votes, opts.vlm)
     samples = [{"sample": v.sample, "valid": v.valid, "sensitivity": v.value, "observation": v.observation,

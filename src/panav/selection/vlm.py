@@ -189,16 +189,17 @@ def majority(tally: dict[int, int], lengths: dict[int, float]) -> int | None:
 def collect_samples(backend: ChatBackend, opts: VLMOptions, *, messages: list[dict], prompt_text: str,
                     images: list[bytes], parse: Callable[[str], tuple[object, str | None, str, str]],
                     cache: AnswerCache | None = None, sleep: Callable[[float], None] = time.sleep,
-                    seed: int = 0) -> list[Vote]:
+                    seed: int = 0, limiters: RateLimiters | None = None) -> list[Vote]:
     """Ask ``opts.votes`` independent samples concurrently; each is parsed by ``parse``.
 
     ``parse(text)`` returns (value, error, observation, reasoning): a sample is valid when
     ``error`` is None; an invalid one is asked again (a new sample) up to ``opts.retries``
-    times. Transport faults are retried with backoff (see the module docstring).
+    times. Transport faults are retried with backoff (see the module docstring). ``limiters``:
+    the request limits shared with other calls (None: this call's own).
     """
     opts.validate()
     base_url = public_url(opts.base_url)
-    limiter = limiter_for(opts)
+    limiter = (limiters if limiters is not None else RateLimiters()).for_options(opts)
 
     def ask(vote: Vote, t_end: float, rng: random.Random):
         """One answer, retrying transport faults with backoff within the vote's deadline.
@@ -303,7 +304,7 @@ def _run_concurrently(fn, n: int, workers: int = 16) -> list:
 
 
 class RateLimiter:
-    """One profile's request budget, shared by every episode in the process.
+    """One profile's request budget, shared by every request that holds this object.
 
     At most ``max_concurrency`` requests in flight, at most ``requests_per_minute`` started per
     minute (evenly spaced), and a pause for everyone when a server answers 429 with Retry-After.
@@ -345,23 +346,32 @@ class RateLimiter:
             self._next = max(self._next, time.monotonic() + seconds)
 
 
-_LIMITERS: dict[tuple, RateLimiter] = {}
-_LIMITER_FACTORY: list = [None]  # set by an executor whose limits live elsewhere (a Ray actor per profile)
+class RateLimiters:
+    """The :class:`RateLimiter` of each VLM profile, shared by every request made through this object.
 
+    Pass one object to every episode that must keep to the same limits (``panav evaluate``
+    makes one per run; the Ray executor passes one whose limits live in a Ray actor per
+    profile). Profiles are told apart by name, model, base URL (without credentials) and
+    their limits. Nothing is shared between two objects: there is no process-wide state.
+    """
 
-def set_limiter_factory(factory) -> None:
-    """Make :func:`limiter_for` return ``factory(opts)`` (None: the process-wide limiters again)."""
-    _LIMITER_FACTORY[0] = factory
+    def __init__(self):
+        import threading
 
+        self._by_key: dict[tuple, RateLimiter] = {}
+        self._lock = threading.Lock()
 
-def limiter_for(opts: VLMOptions) -> RateLimiter:
-    """The limiter of a profile: process-wide (keyed by model, URL and limits), or the executor's."""
-    if _LIMITER_FACTORY[0] is not None:
-        return _LIMITER_FACTORY[0](opts)
-    key = (opts.name, opts.model, public_url(opts.base_url), opts.max_concurrency, opts.requests_per_minute)
-    if key not in _LIMITERS:
-        _LIMITERS[key] = RateLimiter(opts.max_concurrency, opts.requests_per_minute)
-    return _LIMITERS[key]
+    @staticmethod
+    def key(opts: VLMOptions) -> tuple:
+        return (opts.name, opts.model, public_url(opts.base_url), opts.max_concurrency, opts.requests_per_minute)
+
+    def for_options(self, opts: VLMOptions) -> RateLimiter:
+        """The limiter of ``opts``'s profile (made on first use)."""
+        k = self.key(opts)
+        with self._lock:
+            if k not in self._by_key:
+                self._by_key[k] = RateLimiter(opts.max_concurrency, opts.requests_per_minute)
+            return self._by_key[k]
 
 
 def quorum_failure(votes: list[Vote], opts: VLMOptions) -> str | None:
@@ -377,7 +387,7 @@ def quorum_failure(votes: list[Vote], opts: VLMOptions) -> str | None:
 def run_votes(backend: ChatBackend, opts: VLMOptions, *, messages: list[dict], prompt_text: str,
               images: list[bytes], candidate_ids: list[int], lengths: dict[int, float],
               cache: AnswerCache | None = None, sleep: Callable[[float], None] = time.sleep,
-              seed: int = 0) -> VoteResult:
+              seed: int = 0, limiters: RateLimiters | None = None) -> VoteResult:
     """Collect ``opts.votes`` samples concurrently and take the majority."""
     ids = set(candidate_ids)
 
@@ -388,7 +398,7 @@ def run_votes(backend: ChatBackend, opts: VLMOptions, *, messages: list[dict], p
         return ans.path_id, err, ans.observation, ans.reasoning
 
     votes = collect_samples(backend, opts, messages=messages, prompt_text=prompt_text, images=images, parse=parse,
-                            cache=cache, sleep=sleep, seed=seed)
+                            cache=cache, sleep=sleep, seed=seed, limiters=limiters)
     for v in votes:
         v.path_id, v.value = v.value, None
     tally = dict(Counter(v.path_id for v in votes if v.valid))
