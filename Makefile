@@ -3,8 +3,10 @@ PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
+DOCS_STAMP := $(VENV)/.installed-docs
+PYTEST_WORKERS ?= 2
 
-.PHONY: venv demo test bench clean browser
+.PHONY: venv demo test test-slow test-all lint docs docs-serve bench clean browser
 
 venv: $(STAMP)
 
@@ -15,11 +17,29 @@ $(STAMP): pyproject.toml
 	$(PY) -m panav._warm
 	touch $(STAMP)
 
+$(DOCS_STAMP): $(STAMP)
+	$(PY) -m pip install --quiet -e '.[docs]'
+	touch $(DOCS_STAMP)
+
 demo: $(STAMP)
 	$(PY) -m panav.demo ./panav-demo
 
-test: $(STAMP)
-	$(PY) -m pytest -q
+test: $(STAMP)  # the default suite: offline, seeded, in parallel; slow tests excluded
+	$(PY) -m pytest -q -n $(PYTEST_WORKERS)
+
+test-slow: $(STAMP)  # Ray and real-timeout tests
+	$(PY) -m pytest -q -m slow
+
+test-all: test test-slow lint docs
+
+lint: $(STAMP)  # the import layers (pyproject.toml [tool.importlinter])
+	$(VENV)/bin/lint-imports
+
+docs: $(DOCS_STAMP)  # the docs site into site/ (CLI and benchmark pages generated)
+	$(PY) -m mkdocs build --strict --quiet
+
+docs-serve: $(DOCS_STAMP)
+	$(PY) -m mkdocs serve
 
 bench: $(STAMP)
 	$(PY) benchmarks/run.py
@@ -28,4 +48,4 @@ browser:  # Debian's chromium for the browser tests (.ci/run does this when it i
 	command -v chromium >/dev/null || (apt-get update -qq && apt-get install -y -qq chromium)
 
 clean:
-	rm -rf $(VENV) panav-demo .pytest_cache build src/*.egg-info
+	rm -rf $(VENV) panav-demo .pytest_cache build site src/*.egg-info

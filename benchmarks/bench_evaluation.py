@@ -45,24 +45,19 @@ def bench_risk_field() -> list[Result]:
 
 
 def bench_nine_episodes() -> list[Result]:
-    from panav.evaluation import evaluate, load_episodes
-    from panav.ingest import load_scene
-    from panav.maps import MapBundle, build_maps, save_bundle
+    from panav.evaluation import EvaluationOptions, evaluate, load_episodes
+    from panav.pipeline import build_bundle, write_bundle
     from panav.synth import synthesize
-    from panav.topology import build_topology
 
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         eps = []
         for preset, seed, area in (("area3", 3, "Area_3"), ("area4", 4, "Area_4"), ("area5a", 5, "Area_5a")):
             w = synthesize(tmp / preset, preset=preset, seed=seed, area=area)
-            sc = load_scene(w["s3dis"])
-            m = build_maps(sc)
-            topo = build_topology(sc)
-            save_bundle(MapBundle(m, edges=tuple(e.to_dict() for e in topo.edges)), tmp / preset / "maps" / area)
+            write_bundle(build_bundle(w["s3dis"]), tmp / preset / "maps" / area)
             eps += load_episodes(w["episodes"])[0]
         t0 = time.perf_counter()
-        evaluate(eps, tmp / "ev", selectors=("shortest", "privacy"), resume=False)
+        evaluate(eps, tmp / "ev", EvaluationOptions(selectors=("shortest", "privacy"), resume=False))
         t = time.perf_counter() - t0
         # baseline in the same run: planning the same nine episodes without evaluation
         from panav.maps import load_bundle
@@ -81,18 +76,14 @@ def bench_nine_episodes() -> list[Result]:
 
 def bench_vlm_pictures() -> list[Result]:
     """Issue 11: bytes of one candidate picture as sent to the VLM (JPEG) vs the PNG written to disk."""
-    from panav.ingest import load_scene
-    from panav.maps import MapBundle, build_maps
-    from panav.pipeline import PlanOptions, plan_candidates
+    from panav.pipeline import PlanOptions, build_bundle, plan_candidates
     from panav.synth import synthesize
-    from panav.topology import build_topology
 
     out = []
     with tempfile.TemporaryDirectory() as tmp:
         for preset, seed in (("area3", 3), ("area5a", 5)):
             w = synthesize(Path(tmp) / preset, preset=preset, seed=seed)
-            sc = load_scene(w["s3dis"])
-            b = MapBundle(build_maps(sc), edges=tuple(e.to_dict() for e in build_topology(sc).edges))
+            b = build_bundle(w["s3dis"]).bundle
             eps = json.loads(Path(w["episodes"]).read_text())["episodes"]
             t0 = time.perf_counter()
             _, pics = plan_candidates(b, eps[0]["start"], eps[0]["goal"], eps[0]["instruction"], PlanOptions())

@@ -26,27 +26,24 @@ SWEEP = (0.0, 0.5, 1.0, 2.0, 4.0, 8.0)  # privacy-path's lambda [m of detour per
 
 
 def selectors() -> tuple[str, ...]:
-    from panav.selection import SELECTORS
+    from panav.selection import selector_names
 
-    return tuple(s for s in SELECTORS if s != "vlm" and not s.endswith("-vlm"))
+    return tuple(s for s in selector_names() if s != "vlm" and not s.endswith("-vlm"))
 
 
 def _one(args) -> list[dict]:
     archetype, seed, tmp = args
-    from panav.evaluation import evaluate, load_episodes
-    from panav.ingest import load_scene
-    from panav.maps import MapBundle, build_maps, save_bundle
+    from panav.evaluation import EvaluationOptions, evaluate, load_episodes
+    from panav.pipeline import build_bundle, write_bundle
     from panav.synth import synthesize
-    from panav.topology import build_topology
 
     root = Path(tmp) / f"{archetype}_{seed}"
     w = synthesize(root, preset=PRESET, archetype=archetype, seed=seed, spacing_m=SPACING_M, area="Area_1")
-    sc = load_scene(w["s3dis"])
-    save_bundle(MapBundle(build_maps(sc), edges=tuple(e.to_dict() for e in build_topology(sc).edges)),
-                root / "maps" / "Area_1")
+    write_bundle(build_bundle(w["s3dis"]), root / "maps" / "Area_1")
     eps = load_episodes(w["episodes"])[0]
-    res = evaluate(eps, root / "ev", selectors=selectors(), resume=False, workers=1, privacy_weights=SWEEP)
-    return [{"archetype": archetype, "seed": seed, **r} for r in res["episodes"]]
+    res = evaluate(eps, root / "ev", EvaluationOptions(selectors=selectors(), resume=False, workers=1,
+                                                       privacy_weights=SWEEP))
+    return [{"archetype": archetype, "seed": seed, **r.to_dict()} for r in res.episodes]
 
 
 def run_benchmark(archetypes=ARCHETYPES, seeds=SEEDS) -> tuple[list[dict], float]:

@@ -23,16 +23,14 @@ VLM_EPISODES = 20
 
 
 def _setup(tmp: Path) -> tuple[Path, list[dict]]:
-    from panav.ingest import load_scene
-    from panav.maps import MapBundle, build_maps, save_bundle
+    from panav.pipeline import build_bundle, write_bundle
     from panav.synth import synthesize
-    from panav.topology import build_topology
 
     w = synthesize(tmp / "b", preset="small", seed=7)
-    sc = load_scene(w["s3dis"])
+    built = build_bundle(w["s3dis"])
     mapdir = tmp / "b" / "maps" / "Area_1"
-    save_bundle(MapBundle(build_maps(sc), edges=tuple(e.to_dict() for e in build_topology(sc).edges)), mapdir)
-    rooms = [r.name for r in sc.rooms if r.type != "hallway"]
+    write_bundle(built, mapdir)
+    rooms = [r.name for r in built.bundle.rooms if r.type != "hallway"]
     pairs = [(a, b) for a, b in itertools.permutations(rooms, 2)]
     return mapdir, pairs
 

@@ -87,7 +87,7 @@ def _privacy_rows(found, match: dict, episodes_file, truth: dict) -> list[dict]:
     from panav.topology import topology_from_maps
 
     maps = build_maps(found.scene)
-    edges = tuple(e.to_dict() for e in topology_from_maps(maps).edges)
+    edges = topology_from_maps(maps).edges
     true_type = {match[r["name"]]: r["type"] for r in truth["rooms"] if match.get(r["name"]) and r["type"] != "hallway"}
     labelled = replace(maps, rooms=tuple(replace(r, type=true_type.get(r.name, r.type)) for r in maps.rooms))
     bundles = {"unlabelled": MapBundle(maps, edges=edges), "labelled": MapBundle(labelled, edges=edges)}

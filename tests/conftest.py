@@ -54,7 +54,7 @@ def small_mapdir(small_maps, small_topology, tmp_path_factory) -> Path:
     from panav.maps import MapBundle, save_bundle
 
     d = tmp_path_factory.mktemp("maps") / "small"
-    save_bundle(MapBundle(small_maps, source="test", edges=tuple(e.to_dict() for e in small_topology.edges)), d)
+    save_bundle(MapBundle(small_maps, source="test", edges=small_topology.edges), d)
     return d
 
 

@@ -9,7 +9,7 @@ Pipeline, one sub-package per stage: :mod:`panav.ingest` (point clouds to a scen
 from .errors import (DataFormatError, EmptyDataError, ExitStatus, InputError, MalformedRowsWarning, NoRouteError,
                      PanavError, PanavWarning, UnknownRoomError, VLMError)
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 
 def data_path(name: str):

@@ -99,6 +99,31 @@ def prune_cache(max_bytes: int | None = None) -> tuple[int, int]:
     return removed, freed
 
 
+def cache_stats() -> dict:
+    """``panav cache info``: the cache's folder, its cap and size [bytes], and per kind the files and bytes."""
+    root = cache_dir()
+    entries = cache_entries()
+    kinds = {k: [e for e in entries if e[0].is_relative_to(root / k)] for k in CACHE_KINDS}
+    return {"folder": str(root), "max_bytes": cache_max_bytes(), "bytes": sum(e[1] for e in entries),
+            "kinds": {k: {"files": len(v), "bytes": sum(e[1] for e in v)} for k, v in kinds.items()}}
+
+
+def clear_cache(kind: str = "all") -> tuple[int, int]:
+    """Delete the cache's files of ``kind`` (``all`` or one of :data:`CACHE_KINDS`; only panav's own cache
+    folders); returns the files and bytes removed."""
+    from .errors import InputError
+
+    if kind != "all" and kind not in CACHE_KINDS:
+        raise InputError(f"unknown cache kind '{kind}'", hint=f"all, {', '.join(CACHE_KINDS)}")
+    root = cache_dir()
+    n = b = 0
+    for f, size, _ in cache_entries():
+        if kind == "all" or f.is_relative_to(root / kind):
+            f.unlink(missing_ok=True)
+            n, b = n + 1, b + size
+    return n, b
+
+
 def file_fingerprint(path: Path) -> str:
     """Size, mtime and a hash of the first and last 64 KiB [hex]: a cache key that notices edited content."""
     import hashlib

@@ -122,6 +122,17 @@ def load_profiles(explicit: str | os.PathLike | None = None) -> dict[str, dict]:
     return out
 
 
+def merge(record, **given):
+    """``record`` (an options dataclass) with the ``given`` values that are not None.
+
+    The command line declares every option with the default None, so that each default is
+    defined once, in its options record; this is where the two meet.
+    """
+    import dataclasses
+
+    return dataclasses.replace(record, **{k: v for k, v in given.items() if v is not None})
+
+
 def resolve(cli: dict, *, config_file: str | os.PathLike | None = None) -> dict:
     """Merge settings: ``cli`` values that are not None win, then the environment, the file."""
     merged = load_vlm_config(config_file)

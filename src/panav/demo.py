@@ -98,7 +98,7 @@ def _auto_rooms(out: Path, ep: dict, sel: list[str]) -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         s = score_rooms(b.maps.room_id, b.grid, [(r.name, r.type) for r in b.rooms],
-                        [(p["a"], p["b"], p["kind"], p["center_m"]) for p in b.extra["segmentation"]["passages"]],
+                        [(p["a"], p["b"], p["kind"], p["center_m"]) for p in b.segmentation["passages"]],
                         truth["rooms"], truth["doors"])
     print(f"\nfound {s.rooms_found} rooms (the truth has {s.rooms_true}) and {s.hallways_found} hallway segments "
           f"with no hand-drawn room: mean room IoU of the room map {s.mean_room_iou:.2f}, door recall {s.door_recall:.2f}, "

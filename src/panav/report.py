@@ -154,7 +154,7 @@ def write_plan_report(outdir: str | os.PathLike, bundle, plan: PlanFile) -> Path
     """Write ``outdir/report.html`` for one plan (its map bundle and its plan.json record)."""
     E, mask = _exposure_for(bundle, plan)
     title = f"panav plan: {plan.start} -> {plan.goal}"
-    area = area_data(bundle.maps, frame_offset_m=bundle.extra.get("frame_offset_m"))
+    area = area_data(bundle.maps, frame_offset_m=bundle.frame_offset_m)
     data = {"kind": "plan", "title": title, "areas": {"map": area},
             "episodes": [episode_data(plan, area="map", title=title,
                                       field=("exposure (rule weights)", field_png(E, mask)))]}
@@ -177,7 +177,7 @@ def write_evaluation_report(outdir: str | os.PathLike, results: Results) -> Path
             bundles[name] = load_bundle(ref.path if ref else name)
         folder = plan_path.parent
         if name not in areas:
-            areas[name] = area_data(bundles[name].maps, frame_offset_m=bundles[name].extra.get("frame_offset_m"))
+            areas[name] = area_data(bundles[name].maps, frame_offset_m=bundles[name].frame_offset_m)
         layer = folder / "risk_layer.png"
         pareto = (folder / "pareto.png").read_bytes() if (folder / "pareto.png").is_file() else None
         ep = episode_data(plan, area=name, title=f"{name}: {row.start} -> {row.goal}", pareto_png=pareto,

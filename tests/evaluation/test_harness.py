@@ -7,7 +7,7 @@ import json
 import pytest
 
 from panav.cli import main
-from panav.evaluation import evaluate, load_episodes, table_markdown
+from panav.evaluation import EvaluationOptions, evaluate, load_episodes, table_markdown
 
 
 @pytest.fixture(scope="module")
@@ -73,9 +73,9 @@ def test_finished_episodes_are_not_recomputed(episodes_file, tmp_path, monkeypat
     monkeypatch.setattr(h, "run_episode", lambda *a, **k: calls.append(1) or real(*a, **k))
     again = evaluate(eps, tmp_path / "ev")
     assert calls == [] and again.summary == first.summary
-    evaluate(eps, tmp_path / "ev", selectors=("shortest",))  # other settings: recomputed
+    evaluate(eps, tmp_path / "ev", EvaluationOptions(selectors=("shortest",)))  # other settings: recomputed
     assert len(calls) == 2
-    evaluate(eps, tmp_path / "ev", selectors=("shortest",), resume=False)
+    evaluate(eps, tmp_path / "ev", EvaluationOptions(selectors=("shortest",), resume=False))
     assert len(calls) == 4
 
 

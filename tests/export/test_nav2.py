@@ -166,7 +166,7 @@ def test_align_command_and_bad_pairs(small_mapdir, tmp_path, capsys):
     a = json.loads(capsys.readouterr().out)
     assert a["x_m"] == pytest.approx(1) and a["y_m"] == pytest.approx(1) and a["yaw_rad"] == pytest.approx(0, abs=1e-9)
     assert json.loads((m / "scene.json").read_text())["alignment"]["pairs"] == 2
-    assert load_bundle(m).extra["alignment"]["x_m"] == pytest.approx(1)
+    assert load_bundle(m).alignment["x_m"] == pytest.approx(1)
     assert main(["align", str(m), "--pair", "0,0:1,1"]) == 2
     assert "at least two" in capsys.readouterr().err
     assert main(["align", str(m), "--pair", "0,0:1,1", "--pair", "0,0:2,2"]) == 2

@@ -99,8 +99,10 @@ def test_privacy_weight_trades_distance_for_exposure(episode):
 def test_selector_names_live_in_the_registry_only():
     assert set(REGISTRY) == {"shortest", "privacy", "vlm", "privacy-path", "privacy-path-vlm"}
     src = pathlib.Path(selection_pkg.__file__).parent.parent
-    for f in ("cli.py", "pipeline.py", "evaluation/harness.py", "demo.py"):
-        text = (src / f).read_text()
+    files = [*src.glob("cli/*.py"), *src.glob("pipeline/*.py"), *src.glob("evaluation/*.py"), src / "demo.py"]
+    assert len(files) > 10
+    for f in files:
+        text = f.read_text()
         assert '"privacy-path-vlm"' not in text and "shortest | privacy" not in text, f
 
 

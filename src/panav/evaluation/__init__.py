@@ -2,16 +2,32 @@
 
 :mod:`.risk` (the field and P_risk), :mod:`.episode` (one episode), :mod:`.summary` (Table II
 sums, the choice, the leaderboard), :mod:`.harness` (:func:`evaluate`), :mod:`.executors`
-(threads or Ray). The records they return are in :mod:`panav.records`.
+(threads or Ray), :mod:`.segmentation` (room segmentation scores). The records they
+return are in :mod:`panav.records`.
 """
-from ..records import (BASELINE, ORACLE, EpisodeResult, LeaderboardRow, MethodResult, MethodTotals, Results, Summary,
-                       SweepPoint, choice_threshold, read_results)
-from .episode import Episode, load_episodes, run_episode
-from .harness import evaluate
-from .risk import SENSITIVE_TYPES, RiskField, p_risk, risk_field, sigma_d_default
-from .summary import choice_of, pareto_front, summarise, table_markdown
+from __future__ import annotations
 
-__all__ = ["BASELINE", "ORACLE", "SENSITIVE_TYPES", "Episode", "EpisodeResult", "LeaderboardRow", "MethodResult",
-           "MethodTotals", "Results", "RiskField", "Summary", "SweepPoint", "choice_of", "choice_threshold", "evaluate",
-           "load_episodes", "p_risk", "pareto_front", "read_results", "risk_field", "run_episode", "sigma_d_default",
-           "summarise", "table_markdown"]
+from typing import TYPE_CHECKING
+
+from .._lazy import lazy_exports
+
+_EXPORTS = {
+    **{n: "..records" for n in ("BASELINE", "ORACLE", "EpisodeResult", "LeaderboardRow", "MethodResult",
+                                "MethodTotals", "Results", "Summary", "SweepPoint", "choice_threshold",
+                                "read_results")},
+    **{n: ".episode" for n in ("Episode", "load_episodes", "run_episode")},
+    "evaluate": ".harness",
+    "EvaluationOptions": ".harness",
+    **{n: ".risk" for n in ("SENSITIVE_TYPES", "RiskField", "p_risk", "risk_field", "sigma_d_default")},
+    **{n: ".summary" for n in ("choice_of", "pareto_front", "summarise", "table_markdown")},
+}
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
+__all__ = sorted(_EXPORTS)
+
+if TYPE_CHECKING:  # for type checkers and IDEs: the same names, imported eagerly
+    from ..records import (BASELINE, ORACLE, EpisodeResult, LeaderboardRow, MethodResult, MethodTotals, Results,
+                           Summary, SweepPoint, choice_threshold, read_results)
+    from .episode import Episode, load_episodes, run_episode
+    from .harness import EvaluationOptions, evaluate
+    from .risk import SENSITIVE_TYPES, RiskField, p_risk, risk_field, sigma_d_default
+    from .summary import choice_of, pareto_front, summarise, table_markdown

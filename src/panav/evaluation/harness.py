@@ -14,7 +14,7 @@ import os
 import re
 import threading
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import asdict
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
@@ -95,31 +95,92 @@ def _key(ep: Episode, selectors, opts, sensitive, sigma_d, privacy_weights=(), m
     return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
 
 
-def evaluate(episodes: list[Episode], outdir: str | os.PathLike, *, selectors=("shortest", "privacy"), opts=None,
-             sensitive_types=SENSITIVE_TYPES, sigma_d: float = sigma_d_default, save_field: bool = False,
-             resume: bool = True, workers: int = 2, backend=None, progress=None, area_names=None,
-             privacy_weights: tuple[float, ...] = (), executor: str = "local", ray_address: str | None = None,
+@dataclass(frozen=True)
+class EvaluationOptions:
+    """What ``panav evaluate`` can be told beyond the planning options (:class:`~panav.pipeline.PlanOptions`).
+
+    Attributes
+    ----------
+    selectors : tuple of str
+        The selectors compared (registered names or ``vlm:NAME``), in table order.
+    sensitive_types : tuple of str
+        Room types of the risk field's sources.
+    sigma_d : float
+        Scaling factor of the risk field (sigma = mu / sigma_d), dimensionless.
+    save_field : bool
+        Also write each episode's risk field as ``risk_field.npy`` (float32 (H, W)).
+    resume : bool
+        Reuse finished episodes whose settings and map are unchanged.
+    workers : int
+        Episodes evaluated at once (local executor).
+    privacy_weights : tuple of float
+        lambdas [m per m at exposure 1] at which privacy-path also runs (the sweep in pareto.png).
+    executor : str
+        ``local`` (threads) or ``ray``.
+    ray_address : str or None
+        An existing Ray cluster (None: a local Ray instance for the run).
+    """
+
+    selectors: tuple[str, ...] = ("shortest", "privacy")
+    sensitive_types: tuple[str, ...] = SENSITIVE_TYPES
+    sigma_d: float = sigma_d_default
+    save_field: bool = False
+    resume: bool = True
+    workers: int = 2
+    privacy_weights: tuple[float, ...] = ()
+    executor: str = "local"
+    ray_address: str | None = None
+
+    def validate(self, plan: PlanOptions) -> None:
+        """InputError naming the first bad option (``plan``: the planning options the selectors run with)."""
+        if not self.selectors:
+            raise InputError("give at least one selector")
+        if len(set(self.selectors)) != len(self.selectors):
+            raise InputError("a selector is named twice in --selectors")
+        plan.validate(tuple(self.selectors))
+        check_risk_options(self.sensitive_types, self.sigma_d)
+        check_number("--workers", self.workers, lo=1, hi=256)
+        if self.executor not in EXECUTORS:
+            raise InputError(f"unknown --executor '{self.executor}'", hint=f"one of {', '.join(EXECUTORS)}")
+        if not all(np.isfinite(v) and v >= 0 for v in self.privacy_weights):
+            raise InputError(f"--privacy-weights must be numbers >= 0, got {self.privacy_weights}")
+
+
+def evaluate(episodes: list[Episode], outdir: str | os.PathLike, options: EvaluationOptions | None = None, *,
+             plan: PlanOptions | None = None, backend=None, progress=None, area_names: dict[str, str] | None = None,
              limiters: RateLimiters | None = None) -> Results:
     """Run every episode (in parallel threads or Ray tasks), resuming finished ones; write the results.
 
-    ``limiters``: the VLM request limits every episode keeps to (None: one set for this run).
-    Returns what ``results.json`` holds.
+    Parameters
+    ----------
+    episodes : list of Episode
+    outdir : path-like
+        The output folder (created; panav's from then on).
+    options : EvaluationOptions, optional
+    plan : PlanOptions, optional, keyword-only
+        How every episode is planned and its selectors run.
+    backend : ChatBackend, optional, keyword-only
+        The VLM client of every episode (tests; local executor only).
+    progress : callable, optional, keyword-only
+        ``progress("episodes", done, total)``.
+    area_names : dict, optional, keyword-only
+        Labels of the map folders in the tables (default: their shortest unique names).
+    limiters : RateLimiters, optional, keyword-only
+        The VLM request limits every episode keeps to (None: one set for this run).
+
+    Returns
+    -------
+    Results
+        What ``results.json`` holds.
     """
-    opts = opts or PlanOptions()
-    if not selectors:
-        raise InputError("give at least one selector")
-    if len(set(selectors)) != len(selectors):
-        raise InputError("a selector is named twice in --selectors")
-    opts.validate(tuple(selectors))
-    check_risk_options(sensitive_types, sigma_d)
-    check_number("--workers", workers, lo=1, hi=256)
-    if executor not in EXECUTORS:
-        raise InputError(f"unknown --executor '{executor}'", hint=f"one of {', '.join(EXECUTORS)}")
+    ev = options or EvaluationOptions()
+    opts = plan or PlanOptions()
+    ev.validate(opts)
+    selectors, sensitive_types, sigma_d, save_field = ev.selectors, ev.sensitive_types, ev.sigma_d, ev.save_field
+    resume, workers, privacy_weights = ev.resume, ev.workers, tuple(float(v) for v in ev.privacy_weights)
+    executor, ray_address = ev.executor, ev.ray_address
     if executor == "ray" and backend is not None:
         raise InputError("a backend object cannot be sent to Ray tasks; give the VLM settings instead")
-    privacy_weights = tuple(float(v) for v in privacy_weights)
-    if not all(np.isfinite(v) and v >= 0 for v in privacy_weights):
-        raise InputError(f"--privacy-weights must be numbers >= 0, got {privacy_weights}")
     for area in sorted({e.area for e in episodes}):  # fail early, before any work
         if not all((Path(area) / f).is_file() for f in ("scene.json", "maps.npz")):
             raise InputError(f"episode area is not a map folder: {area}", hint="build it with `panav build ... -o`")

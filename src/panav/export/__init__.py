@@ -1,7 +1,28 @@
-"""Stage 7, export: Nav2 map, waypoints, route graph and privacy mask; scan-to-map alignment."""
-from .frames import Alignment, estimate_alignment, parse_pair
-from .nav2 import (ExportOptions, decode_scale, decode_trinary, export_nav2, occupancy_image, privacy_exposure,
-                   route_graph, thin_path)
+"""Stage 7, export: Nav2 map, waypoints, route graph and privacy mask; scan-to-map alignment.
+"""
+from __future__ import annotations
 
-__all__ = ["Alignment", "ExportOptions", "decode_scale", "decode_trinary", "estimate_alignment", "export_nav2",
-           "occupancy_image", "parse_pair", "privacy_exposure", "route_graph", "thin_path"]
+from typing import TYPE_CHECKING
+
+from .._lazy import lazy_exports
+
+_EXPORTS = {
+    "Alignment": ".frames",
+    "estimate_alignment": ".frames",
+    "parse_pair": ".frames",
+    "ExportOptions": ".nav2",
+    "decode_scale": ".nav2",
+    "decode_trinary": ".nav2",
+    "export_nav2": ".nav2",
+    "occupancy_image": ".nav2",
+    "privacy_exposure": ".nav2",
+    "route_graph": ".nav2",
+    "thin_path": ".nav2",
+}
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
+__all__ = sorted(_EXPORTS)
+
+if TYPE_CHECKING:  # for type checkers and IDEs: the same names, imported eagerly
+    from .frames import Alignment, estimate_alignment, parse_pair
+    from .nav2 import (ExportOptions, decode_scale, decode_trinary, export_nav2, occupancy_image, privacy_exposure,
+        route_graph, thin_path)

@@ -215,8 +215,7 @@ def export_nav2(bundle: MapBundle, outdir: str | os.PathLike, *, plan: Plan | No
     Returns the paths written, by name.
     """
     maps = bundle.maps
-    align = (alignment or Alignment.from_dict(bundle.extra.get("alignment"))).after_shift(
-        (bundle.extra.get("frame_offset_m") or (0.0, 0.0))[:2])
+    align = (alignment or Alignment.from_dict(bundle.alignment)).after_shift((bundle.frame_offset_m or (0.0, 0.0))[:2])
     if not 0 < opts.privacy_max_cost <= 100:
         raise InputError(f"--privacy-max-cost must be in (0, 100], got {opts.privacy_max_cost}")
     cells = _check_plan(plan, maps.grid) if plan is not None else None
@@ -318,11 +317,11 @@ def route_graph(bundle: MapBundle, align: Alignment, *, exposure: np.ndarray | N
     eid = EDGE_ID_START
     edges = []
     for e in bundle.edges:
-        a, b = e["a"], e["b"]
+        a, b = e.a, e.b
         if a not in rooms or b not in rooms:
             continue
-        if e.get("portal_m") is not None:
-            node(("portal", a, b), e["portal_m"], "door" if e.get("kind") == "door" else "junction", f"{a}|{b}")
+        if e.portal_m is not None:
+            node(("portal", a, b), e.portal_m, "door" if e.kind == "door" else "junction", f"{a}|{b}")
             legs = [(("room", a), ("portal", a, b), a), (("portal", a, b), ("room", b), b)]
         else:
             legs = [(("room", a), ("room", b), None)]

@@ -1,52 +1,42 @@
-"""Stage 1, ingest: point clouds (S3DIS, 2D-3D-S .mat, PLY, LAS/LAZ) to a :class:`Scene`."""
+"""Stage 1, ingest: point clouds (S3DIS, 2D-3D-S .mat, PLY, LAS/LAZ) to a :class:`Scene`.
+"""
 from __future__ import annotations
 
-import os
-from pathlib import Path
+from typing import TYPE_CHECKING
 
-from ..errors import InputError
-from .mat import load_mat
-from .s3dis import find_rooms, load_room, load_s3dis
-from .scan import RoomPolygon, assign_rooms, load_rooms_file, load_scan, local_offset, merge_rooms, split_scene
-from .scene import CLASS_INDEX, ROOM_TYPES, S3DIS_CLASSES, Room, Scene, room_type_from_name
-from .txt import PointTable, read_xyzrgb
+from .._lazy import lazy_exports
 
-FORMATS = ("auto", "s3dis", "mat", "ply", "las")
+_EXPORTS = {
+    "load_mat": ".mat",
+    "find_rooms": ".s3dis",
+    "load_room": ".s3dis",
+    "load_s3dis": ".s3dis",
+    "RoomPolygon": ".scan",
+    "assign_rooms": ".scan",
+    "load_rooms_file": ".scan",
+    "load_scan": ".scan",
+    "local_offset": ".scan",
+    "merge_rooms": ".scan",
+    "split_scene": ".scan",
+    "CLASS_INDEX": ".scene",
+    "ROOM_TYPES": ".scene",
+    "S3DIS_CLASSES": ".scene",
+    "Room": ".scene",
+    "Scene": ".scene",
+    "room_type_from_name": ".scene",
+    "PointTable": ".txt",
+    "read_xyzrgb": ".txt",
+    "FORMATS": ".sources",
+    "detect_format": ".sources",
+    "load_scene": ".sources",
+}
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
+__all__ = sorted(_EXPORTS)
 
-
-def detect_format(path: str | os.PathLike) -> str:
-    """'s3dis' for a folder, else by suffix ('mat', 'ply', 'las')."""
-    path = Path(path)
-    if path.is_dir():
-        return "s3dis"
-    fmt = {".mat": "mat", ".ply": "ply", ".las": "las", ".laz": "las"}.get(path.suffix.lower())
-    if fmt is None:
-        raise InputError(f"unknown format: {path.name}",
-                         hint="give an S3DIS Area/room folder, a .mat, .ply, .las or .laz file, or --format")
-    return fmt
-
-
-def load_scene(path: str | os.PathLike, *, fmt: str = "auto", rooms: str | os.PathLike | None = None,
-               cache: bool = True, progress=None, tolerance_m: float = 0.25) -> Scene:
-    """Load any supported source into a :class:`Scene` (see the format loaders).
-
-    ``rooms='auto'`` gives every point as one room, to be segmented
-    (:func:`panav.maps.segment_free_space`), whatever rooms the source has.
-    """
-    path = Path(path)
-    if not path.exists():
-        raise InputError(f"no such file or folder: {path}")
-    if fmt not in FORMATS:
-        raise InputError(f"unknown format '{fmt}'", hint=f"one of {', '.join(FORMATS)}")
-    fmt = detect_format(path) if fmt == "auto" else fmt
-    auto = isinstance(rooms, str) and rooms == "auto"
-    if fmt in ("s3dis", "mat"):  # rooms come with the data; 'auto' ignores them
-        scene = load_s3dis(path, cache=cache, progress=progress) if fmt == "s3dis" else load_mat(path)
-        return merge_rooms(scene) if auto else scene
-    return load_scan(path, rooms=rooms, fmt=fmt, tolerance_m=tolerance_m)
-
-
-__all__ = ["CLASS_INDEX", "FORMATS", "ROOM_TYPES", "S3DIS_CLASSES", "PointTable", "Room", "RoomPolygon",
-           "Scene", "assign_rooms", "detect_format", "find_rooms", "load_mat", "load_room", "load_rooms_file",
-           "load_s3dis", "load_scan", "load_scene", "local_offset", "merge_rooms", "read_xyzrgb",
-           "room_type_from_name", "split_scene"]
+if TYPE_CHECKING:  # for type checkers and IDEs: the same names, imported eagerly
+    from .mat import load_mat
+    from .s3dis import find_rooms, load_room, load_s3dis
+    from .scan import RoomPolygon, assign_rooms, load_rooms_file, load_scan, local_offset, merge_rooms, split_scene
+    from .scene import CLASS_INDEX, ROOM_TYPES, S3DIS_CLASSES, Room, Scene, room_type_from_name
+    from .txt import PointTable, read_xyzrgb
+    from .sources import FORMATS, detect_format, load_scene

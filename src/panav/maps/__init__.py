@@ -1,10 +1,41 @@
-"""Stage 2, metric maps: top-view colour map, traversability map, room map, on one grid."""
-from .bundle import BUNDLE_VERSION, MapBundle, load_bundle, save_bundle, update_scene_json
-from .grid import Grid
-from .metric import NO_ROOM, MapParams, MetricMaps, RoomInfo, build_maps, estimate_floor_z
-from .segment import Passage, Region, Segmentation, overhead_map, segment_free_space
-from .auto import AutoRooms, SparseScanWarning, auto_rooms
+"""Stage 2, metric maps: top-view colour map, traversability map, room map, on one grid.
+"""
+from __future__ import annotations
 
-__all__ = ["BUNDLE_VERSION", "NO_ROOM", "AutoRooms", "Grid", "MapBundle", "MapParams", "MetricMaps", "Passage",
-           "Region", "RoomInfo", "Segmentation", "SparseScanWarning", "auto_rooms", "build_maps", "estimate_floor_z", "load_bundle",
-           "overhead_map", "save_bundle", "segment_free_space", "update_scene_json"]
+from typing import TYPE_CHECKING
+
+from .._lazy import lazy_exports
+
+_EXPORTS = {
+    "BUNDLE_VERSION": ".bundle",
+    "Edge": ".bundle",
+    "MapBundle": ".bundle",
+    "load_bundle": ".bundle",
+    "save_bundle": ".bundle",
+    "update_scene_json": ".bundle",
+    "Grid": ".grid",
+    "NO_ROOM": ".metric",
+    "MapParams": ".metric",
+    "MetricMaps": ".metric",
+    "RoomInfo": ".metric",
+    "build_maps": ".metric",
+    "estimate_floor_z": ".metric",
+    "Passage": ".segment",
+    "Region": ".segment",
+    "Segmentation": ".segment",
+    "SegmentOptions": ".segment",
+    "overhead_map": ".segment",
+    "segment_free_space": ".segment",
+    "AutoRooms": ".auto",
+    "SparseScanWarning": ".auto",
+    "auto_rooms": ".auto",
+}
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
+__all__ = sorted(_EXPORTS)
+
+if TYPE_CHECKING:  # for type checkers and IDEs: the same names, imported eagerly
+    from .bundle import BUNDLE_VERSION, Edge, MapBundle, load_bundle, save_bundle, update_scene_json
+    from .grid import Grid
+    from .metric import NO_ROOM, MapParams, MetricMaps, RoomInfo, build_maps, estimate_floor_z
+    from .segment import Passage, Region, SegmentOptions, Segmentation, overhead_map, segment_free_space
+    from .auto import AutoRooms, SparseScanWarning, auto_rooms

@@ -15,6 +15,7 @@ import json
 import os
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import Any, Mapping
 
 import numpy as np
 
@@ -26,26 +27,86 @@ from .metric import MapParams, MetricMaps, RoomInfo
 BUNDLE_VERSION = 1
 MAPS_FILE = "maps.npz"
 SCENE_FILE = "scene.json"
+_RECORDS = ("topology_rule", "frame_offset_m", "segmentation", "alignment", "labels")  # typed members of scene.json
+
+
+@dataclass(frozen=True)
+class Edge:
+    """A connection between two rooms.
+
+    Attributes
+    ----------
+    a, b : str
+        Room names, a < b.
+    kind : str
+        'door' (room-hallway), 'junction' (hallway-hallway) or 'given' (from a file).
+    gap_m : float or None
+        Smallest distance between the two clouds [m].
+    portal_m : tuple of float or None
+        (x, y) [m] midway between the closest points: where the rooms meet.
+    """
+
+    a: str
+    b: str
+    kind: str
+    gap_m: float | None = None
+    portal_m: tuple[float, float] | None = None
+
+    def to_dict(self) -> dict:
+        return {"a": self.a, "b": self.b, "kind": self.kind,
+                "gap_m": None if self.gap_m is None else round(float(self.gap_m), 4),
+                "portal_m": None if self.portal_m is None else [round(float(v), 3) for v in self.portal_m]}
+
+    @classmethod
+    def from_dict(cls, d) -> "Edge":
+        if isinstance(d, (list, tuple)):
+            a, b = str(d[0]), str(d[1])
+            return cls(min(a, b), max(a, b), "given")
+        a, b = str(d["a"]), str(d["b"])
+        p = d.get("portal_m")
+        return cls(min(a, b), max(a, b), str(d.get("kind", "given")), d.get("gap_m"),
+                   None if p is None else (float(p[0]), float(p[1])))
 
 
 @dataclass(frozen=True)
 class MapBundle:
-    """Metric maps plus what later stages add (the topology's ``edges``).
+    """Metric maps plus what later stages add: the room graph's edges and the records of scene.json.
 
     Attributes
     ----------
     maps : MetricMaps
     source : str
-    edges : tuple of dict
-        Topology edges (``{"a", "b", "kind", "gap_m", "portal_m"}``), empty until built.
-    extra : dict
-        Further scene.json keys written by later stages (e.g. ``alignment``).
+        What it was built from (``format:path``).
+    edges : tuple of Edge
+        The room graph's edges (:mod:`panav.topology`), empty until built.
+    topology_rule : str or None
+        How the edges were found: ``clouds``, ``free-space`` or ``given``.
+    frame_offset_m : tuple of 3 float or None
+        A georeferenced scan's shift [m]: scan frame = map frame + this.
+    segmentation : mapping or None
+        ``--rooms auto``'s record (options, regions, passages).
+    alignment : mapping or None
+        The scan -> robot map transform ``panav align`` stored (``x_m``, ``y_m``, ``yaw_rad``, ...).
+    labels : mapping of str to str
+        Room types ``panav label`` wrote (room name -> type).
+    extra : mapping
+        scene.json keys this version does not know (kept as they are when rewritten).
     """
 
     maps: MetricMaps
     source: str = ""
-    edges: tuple = ()
-    extra: dict = field(default_factory=dict)
+    edges: tuple[Edge, ...] = ()
+    topology_rule: str | None = None
+    frame_offset_m: tuple[float, float, float] | None = None
+    segmentation: Mapping[str, Any] | None = None
+    alignment: Mapping[str, Any] | None = None
+    labels: Mapping[str, str] = field(default_factory=dict)
+    extra: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self):  # edges given as scene.json dicts become records
+        if any(not isinstance(e, Edge) for e in self.edges):
+            object.__setattr__(self, "edges", tuple(e if isinstance(e, Edge) else Edge.from_dict(e)
+                                                    for e in self.edges))
 
     @property
     def grid(self) -> Grid:
@@ -56,11 +117,16 @@ class MapBundle:
         return self.maps.rooms
 
     def scene_dict(self) -> dict:
+        """scene.json's content."""
         m = self.maps
         d = {"version": BUNDLE_VERSION, "source": self.source, "floor_z": round(m.floor_z, 5),
              "grid": m.grid.to_dict(), "params": _params_dict(m.params),
-             "rooms": [r.to_dict() for r in m.rooms], "edges": list(self.edges)}
+             "rooms": [r.to_dict() for r in m.rooms], "edges": [e.to_dict() for e in self.edges]}
         d.update(self.extra)
+        for key in _RECORDS:
+            v = getattr(self, key)
+            if v:
+                d[key] = list(v) if key == "frame_offset_m" else (dict(v) if isinstance(v, Mapping) else v)
         return d
 
 
@@ -138,12 +204,7 @@ def load_bundle(mapdir: str | os.PathLike) -> MapBundle:
         d = json.loads(scene_path.read_text())
         grid = Grid.from_dict(d["grid"])
         rooms = tuple(RoomInfo.from_dict(r) for r in d["rooms"])
-        p = d.get("params", {})
-        params = MapParams(float(p.get("resolution", grid.resolution)), float(p.get("ceiling_cut_m", 1.5)),
-                           tuple(p.get("obstacle_band_m", (1.8, 2.0))),
-                           tuple(p["furniture_band_m"]) if p.get("furniture_band_m") else None,
-                           float(p.get("floor_band_m", 0.08)), float(p.get("close_holes_m", 0.06)),
-                           float(p.get("margin_m", 0.2)))
+        params = MapParams.from_dict(d.get("params", {}), resolution=grid.resolution)
         with np.load(maps_path, allow_pickle=False) as z:
             arrays = {k: z[k] for k in ("top_view", "traversable", "room_id", "height")}
     except (ValueError, KeyError, TypeError, OSError) as exc:
@@ -157,6 +218,15 @@ def load_bundle(mapdir: str | os.PathLike) -> MapBundle:
                                   f"expected {np.dtype(dtype)}{shape}")
     maps = MetricMaps(grid, arrays["top_view"], arrays["traversable"], arrays["room_id"], arrays["height"],
                       rooms, float(d["floor_z"]), params)
-    known = {"version", "source", "floor_z", "grid", "params", "rooms", "edges"}
-    extra = {k: v for k, v in d.items() if k not in known}
-    return MapBundle(maps, str(d.get("source", "")), tuple(d.get("edges", ())), extra)
+    try:
+        edges = tuple(Edge.from_dict(e) for e in d.get("edges", ()))
+        off = d.get("frame_offset_m")
+        records = {"topology_rule": d.get("topology_rule"),
+                   "frame_offset_m": None if off is None else tuple(float(v) for v in off),
+                   "segmentation": d.get("segmentation"), "alignment": d.get("alignment"),
+                   "labels": dict(d.get("labels") or {})}
+    except (ValueError, KeyError, TypeError, IndexError) as exc:
+        raise DataFormatError(f"damaged map folder {mapdir}: {exc}") from exc
+    known = {"version", "source", "floor_z", "grid", "params", "rooms", "edges", *_RECORDS}
+    return MapBundle(maps, str(d.get("source", "")), edges, extra={k: v for k, v in d.items() if k not in known},
+                     **records)

@@ -21,7 +21,9 @@ import numpy as np
 
 from ..errors import EmptyDataError, InputError, PanavWarning
 from ..ingest.scene import CLASS_INDEX, Scene
-from . import _kernels
+from .._lazy import lazy_module
+
+_kernels = lazy_module(__package__ + "._kernels")  # numba-compiled; imported on first use
 from .grid import Grid
 
 resolution_default = 0.02  # [m] cell side, as the paper
@@ -46,6 +48,17 @@ class MapParams:
     floor_band_m: float = floor_band_default  # [m]
     close_holes_m: float = close_holes_default  # [m]
     margin_m: float = margin_default  # [m]
+
+    @classmethod
+    def from_dict(cls, d: dict, *, resolution: float | None = None) -> "MapParams":
+        """The parameters scene.json records; a missing one takes this class's default (``resolution``: the grid's)."""
+        base = cls() if resolution is None else cls(resolution=float(resolution))
+        band = d.get("furniture_band_m")
+        return cls(float(d.get("resolution", base.resolution)), float(d.get("ceiling_cut_m", base.ceiling_cut_m)),
+                   tuple(float(v) for v in d.get("obstacle_band_m", base.obstacle_band_m)),
+                   tuple(float(v) for v in band) if band else None,
+                   float(d.get("floor_band_m", base.floor_band_m)), float(d.get("close_holes_m", base.close_holes_m)),
+                   float(d.get("margin_m", base.margin_m)))
 
     def validate(self) -> None:
         from ..errors import check_number

@@ -58,7 +58,9 @@ import numpy as np
 from scipy import ndimage
 
 from ..errors import EmptyDataError
-from . import _kernels
+from .._lazy import lazy_module
+
+_kernels = lazy_module(__package__ + "._kernels")  # numba-compiled; imported on first use
 from .grid import Grid
 
 resolution_default = 0.05  # [m] cell side of the segmentation
@@ -640,6 +642,27 @@ def check_segment_options(*, resolution_m: float, door_width_max_m: float, min_r
     check_number("--door-width-max", door_width_max_m, lo=door_width_min, hi=5.0, lo_open=True, unit="m")
     check_number("--min-room-area", min_region_m2, lo=0.0, hi=1000.0, unit="m2")
     check_number("--hall-width-max", hall_width_max_m, lo=0.5, hi=20.0, unit="m")
+
+
+@dataclass(frozen=True)
+class SegmentOptions:
+    """What ``--rooms auto`` can be told: the segmentation's cell side [m], the widest door [m] (wider
+    openings join regions), the smallest room [m2] (smaller regions join a neighbour), the widest
+    corridor [m]."""
+
+    resolution_m: float = resolution_default
+    door_width_max_m: float = door_width_max_default
+    min_region_m2: float = min_region_default
+    hall_width_max_m: float = hall_width_max_default
+
+    def validate(self, *, map_resolution: float) -> None:
+        """InputError naming the option unless every value is in range (``map_resolution`` [m]: the maps' cell)."""
+        check_segment_options(**self.kwargs(), map_resolution=map_resolution)
+
+    def kwargs(self) -> dict:
+        """The keywords of :func:`segment_free_space`."""
+        return {"resolution_m": self.resolution_m, "door_width_max_m": self.door_width_max_m,
+                "min_region_m2": self.min_region_m2, "hall_width_max_m": self.hall_width_max_m}
 
 
 def segmentation_dict(seg: Segmentation, options: dict | None = None) -> dict:

@@ -1,14 +1,56 @@
-"""Stage 4, planning: candidate routes (k-shortest, detours removed) realised by compiled A*."""
-from .astar import FREE_COST, astar
-from .costmap import LETHAL, Costmap, CostmapParams, build_costmap, clearance_layer
-from .exposure import exposure_layer, exposure_range_default, path_exposure
-from .paths import MetricPath, PathPlanner, cell_path_length_m, simplify
-from .plan import PRIVACY_PATH, ROUTE, Candidate, Plan, load_plan, plan_routes, save_plan
-from .privacy_path import privacy_path, privacy_weight_default
-from .routes import RULES, Route, RouteSearch, candidate_routes, iter_routes, path_overlap, transit_graph
+"""Stage 4, planning: candidate routes (k-shortest, detours removed) realised by compiled A*.
+"""
+from __future__ import annotations
 
-__all__ = ["FREE_COST", "LETHAL", "PRIVACY_PATH", "ROUTE", "RULES", "Candidate", "Costmap", "CostmapParams", "MetricPath", "PathPlanner",
-           "Plan", "Route", "RouteSearch", "astar", "build_costmap", "candidate_routes", "cell_path_length_m",
-           "clearance_layer", "exposure_layer", "exposure_range_default", "iter_routes", "load_plan", "path_exposure",
-           "path_overlap", "plan_routes", "privacy_path", "privacy_weight_default", "save_plan", "simplify",
-           "transit_graph"]
+from typing import TYPE_CHECKING
+
+from .._lazy import lazy_exports
+
+_EXPORTS = {
+    "FREE_COST": ".astar",
+    "astar": ".astar",
+    "LETHAL": ".costmap",
+    "Costmap": ".costmap",
+    "CostmapParams": ".costmap",
+    "build_costmap": ".costmap",
+    "clearance_layer": ".costmap",
+    "exposure_layer": ".exposure",
+    "exposure_range_default": ".exposure",
+    "path_exposure": ".exposure",
+    "MetricPath": ".paths",
+    "PathPlanner": ".paths",
+    "cell_path_length_m": ".paths",
+    "simplify": ".paths",
+    "PRIVACY_PATH": ".plan",
+    "ROUTE": ".plan",
+    "Candidate": ".plan",
+    "Plan": ".plan",
+    "load_plan": ".plan",
+    "plan_routes": ".plan",
+    "save_plan": ".plan",
+    "privacy_path": ".privacy_path",
+    "privacy_weight_default": ".privacy_path",
+    "RULES": ".routes",
+    "Route": ".routes",
+    "RouteSearch": ".routes",
+    "candidate_routes": ".routes",
+    "iter_routes": ".routes",
+    "path_overlap": ".routes",
+    "transit_graph": ".routes",
+}
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
+__all__ = sorted(_EXPORTS)
+
+# these two functions share their module's name: bound now, so that panav.planning.astar is the function
+# whatever imports the module first (a lazy name would be shadowed by the submodule)
+from .astar import astar  # noqa: E402
+from .privacy_path import privacy_path  # noqa: E402
+
+if TYPE_CHECKING:  # for type checkers and IDEs: the same names, imported eagerly
+    from .astar import FREE_COST, astar
+    from .costmap import LETHAL, Costmap, CostmapParams, build_costmap, clearance_layer
+    from .exposure import exposure_layer, exposure_range_default, path_exposure
+    from .paths import MetricPath, PathPlanner, cell_path_length_m, simplify
+    from .plan import PRIVACY_PATH, ROUTE, Candidate, Plan, load_plan, plan_routes, save_plan
+    from .privacy_path import privacy_path, privacy_weight_default
+    from .routes import RULES, Route, RouteSearch, candidate_routes, iter_routes, path_overlap, transit_graph

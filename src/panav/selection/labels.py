@@ -216,8 +216,8 @@ def label_map(mapdir, opts: VLMOptions, *, relabel: bool = False, only: list[str
         raise InputError(f"{mapdir} has no rooms.yaml to label",
                          hint="build the map with `panav build SCAN --rooms auto -o MAPDIR`")
     rooms = load_rooms_file(rooms_path)
-    seg = bundle.extra.get("segmentation") or {}
-    wrote = {r["name"]: r["type"] for r in seg.get("regions", [])} | dict(bundle.extra.get("labels") or {})
+    seg = bundle.segmentation or {}
+    wrote = {r["name"]: r["type"] for r in seg.get("regions", [])} | dict(bundle.labels)
     on_map = {r.name: r for r in bundle.rooms}
     if only:
         unknown = sorted(set(only) - {r.name for r in rooms})
@@ -241,7 +241,7 @@ def label_map(mapdir, opts: VLMOptions, *, relabel: bool = False, only: list[str
     for r in todo:  # loop over the rooms to ask
         info = on_map[r.name]
         s = seg_regions.get(r.name, {})
-        doors = sum(1 for e in bundle.edges if r.name in (e["a"], e["b"]))
+        doors = sum(1 for e in bundle.edges if r.name in (e.a, e.b))
         width = s.get("width_m")
         if width is None:  # a map built from a rooms file: measured on its room map
             width = _typical_width_m(bundle.maps, info.id)
@@ -271,7 +271,7 @@ def label_map(mapdir, opts: VLMOptions, *, relabel: bool = False, only: list[str
     new_text = retype_rooms_file(rooms_path.read_text(), changes) if changes else None  # refuses before any write
     new_types = {n: t for n, (t, _) in changes.items()}
     scene_rooms = [dict(r.to_dict(), type=new_types.get(r.name, r.type)) for r in bundle.rooms]
-    update_scene_json(mapdir, rooms=scene_rooms, labels={**(bundle.extra.get("labels") or {}), **new_types})
+    update_scene_json(mapdir, rooms=scene_rooms, labels={**bundle.labels, **new_types})
     written.append(str(mapdir / "scene.json"))
     if new_text is not None:
         write_text_atomic(rooms_path, new_text)

@@ -184,6 +184,13 @@ class SelectorSpec:
 REGISTRY: dict[str, SelectorSpec] = {}
 
 
+def _builtins() -> dict[str, SelectorSpec]:
+    """The registry with the built-in selectors registered (importing :mod:`.selectors` registers them)."""
+    from . import selectors  # noqa: F401
+
+    return REGISTRY
+
+
 def register(name: str, *, help: str, needs_vlm: bool = False):
     """Decorator: register ``fn`` as the selector ``name``."""
 
@@ -198,7 +205,7 @@ def register(name: str, *, help: str, needs_vlm: bool = False):
 
 def selector_names(*, vlm: bool = True) -> tuple[str, ...]:
     """Every registered selector name (``vlm=False``: only those that need no model)."""
-    return tuple(n for n, s in REGISTRY.items() if vlm or not s.needs_vlm)
+    return tuple(n for n, s in _builtins().items() if vlm or not s.needs_vlm)
 
 
 def fallback_names() -> tuple[str, ...]:
@@ -230,9 +237,9 @@ def get_selector(name: str) -> SelectorSpec:
     """The registered selector ``name`` (or ``vlm:NAME``, a VLM profile); InputError naming the choices otherwise."""
     prof = profile_of(name)
     if prof:
-        return _with_profile(REGISTRY["vlm"], prof)
+        return _with_profile(_builtins()["vlm"], prof)
     try:
-        return REGISTRY[name]
+        return _builtins()[name]
     except KeyError:
         import difflib
 
@@ -243,7 +250,7 @@ def get_selector(name: str) -> SelectorSpec:
 
 def selectors_help() -> str:
     """One line per selector, for ``--help``."""
-    return "; ".join(f"{s.name}: {s.help}" for s in REGISTRY.values())
+    return "; ".join(f"{s.name}: {s.help}" for s in _builtins().values())
 
 
 def check_selectors(names, options: SelectionOptions) -> None:

@@ -21,7 +21,7 @@ from ..planning import PRIVACY_PATH, Candidate, path_exposure, privacy_path
 from .backend import public_url
 from .parse import json_objects
 from .privacy import WEIGHTS, room_weights
-from .registry import FAIL_ERROR, Selection, SelectionInput, register, run_selector
+from .registry import FAIL_ERROR, REGISTRY, Selection, SelectionInput, register, run_selector  # noqa: F401 (REGISTRY: re-exported with the built-ins in it)
 from .vlm import build_messages, collect_samples, load_prompts, quorum_failure, run_votes, vote_record
 
 

@@ -21,10 +21,10 @@ import base64
 import random
 import time
 from collections import Counter
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from importlib import resources
 from pathlib import Path
-from typing import Callable
+from typing import Any, Callable, Mapping
 
 from ..errors import InputError
 from .backend import BackendError, ChatBackend, public_url
@@ -42,6 +42,14 @@ backoff_cap = 30.0  # [s] longest single wait
 max_votes = 50  # more samples than this buy nothing but cost
 max_retries = 10  # re-asks after an invalid answer, per vote
 max_timeout_s = 3600.0  # [s] one request
+
+
+SETTING_FIELDS = {"model": "model", "base_url": "base_url", "votes": "votes", "temperature": "temperature",
+                  "timeout": "timeout_s", "quorum": "quorum", "retries": "retries", "prompt": "prompt_file",
+                  "api_key_env": "api_key_env", "max_concurrency": "max_concurrency",
+                  "requests_per_minute": "requests_per_minute",
+                  "price_per_1k_input_tokens": "price_per_1k_input_tokens",
+                  "price_per_1k_output_tokens": "price_per_1k_output_tokens"}  #: config key -> VLMOptions field
 
 
 @dataclass(frozen=True)
@@ -97,6 +105,16 @@ class VLMOptions:
         for name in ("price_per_1k_input_tokens", "price_per_1k_output_tokens"):
             if getattr(self, name) is not None:
                 real(name, getattr(self, name), 0.0, 1e6)
+
+    @classmethod
+    def from_settings(cls, settings: Mapping[str, Any], *, name: str | None = None,
+                      use_cache: bool = True) -> "VLMOptions":
+        """The options of merged settings (:func:`panav.config.resolve`, or a ``[vlm.NAME]`` profile of the
+        config file, then ``name``): the settings' keys as in the config file; a missing one takes this
+        class's default."""
+        given = {f: settings.get(k) for k, f in SETTING_FIELDS.items() if k != "model"}
+        return replace(cls(str(settings.get("model") or ""), name=name, use_cache=use_cache),
+                       **{f: v for f, v in given.items() if v is not None})
 
     @property
     def label(self) -> str:

@@ -1,9 +1,37 @@
-"""Stage 3, topological map: rooms as nodes, doors and hallway junctions as edges."""
-from .graph import (HALLWAY_TYPES, Edge, IsolatedRoomsWarning, Node, TopoMap, apply_given_topology, build_topology,
-                    cloud_gap, door_gap_default, hall_gap_default, min_passage_default, topology_from_maps,
-                    topomap_from_bundle)
-from .io import load_topology, parse_topology, save_topology, topology_dict
+"""Stage 3, topological map: rooms as nodes, doors and hallway junctions as edges.
+"""
+from __future__ import annotations
 
-__all__ = ["HALLWAY_TYPES", "Edge", "IsolatedRoomsWarning", "Node", "TopoMap", "apply_given_topology",
-           "build_topology", "cloud_gap", "door_gap_default", "hall_gap_default", "load_topology", "parse_topology",
-           "min_passage_default", "save_topology", "topology_dict", "topology_from_maps", "topomap_from_bundle"]
+from typing import TYPE_CHECKING
+
+from .._lazy import lazy_exports
+
+_EXPORTS = {
+    "HALLWAY_TYPES": ".graph",
+    "TOPOLOGY_RULES": ".graph",
+    "TopologyOptions": ".graph",
+    "Edge": ".graph",
+    "IsolatedRoomsWarning": ".graph",
+    "Node": ".graph",
+    "TopoMap": ".graph",
+    "apply_given_topology": ".graph",
+    "build_topology": ".graph",
+    "cloud_gap": ".graph",
+    "door_gap_default": ".graph",
+    "hall_gap_default": ".graph",
+    "min_passage_default": ".graph",
+    "topology_from_maps": ".graph",
+    "topomap_from_bundle": ".graph",
+    "load_topology": ".io",
+    "parse_topology": ".io",
+    "save_topology": ".io",
+    "topology_dict": ".io",
+}
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
+__all__ = sorted(_EXPORTS)
+
+if TYPE_CHECKING:  # for type checkers and IDEs: the same names, imported eagerly
+    from .graph import (HALLWAY_TYPES, TOPOLOGY_RULES, TopologyOptions, Edge, IsolatedRoomsWarning, Node, TopoMap, apply_given_topology,
+        build_topology, cloud_gap, door_gap_default, hall_gap_default, min_passage_default, topology_from_maps,
+        topomap_from_bundle)
+    from .io import load_topology, parse_topology, save_topology, topology_dict

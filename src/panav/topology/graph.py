@@ -18,12 +18,46 @@ from scipy.spatial import cKDTree
 
 from ..errors import PanavWarning
 from ..ingest.scene import Scene
-from . import _kernels
+from ..maps.bundle import Edge  # noqa: F401  (the bundle stores the graph's edges; re-exported here)
+from .._lazy import lazy_module
+
+_kernels = lazy_module(__package__ + "._kernels")  # numba-compiled; imported on first use
 
 door_gap_default = 0.1  # [m] room-hallway clouds closer than this share a door
 hall_gap_default = 3.5  # [m] hallway clouds closer than this meet at a junction
 voxel_default = 0.05  # [m] voxel side of the downsampling before the distance test
 HALLWAY_TYPES = ("hallway",)
+
+
+TOPOLOGY_RULES = ("auto", "clouds", "free-space")  #: how edges are found: ``auto`` picks by source
+
+
+@dataclass(frozen=True)
+class TopologyOptions:
+    """How the room graph is found: ``rule`` (``clouds``: the paper's point-cloud proximity, the S3DIS
+    default; ``free-space``: rooms whose free cells touch, the default for own scans; ``auto``: by
+    source), the door and junction gaps of the cloud rule [m], the shortest shared free boundary of
+    the free-space rule [m]."""
+
+    rule: str = "auto"
+    door_gap_m: float = door_gap_default
+    hall_gap_m: float = hall_gap_default
+    min_passage_m: float = 0.3  # [m]
+
+    def validate(self) -> None:
+        from ..errors import InputError, check_number
+
+        if self.rule not in TOPOLOGY_RULES:
+            raise InputError(f"--topology-rule must be auto, clouds or free-space, got '{self.rule}'")
+        check_number("--door-gap", self.door_gap_m, lo=0.0, hi=10.0, lo_open=True, unit="m")
+        check_number("--hall-gap", self.hall_gap_m, lo=0.0, hi=100.0, lo_open=True, unit="m")
+        check_number("--min-passage", self.min_passage_m, lo=0.0, hi=10.0, unit="m")
+
+    def rule_for(self, source: str, *, auto_rooms: bool) -> str:
+        """The rule used for a scene of ``source`` (``format:path``): ``auto`` is free-space for own scans."""
+        if self.rule != "auto":
+            return self.rule
+        return "free-space" if auto_rooms or source.split(":", 1)[0] in ("ply", "las") else "clouds"
 
 
 class IsolatedRoomsWarning(PanavWarning):
@@ -37,44 +71,6 @@ class Node:
     name: str
     type: str
     center_m: tuple[float, float] | None = None
-
-
-@dataclass(frozen=True)
-class Edge:
-    """A connection between two rooms.
-
-    Attributes
-    ----------
-    a, b : str
-        Room names, a < b.
-    kind : str
-        'door' (room-hallway), 'junction' (hallway-hallway) or 'given' (from a file).
-    gap_m : float or None
-        Smallest distance between the two clouds [m].
-    portal_m : tuple of float or None
-        (x, y) [m] midway between the closest points: where the rooms meet.
-    """
-
-    a: str
-    b: str
-    kind: str
-    gap_m: float | None = None
-    portal_m: tuple[float, float] | None = None
-
-    def to_dict(self) -> dict:
-        return {"a": self.a, "b": self.b, "kind": self.kind,
-                "gap_m": None if self.gap_m is None else round(float(self.gap_m), 4),
-                "portal_m": None if self.portal_m is None else [round(float(v), 3) for v in self.portal_m]}
-
-    @classmethod
-    def from_dict(cls, d) -> "Edge":
-        if isinstance(d, (list, tuple)):
-            a, b = str(d[0]), str(d[1])
-            return cls(min(a, b), max(a, b), "given")
-        a, b = str(d["a"]), str(d["b"])
-        p = d.get("portal_m")
-        return cls(min(a, b), max(a, b), str(d.get("kind", "given")), d.get("gap_m"),
-                   None if p is None else (float(p[0]), float(p[1])))
 
 
 @dataclass(frozen=True)
@@ -229,7 +225,7 @@ def build_topology(scene: Scene, *, door_gap_m: float = door_gap_default, hall_g
     return topo
 
 
-min_passage_default = 0.3  # [m] free boundary two rooms must share to be joined (free-space rule)
+min_passage_default = TopologyOptions.min_passage_m  # [m] free boundary two rooms must share to be joined (free-space rule)
 
 
 def topology_from_maps(maps, *, min_passage_m: float = min_passage_default,
@@ -300,9 +296,10 @@ def topology_from_maps(maps, *, min_passage_m: float = min_passage_default,
 
 
 def topomap_from_bundle(rooms, edges) -> TopoMap:
-    """The topological map stored in a map bundle (``RoomInfo`` rooms, ``edges`` dicts)."""
+    """The topological map stored in a map bundle (``RoomInfo`` rooms, :class:`Edge` records or their dicts)."""
     return TopoMap(tuple(Node(r.name, r.type, tuple(r.center_m)) for r in rooms),
-                   tuple(sorted((Edge.from_dict(e) for e in edges), key=lambda e: (e.a, e.b))))
+                   tuple(sorted((e if isinstance(e, Edge) else Edge.from_dict(e) for e in edges),
+                                key=lambda e: (e.a, e.b))))
 
 
 def apply_given_topology(scene_rooms: list[str], given: TopoMap) -> TopoMap:

@@ -5,18 +5,20 @@ public results.
 """
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, Mapping
 
-from . import render
-from .errors import InputError
-from .maps.bundle import MapBundle
-from .records import PlanFile
-from .planning import Plan, plan_routes, save_plan
-from .planning import exposure_range_default, privacy_weight_default
-from .selection import SelectionInput, SelectionOptions, VLMOptions, check_selectors, run_selector
-from .topology import topomap_from_bundle
+from .. import render
+from ..errors import InputError
+from ..maps.bundle import MapBundle
+from ..records import PlanFile
+from ..planning import Plan, plan_routes, save_plan
+from ..planning import exposure_range_default, privacy_weight_default
+from ..selection import SelectionInput, SelectionOptions, VLMOptions, check_selectors, run_selector
+from ..topology import topomap_from_bundle
 
 IMAGE_FORMATS = ("png", "jpeg")
 
@@ -49,8 +51,8 @@ class PlanOptions:
 
     def validate(self, selectors: tuple[str, ...] | None = None) -> None:
         """Check the options for running ``selectors`` (default: ``selector``); InputError otherwise."""
-        from .errors import check_number
-        from .planning import CostmapParams
+        from ..errors import check_number
+        from ..planning import CostmapParams
 
         check_selectors(selectors or (self.selector,), self.selection_options())
         CostmapParams(self.robot_radius_m, self.centre_weight, self.centre_range_m).validate()
@@ -60,6 +62,25 @@ class PlanOptions:
             raise InputError(f"unknown image format '{self.image_format}'", hint="png or jpeg")
         if self.max_image_px < 64:
             raise InputError(f"--max-image-px must be >= 64, got {self.max_image_px}")
+
+
+def plan_options(given: Mapping[str, Any] | None = None, *, vlm: Mapping[str, Any] | None = None,
+                 config_file: str | os.PathLike | None = None, use_cache: bool = True) -> PlanOptions:
+    """:class:`PlanOptions` of the values ``given`` (None: not given, the default stays) and the VLM settings.
+
+    ``vlm``: the VLM settings given on the command line (keys of the config file's ``[vlm]``
+    table: ``model``, ``base_url``, ``votes``, ...; None: not given), merged with the
+    environment and the config file (:func:`panav.config.resolve`); the config file's
+    ``[vlm.NAME]`` profiles become the selectors ``vlm:NAME``.
+    """
+    from ..config import load_profiles, merge, resolve
+
+    st = resolve(dict(vlm or {}), config_file=config_file)
+    model = VLMOptions.from_settings(st, use_cache=use_cache) if st.get("model") else None
+    profiles = tuple((name, VLMOptions.from_settings(p, name=name, use_cache=use_cache))
+                     for name, p in load_profiles(config_file).items())
+    return merge(PlanOptions(), **dict(given or {}), vlm=model, profiles=profiles, on_vlm_failure=st.get("on_failure"),
+                 max_image_px=st.get("max_image_px"), image_format=st.get("image_format"))
 
 
 @dataclass(frozen=True)
@@ -85,7 +106,7 @@ def candidate_pictures(plan: Plan, bundle: MapBundle, opts: PlanOptions) -> Cand
 
 def costmap_for(bundle: MapBundle, opts: PlanOptions):
     """The planning costmap of a bundle for these options (build once, reuse per episode)."""
-    from .planning import build_costmap
+    from ..planning import build_costmap
 
     return build_costmap(bundle.maps.traversable, bundle.grid.resolution, robot_radius_m=opts.robot_radius_m,
                          centre_weight=opts.centre_weight, centre_range_m=opts.centre_range_m)
@@ -136,8 +157,8 @@ def write_plan(plan: Plan, bundle: MapBundle, pics: CandidatePictures, outdir: s
                *, map_dir: str | Path | None = None) -> Path:
     """Write the candidate pictures, overview.png, plan.json and report.html as the folder ``outdir``,
     whole and atomically. ``map_dir``: the bundle's folder, recorded so ``panav report`` can redraw."""
-    from . import report
-    from ._io import atomic_dir
+    from .. import report
+    from .._io import atomic_dir
 
     outdir = Path(outdir)
     with atomic_dir(outdir, kind="plan") as tmp:
@@ -147,3 +168,38 @@ def write_plan(plan: Plan, bundle: MapBundle, pics: CandidatePictures, outdir: s
         report.write_plan_report(tmp, bundle, PlanFile.from_dict(
             plan.to_dict() | ({"map_dir": str(Path(map_dir).resolve())} if map_dir else {})))
     return outdir / "plan.json"
+
+
+@dataclass(frozen=True)
+class RouteListing:
+    """``panav routes``: the room sequences found (``rows``: rooms, hops, length [m] or None where the
+    rooms have no positions) ranked by length where known, else by hops, and the search's record."""
+
+    rows: list[dict]
+    search: object
+
+
+def list_routes(source: str | os.PathLike, start: str, goal: str, opts: PlanOptions | None = None) -> RouteListing:
+    """The candidate room sequences from ``start`` to ``goal`` of a map folder (lengths of their metric
+    paths [m]) or of a topology file (lengths from the rooms' positions when every room has one)."""
+    from ..planning import candidate_routes
+    from ..topology import load_topology
+
+    opts = opts or PlanOptions()
+    source = Path(source)
+    if source.is_dir():
+        from ..maps.bundle import load_bundle
+
+        bundle = load_bundle(source)
+        plan = plan_routes(bundle.maps, topomap_from_bundle(bundle.rooms, bundle.edges).graph(), start, goal,
+                           k=opts.k, transit=opts.transit, rule=opts.detour_rule, overlap=opts.overlap, baseline=False)
+        return RouteListing([{"rooms": list(c.rooms), "hops": len(c.rooms) - 1, "length_m": round(c.path.length_m, 3)}
+                             for c in plan.candidates], plan.search)
+    graph = load_topology(source).graph()
+    search = candidate_routes(graph, start, goal, k=opts.k, transit=opts.transit, rule=opts.detour_rule,
+                              overlap=opts.overlap)
+    metric = all(graph.nodes[n].get("pos") is not None for n in graph)
+    rows = [{"rooms": list(r.rooms), "hops": r.hops, "length_m": round(r.weight, 3) if metric else None}
+            for r in search.routes]
+    rows.sort(key=lambda r: (r["length_m"] if metric else r["hops"], r["hops"]))
+    return RouteListing(rows, search)

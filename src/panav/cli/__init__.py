@@ -1,0 +1,125 @@
+"""The ``panav`` command. It only parses, calls the library and prints.
+
+Each command group lives in its own module, imported only when that command runs (or its
+``--help`` is asked), so ``panav --help`` and ``panav info`` start without numba, scipy or
+the readers. Each :class:`~panav.errors.PanavError` becomes one line on stderr and its
+:class:`~panav.errors.ExitStatus`; tracebacks only with ``--debug``.
+"""
+from __future__ import annotations
+
+import importlib
+import sys
+import warnings
+from typing import List, Optional
+
+import typer
+from typer.core import TyperGroup
+
+from .. import __version__
+from ..errors import ExitStatus, PanavError
+from ._common import CliContext, err, show_warning
+
+#: name -> (module, one line of help): the top-level listing needs no module imported
+COMMANDS = {
+    "synth": ("maps", "Generate a synthetic building in the S3DIS on-disk layout (plus truth.json)."),
+    "build": ("maps", "Build the map bundle (maps, room graph, pictures) of a point cloud."),
+    "label": ("maps", "Ask a VLM for the type of every room --rooms auto found."),
+    "info": ("inspect", "Summarise a map bundle."),
+    "rooms": ("inspect", "List the rooms with their type, centre and neighbours."),
+    "routes": ("routes", "List candidate room sequences between two rooms."),
+    "plan": ("routes", "Candidate routes as metric paths, their pictures, and the chosen one."),
+    "evaluate": ("routes", "Every episode with the A* baseline, the selectors and the oracle (Table II)."),
+    "report": ("routes", "(Re)write report.html of a plan or an evaluation."),
+    "export": ("robot", "Export a map and a plan for a robot (Nav2)."),
+    "align": ("robot", "Estimate the scan -> robot map transform and store it in the bundle."),
+    "cache": ("robot", "panav's cache of parsed point clouds and VLM answers."),
+}
+
+
+class LazyGroup(TyperGroup):
+    """The root group: its commands are imported on first use (see :data:`COMMANDS`)."""
+
+    def list_commands(self, ctx) -> list[str]:
+        return list(COMMANDS)
+
+    def get_command(self, ctx, name: str):
+        if name not in COMMANDS:
+            return None
+        module = importlib.import_module(f"{__name__}.{COMMANDS[name][0]}")
+        return typer.main.get_command(module.app).commands.get(name)
+
+    def format_commands(self, ctx, formatter) -> None:
+        with formatter.section("Commands"):
+            formatter.write_dl([(name, text) for name, (_, text) in COMMANDS.items()])
+
+
+app = typer.Typer(cls=LazyGroup, add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
+                  rich_markup_mode=None,  # help texts hold units in brackets: [m], [s], [px]
+                  help="panav: privacy-aware robot navigation (point clouds -> maps -> routes -> VLM choice -> robot).",
+                  context_settings={"help_option_names": ["-h", "--help"]})
+
+
+def _version(value: bool) -> None:
+    if value:
+        print(f"panav {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(ctx: typer.Context, debug: bool = typer.Option(False, "--debug", help="Show tracebacks on errors."),
+          quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bars."),
+          version: bool = typer.Option(False, "--version", callback=_version, is_eager=True,
+                                       help="Print the version and exit.")) -> None:
+    ctx.obj = CliContext(debug=debug, quiet=quiet)
+
+
+def command_tree():
+    """The root command with every command loaded (for the CLI reference and its tests): a click group
+    whose ``commands`` are all of panav's."""
+    root = typer.main.get_command(app)
+    for name in COMMANDS:
+        root.add_command(root.get_command(None, name), name)
+    return root
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    """Run the CLI; returns the exit status (see :class:`~panav.errors.ExitStatus`)."""
+    args = list(sys.argv[1:] if argv is None else argv)
+    head = []
+    for a in args:  # the root options, before the command's name
+        if not a.startswith("-"):
+            break
+        head.append(a)
+    debug = "--debug" in head
+    with warnings.catch_warnings():  # panav's warnings as one line each, for this run only
+        warnings.simplefilter("default")
+        warnings.showwarning = show_warning
+        try:
+            app(args=args, prog_name="panav", standalone_mode=True)
+            return ExitStatus.OK
+        except SystemExit as e:  # typer's own exits: --help, usage errors (2), Ctrl-C (130)
+            code = e.code
+            if code == ExitStatus.INTERRUPTED:
+                err.print("interrupted: nothing half-written was left behind")
+            return code if isinstance(code, int) else (ExitStatus.OK if code is None else ExitStatus.ERROR)
+        except KeyboardInterrupt:
+            err.print("interrupted: nothing half-written was left behind")
+            return ExitStatus.INTERRUPTED
+        except PanavError as e:
+            if debug:
+                err.print_exception()
+            err.print(f"[red]error:[/] {_escape(e.message)}" + (f"\n  hint: {_escape(e.hint)}" if e.hint else ""),
+                      markup=True, highlight=False)
+            return e.exit_status
+        except Exception as e:  # a bug: one line, the traceback with --debug
+            if debug:
+                err.print_exception()
+            err.print(f"[red]internal error:[/] {type(e).__name__}: {_escape(str(e))} "
+                      "(run with --debug for the traceback)", markup=True, highlight=False)
+            return ExitStatus.ERROR
+
+
+def _escape(text: str) -> str:
+    from rich.markup import escape
+
+    return escape(text)

@@ -1,0 +1,68 @@
+"""``panav info`` and ``panav rooms``: look at a map bundle (fast: no kernels, no readers)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from ._common import JSON_HELP, print_json, say, table, warn
+
+app = typer.Typer(add_completion=False, rich_markup_mode=None)
+MAPDIR_ARG = typer.Argument(..., help="A map folder written by `panav build`.")
+
+
+def summary(bundle, mapdir: Path) -> None:
+    """Print a bundle's grid, floor, rooms, graph, frame and alignment; warn of rooms with no free cell."""
+    m = bundle.maps
+    H, W = m.grid.shape
+    types: dict[str, int] = {}
+    for r in m.rooms:
+        types[r.type] = types.get(r.type, 0) + 1
+    say(f"{mapdir}  ({bundle.source})")
+    say(f"  grid      {H} x {W} cells at {m.grid.resolution} m, origin ({m.grid.origin_m[0]:.3f}, "
+        f"{m.grid.origin_m[1]:.3f}) m, {W * m.grid.resolution:.1f} x {H * m.grid.resolution:.1f} m")
+    say(f"  floor     z = {m.floor_z:.3f} m; traversable {m.traversable.sum() * m.grid.resolution ** 2:.1f} m2")
+    say(f"  rooms     {len(m.rooms)}: " + ", ".join(f"{n} {t}" for t, n in sorted(types.items())))
+    if bundle.edges:
+        say(f"  topology  {len(bundle.edges)} edges ({bundle.topology_rule or 'clouds'} rule)")
+    off = bundle.frame_offset_m
+    if off:
+        say(f"  frame     georeferenced scan shifted to a local origin: scan = map + ({off[0]:,.1f}, {off[1]:,.1f}, "
+            f"{off[2]:,.1f}) m; exports add it back")
+    al = bundle.alignment
+    if al:
+        say(f"  alignment scan -> map: x {al['x_m']:.3f} m, y {al['y_m']:.3f} m, yaw {al['yaw_rad']:.4f} rad "
+            f"(RMS {al['residual_m']:.3f} m, {al['pairs']} pairs)")
+    blocked = [r.name for r in m.rooms if not r.center_free]
+    if blocked:
+        warn(f"rooms with no traversable cell: {', '.join(blocked)}")
+
+
+@app.command()
+def info(mapdir: Path = MAPDIR_ARG, as_json: bool = typer.Option(False, "--json", help="Print scene.json.")) -> None:
+    """Summarise a map bundle."""
+    from ..maps.bundle import load_bundle
+
+    bundle = load_bundle(mapdir)
+    if as_json:
+        print_json(bundle.scene_dict())
+        return
+    summary(bundle, mapdir)
+
+
+@app.command()
+def rooms(mapdir: Path = MAPDIR_ARG, as_json: bool = typer.Option(False, "--json", help=JSON_HELP)) -> None:
+    """List the rooms with their type, centre and neighbours."""
+    from ..maps.bundle import load_bundle
+    from ..topology import topomap_from_bundle
+
+    bundle = load_bundle(mapdir)
+    topo = topomap_from_bundle(bundle.rooms, bundle.edges)
+    rows = [{"name": r.name, "type": r.type, "center_m": [round(v, 2) for v in r.center_m],
+             "neighbours": topo.neighbours(r.name)} for r in bundle.rooms]
+    if as_json:
+        print_json({"rooms": rows})
+        return
+    table(f"{len(rows)} rooms of {mapdir}", ("room", "type", "centre [m]", "neighbours"),
+          [(r["name"], r["type"], f"({r['center_m'][0]:.2f}, {r['center_m'][1]:.2f})",
+            ", ".join(r["neighbours"]) or "none: left out of routing") for r in rows])

@@ -1,0 +1,188 @@
+"""``panav synth``, ``panav build`` and ``panav label``: buildings in, map bundles out."""
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from ..maps.metric import MapParams
+from ..maps.segment import SegmentOptions
+from ..pipeline.build import BuildOptions
+from ..topology.graph import TopologyOptions
+from ._common import FORCE_HELP, floats, names, out, print_json, progress_bar, say, table, warn
+from .inspect import summary
+from .vlm_options import VLM_SETTINGS, vlm_options
+
+app = typer.Typer(add_completion=False, rich_markup_mode=None)
+M, S, T, B = MapParams, SegmentOptions, TopologyOptions, BuildOptions
+
+
+@app.command()
+def synth(out_dir: Path = typer.Argument(..., metavar="OUT", help="Folder to write the dataset into."),
+          seed: int = typer.Option(0, "--seed", help="Random seed (same seed, same building)."),
+          preset: str = typer.Option("small", "--preset", help="Room counts: small | area3 | area4 | area5a."),
+          archetype: str = typer.Option(None, "--archetype",
+                                        help="Floor plan: double-loaded | core | wings | ring (default: the preset's)."),
+          spacing: float = typer.Option(0.04, "--spacing", help="Point spacing on surfaces [m]."),
+          area: str = typer.Option("Area_1", "--area", help="Area folder name (Area_<x>)."),
+          formats: str = typer.Option("s3dis", "--format", help="Comma list of s3dis, mat, ply."),
+          force: bool = typer.Option(False, "--force", help=FORCE_HELP),
+          as_json: bool = typer.Option(False, "--json", help="Print what was written as JSON.")) -> None:
+    """Generate a synthetic building in the S3DIS on-disk layout (plus truth.json)."""
+    from .._io import check_output_dir
+    from ..synth import synthesize
+
+    check_output_dir(out_dir, force=force, what="OUT")
+    t0 = time.perf_counter()
+    written = synthesize(out_dir, preset=preset, archetype=archetype, seed=seed, spacing_m=spacing, area=area,
+                         formats=names(formats, "--format"))
+    written["seconds"] = round(time.perf_counter() - t0, 3)
+    if as_json:
+        print_json(written)
+        return
+    say(f"{preset} building ({written['archetype']}), seed {seed}: {written['rooms']} rooms, {written['points']:,} "
+        f"points in {written['seconds']:.1f} s")
+    for k in ("s3dis", "mat", "ply", "rooms_file", "truth"):
+        if k in written:
+            say(f"  {k:<10} {written[k]}")
+
+
+def _opt(default, flag: str, text: str):
+    """An option declared with None (so the options record's default applies) whose help names that default."""
+    return typer.Option(None, flag, help=f"{text} (default {default}).")
+
+
+@app.command()
+def build(ctx: typer.Context,
+          source: Path = typer.Argument(..., help="S3DIS Area or room folder, pointcloud.mat, .ply, .las/.laz."),
+          output: Path = typer.Option(..., "-o", "--output", help="Map folder to write (MAPDIR)."),
+          resolution: Optional[float] = _opt(M.resolution, "--resolution", "Cell side [m]"),
+          fmt: Optional[str] = _opt(B.fmt, "--format", "auto | s3dis | mat | ply | las"),
+          rooms: Optional[str] = typer.Option(None, "--rooms",
+                                              help="Room polygons (YAML/JSON) of a scan, or 'auto' to find them."),
+          room_tolerance: Optional[float] = _opt(B.room_tolerance_m, "--room-tolerance",
+                                                 "Scan points this close to a polygon join it [m]"),
+          ceiling_cut: Optional[float] = _opt(M.ceiling_cut_m, "--ceiling-cut", "Drop points above this height [m]"),
+          obstacle_band: Optional[str] = _opt("1.8,2.0", "--obstacle-band", "LOW,HIGH [m] band that blocks a cell"),
+          furniture_band: Optional[str] = typer.Option(None, "--furniture-band",
+                                                       help="LOW,HIGH [m]: also block furniture (e.g. 0.1,1.2)."),
+          close_holes: Optional[float] = _opt(M.close_holes_m, "--close-holes", "Radius of hole closing [m]"),
+          door_width_max: Optional[float] = _opt(S.door_width_max_m, "--door-width-max",
+                                                 "--rooms auto: widest door [m]; wider openings join rooms"),
+          hall_width_max: Optional[float] = _opt(S.hall_width_max_m, "--hall-width-max",
+                                                 "--rooms auto: widest corridor [m]"),
+          min_room_area: Optional[float] = _opt(S.min_region_m2, "--min-room-area",
+                                                "--rooms auto: smaller regions join a neighbour [m2]"),
+          seg_resolution: Optional[float] = _opt(S.resolution_m, "--seg-resolution",
+                                                 "--rooms auto: cell side of the segmentation [m]"),
+          topology_rule: Optional[str] = _opt(T.rule, "--topology-rule",
+                                              "auto | clouds (the paper's, S3DIS) | free-space (own scans)"),
+          door_gap: Optional[float] = _opt(T.door_gap_m, "--door-gap",
+                                           "Room-hallway clouds closer than this share a door [m]"),
+          hall_gap: Optional[float] = _opt(T.hall_gap_m, "--hall-gap", "Hallway clouds closer than this meet [m]"),
+          min_passage: Optional[float] = _opt(T.min_passage_m, "--min-passage",
+                                              "free-space rule: shortest shared free boundary of a door [m]"),
+          topology: Optional[Path] = typer.Option(None, "--topology",
+                                                  help="Use this room graph (JSON/YAML nodes + edges) instead."),
+          no_cache: bool = typer.Option(False, "--no-cache", help="Do not use panav's cache of parsed files."),
+          force: bool = typer.Option(False, "--force", help=FORCE_HELP),
+          as_json: bool = typer.Option(False, "--json", help="Print scene.json instead of a summary.")) -> None:
+    """Build the map bundle (maps.npz, scene.json, pictures) and the room graph of a point cloud.
+
+    With --rooms auto, panav finds the rooms and corridor segments itself and writes
+    them to MAPDIR/rooms.yaml: correct names and types there, then build again with
+    --rooms MAPDIR/rooms.yaml -o NEWDIR.
+    """
+    from .._io import check_output_dir
+    from ..config import merge
+    from ..pipeline.build import ROOMS_AUTO, build_bundle, write_bundle
+
+    auto = rooms == ROOMS_AUTO
+    check_output_dir(output, force=force, sources=(source, None if auto or rooms is None else Path(rooms), topology))
+    opts = merge(BuildOptions(cache=not no_cache, topology_file=topology), fmt=fmt, rooms=rooms,
+                 room_tolerance_m=room_tolerance,
+                 maps=merge(MapParams(), resolution=resolution, ceiling_cut_m=ceiling_cut, close_holes_m=close_holes,
+                            obstacle_band_m=floats(obstacle_band, 2, "--obstacle-band"),
+                            furniture_band_m=floats(furniture_band, 2, "--furniture-band")),
+                 segment=merge(SegmentOptions(), resolution_m=seg_resolution, door_width_max_m=door_width_max,
+                               min_region_m2=min_room_area, hall_width_max_m=hall_width_max),
+                 topology=merge(TopologyOptions(), rule=topology_rule, door_gap_m=door_gap, hall_gap_m=hall_gap,
+                                min_passage_m=min_passage))
+    t0 = time.perf_counter()
+    with progress_bar(ctx) as prog:
+        res = build_bundle(source, opts, progress=prog)
+    t1 = time.perf_counter()
+    write_bundle(res, output)
+    t2 = time.perf_counter()
+    if as_json:
+        print_json(res.bundle.scene_dict())
+        return
+    summary(res.bundle, output)
+    if res.found is not None:
+        regions, passages = res.found.segmentation.regions, res.found.segmentation.passages
+        n_hall = sum(r.type == "hallway" for r in regions)
+        say(f"  found     {len(regions) - n_hall} rooms and {n_hall} hallway segments, {len(passages)} passages; "
+            f"outlines in {output / 'rooms.yaml'}")
+        say(f"            check rooms.png, correct names and types in rooms.yaml (or `panav label {output}`), "
+            f"then: panav build {source} --rooms {output / 'rooms.yaml'} -o NEWDIR")
+    tm = res.timings_s
+    say(f"read {res.n_points:,} points in {tm['read_s']:.2f} s, {'rooms found, ' if res.found else ''}maps and "
+        f"topology in {tm['rooms_s'] + tm['maps_s']:.2f} s, wrote {output} in {t2 - t1:.2f} s; {t2 - t0:.2f} s in all")
+
+
+@app.command()
+def label(ctx: typer.Context,
+          mapdir: Path = typer.Argument(..., help="A map folder built with --rooms auto (it has rooms.yaml)."),
+          vlm_model: Optional[str] = VLM_SETTINGS["model"], vlm_base_url: Optional[str] = VLM_SETTINGS["base_url"],
+          votes: Optional[int] = VLM_SETTINGS["votes"], temperature: Optional[float] = VLM_SETTINGS["temperature"],
+          vlm_timeout: Optional[float] = VLM_SETTINGS["timeout"], quorum: Optional[int] = VLM_SETTINGS["quorum"],
+          vlm_retries: Optional[int] = VLM_SETTINGS["retries"],
+          room: Optional[str] = typer.Option(None, "--room", help="Only these rooms (comma list)."),
+          relabel: bool = typer.Option(False, "--relabel", help="Also ask for rooms whose type you set by hand."),
+          profile: Optional[str] = typer.Option(None, "--profile",
+                                                help="Use this [vlm.NAME] profile of the config file instead."),
+          no_cache: bool = typer.Option(False, "--no-cache", help="Do not reuse cached VLM answers."),
+          config: Optional[Path] = typer.Option(None, "--config", help="TOML config file ([vlm] table)."),
+          as_json: bool = typer.Option(False, "--json", help="Print a JSON summary.")) -> None:
+    """Ask a VLM for the type of every room --rooms auto found, from a crop of the top view.
+
+    Writes the answers into MAPDIR/rooms.yaml (with the model's reason as a comment),
+    scene.json and labels.json; a type you set by hand is kept unless --relabel.
+    """
+    from ..selection.labels import label_map
+
+    opts = vlm_options(dict(model=vlm_model, base_url=vlm_base_url, votes=votes, temperature=temperature,
+                            timeout=vlm_timeout, quorum=quorum, retries=vlm_retries), profile=profile, config=config,
+                       no_cache=no_cache, what="panav label")
+    cache = None
+    if not no_cache:
+        from ..selection.cache import AnswerCache
+
+        cache = AnswerCache()
+    t0 = time.perf_counter()
+    with progress_bar(ctx) as prog:
+        res = label_map(mapdir, opts, relabel=relabel, only=list(names(room, "--room") or ()) or None, cache=cache,
+                        progress=prog)
+    if as_json:
+        print_json({"changed": {k: {"from": a, "to": b} for k, (a, b) in res.changed.items()},
+                    "labels": [{"name": lb.name, "type": lb.type, "tally": lb.votes, "valid": lb.valid,
+                                "asked": lb.asked, "failure": lb.failure} for lb in res.labels],
+                    "kept_user_types": res.kept_user_types, "not_on_map": res.not_on_map, "written": res.written})
+        return
+    table(f"room types from {opts.model} ({len(res.labels)} room(s) asked)", ("room", "was", "now", "samples", "reason"),
+          [(lb.name, res.changed.get(lb.name, (None, None))[0] or (lb.type or ""), lb.type or "(kept: no quorum)",
+            f"{lb.votes.get(lb.type, 0) if lb.type else 0}/{lb.asked}", (lb.failure or lb.reasoning)[:70])
+           for lb in res.labels])
+    if res.kept_user_types:
+        say(f"kept the types you set for {len(res.kept_user_types)} room(s): {', '.join(res.kept_user_types)} "
+            "(--relabel asks for them too)")
+    if res.not_on_map:
+        warn(f"rooms.yaml names room(s) the map does not have (renamed?): {', '.join(res.not_on_map)}; "
+             f"rebuild with --rooms {mapdir / 'rooms.yaml'}")
+    failed = [lb.name for lb in res.labels if lb.type is None]
+    if failed:
+        warn(f"no quorum for {', '.join(failed)}: their types are unchanged")
+    out.print(f"{len(res.changed)} type(s) changed in {time.perf_counter() - t0:.1f} s; wrote "
+              f"{', '.join(res.written)}", markup=False)

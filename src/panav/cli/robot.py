@@ -1,0 +1,101 @@
+"""``panav export nav2``, ``panav align`` and ``panav cache``: to the robot, and panav's cache."""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import List, Optional
+
+import typer
+
+from ..export.nav2 import ExportOptions as X
+from ._common import FORCE_HELP, print_json, say
+
+app = typer.Typer(add_completion=False, rich_markup_mode=None)
+export_app = typer.Typer(help="Export a map and a plan for a robot.", no_args_is_help=True, rich_markup_mode=None)
+cache_app = typer.Typer(help="panav's cache of parsed point clouds and VLM answers.", no_args_is_help=True,
+                        rich_markup_mode=None)
+app.add_typer(export_app, name="export")
+app.add_typer(cache_app, name="cache")
+
+
+@export_app.command("nav2")
+def export_nav2(mapdir: Path = typer.Argument(..., help="A map folder written by `panav build`."),
+                output: Path = typer.Option(..., "-o", "--output", help="Folder for the Nav2 files."),
+                plan: Optional[Path] = typer.Option(None, "--plan", help="plan.json (or its folder) of the route."),
+                align: Optional[str] = typer.Option(None, "--align", help="x,y,yaw [m, m, rad] scan -> robot map "
+                                                                          "(default: the one `panav align` stored)."),
+                spacing: Optional[float] = typer.Option(None, "--spacing", help=f"Waypoint spacing [m] (default {X.spacing_m})."),
+                privacy_costs: bool = typer.Option(False, "--privacy-weighted-costs",
+                                                   help="Route graph edge costs weighted by privacy exposure."),
+                privacy_max_cost: Optional[int] = typer.Option(None, "--privacy-max-cost",
+                                                               help="Mask cost (0-100) at exposure 1 (an office door; "
+                                                                    f"default {X.privacy_max_cost})."),
+                exposure_range: Optional[float] = typer.Option(None, "--exposure-range",
+                                                               help="Walking distance [m] at which an occupied room's "
+                                                                    f"exposure falls to 0 (default {X.exposure_range_m})."),
+                force: bool = typer.Option(False, "--force", help=FORCE_HELP),
+                as_json: bool = typer.Option(False, "--json", help="Print the files written as JSON.")) -> None:
+    """Nav2 map (map.pgm/yaml), waypoints, path, rooms and route graph (GeoJSON), privacy mask."""
+    from .._io import check_output_dir
+    from ..config import merge
+    from ..export import Alignment, ExportOptions, export_nav2 as run_export
+    from ..maps.bundle import load_bundle
+    from ..planning import load_plan
+
+    check_output_dir(output, force=force, sources=(mapdir, plan))
+    bundle = load_bundle(mapdir)
+    written = run_export(bundle, output, plan=load_plan(plan) if plan is not None else None,
+                         alignment=Alignment.parse(align) if align else None,
+                         opts=merge(ExportOptions(privacy_weighted_costs=privacy_costs), spacing_m=spacing,
+                                    privacy_max_cost=privacy_max_cost, exposure_range_m=exposure_range))
+    if as_json:
+        print_json(written)
+        return
+    for name, path in written.items():
+        say(f"  {name:<28} {path}")
+    if plan is None:
+        say("no --plan given: wrote the map, room graph and privacy mask only (no waypoints)")
+
+
+@app.command()
+def align(mapdir: Path = typer.Argument(..., help="A map folder written by `panav build`."),
+          pairs: List[str] = typer.Option(..., "--pair", help="scan_x,scan_y:map_x,map_y [m]; two or more."),
+          as_json: bool = typer.Option(False, "--json", help="Print the alignment as JSON.")) -> None:
+    """Estimate the scan -> robot map transform from point pairs and store it in the bundle."""
+    from ..export import estimate_alignment, parse_pair
+    from ..maps.bundle import load_bundle, update_scene_json
+
+    load_bundle(mapdir)  # a real bundle, or a clear error
+    parsed = [parse_pair(p) for p in pairs]
+    a = estimate_alignment([p[0] for p in parsed], [p[1] for p in parsed])
+    update_scene_json(mapdir, alignment=a.to_dict())
+    if as_json:
+        print_json(a.to_dict())
+        return
+    say(f"alignment scan -> map: x {a.x_m:.3f} m, y {a.y_m:.3f} m, yaw {math.degrees(a.yaw_rad):.2f} deg "
+        f"({a.yaw_rad:.5f} rad); RMS residual {a.residual_m:.3f} m over {a.pairs} pairs")
+    say(f"stored in {mapdir}/scene.json; `panav export nav2` uses it")
+
+
+@cache_app.command("info")
+def cache_info(as_json: bool = typer.Option(False, "--json", help="Print as JSON.")) -> None:
+    """Where the cache is, what it holds and its size cap (PANAV_CACHE_MAX)."""
+    from .._io import cache_stats
+
+    info = cache_stats()
+    if as_json:
+        print_json(info)
+        return
+    say(f"cache {info['folder']}: {info['bytes'] / 1e6:.1f} MB of {info['max_bytes'] / 1e6:.0f} MB "
+        "(PANAV_CACHE_MAX); least recently used files go first")
+    for k, v in info["kinds"].items():
+        say(f"  {k:<6} {v['files']:>6} files  {v['bytes'] / 1e6:10.1f} MB")
+
+
+@cache_app.command("clear")
+def cache_clear(kind: str = typer.Option("all", "--kind", help="all | s3dis | vlm")) -> None:
+    """Delete the cache's files (only panav's own cache folders)."""
+    from .._io import clear_cache
+
+    n, b = clear_cache(kind)
+    say(f"removed {n} cache file(s), {b / 1e6:.1f} MB")

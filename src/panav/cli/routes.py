@@ -1,0 +1,202 @@
+"""``panav routes``, ``panav plan``, ``panav evaluate`` and ``panav report``: candidates, choices, the metric."""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from ..evaluation.harness import EvaluationOptions
+from ._common import FORCE_HELP, JSON_HELP, float_list, names, print_json, progress_bar, say, table, warn
+from .vlm_options import PLANNING as PL
+from .vlm_options import SELECTOR_HELP, VLM_SETTINGS as VS, plan_options
+
+app = typer.Typer(add_completion=False, rich_markup_mode=None)
+E = EvaluationOptions
+
+
+@app.command()
+def routes(source: Path = typer.Argument(..., metavar="TOPOLOGY_OR_MAPDIR",
+                                         help="A topology file (JSON/YAML) or a map folder."),
+           start: str = typer.Option(..., "--start", help="Start room."),
+           goal: str = typer.Option(..., "--goal", help="Goal room."),
+           k: Optional[int] = PL["k"], transit: Optional[str] = PL["transit"], rule: Optional[str] = PL["detour_rule"],
+           overlap: Optional[float] = PL["overlap"],
+           as_json: bool = typer.Option(False, "--json", help=JSON_HELP)) -> None:
+    """List candidate room sequences (ranked by metric length where known, else hops)."""
+    from ..pipeline.plan import list_routes
+
+    opts = plan_options(dict(k=k, transit=transit, detour_rule=rule, overlap=overlap), {}, selector=None,
+                        no_cache=True, config=None, prompt=None, on_vlm_failure=None, max_image_px=None,
+                        image_format=None)
+    listing = list_routes(source, start, goal, opts)
+    if listing.search.bound:
+        warn(f"search stopped early ({listing.search.bound}); there may be more routes")
+    if as_json:
+        print_json({"routes": listing.rows, "examined": listing.search.examined, "bound": listing.search.bound,
+                    "rule": listing.search.rule})
+        return
+    table(f"{len(listing.rows)} route(s) {start} -> {goal} ({listing.search.examined} examined, rule "
+          f"{listing.search.rule})", ("#", "hops", "length [m]", "rooms"),
+          [(i, r["hops"], "-" if r["length_m"] is None else f"{r['length_m']:.1f}", " -> ".join(r["rooms"]))
+           for i, r in enumerate(listing.rows)])
+
+
+@app.command()
+def plan(ctx: typer.Context,
+         mapdir: Path = typer.Argument(..., help="A map folder written by `panav build`."),
+         start: str = typer.Option(..., "--start", help="Start room (e.g. office_3)."),
+         goal: str = typer.Option(..., "--goal", help="Goal room (e.g. WC_2)."),
+         instruction: str = typer.Option("", "--instruction", help="What is carried, e.g. 'send medicine ...'."),
+         output: Path = typer.Option(..., "-o", "--output", help="Folder for plan.json and the pictures."),
+         selector: str = typer.Option("shortest", "--selector", help=SELECTOR_HELP),
+         k: Optional[int] = PL["k"], transit: Optional[str] = PL["transit"], rule: Optional[str] = PL["detour_rule"],
+         overlap: Optional[float] = PL["overlap"], robot_radius: Optional[float] = PL["robot_radius_m"],
+         centre_weight: Optional[float] = PL["centre_weight"], centre_range: Optional[float] = PL["centre_range_m"],
+         privacy_weight: Optional[float] = PL["privacy_weight"], exposure_range: Optional[float] = PL["exposure_range_m"],
+         vlm_model: Optional[str] = VS["model"], vlm_base_url: Optional[str] = VS["base_url"],
+         votes: Optional[int] = VS["votes"], temperature: Optional[float] = VS["temperature"],
+         vlm_timeout: Optional[float] = VS["timeout"], quorum: Optional[int] = VS["quorum"],
+         vlm_retries: Optional[int] = VS["retries"], max_image_px: Optional[int] = PL["max_image_px"],
+         image_format: Optional[str] = PL["image_format"], prompt: Optional[Path] = PL["prompt"],
+         on_vlm_failure: Optional[str] = PL["on_vlm_failure"], room_labels: Optional[bool] = PL["room_labels"],
+         no_cache: bool = PL["no_cache"], config: Optional[Path] = PL["config"],
+         force: bool = typer.Option(False, "--force", help=FORCE_HELP),
+         as_json: bool = typer.Option(False, "--json", help="Print a JSON summary.")) -> None:
+    """Candidate routes as metric paths, their pictures, and the chosen one (plan.json)."""
+    from .._io import check_output_dir
+    from ..maps.bundle import load_bundle
+    from ..pipeline.plan import make_plan, write_plan
+
+    opts = plan_options(dict(k=k, transit=transit, detour_rule=rule, overlap=overlap, robot_radius_m=robot_radius,
+                             centre_weight=centre_weight, centre_range_m=centre_range, privacy_weight=privacy_weight,
+                             exposure_range_m=exposure_range, room_labels=room_labels),
+                        dict(model=vlm_model, base_url=vlm_base_url, votes=votes, temperature=temperature,
+                             timeout=vlm_timeout, quorum=quorum, retries=vlm_retries), selector=selector,
+                        no_cache=no_cache, config=config, prompt=prompt, on_vlm_failure=on_vlm_failure,
+                        max_image_px=max_image_px, image_format=image_format)
+    opts.validate()
+    check_output_dir(output, force=force, sources=(mapdir, prompt, config))
+    bundle = load_bundle(mapdir)
+    with progress_bar(ctx) as prog:
+        if prog:
+            prog("plan", 0, 1)
+        p, pics = make_plan(bundle, start, goal, instruction, opts)
+        write_plan(p, bundle, pics, output, opts, map_dir=mapdir)
+        if prog:
+            prog("plan", 1, 1)
+    if p.search.bound:
+        warn(f"route search stopped early ({p.search.bound})")
+    fb = p.selection.get("fallback")
+    if fb:
+        warn(f"VLM failed ({fb['reason']}); used the {fb['selector']} selector instead")
+    moved = [max(c.path.start_moved_m, c.path.goal_moved_m) for c in p.candidates]
+    if moved and max(moved) > 0:
+        say(f"note: start/goal moved off blocked room centres by up to {max(moved):.2f} m")
+    if as_json:
+        print_json({"plan": str(output / "plan.json"), "selected": p.selected, "selector": p.selector,
+                    "tally": p.selection.get("tally"), "fallback": fb,
+                    "candidates": [{"id": c.id, "kind": c.kind, "rooms": list(c.rooms),
+                                    "length_m": round(c.path.length_m, 3)} for c in p.candidates]})
+        return
+    tally = {int(i): n for i, n in (p.selection.get("tally") or {}).items()}
+    table(f"{len(p.candidates)} candidate(s) {start} -> {goal}",
+          ("id", "length [m]", "cells", "rooms") + (("votes",) if tally else ()) + ("",),
+          [(str(c.id) + ("" if c.kind == "route" else f" ({c.kind})"), f"{c.path.length_m:.1f}", c.path.length_cells,
+            " -> ".join(c.rooms), *((tally.get(c.id, 0),) if tally else ()),
+            f"selected ({p.selector})" if c.id == p.selected else "") for c in p.candidates])
+    b = p.baseline
+    say(f"A* baseline: {b.length_m:.1f} m ({b.length_cells} cells); wrote {output}/plan.json, overview.png and "
+        f"{len(p.candidates)} candidate picture(s) in {sum(v for k, v in p.timings.items() if k != 'total_s'):.2f} s; "
+        f"open {output}/report.html")
+    if p.selector == "privacy" and not fb:
+        say("selector 'privacy' is an offline rule; for the paper's VLM choice use --selector vlm "
+            "--vlm-model NAME [--vlm-base-url URL] (see the docs)")
+
+
+@app.command()
+def evaluate(ctx: typer.Context,
+             episodes: Path = typer.Option(..., "--episodes", help="Episodes file (YAML/JSON)."),
+             output: Path = typer.Option(..., "-o", "--output", help="Folder for the results."),
+             selectors: str = typer.Option(",".join(E.selectors), "--selectors",
+                                           help="Comma list of selectors. " + SELECTOR_HELP),
+             sigma_d: float = typer.Option(E.sigma_d, "--sigma-d",
+                                           help="Scaling factor of the risk field (sigma = mu / sigma_d)."),
+             sensitive: str = typer.Option(",".join(E.sensitive_types), "--sensitive",
+                                           help="Room types of the field's sources."),
+             save_field: bool = typer.Option(False, "--save-field", help="Also write risk_field.npy per episode."),
+             no_resume: bool = typer.Option(False, "--no-resume", help="Recompute finished episodes."),
+             workers: int = typer.Option(E.workers, "--workers", help="Episodes evaluated in parallel."),
+             privacy_weights: Optional[str] = typer.Option(
+                 None, "--privacy-weights", help="Comma list of lambdas, e.g. 0,0.5,1,2,4,8: run privacy-path at each "
+                                                 "and draw its P_risk-distance curve in pareto.png."),
+             executor: str = typer.Option(E.executor, "--executor",
+                                          help="local (threads of this process) | ray (Ray tasks; pip install "
+                                               "'panav[ray]')."),
+             ray_address: Optional[str] = typer.Option(None, "--ray-address",
+                                                       help="An existing Ray cluster (e.g. ray://head:10001 or "
+                                                            "auto); default: start a local Ray instance."),
+             k: Optional[int] = PL["k"], transit: Optional[str] = PL["transit"], rule: Optional[str] = PL["detour_rule"],
+             overlap: Optional[float] = PL["overlap"], robot_radius: Optional[float] = PL["robot_radius_m"],
+             centre_weight: Optional[float] = PL["centre_weight"], centre_range: Optional[float] = PL["centre_range_m"],
+             privacy_weight: Optional[float] = PL["privacy_weight"],
+             exposure_range: Optional[float] = PL["exposure_range_m"],
+             vlm_model: Optional[str] = VS["model"], vlm_base_url: Optional[str] = VS["base_url"],
+             votes: Optional[int] = VS["votes"], temperature: Optional[float] = VS["temperature"],
+             vlm_timeout: Optional[float] = VS["timeout"], quorum: Optional[int] = VS["quorum"],
+             vlm_retries: Optional[int] = VS["retries"], max_image_px: Optional[int] = PL["max_image_px"],
+             image_format: Optional[str] = PL["image_format"], prompt: Optional[Path] = PL["prompt"],
+             on_vlm_failure: Optional[str] = PL["on_vlm_failure"], room_labels: Optional[bool] = PL["room_labels"],
+             no_cache: bool = PL["no_cache"], config: Optional[Path] = PL["config"],
+             force: bool = typer.Option(False, "--force", help=FORCE_HELP),
+             as_json: bool = typer.Option(False, "--json", help="Print results.json's summary as JSON.")) -> None:
+    """Run every episode with the A* baseline, the selectors and the oracle; the paper's Table II."""
+    from .._io import check_output_dir
+    from ..evaluation import evaluate as run_eval
+    from ..evaluation import load_episodes
+
+    sels = names(selectors, "--selectors") if selectors.strip() else ()
+    opts = plan_options(dict(k=k, transit=transit, detour_rule=rule, overlap=overlap, robot_radius_m=robot_radius,
+                             centre_weight=centre_weight, centre_range_m=centre_range, privacy_weight=privacy_weight,
+                             exposure_range_m=exposure_range, room_labels=room_labels),
+                        dict(model=vlm_model, base_url=vlm_base_url, votes=votes, temperature=temperature,
+                             timeout=vlm_timeout, quorum=quorum, retries=vlm_retries),
+                        selector=sels[-1] if sels else None, no_cache=no_cache, config=config, prompt=prompt,
+                        on_vlm_failure=on_vlm_failure, max_image_px=max_image_px, image_format=image_format)
+    ev = EvaluationOptions(sels, names(sensitive, "--sensitive") or (), sigma_d, save_field, not no_resume, workers,
+                           float_list(privacy_weights, "--privacy-weights") if privacy_weights else (), executor,
+                           ray_address)
+    eps, _ = load_episodes(episodes)
+    check_output_dir(output, force=force, sources=(episodes, prompt, config, *sorted({e.area for e in eps})))
+    with progress_bar(ctx) as prog:
+        results = run_eval(eps, output, ev, plan=opts, progress=prog)
+    if as_json:
+        print_json(results.summary.to_dict())
+        return
+    summary, methods = results.summary, results.methods
+    areas = list(summary.areas)
+    rows = []
+    for m in methods:
+        row = [m]
+        for a in areas:
+            v = summary.areas[a][m]
+            pct = "" if m == "astar" or v.p_risk_vs_astar is None else f" ({100 * v.p_risk_vs_astar:.0f}%)"
+            row += [f"{v.p_risk:.3f}{pct}", v.length_cells]
+        rows.append(row)
+    table(f"P_risk and distance (cells) over {len(eps)} episode(s), Table II layout",
+          ("method", *[c for a in areas for c in (f"{a} P_risk", f"{a} dist")]), rows)
+    if summary.oracle_agreement:
+        say("agreement with the oracle: " + ", ".join(f"{k} {v:.2f}" for k, v in summary.oracle_agreement.items()))
+    for a in areas:
+        say(f"{a}: {summary.choice_line(a)}")
+    say(f"wrote {output}/results.json, results.md, results.csv, results_bars.png and {len(eps)} episode folder(s), "
+        "each with pareto.png")
+
+
+@app.command()
+def report(folder: Path = typer.Argument(..., help="A folder written by `panav plan` or `panav evaluate`.")) -> None:
+    """(Re)write report.html, the page to look at a plan or an evaluation in a browser."""
+    from ..report import rewrite
+
+    target = rewrite(folder)
+    say(f"wrote {target} ({target.stat().st_size / 1e6:.1f} MB); open it in a browser")

@@ -1,0 +1,175 @@
+"""Stages 1-3 in one call: a point cloud to a map bundle with its room graph (``panav build``).
+
+``build_bundle(source, options)`` reads the source (:mod:`panav.ingest`), finds the rooms
+when asked (``rooms="auto"``: :func:`panav.maps.auto_rooms`), builds the metric maps
+(:mod:`panav.maps`) and the room graph (:mod:`panav.topology`: the paper's point-cloud rule
+beside the maps, or the free-space rule on them); :func:`write_bundle` writes the folder.
+Everything the CLI's ``build`` does, without printing.
+"""
+from __future__ import annotations
+
+import os
+import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+from ..errors import InputError, check_number
+from ..maps.bundle import MapBundle, save_bundle
+from ..maps.metric import MapParams
+from ..maps.segment import SegmentOptions
+from ..topology.graph import TopologyOptions
+
+ROOMS_AUTO = "auto"  #: ``rooms=`` value that asks panav to find the rooms
+
+_ROOMS_HEADER = """panav: rooms and hallway segments found by `panav build {source} --rooms auto`
+(polygons in metres, in the scan's frame). Correct names and types (office, conferenceRoom, WC,
+storage, ... ; 'room' is a room of unknown use), or run `panav label MAPDIR`; then rebuild with
+`panav build {source} --rooms THIS_FILE -o NEWDIR`."""
+
+
+@dataclass(frozen=True)
+class BuildOptions:
+    """Everything ``panav build`` can be told (each concern's options in its own record).
+
+    Attributes
+    ----------
+    fmt : str
+        ``auto`` (by suffix) or a format of :data:`panav.ingest.FORMATS`.
+    rooms : str, path or None
+        A room polygon file (YAML/JSON) of a scan, ``"auto"`` to find the rooms, or None
+        (the rooms the source has: S3DIS folders, a per-point room field).
+    room_tolerance_m : float
+        Scan points this close [m] to a polygon join it.
+    maps : MapParams
+        Cell side [m] and height bands [m] of the metric maps.
+    segment : SegmentOptions
+        ``rooms="auto"``'s options.
+    topology : TopologyOptions
+        How the room graph is found.
+    topology_file : path or None
+        A hand-made room graph (JSON/YAML nodes and edges) used instead.
+    cache : bool
+        Use panav's cache of parsed point clouds.
+    """
+
+    fmt: str = "auto"
+    rooms: str | os.PathLike | None = None
+    room_tolerance_m: float = 0.25
+    maps: MapParams = field(default_factory=MapParams)
+    segment: SegmentOptions = field(default_factory=SegmentOptions)
+    topology: TopologyOptions = field(default_factory=TopologyOptions)
+    topology_file: str | os.PathLike | None = None
+    cache: bool = True
+
+    @property
+    def auto_rooms(self) -> bool:
+        return self.rooms is not None and str(self.rooms) == ROOMS_AUTO
+
+    def validate(self) -> None:
+        """InputError naming the first option out of range (before any point is read)."""
+        from ..ingest import FORMATS
+
+        if self.fmt not in FORMATS:
+            raise InputError(f"unknown format '{self.fmt}'", hint=f"one of {', '.join(FORMATS)}")
+        self.maps.validate()
+        self.topology.validate()
+        check_number("--room-tolerance", self.room_tolerance_m, lo=0.0, hi=10.0, unit="m")
+        if self.auto_rooms:
+            self.segment.validate(map_resolution=self.maps.resolution)
+
+    def map_kwargs(self) -> dict:
+        """The keywords of :func:`panav.maps.build_maps`."""
+        p = self.maps
+        return {"resolution": p.resolution, "ceiling_cut_m": p.ceiling_cut_m, "obstacle_band_m": p.obstacle_band_m,
+                "furniture_band_m": p.furniture_band_m, "close_holes_m": p.close_holes_m}
+
+
+@dataclass(frozen=True)
+class BuildResult:
+    """What :func:`build_bundle` made: the bundle, the further text files of its folder (``rooms.yaml``
+    by name), the rooms found (:class:`~panav.maps.AutoRooms`, with ``rooms="auto"``), the number of
+    points read, and the time of each step [s] (``read_s``, ``rooms_s``, ``maps_s``)."""
+
+    bundle: MapBundle
+    files: dict[str, str]
+    found: object | None
+    n_points: int
+    timings_s: dict[str, float]
+
+
+def build_bundle(source: str | os.PathLike, options: BuildOptions | None = None, *,
+                 progress: Callable[[str, int, int], None] | None = None) -> BuildResult:
+    """Read ``source`` and build its maps and room graph.
+
+    Parameters
+    ----------
+    source : path-like
+        An S3DIS Area or room folder, a 2D-3D-S ``pointcloud.mat``, a ``.ply``, ``.las`` or ``.laz``.
+    options : BuildOptions, optional
+    progress : callable, optional, keyword-only
+        ``progress(stage, done, total)``, called as the work goes on.
+
+    Returns
+    -------
+    BuildResult
+
+    Raises
+    ------
+    InputError
+        A bad option, a missing or malformed source, rooms or topology file.
+    """
+    from ..ingest import load_scene
+    from ..maps import auto_rooms, build_maps
+    from ..topology import apply_given_topology, build_topology, load_topology, topology_from_maps
+
+    opts = options or BuildOptions()
+    opts.validate()
+    rooms_text = None
+    if opts.rooms is not None and not opts.auto_rooms and Path(opts.rooms).is_file():
+        rooms_text = Path(opts.rooms).read_text(errors="replace")
+    t0 = time.perf_counter()
+    scene = load_scene(source, fmt=opts.fmt, rooms=ROOMS_AUTO if opts.auto_rooms else opts.rooms, cache=opts.cache,
+                       progress=progress, tolerance_m=opts.room_tolerance_m)
+    n_points = scene.n_points
+    t1 = time.perf_counter()
+    found = None
+    if opts.auto_rooms:
+        found = auto_rooms(scene, map_options=opts.map_kwargs(), segment_options=opts.segment.kwargs(),
+                           tolerance_m=opts.room_tolerance_m, progress=progress)
+        scene = found.scene
+    t2 = time.perf_counter()
+    rule = "given" if opts.topology_file is not None else opts.topology.rule_for(scene.source,
+                                                                                 auto_rooms=opts.auto_rooms)
+    t = opts.topology
+    with ThreadPoolExecutor(1) as pool:  # the cloud rule needs only the scene: built beside the maps
+        topo_f = None
+        if opts.topology_file is not None:
+            topo_f = pool.submit(lambda: apply_given_topology(scene.room_names(), load_topology(opts.topology_file)))
+        elif rule == "clouds":
+            topo_f = pool.submit(build_topology, scene, door_gap_m=t.door_gap_m, hall_gap_m=t.hall_gap_m)
+        maps = build_maps(scene, progress=progress, **opts.map_kwargs())
+        topo = topo_f.result() if topo_f is not None else topology_from_maps(maps, min_passage_m=t.min_passage_m)
+    t3 = time.perf_counter()
+    files: dict[str, str] = {}
+    segmentation = None
+    if found is not None:
+        from ..ingest.scan import format_rooms_file
+        from ..maps.segment import segmentation_dict
+
+        segmentation = segmentation_dict(found.segmentation, opts.segment.kwargs())
+        files["rooms.yaml"] = format_rooms_file(found.polygons, header=_ROOMS_HEADER.format(source=source))
+    elif rooms_text is not None:
+        files["rooms.yaml"] = rooms_text
+    offset = tuple(round(float(v), 3) for v in scene.offset_m) if any(scene.offset_m) else None
+    bundle = MapBundle(maps, source=scene.source, edges=tuple(topo.edges), topology_rule=rule,
+                       frame_offset_m=offset, segmentation=segmentation)
+    return BuildResult(bundle, files, found, n_points, {"read_s": t1 - t0, "rooms_s": t2 - t1, "maps_s": t3 - t2})
+
+
+def write_bundle(result: BuildResult | MapBundle, mapdir: str | os.PathLike) -> Path:
+    """Write a built bundle (and its further files) as the folder ``mapdir``, whole and atomically."""
+    if isinstance(result, MapBundle):
+        return save_bundle(result, mapdir)
+    return save_bundle(result.bundle, mapdir, files=result.files)
