@@ -98,16 +98,6 @@ def float_list(text: str, option: str) -> tuple[float, ...]:
     return vals
 
 
-def names(text: Optional[str], option: str) -> Optional[tuple[str, ...]]:
-    """A comma list of names (None for None); InputError when it names nothing."""
-    if text is None:
-        return None
-    vals = tuple(t.strip() for t in text.split(",") if t.strip())
-    if not vals:
-        raise InputError(f"{option} needs at least one name")
-    return vals
-
-
 def print_json(obj) -> None:
     from .._io import to_json
 

@@ -11,9 +11,9 @@ from ..maps.metric import MapParams
 from ..maps.segment import SegmentOptions
 from ..pipeline.build import BuildOptions
 from ..topology.graph import TopologyOptions
-from ._common import FORCE_HELP, floats, names, out, print_json, progress_bar, say, table, warn
+from ._common import FORCE_HELP, floats, out, print_json, progress_bar, say, table, warn
 from .inspect import summary
-from .vlm_options import VLM_SETTINGS, vlm_options
+from .shared import names, vlm_options, vlm_settings, with_params
 
 app = typer.Typer(add_completion=False, rich_markup_mode=None)
 M, S, T, B = MapParams, SegmentOptions, TopologyOptions, BuildOptions
@@ -54,41 +54,50 @@ def _opt(default, flag: str, text: str):
     return typer.Option(None, flag, help=f"{text} (default {default}).")
 
 
+# (field of the options record, type, option): what build passes on to each record
+MAP_PARAMS = [
+    ("resolution", float, _opt(M.resolution, "--resolution", "Cell side [m]")),
+    ("ceiling_cut_m", float, _opt(M.ceiling_cut_m, "--ceiling-cut", "Drop points above this height [m]")),
+    ("obstacle_band_m", str, _opt("1.8,2.0", "--obstacle-band", "LOW,HIGH [m] band that blocks a cell")),
+    ("furniture_band_m", str, typer.Option(None, "--furniture-band",
+                                           help="LOW,HIGH [m]: also block furniture (e.g. 0.1,1.2).")),
+    ("close_holes_m", float, _opt(M.close_holes_m, "--close-holes", "Radius of hole closing [m]")),
+]
+SEGMENT_PARAMS = [
+    ("door_width_max_m", float, _opt(S.door_width_max_m, "--door-width-max",
+                                     "--rooms auto: widest door [m]; wider openings join rooms")),
+    ("hall_width_max_m", float, _opt(S.hall_width_max_m, "--hall-width-max", "--rooms auto: widest corridor [m]")),
+    ("min_region_m2", float, _opt(S.min_region_m2, "--min-room-area",
+                                  "--rooms auto: smaller regions join a neighbour [m2]")),
+    ("resolution_m", float, _opt(S.resolution_m, "--seg-resolution", "--rooms auto: cell side of the segmentation [m]")),
+]
+TOPOLOGY_PARAMS = [
+    ("rule", str, _opt(T.rule, "--topology-rule", "auto | clouds (the paper's, S3DIS) | free-space (own scans)")),
+    ("door_gap_m", float, _opt(T.door_gap_m, "--door-gap", "Room-hallway clouds closer than this share a door [m]")),
+    ("hall_gap_m", float, _opt(T.hall_gap_m, "--hall-gap", "Hallway clouds closer than this meet [m]")),
+    ("min_passage_m", float, _opt(T.min_passage_m, "--min-passage",
+                                  "free-space rule: shortest shared free boundary of a door [m]")),
+]
+
+
 @app.command()
+@with_params(MAP_PARAMS, "maps")
+@with_params(SEGMENT_PARAMS, "segment")
+@with_params(TOPOLOGY_PARAMS, "topology_")
 def build(ctx: typer.Context,
           source: Path = typer.Argument(..., help="S3DIS Area or room folder, pointcloud.mat, .ply, .las/.laz."),
           output: Path = typer.Option(..., "-o", "--output", help="Map folder to write (MAPDIR)."),
-          resolution: Optional[float] = _opt(M.resolution, "--resolution", "Cell side [m]"),
           fmt: Optional[str] = _opt(B.fmt, "--format", "auto | s3dis | mat | ply | las"),
           rooms: Optional[str] = typer.Option(None, "--rooms",
                                               help="Room polygons (YAML/JSON) of a scan, or 'auto' to find them."),
           room_tolerance: Optional[float] = _opt(B.room_tolerance_m, "--room-tolerance",
                                                  "Scan points this close to a polygon join it [m]"),
-          ceiling_cut: Optional[float] = _opt(M.ceiling_cut_m, "--ceiling-cut", "Drop points above this height [m]"),
-          obstacle_band: Optional[str] = _opt("1.8,2.0", "--obstacle-band", "LOW,HIGH [m] band that blocks a cell"),
-          furniture_band: Optional[str] = typer.Option(None, "--furniture-band",
-                                                       help="LOW,HIGH [m]: also block furniture (e.g. 0.1,1.2)."),
-          close_holes: Optional[float] = _opt(M.close_holes_m, "--close-holes", "Radius of hole closing [m]"),
-          door_width_max: Optional[float] = _opt(S.door_width_max_m, "--door-width-max",
-                                                 "--rooms auto: widest door [m]; wider openings join rooms"),
-          hall_width_max: Optional[float] = _opt(S.hall_width_max_m, "--hall-width-max",
-                                                 "--rooms auto: widest corridor [m]"),
-          min_room_area: Optional[float] = _opt(S.min_region_m2, "--min-room-area",
-                                                "--rooms auto: smaller regions join a neighbour [m2]"),
-          seg_resolution: Optional[float] = _opt(S.resolution_m, "--seg-resolution",
-                                                 "--rooms auto: cell side of the segmentation [m]"),
-          topology_rule: Optional[str] = _opt(T.rule, "--topology-rule",
-                                              "auto | clouds (the paper's, S3DIS) | free-space (own scans)"),
-          door_gap: Optional[float] = _opt(T.door_gap_m, "--door-gap",
-                                           "Room-hallway clouds closer than this share a door [m]"),
-          hall_gap: Optional[float] = _opt(T.hall_gap_m, "--hall-gap", "Hallway clouds closer than this meet [m]"),
-          min_passage: Optional[float] = _opt(T.min_passage_m, "--min-passage",
-                                              "free-space rule: shortest shared free boundary of a door [m]"),
           topology: Optional[Path] = typer.Option(None, "--topology",
                                                   help="Use this room graph (JSON/YAML nodes + edges) instead."),
           no_cache: bool = typer.Option(False, "--no-cache", help="Do not use panav's cache of parsed files."),
           force: bool = typer.Option(False, "--force", help=FORCE_HELP),
-          as_json: bool = typer.Option(False, "--json", help="Print scene.json instead of a summary.")) -> None:
+          as_json: bool = typer.Option(False, "--json", help="Print scene.json instead of a summary."),
+          maps: dict = None, segment: dict = None, topology_: dict = None) -> None:
     """Build the map bundle (maps.npz, scene.json, pictures) and the room graph of a point cloud.
 
     With --rooms auto, panav finds the rooms and corridor segments itself and writes
@@ -101,15 +110,11 @@ def build(ctx: typer.Context,
 
     auto = rooms == ROOMS_AUTO
     check_output_dir(output, force=force, sources=(source, None if auto or rooms is None else Path(rooms), topology))
+    maps = dict(maps, obstacle_band_m=floats(maps["obstacle_band_m"], 2, "--obstacle-band"),
+                furniture_band_m=floats(maps["furniture_band_m"], 2, "--furniture-band"))
     opts = merge(BuildOptions(cache=not no_cache, topology_file=topology), fmt=fmt, rooms=rooms,
-                 room_tolerance_m=room_tolerance,
-                 maps=merge(MapParams(), resolution=resolution, ceiling_cut_m=ceiling_cut, close_holes_m=close_holes,
-                            obstacle_band_m=floats(obstacle_band, 2, "--obstacle-band"),
-                            furniture_band_m=floats(furniture_band, 2, "--furniture-band")),
-                 segment=merge(SegmentOptions(), resolution_m=seg_resolution, door_width_max_m=door_width_max,
-                               min_region_m2=min_room_area, hall_width_max_m=hall_width_max),
-                 topology=merge(TopologyOptions(), rule=topology_rule, door_gap_m=door_gap, hall_gap_m=hall_gap,
-                                min_passage_m=min_passage))
+                 room_tolerance_m=room_tolerance, maps=merge(MapParams(), **maps),
+                 segment=merge(SegmentOptions(), **segment), topology=merge(TopologyOptions(), **topology_))
     t0 = time.perf_counter()
     with progress_bar(ctx) as prog:
         res = build_bundle(source, opts, progress=prog)
@@ -133,19 +138,14 @@ def build(ctx: typer.Context,
 
 
 @app.command()
+@vlm_settings
 def label(ctx: typer.Context,
           mapdir: Path = typer.Argument(..., help="A map folder built with --rooms auto (it has rooms.yaml)."),
-          vlm_model: Optional[str] = VLM_SETTINGS["model"], vlm_base_url: Optional[str] = VLM_SETTINGS["base_url"],
-          votes: Optional[int] = VLM_SETTINGS["votes"], temperature: Optional[float] = VLM_SETTINGS["temperature"],
-          vlm_timeout: Optional[float] = VLM_SETTINGS["timeout"], quorum: Optional[int] = VLM_SETTINGS["quorum"],
-          vlm_retries: Optional[int] = VLM_SETTINGS["retries"],
           room: Optional[str] = typer.Option(None, "--room", help="Only these rooms (comma list)."),
           relabel: bool = typer.Option(False, "--relabel", help="Also ask for rooms whose type you set by hand."),
           profile: Optional[str] = typer.Option(None, "--profile",
                                                 help="Use this [vlm.NAME] profile of the config file instead."),
-          no_cache: bool = typer.Option(False, "--no-cache", help="Do not reuse cached VLM answers."),
-          config: Optional[Path] = typer.Option(None, "--config", help="TOML config file ([vlm] table)."),
-          as_json: bool = typer.Option(False, "--json", help="Print a JSON summary.")) -> None:
+          as_json: bool = typer.Option(False, "--json", help="Print a JSON summary."), vlm: dict = None) -> None:
     """Ask a VLM for the type of every room --rooms auto found, from a crop of the top view.
 
     Writes the answers into MAPDIR/rooms.yaml (with the model's reason as a comment),
@@ -153,11 +153,9 @@ def label(ctx: typer.Context,
     """
     from ..selection.labels import label_map
 
-    opts = vlm_options(dict(model=vlm_model, base_url=vlm_base_url, votes=votes, temperature=temperature,
-                            timeout=vlm_timeout, quorum=quorum, retries=vlm_retries), profile=profile, config=config,
-                       no_cache=no_cache, what="panav label")
+    opts = vlm_options(vlm, profile=profile, what="panav label")
     cache = None
-    if not no_cache:
+    if not vlm["no_cache"]:
         from ..selection.cache import AnswerCache
 
         cache = AnswerCache()

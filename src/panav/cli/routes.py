@@ -7,28 +7,25 @@ from typing import Optional
 import typer
 
 from ..evaluation.harness import EvaluationOptions
-from ._common import FORCE_HELP, JSON_HELP, float_list, names, print_json, progress_bar, say, table, warn
-from .vlm_options import PLANNING as PL
-from .vlm_options import SELECTOR_HELP, VLM_SETTINGS as VS, plan_options
+from ._common import FORCE_HELP, JSON_HELP, float_list, print_json, progress_bar, say, table, warn
+from .shared import SELECTOR_HELP, PlanningArgs, names, planning, route_search
 
 app = typer.Typer(add_completion=False, rich_markup_mode=None)
 E = EvaluationOptions
 
 
 @app.command()
+@route_search
 def routes(source: Path = typer.Argument(..., metavar="TOPOLOGY_OR_MAPDIR",
                                          help="A topology file (JSON/YAML) or a map folder."),
            start: str = typer.Option(..., "--start", help="Start room."),
            goal: str = typer.Option(..., "--goal", help="Goal room."),
-           k: Optional[int] = PL["k"], transit: Optional[str] = PL["transit"], rule: Optional[str] = PL["detour_rule"],
-           overlap: Optional[float] = PL["overlap"],
-           as_json: bool = typer.Option(False, "--json", help=JSON_HELP)) -> None:
+           as_json: bool = typer.Option(False, "--json", help=JSON_HELP), search: dict = None) -> None:
     """List candidate room sequences (ranked by metric length where known, else hops)."""
-    from ..pipeline.plan import list_routes
+    from ..config import merge
+    from ..pipeline.plan import PlanOptions, list_routes
 
-    opts = plan_options(dict(k=k, transit=transit, detour_rule=rule, overlap=overlap), {}, selector=None,
-                        no_cache=True, config=None, prompt=None, on_vlm_failure=None, max_image_px=None,
-                        image_format=None)
+    opts = merge(PlanOptions(), **dict(search, transit=names(search["transit"], "--transit")))
     listing = list_routes(source, start, goal, opts)
     if listing.search.bound:
         warn(f"search stopped early ({listing.search.bound}); there may be more routes")
@@ -43,40 +40,24 @@ def routes(source: Path = typer.Argument(..., metavar="TOPOLOGY_OR_MAPDIR",
 
 
 @app.command()
-def plan(ctx: typer.Context,
-         mapdir: Path = typer.Argument(..., help="A map folder written by `panav build`."),
+@planning
+def plan(ctx: typer.Context, mapdir: Path = typer.Argument(..., help="A map folder written by `panav build`."),
          start: str = typer.Option(..., "--start", help="Start room (e.g. office_3)."),
          goal: str = typer.Option(..., "--goal", help="Goal room (e.g. WC_2)."),
          instruction: str = typer.Option("", "--instruction", help="What is carried, e.g. 'send medicine ...'."),
          output: Path = typer.Option(..., "-o", "--output", help="Folder for plan.json and the pictures."),
          selector: str = typer.Option("shortest", "--selector", help=SELECTOR_HELP),
-         k: Optional[int] = PL["k"], transit: Optional[str] = PL["transit"], rule: Optional[str] = PL["detour_rule"],
-         overlap: Optional[float] = PL["overlap"], robot_radius: Optional[float] = PL["robot_radius_m"],
-         centre_weight: Optional[float] = PL["centre_weight"], centre_range: Optional[float] = PL["centre_range_m"],
-         privacy_weight: Optional[float] = PL["privacy_weight"], exposure_range: Optional[float] = PL["exposure_range_m"],
-         vlm_model: Optional[str] = VS["model"], vlm_base_url: Optional[str] = VS["base_url"],
-         votes: Optional[int] = VS["votes"], temperature: Optional[float] = VS["temperature"],
-         vlm_timeout: Optional[float] = VS["timeout"], quorum: Optional[int] = VS["quorum"],
-         vlm_retries: Optional[int] = VS["retries"], max_image_px: Optional[int] = PL["max_image_px"],
-         image_format: Optional[str] = PL["image_format"], prompt: Optional[Path] = PL["prompt"],
-         on_vlm_failure: Optional[str] = PL["on_vlm_failure"], room_labels: Optional[bool] = PL["room_labels"],
-         no_cache: bool = PL["no_cache"], config: Optional[Path] = PL["config"],
          force: bool = typer.Option(False, "--force", help=FORCE_HELP),
-         as_json: bool = typer.Option(False, "--json", help="Print a JSON summary.")) -> None:
+         as_json: bool = typer.Option(False, "--json", help="Print a JSON summary."),
+         planning: PlanningArgs = None) -> None:
     """Candidate routes as metric paths, their pictures, and the chosen one (plan.json)."""
     from .._io import check_output_dir
     from ..maps.bundle import load_bundle
     from ..pipeline.plan import make_plan, write_plan
 
-    opts = plan_options(dict(k=k, transit=transit, detour_rule=rule, overlap=overlap, robot_radius_m=robot_radius,
-                             centre_weight=centre_weight, centre_range_m=centre_range, privacy_weight=privacy_weight,
-                             exposure_range_m=exposure_range, room_labels=room_labels),
-                        dict(model=vlm_model, base_url=vlm_base_url, votes=votes, temperature=temperature,
-                             timeout=vlm_timeout, quorum=quorum, retries=vlm_retries), selector=selector,
-                        no_cache=no_cache, config=config, prompt=prompt, on_vlm_failure=on_vlm_failure,
-                        max_image_px=max_image_px, image_format=image_format)
+    opts = planning.options(selector)
     opts.validate()
-    check_output_dir(output, force=force, sources=(mapdir, prompt, config))
+    check_output_dir(output, force=force, sources=(mapdir, *planning.inputs))
     bundle = load_bundle(mapdir)
     with progress_bar(ctx) as prog:
         if prog:
@@ -115,6 +96,7 @@ def plan(ctx: typer.Context,
 
 
 @app.command()
+@planning
 def evaluate(ctx: typer.Context,
              episodes: Path = typer.Option(..., "--episodes", help="Episodes file (YAML/JSON)."),
              output: Path = typer.Option(..., "-o", "--output", help="Folder for the results."),
@@ -136,38 +118,21 @@ def evaluate(ctx: typer.Context,
              ray_address: Optional[str] = typer.Option(None, "--ray-address",
                                                        help="An existing Ray cluster (e.g. ray://head:10001 or "
                                                             "auto); default: start a local Ray instance."),
-             k: Optional[int] = PL["k"], transit: Optional[str] = PL["transit"], rule: Optional[str] = PL["detour_rule"],
-             overlap: Optional[float] = PL["overlap"], robot_radius: Optional[float] = PL["robot_radius_m"],
-             centre_weight: Optional[float] = PL["centre_weight"], centre_range: Optional[float] = PL["centre_range_m"],
-             privacy_weight: Optional[float] = PL["privacy_weight"],
-             exposure_range: Optional[float] = PL["exposure_range_m"],
-             vlm_model: Optional[str] = VS["model"], vlm_base_url: Optional[str] = VS["base_url"],
-             votes: Optional[int] = VS["votes"], temperature: Optional[float] = VS["temperature"],
-             vlm_timeout: Optional[float] = VS["timeout"], quorum: Optional[int] = VS["quorum"],
-             vlm_retries: Optional[int] = VS["retries"], max_image_px: Optional[int] = PL["max_image_px"],
-             image_format: Optional[str] = PL["image_format"], prompt: Optional[Path] = PL["prompt"],
-             on_vlm_failure: Optional[str] = PL["on_vlm_failure"], room_labels: Optional[bool] = PL["room_labels"],
-             no_cache: bool = PL["no_cache"], config: Optional[Path] = PL["config"],
              force: bool = typer.Option(False, "--force", help=FORCE_HELP),
-             as_json: bool = typer.Option(False, "--json", help="Print results.json's summary as JSON.")) -> None:
+             as_json: bool = typer.Option(False, "--json", help="Print results.json's summary as JSON."),
+             planning: PlanningArgs = None) -> None:
     """Run every episode with the A* baseline, the selectors and the oracle; the paper's Table II."""
     from .._io import check_output_dir
     from ..evaluation import evaluate as run_eval
     from ..evaluation import load_episodes
 
     sels = names(selectors, "--selectors") if selectors.strip() else ()
-    opts = plan_options(dict(k=k, transit=transit, detour_rule=rule, overlap=overlap, robot_radius_m=robot_radius,
-                             centre_weight=centre_weight, centre_range_m=centre_range, privacy_weight=privacy_weight,
-                             exposure_range_m=exposure_range, room_labels=room_labels),
-                        dict(model=vlm_model, base_url=vlm_base_url, votes=votes, temperature=temperature,
-                             timeout=vlm_timeout, quorum=quorum, retries=vlm_retries),
-                        selector=sels[-1] if sels else None, no_cache=no_cache, config=config, prompt=prompt,
-                        on_vlm_failure=on_vlm_failure, max_image_px=max_image_px, image_format=image_format)
+    opts = planning.options(sels[-1] if sels else None)
     ev = EvaluationOptions(sels, names(sensitive, "--sensitive") or (), sigma_d, save_field, not no_resume, workers,
                            float_list(privacy_weights, "--privacy-weights") if privacy_weights else (), executor,
                            ray_address)
     eps, _ = load_episodes(episodes)
-    check_output_dir(output, force=force, sources=(episodes, prompt, config, *sorted({e.area for e in eps})))
+    check_output_dir(output, force=force, sources=(episodes, *planning.inputs, *sorted({e.area for e in eps})))
     with progress_bar(ctx) as prog:
         results = run_eval(eps, output, ev, plan=opts, progress=prog)
     if as_json:

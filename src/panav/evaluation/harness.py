@@ -66,35 +66,6 @@ def _key(ep: Episode, selectors, opts, sensitive, sigma_d, privacy_weights=(), m
     return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
 
 
-def map_identity(area: str) -> str:
-    """A content hash [hex] of a map folder's maps.npz and scene.json: a rebuilt map is a new map."""
-    h = hashlib.sha256()
-    for name in ("scene.json", "maps.npz"):
-        with open(Path(area) / name, "rb") as fh:
-            for block in iter(lambda: fh.read(1 << 20), b""):
-                h.update(block)
-    return h.hexdigest()
-
-
-def unique_names(paths: list[str]) -> dict[str, str]:
-    """Short labels for map folders: the folder name, with as many parent names as it takes to be unique."""
-    parts = {p: Path(p).parts for p in paths}
-    out: dict[str, str] = {}
-    for p in paths:
-        for k in range(1, len(parts[p]) + 1):
-            label = "/".join(parts[p][-k:])
-            if sum(1 for q in paths if "/".join(parts[q][-k:]) == label) == 1:
-                break
-        out[p] = label
-    return out
-
-
-def _key(ep: Episode, selectors, opts, sensitive, sigma_d, privacy_weights=(), map_id: str = "") -> str:
-    d = {"episode": asdict(ep), "selectors": list(selectors), "opts": repr(opts), "sensitive": list(sensitive),
-         "sigma_d": sigma_d, "privacy_weights": list(privacy_weights), "map": map_id}
-    return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
-
-
 @dataclass(frozen=True)
 class EvaluationOptions:
     """What ``panav evaluate`` can be told beyond the planning options (:class:`~panav.pipeline.PlanOptions`).

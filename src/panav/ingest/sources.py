@@ -5,6 +5,7 @@ import os
 from pathlib import Path
 
 from ..errors import InputError
+from .scene import Scene
 
 FORMATS = ("auto", "s3dis", "mat", "ply", "las")
 
