@@ -36,10 +36,10 @@ lint: $(STAMP)  # the import layers (pyproject.toml [tool.importlinter])
 	$(VENV)/bin/lint-imports
 
 docs: $(DOCS_STAMP)  # the docs site into site/ (CLI and benchmark pages generated)
-	$(PY) -m mkdocs build --strict --quiet
+	NO_MKDOCS_2_WARNING=1 $(PY) -m mkdocs build --strict --quiet
 
 docs-serve: $(DOCS_STAMP)
-	$(PY) -m mkdocs serve
+	NO_MKDOCS_2_WARNING=1 $(PY) -m mkdocs serve
 
 bench: $(STAMP)
 	$(PY) benchmarks/run.py

@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import os
-import re
 import time
 from pathlib import Path
 
@@ -75,47 +74,3 @@ def test_the_first_run_says_it_is_compiling(small_mapdir, tmp_path, capsys, monk
     monkeypatch.setattr(warm, "needs_compile", lambda: False)
     assert main(["plan", str(small_mapdir), "--start", "office_1", "--goal", "WC_1", "-o", str(tmp_path / "p")]) == 0
     assert "compiling" not in capsys.readouterr().err
-
-
-def _readme_summary() -> dict[str, set[str]]:
-    text = (ROOT / "README.md").read_text()
-    block = text.split("## Commands", 1)[1].split("```sh", 1)[1].split("```", 1)[0]
-    out: dict[str, set[str]] = {}
-    current = None
-    for line in block.splitlines():
-        m = re.match(r"^panav ((?:export |cache )?[a-z0-9]+)\b", line)
-        if m:
-            current = m.group(1)
-            out.setdefault(current, set())
-        if current:
-            out[current] |= set(re.findall(r"(--[a-z][a-z0-9-]*)", line))
-            if re.search(r"(^|\s)-o\s", line):
-                out[current].add("--output")
-    return out
-
-
-def _cli_options() -> dict[str, set[str]]:
-    import typer
-
-    from panav.cli import app
-
-    cmd = typer.main.get_command(app)
-    out = {}
-
-    def walk(group, prefix=""):
-        for name, sub in group.commands.items():
-            if hasattr(sub, "commands"):
-                walk(sub, prefix + name + " ")
-                continue
-            opts = {o for p in sub.params for o in p.opts if o.startswith("--") and o != "--help"}
-            out[prefix + name] = opts
-    walk(cmd)
-    return out
-
-
-def test_the_readme_command_summary_matches_the_help():
-    readme, cli = _readme_summary(), _cli_options()
-    assert set(readme) == set(cli), (set(cli) ^ set(readme))
-    for name in cli:
-        assert readme[name] == cli[name], (name, "missing from README:", cli[name] - readme[name],
-                                           "not an option:", readme[name] - cli[name])

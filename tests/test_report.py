@@ -97,6 +97,7 @@ def test_no_candidate_picture_hides_its_start_or_goal(evaluated, planned):
 @pytest.mark.skipif(CHROMIUM is None, reason="needs Debian's chromium (.ci/run installs it)")
 def test_the_report_works_in_a_real_browser(planned, evaluated):
     pw = pytest.importorskip("playwright.sync_api")
+    expect = pw.expect
     ARTIFACTS.mkdir(exist_ok=True)
     args = ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking",
             "--disable-component-update", "--disable-sync"]
@@ -110,23 +111,23 @@ def test_the_report_works_in_a_real_browser(planned, evaluated):
                 page.on("pageerror", lambda e: errors.append(str(e)))
                 page.on("request", lambda r: requests.append(r.url))
                 page.goto((folder / "report.html").resolve().as_uri())
-                page.wait_for_selector("[data-testid=map] svg")
-                page.wait_for_timeout(300)
+                expect(page.locator("[data-testid=map] svg").first).to_be_visible()
+                expect(page.locator("[data-route='path_0']").first).to_be_visible()
                 assert not errors, errors
                 assert all(u.startswith(("file:", "data:")) for u in requests), requests  # nothing from the network
                 # a candidate's toggle hides its overlay, and shows it again
                 route = page.locator("[data-route='path_0']").first
-                assert route.is_visible()
                 page.locator("[data-route-toggle='path_0']").first.uncheck()
-                assert not route.is_visible()
+                expect(route).to_be_hidden()
                 page.locator("[data-route-toggle='path_0']").first.check()
-                assert route.is_visible()
+                expect(route).to_be_visible()
                 # a layer switches on
                 page.locator("[data-layer-toggle='rooms']").first.check()
-                assert page.locator("image[data-layer='rooms']").first.is_visible()
+                expect(page.locator("image[data-layer='rooms']").first).to_be_visible()
                 # the pointer reads map-frame metres and the room under it
                 box = page.locator("[data-testid=map]").first.bounding_box()
                 page.mouse.move(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
+                expect(page.locator("[data-testid=status]").first).to_contain_text("x = ")
                 status = page.locator("[data-testid=status]").first.text_content()
                 m = re.search(r"x = (-?\d+\.\d+) m, y = (-?\d+\.\d+) m", status)
                 assert m, status
@@ -137,8 +138,7 @@ def test_the_report_works_in_a_real_browser(planned, evaluated):
                 before = page.locator("[data-testid=scalebar]").first.text_content()
                 for _ in range(6):
                     page.mouse.wheel(0, -300)
-                page.wait_for_timeout(100)
-                assert page.locator("[data-testid=scalebar]").first.text_content() != before
+                expect(page.locator("[data-testid=scalebar]").first).not_to_have_text(before)
                 page.screenshot(path=str(ARTIFACTS / shot))
                 assert not errors, errors
                 page.close()

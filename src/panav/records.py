@@ -307,7 +307,7 @@ class Results:
     version: int = RESULTS_VERSION
 
     def to_dict(self) -> dict:
-        return {"version": self.version, "run_key": self.run_key,
+        return {"version": RESULTS_VERSION, "run_key": self.run_key,
                 "areas": {n: {"path": a.path, "maps_sha256": a.maps_sha256} for n, a in self.areas.items()},
                 "episodes": [e.to_dict() for e in self.episodes], "summary": self.summary.to_dict(),
                 "methods": list(self.methods), "risk": dict(self.risk)}

@@ -15,6 +15,7 @@ def _strip(res: dict) -> dict:
     return {"episodes": res["episodes"], "summary": res["summary"], "methods": res["methods"]}
 
 
+@pytest.mark.slow  # starts a local Ray instance (15-20 s)
 def test_ray_gives_the_local_results_and_keeps_a_profiles_limits(small_mapdir, tmp_path, capsys, monkeypatch):
     monkeypatch.setenv("PANAV_CACHE_DIR", str(tmp_path / "cache"))
     eps = tmp_path / "e.json"

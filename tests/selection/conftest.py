@@ -35,6 +35,7 @@ class FakeVLM:
 
     def __init__(self):
         self.requests: list[dict] = []
+        self.replied: list[float] = []  # the server's clock [s] when each whole answer was sent
         self.closing = False
         self.script: Callable[[int, dict], Reply] = lambda i, body: answer(0)
         self._lock = threading.Lock()
@@ -93,7 +94,11 @@ class FakeVLM:
                     except OSError:  # the client gave up
                         return
                 else:
-                    self.wfile.write(payload)
+                    try:
+                        self.wfile.write(payload)
+                    except OSError:  # the client gave up
+                        return
+                fake.replied.append(time.monotonic())
 
         class Server(ThreadingHTTPServer):
             def handle_error(self, request, client_address):  # a client that hung up (timeout tests)

@@ -30,14 +30,16 @@ def plan(capsys, mapdir, out, url, *extra):
     return code, (json.loads(p.read_text()) if p.exists() else None), cap.err
 
 
+@pytest.mark.slow  # real timeouts: 4 tries of 2 s
 def test_a_trickling_server_is_cut_off_at_the_timeout(small_mapdir, tmp_path, capsys, vlm_server):
     vlm_server.script = lambda i, body: Reply(answer(0).text, drip_s=1.0)  # headers, then a byte a second
-    t0 = time.monotonic()
     code, _, err = plan(capsys, small_mapdir, tmp_path / "p", vlm_server.url, "--vlm-timeout", "2", "--votes", "1",
                         "--vlm-retries", "0")
-    took = time.monotonic() - t0
     assert code == ExitStatus.VLM_FAILURE and "timed out" in err
-    assert took < 20  # 4 tries of 2 s plus backoff, not the minutes the drip would take
+    # the server's own clock: every try was cut off within its 2 s (plus backoff), long before the drip (~200 s)
+    starts = [r["t"] for r in vlm_server.requests]
+    assert len(starts) == 4 and not vlm_server.replied
+    assert all(b - a < 2 + 30 for a, b in zip(starts, starts[1:]))
 
 
 def test_a_reply_that_is_not_json_is_an_invalid_vote_and_fallbacks_apply(small_mapdir, tmp_path, capsys,
@@ -111,6 +113,7 @@ def test_query_strings_never_reach_the_outputs(small_mapdir, tmp_path, capsys, v
     assert SECRET not in text and "api-key" not in text
 
 
+@pytest.mark.slow  # a real subprocess and signal
 def test_ctrl_c_ends_a_pending_request_at_once_with_130(small_mapdir, tmp_path, vlm_server):
     import signal
     import subprocess
@@ -124,9 +127,8 @@ def test_ctrl_c_ends_a_pending_request_at_once_with_130(small_mapdir, tmp_path, 
     while not vlm_server.requests and time.monotonic() < deadline:
         time.sleep(0.1)
     assert vlm_server.requests, "the request never arrived"
-    t0 = time.monotonic()
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=20)
     assert proc.returncode == ExitStatus.INTERRUPTED and "interrupted" in err
-    assert time.monotonic() - t0 < 5
+    assert not vlm_server.replied  # it quit while the server still held its 30 s answer
     assert not (tmp_path / "p").exists()

@@ -19,21 +19,22 @@ from .. import __version__
 from ..errors import ExitStatus, PanavError
 from ._common import CliContext, err, show_warning
 
-#: name -> (module, one line of help): the top-level listing needs no module imported
-COMMANDS = {
-    "synth": ("maps", "Generate a synthetic building in the S3DIS on-disk layout (plus truth.json)."),
-    "build": ("maps", "Build the map bundle (maps, room graph, pictures) of a point cloud."),
-    "label": ("maps", "Ask a VLM for the type of every room --rooms auto found."),
-    "info": ("inspect", "Summarise a map bundle."),
-    "rooms": ("inspect", "List the rooms with their type, centre and neighbours."),
-    "routes": ("routes", "List candidate room sequences between two rooms."),
-    "plan": ("routes", "Candidate routes as metric paths, their pictures, and the chosen one."),
-    "evaluate": ("routes", "Every episode with the A* baseline, the selectors and the oracle (Table II)."),
-    "report": ("routes", "(Re)write report.html of a plan or an evaluation."),
-    "export": ("robot", "Export a map and a plan for a robot (Nav2)."),
-    "align": ("robot", "Estimate the scan -> robot map transform and store it in the bundle."),
-    "cache": ("robot", "panav's cache of parsed point clouds and VLM answers."),
-}
+_TABLE = """
+synth     maps     Generate a synthetic building in the S3DIS on-disk layout (plus truth.json).
+build     maps     Build the map bundle (maps, room graph, pictures) of a point cloud.
+label     maps     Ask a VLM for the type of every room --rooms auto found.
+info      inspect  Summarise a map bundle.
+rooms     inspect  List the rooms with their type, centre and neighbours.
+routes    routes   List candidate room sequences between two rooms.
+plan      routes   Candidate routes as metric paths, their pictures, and the chosen one.
+evaluate  routes   Every episode with the A* baseline, the selectors and the oracle (Table II).
+report    routes   (Re)write report.html of a plan or an evaluation.
+export    robot    Export a map and a plan for a robot (Nav2).
+align     robot    Estimate the scan -> robot map transform and store it in the bundle.
+cache     robot    panav's cache of parsed point clouds and VLM answers.
+"""
+#: command -> (module of panav.cli, one line of help): the top-level listing imports no command module
+COMMANDS = {name: (module, text) for name, module, text in (row.split(None, 2) for row in _TABLE.strip().splitlines())}
 
 
 class LazyGroup(TyperGroup):

@@ -6,19 +6,11 @@ from typing import TYPE_CHECKING
 
 from .._lazy import lazy_exports
 
-_EXPORTS = {
-    "Alignment": ".frames",
-    "estimate_alignment": ".frames",
-    "parse_pair": ".frames",
-    "ExportOptions": ".nav2",
-    "decode_scale": ".nav2",
-    "decode_trinary": ".nav2",
-    "export_nav2": ".nav2",
-    "occupancy_image": ".nav2",
-    "privacy_exposure": ".nav2",
-    "route_graph": ".nav2",
-    "thin_path": ".nav2",
-}
+_EXPORTS = {name: module for module, names in {
+    ".frames": ("Alignment", "estimate_alignment", "parse_pair"),
+    ".nav2": ("ExportOptions", "decode_scale", "decode_trinary", "export_nav2", "occupancy_image",
+                   "privacy_exposure", "route_graph", "thin_path"),
+}.items() for name in names}
 __getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
 __all__ = sorted(_EXPORTS)
 

@@ -6,30 +6,15 @@ from typing import TYPE_CHECKING
 
 from .._lazy import lazy_exports
 
-_EXPORTS = {
-    "load_mat": ".mat",
-    "find_rooms": ".s3dis",
-    "load_room": ".s3dis",
-    "load_s3dis": ".s3dis",
-    "RoomPolygon": ".scan",
-    "assign_rooms": ".scan",
-    "load_rooms_file": ".scan",
-    "load_scan": ".scan",
-    "local_offset": ".scan",
-    "merge_rooms": ".scan",
-    "split_scene": ".scan",
-    "CLASS_INDEX": ".scene",
-    "ROOM_TYPES": ".scene",
-    "S3DIS_CLASSES": ".scene",
-    "Room": ".scene",
-    "Scene": ".scene",
-    "room_type_from_name": ".scene",
-    "PointTable": ".txt",
-    "read_xyzrgb": ".txt",
-    "FORMATS": ".sources",
-    "detect_format": ".sources",
-    "load_scene": ".sources",
-}
+_EXPORTS = {name: module for module, names in {
+    ".mat": ("load_mat",),
+    ".s3dis": ("find_rooms", "load_room", "load_s3dis"),
+    ".scan": ("RoomPolygon", "assign_rooms", "load_rooms_file", "load_scan", "local_offset", "merge_rooms",
+                   "split_scene"),
+    ".scene": ("CLASS_INDEX", "ROOM_TYPES", "S3DIS_CLASSES", "Room", "Scene", "room_type_from_name"),
+    ".txt": ("PointTable", "read_xyzrgb"),
+    ".sources": ("FORMATS", "detect_format", "load_scene"),
+}.items() for name in names}
 __getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
 __all__ = sorted(_EXPORTS)
 

@@ -6,30 +6,13 @@ from typing import TYPE_CHECKING
 
 from .._lazy import lazy_exports
 
-_EXPORTS = {
-    "BUNDLE_VERSION": ".bundle",
-    "Edge": ".bundle",
-    "MapBundle": ".bundle",
-    "load_bundle": ".bundle",
-    "save_bundle": ".bundle",
-    "update_scene_json": ".bundle",
-    "Grid": ".grid",
-    "NO_ROOM": ".metric",
-    "MapParams": ".metric",
-    "MetricMaps": ".metric",
-    "RoomInfo": ".metric",
-    "build_maps": ".metric",
-    "estimate_floor_z": ".metric",
-    "Passage": ".segment",
-    "Region": ".segment",
-    "Segmentation": ".segment",
-    "SegmentOptions": ".segment",
-    "overhead_map": ".segment",
-    "segment_free_space": ".segment",
-    "AutoRooms": ".auto",
-    "SparseScanWarning": ".auto",
-    "auto_rooms": ".auto",
-}
+_EXPORTS = {name: module for module, names in {
+    ".bundle": ("BUNDLE_VERSION", "Edge", "MapBundle", "load_bundle", "save_bundle", "update_scene_json"),
+    ".grid": ("Grid",),
+    ".metric": ("NO_ROOM", "MapParams", "MetricMaps", "RoomInfo", "build_maps", "estimate_floor_z"),
+    ".segment": ("Passage", "Region", "Segmentation", "SegmentOptions", "overhead_map", "segment_free_space"),
+    ".auto": ("AutoRooms", "SparseScanWarning", "auto_rooms"),
+}.items() for name in names}
 __getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
 __all__ = sorted(_EXPORTS)
 

@@ -6,38 +6,15 @@ from typing import TYPE_CHECKING
 
 from .._lazy import lazy_exports
 
-_EXPORTS = {
-    "FREE_COST": ".astar",
-    "astar": ".astar",
-    "LETHAL": ".costmap",
-    "Costmap": ".costmap",
-    "CostmapParams": ".costmap",
-    "build_costmap": ".costmap",
-    "clearance_layer": ".costmap",
-    "exposure_layer": ".exposure",
-    "exposure_range_default": ".exposure",
-    "path_exposure": ".exposure",
-    "MetricPath": ".paths",
-    "PathPlanner": ".paths",
-    "cell_path_length_m": ".paths",
-    "simplify": ".paths",
-    "PRIVACY_PATH": ".plan",
-    "ROUTE": ".plan",
-    "Candidate": ".plan",
-    "Plan": ".plan",
-    "load_plan": ".plan",
-    "plan_routes": ".plan",
-    "save_plan": ".plan",
-    "privacy_path": ".privacy_path",
-    "privacy_weight_default": ".privacy_path",
-    "RULES": ".routes",
-    "Route": ".routes",
-    "RouteSearch": ".routes",
-    "candidate_routes": ".routes",
-    "iter_routes": ".routes",
-    "path_overlap": ".routes",
-    "transit_graph": ".routes",
-}
+_EXPORTS = {name: module for module, names in {
+    ".astar": ("FREE_COST", "astar"),
+    ".costmap": ("LETHAL", "Costmap", "CostmapParams", "build_costmap", "clearance_layer"),
+    ".exposure": ("exposure_layer", "exposure_range_default", "path_exposure"),
+    ".paths": ("MetricPath", "PathPlanner", "cell_path_length_m", "simplify"),
+    ".plan": ("PRIVACY_PATH", "ROUTE", "Candidate", "Plan", "load_plan", "plan_routes", "save_plan"),
+    ".privacy_path": ("privacy_path", "privacy_weight_default"),
+    ".routes": ("RULES", "Route", "RouteSearch", "candidate_routes", "iter_routes", "path_overlap", "transit_graph"),
+}.items() for name in names}
 __getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
 __all__ = sorted(_EXPORTS)
 

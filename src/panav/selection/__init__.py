@@ -12,45 +12,17 @@ from typing import TYPE_CHECKING
 
 from .._lazy import lazy_exports
 
-_EXPORTS = {
-    "BackendError": ".backend",
-    "ChatBackend": ".backend",
-    "Completion": ".backend",
-    "OpenAICompatibleBackend": ".backend",
-    "public_url": ".backend",
-    "AnswerCache": ".cache",
-    "Answer": ".parse",
-    "parse_answer": ".parse",
-    "parse_id": ".parse",
-    "KEYWORDS": ".privacy",
-    "WEIGHTS": ".privacy",
-    "object_kind": ".privacy",
-    "room_weights": ".privacy",
-    "FAIL_ERROR": ".registry",
-    "REGISTRY": ".selectors",  # the registry, with the built-in selectors registered
-    "Selection": ".registry",
-    "SelectionInput": ".registry",
-    "SelectionOptions": ".registry",
-    "SelectorSpec": ".registry",
-    "check_selectors": ".registry",
-    "fallback_names": ".registry",
-    "get_selector": ".registry",
-    "register": ".registry",
-    "run_selector": ".registry",
-    "selector_names": ".registry",
-    "selectors_help": ".registry",
-    "parse_sensitivities": ".selectors",
-    "RateLimiter": ".vlm",
-    "RateLimiters": ".vlm",
-    "VLMOptions": ".vlm",
-    "Vote": ".vlm",
-    "build_messages": ".vlm",
-    "collect_samples": ".vlm",
-    "load_prompts": ".vlm",
-    "majority": ".vlm",
-    "run_votes": ".vlm",
-    "vote_record": ".vlm",
-}
+_EXPORTS = {name: module for module, names in {
+    ".backend": ("BackendError", "ChatBackend", "Completion", "OpenAICompatibleBackend", "public_url"),
+    ".cache": ("AnswerCache",),
+    ".parse": ("Answer", "parse_answer", "parse_id"),
+    ".privacy": ("KEYWORDS", "WEIGHTS", "object_kind", "room_weights"),
+    ".registry": ("FAIL_ERROR", "Selection", "SelectionInput", "SelectionOptions", "SelectorSpec", "check_selectors",
+                       "fallback_names", "get_selector", "register", "run_selector", "selector_names", "selectors_help"),
+    ".selectors": ("REGISTRY", "parse_sensitivities"),
+    ".vlm": ("RateLimiter", "RateLimiters", "VLMOptions", "Vote", "build_messages", "collect_samples",
+                  "load_prompts", "majority", "run_votes", "vote_record"),
+}.items() for name in names}
 __getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
 __all__ = sorted(_EXPORTS)
 

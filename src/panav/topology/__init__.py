@@ -6,27 +6,12 @@ from typing import TYPE_CHECKING
 
 from .._lazy import lazy_exports
 
-_EXPORTS = {
-    "HALLWAY_TYPES": ".graph",
-    "TOPOLOGY_RULES": ".graph",
-    "TopologyOptions": ".graph",
-    "Edge": ".graph",
-    "IsolatedRoomsWarning": ".graph",
-    "Node": ".graph",
-    "TopoMap": ".graph",
-    "apply_given_topology": ".graph",
-    "build_topology": ".graph",
-    "cloud_gap": ".graph",
-    "door_gap_default": ".graph",
-    "hall_gap_default": ".graph",
-    "min_passage_default": ".graph",
-    "topology_from_maps": ".graph",
-    "topomap_from_bundle": ".graph",
-    "load_topology": ".io",
-    "parse_topology": ".io",
-    "save_topology": ".io",
-    "topology_dict": ".io",
-}
+_EXPORTS = {name: module for module, names in {
+    ".graph": ("HALLWAY_TYPES", "TOPOLOGY_RULES", "TopologyOptions", "Edge", "IsolatedRoomsWarning", "Node",
+                    "TopoMap", "apply_given_topology", "build_topology", "cloud_gap", "door_gap_default",
+                    "hall_gap_default", "min_passage_default", "topology_from_maps", "topomap_from_bundle"),
+    ".io": ("load_topology", "parse_topology", "save_topology", "topology_dict"),
+}.items() for name in names}
 __getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
 __all__ = sorted(_EXPORTS)
 

@@ -1,0 +1,48 @@
+"""mkdocs hooks: the pages generated from the code and its outputs.
+
+- ``cli.md``: ``<!-- panav:cli-reference -->`` becomes the reference generated from the commands
+  (:func:`panav.cli.reference.markdown`).
+- ``benchmarks.md``: ``<!-- panav:benchmark-table -->`` becomes the table of the last ``make bench``
+  (``benchmarks/results.json``).
+- ``changelog.md``: ``<!-- panav:changelog -->`` becomes ``CHANGELOG.md``.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _benchmark_table() -> str:
+    path = ROOT / "benchmarks" / "results.json"
+    if not path.is_file():
+        return "*No benchmark results yet: run `make bench`.*\n"
+    data = json.loads(path.read_text())
+    rows = data.get("results", data) if isinstance(data, dict) else data
+    head = ["| issue | benchmark | figure | target | met | baseline in the same run |", "|---:|---|---:|---|:-:|---|"]
+    out = []
+    for r in rows:
+        if not isinstance(r, dict) or "name" not in r:
+            continue
+        base = r.get("baseline") or ""
+        if r.get("ratio") is not None:
+            base = f"{r['ratio']}x {base}".strip()
+        out.append(f"| {r.get('issue', '')} | {r['name']} | {r.get('value')} {r.get('unit', '')} | "
+                   f"{r.get('target', '')} | {'yes' if r.get('ok') else '**no**'} | {base} |")
+    when = data.get("finished") or data.get("date") or "" if isinstance(data, dict) else ""
+    return (f"Figures of the last `make bench`{f' ({when})' if when else ''}, from `benchmarks/results.json`:\n\n"
+            + "\n".join(head + out) + "\n")
+
+
+def on_page_markdown(markdown: str, page, config, files) -> str:
+    if "<!-- panav:cli-reference -->" in markdown:
+        from panav.cli.reference import markdown as cli_reference
+
+        markdown = markdown.replace("<!-- panav:cli-reference -->", cli_reference().split("\n", 2)[2])
+    if "<!-- panav:benchmark-table -->" in markdown:
+        markdown = markdown.replace("<!-- panav:benchmark-table -->", _benchmark_table())
+    if "<!-- panav:changelog -->" in markdown:
+        text = (ROOT / "CHANGELOG.md").read_text()
+        markdown = markdown.replace("<!-- panav:changelog -->", text.split("\n", 1)[1])
+    return markdown

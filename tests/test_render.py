@@ -1,0 +1,45 @@
+"""panav.render: pictures as arrays and PNG bytes, drawn with matplotlib's Figure API (no pyplot)."""
+from __future__ import annotations
+
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+
+from panav import render
+
+PNG = b"\x89PNG\r\n\x1a\n"
+
+
+def _pareto():
+    return render.pareto_png([(0, 10.0, 3.0), (1, 12.0, 1.0), (2, 15.0, 2.0)], [0, 1],
+                             {"astar": (9.0, 3.5), "oracle": (12.0, 1.0), "privacy": (12.0, 1.0)}, title="a -> b",
+                             curve=[(10.0, 3.0, "λ=0"), (12.0, 1.0, "λ=4")])
+
+
+def test_charts_are_png_and_the_same_from_many_threads():
+    one = _pareto()
+    assert one[:8] == PNG
+    with ThreadPoolExecutor(4) as pool:  # pyplot's global state would race here; Figure objects do not
+        many = list(pool.map(lambda _: _pareto(), range(8)))
+    assert all(m == one for m in many)
+    bars = render.bar_chart_png(["A", "B"], ["astar", "privacy"], {"A": {"astar": 2.0, "privacy": 1.0},
+                                                                  "B": {"astar": 1.0, "privacy": 0.5}},
+                                {"A": {"astar": 10, "privacy": 12}, "B": {"astar": 5, "privacy": 6}})
+    assert bars[:8] == PNG
+
+
+def test_drawing_never_imports_pyplot_nor_switches_the_backend():
+    code = ("import matplotlib, sys; matplotlib.use('svg'); from panav import render; "
+            "render.bar_chart_png(['A'], ['m'], {'A': {'m': 1.0}}, {'A': {'m': 1}}); "
+            "print(matplotlib.get_backend(), 'matplotlib.pyplot' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+    assert out == ["svg", "False"]
+
+
+def test_fit_keeps_the_aspect_and_the_long_side():
+    img = np.zeros((100, 300, 3), np.uint8)
+    pil = render.fit(img, 150)
+    assert pil.size == (150, 50)
+    assert render.fit(img, 1000).size == (300, 100)  # never enlarged
