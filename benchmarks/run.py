@@ -15,7 +15,7 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
-MODULES = ["bench_ingest_maps", "bench_planning", "bench_evaluation", "bench_exposure", "bench_privacy", "bench_scale",
+MODULES = ["bench_startup", "bench_ingest_maps", "bench_planning", "bench_evaluation", "bench_exposure", "bench_privacy", "bench_scale",
            "bench_segmentation"]
 
 

@@ -22,7 +22,7 @@ from ._common import CliContext, err, show_warning
 _TABLE = """
 synth     maps     Generate a synthetic building in the S3DIS on-disk layout (plus truth.json).
 build     maps     Build the map bundle (maps, room graph, pictures) of a point cloud.
-label     maps     Ask a VLM for the type of every room --rooms auto found.
+label     label    Ask a VLM for the type of every room --rooms auto found.
 info      inspect  Summarise a map bundle.
 rooms     inspect  List the rooms with their type, centre and neighbours.
 routes    routes   List candidate room sequences between two rooms.
@@ -47,7 +47,8 @@ class LazyGroup(TyperGroup):
         if name not in COMMANDS:
             return None
         module = importlib.import_module(f"{__name__}.{COMMANDS[name][0]}")
-        return typer.main.get_command(module.app).commands.get(name)
+        cmd = typer.main.get_command(module.app)
+        return cmd.commands.get(name) if hasattr(cmd, "commands") else cmd  # a module of one command: itself
 
     def format_commands(self, ctx, formatter) -> None:
         with formatter.section("Commands"):

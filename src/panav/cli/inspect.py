@@ -11,29 +11,30 @@ app = typer.Typer(add_completion=False, rich_markup_mode=None)
 MAPDIR_ARG = typer.Argument(..., help="A map folder written by `panav build`.")
 
 
-def summary(bundle, mapdir: Path) -> None:
-    """Print a bundle's grid, floor, rooms, graph, frame and alignment; warn of rooms with no free cell."""
-    m = bundle.maps
-    H, W = m.grid.shape
+def summary(info, mapdir: Path) -> None:
+    """Print a bundle's grid, floor, rooms, graph, frame and alignment (a :class:`~panav.maps.BundleInfo`);
+    warn of rooms with no free cell."""
+    g = info.grid
+    H, W = g.shape
     types: dict[str, int] = {}
-    for r in m.rooms:
+    for r in info.rooms:
         types[r.type] = types.get(r.type, 0) + 1
-    say(f"{mapdir}  ({bundle.source})")
-    say(f"  grid      {H} x {W} cells at {m.grid.resolution} m, origin ({m.grid.origin_m[0]:.3f}, "
-        f"{m.grid.origin_m[1]:.3f}) m, {W * m.grid.resolution:.1f} x {H * m.grid.resolution:.1f} m")
-    say(f"  floor     z = {m.floor_z:.3f} m; traversable {m.traversable.sum() * m.grid.resolution ** 2:.1f} m2")
-    say(f"  rooms     {len(m.rooms)}: " + ", ".join(f"{n} {t}" for t, n in sorted(types.items())))
-    if bundle.edges:
-        say(f"  topology  {len(bundle.edges)} edges ({bundle.topology_rule or 'clouds'} rule)")
-    off = bundle.frame_offset_m
+    say(f"{mapdir}  ({info.source})")
+    say(f"  grid      {H} x {W} cells at {g.resolution} m, origin ({g.origin_m[0]:.3f}, {g.origin_m[1]:.3f}) m, "
+        f"{W * g.resolution:.1f} x {H * g.resolution:.1f} m")
+    say(f"  floor     z = {info.floor_z:.3f} m; traversable {info.traversable_m2:.1f} m2")
+    say(f"  rooms     {len(info.rooms)}: " + ", ".join(f"{n} {t}" for t, n in sorted(types.items())))
+    if info.edges:
+        say(f"  topology  {len(info.edges)} edges ({info.topology_rule or 'clouds'} rule)")
+    off = info.frame_offset_m
     if off:
         say(f"  frame     georeferenced scan shifted to a local origin: scan = map + ({off[0]:,.1f}, {off[1]:,.1f}, "
             f"{off[2]:,.1f}) m; exports add it back")
-    al = bundle.alignment
+    al = info.alignment
     if al:
         say(f"  alignment scan -> map: x {al['x_m']:.3f} m, y {al['y_m']:.3f} m, yaw {al['yaw_rad']:.4f} rad "
             f"(RMS {al['residual_m']:.3f} m, {al['pairs']} pairs)")
-    blocked = [r.name for r in m.rooms if not r.center_free]
+    blocked = [r.name for r in info.rooms if not r.center_free]
     if blocked:
         warn(f"rooms with no traversable cell: {', '.join(blocked)}")
 
@@ -41,13 +42,13 @@ def summary(bundle, mapdir: Path) -> None:
 @app.command()
 def info(mapdir: Path = MAPDIR_ARG, as_json: bool = typer.Option(False, "--json", help="Print scene.json.")) -> None:
     """Summarise a map bundle."""
-    from ..maps.bundle import load_bundle
+    from ..maps.bundle import read_bundle_info
 
-    bundle = load_bundle(mapdir)
+    info = read_bundle_info(mapdir)
     if as_json:
-        print_json(bundle.scene_dict())
+        print_json(info.scene)
         return
-    summary(bundle, mapdir)
+    summary(info, mapdir)
 
 
 @app.command()

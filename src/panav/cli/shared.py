@@ -10,9 +10,6 @@ names it.
 """
 from __future__ import annotations
 
-import functools
-import inspect
-import typing
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Optional
@@ -22,6 +19,7 @@ import typer
 from ..errors import InputError
 from ..pipeline.plan import PlanOptions
 from ..selection import VLMOptions, fallback_names, selectors_help
+from ._params import names, with_params
 
 P, V = PlanOptions, VLMOptions
 SELECTOR_HELP = "One of: " + selectors_help() + "."
@@ -74,33 +72,6 @@ CONFIG_PARAM = ("config", Path, typer.Option(None, "--config", help="TOML config
                                                                     "profiles for the selectors vlm:NAME)."))
 
 
-def with_params(params: list, target: str, pack=dict):
-    """A decorator adding ``params`` to a command's signature; the command receives them as ``target``."""
-
-    def deco(func):
-        sig = inspect.signature(func)
-        hints = typing.get_type_hints(func)
-        own = [p.replace(annotation=hints.get(p.name, p.annotation)) for p in sig.parameters.values()
-               if p.name != target]
-        extra = [inspect.Parameter(n, inspect.Parameter.KEYWORD_ONLY, default=o,
-                                   annotation=t if t is bool and o.default is False else Optional[t])
-                 for n, t, o in params]
-        names = [n for n, _, _ in params]
-
-        @functools.wraps(func)
-        def wrapper(*args, **kwargs):
-            kwargs[target] = pack({n: kwargs.pop(n) for n in names})
-            return func(*args, **kwargs)
-
-        wrapper.__signature__ = sig.replace(parameters=[p.replace(kind=inspect.Parameter.KEYWORD_ONLY)
-                                                        if p.kind is p.POSITIONAL_OR_KEYWORD else p
-                                                        for p in own] + extra)
-        wrapper.__annotations__ = {p.name: p.annotation for p in wrapper.__signature__.parameters.values()}
-        return wrapper
-
-    return deco
-
-
 @dataclass(frozen=True)
 class PlanningArgs:
     """The shared options of ``plan`` and ``evaluate`` as given (None: not given)."""
@@ -123,16 +94,6 @@ class PlanningArgs:
     def inputs(self) -> tuple:
         """The files these options name (never to be overwritten by an output)."""
         return self.values["prompt"], self.values["config"]
-
-
-def names(text: Optional[str], option: str) -> Optional[tuple[str, ...]]:
-    """A comma list of names (None for None); InputError when it names nothing."""
-    if text is None:
-        return None
-    vals = tuple(t.strip() for t in text.split(",") if t.strip())
-    if not vals:
-        raise InputError(f"{option} needs at least one name")
-    return vals
 
 
 vlm_settings = with_params(VLM_PARAMS + [CACHE_PARAM, CONFIG_PARAM], "vlm")

@@ -116,6 +116,13 @@ class MapBundle:
     def rooms(self) -> tuple[RoomInfo, ...]:
         return self.maps.rooms
 
+    def info(self) -> "BundleInfo":
+        """What ``panav info`` shows of this bundle."""
+        m = self.maps
+        return BundleInfo(self.scene_dict(), self.source, m.grid, m.floor_z, m.rooms, self.edges,
+                          float(m.traversable.sum()) * m.grid.resolution ** 2, self.topology_rule,
+                          self.frame_offset_m, self.alignment)
+
     def scene_dict(self) -> dict:
         """scene.json's content."""
         m = self.maps
@@ -186,6 +193,44 @@ def update_scene_json(mapdir: str | os.PathLike, **keys) -> None:
     write_json_atomic(path, d)
 
 
+_LAYERS = ("top_view", "traversable", "room_id", "height")
+
+
+def _open(mapdir: str | os.PathLike, layers: tuple[str, ...]) -> tuple[dict, dict, dict, dict]:
+    """scene.json's content, its typed members, the ``layers`` of maps.npz (checked against the grid), and
+    the further keys; InputError / DataFormatError as :func:`load_bundle`."""
+    mapdir = Path(mapdir)
+    scene_path, maps_path = mapdir / SCENE_FILE, mapdir / MAPS_FILE
+    if not mapdir.is_dir() or not scene_path.is_file() or not maps_path.is_file():
+        raise InputError(f"not a panav map folder: {mapdir}", hint="make one with `panav build SOURCE -o MAPDIR`")
+    try:
+        d = json.loads(scene_path.read_text())
+        grid = Grid.from_dict(d["grid"])
+        off = d.get("frame_offset_m")
+        typed = {"grid": grid, "rooms": tuple(RoomInfo.from_dict(r) for r in d["rooms"]),
+                 "params": MapParams.from_dict(d.get("params", {}), resolution=grid.resolution),
+                 "floor_z": float(d["floor_z"]), "source": str(d.get("source", "")),
+                 "edges": tuple(Edge.from_dict(e) for e in d.get("edges", ())),
+                 "topology_rule": d.get("topology_rule"),
+                 "frame_offset_m": None if off is None else tuple(float(v) for v in off),
+                 "segmentation": d.get("segmentation"), "alignment": d.get("alignment"),
+                 "labels": dict(d.get("labels") or {})}
+        with np.load(maps_path, allow_pickle=False) as z:
+            arrays = {k: z[k] for k in layers}
+    except (ValueError, KeyError, TypeError, IndexError, OSError) as exc:
+        raise DataFormatError(f"damaged map folder {mapdir}: {exc}") from exc
+    H, W = grid.shape
+    expect = {"top_view": ((H, W, 3), np.uint8), "traversable": ((H, W), np.bool_),
+              "room_id": ((H, W), np.int32), "height": ((H, W), np.float32)}
+    for k in layers:
+        shape, dtype = expect[k]
+        if arrays[k].shape != shape or arrays[k].dtype != dtype:
+            raise DataFormatError(f"damaged map folder {mapdir}: {k} is {arrays[k].dtype}{arrays[k].shape}, "
+                                  f"expected {np.dtype(dtype)}{shape}")
+    known = {"version", "source", "floor_z", "grid", "params", "rooms", "edges", *_RECORDS}
+    return d, typed, arrays, {k: v for k, v in d.items() if k not in known}
+
+
 def load_bundle(mapdir: str | os.PathLike) -> MapBundle:
     """Load a bundle written by :func:`save_bundle`.
 
@@ -196,37 +241,36 @@ def load_bundle(mapdir: str | os.PathLike) -> MapBundle:
     DataFormatError
         Its files are damaged or disagree with each other.
     """
-    mapdir = Path(mapdir)
-    scene_path, maps_path = mapdir / SCENE_FILE, mapdir / MAPS_FILE
-    if not mapdir.is_dir() or not scene_path.is_file() or not maps_path.is_file():
-        raise InputError(f"not a panav map folder: {mapdir}", hint="make one with `panav build SOURCE -o MAPDIR`")
-    try:
-        d = json.loads(scene_path.read_text())
-        grid = Grid.from_dict(d["grid"])
-        rooms = tuple(RoomInfo.from_dict(r) for r in d["rooms"])
-        params = MapParams.from_dict(d.get("params", {}), resolution=grid.resolution)
-        with np.load(maps_path, allow_pickle=False) as z:
-            arrays = {k: z[k] for k in ("top_view", "traversable", "room_id", "height")}
-    except (ValueError, KeyError, TypeError, OSError) as exc:
-        raise DataFormatError(f"damaged map folder {mapdir}: {exc}") from exc
-    H, W = grid.shape
-    expect = {"top_view": ((H, W, 3), np.uint8), "traversable": ((H, W), np.bool_),
-              "room_id": ((H, W), np.int32), "height": ((H, W), np.float32)}
-    for k, (shape, dtype) in expect.items():
-        if arrays[k].shape != shape or arrays[k].dtype != dtype:
-            raise DataFormatError(f"damaged map folder {mapdir}: {k} is {arrays[k].dtype}{arrays[k].shape}, "
-                                  f"expected {np.dtype(dtype)}{shape}")
-    maps = MetricMaps(grid, arrays["top_view"], arrays["traversable"], arrays["room_id"], arrays["height"],
-                      rooms, float(d["floor_z"]), params)
-    try:
-        edges = tuple(Edge.from_dict(e) for e in d.get("edges", ()))
-        off = d.get("frame_offset_m")
-        records = {"topology_rule": d.get("topology_rule"),
-                   "frame_offset_m": None if off is None else tuple(float(v) for v in off),
-                   "segmentation": d.get("segmentation"), "alignment": d.get("alignment"),
-                   "labels": dict(d.get("labels") or {})}
-    except (ValueError, KeyError, TypeError, IndexError) as exc:
-        raise DataFormatError(f"damaged map folder {mapdir}: {exc}") from exc
-    known = {"version", "source", "floor_z", "grid", "params", "rooms", "edges", *_RECORDS}
-    return MapBundle(maps, str(d.get("source", "")), edges, extra={k: v for k, v in d.items() if k not in known},
-                     **records)
+    _, t, a, extra = _open(mapdir, _LAYERS)
+    maps = MetricMaps(t["grid"], a["top_view"], a["traversable"], a["room_id"], a["height"], t["rooms"],
+                      t["floor_z"], t["params"])
+    return MapBundle(maps, t["source"], t["edges"], t["topology_rule"], t["frame_offset_m"], t["segmentation"],
+                     t["alignment"], t["labels"], extra)
+
+
+@dataclass(frozen=True)
+class BundleInfo:
+    """What ``panav info`` shows of a map folder, read without its image layers.
+
+    ``scene``: scene.json's content; ``traversable_m2`` [m2]: the traversable area; the rest as
+    :class:`MapBundle` and :class:`~panav.maps.MetricMaps` name them.
+    """
+
+    scene: Mapping[str, Any]
+    source: str
+    grid: Grid
+    floor_z: float
+    rooms: tuple[RoomInfo, ...]
+    edges: tuple[Edge, ...]
+    traversable_m2: float
+    topology_rule: str | None = None
+    frame_offset_m: tuple[float, float, float] | None = None
+    alignment: Mapping[str, Any] | None = None
+
+
+def read_bundle_info(mapdir: str | os.PathLike) -> BundleInfo:
+    """A map folder's :class:`BundleInfo` (scene.json and the traversability layer only: fast on any map)."""
+    d, t, a, _ = _open(mapdir, ("traversable",))
+    return BundleInfo(d, t["source"], t["grid"], t["floor_z"], t["rooms"], t["edges"],
+                      float(a["traversable"].sum()) * t["grid"].resolution ** 2, t["topology_rule"],
+                      t["frame_offset_m"], t["alignment"])

@@ -55,11 +55,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import ndimage
 
 from ..errors import EmptyDataError
 from .._lazy import lazy_module
 
+ndimage = lazy_module("scipy.ndimage")  # imported on first use (panav info and --help never pay for it)
 _kernels = lazy_module(__package__ + "._kernels")  # numba-compiled; imported on first use
 from .grid import Grid
 

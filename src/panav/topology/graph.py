@@ -12,15 +12,15 @@ import warnings
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
-import networkx as nx
 import numpy as np
-from scipy.spatial import cKDTree
 
 from ..errors import PanavWarning
 from ..ingest.scene import Scene
 from ..maps.bundle import Edge  # noqa: F401  (the bundle stores the graph's edges; re-exported here)
 from .._lazy import lazy_module
 
+nx = lazy_module("networkx")  # imported on first use
+_spatial = lazy_module("scipy.spatial")
 _kernels = lazy_module(__package__ + "._kernels")  # numba-compiled; imported on first use
 
 door_gap_default = 0.1  # [m] room-hallway clouds closer than this share a door
@@ -147,7 +147,7 @@ def _gap(a: _Cloud, b: _Cloud, within_m: float):
     if len(qa) == 0 or len(qb) == 0:
         return None
     small, big = (qa, qb) if len(qa) <= len(qb) else (qb, qa)
-    d, idx = cKDTree(small).query(big, k=1, distance_upper_bound=within_m)
+    d, idx = _spatial.cKDTree(small).query(big, k=1, distance_upper_bound=within_m)
     i = int(np.argmin(d))
     if not np.isfinite(d[i]) or d[i] >= within_m:
         return None
