@@ -34,27 +34,31 @@ def small_building():
 
 
 @pytest.fixture(scope="session")
-def small_maps(small_dataset):
-    from panav.ingest import load_scene
-    from panav.maps import build_maps
+def small_built(small_dataset):
+    """``panav build`` of the small building, as the library call (panav.pipeline.build_bundle)."""
+    from panav.pipeline import build_bundle
 
-    return build_maps(load_scene(small_dataset["s3dis"]))
-
-
-@pytest.fixture(scope="session")
-def small_topology(small_dataset, small_maps):
-    from panav.ingest import load_scene
-    from panav.topology import build_topology
-
-    return build_topology(load_scene(small_dataset["s3dis"]), centers={r.name: r.center_m for r in small_maps.rooms})
+    return build_bundle(small_dataset["s3dis"])
 
 
 @pytest.fixture(scope="session")
-def small_mapdir(small_maps, small_topology, tmp_path_factory) -> Path:
-    from panav.maps import MapBundle, save_bundle
+def small_maps(small_built):
+    return small_built.bundle.maps
+
+
+@pytest.fixture(scope="session")
+def small_topology(small_built):
+    from panav.topology import topomap_from_bundle
+
+    return topomap_from_bundle(small_built.bundle.rooms, small_built.bundle.edges)
+
+
+@pytest.fixture(scope="session")
+def small_mapdir(small_built, tmp_path_factory) -> Path:
+    from panav.pipeline import write_bundle
 
     d = tmp_path_factory.mktemp("maps") / "small"
-    save_bundle(MapBundle(small_maps, source="test", edges=small_topology.edges), d)
+    write_bundle(small_built, d)
     return d
 
 
