@@ -65,8 +65,10 @@ def test_plan_is_written_whole_and_refuses_a_user_folder(small_mapdir, tmp_path,
     args = ["plan", small_mapdir, "--start", "office_1", "--goal", "WC_1", "-o", out]
     assert run(capsys, *args)[0] == 0
     assert panav_kind(out) == "plan" and (out / "plan.json").is_file()
-    (out / "candidate_99.png").write_bytes(b"stale")  # a leftover inside panav's own folder goes with it
-    assert run(capsys, *args)[0] == 0 and not (out / "candidate_99.png").exists()
+    assert run(capsys, *args)[0] == 0  # its own folder, holding only what it wrote: replaced
+    (out / "candidate_99.png").write_bytes(b"mine")  # a file panav did not write makes the folder not only panav's
+    code, _, err = run(capsys, *args)
+    assert code == 2 and "candidate_99.png" in err and (out / "candidate_99.png").read_bytes() == b"mine"
     user = tmp_path / "u"
     user.mkdir()
     (user / "keep.txt").write_text("k")
@@ -130,13 +132,20 @@ def test_a_kill_between_the_renames_is_recovered_at_the_next_run(tmp_path, monke
 
 
 def test_stale_temporary_folders_of_killed_runs_are_cleaned(tmp_path):
+    from panav._io import TEMPORARY, write_marker
+
     target = tmp_path / "out"
-    stale = tmp_path / ".out.abc123.tmp"
+    stale = tmp_path / ".out.abc123.tmp"  # what a killed run leaves: panav's marker says so
     stale.mkdir()
     (stale / "half.npz").write_bytes(b"x")
+    write_marker(stale, TEMPORARY, files=[], target="out")
+    users = tmp_path / ".out.mine.tmp"  # the same name pattern, made by the user: never touched
+    users.mkdir()
+    (users / "thesis.txt").write_text("mine")
     with atomic_dir(target, kind="test") as t:
         (t / "a.txt").write_text("v")
     assert not stale.exists() and (target / "a.txt").exists()
+    assert (users / "thesis.txt").read_text() == "mine"
 
 
 def test_concurrent_writers_to_one_target_queue_up(tmp_path):

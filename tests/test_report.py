@@ -64,7 +64,7 @@ def test_panav_report_rewrites_and_refuses_other_folders(planned, tmp_path, caps
     assert main(["report", str(planned)]) == 0
     assert (planned / "report.html").read_text() == before
     assert main(["report", str(tmp_path)]) == 2
-    assert "neither plan.json nor results.json" in capsys.readouterr().err
+    assert "not a plan or an evaluation" in capsys.readouterr().err
 
 
 def test_the_evaluation_report_has_the_table_and_links_to_each_episode(evaluated):

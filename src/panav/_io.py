@@ -193,26 +193,88 @@ def write_json_atomic(target: str | os.PathLike, obj: Any, *, indent: int | None
 
 
 MARKER = ".panav-output"  #: the file inside every folder panav writes as a whole
-_LEGACY = ((("scene.json", "maps.npz"), "map bundle"), (("map.yaml", "privacy_mask.yaml"), "Nav2 export"),
-           (("plan.json", "overview.png"), "plan"), (("results.json", "episodes"), "evaluation"),
-           (("truth.json", "episodes.json"), "synthetic dataset"))
+MARKER_VERSION = 2  #: 2: the marker lists the files panav wrote (0.1's named the kind only)
+TEMPORARY = "temporary"  #: the kind of a folder panav is still writing (a leftover when a run was killed)
+#: the files each kind of output holds (glob patterns, relative): what a 0.1 marker (no manifest) vouches for, and
+#: what an evaluation (written episode by episode, resumable) may hold beyond its manifest
+KIND_FILES = {
+    "plan": ("plan.json", "overview.png", "candidate_*.png", "report.html"),
+    "map bundle": ("maps.npz", "scene.json", "top_view.png", "traversable.png", "rooms.png", "rooms.yaml",
+                   "labels.json"),
+    "evaluation": ("results.json", "results.md", "results.csv", "leaderboard.csv", "results_bars.png", "report.html",
+                   "episodes/*/episode.json", "episodes/*/plan.json", "episodes/*/*.png", "episodes/*/risk_field.npy"),
+    "Nav2 export": ("map.pgm", "map.yaml", "waypoints.json", "path.json", "rooms.geojson", "route_graph.geojson",
+                    "privacy_mask.pgm", "privacy_mask.yaml", "README.txt", "*.geojson", "*.yaml", "*.pgm", "*.json"),
+    "synthetic dataset": ("truth.json", "episodes.json", "rooms.yaml", "Area_*/*/*.txt", "Area_*/*/Annotations/*.txt",
+                          "Area_*/pointcloud.mat", "scan/*"),
+}
+
+
+def _files_below(folder: Path) -> list[str]:
+    """Every file below ``folder`` (relative POSIX paths, sorted), the marker left out."""
+    return sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*")
+                  if (p.is_file() or p.is_symlink()) and p.name != MARKER or (p.is_dir() and not any(p.iterdir())))
+
+
+def write_marker(folder: Path, kind: str, *, files: list[str] | None = None, target: str | None = None) -> None:
+    """Mark ``folder`` as panav's output of ``kind``; ``files``: the files panav wrote in it (default: all)."""
+    from . import __version__
+
+    d = {"tool": "panav", "kind": kind, "marker_version": MARKER_VERSION, "panav": __version__,
+         "files": _files_below(folder) if files is None else sorted(files)}
+    if target is not None:
+        d["target"] = target
+    write_text_atomic(folder / MARKER, json.dumps(d) + "\n")
+
+
+def read_marker(path: str | os.PathLike) -> dict | None:
+    """The marker of a folder panav wrote (a dict with ``kind`` and, since 0.2, ``files``), or None.
+
+    Only a marker panav wrote counts: a JSON object naming panav as its tool and a kind. An empty or
+    hand-made marker file does not make a folder panav's.
+    """
+    marker = Path(path) / MARKER
+    try:
+        if not marker.is_file() or marker.stat().st_size > 16 * 1024 * 1024:
+            return None
+        d = json.loads(marker.read_text(encoding="utf-8"))
+    except (ValueError, OSError, UnicodeDecodeError, RecursionError):
+        return None
+    if not isinstance(d, dict) or d.get("tool") != "panav" or not isinstance(d.get("kind"), str):
+        return None
+    files = d.get("files")
+    if files is not None and not (isinstance(files, list) and all(isinstance(f, str) for f in files)):
+        return None
+    return d
 
 
 def panav_kind(path: str | os.PathLike) -> str | None:
-    """What panav wrote at ``path`` (its marker's kind, or a panav 0.1 folder's), or None if not panav's."""
+    """What panav wrote at ``path`` (its marker's kind), or None if it is not a folder panav wrote."""
     path = Path(path)
     if not path.is_dir():
         return None
-    marker = path / MARKER
-    if marker.is_file():
-        try:
-            return str(json.loads(marker.read_text(encoding="utf-8")).get("kind", "output"))
-        except (ValueError, OSError, AttributeError):
-            return "output"
-    for names, kind in _LEGACY:
-        if all((path / n).exists() for n in names):
-            return kind
-    return None
+    m = read_marker(path)
+    return None if m is None else m["kind"]
+
+
+def foreign_files(path: str | os.PathLike, marker: dict | None = None) -> list[str]:
+    """The files below ``path`` that panav did not write: not in its marker's manifest (nor, for a 0.1
+    marker or an evaluation, of the names its kind writes). Every file when the folder has no marker."""
+    import fnmatch
+
+    path = Path(path)
+    marker = read_marker(path) if marker is None else marker
+    files = _files_below(path)
+    if marker is None:
+        return files
+    listed = set(marker.get("files") or ())
+    patterns = KIND_FILES.get(marker["kind"], ()) if marker.get("files") is None or marker["kind"] == "evaluation" \
+        else ()
+    return [f for f in files if f not in listed and not any(fnmatch.fnmatchcase(f, p) for p in patterns)]
+
+
+def _named(files: list[str], n: int = 5) -> str:
+    return ", ".join(files[:n]) + (f" and {len(files) - n} more" if len(files) > n else "")
 
 
 def _inside(a: Path, b: Path) -> bool:
@@ -220,28 +282,37 @@ def _inside(a: Path, b: Path) -> bool:
     return a == b or b in a.parents
 
 
-def check_output_dir(target: str | os.PathLike, *, force: bool = False, sources=(), what: str = "-o") -> bool:
+def check_output_dir(target: str | os.PathLike, *, kind: str | None = None, force: bool = False, sources=(),
+                     what: str = "-o", replaces: bool = True) -> bool:
     """Refuse, before any work, an output folder panav must not replace; return True if it exists.
 
-    ``target`` may be missing, an empty folder, or a folder panav wrote (its marker, or a
-    panav 0.1 layout). Anything else (a file, a folder of the user's) is refused unless
-    ``force``, and never when it is, holds or lies inside one of ``sources``, the current
-    folder or one of its parents. The nearest existing parent must be writable.
+    ``target`` may be missing, an empty folder, or a folder panav wrote as ``kind`` (its
+    marker) that holds nothing but the files panav wrote. Anything else (a file, a folder of
+    the user's, a folder with files panav did not write, another kind of panav output) is
+    refused naming what is there, unless ``force``; never when it is, holds or lies inside one
+    of ``sources`` (every file the command reads), the current folder or one of its parents.
+    ``replaces``: the command replaces the folder whole (else it writes into it and keeps the
+    user's files: ``evaluate``). The nearest existing parent must be writable.
 
     Raises
     ------
     InputError
     """
-    from .errors import InputError
+    import warnings
+
+    from .errors import InputError, PanavWarning
 
     target = Path(target)
-    full = target.resolve()
+    try:
+        full = target.resolve(strict=False)
+    except (OSError, RuntimeError) as exc:  # a symlink loop
+        raise InputError(f"{what} {target} cannot be resolved ({exc})", hint="give a new folder name") from None
     cwd = Path.cwd().resolve()
     if _inside(cwd, full):
         raise InputError(f"{what} {target} is the current folder or one of its parents; panav replaces its output "
                          "folder as a whole", hint="give a new folder, e.g. -o ./out")
     for src in sources:
-        if src is None:
+        if src is None or str(src) == "":
             continue
         s = Path(src).resolve()
         if _inside(s, full) or _inside(full, s):
@@ -250,15 +321,27 @@ def check_output_dir(target: str | os.PathLike, *, force: bool = False, sources=
         raise InputError(f"{what} {target} exists and is not a folder; panav will not replace it",
                          hint="give a new folder name")
     exists = target.is_dir()
-    if exists and any(target.iterdir()) and panav_kind(target) is None:
-        if not force:
-            raise InputError(f"{what} {target} is a folder panav did not write; refusing to replace it",
-                             hint="give a new or empty folder, or --force to replace it")
-        import warnings
-
-        from .errors import PanavWarning
-
-        warnings.warn(f"--force: replacing {target}, a folder panav did not write", PanavWarning, stacklevel=2)
+    if exists and replaces and os.path.ismount(full):
+        raise InputError(f"{what} {target} is a mount point; panav replaces its output folder as a whole",
+                         hint="give a folder inside it")
+    if exists and any(target.iterdir()):
+        marker = read_marker(target)
+        foreign = foreign_files(target, marker) if marker is not None else []
+        problem = None
+        if marker is None:
+            problem = f"{what} {target} is a folder panav did not write"
+        elif kind is not None and marker["kind"] != kind:
+            problem = f"{what} {target} holds a panav {marker['kind']}, not a {kind}" + (
+                f", and files panav did not write: {_named(foreign)}" if foreign else "")
+        elif foreign:
+            problem = f"{what} {target} holds files panav did not write: {_named(foreign)}"
+        if problem is not None:
+            if not force:
+                raise InputError(f"{problem}; refusing to {'replace' if replaces else 'write into'} it",
+                                 hint="give a new or empty folder (or move those files), or --force")
+            warnings.warn(f"--force: {'replacing' if replaces else 'writing into'} {target} ({problem.split(' is ')[-1]}"
+                          f"{'' if replaces else '; the files panav did not write stay and stay yours'})",
+                          PanavWarning, stacklevel=2)
     parent = full.parent if not exists else full
     while not parent.exists():
         parent = parent.parent
@@ -293,16 +376,21 @@ _EXCHANGE = _renameat2_exchange() if os.name == "posix" else None
 
 
 def _recover(target: Path) -> None:
-    """Undo what a killed run left beside ``target``: restore ``.NAME.old`` when ``target`` is gone,
-    remove finished swaps and unfinished temporary folders (callers hold the target's lock)."""
+    """Undo what a killed run left beside ``target``: restore ``.NAME.old`` when ``target`` is gone, remove
+    finished swaps and unfinished temporary folders (callers hold the target's lock). Only folders that
+    panav's own marker says it made are touched: a user's ``.NAME.old`` or ``.NAME.x.tmp`` stays as it is."""
     old = target.parent / f".{target.name}.old"
-    if old.is_dir() and not target.exists():
-        os.replace(old, target)
-    if old.exists():
-        shutil.rmtree(old, ignore_errors=True)
+    m = read_marker(old) if old.is_dir() and not old.is_symlink() else None
+    if m is not None and m.get("kind") != TEMPORARY:
+        if not target.exists():
+            os.replace(old, target)
+        else:
+            shutil.rmtree(old, ignore_errors=True)
     for stale in target.parent.glob(f".{target.name}.*.tmp"):
-        if stale.is_dir():
-            shutil.rmtree(stale, ignore_errors=True)
+        if stale.is_dir() and not stale.is_symlink():
+            m = read_marker(stale)
+            if m is not None and m.get("target") == target.name:  # panav's, made for this target
+                shutil.rmtree(stale, ignore_errors=True)
 
 
 @contextlib.contextmanager
@@ -322,7 +410,7 @@ def _locked(target: Path) -> Iterator[None]:
 def atomic_dir(target: str | os.PathLike, *, kind: str = "output") -> Iterator[Path]:
     """Yield a temporary folder beside ``target``; swap it into place, whole, on success.
 
-    The new folder gets panav's marker (``kind``). The swap is one atomic exchange of the
+    The new folder gets panav's marker (``kind`` and the files written). The swap is one atomic exchange of the
     two folders where the system has it (Linux renameat2), else two renames through a
     fixed sibling ``.NAME.old`` that the next run restores if a kill fell between them.
     Writers into the same parent folder queue on a lock on it; leftovers of killed runs are
@@ -334,8 +422,9 @@ def atomic_dir(target: str | os.PathLike, *, kind: str = "output") -> Iterator[P
         _recover(target)
         tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent))
         try:
+            write_marker(tmp, TEMPORARY, files=[], target=target.name)  # a leftover the next run may remove
             yield tmp
-            (tmp / MARKER).write_text(json.dumps({"tool": "panav", "kind": kind}) + "\n", encoding="utf-8")
+            write_marker(tmp, kind, target=target.name)  # the manifest: every file written
             os.chmod(tmp, 0o777 & ~_umask())
             if target.exists():
                 if _EXCHANGE is not None and _EXCHANGE(tmp, target):

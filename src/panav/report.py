@@ -196,8 +196,22 @@ def write_evaluation_report(outdir: str | os.PathLike, results: Results) -> Path
 
 
 def rewrite(folder: str | os.PathLike) -> Path:
-    """``panav report DIR``: (re)write report.html of a plan or an evaluation output folder."""
+    """``panav report DIR``: (re)write report.html of a plan or an evaluation output folder.
+
+    Only in a folder panav wrote as a plan or an evaluation, and only when its report.html is
+    panav's too: a folder of the user's is refused (InputError), whatever files it holds.
+    """
+    from ._io import foreign_files, read_marker
+
     folder = Path(folder)
+    marker = read_marker(folder)
+    if marker is None or marker["kind"] not in ("plan", "evaluation"):
+        what = "a folder panav did not write" if marker is None else f"a panav {marker['kind']}"
+        raise InputError(f"{folder} is {what}, not a plan or an evaluation; report.html is written only there",
+                         hint="give a folder written by `panav plan` or `panav evaluate`")
+    if "report.html" in foreign_files(folder, marker):
+        raise InputError(f"{folder}/report.html is not panav's; refusing to overwrite it",
+                         hint="move it, then run `panav report` again")
     if (folder / "results.json").is_file():
         return write_evaluation_report(folder, read_results(folder / "results.json"))
     if (folder / "plan.json").is_file():

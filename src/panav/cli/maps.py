@@ -34,7 +34,7 @@ def synth(out_dir: Path = typer.Argument(..., metavar="OUT", help="Folder to wri
     from .._io import check_output_dir
     from ..synth import synthesize
 
-    check_output_dir(out_dir, force=force, what="OUT")
+    check_output_dir(out_dir, kind="synthetic dataset", force=force, what="OUT")
     t0 = time.perf_counter()
     written = synthesize(out_dir, preset=preset, archetype=archetype, seed=seed, spacing_m=spacing, area=area,
                          formats=names(formats, "--format"))
@@ -109,7 +109,7 @@ def build(ctx: typer.Context,
     from ..pipeline.build import ROOMS_AUTO, build_bundle, write_bundle
 
     auto = rooms == ROOMS_AUTO
-    check_output_dir(output, force=force, sources=(source, None if auto or rooms is None else Path(rooms), topology))
+    check_output_dir(output, kind="map bundle", force=force, sources=(source, None if auto or rooms is None else Path(rooms), topology))
     maps = dict(maps, obstacle_band_m=floats(maps["obstacle_band_m"], 2, "--obstacle-band"),
                 furniture_band_m=floats(maps["furniture_band_m"], 2, "--furniture-band"))
     opts = merge(BuildOptions(cache=not no_cache, topology_file=topology), fmt=fmt, rooms=rooms,

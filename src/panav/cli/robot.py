@@ -42,7 +42,7 @@ def export_nav2(mapdir: Path = typer.Argument(..., help="A map folder written by
     from ..maps.bundle import load_bundle
     from ..planning import load_plan
 
-    check_output_dir(output, force=force, sources=(mapdir, plan))
+    check_output_dir(output, kind="Nav2 export", force=force, sources=(mapdir, plan))
     bundle = load_bundle(mapdir)
     written = run_export(bundle, output, plan=load_plan(plan) if plan is not None else None,
                          alignment=Alignment.parse(align) if align else None,

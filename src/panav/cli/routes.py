@@ -57,7 +57,7 @@ def plan(ctx: typer.Context, mapdir: Path = typer.Argument(..., help="A map fold
 
     opts = planning.options(selector)
     opts.validate()
-    check_output_dir(output, force=force, sources=(mapdir, *planning.inputs))
+    check_output_dir(output, kind="plan", force=force, sources=(mapdir, *planning.inputs))
     bundle = load_bundle(mapdir)
     with progress_bar(ctx) as prog:
         if prog:
@@ -132,7 +132,8 @@ def evaluate(ctx: typer.Context,
                            float_list(privacy_weights, "--privacy-weights") if privacy_weights else (), executor,
                            ray_address)
     eps, _ = load_episodes(episodes)
-    check_output_dir(output, force=force, sources=(episodes, *planning.inputs, *sorted({e.area for e in eps})))
+    check_output_dir(output, kind="evaluation", force=force, replaces=False,
+                     sources=(episodes, *planning.inputs, *sorted({e.area for e in eps})))
     with progress_bar(ctx) as prog:
         results = run_eval(eps, output, ev, plan=opts, progress=prog)
     if as_json:

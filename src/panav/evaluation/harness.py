@@ -8,6 +8,8 @@ from their ``episode.json``. Outputs (``OUTDIR``): ``episodes/<NN>_<area>_<start
 """
 from __future__ import annotations
 
+import contextlib
+import fnmatch
 import hashlib
 import json
 import os
@@ -20,11 +22,12 @@ from pathlib import Path
 import numpy as np
 
 from .. import render
-from .._io import MARKER, write_bytes_atomic, write_json_atomic, write_text_atomic
+from .._io import (KIND_FILES, _files_below, foreign_files, write_bytes_atomic, write_json_atomic, write_marker,
+                   write_text_atomic)
 from ..errors import InputError, check_number
 from ..maps import load_bundle
 from ..pipeline import PlanOptions, costmap_for
-from ..records import BASELINE, ORACLE, AreaRef, EpisodeResult, Results
+from ..records import BASELINE, ORACLE, AreaRef, EpisodeResult, Results, read_plan_file
 from ..report import write_evaluation_report
 from ..selection import RateLimiters
 from .episode import Episode, run_episode
@@ -147,18 +150,41 @@ def evaluate(episodes: list[Episode], outdir: str | os.PathLike, options: Evalua
     ev = options or EvaluationOptions()
     opts = plan or PlanOptions()
     ev.validate(opts)
-    selectors, sensitive_types, sigma_d, save_field = ev.selectors, ev.sensitive_types, ev.sigma_d, ev.save_field
-    resume, workers, privacy_weights = ev.resume, ev.workers, tuple(float(v) for v in ev.privacy_weights)
-    executor, ray_address = ev.executor, ev.ray_address
-    if executor == "ray" and backend is not None:
+    if ev.executor == "ray" and backend is not None:
         raise InputError("a backend object cannot be sent to Ray tasks; give the VLM settings instead")
     for area in sorted({e.area for e in episodes}):  # fail early, before any work
         if not all((Path(area) / f).is_file() for f in ("scene.json", "maps.npz")):
             raise InputError(f"episode area is not a map folder: {area}", hint="build it with `panav build ... -o`")
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
-    if not (outdir / MARKER).exists():  # panav's from now on: a rerun may resume and rewrite it
-        write_text_atomic(outdir / MARKER, json.dumps({"tool": "panav", "kind": "evaluation"}) + "\n")
+    with _run_lock(outdir):  # two runs into one folder take turns, whole runs at a time
+        return _evaluate(episodes, outdir, ev, opts, backend=backend, progress=progress, area_names=area_names,
+                         limiters=limiters)
+
+
+@contextlib.contextmanager
+def _run_lock(outdir: Path):
+    import fcntl
+
+    fd = os.open(outdir, os.O_RDONLY)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)
+
+
+def _evaluate(episodes, outdir: Path, ev: EvaluationOptions, opts: PlanOptions, *, backend, progress, area_names,
+              limiters) -> Results:
+    selectors, sensitive_types, sigma_d, save_field = ev.selectors, ev.sensitive_types, ev.sigma_d, ev.save_field
+    resume, workers, privacy_weights = ev.resume, ev.workers, tuple(float(v) for v in ev.privacy_weights)
+    executor, ray_address = ev.executor, ev.ray_address
+    foreign = set(foreign_files(outdir))  # a folder of the user's written into with --force: its files stay theirs
+    clash = sorted(f for f in foreign if any(fnmatch.fnmatchcase(f, p) for p in KIND_FILES["evaluation"]))
+    if clash:
+        raise InputError(f"{outdir} holds files of yours that an evaluation would overwrite: {', '.join(clash[:5])}",
+                         hint="give a new folder, or move them")
+    write_marker(outdir, "evaluation", files=[f for f in _files_below(outdir) if f not in foreign])
     bundles: dict[str, object] = {}
     lock = threading.Lock()
     limiters = limiters if limiters is not None else RateLimiters()
@@ -197,8 +223,9 @@ def evaluate(episodes: list[Episode], outdir: str | os.PathLike, options: Evalua
             try:
                 saved = json.loads(marker.read_text())
                 if saved.get("key") == keys[i]:
+                    read_plan_file(folder_of(i, ep) / "plan.json")  # a damaged episode is computed again
                     return EpisodeResult.from_dict(saved["row"])
-            except (ValueError, KeyError, TypeError):
+            except (ValueError, KeyError, TypeError, RecursionError, InputError):
                 return None
         return None
 
@@ -251,4 +278,5 @@ def evaluate(episodes: list[Episode], outdir: str | os.PathLike, options: Evalua
         areas, methods, {a: {m: summary.areas[a][m].p_risk for m in methods} for a in areas},
         {a: {m: summary.areas[a][m].length_cells for m in methods} for a in areas}))
     write_evaluation_report(outdir, results)
+    write_marker(outdir, "evaluation", files=[f for f in _files_below(outdir) if f not in foreign])
     return results
