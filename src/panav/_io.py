@@ -31,7 +31,15 @@ def cache_dir(*parts: str) -> Path:
         xdg = os.environ.get("XDG_CACHE_HOME")
         base = Path(xdg) / "panav" if xdg else Path.home() / ".cache" / "panav"
     path = base.joinpath(*parts)
-    path.mkdir(parents=True, exist_ok=True)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:  # the cache is an optimisation: without it panav is only slower
+        import warnings
+
+        from .errors import CacheWarning
+
+        warnings.warn(f"panav's cache folder {base} cannot be used ({exc.strerror or type(exc).__name__}); going on "
+                      "without the cache (set PANAV_CACHE_DIR to a writable folder)", CacheWarning, stacklevel=2)
     return path
 
 
@@ -441,22 +449,55 @@ def atomic_dir(target: str | os.PathLike, *, kind: str = "output") -> Iterator[P
             raise
 
 
+max_structured_bytes = 64 * 1024 * 1024  # [bytes] a rooms, episodes, topology or config file larger than this is refused
+
+
+def _yaml_loader():
+    """PyYAML's safe loader without aliases: ``*name`` references (how a 500-byte file expands to gigabytes,
+    the "billion laughs") are refused; panav's files never need them."""
+    import yaml
+
+    class NoAliases(yaml.SafeLoader):
+        def compose_node(self, parent, index):
+            if self.check_event(yaml.AliasEvent):
+                event = self.peek_event()
+                raise yaml.composer.ComposerError(None, None, "aliases (*name) are not allowed in panav's files",
+                                                  event.start_mark)
+            return super().compose_node(parent, index)
+
+    return NoAliases
+
+
 def load_structured(path: str | os.PathLike) -> Any:
-    """Load a YAML or JSON file (chosen by suffix; YAML is a superset of JSON)."""
+    """Load a YAML or JSON file (chosen by suffix; YAML is a superset of JSON).
+
+    UTF-8 text only, at most :data:`max_structured_bytes`; YAML aliases and nesting deeper than
+    Python can follow are refused (DataFormatError): a file cannot make panav do unbounded work.
+    """
     from .errors import DataFormatError, InputError
 
     path = Path(path)
     if not path.is_file():
         raise InputError(f"file not found: {path}")
-    text = path.read_text(encoding="utf-8")
+    if path.stat().st_size > max_structured_bytes:
+        raise DataFormatError(f"{path}: {path.stat().st_size / 1e6:.0f} MB; files panav reads are at most "
+                              f"{max_structured_bytes / 1e6:.0f} MB")
+    try:
+        text = path.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise DataFormatError(f"{path}: not UTF-8 text (byte {exc.start})", hint="save it as UTF-8") from None
     try:
         if path.suffix.lower() == ".json":
             return json.loads(text)
         import yaml
 
-        return yaml.safe_load(text)
-    except (ValueError, Exception) as exc:  # yaml.YAMLError, json.JSONDecodeError
+        return yaml.load(text, Loader=_yaml_loader())  # noqa: S506 (a safe loader, aliases refused)
+    except (ValueError, RecursionError, Exception) as exc:  # yaml.YAMLError, json.JSONDecodeError
         if isinstance(exc, InputError):
             raise
         first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise DataFormatError(f"{path}: not valid {path.suffix.lstrip('.').upper() or 'YAML'}: {first}") from exc
+        if isinstance(exc, RecursionError):
+            first = "nested too deeply"
+        elif "aliases" in str(exc):
+            first = "aliases (*name) are not allowed in panav's files"
+        raise DataFormatError(f"{path}: not valid {path.suffix.lstrip('.').upper() or 'YAML'}: {first}") from None

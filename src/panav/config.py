@@ -54,6 +54,19 @@ PROFILE_KEYS = {**{k: t for k, t in KEYS.items() if k not in ("max_image_px", "i
 _ENV_NAME = __import__("re").compile(r"^[A-Za-z_][A-Za-z0-9_]{0,127}$")
 
 
+_KEY_PREFIXES = ("sk-", "sk_", "ghp_", "gho_", "ghu_", "ghs_", "ghr_", "github_pat_", "glpat-", "xoxa-", "xoxb-",
+                 "xoxp-", "xoxr-", "xoxs-", "akia", "asia", "hf_", "pk_", "rk_", "aiza")
+
+
+def looks_like_a_key(name: str) -> bool:
+    """True when a would-be variable name looks like a secret: a known key prefix, or long and random-looking
+    (lower-case letters and digits mixed, as tokens are; variable names are UPPER_CASE words)."""
+    low = name.lower()
+    if low.startswith(_KEY_PREFIXES):
+        return True
+    return len(name) >= 24 and any(c.islower() for c in name) and sum(c.isdigit() for c in name) >= 4
+
+
 def config_path(explicit: str | os.PathLike | None = None) -> Path | None:
     if explicit:
         p = Path(explicit)
@@ -115,7 +128,7 @@ def load_profiles(explicit: str | os.PathLike | None = None) -> dict[str, dict]:
         if not st.get("model"):
             raise DataFormatError(f"{p}: [vlm.{name}] needs a model")
         env = st.get("api_key_env")
-        if env is not None and not _ENV_NAME.match(env):
+        if env is not None and (not _ENV_NAME.match(env) or looks_like_a_key(env)):
             raise DataFormatError(f"{p}: [vlm.{name}] api_key_env must name an environment variable "
                                   f"(like OPENAI_API_KEY), not hold a key")
         out[name] = st

@@ -75,6 +75,16 @@ class PanavWarning(UserWarning):
     """Base class of panav's warnings (the CLI prints them as one line each)."""
 
 
+class CacheWarning(PanavWarning):
+    """panav's cache cannot be used (read-only, a file, full): the work goes on without it."""
+
+
+class OutputError(PanavError):
+    """An output cannot be written: no space left, a read-only file system (the message names the folder)."""
+
+    exit_status = ExitStatus.BAD_INPUT
+
+
 class MalformedRowsWarning(PanavWarning):
     """Rows of a data file were skipped (file, line numbers and count in the message)."""
 

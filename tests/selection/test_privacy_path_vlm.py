@@ -78,13 +78,16 @@ def test_bad_answers_fall_back_to_the_rule_weights_and_say_so(small_mapdir, tmp_
     bad = [Reply("I cannot help with that."), weights_reply({"office_2": 7.0}), Reply(status=500),
            weights_reply({"office_2": -1}), Reply("")]
     vlm_server.script = lambda i, body: bad[i % len(bad)]
-    code, plan, err = run(capsys, small_mapdir, tmp_path / "p", vlm_server, "--on-vlm-failure", "privacy",
+    code, plan, err = run(capsys, small_mapdir, tmp_path / "p", vlm_server, "--on-vlm-failure", "privacy-path",
                           "--vlm-retries", "0")
     assert code == 0, err
     rec = plan["selection"]["privacy_path"]
     assert rec["weights_source"] == "rule (fallback)"
     assert plan["selection"]["fallback"]["selector"] == "privacy-path" and "valid vote" in plan["selection"]["fallback"]["reason"]
     assert "warning" in err
+    code, plan, err = run(capsys, small_mapdir, tmp_path / "r", vlm_server, "--on-vlm-failure", "privacy",
+                          "--vlm-retries", "0")
+    assert code == 0 and plan["selector"] == "privacy" and plan["selection"]["fallback"]["selector"] == "privacy"
     code, plan, err = run(capsys, small_mapdir, tmp_path / "q", vlm_server, "--vlm-retries", "0", "--no-cache")
     assert code == ExitStatus.VLM_FAILURE and "VLM room weights failed" in err
 

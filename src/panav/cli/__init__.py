@@ -7,8 +7,11 @@ the readers. Each :class:`~panav.errors.PanavError` becomes one line on stderr a
 """
 from __future__ import annotations
 
+import errno
 import importlib
+import shutil
 import sys
+from pathlib import Path
 import warnings
 from typing import List, Optional
 
@@ -113,12 +116,35 @@ def main(argv: Optional[List[str]] = None) -> int:
             err.print(f"[red]error:[/] {_escape(e.message)}" + (f"\n  hint: {_escape(e.hint)}" if e.hint else ""),
                       markup=True, highlight=False)
             return e.exit_status
-        except Exception as e:  # a bug: one line, the traceback with --debug
+        except OSError as e:
+            if e.errno not in _NO_ROOM:
+                return _internal(e, debug)
             if debug:
                 err.print_exception()
-            err.print(f"[red]internal error:[/] {type(e).__name__}: {_escape(str(e))} "
-                      "(run with --debug for the traceback)", markup=True, highlight=False)
-            return ExitStatus.ERROR
+            where = Path(e.filename).parent if e.filename else Path.cwd()
+            while not where.exists() and where != where.parent:
+                where = where.parent
+            try:
+                free = f"; {shutil.disk_usage(where).free / 1e6:,.0f} MB free there"
+            except OSError:
+                free = ""
+            err.print(f"error: cannot write in {where}: {e.strerror or e}{free}; nothing half-written was left",
+                      markup=False, highlight=False)
+            err.print("  hint: free some space (or write elsewhere with -o) and run it again", markup=False)
+            return ExitStatus.BAD_INPUT
+        except Exception as e:  # a bug: one line, the traceback with --debug
+            return _internal(e, debug)
+
+
+_NO_ROOM = (errno.ENOSPC, errno.EDQUOT, errno.EROFS)  # the disk is full or read-only: not a bug
+
+
+def _internal(e: BaseException, debug: bool) -> int:
+    if debug:
+        err.print_exception()
+    err.print(f"[red]internal error:[/] {type(e).__name__}: {_escape(str(e))} (run with --debug for the traceback)",
+              markup=True, highlight=False)
+    return ExitStatus.ERROR
 
 
 def _escape(text: str) -> str:

@@ -14,6 +14,7 @@ import hashlib
 import json
 import os
 import re
+import shutil
 import threading
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass
@@ -241,10 +242,14 @@ def _evaluate(episodes, outdir: Path, ev: EvaluationOptions, opts: PlanOptions, 
         fresh = row is None
         if fresh:
             bundle, costmap = bundle_of(ep.area)
-            row = run_episode(ep, bundle, selectors=selectors, opts=opts, outdir=folder_of(i, ep),
-                              sensitive_types=sensitive_types, sigma_d=sigma_d, save_field=save_field,
-                              backend=backend, costmap=costmap, privacy_weights=privacy_weights,
-                              limiters=limiters)
+            try:
+                row = run_episode(ep, bundle, selectors=selectors, opts=opts, outdir=folder_of(i, ep),
+                                  sensitive_types=sensitive_types, sigma_d=sigma_d, save_field=save_field,
+                                  backend=backend, costmap=costmap, privacy_weights=privacy_weights,
+                                  limiters=limiters)
+            except BaseException:  # nothing half-written: an unfinished episode's folder goes (it is recomputed)
+                shutil.rmtree(folder_of(i, ep), ignore_errors=True)
+                raise
         row = finish(i, ep, row, fresh)
         with lock:
             done[0] += 1

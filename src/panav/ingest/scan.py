@@ -43,6 +43,8 @@ class RoomPolygon:
 
 
 max_coordinate_m = 1e7  # [m] beyond any building (UTM northings stay below this)
+max_polygon_vertices = 20_000  # a room outline has tens of corners; the crossing test stays within seconds
+closed_ring_tolerance_m = 1e-6  # [m] a last vertex this close to the first closes the ring (absolute)
 _NAME_RE = __import__("re").compile(r"^[A-Za-z][A-Za-z0-9_.-]{0,63}$")
 
 
@@ -90,7 +92,10 @@ def load_rooms_file(path: str | os.PathLike) -> list[RoomPolygon]:
                 or np.abs(arr).max() >= max_coordinate_m:
             raise DataFormatError(f"{path}: room {name}: polygon must be >= 3 [x, y] pairs of finite metres "
                                   f"(|x|, |y| < {max_coordinate_m:g})")
-        if np.allclose(arr[0], arr[-1]):
+        if len(arr) > max_polygon_vertices:
+            raise DataFormatError(f"{path}: room {name}: polygon of {len(arr):,} vertices (at most "
+                                  f"{max_polygon_vertices:,})", hint="a room outline needs tens of corners: simplify it")
+        if np.all(np.abs(arr[0] - arr[-1]) <= closed_ring_tolerance_m):  # absolute: UTM coordinates are 1e6 m
             arr = arr[:-1]
         if self_intersects(arr):
             raise DataFormatError(f"{path}: room {name}: polygon edges cross each other",

@@ -54,6 +54,11 @@ class PlanOptions:
         from ..errors import check_number
         from ..planning import CostmapParams
 
+        from ..selection.backend import check_base_url
+
+        for v in (self.vlm, *dict(self.profiles).values()):  # a bad URL is refused even when no VLM runs
+            if v is not None:
+                check_base_url(v.base_url)
         check_selectors(selectors or (self.selector,), self.selection_options())
         CostmapParams(self.robot_radius_m, self.centre_weight, self.centre_range_m).validate()
         check_number("--k", self.k, lo=1, hi=100)

@@ -10,6 +10,7 @@ it is never logged, printed or written anywhere.
 """
 from __future__ import annotations
 
+import math
 import os
 import time
 from dataclasses import dataclass, field
@@ -20,6 +21,7 @@ from urllib.parse import urlsplit, urlunsplit
 API_KEY_VARS = ("PANAV_API_KEY", "OPENAI_API_KEY")
 NO_KEY = "no-key"  # sent to servers that need none (local servers ignore it)
 max_answer_bytes_default = 2_000_000  # [bytes] a reply larger than this is refused (a VLM answer is a few kB)
+deadline_grace_s = 0.25  # [s] past a request's timeout before it is abandoned
 INSECURE_KEY_VAR = "PANAV_ALLOW_INSECURE_KEY"  # =1: send the key over plain http to a non-loopback host
 
 
@@ -70,6 +72,28 @@ def public_url(url: str | None) -> str | None:
     if parts.port:
         netloc += f":{parts.port}"
     return urlunsplit((parts.scheme, netloc, parts.path, "", ""))
+
+
+def check_base_url(url: str | None) -> None:
+    """InputError unless ``url`` is an http(s) URL with a host and a valid port. The message never repeats
+    the URL's user name, password or query (keys hide there)."""
+    from ..errors import InputError
+
+    if url is None:
+        return
+    hint = "give the server's URL with its scheme, e.g. http://127.0.0.1:8000/v1 (credentials go in the key variable)"
+    if not isinstance(url, str) or "://" not in url:
+        raise InputError("--vlm-base-url needs a scheme (http:// or https://)", hint=hint)
+    try:
+        parts = urlsplit(url)
+        port = parts.port  # ValueError for 99999, abc
+        host = parts.hostname
+    except ValueError:
+        raise InputError("--vlm-base-url is not a valid URL (its host or port cannot be read)", hint=hint) from None
+    if parts.scheme not in ("http", "https") or not host:
+        raise InputError("--vlm-base-url must be an http:// or https:// URL with a host", hint=hint)
+    if port == 0:
+        raise InputError("--vlm-base-url has port 0", hint=hint)
 
 
 def is_loopback(host: str | None) -> bool:
@@ -151,9 +175,34 @@ class OpenAICompatibleBackend:
         self._client = openai.OpenAI(base_url=base_url, api_key=key or NO_KEY, max_retries=0)
 
     def complete(self, messages: list[dict], *, temperature: float, timeout_s: float) -> Completion:
-        """One request, ended after ``timeout_s`` of wall time whatever the server does (trickling
-        included), refused past :attr:`max_answer_bytes`; a reply that is not a chat completion
-        is a non-retryable :class:`BackendError`."""
+        """One request, ended after ``timeout_s`` of wall time whatever the server does (a server that
+        trickles its status line, headers or body included), refused past :attr:`max_answer_bytes`; a
+        reply that is not a chat completion is a non-retryable :class:`BackendError`.
+
+        The request runs in a worker thread that this call waits for at most ``timeout_s``: the
+        deadline covers connecting, the headers and the body, whatever the transport's own
+        per-read timeouts allow.
+        """
+        import threading
+
+        out: dict = {}
+
+        def work():
+            try:
+                out["value"] = self._complete(messages, temperature=temperature, timeout_s=timeout_s)
+            except BaseException as e:  # handed to the caller
+                out["error"] = e
+
+        worker = threading.Thread(target=work, name="panav-vlm-request", daemon=True)
+        worker.start()
+        worker.join(timeout_s + deadline_grace_s)
+        if worker.is_alive():  # abandoned: the thread ends when the server or the transport gives up
+            raise BackendError(f"timed out after {timeout_s:g} s (no whole answer)", retryable=True)
+        if "error" in out:
+            raise out["error"]
+        return out["value"]
+
+    def _complete(self, messages: list[dict], *, temperature: float, timeout_s: float) -> Completion:
         import json
 
         oa = self._openai
@@ -198,8 +247,8 @@ class OpenAICompatibleBackend:
             from openai.types.chat import ChatCompletion
 
             r = ChatCompletion.model_validate(json.loads(bytes(body)))
-        except (ValueError, TypeError) as e:  # not JSON, or not a chat completion
-            raise BackendError("malformed reply (not a chat completion)", retryable=False) from e
+        except (ValueError, TypeError, RecursionError) as e:  # not JSON, not a chat completion, nested too deeply
+            raise BackendError("malformed reply (not a chat completion)", retryable=False) from None
         choice = r.choices[0] if r.choices else None
         text = None
         if choice is not None and choice.message is not None:
@@ -208,5 +257,6 @@ class OpenAICompatibleBackend:
                 text = None  # a refusal is an invalid vote
         usage = {}
         if r.usage is not None:
-            usage = {k: v for k, v in r.usage.model_dump().items() if isinstance(v, (int, float))}
+            usage = {k: v for k, v in r.usage.model_dump().items()  # NaN, 1e999 and 5000-digit counts dropped
+                     if isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and abs(v) < 1e15}
         return Completion(text, usage, choice.finish_reason if choice is not None else None)

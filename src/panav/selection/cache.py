@@ -24,6 +24,10 @@ def cache_key(*, model: str, base_url: str | None, prompt: str, images: list[byt
     return h.hexdigest()
 
 
+def _no_constant(name: str):
+    raise ValueError(f"{name} in a cache entry")  # NaN and Infinity could never be written back as JSON
+
+
 class AnswerCache:
     """``get(key)`` -> dict or None; ``put(key, dict)``."""
 
@@ -36,8 +40,10 @@ class AnswerCache:
     def get(self, key: str) -> dict | None:
         p = self._path(key)
         try:
-            d = json.loads(p.read_text())
-        except (OSError, ValueError):
+            if p.stat().st_size > 4 * 1024 * 1024:
+                return None
+            d = json.loads(p.read_text(), parse_constant=_no_constant)
+        except (OSError, ValueError, RecursionError, UnicodeDecodeError):  # a damaged or poisoned entry: ask again
             return None
         if not (isinstance(d, dict) and isinstance(d.get("text"), str)):
             return None

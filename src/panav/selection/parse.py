@@ -5,9 +5,35 @@ import json
 import re
 from dataclasses import dataclass
 
-_FENCE = re.compile(r"```(?:json|JSON)?\s*(.*?)```", re.S)
-_ID = re.compile(r"^\s*(?:path[\s_#-]*|route[\s_#-]*|id[\s_#-]*)?(\d+)\s*$", re.I)
-_LOOSE_ID = re.compile(r'"?path_id"?\s*[:=]\s*"?(?:path[\s_#-]*)?(\d+)(?![\d.eE])', re.I)
+_ID = re.compile(r"^\s{0,8}(?:path[\s_#-]{0,3}|route[\s_#-]{0,3}|id[\s_#-]{0,3})?(\d{1,9})\s{0,8}$", re.I)
+_LOOSE_ID = re.compile(r'"?path_id"?[ \t]{0,8}[:=][ \t]{0,8}"?(?:path[ _#-]{0,3})?(\d{1,9})(?![\d.eE])', re.I)
+max_answer_chars = 200_000  #: an answer is read from its first and last 100 k characters (replies are short)
+max_id = 10 ** 9  #: larger ids are not a candidate's (and cost nothing to refuse)
+
+
+def _bounded(text: str) -> str:
+    """``text`` cut to its head and tail when longer than :data:`max_answer_chars` (parsing stays linear)."""
+    if len(text) <= max_answer_chars:
+        return text
+    half = max_answer_chars // 2
+    return text[:half] + "\n" + text[-half:]
+
+
+def _fences(text: str) -> list[str]:
+    """The contents of the ```...``` blocks of ``text`` (a language tag such as ``json`` dropped), in one pass."""
+    out, pos = [], 0
+    while True:
+        a = text.find("```", pos)
+        if a < 0:
+            return out
+        b = text.find("```", a + 3)
+        if b < 0:
+            return out
+        body = text[a + 3:b]
+        if body[:4].lower() == "json":
+            body = body[4:]
+        out.append(body.strip())
+        pos = b + 3
 
 
 @dataclass(frozen=True)
@@ -24,10 +50,10 @@ def parse_id(value) -> int | None:
     if isinstance(value, bool):
         return None
     if isinstance(value, int):
-        return value
+        return value if 0 <= value < max_id else None
     if isinstance(value, float) and value.is_integer():
-        return int(value)
-    if isinstance(value, str):
+        return int(value) if 0 <= value < max_id else None
+    if isinstance(value, str) and len(value) <= 64:
         m = _ID.match(value)
         if m:
             return int(m.group(1))
@@ -60,14 +86,18 @@ def _objects(text: str):
                     obj = json.loads(text[start:i + 1])
                     if isinstance(obj, dict):
                         found.append(obj)
-                except ValueError:
+                except (ValueError, RecursionError):  # not JSON, nested too deeply, or an int of 5000 digits
                     pass
     return found[::-1]
 
 
 def json_objects(text: str) -> list[dict]:
-    """The JSON objects of a model's reply: those in code fences first, then any in the text (last first)."""
-    return [b for f in _FENCE.findall(text) for b in _objects(f)] + _objects(text)
+    """The JSON objects of a model's reply: those in code fences first, then any in the text (last first).
+
+    Linear in the reply's length, which is bounded (:data:`max_answer_chars`).
+    """
+    text = _bounded(text)
+    return [b for f in _fences(text) for b in _objects(f)] + _objects(text)
 
 
 def parse_answer(text: str | None) -> Answer:
@@ -84,7 +114,7 @@ def parse_answer(text: str | None) -> Answer:
             pid = parse_id(obj[key])
             if pid is not None:
                 return Answer(pid, str(obj.get("observation", "")), str(obj.get("reasoning", "")))
-    m = _LOOSE_ID.search(text)
+    m = _LOOSE_ID.search(_bounded(text))
     if m:
         return Answer(int(m.group(1)))
     return Answer(None)

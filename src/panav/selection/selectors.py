@@ -126,9 +126,11 @@ def parse_sensitivities(text: str | None, names: list[str]) -> tuple[dict | None
         for k, v in sens.items():
             if k not in known or isinstance(v, bool):
                 continue
+            if isinstance(v, str) and len(v) > 32:
+                continue
             try:
                 f = float(v)
-            except (TypeError, ValueError):
+            except (TypeError, ValueError, OverflowError):  # 1 followed by 400 zeros: no weight
                 continue
             if np.isfinite(f) and 0.0 <= f <= 1.0:
                 out[k] = f
@@ -169,11 +171,14 @@ def select_privacy_path_vlm(inp: SelectionInput) -> Selection:
                       "votes": opts.vlm.votes, "quorum": opts.vlm.needed,
                       "valid_votes": sum(v.valid for v in votes)}}
     if failure is not None:
-        if opts.on_vlm_failure == FAIL_ERROR:
-            _fallback(inp, failure, "VLM room weights")
-        sel = _privacy_path_selection(inp, "privacy-path-vlm", rule, {**record, "weights_source": "rule (fallback)"})
-        return Selection(sel.selector, sel.selected, sel.record, {"selector": "privacy-path", "reason": failure},
-                         sel.candidate)
+        if opts.on_vlm_failure == "privacy-path":  # the same path with the rule's weights
+            sel = _privacy_path_selection(inp, "privacy-path-vlm", rule,
+                                          {**record, "weights_source": "rule (fallback)"})
+            return Selection(sel.selector, sel.selected, sel.record, {"selector": "privacy-path", "reason": failure},
+                             sel.candidate)
+        fb = _fallback(inp, failure, "VLM room weights")  # exit 4 with 'error', else the selector asked for
+        return Selection(fb.selector, fb.selected, {**record, **dict(fb.record)},
+                         {"selector": fb.selector, "reason": failure}, fb.candidate)
     weights = rule.copy()
     source = {}
     for r in rooms:

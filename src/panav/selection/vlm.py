@@ -78,8 +78,15 @@ class VLMOptions:
         """Every value checked for type, finiteness and range, naming its option (InputError)."""
         import math
 
+        from ..config import looks_like_a_key
+        from .backend import check_base_url
+
         if not self.model:
             raise InputError("no VLM model given", hint="use --vlm-model NAME or set PANAV_VLM_MODEL")
+        check_base_url(self.base_url)
+        if self.api_key_env is not None and looks_like_a_key(self.api_key_env):
+            raise InputError(f"profile {self.name or '(plain)'}: api_key_env holds what looks like a key, not the "
+                             "name of a variable", hint="api_key_env = \"MY_KEY_VARIABLE\"; export MY_KEY_VARIABLE=...")
 
         def whole(name, v, lo, hi):
             if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:

@@ -1,0 +1,130 @@
+"""Promise: every bad input, bad reply or full disk ends in one line and its documented exit code (2 for input,
+4 or the fallback for the VLM), never "internal error" (exit 1) (issue 21, items 13-21)."""
+from __future__ import annotations
+
+import errno
+import json
+import os
+from pathlib import Path
+
+import pytest
+
+from panav.cli import main
+from panav.errors import ExitStatus
+from tests.selection.conftest import Reply
+
+HUGE = "9" * 5000
+
+
+def run(capsys, *args):
+    code = main([str(a) for a in args])
+    cap = capsys.readouterr()
+    assert "internal error" not in cap.err and "Traceback" not in cap.err, cap.err
+    return code, cap.out, cap.err
+
+
+def vlm_plan(capsys, mapdir, out, server, *extra, selector="vlm"):
+    return run(capsys, "plan", mapdir, "--start", "office_1", "--goal", "WC_1", "-o", out, "--selector", selector,
+               "--vlm-base-url", server.url, "--vlm-model", "m", "--vlm-retries", "0", *extra)
+
+
+@pytest.mark.parametrize("content", [
+    json.dumps({"path_id": HUGE}),  # 5000 digits as a string
+    '{"path_id": ' + HUGE + "}",  # as a number
+    "[" * 50_000 + "]" * 50_000,  # nested too deeply
+    '{"path_id": ' + "[" * 50_000 + "]" * 50_000 + "}",
+])
+def test_unreadable_ids_are_invalid_votes_and_the_fallback_applies(small_mapdir, tmp_path, capsys, vlm_server,
+                                                                   content):
+    vlm_server.script = lambda i, body: Reply(content)
+    code, _, err = vlm_plan(capsys, small_mapdir, tmp_path / "p", vlm_server, "--on-vlm-failure", "shortest")
+    assert code == 0 and "used the shortest selector" in err
+    code, _, err = vlm_plan(capsys, small_mapdir, tmp_path / "q", vlm_server)
+    assert code == ExitStatus.VLM_FAILURE
+
+
+def test_a_deeply_nested_envelope_is_a_malformed_reply(small_mapdir, tmp_path, capsys, vlm_server):
+    vlm_server.script = lambda i, body: Reply(raw=("{\"choices\": " + "[" * 50_000 + "]" * 50_000 + "}").encode())
+    code, _, err = vlm_plan(capsys, small_mapdir, tmp_path / "p", vlm_server)
+    assert code == ExitStatus.VLM_FAILURE and "malformed" in err
+
+
+def test_an_overflowing_sensitivity_is_no_weight(small_mapdir, tmp_path, capsys, vlm_server):
+    vlm_server.script = lambda i, body: Reply('{"sensitivity": {"office_2": 1' + "0" * 400 + "}}")
+    code, _, err = vlm_plan(capsys, small_mapdir, tmp_path / "p", vlm_server, "--on-vlm-failure", "shortest",
+                            selector="privacy-path-vlm")
+    assert code == 0 and "shortest" in err
+
+
+@pytest.mark.parametrize("usage", ['{"prompt_tokens": 1, "completion_tokens": 1, "total_tokens": 2, "cost": NaN}',
+                                   '{"prompt_tokens": 1, "completion_tokens": 1, "total_tokens": 2, "cost": 1e999}'])
+def test_a_nan_or_infinite_usage_never_breaks_plan_json(small_mapdir, tmp_path, capsys, vlm_server, usage):
+    envelope = ('{"id": "x", "object": "chat.completion", "created": 0, "model": "m", "choices": [{"index": 0, '
+                '"message": {"role": "assistant", "content": "{\\"path_id\\": 0}"}, "finish_reason": "stop"}], '
+                '"usage": ' + usage + '}')
+    vlm_server.script = lambda i, body: Reply(raw=envelope.encode())
+    code, _, err = vlm_plan(capsys, small_mapdir, tmp_path / "p", vlm_server, "--votes", "1")
+    assert code == 0, err
+    json.loads((tmp_path / "p" / "plan.json").read_text())  # strict JSON: no NaN
+
+
+def test_user_text_that_looks_like_markup_is_printed_as_text(small_dataset, tmp_path, capsys):
+    rooms = Path(small_dataset["rooms_file"])
+    text = rooms.read_text()
+    assert "type: office" in text
+    (tmp_path / "r.yaml").write_text(text.replace("type: office", "type: '[/bold]'", 1))
+    out = tmp_path / "odd [/x] name"
+    code, _, err = run(capsys, "build", small_dataset["ply"], "--rooms", tmp_path / "r.yaml", "-o", out,
+                       "--resolution", "0.05")
+    assert code == 0, err
+    for cmd in ("info", "rooms"):
+        code, out_text, _ = run(capsys, cmd, out)
+        assert code == 0 and ("[/x]" in out_text or "[/bold]" in out_text)
+
+
+def test_an_unusable_cache_folder_is_a_warning_not_an_error(small_mapdir, small_dataset, tmp_path, capsys,
+                                                             monkeypatch):
+    blocker = tmp_path / "cache-is-a-file"
+    blocker.write_text("")
+    monkeypatch.setenv("PANAV_CACHE_DIR", str(blocker))
+    code, _, err = run(capsys, "build", small_dataset["s3dis"], "-o", tmp_path / "m")
+    assert code == 0 and "without the cache" in err and err.count("without the cache") == 1
+
+
+def test_a_full_disk_is_one_line_and_nothing_half_written(small_mapdir, tmp_path, capsys, monkeypatch):
+    import panav.render as render
+
+    def full(*a, **k):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(tmp_path / "p" / "overview.png"))
+
+    monkeypatch.setattr(render, "save_plan_pictures", full)
+    code, _, err = run(capsys, "plan", small_mapdir, "--start", "office_1", "--goal", "WC_1", "-o", tmp_path / "p")
+    assert code == ExitStatus.BAD_INPUT and "No space left" in err and "MB free" in err
+    assert not (tmp_path / "p").exists() and not list(tmp_path.glob(".p.*"))
+    eps = tmp_path / "e.json"
+    eps.write_text(json.dumps({"episodes": [{"area": str(small_mapdir), "start": "office_1", "goal": "WC_1"}]}))
+    code, _, err = run(capsys, "evaluate", "--episodes", eps, "-o", tmp_path / "ev", "--selectors", "shortest")
+    assert code == ExitStatus.BAD_INPUT and "No space left" in err
+    assert not list((tmp_path / "ev" / "episodes").glob("*"))  # the unfinished episode's folder is gone
+
+
+@pytest.mark.parametrize("what", ["episodes", "results", "plan"])
+def test_malformed_or_non_utf8_files_exit_2(small_mapdir, tmp_path, capsys, what):
+    if what == "episodes":
+        (tmp_path / "e.yaml").write_bytes(b"episodes:\n- {area: \xff\xfe, start: a, goal: b}\n")
+        code, _, err = run(capsys, "evaluate", "--episodes", tmp_path / "e.yaml", "-o", tmp_path / "ev")
+        assert code == 2 and "UTF-8" in err
+        return
+    folder = tmp_path / what
+    assert run(capsys, "plan", small_mapdir, "--start", "office_1", "--goal", "WC_1", "-o", folder)[0] == 0
+    name = "plan.json"
+    if what == "results":
+        from panav._io import write_marker
+
+        (folder / "results.json").write_text('{"episodes": [], "summary": ')
+        write_marker(folder, "evaluation")
+        name = "results.json"
+    else:
+        (folder / name).write_text((folder / name).read_text()[:50])
+    code, _, err = run(capsys, "report", folder)
+    assert code == 2 and name in err
