@@ -33,13 +33,13 @@ def cache_dir(*parts: str) -> Path:
     path = base.joinpath(*parts)
     try:
         path.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:  # the cache is an optimisation: without it panav is only slower
+    except OSError:  # the cache is an optimisation: without it panav is only slower
         import warnings
 
         from .errors import CacheWarning
 
-        warnings.warn(f"panav's cache folder {base} cannot be used ({exc.strerror or type(exc).__name__}); going on "
-                      "without the cache (set PANAV_CACHE_DIR to a writable folder)", CacheWarning, stacklevel=2)
+        warnings.warn(f"panav's cache folder {base} is not a writable folder; going on without the cache "
+                      "(set PANAV_CACHE_DIR to a writable folder)", CacheWarning, stacklevel=1)
     return path
 
 
@@ -210,7 +210,8 @@ KIND_FILES = {
     "map bundle": ("maps.npz", "scene.json", "top_view.png", "traversable.png", "rooms.png", "rooms.yaml",
                    "labels.json"),
     "evaluation": ("results.json", "results.md", "results.csv", "leaderboard.csv", "results_bars.png", "report.html",
-                   "episodes/*/episode.json", "episodes/*/plan.json", "episodes/*/*.png", "episodes/*/risk_field.npy"),
+                   "episodes/*/episode.json", "episodes/*/plan.json", "episodes/*/*.png", "episodes/*/risk_field.npy",
+                   ".*.tmp", "episodes/*/.*.tmp"),  # (files being written by a run in progress)
     "Nav2 export": ("map.pgm", "map.yaml", "waypoints.json", "path.json", "rooms.geojson", "route_graph.geojson",
                     "privacy_mask.pgm", "privacy_mask.yaml", "README.txt", "*.geojson", "*.yaml", "*.pgm", "*.json"),
     "synthetic dataset": ("truth.json", "episodes.json", "rooms.yaml", "Area_*/*/*.txt", "Area_*/*/Annotations/*.txt",

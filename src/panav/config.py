@@ -104,10 +104,14 @@ def _typed(p: Path, table: str, items: dict, keys: dict) -> dict:
                                       hint="set OPENAI_API_KEY or PANAV_API_KEY (or a profile's api_key_env) in "
                                            "the environment")
             raise DataFormatError(f"{p}: unknown [{table}] setting '{k}'", hint=f"known: {', '.join(keys)}")
-        try:
-            out[k] = keys[k](v)
-        except (TypeError, ValueError):
-            raise DataFormatError(f"{p}: [{table}] {k} must be a {keys[k].__name__}") from None
+        want = keys[k]
+        ok = (isinstance(v, str) if want is str else
+              isinstance(v, int) and not isinstance(v, bool) if want is int else
+              isinstance(v, (int, float)) and not isinstance(v, bool))  # 1.9 or true is no vote count
+        if not ok:
+            raise DataFormatError(f"{p}: [{table}] {k} must be {'a whole number' if want is int else 'a ' + want.__name__}"
+                                  f", got {type(v).__name__} {v!r}"[:200])
+        out[k] = want(v)
     return out
 
 

@@ -88,7 +88,7 @@ def test_an_unusable_cache_folder_is_a_warning_not_an_error(small_mapdir, small_
     blocker.write_text("")
     monkeypatch.setenv("PANAV_CACHE_DIR", str(blocker))
     code, _, err = run(capsys, "build", small_dataset["s3dis"], "-o", tmp_path / "m")
-    assert code == 0 and "without the cache" in err and err.count("without the cache") == 1
+    assert code == 0 and "without the cache" in err and err.count("without the cache") == 1, err
 
 
 def test_a_full_disk_is_one_line_and_nothing_half_written(small_mapdir, tmp_path, capsys, monkeypatch):
@@ -128,3 +128,32 @@ def test_malformed_or_non_utf8_files_exit_2(small_mapdir, tmp_path, capsys, what
         (folder / name).write_text((folder / name).read_text()[:50])
     code, _, err = run(capsys, "report", folder)
     assert code == 2 and name in err
+
+
+@pytest.mark.parametrize("line,needle", [("votes = 1.9", "whole number"), ("votes = true", "whole number"),
+                                         ('temperature = "hot"', "float")])
+def test_config_values_of_the_wrong_type_are_refused(small_mapdir, tmp_path, capsys, line, needle):
+    cfg = tmp_path / "c.toml"
+    cfg.write_text(f'[vlm]\nmodel = "m"\n{line}\n')
+    code, _, err = run(capsys, "plan", small_mapdir, "--start", "office_1", "--goal", "WC_1", "-o", tmp_path / "p",
+                       "--config", cfg)
+    assert code == 2 and needle in err
+
+
+def test_an_empty_area_names_the_episode(tmp_path, capsys):
+    (tmp_path / "e.yaml").write_text("episodes:\n- {area: '', start: a, goal: b}\n")
+    code, _, err = run(capsys, "evaluate", "--episodes", tmp_path / "e.yaml", "-o", tmp_path / "ev")
+    assert code == 2 and "episode #1" in err and "area" in err
+
+
+def test_a_georeferenced_export_carries_no_wrong_crs(tmp_path):
+    from panav.export.nav2 import MAP_FRAME_CRS, _collection
+    from panav.maps import MapBundle
+
+    class Maps:  # only the frame matters here
+        rooms = ()
+
+    local = _collection("rooms", [], None)
+    assert local["crs"] == MAP_FRAME_CRS
+    geo = _collection("rooms", [], MapBundle(Maps(), frame_offset_m=(500000.0, 5000000.0, 0.0)))
+    assert "crs" not in geo

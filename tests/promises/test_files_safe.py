@@ -3,7 +3,6 @@ panav's own marker says it wrote are replaced or cleaned (the adversarial run of
 from __future__ import annotations
 
 import json
-import threading
 
 import pytest
 
@@ -109,17 +108,15 @@ def test_two_evaluations_into_one_folder_take_turns(small_mapdir, tmp_path, caps
     eps = tmp_path / "e.json"
     eps.write_text(json.dumps({"episodes": [{"area": str(small_mapdir), "start": "office_1", "goal": "WC_1"},
                                             {"area": str(small_mapdir), "start": "office_1", "goal": "WC_1"}]}))
+    import subprocess
+    import sys
+
     out = tmp_path / "ev"
-    codes = []
-    runs = [threading.Thread(target=lambda s=s: codes.append(main(["-q", "evaluate", "--episodes", str(eps), "-o",
-                                                                    str(out), "--selectors", s])))
+    runs = [subprocess.Popen([sys.executable, "-m", "panav", "-q", "evaluate", "--episodes", str(eps), "-o", str(out),
+                              "--selectors", s], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
             for s in ("shortest", "shortest,privacy")]
-    for t in runs:
-        t.start()
-    for t in runs:
-        t.join()
-    capsys.readouterr()
-    assert codes == [0, 0]
+    errs = [p.communicate(timeout=240)[1] for p in runs]
+    assert [p.returncode for p in runs] == [0, 0], errs
     res = json.loads((out / "results.json").read_text())
     for e in res["episodes"]:  # whichever ran last, its results and its episodes agree
         ep_plan = json.loads((out / e["plan"]).read_text())
@@ -148,3 +145,17 @@ def test_a_symlink_loop_or_a_mount_point_is_refused_before_any_work(small_mapdir
         target = "/proc" if __import__("os").path.ismount("/proc") else pytest.skip("no mount point to try")
     code, err = plan(capsys, small_mapdir, target)
     assert code == 2 and "internal error" not in err
+
+
+def test_the_cache_stays_under_its_cap_after_a_build_and_after_vlm_answers(small_dataset, small_mapdir, tmp_path,
+                                                                           capsys, monkeypatch, vlm_server):
+    from panav._io import cache_stats
+
+    monkeypatch.setenv("PANAV_CACHE_DIR", str(tmp_path / "cache"))
+    monkeypatch.setenv("PANAV_CACHE_MAX", "1")
+    assert main(["-q", "build", small_dataset["s3dis"], "-o", str(tmp_path / "m")]) == 0
+    assert cache_stats()["bytes"] <= 1
+    assert main(["-q", "plan", str(small_mapdir), "--start", "office_1", "--goal", "WC_1", "-o", str(tmp_path / "p"),
+                 "--selector", "vlm", "--vlm-model", "m", "--vlm-base-url", vlm_server.url]) == 0
+    capsys.readouterr()
+    assert len(vlm_server.requests) == 5 and cache_stats()["bytes"] <= 1

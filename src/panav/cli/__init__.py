@@ -98,7 +98,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     debug = "--debug" in head
     with warnings.catch_warnings():  # panav's warnings as one line each, for this run only
         warnings.simplefilter("default")
-        warnings.showwarning = show_warning
+        seen: set = set()  # each warning line once per run, whichever thread or call site raised it
+        warnings.showwarning = lambda *a, **k: show_warning(*a, seen=seen, **k)
         try:
             app(args=args, prog_name="panav", standalone_mode=True)
             return ExitStatus.OK

@@ -36,8 +36,13 @@ def warn(text: str) -> None:
     err.print(f"[yellow]warning:[/] {escape(text)}")
 
 
-def show_warning(message, category, filename, lineno, file=None, line=None) -> None:
-    """``warnings.showwarning`` for a run: panav's warnings as one line, others with their class."""
+def show_warning(message, category, filename, lineno, file=None, line=None, *, seen: set | None = None) -> None:
+    """``warnings.showwarning`` for a run: panav's warnings as one line, others with their class; a line
+    already in ``seen`` is not shown again."""
+    if seen is not None:
+        if (category, str(message)) in seen:
+            return
+        seen.add((category, str(message)))
     if issubclass(category, PanavWarning):
         warn(str(message))
     else:

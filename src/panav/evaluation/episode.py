@@ -48,6 +48,8 @@ def load_episodes(path: str | os.PathLike) -> tuple[list[Episode], Path]:
     for i, e in enumerate(data["episodes"]):
         if not isinstance(e, dict) or not all(k in e for k in ("area", "start", "goal")):
             raise DataFormatError(f"{path}: episode #{i + 1} needs area, start and goal")
+        if not isinstance(e["area"], str) or not e["area"].strip():
+            raise DataFormatError(f"{path}: episode #{i + 1}: area must name a map folder, got {e['area']!r}"[:200])
         area = Path(str(e["area"]))
         if not area.is_absolute():
             area = (path.parent / area).resolve()

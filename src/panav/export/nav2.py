@@ -265,7 +265,7 @@ def export_nav2(bundle: MapBundle, outdir: str | os.PathLike, *, plan: Plan | No
                     "poses": [{"header": {"frame_id": "map", "stamp": stamp}, "pose": _pose(px, py, yw)}
                               for (px, py), yw in zip(route_xy.tolist(), all_yaw.tolist())]}
             (tmp / "path.json").write_text(to_json(path, indent=None))
-        (tmp / "rooms.geojson").write_text(to_json(rooms_geojson(polys, route_xy, plan), indent=1))
+        (tmp / "rooms.geojson").write_text(to_json(rooms_geojson(polys, route_xy, plan, bundle), indent=1))
     for name in ("map.pgm", "map.yaml", "privacy_mask.pgm", "privacy_mask.yaml", "privacy_filter_params.yaml",
                  "route_graph.geojson", "rooms.geojson", "waypoints.yaml", "waypoints.json", "path.json"):
         if (outdir / name).exists():
@@ -349,10 +349,21 @@ def route_graph(bundle: MapBundle, align: Alignment, *, exposure: np.ndarray | N
                                      "metadata": {"length_m": round(length, 4),
                                                   "privacy_exposure": round(mean_e, 4)}}})
         eid += 1
-    return {"type": "FeatureCollection", "name": "graph", "crs": MAP_FRAME_CRS, "features": feats}
+    return _collection("graph", feats, bundle)
 
 
-def rooms_geojson(polys, route_xy, plan) -> dict:
+def _collection(name: str, feats: list, bundle: MapBundle | None) -> dict:
+    """A FeatureCollection; its ``crs`` member only where it is right: the map frame's metres (labelled as
+    Web Mercator, as the Route Server's samples do). A georeferenced scan's coordinates are in the scan's own
+    CRS, which panav does not know: no member, rather than a wrong one."""
+    d = {"type": "FeatureCollection", "name": name}
+    if bundle is None or not bundle.frame_offset_m:
+        d["crs"] = MAP_FRAME_CRS
+    d["features"] = feats
+    return d
+
+
+def rooms_geojson(polys, route_xy, plan, bundle: MapBundle | None = None) -> dict:
     feats = []
     for name, rtype, poly in polys:
         ring = np.vstack([poly, poly[:1]]).round(4).tolist()
@@ -363,4 +374,4 @@ def rooms_geojson(polys, route_xy, plan) -> dict:
         feats.append({"type": "Feature", "geometry": {"type": "LineString", "coordinates": route_xy.round(4).tolist()},
                       "properties": {"route": list(sel.rooms), "candidate": sel.id, "kind": sel.kind,
                                      "selector": plan.selector, "length_m": round(sel.path.length_m, 3)}})
-    return {"type": "FeatureCollection", "name": "rooms", "crs": MAP_FRAME_CRS, "features": feats}
+    return _collection("rooms", feats, bundle)

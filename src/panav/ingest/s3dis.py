@@ -105,21 +105,8 @@ def _store_cached(key: str, xyz, rgb, labels, bad) -> None:
                          bad_files=np.array([b[0] for b in bad], dtype=str),
                          bad_counts=np.array([len(b[1]) for b in bad], dtype=np.int64),
                          bad_lines=np.array([v for b in bad for v in b[1]], dtype=np.int64))
-        _maybe_prune()
     except OSError:
         pass  # a read-only cache only costs speed
-
-
-_pruned_at = [0.0]
-
-
-def _maybe_prune() -> None:
-    """Keep the cache under its cap, checking at most every 10 s."""
-    import time
-
-    if time.monotonic() - _pruned_at[0] > 10.0:
-        _pruned_at[0] = time.monotonic()
-        prune_cache()
 
 
 def load_room(room_dir: str | os.PathLike, *, source: Source = "auto", cache: bool = True) -> tuple[Room, int]:
@@ -202,4 +189,6 @@ def load_s3dis(path: str | os.PathLike, *, source: Source = "auto", cache: bool 
         warnings.warn(w.message, stacklevel=2)
     rooms = tuple(results[d.name][0] for d in room_dirs)
     skipped = sum(results[d.name][1] for d in room_dirs)
+    if cache:
+        prune_cache()  # once per scene: the cache stays under PANAV_CACHE_MAX after every run
     return Scene(name=area, rooms=rooms, source=f"s3dis:{path}", malformed_rows=skipped)

@@ -283,7 +283,10 @@ def _read_las(path: Path):
     try:
         las = laspy.read(str(path))
     except Exception as exc:
-        raise DataFormatError(f"{path}: not a readable LAS/LAZ file ({exc})") from exc
+        why = str(exc).strip() or type(exc).__name__
+        raise DataFormatError(f"{path}: not a readable LAS/LAZ file ({why[:200]})",
+                              hint="a header whose point count does not match the data (a truncated copy?), or "
+                                   "not LAS at all") from None
     xyz = np.column_stack([np.asarray(las.x), np.asarray(las.y), np.asarray(las.z)]).astype(np.float64)
     dims = set(las.point_format.dimension_names)
     if {"red", "green", "blue"} <= dims:

@@ -289,7 +289,12 @@ def collect_samples(backend: ChatBackend, opts: VLMOptions, *, messages: list[di
                 break
         return vote
 
-    return _run_concurrently(one, opts.votes)
+    votes = _run_concurrently(one, opts.votes)
+    if cache is not None and any(v.valid and not v.cached for v in votes):
+        from .._io import prune_cache
+
+        prune_cache()  # new answers stored: the cache stays under PANAV_CACHE_MAX
+    return votes
 
 
 def _run_concurrently(fn, n: int, workers: int = 16) -> list:
