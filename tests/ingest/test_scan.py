@@ -7,7 +7,7 @@ import pytest
 import yaml
 from plyfile import PlyData, PlyElement
 
-from panav.errors import DataFormatError, InputError, UnassignedPointsWarning
+from panav.errors import DataFormatError, InputError, PanavWarning, UnassignedPointsWarning
 from panav.ingest import assign_rooms, load_rooms_file, load_scan, load_scene
 from panav.ingest.scan import RoomPolygon, points_in_polygon
 
@@ -144,3 +144,26 @@ def test_bad_scan_inputs(tmp_path):
     (tmp_path / "x.xyz").write_text("")
     with pytest.raises(InputError, match="unknown"):
         load_scene(tmp_path / "x.xyz")
+
+
+def test_a_semantic_class_field_never_replaces_the_rooms_files_polygons(tmp_path):
+    """A per-point field of another meaning (classes of a segmentation network) is left out, and said so."""
+    xyz = np.array([[0.2, 0.1, 0], [0.8, 0.3, 1], [5.5, 5.2, 0], [5.8, 5.5, 0]], np.float32)
+    fields = [("x", "f4"), ("y", "f4"), ("z", "f4"), ("label", "i4")]
+    v = np.empty(4, dtype=fields)
+    v["x"], v["y"], v["z"] = xyz.T
+    v["label"] = [2, 1, 2, 0]  # floor, wall, floor, chair
+    PlyData([PlyElement.describe(v, "vertex")], text=True).write(str(tmp_path / "s.ply"))
+    rooms = tmp_path / "rooms.yaml"
+    rooms.write_text(yaml.safe_dump({"rooms": [{"name": "office_1", "polygon": [[0, 0], [1, 0], [1, 1]]},
+                                               {"name": "WC_1", "type": "WC", "polygon": [[5, 5], [6, 5], [6, 6]]}]}))
+    scene = load_scan(tmp_path / "s.ply", rooms=rooms)
+    assert [(r.name, r.n_points) for r in scene.rooms] == [("office_1", 2), ("WC_1", 2)]
+    with pytest.warns(PanavWarning, match="'label'"):
+        asked = load_scan(tmp_path / "s.ply", room_field="label")  # asked for: used, and said so
+    assert len(asked.rooms) == 3
+    with pytest.raises(InputError, match="no per-point room field") as e:
+        load_scan(tmp_path / "s.ply")
+    assert "--room-field" in e.value.hint and "label" in e.value.hint
+    with pytest.raises(InputError, match="no per-point integer field 'room'"):
+        load_scan(tmp_path / "s.ply", room_field="room")

@@ -19,10 +19,11 @@ from scipy.spatial import cKDTree
 
 from .._geometry import self_intersects
 from .._io import load_structured
-from ..errors import DataFormatError, EmptyDataError, InputError, UnassignedPointsWarning
+from ..errors import DataFormatError, EmptyDataError, InputError, PanavWarning, UnassignedPointsWarning
 from .scene import Room, Scene, room_type_from_name
 
-ROOM_LABEL_FIELDS = ("room_id", "room", "label")
+ROOM_LABEL_FIELDS = ("room_id", "room")  #: per-point fields read as the room of each point without being asked
+INTEGER_KINDS = "iub"  # a room field holds whole numbers
 _EDGE_SAMPLE_M = 0.01  # [m] spacing of boundary samples for the tolerance test
 
 
@@ -271,8 +272,8 @@ def _read_ply(path: Path):
             break
     else:
         rgb = np.full((len(xyz), 3), 128)
-    label = next((np.asarray(v[f]).astype(np.int64) for f in ROOM_LABEL_FIELDS if f in names), None)
-    return xyz, rgb, label
+    fields = {f: v[f] for f in names if f not in ("x", "y", "z") and np.asarray(v[f]).dtype.kind in INTEGER_KINDS}
+    return xyz, rgb, fields
 
 
 def _read_las(path: Path):
@@ -293,8 +294,27 @@ def _read_las(path: Path):
         rgb = np.column_stack([las.red, las.green, las.blue]).astype(np.int64)
     else:
         rgb = np.full((len(xyz), 3), 128)
-    label = next((np.asarray(las[f]).astype(np.int64) for f in ROOM_LABEL_FIELDS if f in dims), None)
-    return xyz, rgb, label
+    standard = {"X", "Y", "Z", "x", "y", "z", "intensity", "return_number", "number_of_returns", "scan_direction_flag",
+                "edge_of_flight_line", "synthetic", "key_point", "withheld", "overlap", "scanner_channel",
+                "scan_angle_rank", "scan_angle", "user_data", "point_source_id", "gps_time", "red", "green", "blue",
+                "nir", "classification_flags"}
+    fields = {f: las[f] for f in dims if f not in standard}
+    return xyz, rgb, fields
+
+
+def _room_field(path: Path, fields: dict, asked: str | None) -> tuple[str | None, np.ndarray | None]:
+    """The per-point field that may hold each point's room: the one asked for (InputError when the scan has
+    none of that name), else ``room_id`` or ``room``; (name, int64 (N,) values) or (None, None)."""
+    if asked is not None:
+        if asked not in fields:
+            raise InputError(f"{path.name} has no per-point integer field '{asked}'",
+                             hint=f"its fields: {', '.join(sorted(fields)) or 'none'}")
+        return asked, np.asarray(fields[asked]).astype(np.int64)
+    name = next((f for f in ROOM_LABEL_FIELDS if f in fields), None)
+    return (name, np.asarray(fields[name]).astype(np.int64)) if name else (None, None)
+
+
+field_agreement_min = 0.9  # share of the polygon-assigned points whose room field agrees, for the field to be used
 
 
 def _to_uint8(rgb: np.ndarray) -> np.ndarray:
@@ -384,7 +404,7 @@ def merge_rooms(scene: Scene, *, name: str = "scan") -> Scene:
 
 
 def load_scan(path: str | os.PathLike, *, rooms: str | os.PathLike | list[RoomPolygon] | None = None,
-              fmt: str = "auto", tolerance_m: float = 0.25) -> Scene:
+              fmt: str = "auto", tolerance_m: float = 0.25, room_field: str | None = None) -> Scene:
     """Load a PLY or LAS/LAZ scan and split it into rooms.
 
     Parameters
@@ -398,6 +418,11 @@ def load_scan(path: str | os.PathLike, *, rooms: str | os.PathLike | list[RoomPo
     fmt : {'auto', 'ply', 'las'}, keyword-only
     tolerance_m : float, keyword-only
         See :func:`assign_rooms` [m].
+    room_field : str, optional, keyword-only
+        A per-point integer field holding each point's room (0, 1, ...; numbered as the rooms
+        file lists them when one is given). Without it, a field named ``room_id`` or ``room``
+        is used only when there is no rooms file, and any other field (a semantic class, a
+        ``label``) never: a warning says which was used or left out.
 
     Returns
     -------
@@ -411,13 +436,14 @@ def load_scan(path: str | os.PathLike, *, rooms: str | os.PathLike | list[RoomPo
         raise InputError(f"no such file: {path}")
     fmt = fmt if fmt != "auto" else {".ply": "ply", ".las": "las", ".laz": "las"}.get(path.suffix.lower(), "")
     if fmt == "ply":
-        xyz, rgb, label = _read_ply(path)
+        xyz, rgb, fields = _read_ply(path)
     elif fmt == "las":
-        xyz, rgb, label = _read_las(path)
+        xyz, rgb, fields = _read_las(path)
     else:
         raise InputError(f"unknown scan format: {path.name}", hint="use .ply, .las or .laz, or --format")
     auto = isinstance(rooms, str) and rooms == "auto"
     polys = None if auto else load_rooms_file(rooms) if isinstance(rooms, (str, os.PathLike)) else rooms
+    field, label = (None, None) if auto else _room_field(path, fields, room_field)
     ok = np.isfinite(xyz).all(axis=1)
     bad = int((~ok).sum())
     if bad:  # NaN/inf points are malformed rows: skipped and counted, with where they are
@@ -437,10 +463,25 @@ def load_scan(path: str | os.PathLike, *, rooms: str | os.PathLike | list[RoomPo
         keep = np.flatnonzero(ok)
         room = Room("scan", "unknown", xyz[keep], rgb8[keep], None)
         return Scene(name=path.stem, rooms=(room,), source=source, offset_m=tuple(float(v) for v in offset))
+    if label is not None and polys is not None and room_field is None:  # a room field beside a rooms file: used
+        local = [RoomPolygon(p.name, p.type, p.polygon - offset[:2]) for p in polys]  # only where the two agree
+        by_poly = np.full(len(xyz), -1, np.int32)
+        by_poly[ok] = assign_rooms(xyz[ok, :2].astype(np.float64), local, tolerance_m=tolerance_m)
+        inside = by_poly >= 0
+        agree = float(np.mean(label[inside] == by_poly[inside])) if inside.any() else 0.0
+        if agree < field_agreement_min:
+            warnings.warn(PanavWarning(f"{path.name}: rooms from the rooms file's polygons; the per-point field "
+                                       f"'{field}' agrees with them on {100 * agree:.0f}% of the points and is left out "
+                                       f"(--room-field {field} uses it)"), stacklevel=2)
+            label = None
+    if label is not None:
+        warnings.warn(PanavWarning(f"{path.name}: rooms from the per-point field '{field}'"
+                                   + (" (--room-field)" if room_field else "")), stacklevel=2)
     if label is None:
         if not polys:
-            raise InputError(f"{path.name} has no per-point room label",
-                             hint="give the rooms with --rooms FILE, or let panav find them: --rooms auto")
+            raise InputError(f"{path.name} has no per-point room field and no rooms file",
+                         hint="give the rooms with --rooms FILE, let panav find them (--rooms auto), or name a "
+                              f"field with --room-field{' (' + ', '.join(sorted(fields)) + ')' if fields else ''}")
         label = np.full(len(xyz), -1, np.int32)
         local = [RoomPolygon(p.name, p.type, p.polygon - offset[:2]) for p in polys]
         label[ok] = assign_rooms(xyz[ok, :2].astype(np.float64), local, tolerance_m=tolerance_m)

@@ -23,7 +23,7 @@ def detect_format(path: str | os.PathLike) -> str:
 
 
 def load_scene(path: str | os.PathLike, *, fmt: str = "auto", rooms: str | os.PathLike | None = None,
-               cache: bool = True, progress=None, tolerance_m: float = 0.25) -> Scene:
+               cache: bool = True, progress=None, tolerance_m: float = 0.25, room_field: str | None = None) -> Scene:
     """Load any supported source into a :class:`Scene` (see the format loaders).
 
     ``rooms='auto'`` gives every point as one room, to be segmented
@@ -52,4 +52,4 @@ def load_scene(path: str | os.PathLike, *, fmt: str = "auto", rooms: str | os.Pa
         return merge_rooms(scene)
     from .scan import load_scan
 
-    return load_scan(path, rooms=rooms, fmt=fmt, tolerance_m=tolerance_m)
+    return load_scan(path, rooms=rooms, fmt=fmt, tolerance_m=tolerance_m, room_field=room_field)

@@ -52,6 +52,8 @@ class BuildOptions:
         A hand-made room graph (JSON/YAML nodes and edges) used instead.
     cache : bool
         Use panav's cache of parsed point clouds.
+    room_field : str or None
+        A scan's per-point integer field holding each point's room (see :func:`panav.ingest.load_scan`).
     """
 
     fmt: str = "auto"
@@ -62,6 +64,7 @@ class BuildOptions:
     topology: TopologyOptions = field(default_factory=TopologyOptions)
     topology_file: str | os.PathLike | None = None
     cache: bool = True
+    room_field: str | None = None
 
     @property
     def auto_rooms(self) -> bool:
@@ -131,7 +134,7 @@ def build_bundle(source: str | os.PathLike, options: BuildOptions | None = None,
         rooms_text = Path(opts.rooms).read_text(errors="replace")
     t0 = time.perf_counter()
     scene = load_scene(source, fmt=opts.fmt, rooms=ROOMS_AUTO if opts.auto_rooms else opts.rooms, cache=opts.cache,
-                       progress=progress, tolerance_m=opts.room_tolerance_m)
+                       progress=progress, tolerance_m=opts.room_tolerance_m, room_field=opts.room_field)
     n_points = scene.n_points
     t1 = time.perf_counter()
     found = None
