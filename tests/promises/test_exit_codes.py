@@ -157,3 +157,33 @@ def test_a_georeferenced_export_carries_no_wrong_crs(tmp_path):
     assert local["crs"] == MAP_FRAME_CRS
     geo = _collection("rooms", [], MapBundle(Maps(), frame_offset_m=(500000.0, 5000000.0, 0.0)))
     assert "crs" not in geo
+
+
+def test_a_closed_door_is_named_not_the_robot_radius(small_built, tmp_path, capsys):
+    """The only door of office_1 closed on the map: the error names the passage and where it is."""
+    from dataclasses import replace
+
+    import numpy as np
+
+    from panav.maps import save_bundle
+
+    b = small_built.bundle
+    m = b.maps
+    ids = {r.name: r.id for r in m.rooms}
+    office = m.room_id == ids["office_1"]
+    near = np.zeros_like(office)
+    near[1:, :] |= office[:-1, :]
+    near[:-1, :] |= office[1:, :]
+    near[:, 1:] |= office[:, :-1]
+    near[:, :-1] |= office[:, 1:]
+    door = near & ~office & (m.room_id >= 0)  # the cells of the other rooms that touch office_1
+    r, c = np.nonzero(door)
+    closed = m.traversable.copy()
+    rr, cc = np.ogrid[:closed.shape[0], :closed.shape[1]]
+    for y, x in zip(r[::5], c[::5]):  # a wall across every cell where office_1 meets another room
+        closed[(rr - y) ** 2 + (cc - x) ** 2 <= 12 ** 2] = False
+    closed[office] = m.traversable[office]  # office_1 itself stays open: only the way out is shut
+    save_bundle(replace(b, maps=replace(m, traversable=closed)), tmp_path / "m")
+    code, _, err = run(capsys, "plan", tmp_path / "m", "--start", "office_1", "--goal", "WC_1", "-o", tmp_path / "p")
+    assert code == ExitStatus.NO_ROUTE and "office_1" in err and "blocked" in err and "near (" in err
+    assert "closed door" in err

@@ -96,6 +96,19 @@ def _to_world(grid: Grid, cells: np.ndarray) -> np.ndarray:
     return np.column_stack([x, y])
 
 
+def passage_text(blocked: tuple[str, str, tuple[float, float] | None]) -> str:
+    """One clause naming a blocked passage (:meth:`PathPlanner.blocked_passage`)."""
+    a, b, xy = blocked
+    where = f" near ({xy[0]:.2f}, {xy[1]:.2f}) m" if xy is not None else " (the rooms do not touch on the map)"
+    return f"the passage between {a} and {b}{where} is blocked on the map"
+
+
+def passage_hint(robot_radius_m: float) -> str:
+    return (f"a closed door, clutter or a doorway narrower than the robot ({2 * robot_radius_m:.2f} m with "
+            f"--robot-radius {robot_radius_m:g}) blocks it: scan it open, clear it, or draw the rooms' graph "
+            "with --topology")
+
+
 class PathPlanner:
     """Realises routes on one map and costmap (holds the arrays; no copies per route)."""
 
@@ -109,6 +122,28 @@ class PathPlanner:
         objs = ndimage.find_objects(maps.room_id + 1, max_label=len(maps.rooms))
         self.boxes = [None if o is None else (o[0].start, o[0].stop, o[1].start, o[1].stop) for o in objs]
         self.portals = portal_pairs(maps.room_id, costmap.free)
+
+    def blocked_passage(self, rooms: tuple[str, ...]) -> tuple[str, str, tuple[float, float] | None] | None:
+        """The first pair of consecutive rooms of ``rooms`` with no free crossing on the costmap (a closed door,
+        clutter, or a doorway narrower than the robot): (a, b, where the two rooms meet (x, y) [m] or None
+        when they do not touch on the map); None when every passage is open."""
+        for na, nb in zip(rooms, rooms[1:]):
+            a, b = self.room(na).id, self.room(nb).id
+            if (min(a, b), max(a, b)) in self.portals:
+                continue
+            rs, cs = self._crop([a, b])
+            rid = self.maps.room_id[rs, cs]
+            where = np.zeros(rid.shape, bool)
+            for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
+                x, y = _shift_views(rid, dr, dc)
+                w = ((x == a) & (y == b)) | ((x == b) & (y == a))
+                _shift_views(where, dr, dc)[0][...] |= w
+            if not where.any():
+                return na, nb, None
+            r, c = np.nonzero(where)
+            x, y = self.grid.cell_to_world(r.mean() + rs.start, c.mean() + cs.start)
+            return na, nb, (round(float(x), 2), round(float(y), 2))
+        return None
 
     def room(self, name: str):
         try:
@@ -217,8 +252,12 @@ class PathPlanner:
         ends = self._endpoints(allowed, first_mask, last_mask, srel, grel)
         what = " -> ".join(rooms) if rooms else f"{a.name} -> {b.name}"
         if ends is None or ends[0] is None or ends[1] is None:
+            blocked = self.blocked_passage(tuple(rooms) if rooms else (a.name, b.name))
+            if blocked is not None:
+                raise NoRouteError(f"route {what} cannot be realised: {passage_text(blocked)}",
+                                   hint=passage_hint(self.costmap.params.robot_radius_m))
             raise NoRouteError(f"route {what} cannot be realised: its rooms do not connect on the map",
-                               hint="check the traversability map, or use a smaller --robot-radius")
+                               hint="check the traversability map")
         s, g = ends
         cells, total = astar(cost, s, g, order=order if use_order else None)
         if len(cells) == 0:

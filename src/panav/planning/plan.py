@@ -11,6 +11,7 @@ from ..maps.metric import MetricMaps
 from .costmap import Costmap, build_costmap, centre_range_default, centre_weight_default, robot_radius_default
 from .paths import MetricPath, PathPlanner
 from .routes import RouteSearch, candidate_routes, overlap_default
+from ..errors import NoRouteError
 from ..records import PLAN_VERSION, plan_dict_v2
 
 
@@ -155,9 +156,22 @@ def plan_routes(maps: MetricMaps, graph: nx.Graph, start: str, goal: str, *, ins
         p = realised[rooms]
         return None if p is None else p.cells
 
-    search = candidate_routes(graph, start, goal, k=k, transit=transit, rule=rule, overlap=overlap,
-                              path_cells=cells_of, resolution=maps.grid.resolution, max_examined=max_examined,
-                              time_limit_s=time_limit_s)
+    try:
+        search = candidate_routes(graph, start, goal, k=k, transit=transit, rule=rule, overlap=overlap,
+                                  path_cells=cells_of, resolution=maps.grid.resolution, max_examined=max_examined,
+                                  time_limit_s=time_limit_s)
+    except NoRouteError as exc:
+        if "can be realised" not in exc.message:
+            raise
+        from .paths import passage_hint, passage_text
+        from .routes import iter_routes
+
+        first = next(iter_routes(graph, start, goal, transit=transit), None)  # the shortest by the room graph
+        blocked = planner.blocked_passage(first.rooms) if first is not None else None
+        if blocked is None:
+            raise
+        raise NoRouteError(f"no route from {start} to {goal} can be realised on the map: {passage_text(blocked)}",
+                           hint=passage_hint(cm.params.robot_radius_m)) from None
     t2 = time.perf_counter()
     paths = sorted((realised[r.rooms] for r in search.routes), key=lambda p: (p.length_m, p.rooms))
     candidates = [Candidate(i, p) for i, p in enumerate(paths)]
