@@ -136,6 +136,18 @@ def test_a_georeferenced_scan_is_shifted_and_every_export_is_in_its_frame(auto_m
     geo_rooms = json.loads((ng / "rooms.geojson").read_text())["features"]
     xy = np.array(geo_rooms[0]["geometry"]["coordinates"][0])
     assert xy[:, 0].min() > UTM[0] - 100 and xy[:, 1].min() > UTM[1] - 100
+    # no CRS member rather than a wrong one (UTM numbers are not EPSG:3857); the local twin keeps the map frame's
+    assert "crs" not in json.loads((ng / "rooms.geojson").read_text())
+    assert "3857" in json.loads((na / "rooms.geojson").read_text())["crs"]["properties"]["name"]
+    # the rooms.yaml panav wrote in UTM rebuilds the same rooms (its rings close at 5e6 m), with the CRS given
+    code, out, err = run(capsys, "build", geo, "--rooms", tmp_path / "geo" / "rooms.yaml", "--crs", "EPSG:32633",
+                         "-o", tmp_path / "geo2")
+    assert code == 0, err
+    assert [r["name"] for r in scene(tmp_path / "geo2")["rooms"]] == [r["name"] for r in g["rooms"]]
+    assert main(["-q", "export", "nav2", str(tmp_path / "geo2"), "-o", str(tmp_path / "n_geo2")]) == 0
+    crs = json.loads((tmp_path / "n_geo2" / "route_graph.geojson").read_text())["crs"]["properties"]["name"]
+    assert crs == "urn:ogc:def:crs:EPSG::32633" and scene(tmp_path / "geo2")["crs"] == "EPSG:32633"
+    assert run(capsys, "build", geo, "--rooms", "auto", "--crs", "UTM33", "-o", tmp_path / "geo3")[0] == 2
 
 
 def test_a_float32_cast_without_the_shift_would_lose_the_millimetres():

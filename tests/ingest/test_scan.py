@@ -167,3 +167,32 @@ def test_a_semantic_class_field_never_replaces_the_rooms_files_polygons(tmp_path
     assert "--room-field" in e.value.hint and "label" in e.value.hint
     with pytest.raises(InputError, match="no per-point integer field 'room'"):
         load_scan(tmp_path / "s.ply", room_field="room")
+
+
+def test_the_crs_a_las_header_declares_is_read(tmp_path):
+    from laspy.vlrs.known import GeoKeyDirectoryVlr, GeoKeyEntryStruct, WktCoordinateSystemVlr
+
+    from panav.ingest.scan import las_crs
+
+    def las_with(vlr):
+        hdr = laspy.LasHeader(point_format=3, version="1.4")
+        if vlr is not None:
+            hdr.vlrs.append(vlr)
+        las = laspy.LasData(hdr)
+        las.x, las.y, las.z = np.array([1.0]), np.array([2.0]), np.array([0.0])
+        las.write(str(tmp_path / "s.las"))
+        return laspy.read(str(tmp_path / "s.las"))
+
+    keys = GeoKeyDirectoryVlr()
+    entries = []
+    for key_id, value in ((1024, 1), (3072, 32633)):
+        e = GeoKeyEntryStruct()
+        e.id, e.tiff_tag_location, e.count, e.value_offset = key_id, 0, 1, value
+        entries.append(e)
+    keys.geo_keys = entries
+    keys.geo_keys_header.number_of_keys = len(entries)
+    assert las_crs(las_with(keys)) == "EPSG:32633"
+    wkt = WktCoordinateSystemVlr('PROJCS["ETRS89 / UTM zone 32N",GEOGCS["ETRS89",AUTHORITY["EPSG","4258"]],'
+                                 'AUTHORITY["EPSG","25832"]]')
+    assert las_crs(las_with(wkt)) == "EPSG:25832"
+    assert las_crs(las_with(None)) is None

@@ -92,6 +92,8 @@ def build(ctx: typer.Context,
                                               help="Room polygons (YAML/JSON) of a scan, or 'auto' to find them."),
           room_tolerance: Optional[float] = _opt(B.room_tolerance_m, "--room-tolerance",
                                                  "Scan points this close to a polygon join it [m]"),
+          crs: Optional[str] = typer.Option(None, "--crs", help="The scan's coordinate system, EPSG:<code> "
+                                                                 "(default: what a LAS header declares)."),
           room_field: Optional[str] = typer.Option(None, "--room-field",
                                                    help="A scan's per-point integer field holding each point's room "
                                                         "(default: room_id or room, and only without --rooms)."),
@@ -115,7 +117,7 @@ def build(ctx: typer.Context,
     check_output_dir(output, kind="map bundle", force=force, sources=(source, None if auto or rooms is None else Path(rooms), topology))
     maps = dict(maps, obstacle_band_m=floats(maps["obstacle_band_m"], 2, "--obstacle-band"),
                 furniture_band_m=floats(maps["furniture_band_m"], 2, "--furniture-band"))
-    opts = merge(BuildOptions(cache=not no_cache, topology_file=topology, room_field=room_field), fmt=fmt, rooms=rooms,
+    opts = merge(BuildOptions(cache=not no_cache, topology_file=topology, room_field=room_field, crs=crs), fmt=fmt, rooms=rooms,
                  room_tolerance_m=room_tolerance, maps=merge(MapParams(), **maps),
                  segment=merge(SegmentOptions(), **segment), topology=merge(TopologyOptions(), **topology_))
     t0 = time.perf_counter()

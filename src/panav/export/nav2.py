@@ -215,6 +215,7 @@ def export_nav2(bundle: MapBundle, outdir: str | os.PathLike, *, plan: Plan | No
     Returns the paths written, by name.
     """
     maps = bundle.maps
+    aligned = alignment is not None or bool(bundle.alignment)  # then the robot map's frame, not the scan's
     align = (alignment or Alignment.from_dict(bundle.alignment)).after_shift((bundle.frame_offset_m or (0.0, 0.0))[:2])
     if not 0 < opts.privacy_max_cost <= 100:
         raise InputError(f"--privacy-max-cost must be in (0, 100], got {opts.privacy_max_cost}")
@@ -243,7 +244,8 @@ def export_nav2(bundle: MapBundle, outdir: str | os.PathLike, *, plan: Plan | No
             "# panav: privacy costmap-filter mask (Keepout Filter, weighted preferred lanes); "
             "pixel = round(255 * (1 - cost / 100))\n"))
         (tmp / "privacy_filter_params.yaml").write_text(_filter_params())
-        (tmp / "route_graph.geojson").write_text(to_json(route_graph(bundle, align, exposure=exposure if opts.privacy_weighted_costs else None),
+        (tmp / "route_graph.geojson").write_text(to_json(route_graph(bundle, align, exposure=exposure if opts.privacy_weighted_costs else None,
+                                                                         aligned=aligned),
                                                          indent=1))
         polys = [(n, t, align.apply(p)) for n, t, p in room_polygons(maps)]
         route_xy = None
@@ -265,7 +267,7 @@ def export_nav2(bundle: MapBundle, outdir: str | os.PathLike, *, plan: Plan | No
                     "poses": [{"header": {"frame_id": "map", "stamp": stamp}, "pose": _pose(px, py, yw)}
                               for (px, py), yw in zip(route_xy.tolist(), all_yaw.tolist())]}
             (tmp / "path.json").write_text(to_json(path, indent=None))
-        (tmp / "rooms.geojson").write_text(to_json(rooms_geojson(polys, route_xy, plan, bundle), indent=1))
+        (tmp / "rooms.geojson").write_text(to_json(rooms_geojson(polys, route_xy, plan, bundle, aligned=aligned), indent=1))
     for name in ("map.pgm", "map.yaml", "privacy_mask.pgm", "privacy_mask.yaml", "privacy_filter_params.yaml",
                  "route_graph.geojson", "rooms.geojson", "waypoints.yaml", "waypoints.json", "path.json"):
         if (outdir / name).exists():
@@ -293,7 +295,8 @@ def _filter_params() -> str:
     return _yaml(params, head)
 
 
-def route_graph(bundle: MapBundle, align: Alignment, *, exposure: np.ndarray | None = None) -> dict:
+def route_graph(bundle: MapBundle, align: Alignment, *, exposure: np.ndarray | None = None,
+                aligned: bool = False) -> dict:
     """The room graph as a Nav2 Route Server GeoJSON FeatureCollection (map frame).
 
     With ``exposure`` (the exposure layer, float32 (H, W)), an edge costs its length x
@@ -349,21 +352,31 @@ def route_graph(bundle: MapBundle, align: Alignment, *, exposure: np.ndarray | N
                                      "metadata": {"length_m": round(length, 4),
                                                   "privacy_exposure": round(mean_e, 4)}}})
         eid += 1
-    return _collection("graph", feats, bundle)
+    return _collection("graph", feats, bundle, aligned=aligned)
 
 
-def _collection(name: str, feats: list, bundle: MapBundle | None) -> dict:
-    """A FeatureCollection; its ``crs`` member only where it is right: the map frame's metres (labelled as
-    Web Mercator, as the Route Server's samples do). A georeferenced scan's coordinates are in the scan's own
-    CRS, which panav does not know: no member, rather than a wrong one."""
+def crs_member(bundle: MapBundle | None, *, aligned: bool = False) -> dict | None:
+    """GeoJSON's ``crs`` member for the coordinates an export writes, only where it is right: in a robot map's
+    (or a local scan's) frame, metres labelled as Web Mercator as the Route Server's samples do; in a
+    georeferenced scan's frame, the scan's own CRS when known (a LAS header, ``--crs``), else no member
+    rather than a wrong one."""
+    if bundle is None or aligned or not (bundle.frame_offset_m or bundle.crs):
+        return MAP_FRAME_CRS
+    if bundle.crs:
+        return {"type": "name", "properties": {"name": "urn:ogc:def:crs:EPSG::" + bundle.crs.split(":", 1)[1]}}
+    return None
+
+
+def _collection(name: str, feats: list, bundle: MapBundle | None, *, aligned: bool = False) -> dict:
     d = {"type": "FeatureCollection", "name": name}
-    if bundle is None or not bundle.frame_offset_m:
-        d["crs"] = MAP_FRAME_CRS
+    crs = crs_member(bundle, aligned=aligned)
+    if crs is not None:
+        d["crs"] = crs
     d["features"] = feats
     return d
 
 
-def rooms_geojson(polys, route_xy, plan, bundle: MapBundle | None = None) -> dict:
+def rooms_geojson(polys, route_xy, plan, bundle: MapBundle | None = None, *, aligned: bool = False) -> dict:
     feats = []
     for name, rtype, poly in polys:
         ring = np.vstack([poly, poly[:1]]).round(4).tolist()
@@ -374,4 +387,4 @@ def rooms_geojson(polys, route_xy, plan, bundle: MapBundle | None = None) -> dic
         feats.append({"type": "Feature", "geometry": {"type": "LineString", "coordinates": route_xy.round(4).tolist()},
                       "properties": {"route": list(sel.rooms), "candidate": sel.id, "kind": sel.kind,
                                      "selector": plan.selector, "length_m": round(sel.path.length_m, 3)}})
-    return _collection("rooms", feats, bundle)
+    return _collection("rooms", feats, bundle, aligned=aligned)

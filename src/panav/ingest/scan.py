@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import os
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -299,7 +299,36 @@ def _read_las(path: Path):
                 "scan_angle_rank", "scan_angle", "user_data", "point_source_id", "gps_time", "red", "green", "blue",
                 "nir", "classification_flags"}
     fields = {f: las[f] for f in dims if f not in standard}
+    fields[_CRS_KEY] = las_crs(las)
     return xyz, rgb, fields
+
+
+_CRS_KEY = "\0crs"  # rides along with the fields (never a field name a file can hold)
+_WKT_EPSG = __import__("re").compile(r'AUTHORITY\[\s*"EPSG"\s*,\s*"?(\d{4,6})"?\s*\]', __import__("re").I)
+
+
+def las_crs(las) -> str | None:
+    """The coordinate reference system a LAS header declares, as ``EPSG:<code>``, or None.
+
+    From the GeoTIFF keys (ProjectedCSTypeGeoKey, else GeographicTypeGeoKey) or the WKT record's
+    outermost EPSG authority; a header that declares none, or a user-defined code, gives None.
+    """
+    from laspy.vlrs.known import GeoKeyDirectoryVlr, WktCoordinateSystemVlr
+
+    vlrs = [*getattr(las.header, "vlrs", ()), *(getattr(las, "evlrs", None) or ())]
+    for want in (3072, 2048):  # projected, then geographic
+        for v in vlrs:
+            if isinstance(v, GeoKeyDirectoryVlr):
+                for key in v.geo_keys:
+                    if key.id == want and 1024 <= int(key.value_offset) < 32767:
+                        return f"EPSG:{int(key.value_offset)}"
+    for v in vlrs:
+        if isinstance(v, WktCoordinateSystemVlr):
+            text = v.string if isinstance(v.string, str) else bytes(v.string).decode("utf-8", "replace")
+            codes = _WKT_EPSG.findall(text)
+            if codes:
+                return f"EPSG:{codes[-1]}"
+    return None
 
 
 def _room_field(path: Path, fields: dict, asked: str | None) -> tuple[str | None, np.ndarray | None]:
@@ -441,6 +470,8 @@ def load_scan(path: str | os.PathLike, *, rooms: str | os.PathLike | list[RoomPo
         xyz, rgb, fields = _read_las(path)
     else:
         raise InputError(f"unknown scan format: {path.name}", hint="use .ply, .las or .laz, or --format")
+    crs = fields.pop(_CRS_KEY, None)
+    meta = {"crs": crs} if crs else {}
     auto = isinstance(rooms, str) and rooms == "auto"
     polys = None if auto else load_rooms_file(rooms) if isinstance(rooms, (str, os.PathLike)) else rooms
     field, label = (None, None) if auto else _room_field(path, fields, room_field)
@@ -462,7 +493,8 @@ def load_scan(path: str | os.PathLike, *, rooms: str | os.PathLike | list[RoomPo
     if auto:
         keep = np.flatnonzero(ok)
         room = Room("scan", "unknown", xyz[keep], rgb8[keep], None)
-        return Scene(name=path.stem, rooms=(room,), source=source, offset_m=tuple(float(v) for v in offset))
+        return Scene(name=path.stem, rooms=(room,), source=source, meta=meta,
+                     offset_m=tuple(float(v) for v in offset))
     if label is not None and polys is not None and room_field is None:  # a room field beside a rooms file: used
         local = [RoomPolygon(p.name, p.type, p.polygon - offset[:2]) for p in polys]  # only where the two agree
         by_poly = np.full(len(xyz), -1, np.int32)
@@ -493,5 +525,6 @@ def load_scan(path: str | os.PathLike, *, rooms: str | os.PathLike | list[RoomPo
         names = ([(p.name, p.type) for p in polys] if polys is not None
                  else [(f"room_{k + 1}", "room") for k in range(n_lab)])
     label = np.where(ok, label, -1)
-    return _rooms_from_labels(path.stem, xyz, rgb8, None, label, names, source=source, tolerance_m=tolerance_m,
+    scene = _rooms_from_labels(path.stem, xyz, rgb8, None, label, names, source=source, tolerance_m=tolerance_m,
                               offset_m=offset, skipped=bad)
+    return replace(scene, meta={**scene.meta, **meta}) if meta else scene

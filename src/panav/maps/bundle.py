@@ -27,7 +27,7 @@ from .metric import MapParams, MetricMaps, RoomInfo
 BUNDLE_VERSION = 1
 MAPS_FILE = "maps.npz"
 SCENE_FILE = "scene.json"
-_RECORDS = ("topology_rule", "frame_offset_m", "segmentation", "alignment", "labels")  # typed members of scene.json
+_RECORDS = ("topology_rule", "frame_offset_m", "crs", "segmentation", "alignment", "labels")  # typed members of scene.json
 
 
 @dataclass(frozen=True)
@@ -83,6 +83,8 @@ class MapBundle:
         How the edges were found: ``clouds``, ``free-space`` or ``given``.
     frame_offset_m : tuple of 3 float or None
         A georeferenced scan's shift [m]: scan frame = map frame + this.
+    crs : str or None
+        The scan frame's coordinate reference system (``EPSG:<code>``: from a LAS header, or ``--crs``).
     segmentation : mapping or None
         ``--rooms auto``'s record (options, regions, passages).
     alignment : mapping or None
@@ -102,6 +104,7 @@ class MapBundle:
     alignment: Mapping[str, Any] | None = None
     labels: Mapping[str, str] = field(default_factory=dict)
     extra: Mapping[str, Any] = field(default_factory=dict)
+    crs: str | None = None
 
     def __post_init__(self):  # edges given as scene.json dicts become records
         if any(not isinstance(e, Edge) for e in self.edges):
@@ -214,7 +217,7 @@ def _open(mapdir: str | os.PathLike, layers: tuple[str, ...]) -> tuple[dict, dic
                  "topology_rule": d.get("topology_rule"),
                  "frame_offset_m": None if off is None else tuple(float(v) for v in off),
                  "segmentation": d.get("segmentation"), "alignment": d.get("alignment"),
-                 "labels": dict(d.get("labels") or {})}
+                 "labels": dict(d.get("labels") or {}), "crs": d.get("crs")}
         with np.load(maps_path, allow_pickle=False) as z:
             arrays = {k: z[k] for k in layers}
     except (ValueError, KeyError, TypeError, IndexError, OSError) as exc:
@@ -245,7 +248,7 @@ def load_bundle(mapdir: str | os.PathLike) -> MapBundle:
     maps = MetricMaps(t["grid"], a["top_view"], a["traversable"], a["room_id"], a["height"], t["rooms"],
                       t["floor_z"], t["params"])
     return MapBundle(maps, t["source"], t["edges"], t["topology_rule"], t["frame_offset_m"], t["segmentation"],
-                     t["alignment"], t["labels"], extra)
+                     t["alignment"], t["labels"], extra, t["crs"])
 
 
 @dataclass(frozen=True)

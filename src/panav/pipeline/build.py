@@ -9,6 +9,7 @@ Everything the CLI's ``build`` does, without printing.
 from __future__ import annotations
 
 import os
+import re
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
@@ -54,6 +55,9 @@ class BuildOptions:
         Use panav's cache of parsed point clouds.
     room_field : str or None
         A scan's per-point integer field holding each point's room (see :func:`panav.ingest.load_scan`).
+    crs : str or None
+        The scan's coordinate reference system, ``EPSG:<code>`` (default: what a LAS header declares);
+        the GeoJSON exports of a georeferenced scan carry it.
     """
 
     fmt: str = "auto"
@@ -65,6 +69,7 @@ class BuildOptions:
     topology_file: str | os.PathLike | None = None
     cache: bool = True
     room_field: str | None = None
+    crs: str | None = None
 
     @property
     def auto_rooms(self) -> bool:
@@ -79,6 +84,8 @@ class BuildOptions:
         self.maps.validate()
         self.topology.validate()
         check_number("--room-tolerance", self.room_tolerance_m, lo=0.0, hi=10.0, unit="m")
+        if self.crs is not None and not re.fullmatch(r"EPSG:\d{4,6}", self.crs):
+            raise InputError(f"--crs must be EPSG:<code> (e.g. EPSG:32633), got {self.crs[:40]!r}")
         if self.auto_rooms:
             self.segment.validate(map_resolution=self.maps.resolution)
 
@@ -136,6 +143,7 @@ def build_bundle(source: str | os.PathLike, options: BuildOptions | None = None,
     scene = load_scene(source, fmt=opts.fmt, rooms=ROOMS_AUTO if opts.auto_rooms else opts.rooms, cache=opts.cache,
                        progress=progress, tolerance_m=opts.room_tolerance_m, room_field=opts.room_field)
     n_points = scene.n_points
+    crs = opts.crs or scene.meta.get("crs")
     t1 = time.perf_counter()
     found = None
     if opts.auto_rooms:
@@ -167,7 +175,7 @@ def build_bundle(source: str | os.PathLike, options: BuildOptions | None = None,
         files["rooms.yaml"] = rooms_text
     offset = tuple(round(float(v), 3) for v in scene.offset_m) if any(scene.offset_m) else None
     bundle = MapBundle(maps, source=scene.source, edges=tuple(topo.edges), topology_rule=rule,
-                       frame_offset_m=offset, segmentation=segmentation)
+                       frame_offset_m=offset, segmentation=segmentation, crs=crs)
     return BuildResult(bundle, files, found, n_points, {"read_s": t1 - t0, "rooms_s": t2 - t1, "maps_s": t3 - t2})
 
 
