@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 
@@ -66,3 +67,34 @@ def test_unknown_executor_exits_2(small_mapdir, tmp_path, capsys):
     eps.write_text(json.dumps({"episodes": [{"area": str(small_mapdir), "start": "office_1", "goal": "WC_1"}]}))
     assert main(["evaluate", "--episodes", str(eps), "-o", str(tmp_path / "x"), "--executor", "spark"]) == 2
     assert "--executor" in capsys.readouterr().err
+
+
+@pytest.mark.slow  # starts a local Ray instance, then kills the run
+def test_a_killed_ray_evaluation_takes_its_local_ray_instance_with_it(small_mapdir, tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from panav.evaluation._reaper import session_pids
+
+    eps = tmp_path / "e.json"
+    eps.write_text(json.dumps({"episodes": [{"area": str(small_mapdir), "start": "office_1", "goal": "WC_1"}] * 40}))
+    before = {d.name for d in Path("/tmp/ray").glob("session_2*")} if Path("/tmp/ray").is_dir() else set()
+    proc = subprocess.Popen([sys.executable, "-m", "panav", "-q", "evaluate", "--episodes", str(eps), "-o",
+                             str(tmp_path / "ev"), "--executor", "ray", "--no-resume"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    session = None
+    deadline = time.monotonic() + 90
+    while session is None and time.monotonic() < deadline and proc.poll() is None:
+        new = {d.name for d in Path("/tmp/ray").glob("session_2*")} - before if Path("/tmp/ray").is_dir() else set()
+        session = next((s for s in new if session_pids(s)), None)
+        time.sleep(0.5)
+    assert session is not None, "no Ray session started"
+    time.sleep(2)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    deadline = time.monotonic() + 30
+    while session_pids(f"/tmp/ray/{session}") and time.monotonic() < deadline:
+        time.sleep(0.5)
+    assert session_pids(f"/tmp/ray/{session}") == []  # the agents too (they rename themselves ray::...)

@@ -11,6 +11,7 @@ Ray actor per profile, which every task's requests ask before they start.
 """
 from __future__ import annotations
 
+import os
 import time
 
 from ..errors import InputError
@@ -113,6 +114,7 @@ def run_on_ray(jobs: list[dict], *, address: str | None = None, progress=None) -
     returns their rows in order."""
     ray = _ray()
     started = not ray.is_initialized()
+    reaper = _start_reaper() if started and not address else None  # a local instance dies with this run
     if started:
         ray.init(address=address or None, namespace="panav", include_dashboard=False, log_to_driver=False,
                  configure_logging=False)
@@ -142,3 +144,18 @@ def run_on_ray(jobs: list[dict], *, address: str | None = None, progress=None) -
     finally:
         if started:
             ray.shutdown()
+        if reaper is not None:
+            reaper.terminate()
+
+
+def _start_reaper():
+    """The watcher that ends this run's local Ray instance if the run dies, even by kill -9 (see :mod:`._reaper`)."""
+    import subprocess
+    import sys
+    import tempfile
+
+    base = os.environ.get("RAY_TMPDIR") or ("/tmp" if sys.platform.startswith("linux") else tempfile.gettempdir())
+    root = os.path.join(base, "ray")  # where Ray puts its session folders
+    return subprocess.Popen([sys.executable, "-m", "panav.evaluation._reaper", str(os.getpid()), root],
+                            stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)

@@ -247,7 +247,7 @@ class OpenAICompatibleBackend:
             from openai.types.chat import ChatCompletion
 
             r = ChatCompletion.model_validate(json.loads(bytes(body)))
-        except (ValueError, TypeError, RecursionError) as e:  # not JSON, not a chat completion, nested too deeply
+        except (ValueError, TypeError, RecursionError):  # not JSON, not a chat completion, nested too deeply
             raise BackendError("malformed reply (not a chat completion)", retryable=False) from None
         choice = r.choices[0] if r.choices else None
         text = None
