@@ -187,3 +187,20 @@ def test_a_closed_door_is_named_not_the_robot_radius(small_built, tmp_path, caps
     code, _, err = run(capsys, "plan", tmp_path / "m", "--start", "office_1", "--goal", "WC_1", "-o", tmp_path / "p")
     assert code == ExitStatus.NO_ROUTE and "office_1" in err and "blocked" in err and "near (" in err
     assert "closed door" in err
+
+
+def test_a_las_whose_header_lies_about_its_point_count_says_why(tmp_path, capsys):
+    laspy = pytest.importorskip("laspy")
+    import numpy as np
+
+    hdr = laspy.LasHeader(point_format=3, version="1.2")
+    las = laspy.LasData(hdr)
+    las.x, las.y, las.z = np.arange(100.0), np.arange(100.0), np.zeros(100)
+    las.write(str(tmp_path / "s.las"))
+    data = (tmp_path / "s.las").read_bytes()
+    (tmp_path / "s.las").write_bytes(data[: len(data) - 20 * 34])  # 20 points fewer than the header says
+    code, _, err = run(capsys, "build", tmp_path / "s.las", "--rooms", "auto", "-o", tmp_path / "m")
+    assert "the header says 100 points, the file holds 80" in err and "()" not in err
+    (tmp_path / "t.las").write_bytes(data[:200])  # the header itself cut: unreadable, and said why
+    code, _, err = run(capsys, "build", tmp_path / "t.las", "--rooms", "auto", "-o", tmp_path / "m")
+    assert code == 2 and "not a readable LAS/LAZ file (" in err and "()" not in err

@@ -289,6 +289,12 @@ def _read_las(path: Path):
                               hint="a header whose point count does not match the data (a truncated copy?), or "
                                    "not LAS at all") from None
     xyz = np.column_stack([np.asarray(las.x), np.asarray(las.y), np.asarray(las.z)]).astype(np.float64)
+    said = int(getattr(las.header, "point_count", len(xyz)))
+    if said != len(xyz):  # laspy reads what is there and logs; panav says it, with the numbers
+        from ..errors import MalformedRowsWarning
+
+        warnings.warn(MalformedRowsWarning(f"{path.name}: the header says {said:,} points, the file holds "
+                                           f"{len(xyz):,} (a truncated copy?); {len(xyz):,} read"), stacklevel=3)
     dims = set(las.point_format.dimension_names)
     if {"red", "green", "blue"} <= dims:
         rgb = np.column_stack([las.red, las.green, las.blue]).astype(np.int64)
