@@ -282,6 +282,28 @@ def foreign_files(path: str | os.PathLike, marker: dict | None = None) -> list[s
     return [f for f in files if f not in listed and not any(fnmatch.fnmatchcase(f, p) for p in patterns)]
 
 
+def add_to_manifest(folder: str | os.PathLike, names: list[str]) -> None:
+    """Record in a panav folder's marker files a later command of panav wrote into it (``panav label``)."""
+    folder = Path(folder)
+    m = read_marker(folder)
+    if m is None or m.get("files") is None:
+        return
+    write_marker(folder, m["kind"], files=sorted(set(m["files"]) | set(names)), target=m.get("target"))
+
+
+def remove_panav_output(path: str | os.PathLike, kind: str) -> bool:
+    """Delete ``path`` when panav's marker says it is a ``kind`` it wrote and it holds nothing else; return whether
+    it did. Anything of the user's in it, or no marker, and it is left as it is."""
+    path = Path(path)
+    if not path.is_dir() or path.is_symlink():
+        return False
+    m = read_marker(path)
+    if m is None or m["kind"] != kind or foreign_files(path, m):
+        return False
+    shutil.rmtree(path)
+    return True
+
+
 def _named(files: list[str], n: int = 5) -> str:
     return ", ".join(files[:n]) + (f" and {len(files) - n} more" if len(files) > n else "")
 

@@ -39,6 +39,19 @@ AREAS = (("area3", 3, "Area_3"), ("area4", 4, "Area_4"), ("area5a", 5, "Area_5a"
 ARCHETYPE_OF = {p: PRESETS[p].archetype for p, _, _ in AREAS}  # double-loaded, wings, core
 
 
+def _clear_previous_maps(data: Path) -> None:
+    """A rerun of the demo: the map bundles an earlier run built inside a dataset folder are the demo's own (panav's
+    markers say so); removed, so that ``synth`` may replace the folder. Anything else there stops the demo."""
+    from ._io import remove_panav_output
+
+    maps = data / "maps"
+    if maps.is_dir():
+        for bundle in maps.iterdir():
+            remove_panav_output(bundle, "map bundle")
+        if not any(maps.iterdir()):
+            maps.rmdir()
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     out = Path(argv[0] if argv else "panav-demo")
@@ -47,6 +60,7 @@ def main(argv: list[str] | None = None) -> int:
     episodes = []
     for preset, seed, area in AREAS:
         data = out / "data" / preset
+        _clear_previous_maps(data)
         run("synth", str(data), "--preset", preset, "--seed", str(seed), "--area", area,
             *(["--format", "s3dis,ply"] if preset == "area3" else []))
         run("build", str(data / area), "-o", str(data / "maps" / area))

@@ -159,3 +159,23 @@ def test_the_cache_stays_under_its_cap_after_a_build_and_after_vlm_answers(small
                  "--selector", "vlm", "--vlm-model", "m", "--vlm-base-url", vlm_server.url]) == 0
     capsys.readouterr()
     assert len(vlm_server.requests) == 5 and cache_stats()["bytes"] <= 1
+
+
+def test_a_labelled_map_is_still_panavs_and_the_demo_reruns(tmp_path, capsys):
+    """What panav writes into its own folders later (labels.json) joins the manifest; the demo's second run
+    removes only the map bundles its first run built (their markers say so)."""
+    from panav._io import add_to_manifest, foreign_files, remove_panav_output, write_marker
+
+    m = tmp_path / "m"
+    m.mkdir()
+    (m / "scene.json").write_text("{}")
+    write_marker(m, "map bundle")
+    (m / "labels.json").write_text("{}")
+    assert foreign_files(m) == ["labels.json"]
+    add_to_manifest(m, ["labels.json"])
+    assert foreign_files(m) == []
+    (m / "mine.txt").write_text("mine")
+    assert remove_panav_output(m, "map bundle") is False and (m / "mine.txt").exists()
+    (m / "mine.txt").unlink()
+    assert remove_panav_output(m, "plan") is False and remove_panav_output(m, "map bundle") is True
+    assert not m.exists()

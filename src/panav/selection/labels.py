@@ -283,4 +283,7 @@ def label_map(mapdir, opts: VLMOptions, *, relabel: bool = False, only: list[str
               "kept_user_types": kept, "not_on_map": missing}
     write_json_atomic(mapdir / "labels.json", record)
     written.append(str(mapdir / "labels.json"))
+    from .._io import add_to_manifest
+
+    add_to_manifest(mapdir, ["labels.json"])  # panav's: a rebuild into the folder may replace it
     return LabelOutcome(labels, changed, kept, missing, written)
