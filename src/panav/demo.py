@@ -31,7 +31,7 @@ def selector_args() -> list[str]:
         print(f"VLM configured ({model}): the demo lets it choose (--selector vlm)")
         return ["--selector", "vlm", "--on-vlm-failure", "privacy"]
     print("no VLM configured: the demo uses the offline rule (--selector privacy). To let a VLM choose, set "
-          "PANAV_VLM_MODEL (and PANAV_VLM_BASE_URL for a local server, OPENAI_API_KEY for OpenAI); see README.")
+          "PANAV_VLM_MODEL (and PANAV_VLM_BASE_URL for a local server, OPENAI_API_KEY for OpenAI); see docs/howto/vlm.md.")
     return ["--selector", "privacy"]
 
 
