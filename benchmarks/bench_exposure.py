@@ -72,9 +72,26 @@ def bench_privacy_path_search() -> list[Result]:
     t0 = time.perf_counter()
     exposure_layer(maps.room_id, cm.free, wts, resolution=maps.grid.resolution, exclude=(a.id, b.id))
     t_layer = time.perf_counter() - t0
+    # issue 20: the detour budget's lambda search, at most 8 A* runs on the rooms' crop
+    from panav.planning import PathPlanner, budgeted_privacy_path, max_detour_searches
+
+    planner = PathPlanner(maps, cm)
+    found = {}
+
+    def search():
+        found["r"] = budgeted_privacy_path(planner, a.name, b.name, E, max_detour=1.5)
+
+    t_budget = best_of(search, repeat=2)
+    r = found["r"]
+    budget_ratio = t_budget / t_plain
     return [Result(10, f"privacy-path search, {H} x {W} grid ({a.name} -> {b.name})", round(t_priv, 3), "s",
                    "<= 1.5x plain A*", ratio <= 1.5, baseline="plain A* on the same grid and cells",
-                   ratio=round(ratio, 2), details={"astar_s": round(t_plain, 3), "exposure_layer_s": round(t_layer, 3)})]
+                   ratio=round(ratio, 2), details={"astar_s": round(t_plain, 3), "exposure_layer_s": round(t_layer, 3)}),
+            Result(20, f"privacy-path within --max-detour 1.5, {H} x {W} grid", round(t_budget, 3), "s",
+                   f"<= {max_detour_searches}x one plain A*", budget_ratio <= max_detour_searches,
+                   baseline="one plain A* on the whole grid", ratio=round(budget_ratio, 2),
+                   details={"searches": r.searches, "lambda": round(r.privacy_weight, 3),
+                            "length_ratio": round(r.length_ratio, 3)})]
 
 
 BENCHES = [bench_exposure_layer, bench_privacy_path_search]

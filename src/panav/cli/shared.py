@@ -53,6 +53,9 @@ PLANNING_PARAMS = SEARCH_PARAMS + [
     ("centre_range_m", float, _opt("--centre-range", "Reach of that extra cost [m]", P.centre_range_m)),
     ("privacy_weight", float, _opt("--privacy-weight", "privacy-path's lambda: metres of detour accepted to avoid "
                                                        "walking 1 m at exposure 1", P.privacy_weight)),
+    ("max_detour", float, _opt("--max-detour", "privacy-path: the least-exposed path at most R times as long as the "
+                                               "shortest (R >= 1, e.g. 1.5: up to 50% longer; lambda searched; "
+                                               "instead of --privacy-weight)")),
     ("exposure_range_m", float, _opt("--exposure-range", "Walking distance [m] at which an occupied room's exposure "
                                                          "falls to 0", P.exposure_range_m)),
     ("room_labels", bool, typer.Option(None, "--room-labels/--no-room-labels",

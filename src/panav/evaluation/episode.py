@@ -123,7 +123,7 @@ def run_episode(ep: Episode, bundle, *, selectors, opts, outdir: Path, sensitive
     front = pareto_front(points)
     sweep = []
     for lam in privacy_weights:
-        s2 = run_selector("privacy-path", replace(inp, options=replace(inp.options, privacy_weight=float(lam))))
+        s2 = run_selector("privacy-path", replace(inp, options=replace(inp.options, privacy_weight=float(lam), max_detour=None)))
         path = s2.candidate.path
         sweep.append({"privacy_weight": float(lam), "length_m": round(path.length_m, 3),
                       "length_cells": path.length_cells, "p_risk": round(p_risk(field.G, path.cells), 6),

@@ -41,12 +41,14 @@ class PlanOptions:
     image_format: str = "jpeg"  # what the VLM is sent; the files on disk are always PNG
     room_labels: bool = True
     privacy_weight: float = privacy_weight_default  # lambda [m of detour per m at exposure 1]
+    max_detour: float | None = None  # R >= 1: privacy paths within R x the shortest (lambda searched); None: fixed
     exposure_range_m: float = exposure_range_default
     profiles: tuple[tuple[str, VLMOptions], ...] = ()  # [vlm.NAME] profiles, run as vlm:NAME
 
     def selection_options(self) -> SelectionOptions:
         return SelectionOptions(vlm=self.vlm, profiles=dict(self.profiles), on_vlm_failure=self.on_vlm_failure,
                                 privacy_weight=self.privacy_weight, exposure_range_m=self.exposure_range_m,
+                                max_detour=self.max_detour,
                                 transit=self.transit)
 
     def validate(self, selectors: tuple[str, ...] | None = None) -> None:
@@ -80,11 +82,15 @@ def plan_options(given: Mapping[str, Any] | None = None, *, vlm: Mapping[str, An
     """
     from ..config import load_profiles, merge, resolve
 
+    given = dict(given or {})
+    if given.get("privacy_weight") is not None and given.get("max_detour") is not None:
+        raise InputError("give --privacy-weight (a fixed lambda) or --max-detour (a detour budget), not both",
+                         hint="--max-detour 1.5 accepts routes up to 50% longer than the shortest")
     st = resolve(dict(vlm or {}), config_file=config_file)
     model = VLMOptions.from_settings(st, use_cache=use_cache) if st.get("model") else None
     profiles = tuple((name, VLMOptions.from_settings(p, name=name, use_cache=use_cache))
                      for name, p in load_profiles(config_file).items())
-    return merge(PlanOptions(), **dict(given or {}), vlm=model, profiles=profiles, on_vlm_failure=st.get("on_failure"),
+    return merge(PlanOptions(), **given, vlm=model, profiles=profiles, on_vlm_failure=st.get("on_failure"),
                  max_image_px=st.get("max_image_px"), image_format=st.get("image_format"))
 
 

@@ -16,6 +16,8 @@ the octile heuristic stays admissible) finds it.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from ..errors import InputError
@@ -60,3 +62,93 @@ def privacy_path(planner: PathPlanner, start: str, goal: str, exposure: np.ndarr
     cost = (cm.cost + np.float32(privacy_weight) * exposure).astype(np.float32)
     allowed = [r.name for r in planner.maps.rooms if r.type in transit]
     return planner.least_cost(start, goal, cost, allowed)
+
+
+max_detour_searches = 8  #: A* runs a detour-budget search makes at most (lambda = 0 included)
+lambda_max = 1024.0  # [m per m at exposure 1] beyond this more weight changes no path on a floor
+
+
+@dataclass(frozen=True)
+class BudgetedPath:
+    """The least-exposed path of the lambda search within a detour budget.
+
+    ``path``: the path returned (its length never exceeds ``max_detour`` x ``shortest_m``);
+    ``privacy_weight``: the lambda [m per m at exposure 1] that gave it; ``shortest_m``: the
+    length [m] of the shortest feasible path through the same start, goal and transit rooms
+    (lambda = 0); ``searches``: the A* runs made; ``tried``: every (lambda, path) met, in the
+    order searched (the privacy frontier's raw points).
+    """
+
+    path: MetricPath
+    privacy_weight: float
+    max_detour: float
+    shortest_m: float
+    searches: int
+    tried: tuple[tuple[float, MetricPath], ...]
+
+    @property
+    def length_ratio(self) -> float:
+        """The path's length over the shortest feasible one's (<= ``max_detour``)."""
+        return self.path.length_m / self.shortest_m if self.shortest_m > 0 else 1.0
+
+
+def budgeted_privacy_path(planner: PathPlanner, start: str, goal: str, exposure: np.ndarray, *, max_detour: float,
+                          transit: tuple[str, ...] = ("hallway",), costmap: Costmap | None = None,
+                          max_searches: int = max_detour_searches, resolution_m: float | None = None) -> BudgetedPath:
+    """The least-exposed privacy path whose length is within ``max_detour`` x the shortest feasible one.
+
+    The constrained shortest path by its Lagrangian: for a weight lambda, :func:`privacy_path`
+    minimises length + lambda x exposure, so its exposure does not increase and its length does
+    not decrease with lambda. The search first brackets the largest lambda within budget by
+    factors of 4 from the default (4, 16, 64, ... or 1, 0.25, ...), then halves the bracket in
+    log-space; it makes at most ``max_searches`` A* runs (lambda = 0, the shortest path, among
+    them). Of the paths met within budget it returns the least exposed one: the budget is a hard
+    constraint (the lambda = 0 path always meets it).
+
+    Parameters
+    ----------
+    max_detour : float, keyword-only
+        R >= 1: the longest path accepted, as a ratio to the shortest feasible one.
+    max_searches : int, keyword-only
+        A* runs at most (>= 2).
+
+    Raises
+    ------
+    InputError, UnknownRoomError, NoRouteError
+    """
+    from .exposure import path_exposure
+
+    if not (np.isfinite(max_detour) and 1.0 <= max_detour <= 100.0):
+        raise InputError(f"--max-detour must be a ratio from 1 to 100, got {max_detour}")
+    res = resolution_m or planner.grid.resolution
+    tried: list[tuple[float, MetricPath]] = []
+
+    def run(lam: float) -> MetricPath:
+        p = privacy_path(planner, start, goal, exposure, privacy_weight=lam, transit=transit, costmap=costmap)
+        tried.append((lam, p))
+        return p
+
+    shortest = run(0.0)
+    budget = max_detour * shortest.length_m + 1e-9
+    ok, bad = 0.0, None  # the largest lambda known within budget, the smallest known over it
+    lam = privacy_weight_default
+    while len(tried) < max_searches:
+        p = run(lam)
+        if p.length_m <= budget:
+            ok = lam
+            if bad is None:
+                if lam >= lambda_max:
+                    break
+                lam = min(lam * 4.0, lambda_max)
+                continue
+        else:
+            bad = lam
+        if bad is None:
+            continue
+        lo = ok if ok > 0 else bad / 64.0
+        if bad / lo < 1.2:  # the bracket is narrow: nothing more to gain
+            break
+        lam = float(np.sqrt(lo * bad))  # the middle of the bracket in log-space
+    within = [(lam_, p) for lam_, p in tried if p.length_m <= budget]
+    best_lam, best = min(within, key=lambda t: (round(path_exposure(exposure, t[1].cells, res), 9), t[1].length_m))
+    return BudgetedPath(best, best_lam, float(max_detour), shortest.length_m, len(tried), tuple(tried))

@@ -38,6 +38,7 @@ class SelectionOptions:
     privacy_weight: float = privacy_weight_default
     exposure_range_m: float = exposure_range_default
     transit: tuple[str, ...] = ("hallway",)
+    max_detour: float | None = None  # R: privacy paths within R x the shortest (None: lambda fixed)
 
 
 @dataclass(frozen=True)
@@ -273,6 +274,8 @@ def check_selectors(names, options: SelectionOptions) -> None:
                          hint=f"one of {', '.join(fallback_names())}")
     if not (np.isfinite(options.privacy_weight) and options.privacy_weight >= 0):
         raise InputError(f"--privacy-weight must be a number >= 0, got {options.privacy_weight}")
+    if options.max_detour is not None and not (np.isfinite(options.max_detour) and 1.0 <= options.max_detour <= 100.0):
+        raise InputError(f"--max-detour must be a ratio from 1 to 100 (1.5: up to 50% longer), got {options.max_detour}")
     if not (np.isfinite(options.exposure_range_m) and options.exposure_range_m > 0):
         raise InputError(f"--exposure-range must be a positive number of metres, got {options.exposure_range_m}")
 

@@ -17,7 +17,8 @@ import base64
 import numpy as np
 
 from ..errors import InputError, VLMError
-from ..planning import PRIVACY_PATH, Candidate, path_exposure, privacy_path
+from ..planning import (PRIVACY_PATH, Candidate, budgeted_privacy_path, max_detour_searches, path_exposure,
+                        privacy_path)
 from .backend import public_url
 from .parse import json_objects
 from .privacy import WEIGHTS, room_weights
@@ -83,12 +84,23 @@ def select_vlm(inp: SelectionInput) -> Selection:
 def _privacy_path_selection(inp: SelectionInput, name: str, weights: np.ndarray, record: dict) -> Selection:
     plan, opts = inp.plan, inp.options
     E = inp.exposure(weights)
-    path = privacy_path(inp.planner(), plan.start, plan.goal, E, privacy_weight=opts.privacy_weight,
-                        transit=opts.transit, costmap=inp.step_costmap())
+    budget = {}
+    lam = opts.privacy_weight
+    if opts.max_detour is None:
+        path = privacy_path(inp.planner(), plan.start, plan.goal, E, privacy_weight=lam, transit=opts.transit,
+                            costmap=inp.step_costmap())
+    else:  # the detour budget: lambda searched (a bounded number of A* runs, recorded)
+        found = budgeted_privacy_path(inp.planner(), plan.start, plan.goal, E, max_detour=opts.max_detour,
+                                      transit=opts.transit, costmap=inp.step_costmap())
+        path, lam = found.path, found.privacy_weight
+        budget = {"max_detour": found.max_detour, "length_ratio": round(found.length_ratio, 4),
+                  "shortest_length_m": round(found.shortest_m, 3), "searches": found.searches,
+                  "max_searches": max_detour_searches,
+                  "lambdas_tried": [round(float(t[0]), 4) for t in found.tried]}
     cid = max((c.id for c in plan.candidates), default=-1) + 1
     cand = Candidate(cid, path, PRIVACY_PATH)
     names = [r.name for r in inp.maps.rooms]
-    rec = {"privacy_path": {**record, "privacy_weight": opts.privacy_weight,
+    rec = {"privacy_path": {**record, "privacy_weight": lam, **budget,
                             "exposure_range_m": opts.exposure_range_m,
                             "exposure": round(path_exposure(E, path.cells, inp.maps.grid.resolution), 4),
                             "room_weights": {n: round(float(w), 4) for n, w in zip(names, weights) if w > 0}}}
