@@ -23,6 +23,7 @@ SEEDS = range(5)
 PRESET = "area3"
 SPACING_M = 0.05  # [m] surface point spacing (coarser than the demo's 0.04 m, same maps)
 SWEEP = (0.0, 0.5, 1.0, 2.0, 4.0, 8.0)  # privacy-path's lambda [m of detour per m at exposure 1]
+BUDGETS = (1.2, 1.5, 1.8, 2.0)  # privacy-path's --max-detour R (issue 20)
 
 
 def selectors() -> tuple[str, ...]:
@@ -43,7 +44,21 @@ def _one(args) -> list[dict]:
     eps = load_episodes(w["episodes"])[0]
     res = evaluate(eps, root / "ev", EvaluationOptions(selectors=selectors(), resume=False, workers=1,
                                                        privacy_weights=SWEEP))
-    return [{"archetype": archetype, "seed": seed, **r.to_dict()} for r in res.episodes]
+    rows = [{"archetype": archetype, "seed": seed, **r.to_dict(), "budgets": {}} for r in res.episodes]
+    import json
+
+    from panav.pipeline import PlanOptions
+
+    for R in BUDGETS:  # privacy-path within each detour budget
+        b = evaluate(eps, root / f"ev_R{R}", EvaluationOptions(selectors=("privacy-path",), resume=False, workers=1),
+                     plan=PlanOptions(selector="privacy-path", max_detour=R))
+        for row, ep in zip(rows, b.episodes):
+            rec = json.loads((root / f"ev_R{R}" / ep.plan).read_text())["evaluation"]["selections"]["privacy-path"]
+            m = ep.methods["privacy-path"]
+            row["budgets"][str(R)] = {"p_risk": m.p_risk, "length_m": m.length_m,
+                                      "length_ratio": rec["record"]["privacy_path"]["length_ratio"],
+                                      "searches": rec["record"]["privacy_path"]["searches"]}
+    return rows
 
 
 def run_benchmark(archetypes=ARCHETYPES, seeds=SEEDS) -> tuple[list[dict], float]:
@@ -85,8 +100,27 @@ def summarise(rows: list[dict], sels: tuple[str, ...]) -> dict:
                                            if p["privacy_weight"] == lam) / oracle_r, 4) if oracle_r else None,
              "distance_vs_astar": round(sum(p["length_m"] for r in rs for p in r["privacy_sweep"]
                                             if p["privacy_weight"] == lam) / astar_d, 4)} for lam in SWEEP]
+        per["budgets"] = [
+            {"max_detour": R,
+             "p_risk_vs_astar": round(sum(r["budgets"][str(R)]["p_risk"] for r in rs) / astar_r, 4),
+             "p_risk_vs_oracle": round(sum(r["budgets"][str(R)]["p_risk"] for r in rs) / oracle_r, 4)
+             if oracle_r else None,
+             "distance_vs_astar": round(sum(r["budgets"][str(R)]["length_m"] for r in rs) / astar_d, 4),
+             "max_length_ratio": round(max(r["budgets"][str(R)]["length_ratio"] for r in rs), 4),
+             "max_searches": max(r["budgets"][str(R)]["searches"] for r in rs)}
+            for R in BUDGETS if all(str(R) in r.get("budgets", {}) for r in rs)]
         out[a] = per
     return out
+
+
+def budget_markdown(summary: dict) -> str:
+    """privacy-path per detour budget and archetype: P_risk / A*, / oracle, distance / A*, the longest length ratio."""
+    lines = ["| archetype | " + " | ".join(f"R = {R:g}" for R in BUDGETS) + " |", "|---|" + "---:|" * len(BUDGETS)]
+    for a, per in summary.items():
+        lines.append(f"| {a} | " + " | ".join(
+            f"{p['p_risk_vs_astar']:.2f} / {p['p_risk_vs_oracle']:.2f} / {p['distance_vs_astar']:.2f}x "
+            f"(≤ {p['max_length_ratio']:.2f})" for p in per.get("budgets", [])) + " |")
+    return "\n".join(lines)
 
 
 def sweep_markdown(summary: dict) -> str:
@@ -124,7 +158,9 @@ def bench_privacy() -> list[Result]:
                                        "episodes": per["episodes"], "episodes_with_choice": per["episodes_with_choice"]}))
     out.append(Result(9, "privacy benchmark wall time", round(wall, 1), "s", "report", True,
                       details={"table_md": table_markdown(summary, sels) + "\n\nprivacy-path along the lambda sweep "
-                               "(P_risk / A*, P_risk / oracle, distance / A*):\n\n" + sweep_markdown(summary),
+                               "(P_risk / A*, P_risk / oracle, distance / A*):\n\n" + sweep_markdown(summary)
+                               + "\n\nprivacy-path per detour budget R (P_risk / A*, P_risk / oracle, distance / A*, "
+                               "(the longest path / its shortest)):\n\n" + budget_markdown(summary),
                                "summary": summary,
                                "buildings": len(ARCHETYPES) * len(SEEDS), "episodes": len(rows)}))
     return out
@@ -138,4 +174,5 @@ if __name__ == "__main__":
     summ = summarise(r, s)
     print(table_markdown(summ, s))
     print(sweep_markdown(summ))
+    print(budget_markdown(summ))
     print(f"{len(r)} episodes in {wall:.1f} s")
