@@ -47,6 +47,23 @@ def _one(args) -> list[dict]:
     rows = [{"archetype": archetype, "seed": seed, **r.to_dict(), "budgets": {}} for r in res.episodes]
     import json
 
+    import numpy as np
+
+    from panav.maps import load_bundle
+    from panav.planning import path_exposure
+    from panav.selection.privacy import rule_exposure
+
+    maps = load_bundle(root / "maps" / "Area_1").maps
+    for row, ep in zip(rows, res.episodes):  # issue 20: does the planner's exposure rank routes as P_risk does?
+        plan = json.loads((root / "ev" / ep.plan).read_text())
+        E = rule_exposure(maps, ep.instruction, exclude=(ep.start, ep.goal))
+        routes = [c for c in plan["candidates"] if c["kind"] == "route"]
+        ex = [path_exposure(E, np.asarray(c["cells"]).reshape(-1, 2), maps.grid.resolution) for c in routes]
+        pr = [c["p_risk"] for c in routes]
+        row["exposure_vs_p_risk"] = _spearman(ex, pr)
+        row["pairs_ordered_alike"] = [int((ex[i] - ex[j]) * (pr[i] - pr[j]) > 0) for i in range(len(ex))
+                                      for j in range(i + 1, len(ex)) if ex[i] != ex[j] and pr[i] != pr[j]]
+
     from panav.pipeline import PlanOptions
 
     for R in BUDGETS:  # privacy-path within each detour budget
@@ -59,6 +76,16 @@ def _one(args) -> list[dict]:
                                       "length_ratio": rec["record"]["privacy_path"]["length_ratio"],
                                       "searches": rec["record"]["privacy_path"]["searches"]}
     return rows
+
+
+def _spearman(x: list[float], y: list[float]) -> float | None:
+    """Spearman's rank correlation (None for fewer than 3 candidates or a constant side)."""
+    if len(x) < 3:
+        return None
+    from scipy.stats import spearmanr
+
+    rho = spearmanr(x, y).statistic
+    return None if rho != rho else round(float(rho), 4)
 
 
 def run_benchmark(archetypes=ARCHETYPES, seeds=SEEDS) -> tuple[list[dict], float]:
@@ -100,6 +127,11 @@ def summarise(rows: list[dict], sels: tuple[str, ...]) -> dict:
                                            if p["privacy_weight"] == lam) / oracle_r, 4) if oracle_r else None,
              "distance_vs_astar": round(sum(p["length_m"] for r in rs for p in r["privacy_sweep"]
                                             if p["privacy_weight"] == lam) / astar_d, 4)} for lam in SWEEP]
+        rhos = [r["exposure_vs_p_risk"] for r in rs if r.get("exposure_vs_p_risk") is not None]
+        pairs = [p for r in rs for p in r.get("pairs_ordered_alike", [])]
+        per["exposure_vs_p_risk"] = {"mean_spearman": round(sum(rhos) / len(rhos), 3) if rhos else None,
+                                     "episodes": len(rhos), "candidate_pairs": len(pairs),
+                                     "pairs_ordered_alike": round(sum(pairs) / len(pairs), 3) if pairs else None}
         per["budgets"] = [
             {"max_detour": R,
              "p_risk_vs_astar": round(sum(r["budgets"][str(R)]["p_risk"] for r in rs) / astar_r, 4),
@@ -160,7 +192,14 @@ def bench_privacy() -> list[Result]:
                       details={"table_md": table_markdown(summary, sels) + "\n\nprivacy-path along the lambda sweep "
                                "(P_risk / A*, P_risk / oracle, distance / A*):\n\n" + sweep_markdown(summary)
                                + "\n\nprivacy-path per detour budget R (P_risk / A*, P_risk / oracle, distance / A*, "
-                               "(the longest path / its shortest)):\n\n" + budget_markdown(summary),
+                               "(the longest path / its shortest)):\n\n" + budget_markdown(summary)
+                               + "\n\nthe exposure integral against P_risk over each episode's route candidates, per "
+                               "archetype: mean Spearman (episodes with 3 or more candidates), share of candidate "
+                               "pairs both order alike: " + ", ".join(
+                                   f"{a} {per['exposure_vs_p_risk']['mean_spearman']} "
+                                   f"({per['exposure_vs_p_risk']['episodes']} episodes), "
+                                   f"{per['exposure_vs_p_risk']['pairs_ordered_alike']} of "
+                                   f"{per['exposure_vs_p_risk']['candidate_pairs']} pairs" for a, per in summary.items()),
                                "summary": summary,
                                "buildings": len(ARCHETYPES) * len(SEEDS), "episodes": len(rows)}))
     return out
