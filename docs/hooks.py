@@ -3,7 +3,7 @@
 - ``cli.md``: ``<!-- panav:cli-reference -->`` becomes the reference generated from the commands
   (:func:`panav.cli.reference.markdown`).
 - ``benchmarks.md``: ``<!-- panav:benchmark-table -->`` becomes the table of the last ``make bench``
-  (``benchmarks/results.json``).
+  (``benchmarks/results.json``), ``<!-- panav:privacy-tables -->`` the privacy benchmark's tables.
 - ``changelog.md``: ``<!-- panav:changelog -->`` becomes ``CHANGELOG.md``.
 """
 from __future__ import annotations
@@ -35,6 +35,14 @@ def _benchmark_table() -> str:
             + "\n".join(head + out) + "\n")
 
 
+def _privacy_tables() -> str:
+    path = ROOT / "benchmarks" / "results.json"
+    rows = json.loads(path.read_text()).get("results", []) if path.is_file() else []
+    md = next((r.get("details", {}).get("table_md") for r in rows if r.get("name") == "privacy benchmark wall time"),
+              None)
+    return md + "\n" if md else "*No privacy benchmark results yet: run `make bench`.*\n"
+
+
 def on_page_markdown(markdown: str, page, config, files) -> str:
     if "<!-- panav:cli-reference -->" in markdown:
         from panav.cli.reference import markdown as cli_reference
@@ -42,6 +50,8 @@ def on_page_markdown(markdown: str, page, config, files) -> str:
         markdown = markdown.replace("<!-- panav:cli-reference -->", cli_reference().split("\n", 2)[2])
     if "<!-- panav:benchmark-table -->" in markdown:
         markdown = markdown.replace("<!-- panav:benchmark-table -->", _benchmark_table())
+    if "<!-- panav:privacy-tables -->" in markdown:
+        markdown = markdown.replace("<!-- panav:privacy-tables -->", _privacy_tables())
     if "<!-- panav:changelog -->" in markdown:
         text = (ROOT / "CHANGELOG.md").read_text()
         markdown = markdown.replace("<!-- panav:changelog -->", text.split("\n", 1)[1])
