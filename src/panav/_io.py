@@ -222,7 +222,7 @@ KIND_FILES = {
 def _files_below(folder: Path) -> list[str]:
     """Every file below ``folder`` (relative POSIX paths, sorted), the marker left out."""
     return sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*")
-                  if (p.is_file() or p.is_symlink()) and p.name != MARKER or (p.is_dir() and not any(p.iterdir())))
+                  if ((p.is_file() or p.is_symlink()) and p.name != MARKER) or (p.is_dir() and not any(p.iterdir())))
 
 
 def write_marker(folder: Path, kind: str, *, files: list[str] | None = None, target: str | None = None) -> None:
@@ -425,11 +425,11 @@ def _recover(target: Path) -> None:
 
 
 @contextlib.contextmanager
-def _locked(target: Path) -> Iterator[None]:
-    """Hold an exclusive lock on ``target``'s parent folder (writers into one folder queue up; no file is left)."""
+def folder_lock(folder: Path) -> Iterator[None]:
+    """Hold an exclusive lock on ``folder`` (writers queue up on it; no lock file is left)."""
     import fcntl
 
-    fd = os.open(target.parent, os.O_RDONLY)
+    fd = os.open(folder, os.O_RDONLY)
     try:
         fcntl.flock(fd, fcntl.LOCK_EX)
         yield
@@ -449,7 +449,7 @@ def atomic_dir(target: str | os.PathLike, *, kind: str = "output") -> Iterator[P
     """
     target = Path(target)
     target.parent.mkdir(parents=True, exist_ok=True)
-    with _locked(target):
+    with folder_lock(target.parent):  # writers into one parent folder queue up
         _recover(target)
         tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent))
         try:

@@ -38,10 +38,6 @@ def _r(v: float | None, nd: int) -> float | None:
     return None if v is None else round(float(v), nd)
 
 
-def _ratio(a: float, b: float, nd: int = 4) -> float | None:
-    return round(a / b, nd) if b else None
-
-
 # --------------------------------------------------------------------------- one episode
 
 
@@ -412,11 +408,8 @@ class PlanFile:
         if version > PLAN_VERSION:
             raise DataFormatError(f"plan.json version {version} is newer than this panav reads ({PLAN_VERSION})",
                                   hint="upgrade panav")
-        if version >= 2:
-            selection, ev = dict(d.get("selection") or {}), d.get("evaluation")
-        else:  # 0.1: the selector's record and the evaluation's keys at the top level
-            selection = {k: v for k, v in d.items() if k not in PLAN_CORE_KEYS and k not in _EVALUATION_KEYS}
-            ev = {k: d[k] for k in _EVALUATION_KEYS if k in d} or None
+        d = plan_dict_v2(d)  # 0.1's layout nested as 0.2 writes it
+        selection, ev = dict(d.get("selection") or {}), d.get("evaluation")
         base = d.get("baseline_astar") or {}
         return cls(str(d["start"]), str(d["goal"]), str(d.get("instruction", "")), d.get("selector"),
                    None if d.get("selected") is None else int(d["selected"]),

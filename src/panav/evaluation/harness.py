@@ -8,7 +8,6 @@ from their ``episode.json``. Outputs (``OUTDIR``): ``episodes/<NN>_<area>_<start
 """
 from __future__ import annotations
 
-import contextlib
 import fnmatch
 import hashlib
 import json
@@ -23,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import render
-from .._io import (KIND_FILES, _files_below, foreign_files, write_bytes_atomic, write_json_atomic, write_marker,
+from .._io import (KIND_FILES, _files_below, folder_lock, foreign_files, write_bytes_atomic, write_json_atomic, write_marker,
                    write_text_atomic)
 from ..errors import InputError, check_number
 from ..maps import load_bundle
@@ -158,21 +157,9 @@ def evaluate(episodes: list[Episode], outdir: str | os.PathLike, options: Evalua
             raise InputError(f"episode area is not a map folder: {area}", hint="build it with `panav build ... -o`")
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
-    with _run_lock(outdir):  # two runs into one folder take turns, whole runs at a time
+    with folder_lock(outdir):  # two runs into one folder take turns, whole runs at a time
         return _evaluate(episodes, outdir, ev, opts, backend=backend, progress=progress, area_names=area_names,
                          limiters=limiters)
-
-
-@contextlib.contextmanager
-def _run_lock(outdir: Path):
-    import fcntl
-
-    fd = os.open(outdir, os.O_RDONLY)
-    try:
-        fcntl.flock(fd, fcntl.LOCK_EX)
-        yield
-    finally:
-        os.close(fd)
 
 
 def _evaluate(episodes, outdir: Path, ev: EvaluationOptions, opts: PlanOptions, *, backend, progress, area_names,

@@ -501,11 +501,13 @@ def load_scan(path: str | os.PathLike, *, rooms: str | os.PathLike | list[RoomPo
         room = Room("scan", "unknown", xyz[keep], rgb8[keep], None)
         return Scene(name=path.stem, rooms=(room,), source=source, meta=meta,
                      offset_m=tuple(float(v) for v in offset))
-    if label is not None and polys is not None and room_field is None:  # a room field beside a rooms file: used
-        local = [RoomPolygon(p.name, p.type, p.polygon - offset[:2]) for p in polys]  # only where the two agree
+    by_poly = None
+    if polys and (label is None or room_field is None):  # each point's room by the polygons (local frame), once
+        local = [RoomPolygon(p.name, p.type, p.polygon - offset[:2]) for p in polys]
         by_poly = np.full(len(xyz), -1, np.int32)
         by_poly[ok] = assign_rooms(xyz[ok, :2].astype(np.float64), local, tolerance_m=tolerance_m)
-        inside = by_poly >= 0
+    if label is not None and polys is not None and room_field is None:  # a room field beside a rooms file: used
+        inside = by_poly >= 0  # only where the two agree
         agree = float(np.mean(label[inside] == by_poly[inside])) if inside.any() else 0.0
         if agree < field_agreement_min:
             warnings.warn(PanavWarning(f"{path.name}: rooms from the rooms file's polygons; the per-point field "
@@ -518,11 +520,9 @@ def load_scan(path: str | os.PathLike, *, rooms: str | os.PathLike | list[RoomPo
     if label is None:
         if not polys:
             raise InputError(f"{path.name} has no per-point room field and no rooms file",
-                         hint="give the rooms with --rooms FILE, let panav find them (--rooms auto), or name a "
-                              f"field with --room-field{' (' + ', '.join(sorted(fields)) + ')' if fields else ''}")
-        label = np.full(len(xyz), -1, np.int32)
-        local = [RoomPolygon(p.name, p.type, p.polygon - offset[:2]) for p in polys]
-        label[ok] = assign_rooms(xyz[ok, :2].astype(np.float64), local, tolerance_m=tolerance_m)
+                             hint="give the rooms with --rooms FILE, let panav find them (--rooms auto), or name a "
+                                  f"field with --room-field{' (' + ', '.join(sorted(fields)) + ')' if fields else ''}")
+        label = by_poly
         names = [(p.name, p.type) for p in polys]
     else:
         n_lab = int(label.max()) + 1 if label.size else 0
