@@ -75,7 +75,7 @@ def _root(ctx: typer.Context, debug: bool = typer.Option(False, "--debug", help=
           quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bars."),
           version: bool = typer.Option(False, "--version", callback=_version, is_eager=True,
                                        help="Print the version and exit.")) -> None:
-    ctx.obj = CliContext(debug=debug, quiet=quiet)
+    ctx.obj = CliContext(quiet=quiet)  # --debug: read from the arguments by main()
 
 
 def command_tree():

@@ -20,9 +20,9 @@ JSON_HELP = "Print JSON instead of a summary."
 
 @dataclass(frozen=True)
 class CliContext:
-    """The root options of one run (``panav --debug --quiet ...``), kept in click's context object."""
+    """The root options a command reads (``panav --quiet ...``), kept in click's context object (``--debug`` is
+    read by :func:`panav.cli.main`, which outlives the context)."""
 
-    debug: bool = False
     quiet: bool = False
 
 
