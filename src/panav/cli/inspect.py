@@ -11,6 +11,26 @@ app = typer.Typer(add_completion=False, rich_markup_mode=None)
 MAPDIR_ARG = typer.Argument(..., help="A map folder written by `panav build`.")
 
 
+def scan_lines(scan: dict | None) -> list[str]:
+    """Lines of ``panav info`` on what was found about a scan (scene.json's ``scan`` record)."""
+    if not scan or scan.get("kind") == "map":
+        return []
+    out = []
+    colour = {"rgb": "the scan's colours", "intensity": "intensity (the scan has no colour)",
+              "none": "heights, shaded (the scan has neither colour nor intensity)"}.get(scan.get("colour"))
+    if colour:
+        out.append(f"top view  from {colour}")
+    lv = scan.get("level")
+    if lv:
+        out.append(f"level     tilt {lv['tilt_deg']:.2f} deg found and removed (about axis {lv['axis_deg']:.0f} deg); "
+                   f"floor residual {lv['residual_m'] * 100:.1f} cm RMS")
+    st = scan.get("storeys")
+    if st and len(st.get("floors_z", ())) > 1:
+        out.append(f"storeys   {len(st['floors_z'])} (floors at " + ", ".join(f"{z:.2f}" for z in st["floors_z"])
+                   + f" m); built storey {st['built'] + 1}")
+    return out
+
+
 def summary(info, mapdir: Path) -> None:
     """Print a bundle's grid, floor, rooms, graph, frame and alignment (a :class:`~panav.maps.BundleInfo`);
     warn of rooms with no free cell."""
@@ -22,7 +42,14 @@ def summary(info, mapdir: Path) -> None:
     say(f"{mapdir}  ({info.source})")
     say(f"  grid      {H} x {W} cells at {g.resolution} m, origin ({g.origin_m[0]:.3f}, {g.origin_m[1]:.3f}) m, "
         f"{W * g.resolution:.1f} x {H * g.resolution:.1f} m")
-    say(f"  floor     z = {info.floor_z:.3f} m; traversable {info.traversable_m2:.1f} m2")
+    im = info.scene.get("input_map")
+    if im:
+        say(f"  input     robot map {im.get('yaml')} ({im.get('mode')}); the bundle keeps its grid cell for cell")
+        say(f"  free      {info.traversable_m2:.1f} m2")
+    else:
+        say(f"  floor     z = {info.floor_z:.3f} m; traversable {info.traversable_m2:.1f} m2")
+    for line in scan_lines(info.scene.get("scan")):
+        say(f"  {line}")
     say(f"  rooms     {len(info.rooms)}: " + ", ".join(f"{n} {t}" for t, n in sorted(types.items())))
     if info.edges:
         say(f"  topology  {len(info.edges)} edges ({info.topology_rule or 'clouds'} rule)")
@@ -32,8 +59,9 @@ def summary(info, mapdir: Path) -> None:
             f"{off[2]:,.1f}) m; exports add it back")
     al = info.alignment
     if al:
-        say(f"  alignment scan -> map: x {al['x_m']:.3f} m, y {al['y_m']:.3f} m, yaw {al['yaw_rad']:.4f} rad "
-            f"(RMS {al['residual_m']:.3f} m, {al['pairs']} pairs)")
+        how = (f"RMS {al['residual_m']:.3f} m, {al['pairs']} pairs" if al.get("residual_m") is not None
+               else al.get("from") or al.get("method") or "given")
+        say(f"  alignment scan -> map: x {al['x_m']:.3f} m, y {al['y_m']:.3f} m, yaw {al['yaw_rad']:.4f} rad ({how})")
     blocked = [r.name for r in info.rooms if not r.center_free]
     if blocked:
         warn(f"rooms with no traversable cell: {', '.join(blocked)}")

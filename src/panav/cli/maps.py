@@ -85,9 +85,10 @@ TOPOLOGY_PARAMS = [
 @with_params(SEGMENT_PARAMS, "segment")
 @with_params(TOPOLOGY_PARAMS, "topology_")
 def build(ctx: typer.Context,
-          source: Path = typer.Argument(..., help="S3DIS Area or room folder, pointcloud.mat, .ply, .las/.laz."),
+          source: Path = typer.Argument(..., help="S3DIS Area or room folder, pointcloud.mat, a scan (.ply .las .laz .pcd .e57), a mesh "
+                               "(.obj .glb .gltf, .ply with faces) or a robot's map_server map (.yaml)."),
           output: Path = typer.Option(..., "-o", "--output", help="Map folder to write (MAPDIR)."),
-          fmt: Optional[str] = _opt(B.fmt, "--format", "auto | s3dis | mat | ply | las"),
+          fmt: Optional[str] = _opt(B.fmt, "--format", "auto (by suffix) | s3dis | mat | ply | las | pcd | e57 | mesh | map"),
           rooms: Optional[str] = typer.Option(None, "--rooms",
                                               help="Room polygons (YAML/JSON) of a scan, or 'auto' to find them."),
           room_tolerance: Optional[float] = _opt(B.room_tolerance_m, "--room-tolerance",
@@ -103,11 +104,15 @@ def build(ctx: typer.Context,
           force: bool = typer.Option(False, "--force", help=FORCE_HELP),
           as_json: bool = typer.Option(False, "--json", help="Print scene.json instead of a summary."),
           maps: dict = None, segment: dict = None, topology_: dict = None) -> None:
-    """Build the map bundle (maps.npz, scene.json, pictures) and the room graph of a point cloud.
+    """Build the map bundle (maps.npz, scene.json, pictures) and the room graph of a point cloud or a robot map.
 
     With --rooms auto, panav finds the rooms and corridor segments itself and writes
     them to MAPDIR/rooms.yaml: correct names and types there, then build again with
     --rooms MAPDIR/rooms.yaml -o NEWDIR.
+
+    A robot's own map (map_server map.yaml + .pgm/.png) is built on its own grid, cell
+    for cell, with --rooms auto unless a rooms file is given: export nav2 writes its
+    free, occupied and unknown cells back unchanged.
     """
     from .._io import check_output_dir
     from ..config import merge
@@ -138,5 +143,6 @@ def build(ctx: typer.Context,
         say(f"            check rooms.png, correct names and types in rooms.yaml (or `panav label {output}`), "
             f"then: panav build {source} --rooms {output / 'rooms.yaml'} -o NEWDIR")
     tm = res.timings_s
-    say(f"read {res.n_points:,} points in {tm['read_s']:.2f} s, {'rooms found, ' if res.found else ''}maps and "
+    what = "map cells" if res.input_kind == "map" else "points"
+    say(f"read {res.n_points:,} {what} in {tm['read_s']:.2f} s, {'rooms found, ' if res.found else ''}maps and "
         f"topology in {tm['rooms_s'] + tm['maps_s']:.2f} s, wrote {output} in {t2 - t1:.2f} s; {t2 - t0:.2f} s in all")

@@ -163,3 +163,82 @@ def score_rooms(labels: np.ndarray, grid, regions: list[tuple[str, str]], passag
                               int(is_hall_t.sum()), int(is_hall_f[:-1].sum()), len(truth_doors), len(door_passages),
                               iou, {r["name"]: (regions[best[t]][0] if best[t] >= 0 else None)
                                     for t, r in enumerate(truth_rooms)})
+
+
+ipa_free_level = 250  #: ipa_room_segmentation's evaluation: ground-truth pixels >= this are free
+ipa_min_pixels = 100  #: rooms and segments of at most this many pixels are left out of the scores
+
+
+@dataclass(frozen=True)
+class IpaScores:
+    """Scores of a segmentation against an ipa_room_segmentation ground truth, as that suite computes them.
+
+    Attributes
+    ----------
+    recall : float
+        Mean over true rooms of (largest overlap with one segment) / (true room's area).
+    precision : float
+        Mean over segments of (largest overlap with one true room) / (segment's area).
+    matched_share : float
+        Share of true rooms with a segment at IoU >= 0.5.
+    n_true, n_found : int
+        True rooms and segments scored (more than :data:`ipa_min_pixels` pixels).
+    """
+
+    recall: float
+    precision: float
+    matched_share: float
+    n_true: int
+    n_found: int
+
+    def to_dict(self) -> dict:
+        return {k: (round(v, 4) if isinstance(v, float) else v) for k, v in asdict(self).items()}
+
+
+def ipa_truth_rooms(gt: np.ndarray) -> np.ndarray:
+    """int32 (H, W) room label per pixel of a ``*_gt_segmentation.png`` (0 none): the 8-connected components of
+    pixels >= :data:`ipa_free_level`, those of at most :data:`ipa_min_pixels` pixels dropped."""
+    from scipy import ndimage
+
+    a = np.asarray(gt)
+    if a.ndim == 3:
+        a = a[..., :3].mean(axis=2) if a.shape[2] >= 3 else a[..., 0]
+    lab, n = ndimage.label(a >= ipa_free_level, structure=np.ones((3, 3), bool))
+    size = np.bincount(lab.ravel(), minlength=n + 1)
+    keep = size > ipa_min_pixels
+    keep[0] = False
+    table = np.zeros(n + 1, np.int32)
+    table[keep] = np.arange(1, int(keep.sum()) + 1)
+    return table[lab]
+
+
+def score_ipa(labels: np.ndarray, truth: np.ndarray) -> IpaScores:
+    """Score segment labels (int (H, W), < 0 or 0 none... any value < 0 is none) against
+    :func:`ipa_truth_rooms` labels (int (H, W), 0 none), on the same pixels.
+
+    Segments are counted on the pixels they cover (restrict them to the map's free space first,
+    as ipa's segmentations are); those of at most :data:`ipa_min_pixels` pixels are left out.
+    """
+    seg = np.asarray(labels, np.int64)
+    seg = np.where(seg >= 0, seg + 1, 0)
+    t = np.asarray(truth, np.int64)
+    if seg.shape != t.shape:
+        raise ValueError(f"labels {seg.shape} and truth {t.shape} differ in shape")
+    ns, nt = int(seg.max()) + 1, int(t.max()) + 1
+    both = (seg > 0) & (t > 0)
+    inter = np.bincount(seg[both] * nt + t[both], minlength=ns * nt).reshape(ns, nt).astype(np.float64)
+    s_area = np.bincount(seg.ravel(), minlength=ns).astype(np.float64)
+    t_area = np.bincount(t.ravel(), minlength=nt).astype(np.float64)
+    s_ok = np.flatnonzero(s_area > ipa_min_pixels)
+    s_ok = s_ok[s_ok > 0]
+    t_ok = np.flatnonzero(t_area > 0)
+    t_ok = t_ok[t_ok > 0]
+    if not t_ok.size:
+        raise ValueError("the ground truth has no room")
+    sub = inter[np.ix_(s_ok, t_ok)]
+    recall = float(np.mean(sub.max(axis=0, initial=0) / t_area[t_ok]))
+    precision = float(np.mean(sub.max(axis=1) / s_area[s_ok])) if s_ok.size else 0.0
+    union = s_area[s_ok][:, None] + t_area[t_ok][None, :] - sub
+    iou = np.where(union > 0, sub / np.maximum(union, 1), 0.0)
+    matched = float(np.mean(iou.max(axis=0, initial=0) >= 0.5))
+    return IpaScores(recall, precision, matched, int(t_ok.size), int(s_ok.size))

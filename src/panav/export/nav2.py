@@ -227,12 +227,20 @@ def export_nav2(bundle: MapBundle, outdir: str | os.PathLike, *, plan: Plan | No
                                 range_m=opts.exposure_range_m)
     cost = np.round(np.minimum(exposure, 1.0) * opts.privacy_max_cost).astype(np.uint8)
     mask_img = np.round(255.0 * (1.0 - cost / 100.0)).astype(np.uint8)
-    grid_m, arrs = resample(maps.grid, {"map": occupancy_image(maps), "mask": mask_img},
-                            {"map": UNKNOWN_PIXEL, "mask": 255}, align)
+    layers = {"map": occupancy_image(maps), "mask": mask_img}
+    im = bundle.input_map
+    native = im is not None and alignment is None and (not bundle.alignment or
+                                                       bundle.alignment.get("from") == "map_server origin yaw")
+    if native:  # a robot's own map: written back on its grid, cell for cell, with its origin pose
+        grid_m, arrs = maps.grid, layers
+        yaw = float(im["origin"][2]) if len(im.get("origin", ())) > 2 else 0.0
+    else:
+        grid_m, arrs = resample(maps.grid, layers, {"map": UNKNOWN_PIXEL, "mask": 255}, align)
+        yaw = 0.0
     written = {}
     outdir = Path(outdir)
     with atomic_dir(outdir, kind="Nav2 export") as tmp:
-        origin = [round(grid_m.origin_m[0], 6), round(grid_m.origin_m[1], 6), 0.0]
+        origin = [round(grid_m.origin_m[0], 6), round(grid_m.origin_m[1], 6), round(yaw, 9)]
         Image.fromarray(arrs["map"], mode="L").save(tmp / "map.pgm", format="PPM")
         (tmp / "map.yaml").write_text(_yaml({"image": "map.pgm", "mode": "trinary", "resolution": grid_m.resolution,
                                              "origin": origin, "negate": 0, "occupied_thresh": OCCUPIED_THRESH,

@@ -20,6 +20,7 @@ from scipy.spatial import cKDTree
 from .._geometry import self_intersects
 from .._io import load_structured
 from ..errors import DataFormatError, EmptyDataError, InputError, PanavWarning, UnassignedPointsWarning
+from .raw import RawCloud, intensity_to_grey
 from .scene import Room, Scene, room_type_from_name
 
 ROOM_LABEL_FIELDS = ("room_id", "room")  #: per-point fields read as the room of each point without being asked
@@ -254,7 +255,7 @@ def assign_rooms(xy: np.ndarray, rooms: list[RoomPolygon], *, tolerance_m: float
     return label
 
 
-def _read_ply(path: Path):
+def _read_ply(path: Path) -> RawCloud:
     from plyfile import PlyData
 
     try:
@@ -266,17 +267,18 @@ def _read_ply(path: Path):
     if not {"x", "y", "z"} <= set(names):
         raise DataFormatError(f"{path}: PLY vertices have no x, y, z")
     xyz = np.column_stack([v["x"], v["y"], v["z"]]).astype(np.float64)
+    rgb = None
     for trio in (("red", "green", "blue"), ("r", "g", "b"), ("diffuse_red", "diffuse_green", "diffuse_blue")):
         if set(trio) <= set(names):
             rgb = np.column_stack([v[c] for c in trio])
             break
-    else:
-        rgb = np.full((len(xyz), 3), 128)
-    fields = {f: v[f] for f in names if f not in ("x", "y", "z") and np.asarray(v[f]).dtype.kind in INTEGER_KINDS}
-    return xyz, rgb, fields
+    key = next((k for k in ("intensity", "scalar_intensity", "scalar_Intensity", "Intensity") if k in names), None)
+    intensity = None if key is None else np.asarray(v[key], np.float64)
+    fields = {f: v[f] for f in names if f not in ("x", "y", "z", key) and np.asarray(v[f]).dtype.kind in INTEGER_KINDS}
+    return RawCloud(xyz, rgb, intensity, fields)
 
 
-def _read_las(path: Path):
+def _read_las(path: Path) -> RawCloud:
     try:
         import laspy
     except ImportError as exc:
@@ -296,20 +298,20 @@ def _read_las(path: Path):
         warnings.warn(MalformedRowsWarning(f"{path.name}: the header says {said:,} points, the file holds "
                                            f"{len(xyz):,} (a truncated copy?); {len(xyz):,} read"), stacklevel=3)
     dims = set(las.point_format.dimension_names)
-    if {"red", "green", "blue"} <= dims:
-        rgb = np.column_stack([las.red, las.green, las.blue]).astype(np.int64)
-    else:
-        rgb = np.full((len(xyz), 3), 128)
+    rgb = np.column_stack([las.red, las.green, las.blue]).astype(np.int64) if {"red", "green", "blue"} <= dims else None
+    if rgb is not None and not rgb.any():  # a colour format whose colours were never filled (all zero)
+        rgb = None
+    intensity = np.asarray(las.intensity, np.float64) if "intensity" in dims else None
+    if intensity is not None and not intensity.any():
+        intensity = None
     standard = {"X", "Y", "Z", "x", "y", "z", "intensity", "return_number", "number_of_returns", "scan_direction_flag",
                 "edge_of_flight_line", "synthetic", "key_point", "withheld", "overlap", "scanner_channel",
                 "scan_angle_rank", "scan_angle", "user_data", "point_source_id", "gps_time", "red", "green", "blue",
                 "nir", "classification_flags"}
     fields = {f: las[f] for f in dims if f not in standard}
-    fields[_CRS_KEY] = las_crs(las)
-    return xyz, rgb, fields
+    return RawCloud(xyz, rgb, intensity, fields, las_crs(las))
 
 
-_CRS_KEY = "\0crs"  # rides along with the fields (never a field name a file can hold)
 _WKT_EPSG = __import__("re").compile(r'AUTHORITY\[\s*"EPSG"\s*,\s*"?(\d{4,6})"?\s*\]', __import__("re").I)
 
 
@@ -438,19 +440,82 @@ def merge_rooms(scene: Scene, *, name: str = "scan") -> Scene:
     return Scene(scene.name, (room,), scene.source, 0, scene.malformed_rows, dict(scene.meta), scene.offset_m)
 
 
+SCAN_SUFFIXES = {".ply": "ply", ".las": "las", ".laz": "las", ".pcd": "pcd", ".e57": "e57", ".obj": "mesh",
+                 ".glb": "mesh", ".gltf": "mesh"}  #: a scan file's format by suffix (a .ply with faces is a mesh)
+COLOUR_SOURCES = ("rgb", "intensity", "none")  #: what a scan's top-view colours come from (``Scene.meta['colour']``)
+
+
+class ScanNoteWarning(PanavWarning):
+    """What a reader did to a file that the user should know (a viewpoint applied, a mesh sampled, points skipped)."""
+
+
+def scan_format(path: str | os.PathLike) -> str | None:
+    """The scan format of a file by its suffix (``ply``, ``las``, ``pcd``, ``e57``, ``mesh``), or None."""
+    path = Path(path)
+    fmt = SCAN_SUFFIXES.get(path.suffix.lower())
+    if fmt == "ply" and path.is_file():
+        from .mesh import ply_has_faces
+
+        if ply_has_faces(path):
+            return "mesh"
+    return fmt
+
+
+def read_cloud(path: str | os.PathLike, fmt: str, *, spacing_m: float | None = None) -> RawCloud:
+    """The points of a scan file of format ``fmt`` (``ply``, ``las``, ``pcd``, ``e57``, ``mesh``) as stored.
+
+    ``spacing_m`` [m]: the sample spacing of a mesh (default :data:`panav.ingest.mesh.spacing_default`).
+    """
+    path = Path(path)
+    if fmt == "ply":
+        return _read_ply(path)
+    if fmt == "las":
+        return _read_las(path)
+    if fmt == "pcd":
+        from .pcd import read_pcd
+
+        return read_pcd(path)
+    if fmt == "e57":
+        from .e57 import read_e57
+
+        return read_e57(path)
+    if fmt == "mesh":
+        from .mesh import read_mesh, spacing_default
+
+        return read_mesh(path, spacing_m=spacing_m or spacing_default)
+    raise InputError(f"unknown scan format: {path.name}",
+                     hint=f"use {', '.join(sorted(SCAN_SUFFIXES))}, or --format")
+
+
+def scan_colours(cloud: RawCloud) -> tuple[np.ndarray, str]:
+    """uint8 (N, 3) colours of a cloud and where they come from (:data:`COLOUR_SOURCES`).
+
+    The file's colour; without it, its intensity as grey (robustly normalised, see
+    :func:`panav.ingest.raw.intensity_to_grey`); without either, mid grey ('none': the
+    maps draw the top view from heights instead).
+    """
+    if cloud.rgb is not None:
+        return _to_uint8(cloud.rgb), "rgb"
+    if cloud.intensity is not None:
+        return intensity_to_grey(cloud.intensity), "intensity"
+    return np.full((len(cloud.xyz), 3), 128, np.uint8), "none"
+
+
 def load_scan(path: str | os.PathLike, *, rooms: str | os.PathLike | list[RoomPolygon] | None = None,
-              fmt: str = "auto", tolerance_m: float = 0.25, room_field: str | None = None) -> Scene:
-    """Load a PLY or LAS/LAZ scan and split it into rooms.
+              fmt: str = "auto", tolerance_m: float = 0.25, room_field: str | None = None,
+              spacing_m: float | None = None) -> Scene:
+    """Load a scan (PLY, LAS/LAZ, PCD, E57 or a mesh) and split it into rooms.
 
     Parameters
     ----------
     path : path-like
-        ``.ply``, ``.las`` or ``.laz``.
+        ``.ply``, ``.las``, ``.laz``, ``.pcd``, ``.e57``, ``.obj``, ``.glb`` or ``.gltf``
+        (a ``.ply`` with faces is a mesh).
     rooms : path-like, list of RoomPolygon or 'auto', keyword-only
         The room annotation file (polygons in the scan's frame). Required unless the
         scan has a per-point room label; ``'auto'`` returns every point as one room
         (to be segmented, see :func:`panav.maps.segment_free_space`).
-    fmt : {'auto', 'ply', 'las'}, keyword-only
+    fmt : {'auto', 'ply', 'las', 'pcd', 'e57', 'mesh'}, keyword-only
     tolerance_m : float, keyword-only
         See :func:`assign_rooms` [m].
     room_field : str, optional, keyword-only
@@ -458,6 +523,8 @@ def load_scan(path: str | os.PathLike, *, rooms: str | os.PathLike | list[RoomPo
         file lists them when one is given). Without it, a field named ``room_id`` or ``room``
         is used only when there is no rooms file, and any other field (a semantic class, a
         ``label``) never: a warning says which was used or left out.
+    spacing_m : float, optional, keyword-only
+        Sample spacing of a mesh [m].
 
     Returns
     -------
@@ -465,19 +532,22 @@ def load_scan(path: str | os.PathLike, *, rooms: str | os.PathLike | list[RoomPo
         Points are float32 in a local frame: scan = local + ``offset_m`` (zero unless the
         scan's coordinates are georeferenced, see :func:`local_offset`).
         ``unassigned_points`` counts the points in no room (a warning says how many).
+        ``meta['colour']`` says where the colours come from (:data:`COLOUR_SOURCES`).
     """
     path = Path(path)
     if not path.is_file():
         raise InputError(f"no such file: {path}")
-    fmt = fmt if fmt != "auto" else {".ply": "ply", ".las": "las", ".laz": "las"}.get(path.suffix.lower(), "")
-    if fmt == "ply":
-        xyz, rgb, fields = _read_ply(path)
-    elif fmt == "las":
-        xyz, rgb, fields = _read_las(path)
-    else:
-        raise InputError(f"unknown scan format: {path.name}", hint="use .ply, .las or .laz, or --format")
-    crs = fields.pop(_CRS_KEY, None)
-    meta = {"crs": crs} if crs else {}
+    fmt = fmt if fmt != "auto" else (scan_format(path) or "")
+    cloud = read_cloud(path, fmt, spacing_m=spacing_m)
+    for note in cloud.notes:
+        warnings.warn(ScanNoteWarning(note), stacklevel=2)
+    xyz, fields = cloud.xyz, cloud.fields
+    rgb8, colour = scan_colours(cloud)
+    meta = {"colour": colour, "kind": cloud.kind}
+    if cloud.crs:
+        meta["crs"] = cloud.crs
+    if cloud.no_return:
+        meta["no_return_points"] = cloud.no_return
     auto = isinstance(rooms, str) and rooms == "auto"
     polys = None if auto else load_rooms_file(rooms) if isinstance(rooms, (str, os.PathLike)) else rooms
     field, label = (None, None) if auto else _room_field(path, fields, room_field)
@@ -494,7 +564,6 @@ def load_scan(path: str | os.PathLike, *, rooms: str | os.PathLike | list[RoomPo
     if offset.any():  # shifted in float64, before the one cast to float32
         xyz = xyz - offset
     xyz = xyz.astype(np.float32)
-    rgb8 = _to_uint8(rgb)
     source = f"{fmt}:{path}"
     if auto:
         keep = np.flatnonzero(ok)

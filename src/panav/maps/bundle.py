@@ -27,7 +27,8 @@ from .metric import MapParams, MetricMaps, RoomInfo
 BUNDLE_VERSION = 1
 MAPS_FILE = "maps.npz"
 SCENE_FILE = "scene.json"
-_RECORDS = ("topology_rule", "frame_offset_m", "crs", "segmentation", "alignment", "labels")  # typed members of scene.json
+_RECORDS = ("topology_rule", "frame_offset_m", "crs", "segmentation", "alignment", "labels", "input_map",
+            "scan")  # typed members of scene.json
 
 
 @dataclass(frozen=True)
@@ -93,6 +94,12 @@ class MapBundle:
         Room types ``panav label`` wrote (room name -> type).
     extra : mapping
         scene.json keys this version does not know (kept as they are when rewritten).
+    input_map : mapping or None
+        A bundle built from a robot's 2-D map: the map_server YAML's entries
+        (:meth:`panav.ingest.gridmap.GridMap.to_dict`); the bundle's grid is that map's, cell for cell.
+    scan : mapping or None
+        What was found about the scan (:func:`panav.maps.level.scan_record`): where its colours
+        come from, its tilt and storeys.
     """
 
     maps: MetricMaps
@@ -105,6 +112,8 @@ class MapBundle:
     labels: Mapping[str, str] = field(default_factory=dict)
     extra: Mapping[str, Any] = field(default_factory=dict)
     crs: str | None = None
+    input_map: Mapping[str, Any] | None = None
+    scan: Mapping[str, Any] | None = None
 
     def __post_init__(self):  # edges given as scene.json dicts become records
         if any(not isinstance(e, Edge) for e in self.edges):
@@ -217,7 +226,8 @@ def _open(mapdir: str | os.PathLike, layers: tuple[str, ...]) -> tuple[dict, dic
                  "topology_rule": d.get("topology_rule"),
                  "frame_offset_m": None if off is None else tuple(float(v) for v in off),
                  "segmentation": d.get("segmentation"), "alignment": d.get("alignment"),
-                 "labels": dict(d.get("labels") or {}), "crs": d.get("crs")}
+                 "labels": dict(d.get("labels") or {}), "crs": d.get("crs"), "input_map": d.get("input_map"),
+                 "scan": d.get("scan")}
         with np.load(maps_path, allow_pickle=False) as z:
             arrays = {k: z[k] for k in layers}
     except (ValueError, KeyError, TypeError, IndexError, OSError) as exc:
@@ -248,7 +258,7 @@ def load_bundle(mapdir: str | os.PathLike) -> MapBundle:
     maps = MetricMaps(t["grid"], a["top_view"], a["traversable"], a["room_id"], a["height"], t["rooms"],
                       t["floor_z"], t["params"])
     return MapBundle(maps, t["source"], t["edges"], t["topology_rule"], t["frame_offset_m"], t["segmentation"],
-                     t["alignment"], t["labels"], extra, t["crs"])
+                     t["alignment"], t["labels"], extra, t["crs"], t["input_map"], t["scan"])
 
 
 @dataclass(frozen=True)

@@ -100,13 +100,15 @@ class BuildOptions:
 class BuildResult:
     """What :func:`build_bundle` made: the bundle, the further text files of its folder (``rooms.yaml``
     by name), the rooms found (:class:`~panav.maps.AutoRooms`, with ``rooms="auto"``), the number of
-    points read, and the time of each step [s] (``read_s``, ``rooms_s``, ``maps_s``)."""
+    points read (a 2-D map: its observed cells), the time of each step [s] (``read_s``, ``rooms_s``,
+    ``maps_s``) and what the input was (``input_kind``: 'cloud' or 'map')."""
 
     bundle: MapBundle
     files: dict[str, str]
     found: object | None
     n_points: int
     timings_s: dict[str, float]
+    input_kind: str = "cloud"
 
 
 def build_bundle(source: str | os.PathLike, options: BuildOptions | None = None, *,
@@ -136,14 +138,20 @@ def build_bundle(source: str | os.PathLike, options: BuildOptions | None = None,
 
     opts = options or BuildOptions()
     opts.validate()
+    from ..ingest import detect_format
+
+    if (opts.fmt == "auto" and Path(source).is_file() and detect_format(source) == "map") or opts.fmt == "map":
+        return _build_from_map(source, opts, progress=progress)
     rooms_text = None
     if opts.rooms is not None and not opts.auto_rooms and Path(opts.rooms).is_file():
         rooms_text = Path(opts.rooms).read_text(errors="replace")
     t0 = time.perf_counter()
     scene = load_scene(source, fmt=opts.fmt, rooms=ROOMS_AUTO if opts.auto_rooms else opts.rooms, cache=opts.cache,
-                       progress=progress, tolerance_m=opts.room_tolerance_m, room_field=opts.room_field)
+                       progress=progress, tolerance_m=opts.room_tolerance_m, room_field=opts.room_field,
+                       spacing_m=opts.maps.resolution / 2)
     n_points = scene.n_points
     crs = opts.crs or scene.meta.get("crs")
+    scan_meta = dict(scene.meta)
     t1 = time.perf_counter()
     found = None
     if opts.auto_rooms:
@@ -174,9 +182,66 @@ def build_bundle(source: str | os.PathLike, options: BuildOptions | None = None,
     elif rooms_text is not None:
         files["rooms.yaml"] = rooms_text
     offset = tuple(round(float(v), 3) for v in scene.offset_m) if any(scene.offset_m) else None
+    scan = {k: scan_meta[k] for k in ("colour", "kind", "no_return_points", "level", "storeys") if k in scan_meta}
     bundle = MapBundle(maps, source=scene.source, edges=tuple(topo.edges), topology_rule=rule,
-                       frame_offset_m=offset, segmentation=segmentation, crs=crs)
+                       frame_offset_m=offset, segmentation=segmentation, crs=crs, scan=scan or None)
     return BuildResult(bundle, files, found, n_points, {"read_s": t1 - t0, "rooms_s": t2 - t1, "maps_s": t3 - t2})
+
+
+def _build_from_map(source, opts: BuildOptions, *, progress=None) -> BuildResult:
+    """A robot's 2-D map (map_server YAML) to a bundle on its own grid; rooms found unless a rooms file is given."""
+    import warnings
+
+    from ..ingest.gridmap import load_map
+    from ..ingest.scan import format_rooms_file, load_rooms_file
+    from ..maps.occupancy import MapYawWarning, maps_from_grid_map
+    from ..maps.segment import segmentation_dict
+    from ..topology import apply_given_topology, load_topology, topology_from_maps
+
+    t0 = time.perf_counter()
+    gm = load_map(source)
+    auto = opts.rooms is None or opts.auto_rooms
+    polys = None if auto else load_rooms_file(opts.rooms)
+    t1 = time.perf_counter()
+    if progress:
+        progress("segment rooms", 0, 1)
+    seg_opts = opts.segment.kwargs()
+    made = maps_from_grid_map(gm, rooms=ROOMS_AUTO if auto else polys, segment_options=seg_opts, params=opts.maps,
+                              tolerance_m=opts.room_tolerance_m)
+    if progress:
+        progress("segment rooms", 1, 1)
+    t2 = time.perf_counter()
+    maps = made.maps
+    if opts.topology_file is not None:
+        rule, topo = "given", apply_given_topology([r.name for r in maps.rooms], load_topology(opts.topology_file))
+    else:
+        rule, topo = "free-space", topology_from_maps(maps, min_passage_m=opts.topology.min_passage_m)
+    t3 = time.perf_counter()
+    files = {}
+    segmentation = None
+    if made.segmentation is not None:
+        seg_opts["resolution_m"] = max(seg_opts["resolution_m"], maps.grid.resolution)
+        segmentation = segmentation_dict(made.segmentation, seg_opts)
+        files["rooms.yaml"] = format_rooms_file(made.polygons, header=_ROOMS_HEADER.format(source=source))
+    else:
+        files["rooms.yaml"] = Path(opts.rooms).read_text(errors="replace")
+    alignment = None
+    yaw = float(gm.origin[2])
+    if yaw:  # map_server's origin pose: the image's grid turned by yaw about its lower-left corner
+        import math
+
+        ox, oy = gm.origin[:2]
+        c, s = math.cos(yaw), math.sin(yaw)  # map = R(yaw) (p - o) + o, as panav.export.frames.Alignment stores it
+        alignment = {"x_m": round(ox - (c * ox - s * oy), 6), "y_m": round(oy - (s * ox + c * oy), 6),
+                     "yaw_rad": round(yaw, 9), "residual_m": None, "pairs": 0, "from": "map_server origin yaw"}
+        warnings.warn(MapYawWarning(f"{Path(source).name}: the map's origin has a yaw of {yaw:g} rad; panav works on "
+                                    "the image's grid and the exports turn routes and rooms by it"), stacklevel=2)
+    bundle = MapBundle(maps, source=f"map:{source}", edges=tuple(topo.edges), topology_rule=rule,
+                       segmentation=segmentation, crs=opts.crs, input_map=gm.to_dict(), alignment=alignment,
+                       scan={"colour": "map", "kind": "map"})
+    n_cells = int(gm.free.sum() + gm.occupied.sum())
+    return BuildResult(bundle, files, made if made.segmentation is not None else None, n_cells,
+                       {"read_s": t1 - t0, "rooms_s": t2 - t1, "maps_s": t3 - t2}, input_kind="map")
 
 
 def write_bundle(result: BuildResult | MapBundle, mapdir: str | os.PathLike) -> Path:

@@ -54,10 +54,11 @@ class TopologyOptions:
         check_number("--min-passage", self.min_passage_m, lo=0.0, hi=10.0, unit="m")
 
     def rule_for(self, source: str, *, auto_rooms: bool) -> str:
-        """The rule used for a scene of ``source`` (``format:path``): ``auto`` is free-space for own scans."""
+        """The rule used for a scene of ``source`` (``format:path``): ``auto`` is free-space for own scans and
+        2-D maps, the paper's point-cloud rule for S3DIS and 2D-3D-S."""
         if self.rule != "auto":
             return self.rule
-        return "free-space" if auto_rooms or source.split(":", 1)[0] in ("ply", "las") else "clouds"
+        return "free-space" if auto_rooms or source.split(":", 1)[0] not in ("s3dis", "mat") else "clouds"
 
 
 class IsolatedRoomsWarning(PanavWarning):

@@ -1,0 +1,115 @@
+"""Issue 22: ``--rooms auto`` of real robot floor maps against their hand-drawn ground truth.
+
+The maps are ipa_room_segmentation's test maps (Bormann et al., ICRA 2016; repository
+ipa320/ipa_coverage_planning, folder ``ipa_room_segmentation/common/files/test_maps``),
+0.05 m per pixel. Their licence (academic, non-commercial) keeps them out of this
+repository: the benchmark reads them from the folder named by ``PANAV_IPA_MAPS`` (default
+``../shared/data/ipa_maps`` beside the checkout) and is skipped, saying so, without it.
+
+Each map (plain and ``_furnitures``) goes through the user's path: a map_server YAML
+beside the PNG, :func:`panav.ingest.gridmap.load_map`, then
+:func:`panav.maps.occupancy.maps_from_grid_map` with the default options (nothing is tuned
+per map). Scores as ipa's evaluation computes them
+(:func:`panav.evaluation.segmentation.score_ipa`): the ground-truth rooms are the
+8-connected free components of ``NAME_gt_segmentation.png`` (>= 250, > 100 px), panav's
+segments are counted on the map's free pixels. Two readings: panav's segments as built
+(corridors split S3DIS-style at junctions and every 10 m), and with all hallway segments
+taken as one region (ipa's ground truth draws a building's corridors as one room).
+"""
+from __future__ import annotations
+
+import os
+import tempfile
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from common import Result
+
+REAL_SCANS = ("lab_a_scan", "lab_d_scan", "Freiburg52_scan", "lab_intel")  # SLAM maps of real runs
+PLANS = ("office_b", "office_f")  # drawn from building plans
+PUBLIC_SUITE = "github.com/ipa320/ipa_coverage_planning, ipa_room_segmentation/common/files/test_maps"
+
+
+def _folder() -> Path | None:
+    env = os.environ.get("PANAV_IPA_MAPS")
+    here = Path(__file__).resolve().parent
+    cand = Path(env) if env else here.parent.parent / "shared" / "data" / "ipa_maps"
+    return cand if cand.is_dir() else None
+
+
+def score_map(png: Path, gt_png: Path, tmp: Path) -> dict:
+    from PIL import Image
+
+    from panav.evaluation.segmentation import ipa_truth_rooms, score_ipa
+    from panav.ingest.gridmap import load_map
+    from panav.maps.occupancy import maps_from_grid_map
+
+    yaml = tmp / f"{png.stem}.yaml"
+    yaml.write_text(f"image: {png}\nresolution: 0.05\norigin: [0.0, 0.0, 0.0]\nnegate: 0\n"
+                    "occupied_thresh: 0.65\nfree_thresh: 0.196\n")
+    t = time.perf_counter()
+    gm = load_map(yaml)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        made = maps_from_grid_map(gm)
+    seconds = time.perf_counter() - t
+    truth = ipa_truth_rooms(np.asarray(Image.open(gt_png)))
+    maps = made.maps
+    labels = np.where(gm.free, maps.room_id, -1)
+    hall = np.array([r.type == "hallway" for r in maps.rooms] + [False])
+    one = int(np.flatnonzero(hall)[0]) if hall.any() else -1
+    merged = np.where((labels >= 0) & hall[np.maximum(labels, 0)], one, labels)
+    s, m = score_ipa(labels, truth), score_ipa(merged, truth)
+    return {"map": png.stem, "seconds": round(seconds, 3), "rooms_true": s.n_true, "segments": s.n_found,
+            "recall": round(s.recall, 4), "precision": round(s.precision, 4), "iou50": round(s.matched_share, 4),
+            "recall_halls_one": round(m.recall, 4), "precision_halls_one": round(m.precision, 4),
+            "iou50_halls_one": round(m.matched_share, 4), "cells": int(gm.values.size)}
+
+
+def bench_ipa_maps() -> list[Result]:
+    folder = _folder()
+    if folder is None:
+        return [Result(22, "real maps: skipped (no ipa maps)", 0.0, "", f"set PANAV_IPA_MAPS to a folder of "
+                       f"{PUBLIC_SUITE}", True, details={"skipped": True})]
+    rows = []
+    with tempfile.TemporaryDirectory() as td:
+        for name in (*REAL_SCANS, *PLANS):
+            for variant in ("", "_furnitures"):
+                png, gt = folder / f"{name}{variant}.png", folder / f"{name}_gt_segmentation.png"
+                if png.is_file() and gt.is_file():
+                    rows.append(score_map(png, gt, Path(td)))
+    if not rows:
+        return [Result(22, "real maps: skipped (no ipa maps)", 0.0, "", f"no NAME.png + NAME_gt_segmentation.png "
+                       f"in {folder}", True, details={"skipped": True})]
+    lines = ["| map | true rooms | segments | recall | precision | IoU >= 0.5 | corridors as one: recall / "
+             "precision / IoU >= 0.5 | s |", "|---|---:|---:|---:|---:|---:|---|---:|"]
+    for r in rows:
+        lines.append(f"| {r['map']} | {r['rooms_true']} | {r['segments']} | {r['recall']:.3f} | {r['precision']:.3f} | "
+                     f"{r['iou50']:.3f} | {r['recall_halls_one']:.3f} / {r['precision_halls_one']:.3f} / "
+                     f"{r['iou50_halls_one']:.3f} | {r['seconds']:.2f} |")
+    real = [r for r in rows if r["map"].split("_furnitures")[0] in REAL_SCANS]
+
+    def mean(key, rs=real):
+        return round(float(np.mean([r[key] for r in rs])), 4) if rs else 0.0
+
+    details = {"maps": rows, "table_md": "\n".join(lines), "folder_note": PUBLIC_SUITE,
+               "development_set": "the six maps of ../shared/data/ipa_maps; the suite's other 14 are held out"}
+    out = [
+        Result(22, "real maps (SLAM scans): recall", mean("recall"), "", ">= 0.95", mean("recall") >= 0.95,
+               details=details),
+        Result(22, "real maps (SLAM scans): precision", mean("precision"), "", ">= 0.95", mean("precision") >= 0.95),
+        Result(22, "real maps (SLAM scans): rooms at IoU >= 0.5", mean("iou50"), "", ">= 0.90", mean("iou50") >= 0.90),
+        Result(22, "real maps (SLAM scans), corridors as one: precision", mean("precision_halls_one"), "",
+               "reported", True),
+        Result(22, "real maps (plans): rooms at IoU >= 0.5", mean("iou50", [r for r in rows if r not in real]), "",
+               "reported", True),
+        Result(22, "real maps: slowest map, read and segmented", round(max(r["seconds"] for r in rows), 3), "s",
+               "reported", True),
+    ]
+    return out
+
+
+BENCHES = [bench_ipa_maps]

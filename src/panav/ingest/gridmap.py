@@ -1,0 +1,211 @@
+"""A robot's own 2-D map: a Nav2 / ROS map_server map (``map.yaml`` + ``map.pgm`` or ``.png``).
+
+The YAML gives ``image`` (relative to the YAML's folder), ``resolution`` [m/pixel],
+``origin`` [x, y, yaw] (the pose [m, m, rad] of the image's lower-left pixel), ``negate``,
+``occupied_thresh``, ``free_thresh`` and ``mode`` (``trinary``, ``scale`` or ``raw``). Each
+pixel is read as map_server reads it:
+
+* shade = the mean of its red, green and blue / 255 (in ``trinary``, an alpha channel is
+  averaged in as a fourth: opaque counts as white, transparent as black); occupancy p = 1 - shade (``negate: 1``: p = shade);
+* ``trinary``: p >= occupied_thresh is occupied (100), p <= free_thresh free (0), else
+  unknown (-1); ``scale``: the same, values between them scaled to 1-99, transparent
+  pixels unknown; ``raw``: the pixel value itself, 0-100, anything else unknown.
+
+As Nav2's static costmap layer reads them (its default ``trinary_costmap``), values
+0-99 are free and 100 occupied.
+"""
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import DataFormatError, InputError
+
+MODES = ("trinary", "scale", "raw")  #: map_server's image modes
+OCCUPIED, FREE, UNKNOWN = 100, 0, -1  #: map_server's cell values
+max_map_pixels = 400_000_000  # a 20 km x 20 km floor at 1 m, or 1 km x 1 km at 5 cm
+
+
+@dataclass(frozen=True)
+class GridMap:
+    """A map_server map as the robot's map server publishes it.
+
+    Attributes
+    ----------
+    path : str
+        The YAML file.
+    image_path : str
+        The image it names.
+    resolution : float
+        Cell side [m].
+    origin : tuple of float
+        (x [m], y [m], yaw [rad]) of the lower-left corner of the image.
+    values : ndarray of int8, shape (H, W)
+        map_server's cell values, row 0 the image's top row: 100 occupied, 0 free, -1
+        unknown (``scale``: 1-99 between; ``raw``: 0-100).
+    negate : int
+    occupied_thresh, free_thresh : float
+    mode : str
+    """
+
+    path: str
+    image_path: str
+    resolution: float
+    origin: tuple[float, float, float]
+    values: np.ndarray
+    negate: int = 0
+    occupied_thresh: float = 0.65
+    free_thresh: float = 0.196
+    mode: str = "trinary"
+
+    @property
+    def free(self) -> np.ndarray:
+        """bool (H, W): cells a robot may drive (values 0-99, as Nav2's static layer reads them)."""
+        return (self.values >= 0) & (self.values < OCCUPIED)
+
+    @property
+    def occupied(self) -> np.ndarray:
+        """bool (H, W): cells of value 100."""
+        return self.values >= OCCUPIED
+
+    @property
+    def unknown(self) -> np.ndarray:
+        """bool (H, W): cells of value -1."""
+        return self.values < 0
+
+    def to_dict(self) -> dict:
+        """What scene.json records of the input map (no pixels)."""
+        return {"yaml": self.path, "image": self.image_path, "resolution": self.resolution,
+                "origin": [float(v) for v in self.origin], "negate": self.negate,
+                "occupied_thresh": self.occupied_thresh, "free_thresh": self.free_thresh, "mode": self.mode,
+                "shape": [int(v) for v in self.values.shape]}
+
+
+def decode_map_image(img: np.ndarray, *, mode: str = "trinary", negate: int = 0, occupied_thresh: float = 0.65,
+                     free_thresh: float = 0.196) -> np.ndarray:
+    """map_server's cell values (int8 (H, W)) of an image (uint8 (H, W), (H, W, 3) or (H, W, 4)).
+
+    See the module docstring for the rules.
+    """
+    a = np.asarray(img)
+    if a.dtype != np.uint8:
+        a = (a.astype(np.float64) / (65535.0 if a.max(initial=0) > 255 else 255.0) * 255.0).round().astype(np.uint8)
+    alpha = None
+    if a.ndim == 3:
+        if a.shape[2] in (2, 4):
+            alpha = a[..., -1].astype(np.float64)
+            colour = a[..., :-1].astype(np.float64)
+        else:
+            colour = a.astype(np.float64)
+        chans = [colour[..., k] for k in range(colour.shape[2])]
+        if len(chans) == 1:  # grey: map_server reads red = green = blue = the grey
+            chans = chans * 3
+        if mode == "trinary" and alpha is not None:  # averaged in as a fourth channel (opaque 255, as white)
+            chans.append(alpha)
+        shade = sum(chans) / len(chans) / 255.0
+    else:
+        shade = a.astype(np.float64) / 255.0
+    out = np.full(shade.shape, UNKNOWN, np.int8)
+    if mode == "raw":
+        v = np.round(shade * 255.0)
+        ok = v <= 100
+        out[ok] = v[ok].astype(np.int8)
+        return out
+    occ = shade if negate else 1.0 - shade
+    if mode == "scale":
+        mid = (occ > free_thresh) & (occ < occupied_thresh)
+        out[mid] = np.rint((occ[mid] - free_thresh) / (occupied_thresh - free_thresh) * 99.0).clip(1, 99).astype(np.int8)
+    out[occ >= occupied_thresh] = OCCUPIED
+    out[occ <= free_thresh] = FREE
+    if mode == "scale" and alpha is not None:
+        out[alpha < 255] = UNKNOWN
+    return out
+
+
+def _number(path: Path, d: dict, key: str, default=None, *, lo=None, hi=None) -> float:
+    v = d.get(key, default)
+    if v is None:
+        raise DataFormatError(f"{path.name}: a map_server map needs '{key}'")
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        raise DataFormatError(f"{path.name}: '{key}' must be a number, got {v!r}") from None
+    if not math.isfinite(f) or (lo is not None and f < lo) or (hi is not None and f > hi):
+        raise DataFormatError(f"{path.name}: '{key}' = {f:g} is out of range")
+    return f
+
+
+def looks_like_map_yaml(path: str | os.PathLike) -> bool:
+    """True when a YAML file is a map_server map (a mapping with ``image`` and ``resolution``)."""
+    from .._io import load_structured
+
+    try:
+        d = load_structured(path)
+    except Exception:
+        return False
+    return isinstance(d, dict) and "image" in d and "resolution" in d
+
+
+def load_map(path: str | os.PathLike) -> GridMap:
+    """Read a map_server map (YAML + image), as map_server would.
+
+    Raises
+    ------
+    InputError
+        The file or its image is missing.
+    DataFormatError
+        A malformed YAML, an unknown mode, thresholds out of order, an unreadable image.
+    """
+    from .._io import load_structured
+
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"no such file: {path}")
+    d = load_structured(path)
+    if not isinstance(d, dict) or "image" not in d:
+        raise DataFormatError(f"{path.name}: not a map_server map (no 'image' entry)",
+                              hint="a Nav2 map YAML has image, resolution, origin, negate, occupied_thresh, free_thresh")
+    res = _number(path, d, "resolution", lo=1e-4, hi=100.0)
+    origin = d.get("origin", [0.0, 0.0, 0.0])
+    if not isinstance(origin, (list, tuple)) or len(origin) not in (2, 3):
+        raise DataFormatError(f"{path.name}: 'origin' must be [x, y, yaw], got {origin!r}")
+    try:
+        ox, oy, yaw = (float(v) for v in (*origin, 0.0)[:3])
+    except (TypeError, ValueError):
+        raise DataFormatError(f"{path.name}: 'origin' must be numbers [x, y, yaw], got {origin!r}") from None
+    if not all(math.isfinite(v) and abs(v) < 1e7 for v in (ox, oy, yaw)):
+        raise DataFormatError(f"{path.name}: 'origin' must be finite metres and radians, got {origin!r}")
+    mode = str(d.get("mode", "trinary")).lower()
+    if mode not in MODES:
+        raise DataFormatError(f"{path.name}: unknown mode '{mode}'", hint=f"one of {', '.join(MODES)}")
+    negate = int(_number(path, d, "negate", 0, lo=0, hi=1))
+    occ = _number(path, d, "occupied_thresh", 0.65, lo=0.0, hi=1.0)
+    free = _number(path, d, "free_thresh", 0.196, lo=0.0, hi=1.0)
+    if not free < occ:
+        raise DataFormatError(f"{path.name}: free_thresh ({free:g}) must be below occupied_thresh ({occ:g})")
+    image = Path(str(d["image"]))
+    image = image if image.is_absolute() else path.parent / image
+    if not image.is_file():
+        raise InputError(f"{path.name}: its image {image} does not exist",
+                         hint="'image' is relative to the YAML file's folder")
+    from PIL import Image, UnidentifiedImageError
+
+    Image.MAX_IMAGE_PIXELS = max_map_pixels
+    try:
+        with Image.open(image) as im:
+            if im.width * im.height > max_map_pixels:
+                raise DataFormatError(f"{image.name}: {im.width} x {im.height} pixels is more than panav maps "
+                                      f"({max_map_pixels:,})")
+            if im.mode in ("P", "PA"):
+                im = im.convert("RGBA")
+            elif im.mode in ("I;16", "I;16B", "I"):
+                im = im.point(lambda v: v / 256).convert("L") if im.mode != "I" else im.convert("L")
+            arr = np.asarray(im)
+    except (UnidentifiedImageError, OSError, Image.DecompressionBombError) as exc:
+        raise DataFormatError(f"{image.name}: not a readable map image ({exc})") from None
+    values = decode_map_image(arr, mode=mode, negate=negate, occupied_thresh=occ, free_thresh=free)
+    return GridMap(str(path), str(image), res, (ox, oy, yaw), values, negate, occ, free, mode)

@@ -1,0 +1,177 @@
+"""Metric maps of a robot's own 2-D map (map_server), on that map's grid cell for cell.
+
+The traversability map is the map's free cells, the height layer says which cells were
+observed (0 m free, the obstacle band's top for occupied, NaN unknown), so that
+``export nav2`` writes back the input's free, occupied and unknown cells. The top view is
+the map itself: occupied dark, free light, unknown grey. Rooms come from
+:func:`panav.maps.segment_free_space` (``rooms="auto"``) or from polygons (a cell centre
+inside a polygon belongs to that room, as a scan's points do).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InputError, PanavWarning
+from ..ingest.gridmap import GridMap
+from ..ingest.scan import RoomPolygon, assign_rooms
+from .grid import Grid
+from .metric import NO_ROOM, MapParams, MetricMaps, RoomInfo
+from .segment import Segmentation, segment_free_space
+
+FREE_SHADE = (236, 236, 236)  #: top-view colour of a free cell (light)
+OCCUPIED_SHADE = (40, 40, 48)  #: top-view colour of an occupied cell (dark)
+UNKNOWN_SHADE = (150, 150, 150)  #: top-view colour of an unknown cell (grey)
+
+
+class MapYawWarning(PanavWarning):
+    """The robot map's origin has a yaw: the bundle works on the image's grid and the exports apply the yaw."""
+
+
+@dataclass(frozen=True)
+class GridMapMaps:
+    """What :func:`maps_from_grid_map` made.
+
+    Attributes
+    ----------
+    maps : MetricMaps
+        On the input map's grid (same shape, resolution and origin x, y).
+    segmentation : Segmentation or None
+        With ``rooms="auto"``.
+    polygons : list of RoomPolygon
+        The rooms' outlines [m] in the map's frame (found or given).
+    """
+
+    maps: MetricMaps
+    segmentation: Segmentation | None
+    polygons: list[RoomPolygon]
+
+
+def grid_of(gm: GridMap) -> Grid:
+    """The bundle grid of a map_server map: its resolution, its origin's x, y [m], its image's shape."""
+    return Grid(float(gm.resolution), (float(gm.origin[0]), float(gm.origin[1])), tuple(gm.values.shape))
+
+
+def _room_infos(names: list[tuple[str, str]], grid: Grid, room_id: np.ndarray, free: np.ndarray) -> tuple:
+    H, W = grid.shape
+    n = len(names)
+    flat = room_id.ravel()
+    ok = flat >= 0
+    rows, cols = np.divmod(np.flatnonzero(ok), W)
+    ids = flat[ok]
+    counts = np.bincount(ids, minlength=n)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mr = np.bincount(ids, rows, minlength=n) / counts
+        mc = np.bincount(ids, cols, minlength=n) / counts
+    rmin = np.full(n, H, np.int64)
+    rmax = np.full(n, -1, np.int64)
+    cmin = np.full(n, W, np.int64)
+    cmax = np.full(n, -1, np.int64)
+    np.minimum.at(rmin, ids, rows)
+    np.maximum.at(rmax, ids, rows)
+    np.minimum.at(cmin, ids, cols)
+    np.maximum.at(cmax, ids, cols)
+    res = grid.resolution
+    out = []
+    for k, (name, rtype) in enumerate(names):  # loop over rooms, each within its bounding box
+        if counts[k] == 0:
+            continue
+        sl = (slice(int(rmin[k]), int(rmax[k]) + 1), slice(int(cmin[k]), int(cmax[k]) + 1))
+        mask = (room_id[sl] == k) & free[sl]
+        r, c = int(round(mr[k])), int(round(mc[k]))
+        centre_free = bool(mask.any())
+        if centre_free and not (room_id[r, c] == k and free[r, c]):
+            pr, pc = np.nonzero(mask)
+            j = int(np.argmin((pr + sl[0].start - mr[k]) ** 2 + (pc + sl[1].start - mc[k]) ** 2))
+            r, c = int(pr[j] + sl[0].start), int(pc[j] + sl[1].start)
+        x, y = grid.cell_to_world(r, c)
+        x0, y1 = grid.cell_to_world(rmin[k], cmin[k])
+        x1, y0 = grid.cell_to_world(rmax[k], cmax[k])
+        bbox = (float(x0 - res / 2), float(y0 - res / 2), float(x1 + res / 2), float(y1 + res / 2))
+        out.append(RoomInfo(name, rtype, len(out), (float(x), float(y)), (r, c), bbox, 0, int(counts[k]),
+                            centre_free))
+    return tuple(out)
+
+
+def _renumber(room_id: np.ndarray, names: list[tuple[str, str]], infos: tuple) -> np.ndarray:
+    """room_id with the ids of the rooms kept (rooms with no cell are dropped from ``infos``)."""
+    keep = {info.name: info.id for info in infos}
+    table = np.full(len(names) + 1, NO_ROOM, np.int32)
+    for k, (name, _) in enumerate(names):
+        if name in keep:
+            table[k] = keep[name]
+    return np.where(room_id >= 0, table[np.maximum(room_id, 0)], NO_ROOM).astype(np.int32)
+
+
+def maps_from_grid_map(gm: GridMap, *, rooms: str | list[RoomPolygon] = "auto", segment_options: dict | None = None,
+                       params: MapParams | None = None, tolerance_m: float = 0.25) -> GridMapMaps:
+    """The metric maps (and rooms) of a robot's 2-D map, on its own grid.
+
+    Parameters
+    ----------
+    gm : GridMap
+        From :func:`panav.ingest.gridmap.load_map`.
+    rooms : 'auto' or list of RoomPolygon, keyword-only
+        Find the rooms (:func:`panav.maps.segment_free_space`, its cell side at least the
+        map's) or take these outlines [m] (map frame).
+    segment_options : dict, optional, keyword-only
+        Keywords of :func:`panav.maps.segment_free_space`.
+    params : MapParams, optional, keyword-only
+        Recorded with the maps (the resolution is the map's).
+    tolerance_m : float, keyword-only
+        Observed cells this close [m] to a polygon join it (walls).
+
+    Returns
+    -------
+    GridMapMaps
+
+    Raises
+    ------
+    EmptyDataError
+        No free space large enough for a room.
+    InputError
+        No cell falls in any given room.
+    """
+    grid = grid_of(gm)
+    base = params or MapParams()
+    p = MapParams(grid.resolution, base.ceiling_cut_m, base.obstacle_band_m, base.furniture_band_m, base.floor_band_m,
+                  0.0, 0.0)
+    free, occupied, unknown = gm.free, gm.occupied, gm.unknown
+    height = np.full(grid.shape, np.nan, np.float32)
+    height[free] = 0.0
+    height[occupied] = float(p.obstacle_band_m[1])
+    top = np.empty((*grid.shape, 3), np.uint8)
+    top[...] = UNKNOWN_SHADE
+    top[free] = FREE_SHADE
+    top[occupied] = OCCUPIED_SHADE
+    seg = None
+    if isinstance(rooms, str):
+        opts = dict(segment_options or {})
+        opts["resolution_m"] = max(float(opts.get("resolution_m", 0.05)), grid.resolution)
+        seg = segment_free_space(free, grid=grid, overhead=None, unobserved=unknown, **opts)
+        room_id = seg.labels.astype(np.int32)
+        names = [(r.name, r.type) for r in seg.regions]
+        polys = [RoomPolygon(r.name, r.type, np.round(r.polygon_m, 3)) for r in seg.regions]
+    else:
+        polys = list(rooms)
+        names = [(q.name, q.type) for q in polys]
+        observed = np.flatnonzero((free | occupied).ravel())
+        rr, cc = np.divmod(observed, grid.shape[1])
+        x, y = grid.cell_to_world(rr, cc)
+        label = assign_rooms(np.column_stack([x, y]), polys, tolerance_m=tolerance_m)
+        room_id = np.full(grid.shape[0] * grid.shape[1], NO_ROOM, np.int32)
+        room_id[observed] = label
+        room_id = room_id.reshape(grid.shape)
+        if not (room_id >= 0).any():
+            raise InputError("no cell of the map falls in any room of the rooms file",
+                             hint="the polygons must be in the map's frame (metres, as map.yaml's origin)")
+    infos = _room_infos(names, grid, room_id, free)
+    if len(infos) < len(names):
+        import warnings
+
+        gone = sorted({n for n, _ in names} - {i.name for i in infos})
+        warnings.warn(PanavWarning(f"rooms with no cell on the map: {', '.join(gone)}"), stacklevel=2)
+    room_id = _renumber(room_id, names, infos)
+    maps = MetricMaps(grid, top, free.copy(), room_id, height, infos, 0.0, p)
+    return GridMapMaps(maps, seg, polys)
