@@ -21,9 +21,12 @@ def scan_lines(scan: dict | None) -> list[str]:
     if colour:
         out.append(f"top view  from {colour}")
     lv = scan.get("level")
-    if lv:
-        out.append(f"level     tilt {lv['tilt_deg']:.2f} deg found and removed (about axis {lv['axis_deg']:.0f} deg); "
-                   f"floor residual {lv['residual_m'] * 100:.1f} cm RMS")
+    if lv and lv.get("applied"):
+        out.append(f"level     tilt {lv['tilt_deg']:.2f} deg found and removed (rising towards {lv['axis_deg']:.0f} "
+                   f"deg); floor residual {lv['residual_m'] * 100:.1f} cm RMS")
+    elif lv:
+        out.append(f"level     level within {lv['tilt_deg']:.2f} deg (left as it is); floor residual "
+                   f"{lv['residual_m'] * 100:.1f} cm RMS")
     st = scan.get("storeys")
     if st and len(st.get("floors_z", ())) > 1:
         out.append(f"storeys   {len(st['floors_z'])} (floors at " + ", ".join(f"{z:.2f}" for z in st["floors_z"])

@@ -100,6 +100,10 @@ def build(ctx: typer.Context,
                                                         "(default: room_id or room, and only without --rooms)."),
           topology: Optional[Path] = typer.Option(None, "--topology",
                                                   help="Use this room graph (JSON/YAML nodes + edges) instead."),
+          storey: Optional[int] = typer.Option(None, "--storey", help="Which storey of a multi-storey scan to build "
+                                                                      "(1 = the lowest, the default)."),
+          no_level: bool = typer.Option(False, "--no-level", help="Do not level a tilted scan (nor flatten its "
+                                                                  "local floor)."),
           no_cache: bool = typer.Option(False, "--no-cache", help="Do not use panav's cache of parsed files."),
           force: bool = typer.Option(False, "--force", help=FORCE_HELP),
           as_json: bool = typer.Option(False, "--json", help="Print scene.json instead of a summary."),
@@ -122,7 +126,8 @@ def build(ctx: typer.Context,
     check_output_dir(output, kind="map bundle", force=force, sources=(source, None if auto or rooms is None else Path(rooms), topology))
     maps = dict(maps, obstacle_band_m=floats(maps["obstacle_band_m"], 2, "--obstacle-band"),
                 furniture_band_m=floats(maps["furniture_band_m"], 2, "--furniture-band"))
-    opts = merge(BuildOptions(cache=not no_cache, topology_file=topology, room_field=room_field, crs=crs), fmt=fmt, rooms=rooms,
+    opts = merge(BuildOptions(cache=not no_cache, topology_file=topology, room_field=room_field, crs=crs,
+                              level=not no_level, storey=storey), fmt=fmt, rooms=rooms,
                  room_tolerance_m=room_tolerance, maps=merge(MapParams(), **maps),
                  segment=merge(SegmentOptions(), **segment), topology=merge(TopologyOptions(), **topology_))
     t0 = time.perf_counter()

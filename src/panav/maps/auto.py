@@ -69,16 +69,19 @@ class AutoRooms:
         The regions' outlines in the scan's frame [m] (map frame + ``scene.offset_m``).
     first_pass : MetricMaps
         The maps of the unsegmented cloud.
+    glass : GlassWalls or None
+        Glass walls closed before the segmentation (:func:`panav.maps.glass.find_glass_walls`).
     """
 
     scene: Scene
     segmentation: Segmentation
     polygons: list[RoomPolygon]
     first_pass: MetricMaps
+    glass: object | None = None
 
 
 def auto_rooms(scene: Scene, *, map_options: dict | None = None, segment_options: dict | None = None,
-               tolerance_m: float = 0.25, progress=None) -> AutoRooms:
+               tolerance_m: float = 0.25, progress=None, glass: bool = True) -> AutoRooms:
     """Find the rooms and corridor segments of ``scene`` (whatever rooms it has).
 
     Parameters
@@ -91,6 +94,8 @@ def auto_rooms(scene: Scene, *, map_options: dict | None = None, segment_options
     tolerance_m : float, keyword-only
         Points this close [m] to a polygon join it (wall points, see
         :func:`panav.ingest.assign_rooms`).
+    glass : bool, keyword-only
+        Keep glass partitions as walls (:func:`panav.maps.glass.find_glass_walls`) before segmenting.
 
     Returns
     -------
@@ -112,8 +117,16 @@ def auto_rooms(scene: Scene, *, map_options: dict | None = None, segment_options
         progress("segment rooms", 0, 1)
     advice = _check_density(maps, whole, (segment_options or {}).get("resolution_m"))
     over = overhead_map(whole, maps.grid, maps.floor_z)
+    trav = maps.traversable
+    found_glass = None
+    if glass:
+        from .glass import band_map, close_glass, find_glass_walls, sill_band_m
+
+        sill = band_map(whole, maps.grid, maps.floor_z, sill_band_m)
+        found_glass = find_glass_walls(over, trav, grid=maps.grid, sill=sill)
+        trav = close_glass(trav, found_glass, warn=False)
     try:
-        seg = segment_free_space(maps.traversable, grid=maps.grid, overhead=over, unobserved=np.isnan(maps.height),
+        seg = segment_free_space(trav, grid=maps.grid, overhead=over, unobserved=np.isnan(maps.height),
                                  **(segment_options or {}))
     except EmptyDataError as exc:
         if advice is None:
@@ -130,4 +143,4 @@ def auto_rooms(scene: Scene, *, map_options: dict | None = None, segment_options
     known = np.full(len(pts), -1, np.int32)
     known[ok] = seg.labels[row[ok], col[ok]]
     split = split_scene(whole, polys, tolerance_m=tolerance_m, name=scene.name, known=known)
-    return AutoRooms(split, seg, polys, maps)
+    return AutoRooms(split, seg, polys, maps, found_glass)

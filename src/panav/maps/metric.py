@@ -442,3 +442,42 @@ def _room_infos(scene: Scene, grid: Grid, room_id: np.ndarray, traversable: np.n
         infos.append(RoomInfo(room.name, room.type, k, (float(x), float(y)), (r, c), bboxes[k],
                               room.n_points, int(counts[k]), free))
     return tuple(infos)
+
+
+#: (height above the floor [m], r, g, b) of the colourless top view: the floor light, furniture mid, walls dark
+HEIGHT_RAMP = ((0.0, 232, 228, 214), (0.15, 214, 206, 186), (0.5, 150, 170, 196), (1.0, 82, 110, 160),
+               (1.5, 36, 48, 84))
+hillshade_strength = 0.35  # share of the brightness that the relief's shading takes
+
+
+def shade_heights(height: np.ndarray, *, ceiling_cut_m: float = ceiling_cut_default,
+                  resolution: float = resolution_default) -> np.ndarray:
+    """The top view of a scan with neither colour nor intensity: its heights, coloured and shaded.
+
+    Parameters
+    ----------
+    height : ndarray of float32, shape (H, W)
+        Height of the highest point above the floor per cell [m], NaN where unobserved.
+    ceiling_cut_m : float, keyword-only
+        The maps' ceiling cut [m]: the ramp (:data:`HEIGHT_RAMP`) is stretched to end there.
+    resolution : float, keyword-only
+        Cell side [m], for the slopes of the relief shading.
+
+    Returns
+    -------
+    ndarray of uint8, shape (H, W, 3)
+        Floor light, furniture mid-blue, walls dark, lit from the north-west; unobserved cells 0.
+    """
+    h = np.asarray(height, np.float32)
+    seen = np.isfinite(h)
+    hv = np.where(seen, h, 0.0).astype(np.float32)
+    stops = np.array([s[0] for s in HEIGHT_RAMP], np.float32) * (ceiling_cut_m / HEIGHT_RAMP[-1][0])
+    rgb = np.stack([np.interp(hv, stops, [s[k] for s in HEIGHT_RAMP]).astype(np.float32) for k in (1, 2, 3)], axis=-1)
+    gy, gx = np.gradient(hv, resolution)  # rows run south, so +gy is a slope down to the north
+    lx, ly, lz = -0.5, 0.5, 0.7071  # light from the north-west, 45 deg up
+    norm = np.sqrt(gx * gx + gy * gy + 1.0)
+    lambert = np.clip((-gx * lx + gy * ly + lz) / norm, 0.0, 1.0)
+    shade = (1.0 - hillshade_strength) + hillshade_strength * lambert / lz
+    out = np.clip(rgb * shade[..., None], 0, 255).astype(np.uint8)
+    out[~seen] = 0
+    return out

@@ -16,7 +16,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
-from ..errors import InputError, check_number
+import numpy as np
+
+from ..errors import InputError, PanavWarning, check_number
 from ..maps.bundle import MapBundle, save_bundle
 from ..maps.metric import MapParams
 from ..maps.segment import SegmentOptions
@@ -58,6 +60,13 @@ class BuildOptions:
     crs : str or None
         The scan's coordinate reference system, ``EPSG:<code>`` (default: what a LAS header declares);
         the GeoJSON exports of a georeferenced scan carry it.
+    level : bool
+        Level a scan whose floor is tilted and flatten its local floor (:func:`panav.maps.level.level_scene`);
+        S3DIS and 2D-3D-S areas are levelled already and never turned.
+    storey : int or None
+        Which storey of a multi-storey scan to build (1 = the lowest, the default).
+    glass : bool
+        Keep a scan's glass partitions as walls (:mod:`panav.maps.glass`).
     """
 
     fmt: str = "auto"
@@ -70,6 +79,9 @@ class BuildOptions:
     cache: bool = True
     room_field: str | None = None
     crs: str | None = None
+    level: bool = True
+    storey: int | None = None
+    glass: bool = True
 
     @property
     def auto_rooms(self) -> bool:
@@ -88,6 +100,8 @@ class BuildOptions:
             raise InputError(f"--crs must be EPSG:<code> (e.g. EPSG:32633), got {self.crs[:40]!r}")
         if self.auto_rooms:
             self.segment.validate(map_resolution=self.maps.resolution)
+        if self.storey is not None and not (isinstance(self.storey, int) and 1 <= self.storey <= 100):
+            raise InputError(f"--storey must be a storey number from 1 (the lowest), got {self.storey!r}")
 
     def map_kwargs(self) -> dict:
         """The keywords of :func:`panav.maps.build_maps`."""
@@ -152,13 +166,18 @@ def build_bundle(source: str | os.PathLike, options: BuildOptions | None = None,
     n_points = scene.n_points
     crs = opts.crs or scene.meta.get("crs")
     scan_meta = dict(scene.meta)
+    dropped = 0
+    own_scan = scene.source.split(":", 1)[0] not in ("s3dis", "mat")
+    if own_scan:  # a user's scan: level it, find its storeys
+        scene, scan_meta, dropped = prepare_scan(scene, level=opts.level, storey=opts.storey)
     t1 = time.perf_counter()
     found = None
     if opts.auto_rooms:
         found = auto_rooms(scene, map_options=opts.map_kwargs(), segment_options=opts.segment.kwargs(),
-                           tolerance_m=opts.room_tolerance_m, progress=progress)
+                           tolerance_m=opts.room_tolerance_m, progress=progress, glass=opts.glass and own_scan)
         scene = found.scene
     t2 = time.perf_counter()
+    _check_kept(n_points, scene, dropped)
     rule = "given" if opts.topology_file is not None else opts.topology.rule_for(scene.source,
                                                                                  auto_rooms=opts.auto_rooms)
     t = opts.topology
@@ -169,6 +188,30 @@ def build_bundle(source: str | os.PathLike, options: BuildOptions | None = None,
         elif rule == "clouds":
             topo_f = pool.submit(build_topology, scene, door_gap_m=t.door_gap_m, hall_gap_m=t.hall_gap_m)
         maps = build_maps(scene, progress=progress, **opts.map_kwargs())
+        if own_scan and opts.glass:  # glass partitions: walls seen above door height only, kept as walls
+            from dataclasses import replace
+
+            from ..maps.glass import band_map, close_glass, find_glass_walls, sill_band_m, warn_glass
+            from ..maps.segment import overhead_map
+
+            gw = find_glass_walls(overhead_map(scene, maps.grid, maps.floor_z), maps.traversable, grid=maps.grid,
+                                  sill=band_map(scene, maps.grid, maps.floor_z, sill_band_m))
+            maps = replace(maps, traversable=close_glass(maps.traversable, gw, warn=False))
+            segments = gw.segments or (found.glass.segments if found is not None and found.glass else ())
+            if segments:  # (found by the segmentation's pass, or by this one)
+                warn_glass(segments)
+                scan_meta["glass_walls_m"] = [list(map(list, sg)) for sg in segments]
+        if scan_meta.get("colour") in ("none", "intensity"):  # no colour: the top view shows heights (and intensity)
+            from dataclasses import replace
+
+            from ..maps.metric import shade_heights
+
+            relief = shade_heights(maps.height, ceiling_cut_m=maps.params.ceiling_cut_m,
+                                   resolution=maps.grid.resolution)
+            if scan_meta["colour"] == "intensity":  # intensity, tinted and lit by the heights
+                relief = (maps.top_view.astype(np.float32) * intensity_share
+                          + relief.astype(np.float32) * (1 - intensity_share)).astype(np.uint8)
+            maps = replace(maps, top_view=relief)
         topo = topo_f.result() if topo_f is not None else topology_from_maps(maps, min_passage_m=t.min_passage_m)
     t3 = time.perf_counter()
     files: dict[str, str] = {}
@@ -182,10 +225,71 @@ def build_bundle(source: str | os.PathLike, options: BuildOptions | None = None,
     elif rooms_text is not None:
         files["rooms.yaml"] = rooms_text
     offset = tuple(round(float(v), 3) for v in scene.offset_m) if any(scene.offset_m) else None
-    scan = {k: scan_meta[k] for k in ("colour", "kind", "no_return_points", "level", "storeys") if k in scan_meta}
+    scan = {k: scan_meta[k] for k in ("colour", "kind", "no_return_points", "level", "storeys", "glass_walls_m")
+            if k in scan_meta}
     bundle = MapBundle(maps, source=scene.source, edges=tuple(topo.edges), topology_rule=rule,
                        frame_offset_m=offset, segmentation=segmentation, crs=crs, scan=scan or None)
     return BuildResult(bundle, files, found, n_points, {"read_s": t1 - t0, "rooms_s": t2 - t1, "maps_s": t3 - t2})
+
+
+intensity_share = 0.55  # of a colourless scan's top view: the rest is the height relief (furniture, walls)
+kept_warn_share = 0.6  # a build that keeps less of the points read than this says why
+
+
+class PointsLeftOutWarning(PanavWarning):
+    """Most of the points read are not in the maps: the reasons, in one line."""
+
+
+def prepare_scan(scene, *, level: bool = True, storey: int | None = None):
+    """A user's scan levelled (``level``) and cut to one storey: (scene, scan record, points left out).
+
+    The record (scene.json's ``scan``) says where the colours came from, the tilt found and
+    removed, and the storeys found with the one built.
+
+    Warns
+    -----
+    StoreysWarning
+        More than one storey: each floor's height and the ``--storey`` option that picks one.
+    """
+    import warnings
+
+    from ..maps.level import StoreysWarning, find_storeys, keep_storey, level_scene
+
+    meta = dict(scene.meta)
+    if level:
+        scene, lv = level_scene(scene)
+        meta["level"] = lv.to_dict()
+    st = find_storeys(scene)
+    k = (storey or 1) - 1
+    dropped = 0
+    if len(st.floors_z) > 1 or storey is not None:
+        scene, dropped = keep_storey(scene, st, k)
+        meta["storeys"] = {"floors_z": list(st.floors_z), "ceilings_z": list(st.ceilings_z), "built": k}
+    if len(st.floors_z) > 1:
+        floors = ", ".join(f"{i + 1} at {z:+.2f} m" for i, z in enumerate(st.floors_z))
+        warnings.warn(StoreysWarning(
+            f"the scan holds {len(st.floors_z)} storeys (floors: {floors}); built storey {k + 1} only "
+            f"({dropped:,} points of the others left out); --storey N builds another"), stacklevel=3)
+    return scene, meta, dropped
+
+
+def _check_kept(n_read: int, scene, dropped: int) -> None:
+    """Warn in one line when the maps keep under :data:`kept_warn_share` of the points read, and why."""
+    import warnings
+
+    kept = scene.n_points
+    if not n_read or kept >= kept_warn_share * n_read or kept + dropped >= kept_warn_share * n_read:
+        return  # (points of other storeys: the storeys warning said so)
+    why = []
+    if dropped:
+        why.append(f"{dropped:,} on other storeys (--storey)")
+    if scene.unassigned_points:
+        why.append(f"{scene.unassigned_points:,} in no room")
+    rest = n_read - kept - dropped - scene.unassigned_points
+    if rest > 0:
+        why.append(f"{rest:,} for other reasons (outliers, malformed)")
+    warnings.warn(PointsLeftOutWarning(f"only {kept / n_read:.0%} of the {n_read:,} points read are in the maps: "
+                                       + "; ".join(why)), stacklevel=3)
 
 
 def _build_from_map(source, opts: BuildOptions, *, progress=None) -> BuildResult:

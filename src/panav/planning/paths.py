@@ -103,6 +103,26 @@ def passage_text(blocked: tuple[str, str, tuple[float, float] | None]) -> str:
     return f"the passage between {a} and {b}{where} is blocked on the map"
 
 
+def isolated_room_text(maps: MetricMaps, room) -> str:
+    """One line naming a room with no passage to any other and where its way out should be: the nearest free
+    cell of another room (a closed door or a glass wall there?)."""
+    rid = maps.room_id
+    own = rid == room.id
+    other = (rid >= 0) & ~own & maps.traversable
+    if not own.any() or not other.any():
+        return f"{room.name} has no passage to any other room on the map"
+    dist, (ir, ic) = ndimage.distance_transform_edt(~other, return_indices=True)
+    d = np.where(own & maps.traversable, dist, np.inf)
+    if not np.isfinite(d).any():
+        d = np.where(own, dist, np.inf)
+    r, c = np.unravel_index(int(np.argmin(d)), d.shape)
+    near = maps.rooms[int(rid[ir[r, c], ic[r, c]])].name
+    x, y = maps.grid.cell_to_world(r, c)
+    gap = float(d[r, c]) * maps.grid.resolution
+    return (f"{room.name} has no passage to any other room on the map: the nearest way out is towards {near}, "
+            f"{gap:.2f} m away at ({float(x):.2f}, {float(y):.2f}) m (a closed door?)")
+
+
 def passage_hint(robot_radius_m: float) -> str:
     return (f"a closed door, clutter or a doorway narrower than the robot ({2 * robot_radius_m:.2f} m with "
             f"--robot-radius {robot_radius_m:g}) blocks it: scan it open, clear it, or draw the rooms' graph "

@@ -156,6 +156,13 @@ def plan_routes(maps: MetricMaps, graph: nx.Graph, start: str, goal: str, *, ins
         p = realised[rooms]
         return None if p is None else p.cells
 
+    for end in (start, goal):  # a room with no passage at all: say which and where, not "widen --transit"
+        planner.room(end)
+        if end in graph and graph.degree(end) == 0:
+            from .paths import isolated_room_text
+
+            raise NoRouteError(isolated_room_text(maps, planner.room(end)),
+                               hint="scan it with its door open, or give the rooms' graph with --topology")
     try:
         search = candidate_routes(graph, start, goal, k=k, transit=transit, rule=rule, overlap=overlap,
                                   path_cells=cells_of, resolution=maps.grid.resolution, max_examined=max_examined,

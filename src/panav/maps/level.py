@@ -1,0 +1,315 @@
+"""Real scans are not level and not one storey: level the cloud, find its storeys, keep one.
+
+**Level.** Lidar-inertial SLAM maps carry 0.5-2 degrees of gravity error. The floor is
+found as a plane, robustly: the cloud's footprint is cut into ``floor_cell_m`` columns,
+each column's floor is a low quantile of its points' heights (clutter, people and
+furniture stand on the floor, so they are never the lowest), and a plane is fitted to
+those column floors by iteratively reweighted least squares (Tukey's biweight, so walls'
+outer faces, pits and a second storey's columns count for nothing). The cloud is turned
+about a horizontal axis through the middle of its floor so that the plane becomes
+horizontal: floor points keep their x, y to within d * tilt^2 / 2 (7 mm at 20 m from the
+middle and 1.5 degrees), so polygons drawn on the scan still fit. A floor that is not one
+plane (a ramp, a step of a few cm) is then flattened: each column's residual above the
+plane, where larger than ``local_floor_min_m``, is subtracted from its points (bilinear
+between columns), so that heights are measured above the *local* floor.
+
+**Storeys.** After levelling, the strong horizontal layers (the footprint share covered by
+points within 5 cm of a height, at least ``layer_min_share`` of the lowest floor's) are
+read from the bottom up as floor, ceiling, floor, ceiling ...: a ceiling is the first
+layer at least ``storey_min_m`` above a floor; a layer within ``slab_max_m`` above a
+ceiling is the next storey's floor (the slab's top); a layer more than ``storey_min_m``
+above a ceiling means that "ceiling" was a floor whose storey had its ceiling left out.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from ..errors import InputError, PanavWarning
+from ..ingest.scene import Scene
+
+floor_cell_m = 0.5  # [m] side of the columns whose floors the plane is fitted to
+floor_quantile = 0.02  # a column's floor: this quantile of its points' heights (robust to points below the floor)
+column_min_points = 20  # columns with fewer points are left out of the fit
+fit_sample = 2_000_000  # points sampled for the fit (the turn is applied to every point)
+biweight_c_m = 0.10  # [m] Tukey biweight scale: column floors further from the plane than this weigh nothing
+level_min_deg = 0.05  # [deg] a smaller tilt is left alone (0.05 deg is 3.5 cm over 40 m: within the floor band)
+tilt_warn_deg = 5.0  # [deg] a larger tilt is probably no gravity error (a scan on its side? a ramp building?)
+local_floor_min_m = 0.02  # [m] column floors further than this from the plane are flattened to it
+local_floor_max_m = 0.30  # [m] ... up to this (beyond: not floor; a pit, a plinth, another storey)
+layer_bin_m = 0.05  # [m] height bins of the layer search
+layer_cell_m = 0.1  # [m] columns of the layer search (fine: a wall covers few of them, a floor all)
+layer_min_share = 0.5  # a layer covers at least this share of the lowest floor's footprint
+storey_min_m = 2.0  # [m] a ceiling is at least this far above its floor
+slab_max_m = 1.5  # [m] the next storey's floor is within this above a ceiling (slab + ceiling void)
+storey_margin_m = 0.15  # [m] a storey's points start this far below its floor
+
+
+class TiltWarning(PanavWarning):
+    """The scan was tilted by more than :data:`tilt_warn_deg`: it was levelled, but check that it is the right way up."""
+
+
+class StoreysWarning(PanavWarning):
+    """The scan holds more than one storey: one was built (``--storey``)."""
+
+
+@dataclass(frozen=True)
+class Levelling:
+    """What :func:`level_scene` found and did.
+
+    Attributes
+    ----------
+    tilt_deg : float
+        Angle between the floor plane's normal and the z axis [deg].
+    axis_deg : float
+        Direction of the floor's steepest rise in the x-y plane [deg from +x, counter-clockwise].
+    residual_m : float
+        RMS distance of the column floors from the plane, after levelling [m] (inliers only).
+    applied : bool
+        The cloud was turned (tilt above :data:`level_min_deg`).
+    flattened_share : float
+        Share of the floor's columns whose local floor was flattened to the plane.
+    columns : int
+        Columns the plane was fitted to.
+    """
+
+    tilt_deg: float
+    axis_deg: float
+    residual_m: float
+    applied: bool
+    flattened_share: float = 0.0
+    columns: int = 0
+
+    def to_dict(self) -> dict:
+        return {"tilt_deg": round(self.tilt_deg, 3), "axis_deg": round(self.axis_deg, 1),
+                "residual_m": round(self.residual_m, 4), "applied": self.applied,
+                "flattened_share": round(self.flattened_share, 3), "columns": self.columns}
+
+
+@dataclass(frozen=True)
+class Storeys:
+    """The storeys found (:func:`find_storeys`): floor heights [m] (levelled frame), bottom up, and ceilings
+    [m] (None where the scan shows none)."""
+
+    floors_z: tuple[float, ...]
+    ceilings_z: tuple[float | None, ...]
+
+    def bounds(self, k: int) -> tuple[float, float]:
+        """z range [m] of storey ``k``'s points: from just below its floor to just below the next floor."""
+        lo = self.floors_z[k] - storey_margin_m
+        hi = self.floors_z[k + 1] - storey_margin_m / 3 if k + 1 < len(self.floors_z) else math.inf
+        return lo, hi
+
+
+def _sample(scene: Scene) -> np.ndarray:
+    n = scene.n_points
+    step = max(1, n // fit_sample)
+    return np.concatenate([r.points[::step] for r in scene.rooms]).astype(np.float64)
+
+
+def _columns(xyz: np.ndarray, cell: float):
+    """Per column of ``cell`` m: (centre x, y, floor z) of columns with enough points; the column keys."""
+    lo = xyz[:, :2].min(axis=0)
+    ij = np.floor((xyz[:, :2] - lo) / cell).astype(np.int64)
+    W = int(ij[:, 0].max()) + 1
+    key = ij[:, 1] * W + ij[:, 0]
+    order = np.lexsort((xyz[:, 2], key))
+    k, z = key[order], xyz[order, 2]
+    starts = np.flatnonzero(np.r_[True, k[1:] != k[:-1]])
+    counts = np.diff(np.r_[starts, len(k)])
+    ok = counts >= column_min_points
+    pick = starts + np.floor(floor_quantile * (counts - 1)).astype(np.int64)  # the quantile within each sorted column
+    floor = z[pick][ok]
+    keys = k[starts][ok]
+    cx = lo[0] + (keys % W + 0.5) * cell
+    cy = lo[1] + (keys // W + 0.5) * cell
+    return np.column_stack([cx, cy, floor]), (lo, W, keys)
+
+
+def fit_floor_plane(xyz: np.ndarray) -> tuple[np.ndarray, float, np.ndarray, np.ndarray]:
+    """The floor plane z = a x + b y + c of points (float64 (N, 3) [m]), robustly.
+
+    Returns ((a, b, c), RMS residual of the inliers [m], the column floors (M, 3) [m] and their inlier
+    weights (M,)). The lowest layer wins: the first fit is seeded on the lowest strong height layer.
+    """
+    cols, _ = _columns(xyz, floor_cell_m)
+    if len(cols) < 10:
+        raise InputError("too few points to find the floor", hint="is the scan a building floor?")
+    z = cols[:, 2]
+    bins = np.arange(z.min(), z.max() + 2 * layer_bin_m, layer_bin_m)
+    hist, edges = np.histogram(z, bins=bins)
+    strong = np.flatnonzero(hist >= 0.3 * hist.max())
+    seed = 0.5 * (edges[strong[0]] + edges[strong[0] + 1])  # the lowest strong layer of column floors
+    w = (np.abs(z - seed) < 0.5).astype(np.float64)  # a tilt of 2 deg over 15 m is 0.5 m: the seed band
+    A = np.column_stack([cols[:, 0], cols[:, 1], np.ones(len(cols))])
+    coef = np.array([0.0, 0.0, seed])
+    for scale in (0.5, 0.3, biweight_c_m, biweight_c_m, biweight_c_m, biweight_c_m):  # IRLS, the scale tightening
+        if w.sum() < 3:
+            break
+        sw = np.sqrt(w)
+        coef, *_ = np.linalg.lstsq(A * sw[:, None], z * sw, rcond=None)
+        r = z - A @ coef
+        u = np.clip(np.abs(r) / scale, 0, 1)
+        w = (1 - u ** 2) ** 2  # Tukey's biweight
+    r = z - A @ coef
+    inl = np.abs(r) < biweight_c_m
+    rms = float(np.sqrt(np.mean(r[inl] ** 2))) if inl.any() else float("nan")
+    return coef, rms, cols, inl
+
+
+def _rotation(a: float, b: float) -> np.ndarray:
+    """The rotation turning the normal of z = a x + b y + c to +z (Rodrigues)."""
+    n = np.array([-a, -b, 1.0])
+    n /= np.linalg.norm(n)
+    v = np.cross(n, [0.0, 0.0, 1.0])
+    s, c = float(np.linalg.norm(v)), float(n[2])
+    if s < 1e-12:
+        return np.eye(3)
+    vx = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
+    return np.eye(3) + vx + vx @ vx * ((1 - c) / (s * s))
+
+
+def level_scene(scene: Scene) -> tuple[Scene, Levelling]:
+    """The scene levelled (see the module docstring) and what was found.
+
+    Returns the scene unchanged (the same object) when the tilt is below :data:`level_min_deg` and no
+    local floor needs flattening.
+
+    Warns
+    -----
+    TiltWarning
+        The tilt exceeds :data:`tilt_warn_deg`.
+    """
+    import warnings
+
+    xyz = _sample(scene)
+    (a, b, c), rms, cols, inl = fit_floor_plane(xyz)
+    tilt = math.degrees(math.atan(math.hypot(a, b)))
+    axis = math.degrees(math.atan2(b, a)) % 360.0
+    applied = tilt >= level_min_deg
+    if tilt > tilt_warn_deg:
+        warnings.warn(TiltWarning(f"the scan's floor is tilted {tilt:.1f} deg (rising towards {axis:.0f} deg); "
+                                  "levelled, but more than a gravity error: check the scan is the right way up"),
+                      stacklevel=3)
+    floor = cols[inl]
+    px, py = (float(v) for v in np.median(floor[:, :2], axis=0)) if len(floor) else (0.0, 0.0)
+    pivot = np.array([px, py, a * px + b * py + c])
+    R = _rotation(a, b) if applied else np.eye(3)
+    # local floors: each floor column's residual above the plane, after the turn
+    fl = (floor - pivot) @ R.T + pivot
+    resid = fl[:, 2] - pivot[2]
+    bump = (np.abs(resid) > local_floor_min_m) & (np.abs(resid) < local_floor_max_m)
+    flattened = float(bump.mean()) if len(bump) else 0.0
+    lv = Levelling(tilt, axis, float(np.sqrt(np.mean(resid ** 2))) if len(resid) else rms, applied, flattened,
+                   int(len(cols)))
+    if not applied and not bump.any():
+        return scene, lv
+    corr = None
+    if bump.any():  # a grid of corrections [m] over the floor columns (0 where the floor is on the plane)
+        corr = _correction_grid(fl, np.where(bump, resid, 0.0))
+    Rf = R.astype(np.float64)
+    rooms = []
+    for r in scene.rooms:  # loop over rooms, vectorised over their points
+        p = r.points.astype(np.float64)
+        if applied:
+            p = (p - pivot) @ Rf.T + pivot
+        if corr is not None:
+            p[:, 2] -= corr(p[:, 0], p[:, 1])
+        rooms.append(replace(r, points=p.astype(np.float32)))
+    return replace(scene, rooms=tuple(rooms)), lv
+
+
+def _correction_grid(cols: np.ndarray, value: np.ndarray):
+    """A function (x, y) -> correction [m], bilinear over the columns' grid, nearest column beyond."""
+    from scipy import ndimage
+
+    lo = cols[:, :2].min(axis=0) - floor_cell_m / 2
+    ij = np.floor((cols[:, :2] - lo) / floor_cell_m).astype(np.int64)
+    shape = (int(ij[:, 1].max()) + 1, int(ij[:, 0].max()) + 1)
+    grid = np.zeros(shape)
+    have = np.zeros(shape, bool)
+    grid[ij[:, 1], ij[:, 0]] = value
+    have[ij[:, 1], ij[:, 0]] = True
+    _, (ir, ic) = ndimage.distance_transform_edt(~have, return_indices=True)
+    grid = grid[ir, ic]  # columns with no floor take their nearest floor column's value
+
+    def f(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        u = np.clip((x - lo[0]) / floor_cell_m - 0.5, 0, shape[1] - 1)
+        v = np.clip((y - lo[1]) / floor_cell_m - 0.5, 0, shape[0] - 1)
+        return ndimage.map_coordinates(grid, [v, u], order=1, mode="nearest")
+
+    return f
+
+
+def find_storeys(scene: Scene) -> Storeys:
+    """The storeys of a levelled scene (see the module docstring)."""
+    xyz = _sample(scene)
+    cell = layer_cell_m
+    lo = xyz[:, :2].min(axis=0)
+    ij = np.floor((xyz[:, :2] - lo) / cell).astype(np.int64)
+    W = int(ij[:, 0].max()) + 1
+    col = ij[:, 1] * W + ij[:, 0]
+    zb = np.floor((xyz[:, 2] - xyz[:, 2].min()) / layer_bin_m).astype(np.int64)
+    nb = int(zb.max()) + 1
+    pairs = np.unique(zb * (int(col.max()) + 1) + col)  # (bin, column) pairs with a point
+    cover = np.bincount(pairs // (int(col.max()) + 1), minlength=nb).astype(np.float64)  # columns per height bin
+    cover = np.maximum(cover, np.r_[cover[1:], 0])  # a layer may straddle two bins
+    z0 = float(xyz[:, 2].min())
+    peaks = [i for i in range(nb) if cover[i] > 0 and cover[i] >= cover[max(0, i - 1)]
+             and cover[i] >= cover[min(nb - 1, i + 1)]]
+    if not peaks:
+        return Storeys((z0,), (None,))
+    first = next(i for i in peaks if cover[i] >= layer_min_share * cover[peaks].max())
+    ref = cover[first]
+    ring = int(round(0.3 / layer_bin_m))  # a layer stands out of what lies 30 cm above and below it (walls)
+    around = np.array([np.median(np.r_[cover[max(0, i - 2 * ring):max(0, i - ring)],
+                                       cover[i + ring:i + 2 * ring]]) if nb > ring else 0.0 for i in range(nb)])
+    strong = [i for i in peaks if cover[i] >= layer_min_share * ref and i >= first and cover[i] >= 2 * around[i]]
+    merged: list[int] = []
+    for i in strong:  # layers within 15 cm are one
+        if merged and (i - merged[-1]) * layer_bin_m <= 0.15:
+            if cover[i] > cover[merged[-1]]:
+                merged[-1] = i
+            continue
+        merged.append(i)
+    zs = [z0 + (i + 0.5) * layer_bin_m for i in merged]
+    floors, ceilings = [zs[0]], []
+    k = 1
+    while k < len(zs):
+        if zs[k] - floors[-1] < storey_min_m:  # furniture tops, shelves: below any ceiling
+            k += 1
+            continue
+        ceiling = zs[k]
+        nxt = next((z for z in zs[k + 1:] if z > ceiling + 0.05), None)
+        if nxt is None:
+            ceilings.append(ceiling)
+            break
+        if nxt - ceiling <= slab_max_m:  # a slab: the next storey's floor
+            ceilings.append(ceiling)
+            floors.append(nxt)
+            k = zs.index(nxt) + 1
+        else:  # a storey with no ceiling scanned: that layer was the next floor
+            ceilings.append(None)
+            floors.append(ceiling)
+            k += 1
+    ceilings += [None] * (len(floors) - len(ceilings))
+    return Storeys(tuple(round(z, 3) for z in floors), tuple(None if c is None else round(c, 3) for c in ceilings))
+
+
+def keep_storey(scene: Scene, storeys: Storeys, k: int) -> tuple[Scene, int]:
+    """The points of storey ``k`` (0 = the lowest) and the number of points left out."""
+    if not 0 <= k < len(storeys.floors_z):
+        raise InputError(f"--storey {k + 1}: the scan has {len(storeys.floors_z)} storey(s)",
+                         hint=f"use --storey 1..{len(storeys.floors_z)}")
+    lo, hi = storeys.bounds(k)
+    rooms, dropped = [], 0
+    for r in scene.rooms:  # loop over rooms, vectorised over their points
+        z = r.points[:, 2]
+        m = (z >= lo) & (z < hi)
+        dropped += int((~m).sum())
+        if m.any():
+            rooms.append(replace(r, points=r.points[m], colors=r.colors[m],
+                                 labels=None if r.labels is None else r.labels[m]))
+    return replace(scene, rooms=tuple(rooms)), dropped
