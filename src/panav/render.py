@@ -443,3 +443,39 @@ def pareto_png(points: list[tuple[int, float, float]], front: list[int], marks: 
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="best")
     return _png_of(fig)
+
+
+ALIGN_FREE, ALIGN_OCCUPIED, ALIGN_UNKNOWN = (235, 235, 235), (60, 60, 60), (175, 175, 175)  #: the robot map's shades
+ALIGN_WALL = (230, 60, 30)  #: the scan's walls over the robot map
+
+
+def alignment_image(robot, walls_xy: np.ndarray, *, title: str = "", max_side: int = max_side_default) -> np.ndarray:
+    """The robot map in grey with the scan's walls in colour, after alignment.
+
+    Parameters
+    ----------
+    robot : GridMap
+        The robot's map (:func:`panav.ingest.gridmap.load_map`), drawn on its own grid (image frame).
+    walls_xy : ndarray of float, shape (N, 2)
+        The scan's wall points [m] in the robot map's image frame (its origin, no yaw).
+    title : str, keyword-only
+        A line above the picture (the transform and its scores).
+
+    Returns
+    -------
+    ndarray of uint8, shape (H', W', 3)
+    """
+    H, W = robot.values.shape
+    img = np.empty((H, W, 3), np.uint8)
+    img[...] = ALIGN_UNKNOWN
+    img[robot.free] = ALIGN_FREE
+    img[robot.occupied] = ALIGN_OCCUPIED
+    ox, oy = robot.origin[:2]
+    col = np.floor((walls_xy[:, 0] - ox) / robot.resolution).astype(np.int64)
+    row = H - 1 - np.floor((walls_xy[:, 1] - oy) / robot.resolution).astype(np.int64)
+    ok = (row >= 0) & (row < H) & (col >= 0) & (col < W)
+    img[row[ok], col[ok]] = ALIGN_WALL
+    pil = fit(img, max_side)
+    if title:
+        pil = _header(pil, title, max(12, pil.width // 60), legend=False)
+    return np.asarray(pil)

@@ -8,6 +8,7 @@ from typing import List, Optional
 import typer
 
 from ..export.nav2 import ExportOptions as X
+from ..errors import InputError
 from ._common import FORCE_HELP, print_json, say
 
 app = typer.Typer(add_completion=False, rich_markup_mode=None)
@@ -59,22 +60,73 @@ def export_nav2(mapdir: Path = typer.Argument(..., help="A map folder written by
 
 @app.command()
 def align(mapdir: Path = typer.Argument(..., help="A map folder written by `panav build`."),
-          pairs: List[str] = typer.Option(..., "--pair", help="scan_x,scan_y:map_x,map_y [m]; two or more."),
+          to: Optional[Path] = typer.Option(None, "--to", help="The robot's map_server map (map.yaml): find the "
+                                                               "transform by itself."),
+          pairs: Optional[List[str]] = typer.Option(None, "--pair", help="scan_x,scan_y:map_x,map_y [m]; two or "
+                                                                         "more (one with --to)."),
+          near: Optional[str] = typer.Option(None, "--near", help="With --to: a rough guess x,y,yaw [m, m, rad] of "
+                                                                  "the transform to search around."),
           as_json: bool = typer.Option(False, "--json", help="Print the alignment as JSON.")) -> None:
-    """Estimate the scan -> robot map transform from point pairs and store it in the bundle."""
+    """Tie the scan's frame to the robot map's: from point pairs, or found by itself with --to.
+
+    With --to, the scan's walls are matched to the robot map's occupied cells over every yaw
+    and shift (correlative search, then ICP), and MAPDIR/alignment.png shows the result. When
+    two poses fit nearly as well (a symmetric floor) or little overlaps, nothing is stored and
+    the message names both: give one --pair or a rough --near.
+    """
     from ..export import estimate_alignment, parse_pair
     from ..maps.bundle import load_bundle, update_scene_json
 
-    load_bundle(mapdir)  # a real bundle, or a clear error
-    parsed = [parse_pair(p) for p in pairs]
-    a = estimate_alignment([p[0] for p in parsed], [p[1] for p in parsed])
-    update_scene_json(mapdir, alignment=a.to_dict())
-    if as_json:
-        print_json(a.to_dict())
+    bundle = load_bundle(mapdir)  # a real bundle, or a clear error
+    parsed = [parse_pair(p) for p in pairs or ()]
+    if to is None:
+        if len(parsed) < 2:
+            raise InputError("give --to ROBOT_MAP.yaml, or two or more --pair scan_x,scan_y:map_x,map_y")
+        a = estimate_alignment([p[0] for p in parsed], [p[1] for p in parsed])
+        update_scene_json(mapdir, alignment=a.to_dict())
+        if as_json:
+            print_json(a.to_dict())
+            return
+        say(f"alignment scan -> map: x {a.x_m:.3f} m, y {a.y_m:.3f} m, yaw {math.degrees(a.yaw_rad):.2f} deg "
+            f"({a.yaw_rad:.5f} rad); RMS residual {a.residual_m:.3f} m over {a.pairs} pairs")
+        say(f"stored in {mapdir}/scene.json; `panav export nav2` uses it")
         return
-    say(f"alignment scan -> map: x {a.x_m:.3f} m, y {a.y_m:.3f} m, yaw {math.degrees(a.yaw_rad):.2f} deg "
-        f"({a.yaw_rad:.5f} rad); RMS residual {a.residual_m:.3f} m over {a.pairs} pairs")
-    say(f"stored in {mapdir}/scene.json; `panav export nav2` uses it")
+    _align_to(bundle, mapdir, to, parsed, near, as_json)
+
+
+def _align_to(bundle, mapdir: Path, to: Path, parsed, near, as_json: bool) -> None:
+    from .. import render
+    from .._io import add_to_manifest, write_bytes_atomic
+    from ..export.frames import Alignment
+    from ..export.register import register_to_map, scan_points, to_robot_image
+    from ..ingest.gridmap import load_map
+    from ..maps.bundle import update_scene_json
+
+    robot = load_map(to)
+    guess = None
+    if near is not None:
+        g = Alignment.parse(near)
+        guess = (g.x_m, g.y_m, g.yaw_rad)
+    if len(parsed) > 1:
+        raise InputError("with --to, give at most one --pair (it ties one scan point to its place on the map)")
+    reg = register_to_map(bundle, robot, near=guess, pair=parsed[0] if parsed else None)
+    d = {**reg.to_dict(), "robot_map": str(to)}
+    update_scene_json(mapdir, alignment=d)
+    walls = scan_points(bundle.maps)[0]
+    a = reg.alignment
+    title = (f"scan -> {to.name}: x {a.x_m:.2f} m, y {a.y_m:.2f} m, yaw {math.degrees(a.yaw_rad):.1f} deg; "
+             f"overlap {reg.overlap:.0%}, RMS {reg.residual_m * 100:.1f} cm, confidence {reg.confidence:.2f}")
+    png = render.encode(render.alignment_image(robot, to_robot_image(a, bundle, robot, walls), title=title))
+    write_bytes_atomic(Path(mapdir) / "alignment.png", png)
+    add_to_manifest(mapdir, ["alignment.png"])
+    if as_json:
+        print_json(d)
+        return
+    say(f"alignment scan -> {to}: x {a.x_m:.3f} m, y {a.y_m:.3f} m, yaw {math.degrees(a.yaw_rad):.2f} deg "
+        f"({a.yaw_rad:.5f} rad) in {reg.seconds:.1f} s")
+    say(f"  overlap {reg.overlap:.0%} of the scan's free space on the robot's; walls RMS {reg.residual_m * 100:.1f} cm "
+        f"({reg.inlier_share:.0%} within 20 cm); confidence {reg.confidence:.2f}")
+    say(f"  look at {mapdir}/alignment.png; stored in {mapdir}/scene.json: `panav export nav2` uses it")
 
 
 @cache_app.command("info")
