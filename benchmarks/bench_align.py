@@ -3,7 +3,7 @@
 Pairs: every archetype's area3 floor (seed 1; the scan's bundle at 2 cm, from its unlabelled PLY)
 against robot maps made from it (:func:`panav.synth.robotmap.robot_map`: thin wall surfaces at
 5 cm, 2 % speckle, 25 clutter blobs, the quarter of the floor with the largest x never seen),
-each at 5 random poses (yaw 0-360 deg, shift +-30 m); and the six development maps of
+each at 5 random poses (yaw 0-360 deg, shift +-30 m), and the larger area4 floor at 2; and the six development maps of
 ``../shared/data/ipa_maps`` (``PANAV_IPA_MAPS``), each used in turn as the scan (its plain map
 as a bundle, at 5 cm) against a robot map made from its furnished variant, and the other way
 round, at 2 random poses each.
@@ -82,6 +82,12 @@ def run() -> list[dict]:
             b = build_bundle(w["ply"], BuildOptions(rooms="auto", cache=False)).bundle
             for k in range(POSES):
                 rows.append(_case(b, tmp / arch / f"robot{k}", b.maps, rng, f"{arch} #{k + 1}", k))
+        w = synthesize(tmp / "area4", preset="area4", seed=1, formats=("ply",))  # a larger floor, for the time
+        b = build_bundle(w["ply"], BuildOptions(rooms="auto", cache=False)).bundle
+        x0, x1, y0, y1 = b.grid.extent_m
+        size = f"{x1 - x0:.0f} x {y1 - y0:.0f} m"
+        for k in range(2):
+            rows.append(_case(b, tmp / "area4" / f"robot{k}", b.maps, rng, f"area4 ({size}) #{k + 1}", 50 + k))
         folder = _ipa_folder()
         if folder is not None:
             names = sorted(p.stem for p in folder.glob("*.png") if not p.stem.endswith(("_furnitures", "_segmentation")))
@@ -114,14 +120,17 @@ def bench_align() -> list[Result]:
     n = len(rows)
     right = sum(r["outcome"] == "right" for r in rows)
     wrong = [r["case"] for r in rows if r["outcome"] == "WRONG"]
-    slow = max(r["seconds"] for r in rows if not r["case"].startswith("ipa"))
+    big = [r for r in rows if r["case"].startswith("area4")]
+    slow = max(r["seconds"] for r in big)
     details = {"cases": rows, "table_md": _table(rows)}
     return [
         Result(23, "align --to: cases within 5 cm and 0.5 deg", round(right / n, 4), "", ">= 0.95",
                right / n >= 0.95, details=details),
         Result(23, "align --to: confident wrong poses", float(len(wrong)), "", "0", not wrong,
                details={"wrong": wrong}),
-        Result(23, "align --to: slowest registration of an area3 floor (33 x 19 m)", slow, "s", "<= 5 s", slow <= 5.0),
+        Result(23, f"align --to: slowest registration of the {big[0]['case'].split('(')[1].split(')')[0]} area4 floor",
+               slow, "s", "<= 5 s (a 40 x 25 m floor)", slow <= 5.0,
+               details={"area3_slowest_s": max(r["seconds"] for r in rows if r["case"].split()[0] in ARCHETYPES)}),
     ]
 
 

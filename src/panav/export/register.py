@@ -17,7 +17,8 @@ scan matching", ICRA 2009; Cartographer, slam_toolbox):
    ``fine_yaw_step_deg``, shifts of one fine cell), then by trimmed ICP of the scan's wall
    points onto the robot's occupied cells (a shrinking match distance, 2-D Kabsch steps);
    the best is polished below a cell on a narrow field interpolated between cell centres.
-4. **Sure or not.** The refined poses are scored on the robot map's own grid: the best is
+4. **Sure or not.** The refined poses are scored on the fine grid (walls on walls, plus
+   ``free_weight`` x free space on free space): the best is
    kept when the runner-up (a pose more than ``distinct_m`` away at the floor's corners)
    scores below ``runner_up_share`` of it and the scan's free space lands on the robot's free
    space (``overlap_min``); else :class:`UnsureAlignmentError` names both.
@@ -46,7 +47,7 @@ fine_yaw_step_deg = 0.25  # [deg]
 fine_yaw_span_deg = 2.0  # [deg] either side of a coarse pose
 sigma_fine_m = 0.1  # [m]
 icp_iterations = 30
-icp_reach_m = (0.5, 0.3, 0.2, 0.1)  # [m] ICP's match distance, shrinking over the iterations
+icp_reach_m = (0.5, 0.3, 0.2, 0.1, 0.06)  # [m] ICP's match distance, shrinking over the iterations
 peaks_per_yaw = 3  # shifts kept per yaw of the global search (a repetitive floor's coarse peaks are close)
 peak_separation_m = 1.0  # [m] between them
 candidates_screened = 16  # distinct coarse poses refined on the fine grid (with a sample of the walls)
@@ -54,10 +55,11 @@ candidates_refined = 3  # the best of those, refined by ICP and compared
 distinct_m = 0.5  # [m] two poses whose floor corners move more than this apart are different answers
 runner_up_share = 0.85  # the best pose is sure when the runner-up scores below this share of it
 polish_step_m, polish_span_m = 0.01, 0.05  # [m] the last, sub-cell search of the shift (bilinear field)
-polish_yaw_step_deg, polish_yaw_span_deg = 0.02, 0.1  # [deg]
+polish_yaw_step_deg, polish_yaw_span_deg = 0.04, 0.4  # [deg]
 polish_points = 6000  # wall points used by it
 overlap_min = 0.3  # share of the scan's free space that must land on the robot's free space
 max_wall_points = 20_000  # scan wall points used (a strided sample)
+free_weight = 0.5  # weight of the free space landing on free space in a pose's score (the walls' weigh 1)
 free_penalty = 0.5  # field value taken off the robot's free cells far from any wall (unknown cells: 0)
 
 
@@ -76,7 +78,8 @@ class Registration:
     alignment : Alignment
         scan frame -> robot map frame (``map = R(yaw) scan + (x, y)``), as ``--pair`` stores it.
     score : float
-        Mean likelihood (0-1) of the scan's walls on the robot map at that pose.
+        The pose's agreement: the mean likelihood (0-1) of the scan's walls on the robot map, plus
+        ``free_weight`` x the share of its free space on the robot's free space.
     overlap : float
         Share of the scan's free cells that land on the robot map's free cells.
     residual_m : float
@@ -166,6 +169,11 @@ class _Field:
         v = np.zeros(len(xy), np.float32)
         v[ok] = self.L[row[ok], col[ok]]
         return float(v.mean())
+
+    def agreement(self, walls: np.ndarray, free: np.ndarray) -> float:
+        """A pose's score: its walls on the robot's walls, plus its free space on the robot's free space (a turned or
+        shifted twin of a floor puts free space on walls and in the unknown)."""
+        return self.score(walls) + free_weight * self.on_free(free)
 
     def on_free(self, xy: np.ndarray) -> float:
         row, col, ok = self.cells(xy)
@@ -401,10 +409,10 @@ def register_to_map(bundle, robot: GridMap, *, near: tuple[float, float, float] 
     refined = []
     for yaw, t in picked:  # loop over a few candidates
         yaw, t = _icp(walls, tree, occ_xy, yaw, t)
-        refined.append(((yaw, t), fine.score(_turn(walls, yaw) + t)))
+        refined.append(((yaw, t), fine.agreement(_turn(walls, yaw) + t, _turn(free, yaw) + t)))
     refined.sort(key=lambda r: -r[1])
     yaw, t = _polish(sharp, walls, *refined[0][0])
-    refined[0] = ((yaw, t), fine.score(_turn(walls, yaw) + t))
+    refined[0] = ((yaw, t), fine.agreement(_turn(walls, yaw) + t, _turn(free, yaw) + t))
     refined.sort(key=lambda r: -r[1])
     (yaw, t), best = refined[0]
     runner = next(((p, s) for p, s in refined[1:] if _corner_distance(p, (yaw, t), corners) > distinct_m), None)
@@ -414,7 +422,7 @@ def register_to_map(bundle, robot: GridMap, *, near: tuple[float, float, float] 
         if other is not None:
             p = _icp(walls, tree, occ_xy, *other)
             if _corner_distance(p, (yaw, t), corners) > distinct_m:
-                runner = (p, fine.score(_turn(walls, p[0]) + p[1]))
+                runner = (p, fine.agreement(_turn(walls, p[0]) + p[1], _turn(free, p[0]) + p[1]))
     q = _turn(walls, yaw) + t
     d, _ = tree.query(q, distance_upper_bound=0.2, workers=-1)
     inl = np.isfinite(d)
