@@ -6,7 +6,7 @@ STAMP  := $(VENV)/.installed
 DOCS_STAMP := $(VENV)/.installed-docs
 PYTEST_WORKERS ?= 2
 
-.PHONY: venv demo test test-slow test-all lint docs docs-serve bench clean browser
+.PHONY: venv demo test test-slow test-all lint docs docs-serve bench clean browser readme-tables
 
 venv: $(STAMP)
 
@@ -43,6 +43,10 @@ docs-serve: $(DOCS_STAMP)
 
 bench: $(STAMP)
 	$(PY) benchmarks/run.py
+	$(PY) benchmarks/readme_tables.py
+
+readme-tables: $(STAMP)  # copy the README's benchmark tables from benchmarks/results.json
+	$(PY) benchmarks/readme_tables.py
 
 browser:  # Debian's chromium for the browser tests (.ci/run does this when it is missing; needs root)
 	command -v chromium >/dev/null || (apt-get update -qq && apt-get install -y -qq chromium)

@@ -115,6 +115,28 @@ def _table(rows) -> str:
     return "\n".join(lines)
 
 
+def _summary(rows) -> str:
+    """Per floor: cases right / unsure / wrong, the corner and yaw errors of the right ones, the slowest."""
+    groups: dict[str, list[dict]] = {}
+    for r in rows:
+        key = r["case"].split(" #")[0].split(" (")[0] if not r["case"].startswith("ipa") else \
+            "ipa " + r["case"].split()[1].replace("_furnitures", "")
+        groups.setdefault(key, []).append(r)
+    lines = ["| floor | cases | right | unsure | wrong | corner error, right [cm] (max) | yaw error, right [deg] "
+             "(max) | wrong by [cm] | slowest [s] |", "|---|---:|---:|---:|---:|---:|---:|---|---:|"]
+    def wrong_by(bad) -> str:
+        return ", ".join(str(round(r["corner_cm"])) for r in bad) or "-"
+
+    for k, rs in groups.items():
+        ok = [r for r in rs if r["outcome"] == "right"]
+        bad = [r for r in rs if r["outcome"] == "WRONG"]
+        lines.append(f"| {k} | {len(rs)} | {len(ok)} | {sum(r['outcome'] == 'unsure' for r in rs)} | {len(bad)} | "
+                     f"{max((r['corner_cm'] for r in ok), default=0):.2f} | "
+                     f"{max((r['yaw_err_deg'] for r in ok), default=0):.3f} | "
+                     f"{wrong_by(bad)} | {max(r['seconds'] for r in rs):.2f} |")
+    return "\n".join(lines)
+
+
 def bench_align() -> list[Result]:
     rows = run()
     n = len(rows)
@@ -122,7 +144,7 @@ def bench_align() -> list[Result]:
     wrong = [r["case"] for r in rows if r["outcome"] == "WRONG"]
     big = [r for r in rows if r["case"].startswith("area4")]
     slow = max(r["seconds"] for r in big)
-    details = {"cases": rows, "table_md": _table(rows)}
+    details = {"cases": rows, "table_md": _table(rows), "readme_md": _summary(rows)}
     return [
         Result(23, "align --to: cases within 5 cm and 0.5 deg", round(right / n, 4), "", ">= 0.95",
                right / n >= 0.95, details=details),

@@ -168,11 +168,19 @@ def _plan_error(bundle, start: str | None) -> str:
     return "planned (no error)"
 
 
+def _short(told: str) -> str:
+    """A warning's class; a planning error's class and what it names."""
+    kind, _, text = told.partition(": ")
+    if kind == "NoRouteError" and "blocked" in text:
+        return "plan: NoRouteError naming the blocked passage and where it is"
+    return kind
+
+
 def _table(rows) -> str:
     lines = ["| case | mean room IoU | vs clean | IoU >= 0.5 | door recall | rooms found / true | what the user is "
              "told | outcome |", "|---|---:|---:|---:|---:|---:|---|---|"]
     for r in rows:
-        told = "; ".join(t if t.startswith("NoRouteError") else t.split(":", 1)[0] for t in r["told"]) or "-"
+        told = "; ".join(_short(t) for t in r["told"]) or "-"
         lines.append(f"| {r['case']} | {r['mean_room_iou']:.3f} | {r['delta_iou']:+.3f} | {r['share_iou_50']:.2f} | "
                      f"{r['door_recall']:.2f} | {r['rooms_found']} / {r['rooms_true']} | {told} | {r['outcome']} |")
     return "\n".join(lines)

@@ -5,6 +5,7 @@
 - ``benchmarks.md``: ``<!-- panav:benchmark-table -->`` becomes the table of the last ``make bench``
   (``benchmarks/results.json``), ``<!-- panav:privacy-tables -->`` the privacy benchmark's tables.
 - ``changelog.md``: ``<!-- panav:changelog -->`` becomes ``CHANGELOG.md``.
+- anywhere: ``<!-- panav:table NAME -->`` becomes the ``table_md`` of the result NAME in ``benchmarks/results.json``.
 """
 from __future__ import annotations
 
@@ -43,7 +44,18 @@ def _privacy_tables() -> str:
     return md + "\n" if md else "*No privacy benchmark results yet: run `make bench`.*\n"
 
 
+_TABLE = __import__("re").compile(r"<!-- panav:table (?P<name>[^>]+?) -->")
+
+
+def _named_table(name: str) -> str:
+    path = ROOT / "benchmarks" / "results.json"
+    rows = json.loads(path.read_text()).get("results", []) if path.is_file() else []
+    md = next((r.get("details", {}).get("table_md") for r in rows if r.get("name") == name), None)
+    return md + "\n" if md else f"*No results of '{name}' yet: run `make bench`.*\n"
+
+
 def on_page_markdown(markdown: str, page, config, files) -> str:
+    markdown = _TABLE.sub(lambda m: _named_table(m.group("name")), markdown)
     if "<!-- panav:cli-reference -->" in markdown:
         from panav.cli.reference import markdown as cli_reference
 

@@ -41,9 +41,10 @@ def room_palette(n: int) -> np.ndarray:
 
 
 def top_view_image(maps) -> np.ndarray:
-    """The top-view colour map; unobserved cells white."""
+    """The top-view colour map; unobserved cells white (those the top view leaves black: a robot map's own
+    unknown shade stays as it is)."""
     img = maps.top_view.copy()
-    img[np.isnan(maps.height)] = UNOBSERVED_RGB
+    img[np.isnan(maps.height) & ~maps.top_view.any(axis=2)] = UNOBSERVED_RGB
     return img
 
 

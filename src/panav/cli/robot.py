@@ -80,7 +80,7 @@ def align(mapdir: Path = typer.Argument(..., help="A map folder written by `pana
     bundle = load_bundle(mapdir)  # a real bundle, or a clear error
     parsed = [parse_pair(p) for p in pairs or ()]
     if to is None:
-        if len(parsed) < 2:
+        if not parsed:
             raise InputError("give --to ROBOT_MAP.yaml, or two or more --pair scan_x,scan_y:map_x,map_y")
         a = estimate_alignment([p[0] for p in parsed], [p[1] for p in parsed])
         update_scene_json(mapdir, alignment=a.to_dict())

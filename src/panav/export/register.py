@@ -64,9 +64,16 @@ free_penalty = 0.5  # field value taken off the robot's free cells far from any 
 
 
 class UnsureAlignmentError(PanavError):
-    """``panav align --to`` could not tell the scan's pose for sure (a near-symmetric floor, little overlap)."""
+    """``panav align --to`` could not tell the scan's pose for sure (a near-symmetric floor, little overlap).
+
+    ``candidates``: the poses it could not choose between (:class:`Alignment`, best first).
+    """
 
     exit_status = ExitStatus.BAD_INPUT
+
+    def __init__(self, message: str, *, hint: str | None = None, candidates: tuple = ()):
+        super().__init__(message, hint=hint)
+        self.candidates = tuple(candidates)
 
 
 @dataclass(frozen=True)
@@ -445,12 +452,13 @@ def register_to_map(bundle, robot: GridMap, *, near: tuple[float, float, float] 
             f"two poses fit the robot map nearly as well: x {a.x_m:.2f} m, y {a.y_m:.2f} m, yaw "
             f"{math.degrees(a.yaw_rad):.1f} deg (score {best:.3f}) and x {ru.x_m:.2f} m, y {ru.y_m:.2f} m, yaw "
             f"{math.degrees(ru.yaw_rad):.1f} deg (score {ru_score:.3f})",
-            hint="give one point pair (--pair scan_x,scan_y:map_x,map_y) or a rough guess (--near x,y,yaw)")
+            hint="give one point pair (--pair scan_x,scan_y:map_x,map_y) or a rough guess (--near x,y,yaw)",
+            candidates=(a, ru))
     if overlap < overlap_min:
         raise UnsureAlignmentError(
             f"only {overlap:.0%} of the scan's free space lands on the robot map's free space at the best pose "
             f"(x {a.x_m:.2f} m, y {a.y_m:.2f} m, yaw {math.degrees(a.yaw_rad):.1f} deg)",
-            hint="are they maps of the same floor? give --near x,y,yaw or point pairs with --pair")
+            hint="are they maps of the same floor? give --near x,y,yaw or point pairs with --pair", candidates=(a,))
     return reg
 
 

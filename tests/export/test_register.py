@@ -1,0 +1,124 @@
+"""panav align --to: the scan finds its place in the robot's own map, or says it is not sure."""
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from panav.export.frames import Alignment
+
+
+def run(capsys, *args):
+    from panav.cli import main
+
+    code = main([str(a) for a in args])
+    cap = capsys.readouterr()
+    return code, cap.out, cap.err
+
+
+@pytest.fixture(scope="module")
+def scan_dir(small_dataset, tmp_path_factory):
+    """The small building's scan built with --rooms auto (a bundle panav made of a scan)."""
+    from panav.pipeline import BuildOptions, build_bundle, write_bundle
+
+    d = tmp_path_factory.mktemp("align") / "MAP"
+    write_bundle(build_bundle(small_dataset["ply"], BuildOptions(rooms="auto")), d)
+    return d
+
+
+@pytest.mark.parametrize("yaw_deg, shift", [(137.0, (12.5, -40.0)), (-71.0, (-3.0, 8.0))])
+def test_align_to_a_robot_map_puts_the_waypoints_in_its_frame(scan_dir, tmp_path, capsys, yaw_deg, shift):
+    """The issue's "done when": build --rooms auto, align --to, export nav2: no number typed by hand."""
+    import shutil
+
+    from panav.maps import load_bundle
+    from panav.synth.robotmap import robot_map
+
+    mapdir = tmp_path / "MAP"
+    shutil.copytree(scan_dir, mapdir)
+    bundle = load_bundle(mapdir)
+    rm = robot_map(bundle.maps, tmp_path / "robot", yaw_rad=math.radians(yaw_deg), shift_m=shift, seed=4)
+    code, out, err = run(capsys, "align", mapdir, "--to", rm.yaml)
+    assert code == 0, err
+    assert "overlap" in out and (mapdir / "alignment.png").is_file()
+    stored = json.loads((mapdir / "scene.json").read_text())["alignment"]
+    a, truth = Alignment.from_dict(stored), Alignment(rm.x_m, rm.y_m, rm.yaw_rad)
+    corners = np.array([[0, 0], [20, 0], [20, 15], [0, 15]], np.float64)
+    assert np.hypot(*(a.apply(corners) - truth.apply(corners)).T).max() < 0.05
+    assert abs(math.remainder(a.yaw_rad - truth.yaw_rad, 2 * math.pi)) < math.radians(0.5)
+    assert stored["confidence"] > 0.1 and stored["robot_map"] == str(rm.yaml)
+    rooms = [r.name for r in bundle.rooms if r.type != "hallway"]
+    code, _, err = run(capsys, "plan", mapdir, "--start", rooms[0], "--goal", rooms[-1], "-o", tmp_path / "PLAN")
+    assert code == 0, err
+    code, _, err = run(capsys, "export", "nav2", mapdir, "--plan", tmp_path / "PLAN" / "plan.json",
+                       "-o", tmp_path / "NAV2")
+    assert code == 0, err
+    wp = json.loads((tmp_path / "NAV2" / "waypoints.json").read_text())["poses"]
+    plan = json.loads((tmp_path / "PLAN" / "plan.json").read_text())
+    goal = bundle.maps.room(rooms[-1]).center_m
+    last = np.array([wp[-1]["position"]["x"], wp[-1]["position"]["y"]])
+    assert np.hypot(*(last - truth.apply(np.array([goal]))[0])) < 3.0  # the goal room, in the robot's frame
+    assert plan  # (the plan is unchanged by the alignment: it lives in the scan's frame)
+
+
+def _ring_map(path, *, yaw_deg: float = 0.0, shift=(0.0, 0.0)):
+    """A floor with a 180-degree symmetry: two rows of identical rooms on a central corridor, drawn as a
+    map_server map at 5 cm (turned and shifted when asked)."""
+    res = 0.05
+    H, W = 300, 500
+    img = np.full((H, W), 254, np.uint8)
+    img[:4, :] = img[-4:, :] = 0
+    img[:, :4] = img[:, -4:] = 0
+    for r in (120, 180):  # corridor walls with a door per room
+        img[r:r + 4, :] = 0
+        for c0 in range(50, W, 100):
+            img[r:r + 4, c0:c0 + 18] = 254
+    for c in range(100, W, 100):  # room walls
+        img[:120, c:c + 4] = 0
+        img[184:, c:c + 4] = 0
+    if yaw_deg:
+        pil = Image.fromarray(img).rotate(yaw_deg, expand=True, fillcolor=205, resample=Image.NEAREST)
+        img = np.asarray(pil)
+    Image.fromarray(img).save(path.with_suffix(".pgm"))
+    path.write_text(f"image: {path.with_suffix('.pgm').name}\nresolution: {res}\norigin: [{shift[0]}, {shift[1]}, 0]\n"
+                    "negate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n")
+    return path
+
+
+def test_a_symmetric_floor_is_reported_unsure_with_both_poses(tmp_path, capsys):
+    import warnings
+
+    from panav.pipeline import build_bundle, write_bundle
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        write_bundle(build_bundle(_ring_map(tmp_path / "scan.yaml")), tmp_path / "MAP")
+    robot = _ring_map(tmp_path / "robot.yaml", yaw_deg=33.0, shift=(4.0, -2.0))
+    before = (tmp_path / "MAP" / "scene.json").read_text()
+    code, out, err = run(capsys, "align", tmp_path / "MAP", "--to", robot)
+    assert code == 2
+    assert "two poses fit" in err and "--pair" in err and "--near" in err
+    assert (tmp_path / "MAP" / "scene.json").read_text() == before  # nothing stored
+    # a rough guess near either candidate picks that one
+    from panav.export.register import UnsureAlignmentError, register_to_map
+    from panav.ingest.gridmap import load_map
+    from panav.maps import load_bundle
+
+    bundle, gm = load_bundle(tmp_path / "MAP"), load_map(robot)
+    with pytest.raises(UnsureAlignmentError) as err:
+        register_to_map(bundle, gm)
+    first, second = err.value.candidates
+    assert abs(abs(math.degrees(math.remainder(first.yaw_rad - second.yaw_rad, 2 * math.pi))) - 180) < 2
+    for want in (first, second):
+        guess = (want.x_m + 0.4, want.y_m - 0.3, want.yaw_rad + math.radians(4))
+        got = register_to_map(bundle, gm, near=guess).alignment
+        assert abs(math.remainder(got.yaw_rad - want.yaw_rad, 2 * math.pi)) < math.radians(0.5)
+        assert math.hypot(got.x_m - want.x_m, got.y_m - want.y_m) < 0.1
+
+
+def test_align_needs_a_robot_map_or_pairs(scan_dir, tmp_path, capsys):
+    code, _, err = run(capsys, "align", scan_dir)
+    assert code == 2 and "--to" in err
