@@ -68,11 +68,42 @@ def _field_image(values: np.ndarray, mask: np.ndarray, cmap: str) -> np.ndarray:
     return _rgba(rgb, np.where(mask, 200, 0))
 
 
-def area_data(maps, *, frame_offset_m=None) -> dict:
+def robot_map_layer(maps, alignment: dict | None, *, frame_offset_m=None) -> np.ndarray | None:
+    """The robot map's occupied cells drawn on the bundle's grid (RGBA uint8 (H, W, 4)), through the alignment
+    ``panav align --to`` stored; None without one, or when its robot map can no longer be read."""
+    if not alignment or not alignment.get("robot_map"):
+        return None
+    from .errors import PanavError
+    from .ingest.gridmap import load_map
+
+    try:
+        robot = load_map(alignment["robot_map"])
+    except (PanavError, OSError):
+        return None
+    r, c = np.nonzero(robot.occupied)
+    H, _ = robot.values.shape
+    ox, oy, ryaw = robot.origin
+    px, py = (c + 0.5) * robot.resolution, (H - 1 - r + 0.5) * robot.resolution
+    cr, sr = np.cos(ryaw), np.sin(ryaw)
+    wx, wy = ox + cr * px - sr * py, oy + sr * px + cr * py  # the robot map's world frame (its origin pose)
+    yaw, tx, ty = float(alignment["yaw_rad"]), float(alignment["x_m"]), float(alignment["y_m"])
+    ca, sa = np.cos(yaw), np.sin(yaw)
+    dx, dy = wx - tx, wy - ty  # map = R scan + t, so scan = R^T (map - t)
+    off = (frame_offset_m or (0.0, 0.0))[:2]
+    sx, sy = ca * dx + sa * dy - off[0], -sa * dx + ca * dy - off[1]
+    row, col = maps.grid.world_to_cell(sx, sy)
+    ok = maps.grid.contains(row, col)
+    img = np.zeros((*maps.grid.shape, 4), np.uint8)
+    img[row[ok], col[ok]] = (200, 30, 30, 230)
+    return img
+
+
+def area_data(maps, *, frame_offset_m=None, alignment: dict | None = None) -> dict:
     """The map part of a page: extent [m], image layers, rooms and the room-lookup grid.
 
     ``frame_offset_m``: a georeferenced scan's shift (scene.json); the pointer then also
-    reads in the scan's own coordinates.
+    reads in the scan's own coordinates. ``alignment``: scene.json's record; after ``panav align
+    --to``, the robot map's walls are a layer (:func:`robot_map_layer`).
     """
     g = maps.grid
     H, W = g.shape
@@ -88,6 +119,9 @@ def area_data(maps, *, frame_offset_m=None) -> dict:
                "on": False},
               {"id": "trav", "name": "traversability", "src": _data_uri(_rgba(trav, np.full((H, W), 170)), "png"),
                "on": False}]
+    robot = robot_map_layer(maps, alignment, frame_offset_m=frame_offset_m)
+    if robot is not None:
+        layers.append({"id": "robot", "name": "robot map (aligned)", "src": _data_uri(robot, "png"), "on": False})
     step = max(1, int(np.ceil(max(H, W) / room_grid_max)))
     grid = maps.room_id[::step, ::step].astype(np.int16)
     off = [float(v) for v in (frame_offset_m or (0.0, 0.0))[:2]]
@@ -153,7 +187,7 @@ def write_plan_report(outdir: str | os.PathLike, bundle, plan: PlanFile) -> Path
     """Write ``outdir/report.html`` for one plan (its map bundle and its plan.json record)."""
     E, mask = _exposure_for(bundle, plan)
     title = f"panav plan: {plan.start} -> {plan.goal}"
-    area = area_data(bundle.maps, frame_offset_m=bundle.frame_offset_m)
+    area = area_data(bundle.maps, frame_offset_m=bundle.frame_offset_m, alignment=bundle.alignment)
     data = {"kind": "plan", "title": title, "areas": {"map": area},
             "episodes": [episode_data(plan, area="map", title=title,
                                       field=("exposure (rule weights)", field_png(E, mask)))]}

@@ -62,6 +62,19 @@ def test_align_to_a_robot_map_puts_the_waypoints_in_its_frame(scan_dir, tmp_path
     last = np.array([wp[-1]["position"]["x"], wp[-1]["position"]["y"]])
     assert np.hypot(*(last - truth.apply(np.array([goal]))[0])) < 3.0  # the goal room, in the robot's frame
     assert plan  # (the plan is unchanged by the alignment: it lives in the scan's frame)
+    # the report shows the robot map's walls on the scan's: a layer, through the stored transform
+    from scipy import ndimage
+
+    from panav.report import robot_map_layer
+
+    assert "robot map (aligned)" in (tmp_path / "PLAN" / "report.html").read_text()
+    m = load_bundle(mapdir).maps
+    layer = robot_map_layer(m, stored)[..., 3] > 0
+    true = {**stored, "x_m": truth.x_m, "y_m": truth.y_m, "yaw_rad": truth.yaw_rad}
+    want = ndimage.binary_dilation(robot_map_layer(m, true)[..., 3] > 0, iterations=2)
+    assert layer.sum() > 1000 and (layer & want).sum() / layer.sum() > 0.95  # drawn where the true pose puts it
+    walls = ndimage.binary_dilation(~np.isnan(m.height) & ~m.traversable, iterations=3)
+    assert (layer & walls).sum() / layer.sum() > 0.5  # on the scan's walls (the rest: the map's speckle, clutter)
 
 
 def _ring_map(path, *, yaw_deg: float = 0.0, shift=(0.0, 0.0)):

@@ -264,3 +264,23 @@ def test_the_unknown_format_error_names_every_format(tmp_path):
     text = f"{err.value.message} {err.value.hint}"
     for word in (".ply", ".las", ".laz", ".pcd", ".e57", ".obj", ".glb", ".mat", ".yaml", "S3DIS"):
         assert word in text
+
+
+def test_a_pcd_goes_build_plan_export_on_the_command_line(floor, tmp_path, capsys):
+    import json
+
+    from panav.cli import main
+
+    xyz, rgb = floor
+    intensity = rgb.astype(np.float32).mean(axis=1)
+    pc = pypcd4.PointCloud.from_xyzi_points(np.column_stack([xyz.astype(np.float32), intensity]))
+    pc.save(str(tmp_path / "lio.pcd"), encoding=pypcd4.Encoding.BINARY_COMPRESSED)
+    assert main(["build", str(tmp_path / "lio.pcd"), "--rooms", "auto", "-o", str(tmp_path / "MAP")]) == 0
+    scene = json.loads((tmp_path / "MAP" / "scene.json").read_text())
+    rooms = [r["name"] for r in scene["rooms"] if r["type"] != "hallway"]
+    assert main(["plan", str(tmp_path / "MAP"), "--start", rooms[0], "--goal", rooms[-1], "--selector",
+                 "privacy-path", "-o", str(tmp_path / "PLAN")]) == 0
+    assert main(["export", "nav2", str(tmp_path / "MAP"), "--plan", str(tmp_path / "PLAN" / "plan.json"),
+                 "-o", str(tmp_path / "NAV2")]) == 0
+    assert json.loads((tmp_path / "NAV2" / "waypoints.json").read_text())["poses"]
+    capsys.readouterr()
