@@ -58,7 +58,7 @@ def _case(bundle, robot_dir: Path, maps_for_robot, rng, label: str, seed: int) -
     ok = err <= CORNER_CM and dyaw <= YAW_DEG
     row.update(outcome="right" if ok else "WRONG", corner_cm=round(err, 2), yaw_err_deg=round(dyaw, 3),
                seconds=round(reg.seconds, 2), confidence=round(reg.confidence, 3), overlap=round(reg.overlap, 3),
-               residual_cm=round(reg.residual_m * 100, 2))
+               residual_cm=round(reg.residual_m * 100, 2), inliers=round(reg.inlier_share, 3))
     return row
 
 

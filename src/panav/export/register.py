@@ -57,7 +57,7 @@ runner_up_share = 0.85  # the best pose is sure when the runner-up scores below 
 polish_step_m, polish_span_m = 0.01, 0.05  # [m] the last, sub-cell search of the shift (bilinear field)
 polish_yaw_step_deg, polish_yaw_span_deg = 0.04, 0.4  # [deg]
 polish_points = 6000  # wall points used by it
-overlap_min = 0.3  # share of the scan's free space that must land on the robot's free space
+overlap_min = 0.45  # share of the scan's free space that must land on the robot's free space (a quarter unseen: 0.55-0.7)
 max_wall_points = 20_000  # scan wall points used (a strided sample)
 free_weight = 0.5  # weight of the free space landing on free space in a pose's score (the walls' weigh 1)
 free_penalty = 0.5  # field value taken off the robot's free cells far from any wall (unknown cells: 0)
@@ -418,10 +418,25 @@ def register_to_map(bundle, robot: GridMap, *, near: tuple[float, float, float] 
         yaw, t = _icp(walls, tree, occ_xy, yaw, t)
         refined.append(((yaw, t), fine.agreement(_turn(walls, yaw) + t, _turn(free, yaw) + t)))
     refined.sort(key=lambda r: -r[1])
-    yaw, t = _polish(sharp, walls, *refined[0][0])
-    refined[0] = ((yaw, t), fine.agreement(_turn(walls, yaw) + t, _turn(free, yaw) + t))
-    refined.sort(key=lambda r: -r[1])
-    (yaw, t), best = refined[0]
+
+    def finish(pose):  # ICP may stop a cell or two short on cluttered maps: the field's own search, then polish
+        y, tt = pose
+        for _ in range(2):
+            y1, t1, _ = _refine(fine, sample, y, tt)
+            moved = float(np.hypot(*(t1 - tt))) > fine.res or abs(y1 - y) > math.radians(fine_yaw_step_deg)
+            y, tt = _polish(sharp, walls, y1, t1)
+            if not moved:
+                break
+        return (y, tt), fine.agreement(_turn(walls, y) + tt, _turn(free, y) + tt)
+
+    finished = [finish(refined[0][0])]
+    for pose, sc in refined[1:]:  # a different answer that scores better is finished too, and compared
+        if sc > finished[0][1] and all(_corner_distance(pose, f[0], corners) > distinct_m for f in finished):
+            finished.append(finish(pose))
+    finished.sort(key=lambda r: -r[1])
+    (yaw, t), best = finished[0]
+    refined = finished + [r for r in refined[1:] if all(_corner_distance(r[0], f[0], corners) > distinct_m
+                                                         for f in finished)]
     runner = next(((p, s) for p, s in refined[1:] if _corner_distance(p, (yaw, t), corners) > distinct_m), None)
     if runner is None:  # every refined pose fell into the best's basin: the best distinct screened pose, refined
         other = next(((y, tt) for _, y, tt in screened if _corner_distance((y, tt), (yaw, t), corners) > 2 * distinct_m),
