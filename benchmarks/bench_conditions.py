@@ -186,8 +186,37 @@ def _table(rows) -> str:
     return "\n".join(lines)
 
 
+def bench_prepare_cost() -> dict:
+    """Levelling and storeys of a 10-million-point scan (the area3 floor tiled 7 times, tilted 1.5 deg), against
+    reading it: what they add to a build."""
+    from panav.ingest import load_scene
+    from panav.pipeline.build import prepare_scan
+    from panav.synth import conditions as C
+    from panav.synth import synthesize
+    from plyfile import PlyData
+
+    with tempfile.TemporaryDirectory() as td:
+        tmp = Path(td)
+        w = synthesize(tmp / "floor", preset="area3", seed=3, formats=("ply",))
+        v = PlyData.read(w["ply"])["vertex"].data
+        xyz = np.column_stack([v["x"], v["y"], v["z"]]).astype(np.float64)
+        rgb = np.column_stack([v["red"], v["green"], v["blue"]]).astype(np.uint8)
+        span = float(np.ptp(xyz[:, 0])) + 2.0
+        big = np.vstack([xyz + [k * span, 0.0, 0.0] for k in range(7)])
+        big, _ = C.tilt(big, np.tile(rgb, (7, 1)), roll_deg=1.2, pitch_deg=0.9)
+        _write_ply(tmp / "big.ply", big, np.tile(rgb, (7, 1)))
+        t0 = time.perf_counter()
+        scene = load_scene(tmp / "big.ply", rooms="auto", cache=False)
+        t1 = time.perf_counter()
+        _, meta, _ = prepare_scan(scene)
+        t2 = time.perf_counter()
+    return {"points": scene.n_points, "read_s": round(t1 - t0, 3), "level_storeys_s": round(t2 - t1, 3),
+            "ratio": round((t2 - t1) / (t1 - t0), 3), "tilt_found_deg": meta["level"]["tilt_deg"]}
+
+
 def bench_conditions() -> list[Result]:
     rows = run()
+    cost = bench_prepare_cost()
     by = {r["case"]: r for r in rows}
     target_cases = [c for c in by if c.startswith(("tilt", "noise", "thinned to 10", "intensity", "no colour"))]
     worst = max(target_cases, key=lambda c: abs(by[c]["delta_iou"]))
@@ -199,6 +228,8 @@ def bench_conditions() -> list[Result]:
                details=details | {"worst_case": worst}),
         Result(19, "scan conditions: cases silently wrong", float(len(silent)), "", "0", not silent,
                details={"silent": silent}),
+        Result(19, f"levelling + storeys of a {cost['points'] / 1e6:.1f} M-point scan", cost["level_storeys_s"], "s",
+               "reported", True, baseline="reading the same PLY (load_scene)", ratio=cost["ratio"], details=cost),
     ]
 
 

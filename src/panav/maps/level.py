@@ -39,12 +39,14 @@ level_min_deg = 0.05  # [deg] a smaller tilt is left alone (0.05 deg is 3.5 cm o
 tilt_warn_deg = 5.0  # [deg] a larger tilt is probably no gravity error (a scan on its side? a ramp building?)
 local_floor_min_m = 0.02  # [m] column floors further than this from the plane are flattened to it
 local_floor_max_m = 0.30  # [m] ... up to this (beyond: not floor; a pit, a plinth, another storey)
+local_floor_min_share = 0.03  # flattening starts when this share of the floor's columns is off the plane (else noise)
 layer_bin_m = 0.05  # [m] height bins of the layer search
 layer_cell_m = 0.1  # [m] columns of the layer search (fine: a wall covers few of them, a floor all)
 layer_min_share = 0.5  # a layer covers at least this share of the lowest floor's footprint
 storey_min_m = 2.0  # [m] a ceiling is at least this far above its floor
 slab_max_m = 1.5  # [m] the next storey's floor is within this above a ceiling (slab + ceiling void)
 storey_margin_m = 0.15  # [m] a storey's points start this far below its floor
+level_chunk = 4_000_000  # points turned at a time (bounds the float64 copy to about 100 MB)
 
 
 class TiltWarning(PanavWarning):
@@ -201,6 +203,8 @@ def level_scene(scene: Scene) -> tuple[Scene, Levelling]:
     fl = (floor - pivot) @ R.T + pivot
     resid = fl[:, 2] - pivot[2]
     bump = (np.abs(resid) > local_floor_min_m) & (np.abs(resid) < local_floor_max_m)
+    if len(bump) and bump.mean() < local_floor_min_share:  # a few stray columns: noise, not a step or a ramp
+        bump[:] = False
     flattened = float(bump.mean()) if len(bump) else 0.0
     lv = Levelling(tilt, axis, float(np.sqrt(np.mean(resid ** 2))) if len(resid) else rms, applied, flattened,
                    int(len(cols)))
@@ -211,13 +215,16 @@ def level_scene(scene: Scene) -> tuple[Scene, Levelling]:
         corr = _correction_grid(fl, np.where(bump, resid, 0.0))
     Rf = R.astype(np.float64)
     rooms = []
-    for r in scene.rooms:  # loop over rooms, vectorised over their points
-        p = r.points.astype(np.float64)
-        if applied:
-            p = (p - pivot) @ Rf.T + pivot
-        if corr is not None:
-            p[:, 2] -= corr(p[:, 0], p[:, 1])
-        rooms.append(replace(r, points=p.astype(np.float32)))
+    for r in scene.rooms:  # loop over rooms and chunks of their points (bounded float64 copies), vectorised within
+        out = np.empty_like(r.points)
+        for i in range(0, len(r.points), level_chunk):
+            p = r.points[i:i + level_chunk].astype(np.float64)
+            if applied:
+                p = (p - pivot) @ Rf.T + pivot
+            if corr is not None:
+                p[:, 2] -= corr(p[:, 0], p[:, 1])
+            out[i:i + level_chunk] = p
+        rooms.append(replace(r, points=out))
     return replace(scene, rooms=tuple(rooms)), lv
 
 
