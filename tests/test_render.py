@@ -43,3 +43,20 @@ def test_fit_keeps_the_aspect_and_the_long_side():
     pil = render.fit(img, 150)
     assert pil.size == (150, 50)
     assert render.fit(img, 1000).size == (300, 100)  # never enlarged
+
+
+def test_pareto_marks_the_detour_budget():
+    from io import BytesIO
+
+    import numpy as np
+    from PIL import Image
+
+    from panav import render
+
+    pts = [(0, 38.0, 1200.0), (1, 61.0, 150.0)]
+    marks = {"astar": (38.0, 1200.0), "oracle": (61.0, 150.0)}
+    plain = np.asarray(Image.open(BytesIO(render.pareto_png(pts, [0, 1], marks))).convert("RGB")).astype(int)
+    lined = np.asarray(Image.open(BytesIO(render.pareto_png(pts, [0, 1], marks, budget=(1.5, 57.0)))).convert("RGB"))
+    green = (np.abs(lined.astype(int) - [31, 122, 77]).sum(axis=2) < 60)  # the budget line's colour
+    assert plain.shape == lined.shape and green.sum() > 100
+    assert (np.abs(plain - [31, 122, 77]).sum(axis=2) < 60).sum() < green.sum() / 10

@@ -406,13 +406,16 @@ def bar_chart_png(areas: list[str], methods: list[str], p_risk: dict, distance: 
 
 
 def pareto_png(points: list[tuple[int, float, float]], front: list[int], marks: dict[str, tuple[float, float]], *,
-               title: str = "", curve: list[tuple[float, float, str]] | None = None) -> bytes:
+               title: str = "", curve: list[tuple[float, float, str]] | None = None,
+               budget: tuple[float, float] | None = None) -> bytes:
     """The price of privacy of one episode (matplotlib, PNG bytes).
 
     ``points``: every candidate as (id, distance [m], P_risk); ``front``: the ids on the
     Pareto front (no other candidate is both shorter and lower in P_risk); ``marks``:
     named methods (A*, the oracle, each selector) at (distance [m], P_risk); ``curve``:
-    optional (distance [m], P_risk, label) points of a parameter sweep, joined by a line.
+    optional (distance [m], P_risk, label) points of a parameter sweep, joined by a line;
+    ``budget``: (the detour budget R, its length R x the shortest feasible path [m]): a vertical line,
+    paths to its right are over the budget.
     """
     fig = _figure((6.4, 4.6))
     ax = fig.subplots()
@@ -438,6 +441,9 @@ def pareto_png(points: list[tuple[int, float, float]], front: list[int], marks: 
         else:
             ax.scatter([dd], [rr], marker=others[i % len(others)], s=55, color=f"C{i % 10}", edgecolor="black",
                        linewidth=0.6, label=name, zorder=4)
+    if budget is not None:
+        ax.axvline(budget[1], ls=":", lw=1.4, color="#1f7a4d", label=f"detour budget {budget[0]:g}x "
+                                                                        f"({budget[1]:.1f} m)", zorder=1)
     ax.set_xlabel("distance [m]")
     ax.set_ylabel("P_risk")
     ax.set_title(title, fontsize=9)
