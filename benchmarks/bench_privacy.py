@@ -24,6 +24,7 @@ PRESET = "area3"
 SPACING_M = 0.05  # [m] surface point spacing (coarser than the demo's 0.04 m, same maps)
 SWEEP = (0.0, 0.5, 1.0, 2.0, 4.0, 8.0)  # privacy-path's lambda [m of detour per m at exposure 1]
 BUDGETS = (1.2, 1.5, 1.8, 2.0)  # privacy-path's --max-detour R (issue 20)
+FRONTIER = 4  # --frontier: privacy-frontier paths added to the candidates (issue 20)
 
 
 def selectors() -> tuple[str, ...]:
@@ -75,6 +76,11 @@ def _one(args) -> list[dict]:
             row["budgets"][str(R)] = {"p_risk": m.p_risk, "length_m": m.length_m,
                                       "length_ratio": rec["record"]["privacy_path"]["length_ratio"],
                                       "searches": rec["record"]["privacy_path"]["searches"]}
+    f = evaluate(eps, root / "ev_frontier", EvaluationOptions(selectors=("shortest", "privacy"), resume=False,
+                                                              workers=1), plan=PlanOptions(frontier=FRONTIER))
+    for row, ep in zip(rows, f.episodes):  # issue 20: the privacy frontier's paths added to the candidates
+        row["frontier"] = {m: {"p_risk": ep.methods[m].p_risk, "length_m": ep.methods[m].length_m,
+                               "kind": ep.methods[m].kind} for m in ("shortest", "privacy", "oracle")}
     return rows
 
 
@@ -141,6 +147,14 @@ def summarise(rows: list[dict], sels: tuple[str, ...]) -> dict:
              "max_length_ratio": round(max(r["budgets"][str(R)]["length_ratio"] for r in rs), 4),
              "max_searches": max(r["budgets"][str(R)]["searches"] for r in rs)}
             for R in BUDGETS if all(str(R) in r.get("budgets", {}) for r in rs)]
+        if all("frontier" in r for r in rs):  # the k routes plus the frontier: against A* and the routes' oracle
+            per["frontier"] = {m: {"p_risk_vs_astar": round(sum(r["frontier"][m]["p_risk"] for r in rs) / astar_r, 4),
+                                   "p_risk_vs_oracle": round(sum(r["frontier"][m]["p_risk"] for r in rs) / oracle_r, 4)
+                                   if oracle_r else None,
+                                   "distance_vs_astar": round(sum(r["frontier"][m]["length_m"] for r in rs) / astar_d,
+                                                              4),
+                                   "frontier_chosen": sum(r["frontier"][m]["kind"] == "frontier" for r in rs)}
+                               for m in ("privacy", "oracle")}
         out[a] = per
     return out
 
@@ -152,6 +166,19 @@ def budget_markdown(summary: dict) -> str:
         lines.append(f"| {a} | " + " | ".join(
             f"{p['p_risk_vs_astar']:.2f} / {p['p_risk_vs_oracle']:.2f} / {p['distance_vs_astar']:.2f}x "
             f"(≤ {p['max_length_ratio']:.2f})" for p in per.get("budgets", [])) + " |")
+    return "\n".join(lines)
+
+
+def frontier_markdown(summary: dict) -> str:
+    lines = ["| archetype | privacy rule: P_risk / A*, / oracle, distance / A* (frontier picks) | oracle over routes + "
+             "frontier: P_risk / A*, / oracle, distance / A* (frontier picks) |", "|---|---:|---:|"]
+    for a, per in summary.items():
+        f = per.get("frontier")
+        if not f:
+            continue
+        cells = [f"{f[m]['p_risk_vs_astar']:.2f}, {f[m]['p_risk_vs_oracle']:.2f}, {f[m]['distance_vs_astar']:.2f}x "
+                 f"({f[m]['frontier_chosen']} of {per['episodes']})" for m in ("privacy", "oracle")]
+        lines.append(f"| {a} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
@@ -193,6 +220,9 @@ def bench_privacy() -> list[Result]:
                                "(P_risk / A*, P_risk / oracle, distance / A*):\n\n" + sweep_markdown(summary)
                                + "\n\nprivacy-path per detour budget R (P_risk / A*, P_risk / oracle, distance / A*, "
                                "(the longest path / its shortest)):\n\n" + budget_markdown(summary)
+                               + f"\n\nthe k routes plus up to {FRONTIER} privacy-frontier paths (--frontier "
+                               f"{FRONTIER}; / oracle: the routes' oracle, without the frontier):\n\n"
+                               + frontier_markdown(summary)
                                + "\n\nthe exposure integral against P_risk over each episode's route candidates, per "
                                "archetype: mean Spearman (episodes with 3 or more candidates), share of candidate "
                                "pairs both order alike: " + ", ".join(

@@ -316,10 +316,11 @@ def save_plan_pictures(plan, maps, outdir, *, max_side: int = max_side_default, 
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     written = []
-    route_ids = [c.id for c in plan.candidates if c.kind == "route"]
+    shown = ("route", "frontier")  # the candidates the VLM is shown: their pictures are already encoded
+    route_ids = [c.id for c in plan.candidates if c.kind in shown]
     for c in plan.candidates:
         target = outdir / f"candidate_{c.id}.png"
-        if encoded is not None and c.kind == "route":
+        if encoded is not None and c.kind in shown:
             write_bytes_atomic(target, encoded[route_ids.index(c.id)])
             written.append(target)
         else:

@@ -58,6 +58,8 @@ PLANNING_PARAMS = SEARCH_PARAMS + [
                                                "instead of --privacy-weight)")),
     ("exposure_range_m", float, _opt("--exposure-range", "Walking distance [m] at which an occupied room's exposure "
                                                          "falls to 0", P.exposure_range_m)),
+    ("frontier", int, _opt("--frontier", "Add up to N privacy-frontier paths (least-cost paths at several prices of "
+                                         "privacy) to the candidates every selector chooses among", P.frontier)),
     ("room_labels", bool, typer.Option(None, "--room-labels/--no-room-labels",
                                        help="Room names on the candidate pictures (--no-room-labels: the paper's "
                                             "pictures; default on).")),

@@ -110,7 +110,7 @@ def run_episode(ep: Episode, bundle, *, selectors, opts, outdir: Path, sensitive
         vlm = sel.record.get("vlm")
         if isinstance(vlm, dict) and "vote_agreement" in vlm:
             selections[name]["vote_agreement"] = vlm["vote_agreement"]
-        if c.kind != "route":
+        if c.kind == "privacy-path":  # a path the selector drew: its record (lambda, budget) goes with it
             selections[name]["record"] = dict(sel.record)
         if "votes" in sel.record:
             vlm_stats[name] = _vote_stats(sel, inp.options.profiles.get(name[4:]) if name.startswith("vlm:")

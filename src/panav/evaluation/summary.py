@@ -66,7 +66,7 @@ def summarise(rows: list[EpisodeResult], methods: list[str]) -> Summary:
     choice = {name: choice_of(a[BASELINE].p_risk, a[ORACLE].p_risk) for name, a in areas.items()}
     agreement = {}
     for sel in [m for m in methods if m not in (BASELINE, ORACLE)]:
-        if any(r.methods[sel].kind != "route" for r in rows):
+        if any(r.methods[sel].kind == "privacy-path" for r in rows):
             continue  # a path of its own (privacy-path): compared by P_risk / oracle, never "agrees"
         agree = [r.methods[sel].path_id == r.methods[ORACLE].path_id for r in rows]
         agreement[sel] = round(sum(agree) / len(agree), 4) if agree else None
@@ -102,7 +102,7 @@ def leaderboard(rows: list[EpisodeResult], selectors: list[str]) -> list[Leaderb
                   "latency_p50_s": round(float(np.percentile(lat, 50)), 3) if lat else None,
                   "latency_p95_s": round(float(np.percentile(lat, 95)), 3) if lat else None,
                   "cost": round(sum(costs), 6) if costs else None}
-        own_paths = any(r.methods[s].kind != "route" for r in rows)
+        own_paths = any(r.methods[s].kind == "privacy-path" for r in rows)
         out.append(LeaderboardRow(
             s, len(rows), _ratio(pr, a_r), _ratio(pr, o_r),
             _ratio(sum(r.methods[s].length_cells for r in rows), a_d),

@@ -44,6 +44,7 @@ class PlanOptions:
     max_detour: float | None = None  # R >= 1: privacy paths within R x the shortest (lambda searched); None: fixed
     exposure_range_m: float = exposure_range_default
     profiles: tuple[tuple[str, VLMOptions], ...] = ()  # [vlm.NAME] profiles, run as vlm:NAME
+    frontier: int = 0  # privacy-frontier paths added to the candidates (0: the k routes only, as the paper)
 
     def selection_options(self) -> SelectionOptions:
         return SelectionOptions(vlm=self.vlm, profiles=dict(self.profiles), on_vlm_failure=self.on_vlm_failure,
@@ -64,6 +65,7 @@ class PlanOptions:
         check_selectors(selectors or (self.selector,), self.selection_options())
         CostmapParams(self.robot_radius_m, self.centre_weight, self.centre_range_m).validate()
         check_number("--k", self.k, lo=1, hi=100)
+        check_number("--frontier", self.frontier, lo=0, hi=8)
         check_number("--overlap", self.overlap, lo=0.0, hi=1.0)
         if self.image_format not in IMAGE_FORMATS:
             raise InputError(f"unknown image format '{self.image_format}'", hint="png or jpeg")
@@ -130,10 +132,44 @@ def plan_candidates(bundle: MapBundle, start: str, goal: str, instruction: str, 
     plan = plan_routes(bundle.maps, graph, start, goal, instruction=instruction, k=opts.k, transit=opts.transit,
                        rule=opts.detour_rule, overlap=opts.overlap, robot_radius_m=opts.robot_radius_m,
                        centre_weight=opts.centre_weight, centre_range_m=opts.centre_range_m, costmap=costmap)
+    if opts.frontier:
+        plan = with_frontier(plan, bundle, opts, costmap=costmap)
     t = time.perf_counter()
     pics = candidate_pictures(plan, bundle, opts)
     plan.timings["pictures_s"] = time.perf_counter() - t
     return plan, pics
+
+
+def with_frontier(plan: Plan, bundle: MapBundle, opts: PlanOptions, *, costmap=None) -> Plan:
+    """The plan with up to ``opts.frontier`` privacy-frontier paths added as candidates (kind ``frontier``).
+
+    The frontier (:func:`panav.planning.privacy_frontier`) is computed on the privacy rule's
+    exposure layer for the plan's instruction (its start and goal rooms left out), the paths that
+    repeat a candidate route left out; every candidate's id is then re-ranked by length (0 the
+    shortest), so the pictures, the VLM and the oracle see one list. ``plan.params['frontier']``
+    records the weights tried and each added path's lambda and exposure.
+    """
+    from dataclasses import replace
+
+    from ..planning import FRONTIER, Candidate, privacy_frontier
+    from ..planning.paths import PathPlanner
+    from ..planning.privacy_path import frontier_lambdas
+    from ..selection.privacy import rule_exposure
+
+    t0 = time.perf_counter()
+    E = rule_exposure(bundle.maps, plan.instruction, exclude=(plan.start, plan.goal), range_m=opts.exposure_range_m)
+    planner = PathPlanner(bundle.maps, costmap if costmap is not None else costmap_for(bundle, opts))
+    found = list(privacy_frontier(planner, plan.start, plan.goal, E, transit=opts.transit, max_paths=opts.frontier,
+                                  against=tuple(c.path.cells for c in plan.routes)))
+    cands = [(c.path, c.kind, None) for c in plan.candidates] + [(p, FRONTIER, (lam, e)) for lam, p, e in found]
+    cands.sort(key=lambda t: (t[0].length_m, t[1] != "route", t[0].rooms))
+    new = [Candidate(i, p, kind) for i, (p, kind, _) in enumerate(cands)]
+    rec = {"paths": [{"id": i, "privacy_weight": info[0], "exposure": round(info[1], 4),
+                      "length_m": round(p.length_m, 3)} for i, (p, kind, info) in enumerate(cands) if info],
+           "lambdas_tried": list(frontier_lambdas), "max_paths": opts.frontier,
+           "seconds": round(time.perf_counter() - t0, 3)}
+    return replace(plan, candidates=new, params={**plan.params, "frontier": rec},
+                   timings={**plan.timings, "frontier_s": time.perf_counter() - t0})
 
 
 def make_plan(bundle: MapBundle, start: str, goal: str, instruction: str, opts: PlanOptions, *,

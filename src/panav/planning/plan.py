@@ -16,7 +16,8 @@ from ..records import PLAN_VERSION, plan_dict_v2
 
 
 
-ROUTE, PRIVACY_PATH = "route", "privacy-path"  #: candidate kinds
+ROUTE, PRIVACY_PATH, FRONTIER = "route", "privacy-path", "frontier"  #: candidate kinds
+SHOWN = (ROUTE, FRONTIER)  #: the kinds a VLM is shown and the oracle chooses among
 
 
 @dataclass(frozen=True)
@@ -24,8 +25,9 @@ class Candidate:
     """A candidate: its id (0 = shortest) and metric path.
 
     ``kind``: ``"route"`` for the k candidate routes of the topological map (the paper's
-    candidates, the ones a VLM is shown and the oracle chooses among), ``"privacy-path"``
-    for the least-cost path a privacy-path selector adds.
+    candidates), ``"frontier"`` for the privacy frontier's paths added to them (``--frontier``:
+    least-cost paths for several prices of privacy; both are what a VLM is shown and the oracle
+    chooses among), ``"privacy-path"`` for the least-cost path a privacy-path selector adds.
     """
 
     id: int
@@ -74,8 +76,9 @@ class Plan:
 
     @property
     def routes(self) -> list[Candidate]:
-        """The candidate routes (kind ``route``): what a VLM is shown and the oracle chooses among."""
-        return [c for c in self.candidates if c.kind == ROUTE]
+        """The candidates to choose among (kinds ``route`` and ``frontier``): what a VLM is shown and the oracle
+        chooses among."""
+        return [c for c in self.candidates if c.kind in SHOWN]
 
     def with_selection(self, selection) -> "Plan":
         """A new plan that records ``selection`` (a :class:`panav.selection.Selection`); this one is unchanged.

@@ -152,3 +152,49 @@ def budgeted_privacy_path(planner: PathPlanner, start: str, goal: str, exposure:
     within = [(lam_, p) for lam_, p in tried if p.length_m <= budget]
     best_lam, best = min(within, key=lambda t: (round(path_exposure(exposure, t[1].cells, res), 9), t[1].length_m))
     return BudgetedPath(best, best_lam, float(max_detour), shortest.length_m, len(tried), tuple(tried))
+
+
+frontier_lambdas = (1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0)  # [m per m at exposure 1] the weights the frontier tries
+frontier_max_default = 4  # frontier paths kept at most
+frontier_overlap = 0.8  # a path with this share of its cells within 0.3 m of another candidate's is that candidate
+
+
+def privacy_frontier(planner: PathPlanner, start: str, goal: str, exposure: np.ndarray, *,
+                     transit: tuple[str, ...] = ("hallway",), costmap: Costmap | None = None,
+                     lambdas: tuple[float, ...] = frontier_lambdas, max_paths: int = frontier_max_default,
+                     against: tuple[np.ndarray, ...] = (), overlap: float = frontier_overlap):
+    """The privacy frontier: distinct Pareto-optimal paths of length against exposure, met along lambda.
+
+    For each lambda of ``lambdas`` (rising), :func:`privacy_path` minimises length + lambda x
+    exposure; every such path is optimal for its price. The paths that no other one beats on
+    both length and exposure integral are kept, less those that are the same path as one of
+    ``against`` (the candidate routes' cells, (K, 2) each) or as a path kept before (a share
+    ``overlap`` of its cells within 0.3 m), at most ``max_paths``, shortest first.
+
+    Yields
+    ------
+    (lambda, MetricPath, exposure integral [exposure x m])
+        Shortest first (a generator: stop when you have enough).
+    """
+    from .exposure import path_exposure
+    from .routes import path_overlap
+
+    res = planner.grid.resolution
+    met = []
+    for lam in sorted(lambdas):  # one A* per weight
+        p = privacy_path(planner, start, goal, exposure, privacy_weight=lam, transit=transit, costmap=costmap)
+        met.append((lam, p, path_exposure(exposure, p.cells, res)))
+    front = [m for m in met if not any(o[1].length_m <= m[1].length_m and o[2] <= m[2]
+                                       and (o[1].length_m < m[1].length_m or o[2] < m[2]) for o in met)]
+    front.sort(key=lambda m: (m[1].length_m, m[2]))
+    kept: list[np.ndarray] = list(against)
+    n = 0
+    for lam, p, e in front:
+        if n >= max_paths:
+            return
+        if any(path_overlap(p.cells, q, resolution=res) >= overlap and path_overlap(q, p.cells, resolution=res)
+               >= overlap for q in kept):
+            continue
+        kept.append(p.cells)
+        n += 1
+        yield lam, p, e
