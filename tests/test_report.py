@@ -121,6 +121,18 @@ def test_the_report_works_in_a_real_browser(planned, evaluated):
                 expect(route).to_be_hidden()
                 page.locator("[data-route-toggle='path_0']").first.check()
                 expect(route).to_be_visible()
+                # the price slider: 0 % keeps the shortest, all the way the least exposed candidate
+                slider = page.locator("[data-testid=price-slider]").first
+                out = page.locator("[data-testid=price-out]").first
+                d = _data((folder / "report.html").read_text())
+                cands = [c for c in d["episodes"][0]["candidates"] if c["exposure"] is not None]
+                slider.fill("0")
+                shortest = min(cands, key=lambda c: (c["length_m"], c["exposure"]))
+                expect(out).to_have_attribute("data-path", f"path_{shortest['id']}")
+                slider.fill(slider.get_attribute("max"))
+                least = min(cands, key=lambda c: (c["exposure"], c["length_m"]))
+                expect(out).to_have_attribute("data-path", f"path_{least['id']}")
+                expect(out).to_contain_text("% longer")
                 # a layer switches on
                 page.locator("[data-layer-toggle='rooms']").first.check()
                 expect(page.locator("image[data-layer='rooms']").first).to_be_visible()

@@ -139,10 +139,32 @@ def _xy(points) -> list:
     return [[round(float(x), 3), round(float(y), 3)] for x, y in points]
 
 
+def polyline_exposure(E: np.ndarray, grid, waypoints_m) -> float | None:
+    """The exposure integral [exposure x m] along a polyline (waypoints [m], map frame), sampled every cell."""
+    pts = np.asarray(waypoints_m, np.float64).reshape(-1, 2)
+    if len(pts) < 2:
+        return None
+    seg = np.diff(pts, axis=0)
+    seg_len = np.hypot(seg[:, 0], seg[:, 1])
+    n = np.maximum(1, np.ceil(seg_len / grid.resolution).astype(np.int64))
+    idx = np.repeat(np.arange(len(seg)), n)
+    t = (np.arange(int(n.sum())) - np.repeat(np.cumsum(n) - n, n) + 0.5) / np.repeat(n, n)
+    xy = pts[idx] + seg[idx] * t[:, None]
+    r, c = grid.world_to_cell(xy[:, 0], xy[:, 1])
+    ok = grid.contains(r, c)
+    v = np.zeros(len(xy))
+    v[ok] = E[r[ok], c[ok]]
+    return float((v * np.repeat(seg_len / n, n)).sum())
+
+
 def episode_data(plan: PlanFile, *, area: str, title: str, pareto_png: bytes | None = None,
-                 field: tuple[str, bytes] | None = None) -> dict:
-    """The route part of a page from a plan.json's record (with ``p_risk`` per candidate when evaluated)."""
+                 field: tuple[str, bytes] | None = None, exposure: dict | None = None) -> dict:
+    """The route part of a page from a plan.json's record (with ``p_risk`` per candidate when evaluated).
+
+    ``exposure``: candidate id -> its exposure integral (the privacy rule's layer), for the price slider.
+    """
     cands = [{"id": c.id, "kind": c.kind, "rooms": list(c.rooms), "length_m": c.length_m, "p_risk": c.p_risk,
+              "exposure": None if exposure is None or exposure.get(c.id) is None else round(exposure[c.id], 4),
               "xy": _xy(c.waypoints_m)} for c in plan.candidates]
     sel = plan.selection
     votes = [{"sample": v.get("sample"), "path_id": v.get("path_id"), "valid": v.get("valid"),
@@ -188,8 +210,9 @@ def write_plan_report(outdir: str | os.PathLike, bundle, plan: PlanFile) -> Path
     E, mask = _exposure_for(bundle, plan)
     title = f"panav plan: {plan.start} -> {plan.goal}"
     area = area_data(bundle.maps, frame_offset_m=bundle.frame_offset_m, alignment=bundle.alignment)
+    exposure = {c.id: polyline_exposure(E, bundle.maps.grid, c.waypoints_m) for c in plan.candidates}
     data = {"kind": "plan", "title": title, "areas": {"map": area},
-            "episodes": [episode_data(plan, area="map", title=title,
+            "episodes": [episode_data(plan, area="map", title=title, exposure=exposure,
                                       field=("exposure (rule weights)", field_png(E, mask)))]}
     target = Path(outdir) / "report.html"
     write_text_atomic(target, page(data, title=title))
@@ -213,8 +236,11 @@ def write_evaluation_report(outdir: str | os.PathLike, results: Results) -> Path
             areas[name] = area_data(bundles[name].maps, frame_offset_m=bundles[name].frame_offset_m)
         layer = folder / "risk_layer.png"
         pareto = (folder / "pareto.png").read_bytes() if (folder / "pareto.png").is_file() else None
+        E, _ = _exposure_for(bundles[name], plan)
+        exposure = {c.id: polyline_exposure(E, bundles[name].maps.grid, c.waypoints_m) for c in plan.candidates}
         ep = episode_data(plan, area=name, title=f"{name}: {row.start} -> {row.goal}", pareto_png=pareto,
-                          field=("risk field (P_risk)", layer.read_bytes()) if layer.is_file() else None)
+                          field=("risk field (P_risk)", layer.read_bytes()) if layer.is_file() else None,
+                          exposure=exposure)
         ep["methods"] = {m: v.to_dict() for m, v in row.methods.items()}
         ep["choice"] = row.choice
         ep["folder"] = str(folder.relative_to(outdir))
