@@ -118,7 +118,7 @@ def run_episode(ep: Episode, bundle, *, selectors, opts, outdir: Path, sensitive
     risks = {c.id: p_risk(field.G, c.path.cells) for c in plan.candidates}
     routes = plan.routes
     best = min(routes, key=lambda c: (risks[c.id], c.path.length_m, c.id))
-    methods[ORACLE] = _method(best.id, best.path.length_cells, best.path.length_m, risks[best.id])
+    methods[ORACLE] = _method(best.id, best.path.length_cells, best.path.length_m, risks[best.id], best.kind)
     points = [(c.id, c.path.length_m, risks[c.id]) for c in routes]
     front = pareto_front(points)
     sweep = []
