@@ -12,6 +12,9 @@ _EXPORTS = {name: module for module, names in {
     ".metric": ("NO_ROOM", "MapParams", "MetricMaps", "RoomInfo", "build_maps", "estimate_floor_z"),
     ".segment": ("Passage", "Region", "Segmentation", "SegmentOptions", "overhead_map", "segment_free_space"),
     ".auto": ("AutoRooms", "SparseScanWarning", "auto_rooms"),
+    ".level": ("Levelling", "Storeys", "find_storeys", "keep_storey", "level_scene"),
+    ".glass": ("GlassWalls", "find_glass_walls"),
+    ".occupancy": ("GridMapMaps", "maps_from_grid_map"),
 }.items() for name in names}
 __getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
 __all__ = sorted(_EXPORTS)
@@ -22,3 +25,6 @@ if TYPE_CHECKING:  # for type checkers and IDEs: the same names, imported eagerl
     from .metric import NO_ROOM, MapParams, MetricMaps, RoomInfo, build_maps, estimate_floor_z
     from .segment import Passage, Region, SegmentOptions, Segmentation, overhead_map, segment_free_space
     from .auto import AutoRooms, SparseScanWarning, auto_rooms
+    from .level import Levelling, Storeys, find_storeys, keep_storey, level_scene
+    from .glass import GlassWalls, find_glass_walls
+    from .occupancy import GridMapMaps, maps_from_grid_map
