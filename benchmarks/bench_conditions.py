@@ -29,21 +29,6 @@ from common import Result
 WITHIN = 0.03  # mean room IoU of a case against the clean floor's
 
 
-def _write_ply(path: Path, xyz, rgb=None, intensity=None) -> None:
-    from plyfile import PlyData, PlyElement
-
-    dt = [("x", "f8"), ("y", "f8"), ("z", "f8")]
-    dt += [("red", "u1"), ("green", "u1"), ("blue", "u1")] if rgb is not None else []
-    dt += [("intensity", "u2")] if intensity is not None else []
-    v = np.empty(len(xyz), dt)
-    v["x"], v["y"], v["z"] = xyz.T
-    if rgb is not None:
-        v["red"], v["green"], v["blue"] = rgb.T
-    if intensity is not None:
-        v["intensity"] = intensity
-    PlyData([PlyElement.describe(v, "vertex")]).write(str(path))
-
-
 def _cases(xyz, rgb, truth, tmp: Path) -> list[tuple[str, Path, dict, str]]:
     """(label, file, build options, what is expected: 'same' or the problem a warning must name)."""
     from panav.synth import conditions as C
@@ -53,8 +38,7 @@ def _cases(xyz, rgb, truth, tmp: Path) -> list[tuple[str, Path, dict, str]]:
     out = []
 
     def ply(label, x, c=rgb, intensity=None, expect="same", plan_from=None, **opts):
-        p = tmp / f"{label}.ply"
-        _write_ply(p, x, c, intensity)
+        p = C.write_cloud(tmp / f"{label}.ply", x, c, intensity)
         out.append((label, p, dict(opts, plan_from=plan_from) if plan_from else opts, expect))
 
     ply("clean", xyz)
@@ -104,12 +88,11 @@ def _cases(xyz, rgb, truth, tmp: Path) -> list[tuple[str, Path, dict, str]]:
 
 
 def run() -> list[dict]:
-    from plyfile import PlyData
-
     from panav.evaluation.segmentation import score_segmentation
     from panav.maps.metric import MapParams
     from panav.maps.segment import SegmentOptions
     from panav.pipeline import BuildOptions, build_bundle
+    from panav.synth import conditions as C
     from panav.synth import synthesize
 
     rows = []
@@ -117,9 +100,7 @@ def run() -> list[dict]:
         tmp = Path(td)
         w = synthesize(tmp / "floor", preset="area3", seed=3, formats=("ply",))
         truth = json.loads(Path(w["truth"]).read_text())
-        v = PlyData.read(w["ply"])["vertex"].data
-        xyz = np.column_stack([v["x"], v["y"], v["z"]]).astype(np.float64)
-        rgb = np.column_stack([v["red"], v["green"], v["blue"]]).astype(np.uint8)
+        xyz, rgb = C.read_cloud(w["ply"])
         for label, path, opts, expect in _cases(xyz, rgb, truth, tmp):  # loop over cases (~18 builds)
             res = opts.get("resolution")
             opts = dict(opts)
@@ -193,18 +174,15 @@ def bench_prepare_cost() -> dict:
     from panav.pipeline.build import prepare_scan
     from panav.synth import conditions as C
     from panav.synth import synthesize
-    from plyfile import PlyData
 
     with tempfile.TemporaryDirectory() as td:
         tmp = Path(td)
         w = synthesize(tmp / "floor", preset="area3", seed=3, formats=("ply",))
-        v = PlyData.read(w["ply"])["vertex"].data
-        xyz = np.column_stack([v["x"], v["y"], v["z"]]).astype(np.float64)
-        rgb = np.column_stack([v["red"], v["green"], v["blue"]]).astype(np.uint8)
+        xyz, rgb = C.read_cloud(w["ply"])
         span = float(np.ptp(xyz[:, 0])) + 2.0
         big = np.vstack([xyz + [k * span, 0.0, 0.0] for k in range(7)])
         big, _ = C.tilt(big, np.tile(rgb, (7, 1)), roll_deg=1.2, pitch_deg=0.9)
-        _write_ply(tmp / "big.ply", big, np.tile(rgb, (7, 1)))
+        C.write_cloud(tmp / "big.ply", big, np.tile(rgb, (7, 1)))
         t0 = time.perf_counter()
         scene = load_scene(tmp / "big.ply", rooms="auto", cache=False)
         t1 = time.perf_counter()

@@ -14,6 +14,19 @@ def _isolated_cache(tmp_path_factory, monkeypatch):
     monkeypatch.setenv("PANAV_CACHE_DIR", str(tmp_path_factory.getbasetemp() / "cache"))
 
 
+@pytest.fixture
+def cli(capsys):
+    """Run ``panav ARGS`` in process: ``cli(*args)`` -> (exit code, stdout, stderr); arguments may be paths."""
+    from panav.cli import main
+
+    def run(*args):
+        code = main([str(a) for a in args])
+        cap = capsys.readouterr()
+        return code, cap.out, cap.err
+
+    return run
+
+
 @pytest.fixture(scope="session")
 def small_dataset(tmp_path_factory) -> dict:
     """The 'small' preset (seed 7) in all three formats; returns synthesize()'s dict."""

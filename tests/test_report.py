@@ -125,12 +125,14 @@ def test_the_report_works_in_a_real_browser(planned, evaluated):
                 slider = page.locator("[data-testid=price-slider]").first
                 out = page.locator("[data-testid=price-out]").first
                 d = _data((folder / "report.html").read_text())
-                cands = [c for c in d["episodes"][0]["candidates"] if c["exposure"] is not None]
+                all_c = d["episodes"][0]["candidates"]
+                key = "p_risk" if any(c["p_risk"] is not None for c in all_c) else "exposure"  # an evaluation: P_risk
+                cands = [c for c in all_c if c[key] is not None]
                 slider.fill("0")
-                shortest = min(cands, key=lambda c: (c["length_m"], c["exposure"]))
+                shortest = min(cands, key=lambda c: (c["length_m"], c[key]))
                 expect(out).to_have_attribute("data-path", f"path_{shortest['id']}")
                 slider.fill(slider.get_attribute("max"))
-                least = min(cands, key=lambda c: (c["exposure"], c["length_m"]))
+                least = min(cands, key=lambda c: (c[key], c["length_m"]))
                 expect(out).to_have_attribute("data-path", f"path_{least['id']}")
                 expect(out).to_contain_text("% longer")
                 # a layer switches on

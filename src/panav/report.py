@@ -161,7 +161,8 @@ def episode_data(plan: PlanFile, *, area: str, title: str, pareto_png: bytes | N
                  field: tuple[str, bytes] | None = None, exposure: dict | None = None) -> dict:
     """The route part of a page from a plan.json's record (with ``p_risk`` per candidate when evaluated).
 
-    ``exposure``: candidate id -> its exposure integral (the privacy rule's layer), for the price slider.
+    ``exposure``: candidate id -> its exposure integral (the privacy rule's layer), for the price slider of a
+    plan; an evaluated plan's slider uses each candidate's P_risk instead.
     """
     cands = [{"id": c.id, "kind": c.kind, "rooms": list(c.rooms), "length_m": c.length_m, "p_risk": c.p_risk,
               "exposure": None if exposure is None or exposure.get(c.id) is None else round(exposure[c.id], 4),
@@ -200,9 +201,10 @@ def page(data: dict, *, title: str) -> str:
 
 
 def _exposure_for(bundle, plan: PlanFile) -> tuple[np.ndarray, np.ndarray]:
+    """The plan's exposure layer (the privacy rule's, as the planner saw it) and where it is non-zero."""
     E = rule_exposure(bundle.maps, plan.instruction, exclude=(plan.start, plan.goal),
                       range_m=(plan.selection.get("privacy_path") or {}).get("exposure_range_m"))
-    return np.minimum(E, 1.0), bundle.maps.traversable & (E > 0)
+    return E, bundle.maps.traversable & (E > 0)
 
 
 def write_plan_report(outdir: str | os.PathLike, bundle, plan: PlanFile) -> Path:
@@ -213,7 +215,7 @@ def write_plan_report(outdir: str | os.PathLike, bundle, plan: PlanFile) -> Path
     exposure = {c.id: polyline_exposure(E, bundle.maps.grid, c.waypoints_m) for c in plan.candidates}
     data = {"kind": "plan", "title": title, "areas": {"map": area},
             "episodes": [episode_data(plan, area="map", title=title, exposure=exposure,
-                                      field=("exposure (rule weights)", field_png(E, mask)))]}
+                                      field=("exposure (rule weights)", field_png(np.minimum(E, 1.0), mask)))]}
     target = Path(outdir) / "report.html"
     write_text_atomic(target, page(data, title=title))
     return target
@@ -236,11 +238,8 @@ def write_evaluation_report(outdir: str | os.PathLike, results: Results) -> Path
             areas[name] = area_data(bundles[name].maps, frame_offset_m=bundles[name].frame_offset_m)
         layer = folder / "risk_layer.png"
         pareto = (folder / "pareto.png").read_bytes() if (folder / "pareto.png").is_file() else None
-        E, _ = _exposure_for(bundles[name], plan)
-        exposure = {c.id: polyline_exposure(E, bundles[name].maps.grid, c.waypoints_m) for c in plan.candidates}
         ep = episode_data(plan, area=name, title=f"{name}: {row.start} -> {row.goal}", pareto_png=pareto,
-                          field=("risk field (P_risk)", layer.read_bytes()) if layer.is_file() else None,
-                          exposure=exposure)
+                          field=("risk field (P_risk)", layer.read_bytes()) if layer.is_file() else None)
         ep["methods"] = {m: v.to_dict() for m, v in row.methods.items()}
         ep["choice"] = row.choice
         ep["folder"] = str(folder.relative_to(outdir))

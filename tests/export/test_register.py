@@ -11,14 +11,6 @@ from PIL import Image
 from panav.export.frames import Alignment
 
 
-def run(capsys, *args):
-    from panav.cli import main
-
-    code = main([str(a) for a in args])
-    cap = capsys.readouterr()
-    return code, cap.out, cap.err
-
-
 @pytest.fixture(scope="module")
 def scan_dir(small_dataset, tmp_path_factory):
     """The small building's scan built with --rooms auto (a bundle panav made of a scan)."""
@@ -30,7 +22,7 @@ def scan_dir(small_dataset, tmp_path_factory):
 
 
 @pytest.mark.parametrize("yaw_deg, shift", [(137.0, (12.5, -40.0)), (-71.0, (-3.0, 8.0))])
-def test_align_to_a_robot_map_puts_the_waypoints_in_its_frame(scan_dir, tmp_path, capsys, yaw_deg, shift):
+def test_align_to_a_robot_map_puts_the_waypoints_in_its_frame(scan_dir, tmp_path, cli, yaw_deg, shift):
     """The issue's "done when": build --rooms auto, align --to, export nav2: no number typed by hand."""
     import shutil
 
@@ -41,7 +33,7 @@ def test_align_to_a_robot_map_puts_the_waypoints_in_its_frame(scan_dir, tmp_path
     shutil.copytree(scan_dir, mapdir)
     bundle = load_bundle(mapdir)
     rm = robot_map(bundle.maps, tmp_path / "robot", yaw_rad=math.radians(yaw_deg), shift_m=shift, seed=4)
-    code, out, err = run(capsys, "align", mapdir, "--to", rm.yaml)
+    code, out, err = cli("align", mapdir, "--to", rm.yaml)
     assert code == 0, err
     assert "overlap" in out and (mapdir / "alignment.png").is_file()
     stored = json.loads((mapdir / "scene.json").read_text())["alignment"]
@@ -51,9 +43,9 @@ def test_align_to_a_robot_map_puts_the_waypoints_in_its_frame(scan_dir, tmp_path
     assert abs(math.remainder(a.yaw_rad - truth.yaw_rad, 2 * math.pi)) < math.radians(0.5)
     assert stored["confidence"] > 0.1 and stored["robot_map"] == str(rm.yaml)
     rooms = [r.name for r in bundle.rooms if r.type != "hallway"]
-    code, _, err = run(capsys, "plan", mapdir, "--start", rooms[0], "--goal", rooms[-1], "-o", tmp_path / "PLAN")
+    code, _, err = cli("plan", mapdir, "--start", rooms[0], "--goal", rooms[-1], "-o", tmp_path / "PLAN")
     assert code == 0, err
-    code, _, err = run(capsys, "export", "nav2", mapdir, "--plan", tmp_path / "PLAN" / "plan.json",
+    code, _, err = cli("export", "nav2", mapdir, "--plan", tmp_path / "PLAN" / "plan.json",
                        "-o", tmp_path / "NAV2")
     assert code == 0, err
     wp = json.loads((tmp_path / "NAV2" / "waypoints.json").read_text())["poses"]
@@ -101,7 +93,7 @@ def _ring_map(path, *, yaw_deg: float = 0.0, shift=(0.0, 0.0)):
     return path
 
 
-def test_a_symmetric_floor_is_reported_unsure_with_both_poses(tmp_path, capsys):
+def test_a_symmetric_floor_is_reported_unsure_with_both_poses(tmp_path, cli):
     import warnings
 
     from panav.pipeline import build_bundle, write_bundle
@@ -111,7 +103,7 @@ def test_a_symmetric_floor_is_reported_unsure_with_both_poses(tmp_path, capsys):
         write_bundle(build_bundle(_ring_map(tmp_path / "scan.yaml")), tmp_path / "MAP")
     robot = _ring_map(tmp_path / "robot.yaml", yaw_deg=33.0, shift=(4.0, -2.0))
     before = (tmp_path / "MAP" / "scene.json").read_text()
-    code, out, err = run(capsys, "align", tmp_path / "MAP", "--to", robot)
+    code, out, err = cli("align", tmp_path / "MAP", "--to", robot)
     assert code == 2
     assert "two poses fit" in err and "--pair" in err and "--near" in err
     assert (tmp_path / "MAP" / "scene.json").read_text() == before  # nothing stored
@@ -132,6 +124,6 @@ def test_a_symmetric_floor_is_reported_unsure_with_both_poses(tmp_path, capsys):
         assert math.hypot(got.x_m - want.x_m, got.y_m - want.y_m) < 0.1
 
 
-def test_align_needs_a_robot_map_or_pairs(scan_dir, tmp_path, capsys):
-    code, _, err = run(capsys, "align", scan_dir)
+def test_align_needs_a_robot_map_or_pairs(scan_dir, tmp_path, cli):
+    code, _, err = cli("align", scan_dir)
     assert code == 2 and "--to" in err

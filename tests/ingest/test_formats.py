@@ -16,12 +16,9 @@ trimesh = pytest.importorskip("trimesh")
 @pytest.fixture(scope="module")
 def floor(small_dataset):
     """The small building's unlabelled PLY as arrays: xyz float64 (N, 3) [m], rgb uint8 (N, 3)."""
-    from plyfile import PlyData
+    from panav.synth.conditions import read_cloud
 
-    v = PlyData.read(small_dataset["ply"])["vertex"].data
-    xyz = np.column_stack([v["x"], v["y"], v["z"]]).astype(np.float64)
-    rgb = np.column_stack([v["red"], v["green"], v["blue"]]).astype(np.uint8)
-    return xyz, rgb
+    return read_cloud(small_dataset["ply"])
 
 
 def _rooms(built):

@@ -13,28 +13,7 @@ from panav.synth import conditions as C
 @pytest.fixture(scope="module")
 def cloud(small_dataset):
     """The small building's scan: xyz float64 (N, 3) [m], rgb uint8 (N, 3), its truth."""
-    from plyfile import PlyData
-
-    v = PlyData.read(small_dataset["ply"])["vertex"].data
-    xyz = np.column_stack([v["x"], v["y"], v["z"]]).astype(np.float64)
-    rgb = np.column_stack([v["red"], v["green"], v["blue"]]).astype(np.uint8)
-    return xyz, rgb, small_dataset["truth_data"]
-
-
-def _ply(path, xyz, rgb=None, intensity=None):
-    from plyfile import PlyData, PlyElement
-
-    dt = [("x", "f8"), ("y", "f8"), ("z", "f8")]
-    dt += [("red", "u1"), ("green", "u1"), ("blue", "u1")] if rgb is not None else []
-    dt += [("intensity", "u2")] if intensity is not None else []
-    v = np.empty(len(xyz), dt)
-    v["x"], v["y"], v["z"] = xyz.T
-    if rgb is not None:
-        v["red"], v["green"], v["blue"] = rgb.T
-    if intensity is not None:
-        v["intensity"] = intensity
-    PlyData([PlyElement.describe(v, "vertex")]).write(str(path))
-    return path
+    return (*C.read_cloud(small_dataset["ply"]), small_dataset["truth_data"])
 
 
 def _build(path, **opts):
@@ -54,7 +33,7 @@ def _rooms(built):
 @pytest.fixture(scope="module")
 def clean(cloud, tmp_path_factory):
     xyz, rgb, _ = cloud
-    return _build(_ply(tmp_path_factory.mktemp("clean") / "clean.ply", xyz, rgb))[0]
+    return _build(C.write_cloud(tmp_path_factory.mktemp("clean") / "clean.ply", xyz, rgb))[0]
 
 
 def _same(a, b, tol=0.06):
@@ -89,7 +68,7 @@ def test_a_tilted_colourless_pcd_builds_the_rooms_of_the_level_coloured_floor(cl
 def test_without_levelling_the_tilted_floor_loses_rooms(cloud, clean, tmp_path):
     xyz, rgb, _ = cloud
     x, _ = C.tilt(xyz, rgb, roll_deg=1.5)
-    path = _ply(tmp_path / "t.ply", x, rgb)
+    path = C.write_cloud(tmp_path / "t.ply", x, rgb)
     try:
         flat, _ = _build(path, level=False)
     except InputError:  # nothing left to segment: as wrong as can be
@@ -102,7 +81,7 @@ def test_a_steep_tilt_is_levelled_and_warned(cloud, clean, tmp_path):
 
     xyz, rgb, _ = cloud
     x, _ = C.tilt(xyz, rgb, pitch_deg=7.0)
-    built, told = _build(_ply(tmp_path / "steep.ply", x, rgb))
+    built, told = _build(C.write_cloud(tmp_path / "steep.ply", x, rgb))
     assert any(isinstance(w, TiltWarning) and "7.0 deg" in str(w) for w in told)
     _same(built, clean)
 
@@ -112,7 +91,7 @@ def test_a_step_in_the_floor_is_measured_from_the_local_floor(cloud, clean, tmp_
     xyz, rgb, _ = cloud
     x = xyz.copy()
     x[x[:, 0] > np.median(x[:, 0]), 2] += 0.05
-    built, _ = _build(_ply(tmp_path / "step.ply", x, rgb))
+    built, _ = _build(C.write_cloud(tmp_path / "step.ply", x, rgb))
     assert built.bundle.scan["level"]["flattened_share"] > 0.1
     _same(built, clean)
     free = built.bundle.maps.traversable.sum() / clean.bundle.maps.traversable.sum()
@@ -125,7 +104,7 @@ def test_two_storeys_are_named_and_either_is_built(cloud, clean, tmp_path, capsy
 
     xyz, rgb, _ = cloud
     x, c = C.second_storey(xyz, rgb, storey_height_m=3.3)
-    path = _ply(tmp_path / "two.ply", x, c)
+    path = C.write_cloud(tmp_path / "two.ply", x, c)
     built, told = _build(path)
     msg = next(str(w) for w in told if isinstance(w, StoreysWarning))
     floors = built.bundle.scan["storeys"]["floors_z"]
@@ -141,7 +120,7 @@ def test_two_storeys_are_named_and_either_is_built(cloud, clean, tmp_path, capsy
 
 def test_a_colourless_cloud_shows_its_heights(cloud, tmp_path):
     xyz, _, _ = cloud
-    built, _ = _build(_ply(tmp_path / "bare.ply", xyz))
+    built, _ = _build(C.write_cloud(tmp_path / "bare.ply", xyz))
     m = built.bundle.maps
     assert built.bundle.scan["colour"] == "none"
     floor = m.top_view[m.traversable & (m.height < 0.05)].mean(axis=0)
@@ -155,7 +134,7 @@ def test_a_glass_wall_over_a_rail_is_kept_as_a_wall(cloud, clean, tmp_path):
 
     xyz, rgb, truth = cloud
     x, c, (a, b) = C.glass_wall(xyz, rgb, truth, "conferenceRoom_1")
-    path = _ply(tmp_path / "glass.ply", x, c)
+    path = C.write_cloud(tmp_path / "glass.ply", x, c)
     built, told = _build(path)
     assert any(isinstance(w, GlassWallWarning) for w in told)
     _same(built, clean)

@@ -44,16 +44,8 @@ def _cells(yaml_path):
     return gm, np.where(gm.free, 0, np.where(gm.occupied, 100, -1))
 
 
-def run(capsys, *args):
-    from panav.cli import main
-
-    code = main([str(a) for a in args])
-    cap = capsys.readouterr()
-    return code, cap.out, cap.err
-
-
-def test_a_robot_map_goes_build_plan_export_in_its_own_grid(robot_map, tmp_path, capsys):
-    code, out, err = run(capsys, "build", robot_map, "-o", tmp_path / "MAP")
+def test_a_robot_map_goes_build_plan_export_in_its_own_grid(robot_map, tmp_path, cli):
+    code, out, err = cli("build", robot_map, "-o", tmp_path / "MAP")
     assert code == 0, err
     assert "cell for cell" in out
     scene = json.loads((tmp_path / "MAP" / "scene.json").read_text())
@@ -67,10 +59,10 @@ def test_a_robot_map_goes_build_plan_export_in_its_own_grid(robot_map, tmp_path,
     assert len(rooms) >= 5 and halls and scene["edges"]
     assert all(r["type"] in ("room", "storage") for r in rooms)  # 'room' stays occupied until labelled
     a, b = rooms[0]["name"], rooms[-1]["name"]
-    code, out, err = run(capsys, "plan", tmp_path / "MAP", "--start", a, "--goal", b, "--selector", "privacy-path",
+    code, out, err = cli("plan", tmp_path / "MAP", "--start", a, "--goal", b, "--selector", "privacy-path",
                          "-o", tmp_path / "PLAN")
     assert code == 0, err
-    code, out, err = run(capsys, "export", "nav2", tmp_path / "MAP", "--plan", tmp_path / "PLAN" / "plan.json",
+    code, out, err = cli("export", "nav2", tmp_path / "MAP", "--plan", tmp_path / "PLAN" / "plan.json",
                          "-o", tmp_path / "NAV2")
     assert code == 0, err
     gm_out, cells_out = _cells(tmp_path / "NAV2" / "map.yaml")
@@ -143,8 +135,8 @@ def test_a_malformed_map_yaml_is_one_clear_error(text, error, match, tmp_path):
         load_map(tmp_path / "map.yaml")
 
 
-def test_the_cli_says_a_missing_map_image_in_one_line(tmp_path, capsys):
+def test_the_cli_says_a_missing_map_image_in_one_line(tmp_path, cli):
     (tmp_path / "map.yaml").write_text("image: gone.pgm\nresolution: 0.05\norigin: [0, 0, 0]\n")
-    code, out, err = run(capsys, "build", tmp_path / "map.yaml", "-o", tmp_path / "M")
+    code, out, err = cli("build", tmp_path / "map.yaml", "-o", tmp_path / "M")
     assert code == 2
     assert "gone.pgm does not exist" in err and "Traceback" not in err and err.count("\n") <= 2

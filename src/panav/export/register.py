@@ -197,18 +197,16 @@ def _field(robot: GridMap, res: float, sigma: float, margin_m: float) -> _Field:
     H, W = robot.values.shape
     pad = int(math.ceil(margin_m / res))
     Hc, Wc = int(math.ceil(H / k)) + 2 * pad, int(math.ceil(W / k)) + 2 * pad
-    occ = np.zeros((Hc, Wc), bool)
-    free = np.zeros((Hc, Wc), bool)
-    r, c = np.nonzero(robot.occupied)
-    # the image's rows count from the top; the coarse grid keeps that and shares the lower-left corner (minus pad)
-    rr = Hc - 1 - pad - np.floor((H - 1 - r + 0.5) * robot.resolution / res).astype(np.int64)
-    cc = pad + np.floor((c + 0.5) * robot.resolution / res).astype(np.int64)
-    occ[rr, cc] = True
-    r, c = np.nonzero(robot.free)
-    rr = Hc - 1 - pad - np.floor((H - 1 - r + 0.5) * robot.resolution / res).astype(np.int64)
-    cc = pad + np.floor((c + 0.5) * robot.resolution / res).astype(np.int64)
-    free[rr, cc] = True
-    free &= ~occ
+    def resampled(mask: np.ndarray) -> np.ndarray:
+        """The robot map's cells of ``mask`` on this grid (rows from the top, the lower-left corner shared, padded)."""
+        r, c = np.nonzero(mask)
+        out = np.zeros((Hc, Wc), bool)
+        out[Hc - 1 - pad - np.floor((H - 1 - r + 0.5) * robot.resolution / res).astype(np.int64),
+            pad + np.floor((c + 0.5) * robot.resolution / res).astype(np.int64)] = True
+        return out
+
+    occ = resampled(robot.occupied)
+    free = resampled(robot.free) & ~occ
     d = ndimage.distance_transform_edt(~occ) * res
     L = np.exp(-(d * d) / (2 * sigma * sigma)).astype(np.float32)
     L[free & (d > 2 * sigma)] -= free_penalty  # a wall where the robot saw open floor contradicts it
@@ -254,12 +252,11 @@ def _global(field: _Field, walls: np.ndarray, yaws: np.ndarray, *, near_xy=None,
             r, c = divmod(j, W)
             if not np.isfinite(corr[r, c]):
                 break
-            x = field.origin[0] + (c + 0.5) * field.res
-            y = field.origin[1] + (H - 1 - r + 0.5) * field.res
-            out.append((float(yaw), x, y, float(corr[r, c]) / len(pts)))
+            landing = np.array([field.origin[0] + (c + 0.5) * field.res, field.origin[1] + (H - 1 - r + 0.5) * field.res])
+            t = landing - _turn(centre[None], float(yaw))[0]  # where the walls' centre lands = R(yaw) centre + t
+            out.append((float(yaw), float(t[0]), float(t[1]), float(corr[r, c]) / len(pts)))
             corr[max(0, r - sup):r + sup + 1, max(0, c - sup):c + sup + 1] = -np.inf
-    # shift = where the walls' centre lands: translation t = landing - R(yaw) @ centre
-    return [(yaw, x - _turn(centre[None], yaw)[0, 0], y - _turn(centre[None], yaw)[0, 1], s) for yaw, x, y, s in out]
+    return out
 
 
 def _refine(field: _Field, walls: np.ndarray, yaw: float, t: np.ndarray) -> tuple[float, np.ndarray, float]:

@@ -139,17 +139,6 @@ def _number(path: Path, d: dict, key: str, default=None, *, lo=None, hi=None) ->
     return f
 
 
-def looks_like_map_yaml(path: str | os.PathLike) -> bool:
-    """True when a YAML file is a map_server map (a mapping with ``image`` and ``resolution``)."""
-    from .._io import load_structured
-
-    try:
-        d = load_structured(path)
-    except Exception:
-        return False
-    return isinstance(d, dict) and "image" in d and "resolution" in d
-
-
 def load_map(path: str | os.PathLike) -> GridMap:
     """Read a map_server map (YAML + image), as map_server would.
 

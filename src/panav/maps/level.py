@@ -111,8 +111,8 @@ def _sample(scene: Scene) -> np.ndarray:
     return np.concatenate([r.points[::step] for r in scene.rooms]).astype(np.float64)
 
 
-def _columns(xyz: np.ndarray, cell: float):
-    """Per column of ``cell`` m: (centre x, y, floor z) of columns with enough points; the column keys."""
+def _columns(xyz: np.ndarray, cell: float) -> np.ndarray:
+    """(centre x, y, floor z) [m] (float64 (M, 3)) of the ``cell`` m columns with enough points."""
     lo = xyz[:, :2].min(axis=0)
     ij = np.floor((xyz[:, :2] - lo) / cell).astype(np.int64)
     W = int(ij[:, 0].max()) + 1
@@ -127,7 +127,7 @@ def _columns(xyz: np.ndarray, cell: float):
     keys = k[starts][ok]
     cx = lo[0] + (keys % W + 0.5) * cell
     cy = lo[1] + (keys // W + 0.5) * cell
-    return np.column_stack([cx, cy, floor]), (lo, W, keys)
+    return np.column_stack([cx, cy, floor])
 
 
 def fit_floor_plane(xyz: np.ndarray) -> tuple[np.ndarray, float, np.ndarray, np.ndarray]:
@@ -136,7 +136,7 @@ def fit_floor_plane(xyz: np.ndarray) -> tuple[np.ndarray, float, np.ndarray, np.
     Returns ((a, b, c), RMS residual of the inliers [m], the column floors (M, 3) [m] and their inlier
     weights (M,)). The lowest layer wins: the first fit is seeded on the lowest strong height layer.
     """
-    cols, _ = _columns(xyz, floor_cell_m)
+    cols = _columns(xyz, floor_cell_m)
     if len(cols) < 10:
         raise InputError("too few points to find the floor", hint="is the scan a building floor?")
     z = cols[:, 2]

@@ -194,13 +194,15 @@ def build_bundle(source: str | os.PathLike, options: BuildOptions | None = None,
             from ..maps.glass import band_map, close_glass, find_glass_walls, sill_band_m, warn_glass
             from ..maps.segment import overhead_map
 
-            gw = find_glass_walls(overhead_map(scene, maps.grid, maps.floor_z), maps.traversable, grid=maps.grid,
-                                  sill=band_map(scene, maps.grid, maps.floor_z, sill_band_m))
+            if found is not None and found.glass is not None and found.first_pass.grid.same_as(maps.grid):
+                gw = found.glass  # the segmentation's pass found them on this very grid: not searched again
+            else:
+                gw = find_glass_walls(overhead_map(scene, maps.grid, maps.floor_z), maps.traversable, grid=maps.grid,
+                                      sill=band_map(scene, maps.grid, maps.floor_z, sill_band_m))
             maps = replace(maps, traversable=close_glass(maps.traversable, gw, warn=False))
-            segments = gw.segments or (found.glass.segments if found is not None and found.glass else ())
-            if segments:  # (found by the segmentation's pass, or by this one)
-                warn_glass(segments)
-                scan_meta["glass_walls_m"] = [list(map(list, sg)) for sg in segments]
+            if gw.segments:
+                warn_glass(gw.segments)
+                scan_meta["glass_walls_m"] = [list(map(list, sg)) for sg in gw.segments]
         if scan_meta.get("colour") in ("none", "intensity"):  # no colour: the top view shows heights (and intensity)
             from dataclasses import replace
 

@@ -8,12 +8,41 @@ table and the tests of :mod:`panav.maps.level` and :mod:`panav.maps.glass`.
 """
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 person_radius_m = 0.22  # [m]
 person_height_m = (1.6, 1.95)  # [m] a standing adult (some reach the obstacle band)
 door_leaf_height_m = 2.05  # [m]
 glass_head_m = 2.25  # [m] above the floor: a glass partition's head (the wall above it stays)
+
+
+def read_cloud(path) -> tuple[np.ndarray, np.ndarray]:
+    """A PLY scan's points and colours: xyz float64 (N, 3) [m], rgb uint8 (N, 3) (the floor a condition changes)."""
+    from plyfile import PlyData
+
+    v = PlyData.read(str(path))["vertex"].data
+    return (np.column_stack([v["x"], v["y"], v["z"]]).astype(np.float64),
+            np.column_stack([v["red"], v["green"], v["blue"]]).astype(np.uint8))
+
+
+def write_cloud(path, xyz: np.ndarray, rgb: np.ndarray | None = None, intensity: np.ndarray | None = None) -> Path:
+    """Write a cloud as a binary PLY: x y z float64 [m], with ``red green blue`` uint8 and ``intensity`` uint16
+    when given (neither: a colourless scan). Returns the path."""
+    from plyfile import PlyData, PlyElement
+
+    dt = [("x", "f8"), ("y", "f8"), ("z", "f8")]
+    dt += [("red", "u1"), ("green", "u1"), ("blue", "u1")] if rgb is not None else []
+    dt += [("intensity", "u2")] if intensity is not None else []
+    v = np.empty(len(xyz), dt)
+    v["x"], v["y"], v["z"] = np.asarray(xyz).T
+    if rgb is not None:
+        v["red"], v["green"], v["blue"] = np.asarray(rgb).T
+    if intensity is not None:
+        v["intensity"] = intensity
+    PlyData([PlyElement.describe(v, "vertex")]).write(str(path))
+    return Path(path)
 
 
 def rotation(roll_deg: float, pitch_deg: float) -> np.ndarray:

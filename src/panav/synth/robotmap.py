@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._io import write_bytes_atomic
+from .._io import write_bytes_atomic, write_text_atomic
 
 
 @dataclass(frozen=True)
@@ -90,15 +90,16 @@ def robot_map(maps, out_dir, *, yaw_rad: float, shift_m: tuple[float, float], re
             box = (slice(max(0, r0 - 9), r0 + 10), slice(max(0, c0 - 9), c0 + 10))
             disc = (rr[box] - r0) ** 2 + (cc[box] - c0) ** 2 <= rad * rad
             img[box][disc] = 0
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    from PIL import Image
     import io
 
+    from PIL import Image
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
     buf = io.BytesIO()
     Image.fromarray(img, mode="L").save(buf, format="PPM")
     write_bytes_atomic(out / f"{name}.pgm", buf.getvalue())
     yaml = out / f"{name}.yaml"
-    yaml.write_text(f"image: {name}.pgm\nmode: trinary\nresolution: {resolution}\norigin: [{lo[0]:.6f}, {lo[1]:.6f}, 0.0]"
+    write_text_atomic(yaml, f"image: {name}.pgm\nmode: trinary\nresolution: {resolution}\norigin: [{lo[0]:.6f}, {lo[1]:.6f}, 0.0]"
                     "\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n")
     return RobotMap(yaml, float(shift_m[0]), float(shift_m[1]), float(yaw_rad))
