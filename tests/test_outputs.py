@@ -73,8 +73,8 @@ def test_plan_is_written_whole_and_refuses_a_user_folder(small_mapdir, tmp_path,
     user.mkdir()
     (user / "keep.txt").write_text("k")
     assert run(capsys, *args[:-1], user)[0] == 2 and (user / "keep.txt").read_text() == "k"
-    code, _, err = run(capsys, *args[:-1], user, "--force")
-    assert code == 0 and "warning" in err and not (user / "keep.txt").exists()
+    code, _, err = run(capsys, *args[:-1], user, "--force")  # replacing it would delete keep.txt: refused
+    assert code == 2 and "even with --force" in err and (user / "keep.txt").read_text() == "k"
 
 
 def test_empty_and_missing_folders_are_fine_and_unwritable_parents_are_refused(tmp_path, monkeypatch):

@@ -321,7 +321,9 @@ def check_output_dir(target: str | os.PathLike, *, kind: str | None = None, forc
     marker) that holds nothing but the files panav wrote. Anything else (a file, a folder of
     the user's, a folder with files panav did not write, another kind of panav output) is
     refused naming what is there, unless ``force``; never when it is, holds or lies inside one
-    of ``sources`` (every file the command reads), the current folder or one of its parents.
+    of ``sources`` (every file the command reads), the current folder or one of its parents,
+    nor, for a command that replaces the folder whole, when it holds files panav did not write
+    (``force`` then only lets one kind of panav output replace another).
     ``replaces``: the command replaces the folder whole (else it writes into it and keeps the
     user's files: ``evaluate``). The nearest existing parent must be writable.
 
@@ -367,6 +369,9 @@ def check_output_dir(target: str | os.PathLike, *, kind: str | None = None, forc
         elif foreign:
             problem = f"{what} {target} holds files panav did not write: {_named(foreign)}"
         if problem is not None:
+            if replaces and (marker is None or foreign):  # the folder is swapped as a whole: they would be lost
+                raise InputError(f"{problem}; refusing to replace it (replacing it would delete files panav did not "
+                                 "write, even with --force)", hint="give a new or empty folder, or move those files")
             if not force:
                 raise InputError(f"{problem}; refusing to {'replace' if replaces else 'write into'} it",
                                  hint="give a new or empty folder (or move those files), or --force")

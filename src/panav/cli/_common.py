@@ -14,7 +14,8 @@ from ..errors import InputError, PanavWarning
 
 out = Console(highlight=False, soft_wrap=True)
 err = Console(stderr=True, highlight=False, soft_wrap=True)
-FORCE_HELP = "Replace -o even when it is a folder panav did not write (never the input itself)."
+FORCE_HELP = ("Replace -o even when it holds another kind of panav output (never a folder holding files panav did "
+              "not write, never the input itself).")
 JSON_HELP = "Print JSON instead of a summary."
 
 
