@@ -16,7 +16,6 @@ never with a confident wrong pose. Time: the registration of the largest floor.
 from __future__ import annotations
 
 import math
-import os
 import tempfile
 import time
 import warnings
@@ -24,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from common import Result
+from common import Result, ipa_folder, ipa_map_yaml
 
 ARCHETYPES = ("double-loaded", "core", "wings", "ring")
 POSES = 5
@@ -62,12 +61,6 @@ def _case(bundle, robot_dir: Path, maps_for_robot, rng, label: str, seed: int) -
     return row
 
 
-def _ipa_folder() -> Path | None:
-    env = os.environ.get("PANAV_IPA_MAPS")
-    cand = Path(env) if env else Path(__file__).resolve().parent.parent.parent / "shared" / "data" / "ipa_maps"
-    return cand if cand.is_dir() else None
-
-
 def run() -> list[dict]:
     from panav.pipeline import BuildOptions, build_bundle
     from panav.synth import synthesize
@@ -88,14 +81,13 @@ def run() -> list[dict]:
         size = f"{x1 - x0:.0f} x {y1 - y0:.0f} m"
         for k in range(2):
             rows.append(_case(b, tmp / "area4" / f"robot{k}", b.maps, rng, f"area4 ({size}) #{k + 1}", 50 + k))
-        folder = _ipa_folder()
+        folder = ipa_folder()
         if folder is not None:
             names = sorted(p.stem for p in folder.glob("*.png") if not p.stem.endswith(("_furnitures", "_segmentation")))
             for name in names:
                 built = {}
                 for v in ("", "_furnitures"):
-                    y = tmp / f"{name}{v}.yaml"
-                    y.write_text(f"image: {folder / (name + v)}.png\nresolution: 0.05\norigin: [0, 0, 0]\n")
+                    y = ipa_map_yaml(folder / f"{name}{v}.png", tmp)
                     built[v] = build_bundle(y, BuildOptions(cache=False)).bundle
                 for scan_v, robot_v in (("", "_furnitures"), ("_furnitures", "")):
                     for k in range(IPA_POSES):

@@ -18,7 +18,6 @@ taken as one region (ipa's ground truth draws a building's corridors as one room
 """
 from __future__ import annotations
 
-import os
 import tempfile
 import time
 import warnings
@@ -26,19 +25,11 @@ from pathlib import Path
 
 import numpy as np
 
-from common import Result
+from common import IPA_PUBLIC_SUITE as PUBLIC_SUITE
+from common import Result, ipa_folder, ipa_map_yaml
 
 REAL_SCANS = ("lab_a_scan", "lab_d_scan", "Freiburg52_scan", "lab_intel")  # SLAM maps of real runs
 PLANS = ("office_b", "office_f")  # drawn from building plans
-PUBLIC_SUITE = "github.com/ipa320/ipa_coverage_planning, ipa_room_segmentation/common/files/test_maps"
-
-
-def _folder() -> Path | None:
-    env = os.environ.get("PANAV_IPA_MAPS")
-    here = Path(__file__).resolve().parent
-    cand = Path(env) if env else here.parent.parent / "shared" / "data" / "ipa_maps"
-    return cand if cand.is_dir() else None
-
 
 def score_map(png: Path, gt_png: Path, tmp: Path) -> dict:
     from PIL import Image
@@ -47,9 +38,7 @@ def score_map(png: Path, gt_png: Path, tmp: Path) -> dict:
     from panav.ingest.gridmap import load_map
     from panav.maps.occupancy import maps_from_grid_map
 
-    yaml = tmp / f"{png.stem}.yaml"
-    yaml.write_text(f"image: {png}\nresolution: 0.05\norigin: [0.0, 0.0, 0.0]\nnegate: 0\n"
-                    "occupied_thresh: 0.65\nfree_thresh: 0.196\n")
+    yaml = ipa_map_yaml(png, tmp)
     t = time.perf_counter()
     gm = load_map(yaml)
     with warnings.catch_warnings():
@@ -70,7 +59,7 @@ def score_map(png: Path, gt_png: Path, tmp: Path) -> dict:
 
 
 def bench_ipa_maps() -> list[Result]:
-    folder = _folder()
+    folder = ipa_folder()
     if folder is None:
         return [Result(22, "real maps: skipped (no ipa maps)", 0.0, "", f"set PANAV_IPA_MAPS to a folder of "
                        f"{PUBLIC_SUITE}", True, details={"skipped": True})]

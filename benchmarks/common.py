@@ -53,3 +53,41 @@ def building(preset: str, spacing_m: float, seed: int = 11):
 @functools.lru_cache(maxsize=4)
 def scene(preset: str, spacing_m: float, seed: int = 11):
     return building(preset, spacing_m, seed).scene()
+
+
+#: where ipa_room_segmentation's test maps live publicly (their licence keeps them out of this repository)
+IPA_PUBLIC_SUITE = "github.com/ipa320/ipa_coverage_planning, ipa_room_segmentation/common/files/test_maps"
+
+
+def ipa_folder():
+    """The folder of ipa's test maps: ``PANAV_IPA_MAPS``, else ``../shared/data/ipa_maps`` beside the checkout;
+    None when neither exists."""
+    import os
+    from pathlib import Path
+
+    env = os.environ.get("PANAV_IPA_MAPS")
+    cand = Path(env) if env else Path(__file__).resolve().parent.parent.parent / "shared" / "data" / "ipa_maps"
+    return cand if cand.is_dir() else None
+
+
+def ipa_map_yaml(png, folder):
+    """A map_server map (``NAME.yaml`` + ``NAME.pgm`` in ``folder``) of one of ipa's test maps, as map_saver
+    would have saved it: its grey channel only, 0.05 m per pixel, origin 0.
+
+    ipa's PNGs carry an opaque alpha channel; map_server averages alpha in as a fourth channel in trinary
+    mode, which reads their grey unknown (205) as free (see :class:`panav.ingest.gridmap.MapAlphaWarning`).
+    ipa's own evaluation reads pixels >= 250 as free, and a robot's map.pgm has no alpha: the grey channel is
+    the map."""
+    from pathlib import Path
+
+    from PIL import Image
+
+    png, folder = Path(png), Path(folder)
+    with Image.open(png) as im:
+        grey = im.convert("LA").getchannel("L") if im.mode in ("LA", "RGBA", "PA", "P") else im.convert("L")
+    pgm = folder / f"{png.stem}.pgm"
+    grey.save(pgm)
+    yaml = folder / f"{png.stem}.yaml"
+    yaml.write_text(f"image: {pgm.name}\nresolution: 0.05\norigin: [0.0, 0.0, 0.0]\nnegate: 0\n"
+                    "occupied_thresh: 0.65\nfree_thresh: 0.196\n")
+    return yaml

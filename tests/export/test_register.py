@@ -77,13 +77,13 @@ def _ring_map(path, *, yaw_deg: float = 0.0, shift=(0.0, 0.0)):
     img = np.full((H, W), 254, np.uint8)
     img[:4, :] = img[-4:, :] = 0
     img[:, :4] = img[:, -4:] = 0
-    for r in (120, 180):  # corridor walls with a door per room
+    for r in (118, 178):  # corridor walls with a door in the middle of each room (exactly symmetric)
         img[r:r + 4, :] = 0
         for c0 in range(50, W, 100):
-            img[r:r + 4, c0:c0 + 18] = 254
+            img[r:r + 4, c0 - 9:c0 + 9] = 254
     for c in range(100, W, 100):  # room walls
-        img[:120, c:c + 4] = 0
-        img[184:, c:c + 4] = 0
+        img[:118, c - 2:c + 2] = 0
+        img[182:, c - 2:c + 2] = 0
     if yaw_deg:
         pil = Image.fromarray(img).rotate(yaw_deg, expand=True, fillcolor=205, resample=Image.NEAREST)
         img = np.asarray(pil)

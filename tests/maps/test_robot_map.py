@@ -28,6 +28,28 @@ def test_decoding_follows_map_server():
     np.testing.assert_array_equal(decode_map_image(rgb), [[0, 100, -1]])
 
 
+def test_an_opaque_alpha_that_turns_grey_into_floor_is_warned_of(tmp_path):
+    """ipa's test maps are grey + opaque alpha: map_server averages the alpha in (trinary), so their grey unknown
+    (205) reads as free. panav reads them as map_server does, and says so; the same map without alpha does not."""
+    import warnings
+
+    from panav.ingest.gridmap import MapAlphaWarning
+
+    grey = np.full((40, 60), 205, np.uint8)
+    grey[10:30, 10:50] = 254
+    grey[10, 10:50] = 0
+    for name, img in (("la", np.stack([grey, np.full_like(grey, 255)], -1)), ("l", grey)):
+        Image.fromarray(img).save(tmp_path / f"{name}.png")
+        (tmp_path / f"{name}.yaml").write_text(f"image: {name}.png\nresolution: 0.05\norigin: [0, 0, 0]\n")
+    with pytest.warns(MapAlphaWarning, match="alpha channel.*unknown to free.*without alpha"):
+        la = load_map(tmp_path / "la.yaml")
+    assert la.free[0, 0] and la.occupied[10, 20]  # as map_server reads it
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", MapAlphaWarning)
+        plain = load_map(tmp_path / "l.yaml")
+    assert plain.unknown[0, 0] and plain.free[20, 20] and plain.occupied[10, 20]
+
+
 @pytest.fixture(scope="module")
 def robot_map(small_mapdir, tmp_path_factory):
     """A map_server map the robot has: the small building's Nav2 export (map.yaml + map.pgm), in its own folder."""

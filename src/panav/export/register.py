@@ -17,8 +17,11 @@ scan matching", ICRA 2009; Cartographer, slam_toolbox):
    ``fine_yaw_step_deg``, shifts of one fine cell), then by trimmed ICP of the scan's wall
    points onto the robot's occupied cells (a shrinking match distance, 2-D Kabsch steps);
    the best is polished below a cell on a narrow field interpolated between cell centres.
-4. **Sure or not.** The refined poses are scored on the fine grid (walls on walls, plus
-   ``free_weight`` x free space on free space): the best is
+4. **Sure or not.** The refined poses are scored on the fine grid both ways round (the scan's
+   walls on the robot's walls, plus ``free_weight`` x free space on free space, plus
+   ``back_weight`` x the robot's walls on the scan's own likelihood field where the scan saw
+   anything: a floor shifted by one office along a repetitive corridor puts the robot's cross
+   walls on the scan's open floor, which one way round alone sees only through the scan's walls): the best is
    kept when the runner-up (a pose more than ``distinct_m`` away at the floor's corners)
    scores below ``runner_up_share`` of it and the scan's free space lands on the robot's free
    space (``overlap_min``); else :class:`UnsureAlignmentError` names both.
@@ -61,6 +64,7 @@ overlap_min = 0.45  # share of the scan's free space that must land on the robot
 max_wall_points = 20_000  # scan wall points used (a strided sample)
 free_weight = 0.5  # weight of the free space landing on free space in a pose's score (the walls' weigh 1)
 free_penalty = 0.5  # field value taken off the robot's free cells far from any wall (unknown cells: 0)
+back_weight = 1.0  # weight of the robot's walls landing on the scan's walls (the score both ways round)
 
 
 class UnsureAlignmentError(PanavError):
@@ -154,6 +158,7 @@ class _Field:
     res: float
     L: np.ndarray  # float32 (H, W)
     free: np.ndarray  # bool (H, W)
+    seen: np.ndarray | None = None  # bool (H, W): cells the map observed (the scan's own field)
 
     def cells(self, xy: np.ndarray):
         H = self.L.shape[0]
@@ -212,6 +217,33 @@ def _field(robot: GridMap, res: float, sigma: float, margin_m: float) -> _Field:
     L[free & (d > 2 * sigma)] -= free_penalty  # a wall where the robot saw open floor contradicts it
     origin = np.array([robot.origin[0] - pad * res, robot.origin[1] - pad * res])
     return _Field(origin, res, L, free)
+
+
+def _scan_field(maps, res: float, sigma: float) -> _Field:
+    """The scan's own likelihood field (its local frame), built as the robot's: walls score, its open floor far
+    from a wall is penalised, what it never saw scores nothing."""
+    from scipy import ndimage
+
+    k = max(1, int(round(res / maps.grid.resolution)))
+    T = maps.traversable
+    obs = ~np.isnan(maps.height)
+    wall = obs & ~T
+    H, W = T.shape
+    Hc, Wc = -(-H // k), -(-W // k)
+
+    def blocks(m):
+        pad = np.zeros((Hc * k, Wc * k), bool)
+        pad[:H, :W] = m
+        return pad.reshape(Hc, k, Wc, k).any(axis=(1, 3))
+
+    occ = blocks(wall)
+    free = blocks(T) & ~occ
+    d = ndimage.distance_transform_edt(~occ) * (k * maps.grid.resolution)
+    L = np.exp(-(d * d) / (2 * sigma * sigma)).astype(np.float32)
+    L[free & (d > 2 * sigma)] -= free_penalty
+    ox, oy = maps.grid.origin_m
+    r0 = Hc * k - H  # the padded rows are at the bottom (south): the lower-left corner moves down by them
+    return _Field(np.array([ox, oy - r0 * maps.grid.resolution]), k * maps.grid.resolution, L, free, blocks(obs))
 
 
 def _turn(xy: np.ndarray, yaw: float) -> np.ndarray:
@@ -361,6 +393,7 @@ def register_to_map(bundle, robot: GridMap, *, near: tuple[float, float, float] 
     InputError
         Either map shows (almost) no walls.
     """
+    from scipy import ndimage
     from scipy.spatial import cKDTree
 
     t0 = time.perf_counter()
@@ -410,10 +443,27 @@ def register_to_map(bundle, robot: GridMap, *, near: tuple[float, float, float] 
     occ_xy = np.column_stack([ro[0] + (occ_c + 0.5) * robot.resolution,
                               ro[1] + (H - 1 - occ_r + 0.5) * robot.resolution])
     tree = cKDTree(occ_xy)
+    back = _scan_field(bundle.maps, max(fine_m, bundle.maps.grid.resolution), sigma_fine_m)
+    rr, rc = np.nonzero(robot.occupied & ndimage.binary_dilation(robot.free))  # the robot's walls that face free space
+    step = max(1, len(rr) // max_wall_points)
+    rwall_xy = np.column_stack([ro[0] + (rc[::step] + 0.5) * robot.resolution,
+                                ro[1] + (H - 1 - rr[::step] + 0.5) * robot.resolution])
+
+    def agree(yaw: float, t: np.ndarray) -> float:
+        """A pose's score both ways round: the scan's walls and free space on the robot map's
+        (:meth:`_Field.agreement`), plus ``back_weight`` x the robot's walls on the scan's own field, where the
+        scan saw anything (a floor shifted along a repetitive corridor puts the robot's cross walls on the scan's
+        open floor)."""
+        q = _turn(rwall_xy - t, -yaw)  # the robot's walls in the scan's frame
+        row, col, ok = back.cells(q)
+        ok[ok] = back.seen[row[ok], col[ok]]
+        there = float(back.L[row[ok], col[ok]].mean()) if ok.sum() >= 20 else 0.0
+        return fine.agreement(_turn(walls, yaw) + t, _turn(free, yaw) + t) + back_weight * there
+
     refined = []
     for yaw, t in picked:  # loop over a few candidates
         yaw, t = _icp(walls, tree, occ_xy, yaw, t)
-        refined.append(((yaw, t), fine.agreement(_turn(walls, yaw) + t, _turn(free, yaw) + t)))
+        refined.append(((yaw, t), agree(yaw, t)))
     refined.sort(key=lambda r: -r[1])
 
     def finish(pose):  # ICP may stop a cell or two short on cluttered maps: the field's own search, then polish
@@ -424,7 +474,7 @@ def register_to_map(bundle, robot: GridMap, *, near: tuple[float, float, float] 
             y, tt = _polish(sharp, walls, y1, t1)
             if not moved:
                 break
-        return (y, tt), fine.agreement(_turn(walls, y) + tt, _turn(free, y) + tt)
+        return (y, tt), agree(y, tt)
 
     finished = [finish(refined[0][0])]
     for pose, sc in refined[1:]:  # a different answer that scores better is finished too, and compared
@@ -441,7 +491,7 @@ def register_to_map(bundle, robot: GridMap, *, near: tuple[float, float, float] 
         if other is not None:
             p = _icp(walls, tree, occ_xy, *other)
             if _corner_distance(p, (yaw, t), corners) > distinct_m:
-                runner = (p, fine.agreement(_turn(walls, p[0]) + p[1], _turn(free, p[0]) + p[1]))
+                runner = (p, agree(*p))
     q = _turn(walls, yaw) + t
     d, _ = tree.query(q, distance_upper_bound=0.2, workers=-1)
     inl = np.isfinite(d)

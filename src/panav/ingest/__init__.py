@@ -19,7 +19,7 @@ _EXPORTS = {name: module for module, names in {
     ".e57": ("read_e57",),
     ".mesh": ("read_mesh",),
     ".raw": ("RawCloud",),
-    ".gridmap": ("GridMap", "decode_map_image", "load_map"),
+    ".gridmap": ("GridMap", "MapAlphaWarning", "decode_map_image", "load_map"),
 }.items() for name in names}
 __getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
 __all__ = sorted(_EXPORTS)
@@ -35,4 +35,4 @@ if TYPE_CHECKING:  # for type checkers and IDEs: the same names, imported eagerl
     from .e57 import read_e57
     from .mesh import read_mesh
     from .raw import RawCloud
-    from .gridmap import GridMap, decode_map_image, load_map
+    from .gridmap import GridMap, MapAlphaWarning, decode_map_image, load_map

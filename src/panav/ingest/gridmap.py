@@ -23,11 +23,17 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import DataFormatError, InputError
+from ..errors import DataFormatError, InputError, PanavWarning
 
 MODES = ("trinary", "scale", "raw")  #: map_server's image modes
 OCCUPIED, FREE, UNKNOWN = 100, 0, -1  #: map_server's cell values
 max_map_pixels = 400_000_000  # a 20 km x 20 km floor at 1 m, or 1 km x 1 km at 5 cm
+alpha_warn_share = 0.01  # [1] of the pixels: alpha turning more of them from unknown to free is warned of
+
+
+class MapAlphaWarning(PanavWarning):
+    """An opaque alpha channel, averaged in as map_server does in ``trinary`` mode, turns grey
+    (unknown) pixels into free ones; map_saver writes no alpha, so the image was made elsewhere."""
 
 
 @dataclass(frozen=True)
@@ -139,6 +145,19 @@ def _number(path: Path, d: dict, key: str, default=None, *, lo=None, hi=None) ->
     return f
 
 
+def _warn_alpha(image: Path, arr: np.ndarray, values: np.ndarray, **thresholds) -> None:
+    """Warn when the alpha channel alone makes unknown pixels free (see :class:`MapAlphaWarning`)."""
+    import warnings
+
+    without = decode_map_image(arr[..., :-1] if arr.shape[2] == 4 else arr[..., 0], mode="trinary", **thresholds)
+    turned = (values == FREE) & (without == UNKNOWN)
+    if turned.mean() > alpha_warn_share:
+        warnings.warn(f"{image.name}: its alpha channel, averaged in as map_server does in trinary mode, turns "
+                      f"{turned.mean():.0%} of the pixels from unknown to free (grey outside the walls becomes floor); "
+                      "save the image without alpha, as map_saver does", MapAlphaWarning,
+                      stacklevel=3)
+
+
 def load_map(path: str | os.PathLike) -> GridMap:
     """Read a map_server map (YAML + image), as map_server would.
 
@@ -197,4 +216,6 @@ def load_map(path: str | os.PathLike) -> GridMap:
     except (UnidentifiedImageError, OSError, Image.DecompressionBombError) as exc:
         raise DataFormatError(f"{image.name}: not a readable map image ({exc})") from None
     values = decode_map_image(arr, mode=mode, negate=negate, occupied_thresh=occ, free_thresh=free)
+    if mode == "trinary" and arr.ndim == 3 and arr.shape[2] in (2, 4):
+        _warn_alpha(image, arr, values, negate=negate, occupied_thresh=occ, free_thresh=free)
     return GridMap(str(path), str(image), res, (ox, oy, yaw), values, negate, occ, free, mode)
