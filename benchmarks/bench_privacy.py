@@ -23,7 +23,8 @@ SEEDS = range(5)
 PRESET = "area3"
 SPACING_M = 0.05  # [m] surface point spacing (coarser than the demo's 0.04 m, same maps)
 SWEEP = (0.0, 0.5, 1.0, 2.0, 4.0, 8.0)  # privacy-path's lambda [m of detour per m at exposure 1]
-BUDGETS = (1.2, 1.5, 1.8, 2.0)  # privacy-path's --max-detour R (issue 20)
+BUDGETS = (1.2, 1.5, 1.8, 2.0, 2.5, 3.0)  # privacy-path's --max-detour R (issue 20)
+RANGES_M = (1.5, 2.0, 3.0)  # [m] exposure ranges whose rank agreement with P_risk is measured (issue 20, part 4)
 FRONTIER = 4  # --frontier: privacy-frontier paths added to the candidates (issue 20)
 
 
@@ -81,6 +82,15 @@ def _one(args) -> list[dict]:
     for row, ep in zip(rows, f.episodes):  # issue 20: the privacy frontier's paths added to the candidates
         row["frontier"] = {m: {"p_risk": ep.methods[m].p_risk, "length_m": ep.methods[m].length_m,
                                "kind": ep.methods[m].kind} for m in ("shortest", "privacy", "oracle")}
+        # issue 20, part 4: which exposure range ranks the candidates (routes + frontier) as P_risk does
+        plan = json.loads((root / "ev_frontier" / ep.plan).read_text())
+        cands = plan["candidates"]
+        pr = [c["p_risk"] for c in cands]
+        row["range_rank"] = {}
+        for rng in RANGES_M:
+            E = rule_exposure(maps, ep.instruction, exclude=(ep.start, ep.goal), range_m=rng)
+            ex = [path_exposure(E, np.asarray(c["cells"]).reshape(-1, 2), maps.grid.resolution) for c in cands]
+            row["range_rank"][str(rng)] = _spearman(ex, pr)
     return rows
 
 
@@ -147,6 +157,11 @@ def summarise(rows: list[dict], sels: tuple[str, ...]) -> dict:
              "max_length_ratio": round(max(r["budgets"][str(R)]["length_ratio"] for r in rs), 4),
              "max_searches": max(r["budgets"][str(R)]["searches"] for r in rs)}
             for R in BUDGETS if all(str(R) in r.get("budgets", {}) for r in rs)]
+        per["range_rank"] = {}
+        for rng in RANGES_M:
+            v = [r["range_rank"][str(rng)] for r in rs if r.get("range_rank", {}).get(str(rng)) is not None]
+            per["range_rank"][str(rng)] = {"mean_spearman": round(sum(v) / len(v), 3) if v else None,
+                                           "episodes": len(v)}
         if all("frontier" in r for r in rs):  # the k routes plus the frontier: against A* and the routes' oracle
             per["frontier"] = {m: {"p_risk_vs_astar": round(sum(r["frontier"][m]["p_risk"] for r in rs) / astar_r, 4),
                                    "p_risk_vs_oracle": round(sum(r["frontier"][m]["p_risk"] for r in rs) / oracle_r, 4)
@@ -179,6 +194,20 @@ def frontier_markdown(summary: dict) -> str:
         cells = [f"{f[m]['p_risk_vs_astar']:.2f}, {f[m]['p_risk_vs_oracle']:.2f}, {f[m]['distance_vs_astar']:.2f}x "
                  f"({f[m]['frontier_chosen']} of {per['episodes']})" for m in ("privacy", "oracle")]
         lines.append(f"| {a} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def range_markdown(summary: dict) -> str:
+    """Mean Spearman of the exposure integral against P_risk over each episode's candidates, per exposure range."""
+    lines = ["| archetype | " + " | ".join(f"range {r:g} m" for r in RANGES_M) + " |", "|---|" + "---:|" * len(RANGES_M)]
+    for a, per in summary.items():
+        rr = per.get("range_rank", {})
+        lines.append(f"| {a} | " + " | ".join(
+            "-" if rr.get(str(r), {}).get("mean_spearman") is None else
+            f"{rr[str(r)]['mean_spearman']:.2f} ({rr[str(r)]['episodes']})" for r in RANGES_M) + " |")
+    means = [[per["range_rank"][str(r)]["mean_spearman"] for per in summary.values()
+              if per.get("range_rank", {}).get(str(r), {}).get("mean_spearman") is not None] for r in RANGES_M]
+    lines.append("| mean | " + " | ".join(f"{sum(m) / len(m):.2f}" if m else "-" for m in means) + " |")
     return "\n".join(lines)
 
 
@@ -215,6 +244,22 @@ def bench_privacy() -> list[Result]:
             out.append(Result(9, f"privacy {a}: {s} P_risk / A*", v["p_risk_vs_astar"], "x", "report (no target)", True,
                               details={**v, "choice": per["choice"], "oracle": per["oracle"],
                                        "episodes": per["episodes"], "episodes_with_choice": per["episodes_with_choice"]}))
+    from panav.planning import max_detour_default
+
+    pp = "privacy-path"
+    for a, per in summary.items():  # issue 20's targets at the default budget
+        out.append(Result(20, f"privacy-path at the default budget R = {max_detour_default:g}, {a}: P_risk / oracle",
+                          per[pp]["p_risk_vs_oracle"], "x", "<= 1.00", per[pp]["p_risk_vs_oracle"] <= 1.0,
+                          details={"p_risk_vs_astar": per[pp]["p_risk_vs_astar"],
+                                   "distance_vs_astar": per[pp]["distance_vs_astar"]}))
+    dl = summary.get("double-loaded")
+    if dl:
+        out.append(Result(20, "privacy-path at the default budget, double-loaded: P_risk / A*", dl[pp]["p_risk_vs_astar"],
+                          "x", "<= 0.25", dl[pp]["p_risk_vs_astar"] <= 0.25))
+    over = [(a, b["max_detour"], b["max_length_ratio"]) for a, per in summary.items() for b in per["budgets"]
+            if b["max_length_ratio"] > b["max_detour"] + 1e-6]
+    out.append(Result(20, "privacy-path budgets exceeded (every archetype x budget)", len(over), "", "0", not over,
+                      details={"over": over}))
     out.append(Result(9, "privacy benchmark wall time", round(wall, 1), "s", "report", True,
                       details={"table_md": table_markdown(summary, sels) + "\n\nprivacy-path along the lambda sweep "
                                "(P_risk / A*, P_risk / oracle, distance / A*):\n\n" + sweep_markdown(summary)
@@ -229,7 +274,9 @@ def bench_privacy() -> list[Result]:
                                    f"{a} {per['exposure_vs_p_risk']['mean_spearman']} "
                                    f"({per['exposure_vs_p_risk']['episodes']} episodes), "
                                    f"{per['exposure_vs_p_risk']['pairs_ordered_alike']} of "
-                                   f"{per['exposure_vs_p_risk']['candidate_pairs']} pairs" for a, per in summary.items()),
+                                   f"{per['exposure_vs_p_risk']['candidate_pairs']} pairs" for a, per in summary.items())
+                               + "\n\nthe exposure range against P_risk: mean Spearman over each episode's routes "
+                               "and frontier paths (episodes):\n\n" + range_markdown(summary),
                                "summary": summary,
                                "buildings": len(ARCHETYPES) * len(SEEDS), "episodes": len(rows)}))
     return out
@@ -244,4 +291,5 @@ if __name__ == "__main__":
     print(table_markdown(summ, s))
     print(sweep_markdown(summ))
     print(budget_markdown(summ))
+    print(range_markdown(summ))
     print(f"{len(r)} episodes in {wall:.1f} s")

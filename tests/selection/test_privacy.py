@@ -1,6 +1,8 @@
 """The offline privacy selectors: rule weights, the exposure layer they share, privacy-path."""
 from __future__ import annotations
 
+from dataclasses import replace
+
 import ast
 import pathlib
 
@@ -78,8 +80,16 @@ def test_privacy_path_is_a_candidate_of_its_own_through_transit_rooms_only(episo
     steps = np.abs(np.diff(c.path.cells.astype(int), axis=0)).max(axis=1)
     assert steps.max() == 1  # 8-connected
     rec = new.to_dict()["selection"]["privacy_path"]
-    assert rec["weights_source"] == "rule" and rec["privacy_weight"] == opts.privacy_weight
+    assert rec["weights_source"] == "rule"
+    # by default within the detour budget: the lambda found, the length within R x the shortest
+    from panav.planning import max_detour_default
+
+    assert opts.privacy_weight is None and rec["max_detour"] == max_detour_default
+    assert rec["length_ratio"] <= max_detour_default and 1 <= rec["searches"] <= rec["max_searches"]
     assert new.to_dict()["candidates"][-1]["kind"] == "privacy-path"
+    fixed = apply_selector(plan, "privacy-path", b, images, mime, replace(opts, privacy_weight=4.0))
+    rec = fixed.to_dict()["selection"]["privacy_path"]
+    assert rec["privacy_weight"] == 4.0 and "max_detour" not in rec  # a fixed lambda: no search
 
 
 def test_privacy_weight_trades_distance_for_exposure(episode):

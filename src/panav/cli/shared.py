@@ -18,6 +18,7 @@ import typer
 
 from ..errors import InputError
 from ..pipeline.plan import PlanOptions
+from ..planning.privacy_path import max_detour_default
 from ..selection import VLMOptions, fallback_names, selectors_help
 from ._params import names, with_params
 
@@ -51,11 +52,12 @@ PLANNING_PARAMS = SEARCH_PARAMS + [
     ("centre_weight", float, _opt("--centre-weight", "Extra cost near walls (0: no preference for the middle)",
                                   P.centre_weight)),
     ("centre_range_m", float, _opt("--centre-range", "Reach of that extra cost [m]", P.centre_range_m)),
-    ("privacy_weight", float, _opt("--privacy-weight", "privacy-path's lambda: metres of detour accepted to avoid "
-                                                       "walking 1 m at exposure 1", P.privacy_weight)),
+    ("privacy_weight", float, _opt("--privacy-weight", "privacy-path with a fixed lambda: metres of detour accepted "
+                                                       "to avoid walking 1 m at exposure 1 (instead of the detour "
+                                                       "budget; e.g. 4)")),
     ("max_detour", float, _opt("--max-detour", "privacy-path: the least-exposed path at most R times as long as the "
-                                               "shortest (R >= 1, e.g. 1.5: up to 50% longer; lambda searched; "
-                                               "instead of --privacy-weight)")),
+                                               "shortest (R >= 1, e.g. 1.5: up to 50% longer; lambda searched)",
+                               max_detour_default)),
     ("exposure_range_m", float, _opt("--exposure-range", "Walking distance [m] at which an occupied room's exposure "
                                                          "falls to 0", P.exposure_range_m)),
     ("frontier", int, _opt("--frontier", "Add up to N privacy-frontier paths (least-cost paths at several prices of "

@@ -132,12 +132,13 @@ def run_episode(ep: Episode, bundle, *, selectors, opts, outdir: Path, sensitive
     marks = {m: (v.length_m, v.p_risk) for m, v in methods.items()}
     curve = [(p["length_m"], p["p_risk"], f"λ={p['privacy_weight']:g}") for p in sweep]
     budget = None
-    if opts.max_detour is not None:  # the budget line: R x the shortest feasible path the λ search measured
-        rec = next((s["record"]["privacy_path"] for s in selections.values()
-                    if isinstance(s.get("record", {}).get("privacy_path"), dict)
-                    and s["record"]["privacy_path"].get("shortest_length_m")), None)
+    rec = next((s["record"]["privacy_path"] for s in selections.values()
+                if isinstance(s.get("record", {}).get("privacy_path"), dict)
+                and s["record"]["privacy_path"].get("shortest_length_m")), None)
+    if opts.detour_budget is not None and (rec or opts.max_detour is not None):
+        # the budget line (privacy-path ran within it, or it was asked for): R x the shortest feasible path
         shortest = rec["shortest_length_m"] if rec else base.length_m
-        budget = (float(opts.max_detour), float(opts.max_detour) * float(shortest))
+        budget = (float(opts.detour_budget), float(opts.detour_budget) * float(shortest))
     write_bytes_atomic(outdir / "pareto.png", render.pareto_png(
         points, front, marks, title=f"{Path(ep.area).name}: {ep.start} -> {ep.goal}", curve=curve or None,
         budget=budget))

@@ -16,7 +16,7 @@ from ..errors import InputError
 from ..maps.bundle import MapBundle
 from ..records import PlanFile
 from ..planning import Plan, plan_routes, save_plan
-from ..planning import exposure_range_default, privacy_weight_default
+from ..planning import exposure_range_default, max_detour_default, privacy_weight_default
 from ..selection import SelectionInput, SelectionOptions, VLMOptions, check_selectors, run_selector
 from ..topology import topomap_from_bundle
 
@@ -40,17 +40,25 @@ class PlanOptions:
     max_image_px: int = render.max_side_default
     image_format: str = "jpeg"  # what the VLM is sent; the files on disk are always PNG
     room_labels: bool = True
-    privacy_weight: float = privacy_weight_default  # lambda [m of detour per m at exposure 1]
-    max_detour: float | None = None  # R >= 1: privacy paths within R x the shortest (lambda searched); None: fixed
+    privacy_weight: float | None = None  # a fixed lambda [m of detour per m at exposure 1]; None: not given
+    max_detour: float | None = None  # R >= 1: privacy paths within R x the shortest (lambda searched); None: not given
     exposure_range_m: float = exposure_range_default
     profiles: tuple[tuple[str, VLMOptions], ...] = ()  # [vlm.NAME] profiles, run as vlm:NAME
     frontier: int = 0  # privacy-frontier paths added to the candidates (0: the k routes only, as the paper)
 
+    @property
+    def detour_budget(self) -> float | None:
+        """privacy-path's detour budget R: ``max_detour`` when given, none with a fixed ``privacy_weight``, else
+        :data:`panav.planning.max_detour_default`."""
+        if self.max_detour is not None:
+            return self.max_detour
+        return None if self.privacy_weight is not None else max_detour_default
+
     def selection_options(self) -> SelectionOptions:
+        lam = privacy_weight_default if self.privacy_weight is None else self.privacy_weight
         return SelectionOptions(vlm=self.vlm, profiles=dict(self.profiles), on_vlm_failure=self.on_vlm_failure,
-                                privacy_weight=self.privacy_weight, exposure_range_m=self.exposure_range_m,
-                                max_detour=self.max_detour,
-                                transit=self.transit)
+                                privacy_weight=lam, exposure_range_m=self.exposure_range_m,
+                                max_detour=self.detour_budget, transit=self.transit)
 
     def validate(self, selectors: tuple[str, ...] | None = None) -> None:
         """Check the options for running ``selectors`` (default: ``selector``); InputError otherwise."""

@@ -8,7 +8,7 @@ carried: :func:`panav.selection.room_weights`, or a VLM's answer), exposure at a
 where d_r is the *walking* distance [m] from the room to the cell: a shortest 8-connected
 path through free cells from the room's door openings (its free cells next to a free cell
 of another room), so walls shield and only what lies in front of a door is exposed. The
-room's own cells have d_r = 0. ``range_m`` (default 3 m) is roughly the distance at which
+room's own cells have d_r = 0. ``range_m`` (default 2 m) is roughly the distance at which
 a passer-by is seen and heard through an open door. Everything is in metres: nothing
 depends on the grid's size or the building's extent. The start and goal rooms are left
 out (the robot is expected there).
@@ -25,7 +25,7 @@ from numba import njit, prange
 from ..errors import InputError
 from .astar import SQRT2, _pop, _push
 
-exposure_range_default = 3.0  # [m] a door's exposure falls to zero this far away (walking)
+exposure_range_default = 2.0  # [m] a door's exposure falls to zero this far away (walking)
 
 
 @njit(cache=True, nogil=True)

@@ -65,6 +65,9 @@ def privacy_path(planner: PathPlanner, start: str, goal: str, exposure: np.ndarr
 
 
 max_detour_searches = 8  #: A* runs a detour-budget search makes at most (lambda = 0 included)
+#: privacy-path's default detour budget R (no --privacy-weight, no --max-detour): chosen from the privacy benchmark
+#: (README, "Privacy at a price")
+max_detour_default = 3.0
 lambda_max = 1024.0  # [m per m at exposure 1] beyond this more weight changes no path on a floor
 
 
