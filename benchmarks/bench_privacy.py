@@ -248,9 +248,9 @@ def bench_privacy() -> list[Result]:
 
     pp = "privacy-path"
     for a, per in summary.items():  # issue 20's targets at the default budget
-        out.append(Result(20, f"privacy-path at the default budget R = {max_detour_default:g}, {a}: P_risk / oracle",
+        out.append(Result(20, f"privacy-path at the default budget, {a}: P_risk / oracle",
                           per[pp]["p_risk_vs_oracle"], "x", "<= 1.00", per[pp]["p_risk_vs_oracle"] <= 1.0,
-                          details={"p_risk_vs_astar": per[pp]["p_risk_vs_astar"],
+                          details={"max_detour": max_detour_default, "p_risk_vs_astar": per[pp]["p_risk_vs_astar"],
                                    "distance_vs_astar": per[pp]["distance_vs_astar"]}))
     dl = summary.get("double-loaded")
     if dl:

@@ -48,6 +48,21 @@ def test_plan_records_the_budget_the_lambda_and_the_searches(small_mapdir, tmp_p
     capsys.readouterr()
 
 
+def test_privacy_path_is_within_the_default_budget_unless_lambda_is_fixed(small_mapdir, tmp_path, capsys):
+    from panav.planning import max_detour_default
+
+    common = ["-q", "plan", str(small_mapdir), "--start", "office_1", "--goal", "WC_1", "--selector", "privacy-path"]
+    assert main([*common, "-o", str(tmp_path / "d")]) == 0
+    rec = json.loads((tmp_path / "d" / "plan.json").read_text())["selection"]["privacy_path"]
+    assert rec["max_detour"] == max_detour_default == 3.0 and rec["length_ratio"] <= max_detour_default
+    assert main([*common, "--privacy-weight", "4", "-o", str(tmp_path / "f")]) == 0
+    rec = json.loads((tmp_path / "f" / "plan.json").read_text())["selection"]["privacy_path"]
+    assert rec["privacy_weight"] == 4.0 and "max_detour" not in rec and "searches" not in rec
+    capsys.readouterr()
+    assert main(["plan", "--help"]) == 0
+    assert f"(default {max_detour_default})" in " ".join(capsys.readouterr().out.split())
+
+
 @pytest.mark.parametrize("extra,needle", [(["--max-detour", "1.5", "--privacy-weight", "8"], "not both"),
                                           (["--max-detour", "0.5"], "--max-detour"),
                                           (["--max-detour", "nan"], "--max-detour")])
