@@ -162,3 +162,54 @@ def test_the_cli_says_a_missing_map_image_in_one_line(tmp_path, cli):
     code, out, err = cli("build", tmp_path / "map.yaml", "-o", tmp_path / "M")
     assert code == 2
     assert "gone.pgm does not exist" in err and "Traceback" not in err and err.count("\n") <= 2
+
+
+def _cubicles_map(path):
+    """A robot's map of two rows of open cubicles (3 m x 2.4 m, a 0.9 m stub on one side of a 2.1 m mouth) facing
+    each other across a 1.6 m corridor, with a shelf out from one cubicle's wall; 5 cm cells."""
+    res, n = 0.05, 5
+    wall = 4  # [cells] 0.2 m
+    W = n * 60 + wall
+    H = 48 + 32 + 48 + 2 * wall
+    img = np.full((H + 20, W + 20), 205, np.uint8)
+    y0, x0 = 10, 10
+    img[y0:y0 + H, x0:x0 + W] = 254
+    img[y0:y0 + wall, x0:x0 + W] = img[y0 + H - wall:y0 + H, x0:x0 + W] = 0  # outer walls
+    img[y0:y0 + H, x0:x0 + wall] = img[y0:y0 + H, x0 + W - wall:x0 + W] = 0
+    top, bottom = y0 + wall + 48, y0 + H - wall - 48  # the corridor between the rows
+    for i in range(n + 1):  # partitions from the outer wall to the corridor
+        c = x0 + i * 60
+        img[y0:top, c:c + wall] = 0
+        img[bottom:y0 + H, c:c + wall] = 0
+    for i in range(n):  # the front stubs, 0.9 m, at the corridor's edge
+        c = x0 + i * 60
+        img[top - wall:top, c:c + 18] = 0
+        img[bottom:bottom + wall, c + 42:c + 60] = 0
+    img[top - 26:top - 21, x0 + 64:x0 + 76] = 0  # a shelf 0.6 m out from a partition, half-way in: no room behind
+    Image.fromarray(img).save(path.with_suffix(".pgm"))
+    path.write_text(f"image: {path.with_suffix('.pgm').name}\nresolution: {res}\norigin: [0, 0, 0]\n")
+    return path
+
+
+def test_cubicles_open_to_a_corridor_are_rooms_of_their_own(tmp_path):
+    """A 2-D map shows no lintel: a cubicle's 2.1 m mouth is wider than any door, and two cubicles facing each
+    other across the corridor used to make one corridor segment with it. The cut from the stub's tip closes each."""
+    import warnings
+
+    from panav.maps.occupancy import maps_from_grid_map
+
+    gm = load_map(_cubicles_map(tmp_path / "cubicles.yaml"))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        made = maps_from_grid_map(gm)
+        before = maps_from_grid_map(gm, segment_options={"wall_gaps": False})
+    regions = made.segmentation.regions
+    rooms = [r for r in regions if r.type != "hallway"]
+    assert len(rooms) == 10 and all(5.8 < r.area_m2 < 8.0 for r in rooms)  # each cubicle, the shelf's too, whole
+    assert [r.type for r in regions].count("hallway") >= 1
+    assert sum(r.type == "hallway" for r in regions) + len(rooms) == len(regions)
+    halls = [r for r in regions if r.type == "hallway"]
+    assert sum(r.area_m2 for r in halls) < 16.0 * 1.6 * 1.3  # the corridor, no cubicle in it
+    assert len([r for r in before.segmentation.regions if r.type != "hallway"]) < 10  # what it was
+    doors = [p for p in made.segmentation.passages if p.kind == "door"]
+    assert len(doors) >= 10 and all(p.width_m > 1.3 for p in doors if p.width_m)  # the mouths, wider than doors

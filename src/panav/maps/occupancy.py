@@ -149,6 +149,7 @@ def maps_from_grid_map(gm: GridMap, *, rooms: str | list[RoomPolygon] = "auto", 
     if isinstance(rooms, str):
         opts = dict(segment_options or {})
         opts["resolution_m"] = max(float(opts.get("resolution_m", 0.05)), grid.resolution)
+        opts.setdefault("wall_gaps", True)  # no lintels on a 2-D map: the gaps thin walls leave close rooms
         seg = segment_free_space(free, grid=grid, overhead=None, unobserved=unknown, **opts)
         room_id = seg.labels.astype(np.int32)
         names = [(r.name, r.type) for r in seg.regions]

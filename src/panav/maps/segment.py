@@ -25,6 +25,14 @@ traversability map (``resolution_m``, 5 cm):
    free space in step 1 instead (a longer cabinet can split a room; two doors less than
    that apart join their room to the corridor); regions
    under ``min_region_m2`` join the neighbour they share most boundary with.
+   On a robot's 2-D map (``wall_gaps``), which shows no lintel, a room open to a region
+   through the gap a thin wall leaves (a cubicle's mouth, a room open to the corridor) is cut
+   off along the wall's line: from the wall's tip (a wall at most ``wall_tip_thick_max_m``
+   thick, running ``wall_tip_min_m`` behind it) straight on to the side of the next wall, at
+   most ``wall_gap_max_m``, when the part it closes off is a dead end (it touches no other
+   region) of at least ``tip_room_min_m2`` that reaches ``tip_room_depth`` x the cut's length
+   behind it. Two tips facing each other (a door, a corridor between facing partitions) are
+   left to the cores.
 6. **Corridors.** A region is a hallway when it is narrow (width, 2 x the 95th
    percentile of D, at most ``hall_width_max_m``), long (area / width^2 >=
    ``hall_elongation``) and joins at least two others. Hallways are split into
@@ -44,7 +52,8 @@ traversability map (``resolution_m``, 5 cm):
    traced into polygons (contourpy, simplified to ``resolution_m``), in the map frame.
 
 Failure modes: double doors and openings wider than ``door_width_max_m`` join the
-rooms on both sides, and so does a door that reaches the ceiling (no lintel); rooms
+rooms on both sides (on 2-D maps, unless a thin wall's tip lines the opening up; those
+cuts follow the grid's axes only), and so does a door that reaches the ceiling (no lintel); rooms
 narrower than 0.5 m vanish; corridors at an angle to the building's main axes (a
 diagonal wing) are split by runs along the main axes, which over-splits them;
 a long narrow room (a 1.5 x 6 m storeroom with two doors) may be typed hallway. See
@@ -84,6 +93,11 @@ storage_max_m2 = 4.0  # [m2] rooms smaller than this are typed storage
 min_passage_m = 0.3  # [m] shortest shared boundary that counts as a passage
 lintel_share = 0.5  # a passage is a door when structure overhead (a lintel) covers this share of its boundary
 lintel_reach_m = 0.1  # [m] a boundary cell this close to overhead structure is under a lintel
+wall_tip_min_m = 0.5  # [m] a wall ends in a tip when it runs at least this far behind its end ...
+wall_tip_thick_max_m = 0.35  # [m] ... and is at most this thick across it
+wall_gap_max_m = 3.0  # [m] the longest opening a cut from a wall's tip closes (2-D maps: cubicles, open fronts)
+tip_room_min_m2 = 2.0  # [m2] a part a cut closes off is a room of its own from this size ...
+tip_room_depth = 0.75  # ... and when it reaches at least this x the cut's length away from the cut (not a strip)
 NO_REGION = -1  #: label of a cell in no region
 
 HALLWAY, ROOM, STORAGE = "hallway", "room", "storage"
@@ -352,6 +366,96 @@ def _merge_small(labels: np.ndarray, depth: np.ndarray, min_cells: float) -> np.
             break
         labels = u.table()[labels]
     return labels
+
+
+def _tip_cuts(free: np.ndarray, res: float) -> np.ndarray:
+    """bool (H, W): cuts that close the openings a thin wall leaves: from each wall's tip straight on along the
+    wall, through free space, to the next obstacle (at most ``wall_gap_max_m``), when that obstacle is the side of
+    a wall and not another wall's tip (two tips facing each other are a door or a corridor's width: the cores
+    see to those)."""
+    occ = ~free
+    tip_min = int(np.ceil(wall_tip_min_m / res))
+    thick = int(np.floor(wall_tip_thick_max_m / res))
+    gap = int(np.floor(wall_gap_max_m / res))
+    out = np.zeros(free.shape, bool)
+    for transpose in (False, True):  # cuts along rows, then along columns
+        o = np.ascontiguousarray(occ.T if transpose else occ)
+        H, W = o.shape
+        along = _runs(o.astype(np.int32))  # obstacle runs along the line, and across it
+        across = _runs(np.ascontiguousarray(o.T).astype(np.int32)).T
+        pad = np.ones((H, W + 2), bool)
+        pad[:, 1:-1] = o
+        starts = np.argwhere(~pad[:, 1:-1] & pad[:, :-2])  # each free run's first and last cell, in row order
+        ends = np.argwhere(~pad[:, 1:-1] & pad[:, 2:])
+        r, c0, c1 = starts[:, 0], starts[:, 1], ends[:, 1]
+        inside = (c0 > 0) & (c1 < W - 1) & (c1 - c0 + 1 <= gap)
+        r, c0, c1 = r[inside], c0[inside], c1[inside]
+
+        def tip(c):
+            return (along[r, c] >= tip_min) & (across[r, c] <= thick)
+
+        cut = tip(c0 - 1) ^ tip(c1 + 1)
+        diff = np.zeros((H, W + 1), np.int32)
+        np.add.at(diff, (r[cut], c0[cut]), 1)
+        np.add.at(diff, (r[cut], c1[cut] + 1), -1)
+        m = np.cumsum(diff, axis=1)[:, :W] > 0
+        out |= m.T if transpose else m
+    return out & free
+
+
+def _close_wall_gaps(labels: np.ndarray, free: np.ndarray, res: float) -> np.ndarray:
+    """Split off the rooms that open onto a region through a gap a thin wall leaves (a cubicle's front, a room open
+    to the corridor): each cut of :func:`_tip_cuts` inside one region is taken when a part it closes off is a dead
+    end (it touches no other region) of at least ``tip_room_min_m2`` that reaches ``tip_room_depth`` x the cut's
+    length away from it; the cut's cells stay with the other part."""
+    cuts = _tip_cuts(free, res)
+    pieces, n = ndimage.label(cuts)
+    if n == 0:
+        return labels
+    labels = labels.copy()
+    min_cells = tip_room_min_m2 / (res * res)
+    nxt = int(labels.max()) + 1
+    cross = ndimage.generate_binary_structure(2, 1)
+    H, W = labels.shape
+    boxes = {}  # each region's bounding box, grown by a cell (a superset once parts are split off it)
+    for j, b in enumerate(ndimage.find_objects(labels), start=1):
+        if b is not None:
+            boxes[j] = (slice(max(0, b[0].start - 1), min(H, b[0].stop + 1)),
+                        slice(max(0, b[1].start - 1), min(W, b[1].stop + 1)))
+    for p, sl in enumerate(ndimage.find_objects(pieces), start=1):  # loop over cuts (tens to hundreds)
+        piece = pieces[sl] == p
+        under = labels[sl][piece]
+        under = under[under > 0]
+        if under.size == 0:
+            continue
+        L = int(np.bincount(under).argmax())
+        box = boxes[L]
+        region = labels[box] == L
+        cut_here = np.zeros(region.shape, bool)
+        pr, pc = np.nonzero(pieces[box] == p)
+        cut_here[pr, pc] = True
+        parts, k = ndimage.label(region & ~cut_here, structure=cross)
+        if k < 2:
+            continue
+        size = np.bincount(parts.ravel(), minlength=k + 1)
+        along_rows = np.ptp(pc) >= np.ptp(pr)  # the cut runs along a row (else along a column)
+        length = (np.ptp(pc) if along_rows else np.ptp(pr)) + 1
+        for q in range(1, k + 1):  # loop over the parts (two, mostly)
+            part = parts == q
+            if size[q] < min_cells or size[q] > size[1:].sum() - size[q]:
+                continue  # too small, or the larger side (the region goes on there)
+            qr, qc = np.nonzero(part)
+            if np.ptp(qr if along_rows else qc) + 1 < tip_room_depth * length:
+                continue  # a strip along the cut (beside a cabinet), not a room behind its mouth
+            rim = ndimage.binary_dilation(part, structure=cross) & ~part & ~cut_here
+            if np.any((labels[box][rim] > 0) & (labels[box][rim] != L)):
+                continue  # it opens onto another region too: a stretch of corridor, not a room
+            sub = labels[box]
+            sub[part] = nxt
+            boxes[nxt] = box
+            nxt += 1
+    return labels
+
 
 
 def _runs(labels: np.ndarray) -> np.ndarray:
@@ -679,7 +783,8 @@ def segment_free_space(traversable: np.ndarray, *, grid: Grid, resolution_m: flo
                        door_width_max_m: float = door_width_max_default, min_region_m2: float = min_region_default,
                        hall_width_max_m: float = hall_width_max_default,
                        hall_elongation: float = hall_elongation_default,
-                       overhead: np.ndarray | None = None, unobserved: np.ndarray | None = None) -> Segmentation:
+                       overhead: np.ndarray | None = None, unobserved: np.ndarray | None = None,
+                       wall_gaps: bool = False) -> Segmentation:
     """Split the free space of a traversability map into rooms and corridor segments.
 
     Parameters
@@ -703,6 +808,10 @@ def segment_free_space(traversable: np.ndarray, *, grid: Grid, resolution_m: flo
         Cells no point was seen in (``isnan(maps.height)``): patches of them no longer
         than ``unseen_fill_m`` count as free, so a sparse scan's speckled floor is not
         taken for clutter. Observed obstacles are never filled.
+    wall_gaps : bool, keyword-only
+        Also split off the rooms that open onto a region through the gap a thin wall leaves
+        (cubicles, rooms open to a corridor; :func:`_close_wall_gaps`): for a robot's 2-D map,
+        where no lintel tells a wide doorway from an alcove.
 
     Returns
     -------
@@ -748,6 +857,8 @@ def segment_free_space(traversable: np.ndarray, *, grid: Grid, resolution_m: flo
 
     labels = u.table()[labels]
     labels = _merge_small(labels, depth, min_region_m2 / cell)
+    if wall_gaps:
+        labels = _compact(_close_wall_gaps(labels, free, res))
     n = int(labels.max())
     area = np.bincount(labels.ravel(), minlength=n + 1)[1:] * cell
     width = _widths(labels, depth)
