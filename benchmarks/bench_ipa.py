@@ -101,4 +101,50 @@ def bench_ipa_maps() -> list[Result]:
     return out
 
 
-BENCHES = [bench_ipa_maps]
+def bench_synthetic_robot_maps() -> list[Result]:
+    """The wall-line cuts of 2-D maps (``wall_gaps``) on robot maps of the synthetic archetypes (seed 1; clean, and
+    with 2 % speckle and 25 clutter blobs), scored the ipa way against the floor's true rooms: they must not split
+    rooms that have doors (nothing is held out here, so this guards the held-out maps' plain offices)."""
+    from panav.evaluation.segmentation import score_ipa
+    from panav.ingest.gridmap import load_map
+    from panav.maps.occupancy import maps_from_grid_map
+    from panav.pipeline import build_bundle
+    from panav.synth import synthesize
+    from panav.synth.robotmap import robot_map
+
+    rows = []
+    with tempfile.TemporaryDirectory() as td, warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        tmp = Path(td)
+        for arch in ("double-loaded", "core", "wings", "ring"):
+            b = build_bundle(synthesize(tmp / arch, preset="area3", archetype=arch, seed=1,
+                                        formats=("s3dis",))["s3dis"]).bundle
+            for label, speckle, blobs in (("clean", 0.0, 0), ("speckle + clutter", 0.02, 25)):
+                rm = robot_map(b.maps, tmp / arch / label.replace(" ", ""), yaw_rad=0.0, shift_m=(0.0, 0.0),
+                               speckle=speckle, blobs=blobs, missing=0.0)
+                gm = load_map(rm.yaml)
+                H, W = gm.values.shape
+                rr, cc = np.indices((H, W))
+                r2, c2 = b.maps.grid.world_to_cell((gm.origin[0] + (cc + 0.5) * gm.resolution).ravel(),
+                                                   (gm.origin[1] + (H - 1 - rr + 0.5) * gm.resolution).ravel())
+                ok = b.maps.grid.contains(r2, c2)
+                t = np.full(H * W, -1)
+                t[ok] = b.maps.room_id[r2[ok], c2[ok]]
+                truth = np.where(gm.free.ravel(), t + 1, 0).reshape(H, W)
+                got = {}
+                for cuts in (False, True):
+                    m = maps_from_grid_map(gm, segment_options={"wall_gaps": cuts}).maps
+                    got[cuts] = score_ipa(np.where(gm.free, m.room_id, -1), truth)
+                rows.append({"floor": f"{arch}, {label}", **{f"{k}_{c}": round(getattr(got[c], k), 4)
+                             for c in (False, True) for k in ("recall", "precision", "matched_share")}})
+    worst = min(r["matched_share_True"] - r["matched_share_False"] for r in rows)
+    lines = ["| robot map | recall, no cuts / cuts | precision | rooms at IoU >= 0.5 |", "|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r['floor']} | {r['recall_False']:.3f} / {r['recall_True']:.3f} | {r['precision_False']:.3f} / "
+                     f"{r['precision_True']:.3f} | {r['matched_share_False']:.3f} / {r['matched_share_True']:.3f} |")
+    return [Result(22, "synthetic robot maps: rooms at IoU >= 0.5, wall-line cuts - none (worst)", round(worst, 4), "",
+                   ">= 0 (the cuts split no room with a door)", worst >= 0, details={"rows": rows,
+                                                                                    "table_md": "\n".join(lines)})]
+
+
+BENCHES = [bench_ipa_maps, bench_synthetic_robot_maps]
