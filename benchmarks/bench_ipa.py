@@ -142,7 +142,7 @@ def bench_synthetic_robot_maps() -> list[Result]:
     for r in rows:
         lines.append(f"| {r['floor']} | {r['recall_False']:.3f} / {r['recall_True']:.3f} | {r['precision_False']:.3f} / "
                      f"{r['precision_True']:.3f} | {r['matched_share_False']:.3f} / {r['matched_share_True']:.3f} |")
-    return [Result(22, "synthetic robot maps: rooms at IoU >= 0.5, wall-line cuts - none (worst)", round(worst, 4), "",
+    return [Result(22, "synthetic robot maps: wall-line cuts against none, worst change of rooms matched", round(worst, 4), "",
                    ">= 0 (the cuts split no room with a door)", worst >= 0, details={"rows": rows,
                                                                                     "table_md": "\n".join(lines)})]
 
