@@ -44,7 +44,7 @@ def _privacy_tables() -> str:
     return md + "\n" if md else "*No privacy benchmark results yet: run `make bench`.*\n"
 
 
-_TABLE = __import__("re").compile(r"<!-- panav:table (?P<name>[^>]+?) -->")
+_TABLE = __import__("re").compile(r"<!-- panav:table (?P<name>.+?) -->")
 
 
 def _named_table(name: str) -> str:
