@@ -457,7 +457,6 @@ def _close_wall_gaps(labels: np.ndarray, free: np.ndarray, res: float) -> np.nda
     return labels
 
 
-
 def _runs(labels: np.ndarray) -> np.ndarray:
     """Length [cells] of the run of equal non-zero labels along each row that holds each cell."""
     H, W = labels.shape
