@@ -378,11 +378,12 @@ def _tip_cuts(free: np.ndarray, res: float) -> np.ndarray:
     thick = int(np.floor(wall_tip_thick_max_m / res))
     gap = int(np.floor(wall_gap_max_m / res))
     out = np.zeros(free.shape, bool)
+    row_runs = _runs(occ.astype(np.int32))  # obstacle runs along the rows and along the columns, once
+    col_runs = _runs(np.ascontiguousarray(occ.T).astype(np.int32)).T
     for transpose in (False, True):  # cuts along rows, then along columns
         o = np.ascontiguousarray(occ.T if transpose else occ)
         H, W = o.shape
-        along = _runs(o.astype(np.int32))  # obstacle runs along the line, and across it
-        across = _runs(np.ascontiguousarray(o.T).astype(np.int32)).T
+        along, across = (col_runs.T, row_runs.T) if transpose else (row_runs, col_runs)  # along the line, across it
         pad = np.ones((H, W + 2), bool)
         pad[:, 1:-1] = o
         starts = np.argwhere(~pad[:, 1:-1] & pad[:, :-2])  # each free run's first and last cell, in row order
