@@ -13,8 +13,9 @@ per map). Scores as ipa's evaluation computes them
 (:func:`panav.evaluation.segmentation.score_ipa`): the ground-truth rooms are the
 8-connected free components of ``NAME_gt_segmentation.png`` (>= 250, > 100 px), panav's
 segments are counted on the map's free pixels. Two readings: panav's segments as built
-(corridors split S3DIS-style at junctions and every 10 m), and with all hallway segments
-taken as one region (ipa's ground truth draws a building's corridors as one room).
+(corridors split S3DIS-style at junctions and every 10 m, the route graph's nodes), and with
+each corridor whole (the hallway segments of one corridor, ``Region.corridor``, as one region:
+ipa's ground truth draws a building's connected corridors as one room).
 """
 from __future__ import annotations
 
@@ -48,14 +49,15 @@ def score_map(png: Path, gt_png: Path, tmp: Path) -> dict:
     truth = ipa_truth_rooms(np.asarray(Image.open(gt_png)))
     maps = made.maps
     labels = np.where(gm.free, maps.room_id, -1)
-    hall = np.array([r.type == "hallway" for r in maps.rooms] + [False])
-    one = int(np.flatnonzero(hall)[0]) if hall.any() else -1
-    merged = np.where((labels >= 0) & hall[np.maximum(labels, 0)], one, labels)
+    corridor = {r.name: r.corridor for r in made.segmentation.regions}
+    first: dict[str, int] = {}  # each corridor's segments take the id of its first
+    whole_id = np.array([first.setdefault(corridor.get(r.name) or r.name, i) for i, r in enumerate(maps.rooms)] + [-1])
+    merged = np.where(labels >= 0, whole_id[labels], -1)
     s, m = score_ipa(labels, truth), score_ipa(merged, truth)
     return {"map": png.stem, "seconds": round(seconds, 3), "rooms_true": s.n_true, "segments": s.n_found,
             "recall": round(s.recall, 4), "precision": round(s.precision, 4), "iou50": round(s.matched_share, 4),
-            "recall_halls_one": round(m.recall, 4), "precision_halls_one": round(m.precision, 4),
-            "iou50_halls_one": round(m.matched_share, 4), "cells": int(gm.values.size)}
+            "recall_whole": round(m.recall, 4), "precision_whole": round(m.precision, 4),
+            "iou50_whole": round(m.matched_share, 4), "cells": int(gm.values.size)}
 
 
 def bench_ipa_maps() -> list[Result]:
@@ -73,12 +75,12 @@ def bench_ipa_maps() -> list[Result]:
     if not rows:
         return [Result(22, "real maps: skipped (no ipa maps)", 0.0, "", f"no NAME.png + NAME_gt_segmentation.png "
                        f"in {folder}", True, details={"skipped": True})]
-    lines = ["| map | true rooms | segments | recall | precision | IoU >= 0.5 | corridors as one: recall / "
+    lines = ["| map | true rooms | segments | recall | precision | IoU >= 0.5 | each corridor whole: recall / "
              "precision / IoU >= 0.5 | s |", "|---|---:|---:|---:|---:|---:|---|---:|"]
     for r in rows:
         lines.append(f"| {r['map']} | {r['rooms_true']} | {r['segments']} | {r['recall']:.3f} | {r['precision']:.3f} | "
-                     f"{r['iou50']:.3f} | {r['recall_halls_one']:.3f} / {r['precision_halls_one']:.3f} / "
-                     f"{r['iou50_halls_one']:.3f} | {r['seconds']:.2f} |")
+                     f"{r['iou50']:.3f} | {r['recall_whole']:.3f} / {r['precision_whole']:.3f} / "
+                     f"{r['iou50_whole']:.3f} | {r['seconds']:.2f} |")
     real = [r for r in rows if r["map"].split("_furnitures")[0] in REAL_SCANS]
 
     def mean(key, rs=real):
@@ -91,8 +93,12 @@ def bench_ipa_maps() -> list[Result]:
                details=details),
         Result(22, "real maps (SLAM scans): precision", mean("precision"), "", ">= 0.95", mean("precision") >= 0.95),
         Result(22, "real maps (SLAM scans): rooms at IoU >= 0.5", mean("iou50"), "", ">= 0.90", mean("iou50") >= 0.90),
-        Result(22, "real maps (SLAM scans), corridors as one: precision", mean("precision_halls_one"), "",
-               "reported", True),
+        Result(22, "real maps (SLAM scans), each corridor whole: recall", mean("recall_whole"), "", ">= 0.95",
+               mean("recall_whole") >= 0.95),
+        Result(22, "real maps (SLAM scans), each corridor whole: precision", mean("precision_whole"), "", ">= 0.95",
+               mean("precision_whole") >= 0.95),
+        Result(22, "real maps (SLAM scans), each corridor whole: rooms at IoU >= 0.5", mean("iou50_whole"), "",
+               ">= 0.90", mean("iou50_whole") >= 0.90),
         Result(22, "real maps (plans): rooms at IoU >= 0.5", mean("iou50", [r for r in rows if r not in real]), "",
                "reported", True),
         Result(22, "real maps: slowest map, read and segmented", round(max(r["seconds"] for r in rows), 3), "s",
@@ -142,9 +148,12 @@ def bench_synthetic_robot_maps() -> list[Result]:
     for r in rows:
         lines.append(f"| {r['floor']} | {r['recall_False']:.3f} / {r['recall_True']:.3f} | {r['precision_False']:.3f} / "
                      f"{r['precision_True']:.3f} | {r['matched_share_False']:.3f} / {r['matched_share_True']:.3f} |")
+    worst_recall = min(r["recall_True"] - r["recall_False"] for r in rows)
     return [Result(22, "synthetic robot maps: wall-line cuts against none, worst change of rooms matched", round(worst, 4), "",
                    ">= 0 (the cuts split no room with a door)", worst >= 0, details={"rows": rows,
-                                                                                    "table_md": "\n".join(lines)})]
+                                                                                    "table_md": "\n".join(lines)}),
+            Result(22, "synthetic robot maps: wall-line cuts against none, worst change of recall", round(worst_recall, 4),
+                   "", ">= -0.005 (no room loses a piece to a cut)", worst_recall >= -0.005)]
 
 
 BENCHES = [bench_ipa_maps, bench_synthetic_robot_maps]

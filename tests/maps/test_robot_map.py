@@ -205,7 +205,7 @@ def test_cubicles_open_to_a_corridor_are_rooms_of_their_own(tmp_path):
         before = maps_from_grid_map(gm, segment_options={"wall_gaps": False})
     regions = made.segmentation.regions
     rooms = [r for r in regions if r.type != "hallway"]
-    assert len(rooms) == 10 and all(5.8 < r.area_m2 < 8.0 for r in rooms)  # each cubicle, the shelf's too, whole
+    assert len(rooms) == 10 and all(5.6 < r.area_m2 < 8.0 for r in rooms)  # each cubicle (6.7 m2 inside), the shelf's too, whole
     assert [r.type for r in regions].count("hallway") >= 1
     assert sum(r.type == "hallway" for r in regions) + len(rooms) == len(regions)
     halls = [r for r in regions if r.type == "hallway"]
@@ -213,3 +213,73 @@ def test_cubicles_open_to_a_corridor_are_rooms_of_their_own(tmp_path):
     assert len([r for r in before.segmentation.regions if r.type != "hallway"]) < 10  # what it was
     doors = [p for p in made.segmentation.passages if p.kind == "door"]
     assert len(doors) >= 10 and all(p.width_m > 1.3 for p in doors if p.width_m)  # the mouths, wider than doors
+
+
+def _open_fronts_map(path):
+    """A robot's map (5 cm cells) of a 20 x 8 m floor: a 2.5 m corridor along the south; north of it an alcove
+    between two walls that both stop at the corridor (2.2 m front), a room whose front is the 3.3 m gap between a
+    wall stopping 0.5 m short of the corridor and a wall along it, and an office with a 0.9 m door, an open door
+    leaf (one cell thick) and a round blob of clutter near its north wall."""
+    res = 0.05
+
+    def c(m):  # [m] -> cells
+        return int(round(m / res))
+
+    H, W, t = c(8.0), c(20.0), c(0.2)
+    y0, x0 = 10, 10
+    img = np.full((H + 20, W + 20), 205, np.uint8)
+
+    def row(y):  # [m] north of the south wall's inside -> image row
+        return y0 + H - t - c(y)
+
+    img[y0:y0 + H, x0:x0 + W] = 254
+    img[y0:y0 + t, x0:x0 + W] = img[y0 + H - t:y0 + H, x0:x0 + W] = 0
+    img[y0:y0 + H, x0:x0 + t] = img[y0:y0 + H, x0 + W - t:x0 + W] = 0
+    img[y0:row(2.5), x0 + c(2.0):x0 + c(2.0) + t] = 0  # the alcove's walls, both stopping at the corridor
+    img[y0:row(3.0), x0 + c(4.2):x0 + c(4.2) + t] = 0  # ... the second one 0.5 m short of it
+    img[row(2.5):row(2.5) + t, x0 + c(7.5):x0 + c(10.0) + t] = 0  # the open room's wall along the corridor
+    img[y0:row(2.5) + t, x0 + c(10.0):x0 + c(10.0) + t] = 0  # the office's west wall
+    img[row(2.5):row(2.5) + t, x0 + c(10.0):x0 + W] = 0  # the office's south wall ...
+    img[row(2.5):row(2.5) + t, x0 + c(14.0):x0 + c(14.9)] = 254  # ... with its door
+    img[row(2.5) - c(0.9):row(2.5), x0 + c(14.9):x0 + c(14.9) + 1] = 0  # the open door leaf
+    yy, xx = np.mgrid[0:img.shape[0], 0:img.shape[1]]
+    img[(yy - row(4.6)) ** 2 + (xx - (x0 + c(15.3))) ** 2 <= c(0.3) ** 2] = 0  # clutter, 0.9 m off the north wall
+    Image.fromarray(img).save(path.with_suffix(".pgm"))
+    path.write_text(f"image: {path.with_suffix('.pgm').name}\nresolution: {res}\norigin: [0, 0, 0]\n")
+    return path
+
+
+def test_open_fronts_between_wall_tips_are_closed_and_an_office_stays_whole(tmp_path):
+    """An alcove's front between two wall ends, and a room open through the offset gap between the tips of two
+    walls, are rooms of their own (no lintel on a 2-D map says so; the cut between the tips does); the office's door
+    leaf and clutter cut nothing; the corridor's segments name the one corridor they are."""
+    import warnings
+
+    from panav.maps.occupancy import maps_from_grid_map
+    from panav.maps.segment import segmentation_dict
+
+    gm = load_map(_open_fronts_map(tmp_path / "fronts.yaml"))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        made = maps_from_grid_map(gm)
+        before = maps_from_grid_map(gm, segment_options={"wall_gaps": False})
+    regions = made.segmentation.regions
+
+    def at(x, y, seg=made.segmentation):  # the region at (x, y) [m] north of the floor's south-west inside corner
+        r, c = seg.grid.world_to_cell(0.7 + x, 0.7 + y)
+        return int(seg.labels[int(r), int(c)])
+
+    alcove, open_room, office, corridor = at(3.1, 5.0), at(7.0, 5.0), at(15.0, 5.5), at(5.0, 1.2)
+    assert len({alcove, open_room, office, corridor}) == 4 and min(alcove, open_room, office, corridor) >= 0
+    assert regions[alcove].type == regions[open_room].type == regions[office].type == "room"
+    assert 9.0 < regions[alcove].area_m2 < 12.5  # 2.0 x 5.3 m, not a piece of the corridor
+    assert 26.0 < regions[open_room].area_m2 < 33.0  # 5.6 x 5.3 m, whole, no strip of the corridor in it
+    assert 45.0 < regions[office].area_m2 < 56.0  # 9.8 x 5.3 m: the leaf and the blob split nothing
+    assert regions[corridor].type == "hallway"
+    halls = [r for r in regions if r.type == "hallway"]
+    assert len(halls) >= 2 and {r.corridor for r in halls} == {"corridor_1"}  # the segments of one 20 m corridor
+    assert all(r.corridor == "" for r in regions if r.type != "hallway")
+    assert [r.get("corridor") for r in segmentation_dict(made.segmentation)["regions"]] == [r.corridor or None
+                                                                                            for r in regions]
+    old = before.segmentation  # what it was: both open fronts onto the corridor
+    assert at(3.1, 5.0, old) == at(5.0, 1.2, old) and at(7.0, 5.0, old) == at(5.0, 1.2, old)

@@ -93,9 +93,16 @@ storage_max_m2 = 4.0  # [m2] rooms smaller than this are typed storage
 min_passage_m = 0.3  # [m] shortest shared boundary that counts as a passage
 lintel_share = 0.5  # a passage is a door when structure overhead (a lintel) covers this share of its boundary
 lintel_reach_m = 0.1  # [m] a boundary cell this close to overhead structure is under a lintel
-wall_tip_min_m = 0.5  # [m] a wall ends in a tip when it runs at least this far behind its end ...
-wall_tip_thick_max_m = 0.35  # [m] ... and is at most this thick across it
-wall_gap_max_m = 3.0  # [m] the longest opening a cut from a wall's tip closes (2-D maps: cubicles, open fronts)
+wall_tip_min_m = 0.5  # [m] a wall's tip is told in a disc of this radius round it (the wall runs this far behind) ...
+wall_tip_thick_max_m = 0.35  # [m] ... where the wall is at most this thick
+tip_offset_min = 0.4  # ... and its cells' centroid lies this x the radius behind the tip (0.5 for a straight end)
+tip_near_m = 0.15  # [m] a cut ending this close to a wall's tip ends on the tip
+tip_gap_max_m = 4.5  # [m] the longest cut between two walls' tips (2-D maps: a room's open front, an alcove)
+wall_gap_max_m = 4.5  # [m] the longest cut from a wall's tip straight on along its line to a wall across it
+wall_line_deg = 20.0  # [deg] ... within this of the wall's axis
+cut_axis_deg = 25.0  # [deg] a cut between two tips runs within this of the building's axes, or along its wall
+tip_fan_deg = 135.0  # [deg] rays from a tip fan out this far either side of the wall's axis ...
+tip_ray_step_deg = 4.0  # [deg] ... this far apart
 tip_room_min_m2 = 2.0  # [m2] a part a cut closes off is a room of its own from this size ...
 tip_room_depth = 0.75  # ... and when it reaches at least this x the cut's length away from the cut (not a strip)
 NO_REGION = -1  #: label of a cell in no region
@@ -119,6 +126,10 @@ class Region:
         (x, y) [m] map frame: centroid of its cells.
     polygon_m : ndarray of float64, shape (K, 2)
         Outline (x, y) [m] map frame, open ring.
+    corridor : str
+        For a hallway segment, the corridor it is a segment of (``corridor_1``): the connected
+        corridor region before it was split at junctions and every ``hall_segment_max_m``, as
+        hand-drawn ground truths (ipa's) draw a corridor; empty for rooms.
     """
 
     name: str
@@ -127,6 +138,7 @@ class Region:
     width_m: float
     center_m: tuple[float, float]
     polygon_m: np.ndarray
+    corridor: str = ""
 
 
 @dataclass(frozen=True)
@@ -368,54 +380,156 @@ def _merge_small(labels: np.ndarray, depth: np.ndarray, min_cells: float) -> np.
     return labels
 
 
-def _tip_cuts(free: np.ndarray, res: float) -> np.ndarray:
-    """bool (H, W): cuts that close the openings a thin wall leaves: from each wall's tip straight on along the
-    wall, through free space, to the next obstacle (at most ``wall_gap_max_m``), when that obstacle is the side of
-    a wall and not another wall's tip (two tips facing each other are a door or a corridor's width: the cores
-    see to those)."""
+def _wall_tips(free: np.ndarray, res: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The tips of thin walls: obstacle cells on the free space's edge where a wall at most
+    ``wall_tip_thick_max_m`` thick ends, told in a disc of radius ``wall_tip_min_m`` round each cell (few obstacle
+    cells, no thick core, their centroid off the cell by ``tip_offset_min`` x the radius; a box's corner has a thick
+    core, a wall's side or a T-junction a near centroid).
+
+    Returns
+    -------
+    tips : ndarray of int64, shape (T, 2)
+        (row, col) of one cell per tip (the one furthest from its disc's centroid).
+    axis : ndarray of float64, shape (T, 2)
+        Unit (drow, dcol): the wall's axis at the tip (the principal axis of the disc's obstacle cells), pointing out
+        of the wall into the free space.
+    near : ndarray of bool, shape (H, W)
+        Cells within ``tip_near_m`` of a tip-like cell: a cut that ends there ends on a wall's tip.
+    """
+    from scipy.signal import fftconvolve
+
     occ = ~free
-    tip_min = int(np.ceil(wall_tip_min_m / res))
-    thick = int(np.floor(wall_tip_thick_max_m / res))
-    gap = int(np.floor(wall_gap_max_m / res))
-    out = np.zeros(free.shape, bool)
-    row_runs = _runs(occ.astype(np.int32))  # obstacle runs along the rows and along the columns, once
-    col_runs = _runs(np.ascontiguousarray(occ.T).astype(np.int32)).T
-    for transpose in (False, True):  # cuts along rows, then along columns
-        o = np.ascontiguousarray(occ.T if transpose else occ)
-        H, W = o.shape
-        along, across = (col_runs.T, row_runs.T) if transpose else (row_runs, col_runs)  # along the line, across it
-        pad = np.ones((H, W + 2), bool)
-        pad[:, 1:-1] = o
-        starts = np.argwhere(~pad[:, 1:-1] & pad[:, :-2])  # each free run's first and last cell, in row order
-        ends = np.argwhere(~pad[:, 1:-1] & pad[:, 2:])
-        r, c0, c1 = starts[:, 0], starts[:, 1], ends[:, 1]
-        inside = (c0 > 0) & (c1 < W - 1) & (c1 - c0 + 1 <= gap)
-        r, c0, c1 = r[inside], c0[inside], c1[inside]
+    H, W = occ.shape
+    R = max(2, int(round(wall_tip_min_m / res)))
+    thick = wall_tip_thick_max_m / res
+    yy, xx = np.mgrid[-R:R + 1, -R:R + 1]
+    disc = xx * xx + yy * yy <= R * R
+    count = fftconvolve(occ.astype(np.float32), disc.astype(np.float32), mode="same")  # the disc is symmetric
+    # no thick core within the disc: the nearest obstacle cell deeper than a thin wall's middle is further than R
+    deep = ndimage.distance_transform_edt(occ) > thick / 2 + 1
+    thin = ndimage.distance_transform_edt(~deep) > R if deep.any() else np.ones(occ.shape, bool)
+    edge = occ & ndimage.binary_dilation(free, structure=np.ones((3, 3), bool))
+    cand = edge & (count <= 1.2 * R * thick) & (count >= 0.5 * R) & thin
+    cr, cc = np.nonzero(cand)
+    dy, dx = yy[disc], xx[disc]  # (K,) the disc's offsets
+    rr, cl = cr[:, None] + dy[None, :], cc[:, None] + dx[None, :]  # (N, K)
+    inside = (rr >= 0) & (rr < H) & (cl >= 0) & (cl < W)
+    o = np.zeros(rr.shape, bool)
+    o[inside] = occ[rr[inside], cl[inside]]
+    n = np.maximum(o.sum(axis=1), 1)
+    my, mx = (o * dy).sum(axis=1) / n, (o * dx).sum(axis=1) / n  # centroid offset [cells]
+    off = np.hypot(my, mx)
+    syy = (o * dy * dy).sum(axis=1) / n - my * my
+    sxx = (o * dx * dx).sum(axis=1) / n - mx * mx
+    sxy = (o * dy * dx).sum(axis=1) / n - my * mx
+    ang = 0.5 * np.arctan2(2 * sxy, sxx - syy)  # the principal axis (of the 2x2 covariance), from the col axis
+    ay, ax = np.sin(ang), np.cos(ang)
+    flip = ay * my + ax * mx > 0  # point away from the wall's cells
+    ay, ax = np.where(flip, -ay, ay), np.where(flip, -ax, ax)
+    keep = off >= tip_offset_min * R
+    # the wall runs on behind its tip, along its axis (a corner of two walls has free space behind it, diagonally)
+    back = np.arange(1, R + 1)
+    br = np.rint(cr[:, None] - ay[:, None] * back).astype(np.int64)
+    bc = np.rint(cc[:, None] - ax[:, None] * back).astype(np.int64)
+    ob = np.ones(br.shape, bool)
+    inmap = (br >= 0) & (br < H) & (bc >= 0) & (bc < W)
+    ob[inmap] = occ[br[inmap], bc[inmap]]
+    keep &= ob.mean(axis=1) >= 0.8
+    tipmask = np.zeros(occ.shape, bool)
+    tipmask[cr[keep], cc[keep]] = True
+    near = ndimage.binary_dilation(tipmask, iterations=max(1, int(round(tip_near_m / res))))
+    lab, k = ndimage.label(tipmask, structure=np.ones((3, 3), bool))
+    if k == 0:
+        return np.zeros((0, 2), np.int64), np.zeros((0, 2)), near
+    which = lab[cr[keep], cc[keep]]
+    order = np.lexsort((-off[keep], which))  # per tip, its cell furthest from the centroid first
+    first = order[np.r_[True, which[order][1:] != which[order][:-1]]]
+    tips = np.column_stack([cr[keep][first], cc[keep][first]]).astype(np.int64)
+    axis = np.column_stack([ay[keep][first], ax[keep][first]])
+    return tips, axis, near
 
-        def tip(c):
-            return (along[r, c] >= tip_min) & (across[r, c] <= thick)
 
-        cut = tip(c0 - 1) ^ tip(c1 + 1)
-        diff = np.zeros((H, W + 1), np.int32)
-        np.add.at(diff, (r[cut], c0[cut]), 1)
-        np.add.at(diff, (r[cut], c1[cut] + 1), -1)
-        m = np.cumsum(diff, axis=1)[:, :W] > 0
-        out |= m.T if transpose else m
-    return out & free
+def _tip_cuts(free: np.ndarray, res: float) -> list[tuple[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
+    """Straight cuts that close the openings thin walls leave, on a robot's 2-D map: from each wall's tip
+    (:func:`_wall_tips`), rays fanned ``tip_fan_deg`` either side of the wall's axis run through the free space to
+    the first obstacle; a ray is a cut when it is the shortest of its neighbours (it ends on a corner, a tip or the
+    foot of a wall) and it either ends on another wall's tip within ``tip_gap_max_m`` (an opening between two
+    walls) or goes straight on along the wall's line, within ``wall_line_deg``, to a wall within
+    ``wall_gap_max_m`` (a partition's open end). A ray across a room to a wall's side is no cut.
+
+    Returns
+    -------
+    list of (length, rows, cols, tip, normal)
+        Shortest first: the cut's length [cells], its free cells (int64 (L,) each: an 8-connected line, which
+        blocks 4-connected paths), the tip (row, col) it starts at and the unit normal (drow, dcol) to the cut.
+    """
+    tips, axis, near = _wall_tips(free, res)
+    if len(tips) == 0:
+        return []
+    H, W = free.shape
+    reach = max(wall_gap_max_m, tip_gap_max_m) / res
+    fan = np.deg2rad(np.arange(-tip_fan_deg, tip_fan_deg + 1e-9, tip_ray_step_deg))  # (A,)
+    theta = np.arctan2(axis[:, 0], axis[:, 1])[:, None] + fan[None, :]  # (T, A)
+    steps = np.arange(1.0, reach + 1.0, 0.5)  # half a cell: consecutive samples are 8-neighbours
+    ri = np.rint(tips[:, 0, None, None] + np.sin(theta)[:, :, None] * steps).astype(np.int64)  # (T, A, S)
+    ci = np.rint(tips[:, 1, None, None] + np.cos(theta)[:, :, None] * steps).astype(np.int64)
+    inside = (ri >= 0) & (ri < H) & (ci >= 0) & (ci < W)
+    f = np.zeros(ri.shape, bool)
+    f[inside] = free[ri[inside], ci[inside]]
+    hit = (np.cumsum(f, axis=2) > 0) & ~f & inside  # an obstacle after the ray has left its own wall
+    any_hit = hit.any(axis=2)
+    first = hit.argmax(axis=2)
+    dist = np.where(any_hit, steps[first], np.inf)  # (T, A) [cells]
+    pad = np.pad(dist, ((0, 0), (1, 1)), constant_values=np.inf)
+    t_idx, a_idx = np.indices(dist.shape)
+    end_r, end_c = ri[t_idx, a_idx, first], ci[t_idx, a_idx, first]
+    on_tip = near[np.clip(end_r, 0, H - 1), np.clip(end_c, 0, W - 1)]
+    # a ray along the wall's line ends on a wall across it: obstacle either side of its end, along the cut's normal,
+    # for ``wall_tip_min_m`` (a blob of clutter or a cabinet's corner is no wall)
+    K = max(2, int(round(wall_tip_min_m / res)))
+    side = np.arange(-K, K + 1)
+    occ = ~free
+    wall = np.zeros(dist.shape, float)
+    for deeper in (0.0, 1.0):  # at the end's depth, or a cell further in (a one-cell wall's rounding)
+        er = end_r + deeper * np.sin(theta)
+        ec = end_c + deeper * np.cos(theta)
+        sr = np.rint(er[..., None] + np.cos(theta)[..., None] * side).astype(np.int64)  # (T, A, 2K + 1)
+        sc = np.rint(ec[..., None] - np.sin(theta)[..., None] * side).astype(np.int64)
+        o = np.ones(sr.shape, bool)  # off the map counts as wall
+        inmap = (sr >= 0) & (sr < H) & (sc >= 0) & (sc < W)
+        o[inmap] = occ[sr[inmap], sc[inmap]]
+        wall = np.maximum(wall, o.mean(axis=2))
+    across = wall >= 0.8
+    ok = (np.isfinite(dist) & (dist <= pad[:, :-2]) & (dist <= pad[:, 2:]) & (dist * res >= door_width_min)
+          & ((on_tip & (dist * res <= tip_gap_max_m))  # to another wall's tip
+             | ((np.abs(fan)[None, :] <= np.deg2rad(wall_line_deg)) & across & (dist * res <= wall_gap_max_m))))
+    dev = np.mod(theta - _dominant_angle(free), np.pi / 2)
+    dev = np.minimum(dev, np.pi / 2 - dev)  # off the building's nearest axis [rad]
+    ok &= (dev <= np.deg2rad(cut_axis_deg)) | (np.abs(fan)[None, :] <= np.deg2rad(wall_line_deg))
+    ok &= ~(np.pad(ok, ((0, 0), (1, 0)))[:, :-1] & (pad[:, :-2] == dist))  # one ray of a plateau of equal ones
+    cuts = []
+    for t, a in zip(*np.nonzero(ok)):  # loop over the cuts (tens to hundreds)
+        n = first[t, a]
+        keep = f[t, a, :n]
+        th = theta[t, a]
+        cuts.append((float(dist[t, a]), ri[t, a, :n][keep], ci[t, a, :n][keep], tips[t],
+                     np.array([np.cos(th), -np.sin(th)])))
+    cuts.sort(key=lambda c: c[0])
+    return cuts
 
 
 def _close_wall_gaps(labels: np.ndarray, free: np.ndarray, res: float) -> np.ndarray:
-    """Split off the rooms that open onto a region through a gap a thin wall leaves (a cubicle's front, a room open
-    to the corridor): each cut of :func:`_tip_cuts` inside one region is taken when a part it closes off is a dead
-    end (it touches no other region) of at least ``tip_room_min_m2`` that reaches ``tip_room_depth`` x the cut's
-    length away from it; the cut's cells stay with the other part."""
+    """Split off the rooms that open onto a region through a gap thin walls leave (a cubicle's front, a room open
+    to the corridor, an alcove between two walls). A cut of :func:`_tip_cuts` inside one region is taken when a
+    part it closes off is a dead end (it touches no other region) of at least ``tip_room_min_m2`` that reaches
+    ``tip_room_depth`` x the cut's length away from it; the cut's cells stay with the other part. The cuts are
+    tried smallest room first (so a cut across a corridor's end, behind which rooms open, finds those rooms split
+    off already and is no dead end)."""
     cuts = _tip_cuts(free, res)
-    pieces, n = ndimage.label(cuts)
-    if n == 0:
+    if not cuts:
         return labels
     labels = labels.copy()
     min_cells = tip_room_min_m2 / (res * res)
-    nxt = int(labels.max()) + 1
     cross = ndimage.generate_binary_structure(2, 1)
     H, W = labels.shape
     boxes = {}  # each region's bounding box, grown by a cell (a superset once parts are split off it)
@@ -423,38 +537,53 @@ def _close_wall_gaps(labels: np.ndarray, free: np.ndarray, res: float) -> np.nda
         if b is not None:
             boxes[j] = (slice(max(0, b[0].start - 1), min(H, b[0].stop + 1)),
                         slice(max(0, b[1].start - 1), min(W, b[1].stop + 1)))
-    for p, sl in enumerate(ndimage.find_objects(pieces), start=1):  # loop over cuts (tens to hundreds)
-        piece = pieces[sl] == p
-        under = labels[sl][piece]
+
+    def room_behind(cut):
+        """(the cut's region, its box, the room's cells in the box) of the room the cut closes off, or None."""
+        length, cr, cc, tip, normal = cut
+        under = labels[cr, cc]
         under = under[under > 0]
         if under.size == 0:
-            continue
+            return None
         L = int(np.bincount(under).argmax())
         box = boxes[L]
-        region = labels[box] == L
-        cut_here = np.zeros(region.shape, bool)
-        pr, pc = np.nonzero(pieces[box] == p)
-        cut_here[pr, pc] = True
-        parts, k = ndimage.label(region & ~cut_here, structure=cross)
+        sub = labels[box]
+        r0, c0 = box[0].start, box[1].start
+        inbox = (cr >= r0) & (cr < box[0].stop) & (cc >= c0) & (cc < box[1].stop)
+        cut_here = np.zeros(sub.shape, bool)
+        cut_here[cr[inbox] - r0, cc[inbox] - c0] = True
+        parts, k = ndimage.label((sub == L) & ~cut_here, structure=cross)
         if k < 2:
-            continue
+            return None
         size = np.bincount(parts.ravel(), minlength=k + 1)
-        along_rows = np.ptp(pc) >= np.ptp(pr)  # the cut runs along a row (else along a column)
-        length = (np.ptp(pc) if along_rows else np.ptp(pr)) + 1
-        for q in range(1, k + 1):  # loop over the parts (two, mostly)
-            part = parts == q
+        for q in np.argsort(size[1:], kind="stable") + 1:  # loop over the parts (two, mostly), smallest first
             if size[q] < min_cells or size[q] > size[1:].sum() - size[q]:
                 continue  # too small, or the larger side (the region goes on there)
+            part = parts == q
             qr, qc = np.nonzero(part)
-            if np.ptp(qr if along_rows else qc) + 1 < tip_room_depth * length:
+            reach = np.abs((qr + r0 - tip[0]) * normal[0] + (qc + c0 - tip[1]) * normal[1]).max()
+            if reach + 1 < tip_room_depth * length:
                 continue  # a strip along the cut (beside a cabinet), not a room behind its mouth
             rim = ndimage.binary_dilation(part, structure=cross) & ~part & ~cut_here
-            if np.any((labels[box][rim] > 0) & (labels[box][rim] != L)):
+            if np.any((sub[rim] > 0) & (sub[rim] != L)):
                 continue  # it opens onto another region too: a stretch of corridor, not a room
-            sub = labels[box]
-            sub[part] = nxt
-            boxes[nxt] = box
-            nxt += 1
+            return L, box, part
+        return None
+
+    sized = []
+    for i, cut in enumerate(cuts):  # loop over cuts (tens to hundreds): the room each closes off as things are
+        found = room_behind(cut)
+        if found is not None:
+            sized.append((int(found[2].sum()), i))
+    nxt = int(labels.max()) + 1
+    for _, i in sorted(sized):
+        found = room_behind(cuts[i])  # again: an earlier cut may have changed its region
+        if found is None:
+            continue
+        L, box, part = found
+        labels[box][part] = nxt
+        boxes[nxt] = box
+        nxt += 1
     return labels
 
 
@@ -774,7 +903,8 @@ def segmentation_dict(seg: Segmentation, options: dict | None = None) -> dict:
     return {"method": "distance-transform cores + watershed (panav.maps.segment)",
             "options": {k: float(v) for k, v in (options or {}).items()},
             "regions": [{"name": r.name, "type": r.type, "area_m2": round(r.area_m2, 2), "width_m": round(r.width_m, 2),
-                         "center_m": [round(v, 3) for v in r.center_m]} for r in seg.regions],
+                         "center_m": [round(v, 3) for v in r.center_m]} | ({"corridor": r.corridor} if r.corridor else {})
+                        for r in seg.regions],
             "passages": [{"a": p.a, "b": p.b, "kind": p.kind, "center_m": [round(v, 3) for v in p.center_m],
                           "width_m": round(p.width_m, 2)} for p in seg.passages]}
 
@@ -869,12 +999,15 @@ def segment_free_space(traversable: np.ndarray, *, grid: Grid, resolution_m: flo
         elong = np.concatenate([[0.0], area / np.maximum(width[1:], res) ** 2])
     hall = (width <= hall_width_max_m) & (elong >= hall_elongation) & (degree >= 2)
     hall[0] = False
+    whole = labels
     labels, hall = _split_corridors(labels, hall, np.maximum(width / res, 1.0), depth, hall_segment_min_m2 / cell,
                                     hall_segment_max_m / res, cut_clearance_m / res)
-    return _finish(labels, hall, depth, grid, k, res)
+    parent = np.zeros(int(labels.max()) + 1, np.int64)  # each segment's region before the corridors were split
+    parent[labels.ravel()] = whole.ravel()
+    return _finish(labels, hall, depth, grid, k, res, parent)
 
 
-def _finish(labels, hall, depth, grid: Grid, k: int, res: float) -> Segmentation:
+def _finish(labels, hall, depth, grid: Grid, k: int, res: float, parent: np.ndarray) -> Segmentation:
     n = int(labels.max())
     cell = res * res
     # grow into the walls (not into other regions' free cells)
@@ -896,6 +1029,7 @@ def _finish(labels, hall, depth, grid: Grid, k: int, res: float) -> Segmentation
     band = np.floor(mr * res / 1.0)
     ids = sorted(range(1, n + 1), key=lambda j: (band[j], mc[j]))
     counters: dict[str, int] = {}
+    corridors: dict[int, str] = {}  # region before the split -> corridor name, in reading order
     regions, new_id = [], np.full(n + 1, NO_REGION, np.int32)
     objs = ndimage.find_objects(grown)
     for j in ids:  # loop over regions, each traced on its bounding box
@@ -914,8 +1048,9 @@ def _finish(labels, hall, depth, grid: Grid, k: int, res: float) -> Segmentation
         counters[rtype] = counters.get(rtype, 0) + 1
         new_id[j] = len(regions)
         cx, cy = to_world(mr[j], mc[j])[0]
+        corridor = corridors.setdefault(int(parent[j]), f"corridor_{len(corridors) + 1}") if hall[j] else ""
         regions.append(Region(f"{rtype}_{counters[rtype]}", rtype, float(count[j] * cell), float(width[j]),
-                              (float(cx), float(cy)), poly))
+                              (float(cx), float(cy)), poly, corridor))
     final = np.where(grown > 0, new_id[grown], NO_REGION).astype(np.int32)
     passages = []
     for (a, b), r, cl, d in _boundary_pieces(np.where(labels > 0, new_id[labels] + 1, 0), depth):
