@@ -91,7 +91,12 @@ def bench_ipa_maps() -> list[Result]:
     out = [
         Result(22, "real maps (SLAM scans): recall", mean("recall"), "", ">= 0.95", mean("recall") >= 0.95,
                details=details),
-        Result(22, "real maps (SLAM scans): precision", mean("precision"), "", ">= 0.95", mean("precision") >= 0.95),
+        Result(22, "real maps (SLAM scans): precision", mean("precision"), "", ">= 0.95", mean("precision") >= 0.95,
+               details={"table_md": "\n".join([
+                   f"| SLAM maps, mean of {len(real)} | recall | precision | rooms at IoU >= 0.5 |", "|---|---:|---:|---:|",
+                   f"| as built | {mean('recall'):.3f} | {mean('precision'):.3f} | {mean('iou50'):.3f} |",
+                   f"| each corridor whole | {mean('recall_whole'):.3f} | {mean('precision_whole'):.3f} | "
+                   f"{mean('iou50_whole'):.3f} |", "| target | 0.95 | 0.95 | 0.90 |"])}),
         Result(22, "real maps (SLAM scans): rooms at IoU >= 0.5", mean("iou50"), "", ">= 0.90", mean("iou50") >= 0.90),
         Result(22, "real maps (SLAM scans), each corridor whole: recall", mean("recall_whole"), "", ">= 0.95",
                mean("recall_whole") >= 0.95),

@@ -77,9 +77,9 @@ def ipa_map_yaml(png, folder):
     ipa's PNGs carry an opaque alpha channel; map_server averages alpha in as a fourth channel in trinary
     mode, which reads their grey unknown (205) as free (see :class:`panav.ingest.gridmap.MapAlphaWarning`).
     ipa's own evaluation reads pixels >= 250 as free, and a robot's map.pgm has no alpha: the grey channel is
-    the map, with ipa's reading of it: pixels >= 250 are free (254), lighter greys under 250 (the fill of
-    drawn walls, which map_server's default ``free_thresh`` would read as floor) unknown (205), darker ones
-    as they are."""
+    the map, with ipa's reading of it: pixels >= 250 are free (254), the light greys under 250 (the fill of
+    drawn walls and furniture, which map_server's default ``free_thresh`` would read as floor) occupied (0),
+    darker ones as they are (black walls occupied, the grey outside unknown)."""
     from pathlib import Path
 
     import numpy as np
@@ -89,9 +89,9 @@ def ipa_map_yaml(png, folder):
     with Image.open(png) as im:
         grey = im.convert("LA").getchannel("L") if im.mode in ("LA", "RGBA", "PA", "P") else im.convert("L")
     v = np.asarray(grey)
-    # ipa's evaluation and segmentations read pixels < 250 as not free; map_server's default
-    # free_thresh (0.196) would read their light grey wall fills (206-249) as floor
-    v = np.where(v >= 250, 254, np.minimum(v, 205)).astype(np.uint8)
+    # ipa's evaluation and segmentations read pixels < 250 as obstacles; map_server's default
+    # free_thresh (0.196) would read their light grey fills of walls and furniture (206-249) as floor
+    v = np.where(v >= 250, 254, np.where(v > 205, 0, v)).astype(np.uint8)
     pgm = folder / f"{png.stem}.pgm"
     Image.fromarray(v).save(pgm)
     yaml = folder / f"{png.stem}.yaml"

@@ -26,13 +26,16 @@ traversability map (``resolution_m``, 5 cm):
    that apart join their room to the corridor); regions
    under ``min_region_m2`` join the neighbour they share most boundary with.
    On a robot's 2-D map (``wall_gaps``), which shows no lintel, a room open to a region
-   through the gap a thin wall leaves (a cubicle's mouth, a room open to the corridor) is cut
-   off along the wall's line: from the wall's tip (a wall at most ``wall_tip_thick_max_m``
-   thick, running ``wall_tip_min_m`` behind it) straight on to the side of the next wall, at
-   most ``wall_gap_max_m``, when the part it closes off is a dead end (it touches no other
-   region) of at least ``tip_room_min_m2`` that reaches ``tip_room_depth`` x the cut's length
-   behind it. Two tips facing each other (a door, a corridor between facing partitions) are
-   left to the cores.
+   through the gap thin walls leave (a cubicle's mouth, a room open to the corridor, an alcove
+   between two walls) is cut off along a straight line from a wall's tip. A tip is the end of a
+   wall at most ``wall_tip_thick_max_m`` thick that runs ``wall_tip_min_m`` on behind it. From
+   each, rays fan out ``tip_fan_deg`` either side of the wall's axis to the first obstacle; a ray
+   that is the shortest of its neighbours is a cut when it ends on another wall's tip within
+   ``tip_gap_max_m`` and runs within ``cut_axis_deg`` of the building's axes (or along its own
+   wall), or when it goes on along its wall's line (within ``wall_line_deg``) to a wall across it
+   within ``wall_gap_max_m`` (not a blob of clutter). A cut is taken, smallest room first, when
+   the part it closes off is a dead end (it touches no other region) of at least
+   ``tip_room_min_m2`` that reaches ``tip_room_depth`` x the cut's length behind it.
 6. **Corridors.** A region is a hallway when it is narrow (width, 2 x the 95th
    percentile of D, at most ``hall_width_max_m``), long (area / width^2 >=
    ``hall_elongation``) and joins at least two others. Hallways are split into
@@ -52,8 +55,9 @@ traversability map (``resolution_m``, 5 cm):
    traced into polygons (contourpy, simplified to ``resolution_m``), in the map frame.
 
 Failure modes: double doors and openings wider than ``door_width_max_m`` join the
-rooms on both sides (on 2-D maps, unless a thin wall's tip lines the opening up; those
-cuts follow the grid's axes only), and so does a door that reaches the ceiling (no lintel); rooms
+rooms on both sides (on 2-D maps, unless thin walls' tips line the opening up: a room open
+through a gap wider than ``tip_gap_max_m``, or one that also opens onto a second region, stays
+joined), and so does a door that reaches the ceiling (no lintel); rooms
 narrower than 0.5 m vanish; corridors at an angle to the building's main axes (a
 diagonal wing) are split by runs along the main axes, which over-splits them;
 a long narrow room (a 1.5 x 6 m storeroom with two doors) may be typed hallway. See
@@ -404,12 +408,16 @@ def _wall_tips(free: np.ndarray, res: float) -> tuple[np.ndarray, np.ndarray, np
     thick = wall_tip_thick_max_m / res
     yy, xx = np.mgrid[-R:R + 1, -R:R + 1]
     disc = xx * xx + yy * yy <= R * R
-    count = fftconvolve(occ.astype(np.float32), disc.astype(np.float32), mode="same")  # the disc is symmetric
+    o32, d32 = occ.astype(np.float32), disc.astype(np.float32)
+    count = fftconvolve(o32, d32, mode="same")  # the disc is symmetric
+    # the centroid's offset [cells] from each cell (the kernels are odd: convolving is minus correlating)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        off_grid = np.hypot(fftconvolve(o32, d32 * yy, mode="same"), fftconvolve(o32, d32 * xx, mode="same")) / count
     # no thick core within the disc: the nearest obstacle cell deeper than a thin wall's middle is further than R
     deep = ndimage.distance_transform_edt(occ) > thick / 2 + 1
     thin = ndimage.distance_transform_edt(~deep) > R if deep.any() else np.ones(occ.shape, bool)
     edge = occ & ndimage.binary_dilation(free, structure=np.ones((3, 3), bool))
-    cand = edge & (count <= 1.2 * R * thick) & (count >= 0.5 * R) & thin
+    cand = edge & (count <= 1.2 * R * thick) & (count >= 0.5 * R) & thin & (off_grid >= tip_offset_min * R - 0.5)
     cr, cc = np.nonzero(cand)
     dy, dx = yy[disc], xx[disc]  # (K,) the disc's offsets
     rr, cl = cr[:, None] + dy[None, :], cc[:, None] + dx[None, :]  # (N, K)
@@ -452,10 +460,12 @@ def _wall_tips(free: np.ndarray, res: float) -> tuple[np.ndarray, np.ndarray, np
 def _tip_cuts(free: np.ndarray, res: float) -> list[tuple[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
     """Straight cuts that close the openings thin walls leave, on a robot's 2-D map: from each wall's tip
     (:func:`_wall_tips`), rays fanned ``tip_fan_deg`` either side of the wall's axis run through the free space to
-    the first obstacle; a ray is a cut when it is the shortest of its neighbours (it ends on a corner, a tip or the
-    foot of a wall) and it either ends on another wall's tip within ``tip_gap_max_m`` (an opening between two
-    walls) or goes straight on along the wall's line, within ``wall_line_deg``, to a wall within
-    ``wall_gap_max_m`` (a partition's open end). A ray across a room to a wall's side is no cut.
+    the first obstacle. A ray is a cut when it is the shortest of its neighbours (it ends on a corner, a tip or the
+    foot of a wall) and either ends on another wall's tip within ``tip_gap_max_m``, running within
+    ``cut_axis_deg`` of the building's axes (an opening between two walls' ends), or goes on along its wall's line
+    (within ``wall_line_deg``) to a wall across it within ``wall_gap_max_m`` (a partition's open end; obstacle for
+    ``wall_tip_min_m`` either side of where it ends, so not a blob of clutter). A ray across a room to a wall's side
+    is no cut.
 
     Returns
     -------
@@ -467,53 +477,52 @@ def _tip_cuts(free: np.ndarray, res: float) -> list[tuple[float, np.ndarray, np.
     if len(tips) == 0:
         return []
     H, W = free.shape
+    occ = ~free
     reach = max(wall_gap_max_m, tip_gap_max_m) / res
     fan = np.deg2rad(np.arange(-tip_fan_deg, tip_fan_deg + 1e-9, tip_ray_step_deg))  # (A,)
-    theta = np.arctan2(axis[:, 0], axis[:, 1])[:, None] + fan[None, :]  # (T, A)
+    along = np.abs(fan)[None, :] <= np.deg2rad(wall_line_deg)
     steps = np.arange(1.0, reach + 1.0, 0.5)  # half a cell: consecutive samples are 8-neighbours
-    ri = np.rint(tips[:, 0, None, None] + np.sin(theta)[:, :, None] * steps).astype(np.int64)  # (T, A, S)
-    ci = np.rint(tips[:, 1, None, None] + np.cos(theta)[:, :, None] * steps).astype(np.int64)
-    inside = (ri >= 0) & (ri < H) & (ci >= 0) & (ci < W)
-    f = np.zeros(ri.shape, bool)
-    f[inside] = free[ri[inside], ci[inside]]
-    hit = (np.cumsum(f, axis=2) > 0) & ~f & inside  # an obstacle after the ray has left its own wall
-    any_hit = hit.any(axis=2)
-    first = hit.argmax(axis=2)
-    dist = np.where(any_hit, steps[first], np.inf)  # (T, A) [cells]
-    pad = np.pad(dist, ((0, 0), (1, 1)), constant_values=np.inf)
-    t_idx, a_idx = np.indices(dist.shape)
-    end_r, end_c = ri[t_idx, a_idx, first], ci[t_idx, a_idx, first]
-    on_tip = near[np.clip(end_r, 0, H - 1), np.clip(end_c, 0, W - 1)]
-    # a ray along the wall's line ends on a wall across it: obstacle either side of its end, along the cut's normal,
-    # for ``wall_tip_min_m`` (a blob of clutter or a cabinet's corner is no wall)
     K = max(2, int(round(wall_tip_min_m / res)))
     side = np.arange(-K, K + 1)
-    occ = ~free
-    wall = np.zeros(dist.shape, float)
-    for deeper in (0.0, 1.0):  # at the end's depth, or a cell further in (a one-cell wall's rounding)
-        er = end_r + deeper * np.sin(theta)
-        ec = end_c + deeper * np.cos(theta)
-        sr = np.rint(er[..., None] + np.cos(theta)[..., None] * side).astype(np.int64)  # (T, A, 2K + 1)
-        sc = np.rint(ec[..., None] - np.sin(theta)[..., None] * side).astype(np.int64)
-        o = np.ones(sr.shape, bool)  # off the map counts as wall
-        inmap = (sr >= 0) & (sr < H) & (sc >= 0) & (sc < W)
-        o[inmap] = occ[sr[inmap], sc[inmap]]
-        wall = np.maximum(wall, o.mean(axis=2))
-    across = wall >= 0.8
-    ok = (np.isfinite(dist) & (dist <= pad[:, :-2]) & (dist <= pad[:, 2:]) & (dist * res >= door_width_min)
-          & ((on_tip & (dist * res <= tip_gap_max_m))  # to another wall's tip
-             | ((np.abs(fan)[None, :] <= np.deg2rad(wall_line_deg)) & across & (dist * res <= wall_gap_max_m))))
-    dev = np.mod(theta - _dominant_angle(free), np.pi / 2)
-    dev = np.minimum(dev, np.pi / 2 - dev)  # off the building's nearest axis [rad]
-    ok &= (dev <= np.deg2rad(cut_axis_deg)) | (np.abs(fan)[None, :] <= np.deg2rad(wall_line_deg))
-    ok &= ~(np.pad(ok, ((0, 0), (1, 0)))[:, :-1] & (pad[:, :-2] == dist))  # one ray of a plateau of equal ones
+    axis_rad = _dominant_angle(free)
     cuts = []
-    for t, a in zip(*np.nonzero(ok)):  # loop over the cuts (tens to hundreds)
-        n = first[t, a]
-        keep = f[t, a, :n]
-        th = theta[t, a]
-        cuts.append((float(dist[t, a]), ri[t, a, :n][keep], ci[t, a, :n][keep], tips[t],
-                     np.array([np.cos(th), -np.sin(th)])))
+    for lo in range(0, len(tips), 128):  # tips in blocks: the rays' samples, (T, A, S), stay tens of MB
+        tp = tips[lo:lo + 128]
+        theta = np.arctan2(axis[lo:lo + 128, 0], axis[lo:lo + 128, 1])[:, None] + fan[None, :]  # (T, A)
+        ri = np.rint(tp[:, 0, None, None] + np.sin(theta)[:, :, None] * steps).astype(np.int64)  # (T, A, S)
+        ci = np.rint(tp[:, 1, None, None] + np.cos(theta)[:, :, None] * steps).astype(np.int64)
+        inside = (ri >= 0) & (ri < H) & (ci >= 0) & (ci < W)
+        f = np.zeros(ri.shape, bool)
+        f[inside] = free[ri[inside], ci[inside]]
+        hit = (np.cumsum(f, axis=2) > 0) & ~f & inside  # an obstacle after the ray has left its own wall
+        first = hit.argmax(axis=2)
+        dist = np.where(hit.any(axis=2), steps[first], np.inf)  # (T, A) [cells]
+        pad = np.pad(dist, ((0, 0), (1, 1)), constant_values=np.inf)
+        t_idx, a_idx = np.indices(dist.shape)
+        end_r, end_c = ri[t_idx, a_idx, first], ci[t_idx, a_idx, first]
+        on_tip = near[np.clip(end_r, 0, H - 1), np.clip(end_c, 0, W - 1)]
+        wall = np.zeros(dist.shape)  # the share of obstacle either side of the end, along the cut's normal
+        for deeper in (0.0, 1.0):  # at the end's depth, or a cell further in (a one-cell wall's rounding)
+            sr = np.rint((end_r + deeper * np.sin(theta))[..., None]
+                         + np.cos(theta)[..., None] * side).astype(np.int64)  # (T, A, 2K + 1)
+            sc = np.rint((end_c + deeper * np.cos(theta))[..., None]
+                         - np.sin(theta)[..., None] * side).astype(np.int64)
+            o = np.ones(sr.shape, bool)  # off the map counts as wall
+            inmap = (sr >= 0) & (sr < H) & (sc >= 0) & (sc < W)
+            o[inmap] = occ[sr[inmap], sc[inmap]]
+            wall = np.maximum(wall, o.mean(axis=2))
+        dev = np.mod(theta - axis_rad, np.pi / 2)
+        dev = np.minimum(dev, np.pi / 2 - dev)  # off the building's nearest axis [rad]
+        ok = (np.isfinite(dist) & (dist <= pad[:, :-2]) & (dist <= pad[:, 2:]) & (dist * res >= door_width_min)
+              & ((on_tip & (dist * res <= tip_gap_max_m) & ((dev <= np.deg2rad(cut_axis_deg)) | along))
+                 | (along & (wall >= 0.8) & (dist * res <= wall_gap_max_m))))
+        ok &= ~(np.pad(ok, ((0, 0), (1, 0)))[:, :-1] & (pad[:, :-2] == dist))  # one ray of a plateau of equal ones
+        for t, a in zip(*np.nonzero(ok)):  # loop over the cuts (tens to hundreds)
+            n = first[t, a]
+            keep = f[t, a, :n]
+            th = theta[t, a]
+            cuts.append((float(dist[t, a]), ri[t, a, :n][keep], ci[t, a, :n][keep], tp[t],
+                         np.array([np.cos(th), -np.sin(th)])))
     cuts.sort(key=lambda c: c[0])
     return cuts
 
