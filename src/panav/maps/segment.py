@@ -386,9 +386,10 @@ def _merge_small(labels: np.ndarray, depth: np.ndarray, min_cells: float) -> np.
 
 def _wall_tips(free: np.ndarray, res: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The tips of thin walls: obstacle cells on the free space's edge where a wall at most
-    ``wall_tip_thick_max_m`` thick ends, told in a disc of radius ``wall_tip_min_m`` round each cell (few obstacle
-    cells, no thick core, their centroid off the cell by ``tip_offset_min`` x the radius; a box's corner has a thick
-    core, a wall's side or a T-junction a near centroid).
+    ``wall_tip_thick_max_m`` thick ends, told in a disc of radius ``wall_tip_min_m`` round each cell: few obstacle
+    cells, no thick core, their centroid off the cell by ``tip_offset_min`` x the radius, and the wall running on
+    behind the cell along its axis for the radius. A box's corner has a thick core, a wall's side or a T-junction a
+    near centroid, the corner of two walls free space behind it (diagonally).
 
     Returns
     -------
