@@ -357,27 +357,32 @@ def check_output_dir(target: str | os.PathLike, *, kind: str | None = None, forc
     if exists and replaces and os.path.ismount(full):
         raise InputError(f"{what} {target} is a mount point; panav replaces its output folder as a whole",
                          hint="give a folder inside it")
-    if exists and any(target.iterdir()):
-        marker = read_marker(target)
-        foreign = foreign_files(target, marker) if marker is not None else []
-        problem = None
-        if marker is None:
-            problem = f"{what} {target} is a folder panav did not write"
-        elif kind is not None and marker["kind"] != kind:
-            problem = f"{what} {target} holds a panav {marker['kind']}, not a {kind}" + (
-                f", and files panav did not write: {_named(foreign)}" if foreign else "")
-        elif foreign:
-            problem = f"{what} {target} holds files panav did not write: {_named(foreign)}"
-        if problem is not None:
-            if replaces and (marker is None or foreign):  # the folder is swapped as a whole: they would be lost
-                raise InputError(f"{problem}; refusing to replace it (replacing it would delete files panav did not "
-                                 "write, even with --force)", hint="give a new or empty folder, or move those files")
-            if not force:
-                raise InputError(f"{problem}; refusing to {'replace' if replaces else 'write into'} it",
-                                 hint="give a new or empty folder (or move those files), or --force")
-            warnings.warn(f"--force: {'replacing' if replaces else 'writing into'} {target} ({problem.split(' is ')[-1]}"
-                          f"{'' if replaces else '; the files panav did not write stay and stay yours'})",
-                          PanavWarning, stacklevel=2)
+    problem, marker, foreign = None, None, []
+    try:
+        lock = folder_lock(target) if exists else contextlib.nullcontext()
+        with lock:  # a panav run writing into it holds this lock: what it writes is seen whole, after it
+            if exists and any(target.iterdir()):
+                marker = read_marker(target)
+                foreign = foreign_files(target, marker) if marker is not None else []
+                if marker is None:
+                    problem = f"{what} {target} is a folder panav did not write"
+                elif kind is not None and marker["kind"] != kind:
+                    problem = f"{what} {target} holds a panav {marker['kind']}, not a {kind}" + (
+                        f", and files panav did not write: {_named(foreign)}" if foreign else "")
+                elif foreign:
+                    problem = f"{what} {target} holds files panav did not write: {_named(foreign)}"
+    except OSError as exc:
+        raise InputError(f"{what} {target} cannot be read ({exc.strerror or exc})", hint="give a folder you can read") from None
+    if problem is not None:
+        if replaces and (marker is None or foreign):  # the folder is swapped as a whole: they would be lost
+            raise InputError(f"{problem}; refusing to replace it (replacing it would delete files panav did not "
+                             "write, even with --force)", hint="give a new or empty folder, or move those files")
+        if not force:
+            raise InputError(f"{problem}; refusing to {'replace' if replaces else 'write into'} it",
+                             hint="give a new or empty folder (or move those files), or --force")
+        warnings.warn(f"--force: {'replacing' if replaces else 'writing into'} {target} ({problem.split(' is ')[-1]}"
+                      f"{'' if replaces else '; the files panav did not write stay and stay yours'})",
+                      PanavWarning, stacklevel=2)
     parent = full.parent if not exists else full
     while not parent.exists():
         parent = parent.parent

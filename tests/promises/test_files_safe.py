@@ -179,3 +179,26 @@ def test_a_labelled_map_is_still_panavs_and_the_demo_reruns(tmp_path, capsys):
     (m / "mine.txt").unlink()
     assert remove_panav_output(m, "plan") is False and remove_panav_output(m, "map bundle") is True
     assert not m.exists()
+
+
+def test_the_output_check_waits_for_a_panav_run_writing_into_the_folder(tmp_path):
+    """A second run's check of -o sees the first run's folder whole: while the first holds the folder's lock (its
+    marker half-written: a temporary file, no marker yet), the check waits instead of calling the folder the user's."""
+    import threading
+
+    from panav._io import check_output_dir, folder_lock, write_marker
+
+    out = tmp_path / "ev"
+    out.mkdir()
+    half = out / ".marker.tmp"
+    half.write_text("")
+    seen = []
+    with folder_lock(out):
+        check = threading.Thread(target=lambda: seen.append(check_output_dir(out, kind="evaluation", replaces=False)))
+        check.start()
+        check.join(0.5)
+        assert check.is_alive() and not seen  # it waits for the writer
+        half.unlink()
+        write_marker(out, "evaluation")
+    check.join(10)
+    assert seen == [True]
