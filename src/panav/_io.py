@@ -359,9 +359,8 @@ def check_output_dir(target: str | os.PathLike, *, kind: str | None = None, forc
                          hint="give a folder inside it")
     problem, marker, foreign = None, None, []
     try:
-        lock = folder_lock(target) if exists else contextlib.nullcontext()
-        with lock:  # a panav run writing into it holds this lock: what it writes is seen whole, after it
-            if exists and any(target.iterdir()):
+        with folder_lock(target) if exists else contextlib.nullcontext():  # a panav run writing into it holds this
+            if exists and any(target.iterdir()):  # lock: what it writes is seen whole, after it
                 marker = read_marker(target)
                 foreign = foreign_files(target, marker) if marker is not None else []
                 if marker is None:

@@ -191,18 +191,22 @@ def _cubicles_map(path):
     return path
 
 
-def test_cubicles_open_to_a_corridor_are_rooms_of_their_own(tmp_path):
-    """A 2-D map shows no lintel: a cubicle's 2.1 m mouth is wider than any door, and two cubicles facing each
-    other across the corridor used to make one corridor segment with it. The cut from the stub's tip closes each."""
+def _segmented(yaml):
+    """The map's ``--rooms auto`` maps with the wall-tip cuts (the default for map input) and without them."""
     import warnings
 
     from panav.maps.occupancy import maps_from_grid_map
 
-    gm = load_map(_cubicles_map(tmp_path / "cubicles.yaml"))
+    gm = load_map(yaml)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        made = maps_from_grid_map(gm)
-        before = maps_from_grid_map(gm, segment_options={"wall_gaps": False})
+        return maps_from_grid_map(gm), maps_from_grid_map(gm, segment_options={"wall_gaps": False})
+
+
+def test_cubicles_open_to_a_corridor_are_rooms_of_their_own(tmp_path):
+    """A 2-D map shows no lintel: a cubicle's 2.1 m mouth is wider than any door, and two cubicles facing each
+    other across the corridor used to make one corridor segment with it. The cut from the stub's tip closes each."""
+    made, before = _segmented(_cubicles_map(tmp_path / "cubicles.yaml"))
     regions = made.segmentation.regions
     rooms = [r for r in regions if r.type != "hallway"]
     assert len(rooms) == 10 and all(5.6 < r.area_m2 < 8.0 for r in rooms)  # each cubicle (6.7 m2 inside), the shelf's too, whole
@@ -253,16 +257,9 @@ def test_open_fronts_between_wall_tips_are_closed_and_an_office_stays_whole(tmp_
     """An alcove's front between two wall ends, and a room open through the offset gap between the tips of two
     walls, are rooms of their own (no lintel on a 2-D map says so; the cut between the tips does); the office's door
     leaf and clutter cut nothing; the corridor's segments name the one corridor they are."""
-    import warnings
-
-    from panav.maps.occupancy import maps_from_grid_map
     from panav.maps.segment import segmentation_dict
 
-    gm = load_map(_open_fronts_map(tmp_path / "fronts.yaml"))
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        made = maps_from_grid_map(gm)
-        before = maps_from_grid_map(gm, segment_options={"wall_gaps": False})
+    made, before = _segmented(_open_fronts_map(tmp_path / "fronts.yaml"))
     regions = made.segmentation.regions
 
     def at(x, y, seg=made.segmentation):  # the region at (x, y) [m] north of the floor's south-west inside corner
