@@ -114,7 +114,7 @@ def test_a_kill_between_the_renames_is_recovered_at_the_next_run(tmp_path, monke
         real = os.replace
         def dying(a, b):
             real(a, b)
-            if str(b).endswith(".out.old"):
+            if str(b).endswith(".old"):
                 os._exit(9)  # SIGKILL-like: no cleanup runs
         os.replace = dying
         with io.atomic_dir({str(target)!r}, kind="test") as t:
@@ -122,26 +122,35 @@ def test_a_kill_between_the_renames_is_recovered_at_the_next_run(tmp_path, monke
     """)
     r = subprocess.run([sys.executable, "-c", script], capture_output=True)
     assert r.returncode == 9
-    assert not target.exists() and (tmp_path / ".out.old" / "a.txt").read_text() == "v1"
+    old, = tmp_path.glob(".out.*.old")
+    assert not target.exists() and (old / "a.txt").read_text() == "v1"
     assert panav_kind(target) is None
-    with atomic_dir(target, kind="test") as t:  # the next run first restores, then swaps as usual
+    with atomic_dir(target, kind="test") as t:  # the next run first restores (the journal says so), then swaps
         assert (target / "a.txt").read_text() == "v1"
         (t / "a.txt").write_text("v3")
     assert (target / "a.txt").read_text() == "v3"
-    assert not (tmp_path / ".out.old").exists() and not list(tmp_path.glob(".out.*.tmp"))
+    assert not list(tmp_path.glob(".out.*.old")) and not list(tmp_path.glob(".out.*.tmp"))
 
 
 def test_stale_temporary_folders_of_killed_runs_are_cleaned(tmp_path):
+    """A run killed while writing leaves its temporary folder; the next run removes it because panav's journal
+    names it (its inode), while a folder of the same name pattern and a copied marker, made by the user, stays."""
     from panav._io import TEMPORARY, write_marker
 
     target = tmp_path / "out"
-    stale = tmp_path / ".out.abc123.tmp"  # what a killed run leaves: panav's marker says so
-    stale.mkdir()
-    (stale / "half.npz").write_bytes(b"x")
-    write_marker(stale, TEMPORARY, files=[], target="out")
-    users = tmp_path / ".out.mine.tmp"  # the same name pattern, made by the user: never touched
+    script = textwrap.dedent(f"""
+        import os
+        import panav._io as io
+        with io.atomic_dir({str(target)!r}, kind="test") as t:
+            (t / "half.npz").write_bytes(b"x")
+            os._exit(9)  # killed mid-write: no cleanup runs
+    """)
+    assert subprocess.run([sys.executable, "-c", script]).returncode == 9
+    stale, = tmp_path.glob(".out.*.tmp")
+    users = tmp_path / ".out.mine.tmp"  # the same name pattern and panav's marker, made by the user
     users.mkdir()
     (users / "thesis.txt").write_text("mine")
+    write_marker(users, TEMPORARY, files=[], target="out")
     with atomic_dir(target, kind="test") as t:
         (t / "a.txt").write_text("v")
     assert not stale.exists() and (target / "a.txt").exists()
@@ -161,7 +170,7 @@ def test_concurrent_writers_to_one_target_queue_up(tmp_path):
     errs = [p.communicate()[1] for p in procs]
     assert all(p.returncode == 0 for p in procs), errs
     assert (target / "who.txt").read_text() in {"0", "1", "2", "3"}
-    assert not list(tmp_path.glob(".out.*.tmp")) and not (tmp_path / ".out.old").exists()
+    assert not list(tmp_path.glob(".out.*.tmp")) and not list(tmp_path.glob(".out.*.old"))
 
 
 def test_synth_refuses_a_folder_of_the_users_and_writes_its_own_whole(tmp_path, capsys):

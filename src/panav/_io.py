@@ -4,6 +4,7 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import secrets
 import shutil
 import tempfile
 from pathlib import Path
@@ -151,13 +152,19 @@ def atomic_path(target: str | os.PathLike) -> Iterator[Path]:
     """Yield a temporary path beside ``target``; rename it over ``target`` on success.
 
     On an exception the temporary file is removed and ``target`` is left untouched,
-    so no reader ever sees a half-written file.
+    so no reader ever sees a half-written file. The temporary is journalled (:mod:`panav._journal`): when the
+    process is killed, the next panav run removes it (and only it).
     """
+    from . import _journal
+
     target = Path(target)
     target.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
     os.close(fd)
     tmp_path = Path(tmp)
+    entry = None if _journal.covered(tmp_path) else _journal.Entry()
+    if entry is not None:
+        entry.add("tmpfile", tmp_path)
     try:
         yield tmp_path
         if tmp_path.exists():
@@ -167,6 +174,9 @@ def atomic_path(target: str | os.PathLike) -> Iterator[Path]:
         with contextlib.suppress(FileNotFoundError):
             tmp_path.unlink()
         raise
+    finally:
+        if entry is not None:
+            entry.close()
 
 
 def write_bytes_atomic(target: str | os.PathLike, data: bytes) -> None:
@@ -204,14 +214,14 @@ MARKER = ".panav-output"  #: the file inside every folder panav writes as a whol
 MARKER_VERSION = 2  #: 2: the marker lists the files panav wrote (0.1's named the kind only)
 TEMPORARY = "temporary"  #: the kind of a folder panav is still writing (a leftover when a run was killed)
 #: the files each kind of output holds (glob patterns, relative): what a 0.1 marker (no manifest) vouches for, and
-#: what an evaluation (written episode by episode, resumable) may hold beyond its manifest
+#: the names an evaluation writes into a folder it shares with a user's files (``--force``: such a name of the
+#: user's is refused, never overwritten). A marker with a manifest owns exactly the files it lists.
 KIND_FILES = {
     "plan": ("plan.json", "overview.png", "candidate_*.png", "report.html"),
     "map bundle": ("maps.npz", "scene.json", "top_view.png", "traversable.png", "rooms.png", "rooms.yaml",
                    "labels.json"),
     "evaluation": ("results.json", "results.md", "results.csv", "leaderboard.csv", "results_bars.png", "report.html",
-                   "episodes/*/episode.json", "episodes/*/plan.json", "episodes/*/*.png", "episodes/*/risk_field.npy",
-                   ".*.tmp", "episodes/*/.*.tmp"),  # (files being written by a run in progress)
+                   "episodes/*/episode.json", "episodes/*/plan.json", "episodes/*/*.png", "episodes/*/risk_field.npy"),
     "Nav2 export": ("map.pgm", "map.yaml", "waypoints.json", "path.json", "rooms.geojson", "route_graph.geojson",
                     "privacy_mask.pgm", "privacy_mask.yaml", "README.txt", "*.geojson", "*.yaml", "*.pgm", "*.json"),
     "synthetic dataset": ("truth.json", "episodes.json", "rooms.yaml", "Area_*/*/*.txt", "Area_*/*/Annotations/*.txt",
@@ -267,8 +277,8 @@ def panav_kind(path: str | os.PathLike) -> str | None:
 
 
 def foreign_files(path: str | os.PathLike, marker: dict | None = None) -> list[str]:
-    """The files below ``path`` that panav did not write: not in its marker's manifest (nor, for a 0.1
-    marker or an evaluation, of the names its kind writes). Every file when the folder has no marker."""
+    """The files below ``path`` that panav did not write: not in its marker's manifest (for a 0.1 marker, which
+    has none, not of the names its kind writes). Every file when the folder has no marker."""
     import fnmatch
 
     path = Path(path)
@@ -276,10 +286,30 @@ def foreign_files(path: str | os.PathLike, marker: dict | None = None) -> list[s
     files = _files_below(path)
     if marker is None:
         return files
-    listed = set(marker.get("files") or ())
-    patterns = KIND_FILES.get(marker["kind"], ()) if marker.get("files") is None or marker["kind"] == "evaluation" \
-        else ()
-    return [f for f in files if f not in listed and not any(fnmatch.fnmatchcase(f, p) for p in patterns)]
+    if marker.get("files") is None:  # panav 0.1: the kind's names
+        patterns = KIND_FILES.get(marker["kind"], ())
+        return [f for f in files if not any(fnmatch.fnmatchcase(f, p) for p in patterns)]
+    listed = set(marker["files"])
+    return [f for f in files if f not in listed]
+
+
+def check_can_write(folder: str | os.PathLike, names: list[str], *, what: str) -> None:
+    """Refuse to write ``names`` into a panav folder when a file of that name is there and panav's manifest does
+    not list it (the user's: never overwritten). ``what``: the command, for the message.
+
+    Raises
+    ------
+    InputError
+    """
+    from .errors import InputError
+
+    folder = Path(folder)
+    m = read_marker(folder)
+    listed = set((m or {}).get("files") or ())
+    theirs = [n for n in names if ((folder / n).exists() or (folder / n).is_symlink()) and n not in listed]
+    if theirs:
+        raise InputError(f"{folder} holds {_named(theirs)}, which panav did not write; {what} would overwrite it",
+                         hint="move or rename that file, then run it again")
 
 
 def add_to_manifest(folder: str | os.PathLike, names: list[str]) -> None:
@@ -293,15 +323,17 @@ def add_to_manifest(folder: str | os.PathLike, names: list[str]) -> None:
 
 def remove_panav_output(path: str | os.PathLike, kind: str) -> bool:
     """Delete ``path`` when panav's marker says it is a ``kind`` it wrote and it holds nothing else; return whether
-    it did. Anything of the user's in it, or no marker, and it is left as it is."""
+    it did. Anything of the user's in it, or no marker, and it is left as it is. Only the files its manifest lists
+    are removed, one by one."""
+    from ._journal import remove_owned
+
     path = Path(path)
     if not path.is_dir() or path.is_symlink():
         return False
     m = read_marker(path)
-    if m is None or m["kind"] != kind or foreign_files(path, m):
+    if m is None or m["kind"] != kind or m.get("files") is None or foreign_files(path, m):
         return False
-    shutil.rmtree(path)
-    return True
+    return remove_owned(path)
 
 
 def _named(files: list[str], n: int = 5) -> str:
@@ -311,6 +343,30 @@ def _named(files: list[str], n: int = 5) -> str:
 def _inside(a: Path, b: Path) -> bool:
     """True when ``a`` is ``b`` or lies inside it (both resolved)."""
     return a == b or b in a.parents
+
+
+def _content_problem(target: Path, kind: str | None, what: str) -> tuple[str | None, dict | None, list[str]]:
+    """What stands against replacing the existing folder ``target`` with a panav ``kind``: (the problem or None,
+    its marker, the files panav did not write in it)."""
+    if not target.is_dir() or not any(target.iterdir()):
+        return None, None, []
+    marker = read_marker(target)
+    foreign = foreign_files(target, marker) if marker is not None else []
+    if marker is None:
+        return f"{what} {target} is a folder panav did not write", None, []
+    if kind is not None and marker["kind"] != kind:
+        return (f"{what} {target} holds a panav {marker['kind']}, not a {kind}" + (
+            f", and files panav did not write: {_named(foreign)}" if foreign else ""), marker, foreign)
+    if foreign:
+        return f"{what} {target} holds files panav did not write: {_named(foreign)}", marker, foreign
+    return None, marker, foreign
+
+
+def _journal_recover() -> None:
+    from ._journal import recover
+
+    with contextlib.suppress(OSError):
+        recover()
 
 
 def check_output_dir(target: str | os.PathLike, *, kind: str | None = None, force: bool = False, sources=(),
@@ -357,19 +413,10 @@ def check_output_dir(target: str | os.PathLike, *, kind: str | None = None, forc
     if exists and replaces and os.path.ismount(full):
         raise InputError(f"{what} {target} is a mount point; panav replaces its output folder as a whole",
                          hint="give a folder inside it")
-    problem, marker, foreign = None, None, []
+    _journal_recover()  # a killed run's own temporaries are not the user's files
     try:
         with folder_lock(target) if exists else contextlib.nullcontext():  # a panav run writing into it holds this
-            if exists and any(target.iterdir()):  # lock: what it writes is seen whole, after it
-                marker = read_marker(target)
-                foreign = foreign_files(target, marker) if marker is not None else []
-                if marker is None:
-                    problem = f"{what} {target} is a folder panav did not write"
-                elif kind is not None and marker["kind"] != kind:
-                    problem = f"{what} {target} holds a panav {marker['kind']}, not a {kind}" + (
-                        f", and files panav did not write: {_named(foreign)}" if foreign else "")
-                elif foreign:
-                    problem = f"{what} {target} holds files panav did not write: {_named(foreign)}"
+            problem, marker, foreign = _content_problem(target, kind, what)  # lock: what it writes is seen whole
     except OSError as exc:
         raise InputError(f"{what} {target} cannot be read ({exc.strerror or exc})", hint="give a folder you can read") from None
     if problem is not None:
@@ -415,24 +462,6 @@ def _renameat2_exchange():
 _EXCHANGE = _renameat2_exchange() if os.name == "posix" else None
 
 
-def _recover(target: Path) -> None:
-    """Undo what a killed run left beside ``target``: restore ``.NAME.old`` when ``target`` is gone, remove
-    finished swaps and unfinished temporary folders (callers hold the target's lock). Only folders that
-    panav's own marker says it made are touched: a user's ``.NAME.old`` or ``.NAME.x.tmp`` stays as it is."""
-    old = target.parent / f".{target.name}.old"
-    m = read_marker(old) if old.is_dir() and not old.is_symlink() else None
-    if m is not None and m.get("kind") != TEMPORARY:
-        if not target.exists():
-            os.replace(old, target)
-        else:
-            shutil.rmtree(old, ignore_errors=True)
-    for stale in target.parent.glob(f".{target.name}.*.tmp"):
-        if stale.is_dir() and not stale.is_symlink():
-            m = read_marker(stale)
-            if m is not None and m.get("target") == target.name:  # panav's, made for this target
-                shutil.rmtree(stale, ignore_errors=True)
-
-
 @contextlib.contextmanager
 def folder_lock(folder: Path) -> Iterator[None]:
     """Hold an exclusive lock on ``folder`` (writers queue up on it; no lock file is left)."""
@@ -447,38 +476,79 @@ def folder_lock(folder: Path) -> Iterator[None]:
 
 
 @contextlib.contextmanager
-def atomic_dir(target: str | os.PathLike, *, kind: str = "output") -> Iterator[Path]:
+def atomic_dir(target: str | os.PathLike, *, kind: str = "output", force: bool = False) -> Iterator[Path]:
     """Yield a temporary folder beside ``target``; swap it into place, whole, on success.
 
-    The new folder gets panav's marker (``kind`` and the files written). The swap is one atomic exchange of the
-    two folders where the system has it (Linux renameat2), else two renames through a
-    fixed sibling ``.NAME.old`` that the next run restores if a kill fell between them.
-    Writers into the same parent folder queue on a lock on it; leftovers of killed runs are
-    cleaned at the next run. On an exception ``target`` is untouched.
+    The new folder gets panav's marker (``kind`` and the files written). At the swap, under the lock, ``target``
+    is checked again as :func:`check_output_dir` checks it before the work: a folder that appeared meanwhile, one
+    holding files panav did not write, or (without ``force``) another kind of panav output is refused
+    (InputError), and the new folder is dropped. The swap is one atomic exchange of the two folders where the
+    system has it (Linux renameat2), else two renames through a sibling ``.NAME.<token>.old``; either way the old
+    output is then removed file by file from its own manifest. Every temporary is journalled
+    (:mod:`panav._journal`), so a killed run's leftovers, and only they, are undone by the next run. Writers into
+    the same parent folder queue on a lock on it. On an exception ``target`` is untouched.
     """
+    from . import _journal
+    from .errors import InputError
+
     target = Path(target)
     target.parent.mkdir(parents=True, exist_ok=True)
     with folder_lock(target.parent):  # writers into one parent folder queue up
-        _recover(target)
+        _journal_recover()
         tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent))
+        tmp_ino = os.lstat(tmp).st_ino
+        entry = _journal.Entry()
+        entry.add("tmpdir", tmp)
         try:
-            write_marker(tmp, TEMPORARY, files=[], target=target.name)  # a leftover the next run may remove
-            yield tmp
+            with _journal.active(tmp):
+                write_marker(tmp, TEMPORARY, files=[], target=target.name)
+                yield tmp
             write_marker(tmp, kind, target=target.name)  # the manifest: every file written
             os.chmod(tmp, 0o777 & ~_umask())
-            if target.exists():
-                if _EXCHANGE is not None and _EXCHANGE(tmp, target):
-                    shutil.rmtree(tmp, ignore_errors=True)  # now holds the old content
-                    return
-                old = target.parent / f".{target.name}.old"
+            if target.exists() or target.is_symlink():
+                if target.is_symlink() or not target.is_dir():
+                    raise InputError(f"{target} appeared while panav was working and is not a folder; it was left "
+                                     "as it is", hint="give a new folder name")
+                problem, marker, foreign = _content_problem(target, kind, "the output")
+                if problem is not None and (marker is None or foreign or not force):
+                    raise InputError(f"{problem} (it changed while panav was working); it was left as it is and "
+                                     "nothing was written", hint="give a new folder, or run it again"
+                                     + ("" if marker is None or foreign else " with --force"))
+                if _EXCHANGE is not None:
+                    entry.add("old", tmp, stat_of=target, target=str(target.absolute()))
+                    if _EXCHANGE(tmp, target):
+                        _drop_old(tmp)  # it now holds the old content
+                        return
+                    entry.record["paths"].pop()
+                old = target.parent / f".{target.name}.{secrets.token_hex(4)}.old"
+                entry.add("old", old, stat_of=target, target=str(target.absolute()))
                 os.replace(target, old)
                 os.replace(tmp, target)
-                shutil.rmtree(old, ignore_errors=True)
+                _drop_old(old)
             else:
                 os.replace(tmp, target)
         except BaseException:
-            shutil.rmtree(tmp, ignore_errors=True)
+            with contextlib.suppress(OSError):
+                if os.lstat(tmp).st_ino == tmp_ino:  # still the new folder: the swap did not happen
+                    shutil.rmtree(tmp, ignore_errors=True)
             raise
+        finally:
+            entry.close()
+
+
+def _drop_old(folder: Path) -> None:
+    """Remove a replaced output file by file from its manifest; what is left (not panav's) is said."""
+    import warnings
+
+    from ._journal import remove_owned
+    from .errors import PanavWarning
+
+    if not any(folder.iterdir()):  # the empty folder it replaced
+        folder.rmdir()
+        return
+    if not remove_owned(folder) and folder.exists():
+        warnings.warn(f"the replaced output's files that panav did not write were kept in {folder}", PanavWarning,
+                      stacklevel=3)
 
 
 max_structured_bytes = 64 * 1024 * 1024  # [bytes] a rooms, episodes, topology or config file larger than this is refused

@@ -128,9 +128,7 @@ def test_a_point_kilometres_away_does_not_size_the_grid(small_building):
 
 
 def test_a_grid_that_would_not_fit_in_memory_is_refused_naming_a_resolution(small_building, monkeypatch):
-    import panav.maps.metric as metric
-
-    monkeypatch.setattr(metric, "_available_memory", lambda: 50_000_000)  # 50 MB
+    monkeypatch.setattr("panav._limits.memory_left", lambda: (50_000_000, "free on this machine"))  # 50 MB
     with pytest.raises(InputError, match="GB") as e:
         build_maps(small_building.scene(), resolution=0.005)
     hint = e.value.hint

@@ -37,7 +37,7 @@ def synth(out_dir: Path = typer.Argument(..., metavar="OUT", help="Folder to wri
     check_output_dir(out_dir, kind="synthetic dataset", force=force, what="OUT")
     t0 = time.perf_counter()
     written = synthesize(out_dir, preset=preset, archetype=archetype, seed=seed, spacing_m=spacing, area=area,
-                         formats=names(formats, "--format"))
+                         formats=names(formats, "--format"), force=force)
     written["seconds"] = round(time.perf_counter() - t0, 3)
     if as_json:
         print_json(written)
@@ -104,6 +104,8 @@ def build(ctx: typer.Context,
                                                                       "(1 = the lowest, the default)."),
           no_level: bool = typer.Option(False, "--no-level", help="Do not level a tilted scan (nor flatten its "
                                                                   "local floor)."),
+          up: Optional[str] = typer.Option(None, "--up", help="The scan's or mesh's up axis as stored: x | y | z "
+                                                              "(default: found from its floors and ceilings)."),
           no_cache: bool = typer.Option(False, "--no-cache", help="Do not use panav's cache of parsed files."),
           force: bool = typer.Option(False, "--force", help=FORCE_HELP),
           as_json: bool = typer.Option(False, "--json", help="Print scene.json instead of a summary."),
@@ -127,14 +129,14 @@ def build(ctx: typer.Context,
     maps = dict(maps, obstacle_band_m=floats(maps["obstacle_band_m"], 2, "--obstacle-band"),
                 furniture_band_m=floats(maps["furniture_band_m"], 2, "--furniture-band"))
     opts = merge(BuildOptions(cache=not no_cache, topology_file=topology, room_field=room_field, crs=crs,
-                              level=not no_level, storey=storey), fmt=fmt, rooms=rooms,
+                              level=not no_level, storey=storey, up=up), fmt=fmt, rooms=rooms,
                  room_tolerance_m=room_tolerance, maps=merge(MapParams(), **maps),
                  segment=merge(SegmentOptions(), **segment), topology=merge(TopologyOptions(), **topology_))
     t0 = time.perf_counter()
     with progress_bar(ctx) as prog:
         res = build_bundle(source, opts, progress=prog)
     t1 = time.perf_counter()
-    write_bundle(res, output)
+    write_bundle(res, output, force=force)
     t2 = time.perf_counter()
     if as_json:
         print_json(res.bundle.scene_dict())

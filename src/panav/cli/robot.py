@@ -48,7 +48,7 @@ def export_nav2(mapdir: Path = typer.Argument(..., help="A map folder written by
     written = run_export(bundle, output, plan=load_plan(plan) if plan is not None else None,
                          alignment=Alignment.parse(align) if align else None,
                          opts=merge(ExportOptions(privacy_weighted_costs=privacy_costs), spacing_m=spacing,
-                                    privacy_max_cost=privacy_max_cost, exposure_range_m=exposure_range))
+                                    privacy_max_cost=privacy_max_cost, exposure_range_m=exposure_range), force=force)
     if as_json:
         print_json(written)
         return
@@ -96,12 +96,13 @@ def align(mapdir: Path = typer.Argument(..., help="A map folder written by `pana
 
 def _align_to(bundle, mapdir: Path, to: Path, parsed, near, as_json: bool) -> None:
     from .. import render
-    from .._io import add_to_manifest, write_bytes_atomic
+    from .._io import add_to_manifest, check_can_write, write_bytes_atomic
     from ..export.frames import Alignment
     from ..export.register import register_to_map, scan_points, to_robot_image
     from ..ingest.gridmap import load_map
     from ..maps.bundle import update_scene_json
 
+    check_can_write(mapdir, ["alignment.png"], what="align --to")  # before the search
     robot = load_map(to)
     guess = None
     if near is not None:
@@ -110,6 +111,7 @@ def _align_to(bundle, mapdir: Path, to: Path, parsed, near, as_json: bool) -> No
     if len(parsed) > 1:
         raise InputError("with --to, give at most one --pair (it ties one scan point to its place on the map)")
     reg = register_to_map(bundle, robot, near=guess, pair=parsed[0] if parsed else None)
+    check_can_write(mapdir, ["alignment.png"], what="align --to")  # again: one may have appeared meanwhile
     d = {**reg.to_dict(), "robot_map": str(to)}
     update_scene_json(mapdir, alignment=d)
     walls = scan_points(bundle.maps)[0]

@@ -63,7 +63,7 @@ def plan(ctx: typer.Context, mapdir: Path = typer.Argument(..., help="A map fold
         if prog:
             prog("plan", 0, 1)
         p, pics = make_plan(bundle, start, goal, instruction, opts)
-        write_plan(p, bundle, pics, output, opts, map_dir=mapdir)
+        write_plan(p, bundle, pics, output, opts, map_dir=mapdir, force=force)
         if prog:
             prog("plan", 1, 1)
     if p.search.bound:

@@ -13,7 +13,6 @@ import hashlib
 import json
 import os
 import re
-import shutil
 import threading
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass
@@ -172,7 +171,15 @@ def _evaluate(episodes, outdir: Path, ev: EvaluationOptions, opts: PlanOptions, 
     if clash:
         raise InputError(f"{outdir} holds files of yours that an evaluation would overwrite: {', '.join(clash[:5])}",
                          hint="give a new folder, or move them")
-    write_marker(outdir, "evaluation", files=[f for f in _files_below(outdir) if f not in foreign])
+    owned = set(_files_below(outdir)) - foreign  # the manifest: exactly the files panav wrote, kept up to date
+    written_lock = threading.Lock()
+
+    def record(names) -> None:
+        with written_lock:
+            owned.update(names)
+            write_marker(outdir, "evaluation", files=sorted(f for f in owned if (outdir / f).exists()))
+
+    record(())
     bundles: dict[str, object] = {}
     lock = threading.Lock()
     limiters = limiters if limiters is not None else RateLimiters()
@@ -217,27 +224,30 @@ def _evaluate(episodes, outdir: Path, ev: EvaluationOptions, opts: PlanOptions, 
                 return None
         return None
 
-    def finish(i, ep, row, fresh):
+    def finish(i, ep, row, fresh, before=None):
         folder = folder_of(i, ep)
         if fresh:
             write_json_atomic(folder / "episode.json", {"key": keys[i], "row": row.to_dict()})
+            record(_new_files(outdir, folder, before or set()))
         return row.with_(plan=str((folder / "plan.json").relative_to(outdir)))
 
     def one(item):
         i, ep = item
         row = resumed(i, ep)
         fresh = row is None
+        before = None
         if fresh:
             bundle, costmap = bundle_of(ep.area)
+            before = _snapshot(outdir, folder_of(i, ep))
             try:
                 row = run_episode(ep, bundle, selectors=selectors, opts=opts, outdir=folder_of(i, ep),
                                   sensitive_types=sensitive_types, sigma_d=sigma_d, save_field=save_field,
                                   backend=backend, costmap=costmap, privacy_weights=privacy_weights,
                                   limiters=limiters)
-            except BaseException:  # nothing half-written: an unfinished episode's folder goes (it is recomputed)
-                shutil.rmtree(folder_of(i, ep), ignore_errors=True)
+            except BaseException:  # nothing half-written: what this episode wrote goes (it is recomputed); the
+                _remove_new(outdir, folder_of(i, ep), before)  # files that were there before it stay
                 raise
-        row = finish(i, ep, row, fresh)
+        row = finish(i, ep, row, fresh, before)
         with lock:
             done[0] += 1
             if progress:
@@ -247,12 +257,13 @@ def _evaluate(episodes, outdir: Path, ev: EvaluationOptions, opts: PlanOptions, 
     if executor == "ray":
         rows: list = [resumed(i, ep) for i, ep in enumerate(episodes)]
         todo = [i for i, r in enumerate(rows) if r is None]
+        befores = {i: _snapshot(outdir, folder_of(i, episodes[i])) for i in todo}
         jobs = [{"episode": episodes[i], "area": episodes[i].area, "folder": folder_of(i, episodes[i]).resolve(),
                  "selectors": tuple(selectors), "opts": opts, "sensitive_types": tuple(sensitive_types),
                  "sigma_d": sigma_d, "save_field": save_field, "privacy_weights": privacy_weights} for i in todo]
         for i, d in zip(todo, run_on_ray(jobs, address=ray_address, progress=progress) if jobs else []):
             rows[i] = EpisodeResult.from_dict(d)
-        rows = [finish(i, ep, r, i in todo) for i, (ep, r) in enumerate(zip(episodes, rows))]
+        rows = [finish(i, ep, r, i in todo, befores.get(i)) for i, (ep, r) in enumerate(zip(episodes, rows))]
     else:
         with ThreadPoolExecutor(max(1, workers)) as pool:
             rows = list(pool.map(one, enumerate(episodes)))
@@ -270,5 +281,32 @@ def _evaluate(episodes, outdir: Path, ev: EvaluationOptions, opts: PlanOptions, 
         areas, methods, {a: {m: summary.areas[a][m].p_risk for m in methods} for a in areas},
         {a: {m: summary.areas[a][m].length_cells for m in methods} for a in areas}))
     write_evaluation_report(outdir, results)
-    write_marker(outdir, "evaluation", files=[f for f in _files_below(outdir) if f not in foreign])
+    record(("results.json", "results.md", "results.csv", "leaderboard.csv", "results_bars.png", "report.html"))
     return results
+
+
+def _snapshot(outdir: Path, folder: Path) -> set[str]:
+    """The files below ``folder`` now (paths relative to ``outdir``)."""
+    return {f"{folder.relative_to(outdir).as_posix()}/{f}" for f in _files_below(folder)} if folder.is_dir() else set()
+
+
+def _new_files(outdir: Path, folder: Path, before: set[str]) -> set[str]:
+    return _snapshot(outdir, folder) - before
+
+
+def _remove_new(outdir: Path, folder: Path, before: set[str]) -> None:
+    """Remove the files an episode wrote into ``folder`` (those not there ``before``) and the folders it left
+    empty; nothing else."""
+    import contextlib
+
+    for rel in _new_files(outdir, folder, before):
+        with contextlib.suppress(OSError):
+            (outdir / rel).unlink()
+    if folder.is_dir():
+        for d in sorted((p for p in folder.rglob("*") if p.is_dir()), key=lambda p: len(p.parts), reverse=True):
+            if d.relative_to(outdir).as_posix() not in before:  # an empty folder of the user's stays
+                with contextlib.suppress(OSError):
+                    d.rmdir()
+        if not before:
+            with contextlib.suppress(OSError):
+                folder.rmdir()

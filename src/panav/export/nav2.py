@@ -209,8 +209,9 @@ def _yaml(obj, header: str = "") -> str:
 
 
 def export_nav2(bundle: MapBundle, outdir: str | os.PathLike, *, plan: Plan | None = None,
-                alignment: Alignment | None = None, opts: ExportOptions = ExportOptions()) -> dict:
-    """Write the Nav2 files (see the module docstring) into ``outdir``, atomically as a folder.
+                alignment: Alignment | None = None, opts: ExportOptions = ExportOptions(), force: bool = False) -> dict:
+    """Write the Nav2 files (see the module docstring) into ``outdir``, atomically as a folder (``force``: it may
+    replace another kind of panav output).
 
     Returns the paths written, by name.
     """
@@ -239,7 +240,7 @@ def export_nav2(bundle: MapBundle, outdir: str | os.PathLike, *, plan: Plan | No
         yaw = 0.0
     written = {}
     outdir = Path(outdir)
-    with atomic_dir(outdir, kind="Nav2 export") as tmp:
+    with atomic_dir(outdir, kind="Nav2 export", force=force) as tmp:
         origin = [round(grid_m.origin_m[0], 6), round(grid_m.origin_m[1], 6), round(yaw, 9)]
         Image.fromarray(arrs["map"], mode="L").save(tmp / "map.pgm", format="PPM")
         (tmp / "map.yaml").write_text(_yaml({"image": "map.pgm", "mode": "trinary", "resolution": grid_m.resolution,

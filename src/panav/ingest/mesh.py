@@ -7,9 +7,13 @@ triangle is sampled uniformly by area at ``spacing_m`` (about one point per
 texture (the UV at the sample), the vertex colours (interpolated) or the face colours,
 whichever the mesh has. Loading is trimesh's (it applies a glTF scene's node transforms).
 
-The up axis: the one along which the mesh's faces' area-weighted normals point most (a
-building's floors and ceilings outweigh any one wall direction). Y-up meshes (glTF's
-convention, most apps' OBJ) are turned Z-up, and the note says so.
+The up axis: ``up`` when given (``--up x|y|z``); else the one along which the mesh's faces' area-weighted
+normals point most (a building's floors and ceilings outweigh any one wall direction), unless that lead is slim
+(under :data:`up_margin`), where the format's own convention (glTF and GLB are Y-up) or z is kept and a warning
+says the choice is uncertain. Y-up meshes (glTF's convention, most apps' OBJ) are turned Z-up, and the note says
+so. The build then checks the result as for any scan (:func:`panav.maps.level.orient_scene`: a floor below its
+ceiling). Faces with a vertex that is not a finite number, or beyond :data:`max_coordinate_m`, are skipped and
+counted (a warning says how many); the samples are bounded by :data:`max_samples` and by the memory left.
 """
 from __future__ import annotations
 
@@ -17,12 +21,16 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import DataFormatError, EmptyDataError, InputError
+from ..errors import DataFormatError, EmptyDataError, InputError, PanavWarning
 from .raw import RawCloud
 
 MESH_SUFFIXES = (".obj", ".glb", ".gltf")  #: always meshes; a .ply is one when it has faces
 spacing_default = 0.01  # [m] sample spacing: four samples per 2 cm map cell on average
 max_samples = 40_000_000  # a mesh needing more samples at the spacing is sampled coarser (and says so)
+bytes_per_sample = 120  # [bytes] a sample while it is drawn (face index, barycentric, xyz, colour)
+max_coordinate_m = 1e7  # [m] a vertex further from the origin than this is no building's (skipped)
+up_margin = 1.5  # the largest area share must lead the next by this factor, else the convention is kept
+AXES = "xyz"
 sampling_seed = 0  # the draw is seeded: the same file gives the same cloud
 
 
@@ -53,11 +61,20 @@ def _load(path: Path):
     return mesh
 
 
-def _up_axis(tri: np.ndarray) -> tuple[int, np.ndarray]:
-    """Index of the up axis and the per-face area [m2] (float64 (F,))."""
+def _up_axis(tri: np.ndarray, *, convention: int = 2) -> tuple[int, np.ndarray, str | None]:
+    """Index of the up axis, the per-face area [m2] (float64 (F,)) and a warning when the choice is uncertain."""
     cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     area = 0.5 * np.linalg.norm(cross, axis=1)
-    return int(np.argmax(np.abs(cross).sum(axis=0))), area
+    share = np.abs(cross).sum(axis=0)
+    share = share / max(float(share.sum()), 1e-300)
+    order = np.argsort(share)[::-1]
+    best, second = int(order[0]), int(order[1])
+    if share[best] >= up_margin * share[second]:
+        return best, area, None
+    pick = convention if convention in (best, second) else best
+    why = (f"the mesh's up axis is uncertain (faces facing {AXES[best]}: {share[best]:.0%}, {AXES[second]}: "
+           f"{share[second]:.0%}); took {AXES[pick]}: check top_view.png, or give --up x|y|z")
+    return pick, area, why
 
 
 def _texture_colours(mesh, face: np.ndarray, bary: np.ndarray) -> np.ndarray | None:
@@ -88,7 +105,7 @@ def _colours(mesh, face: np.ndarray, bary: np.ndarray) -> np.ndarray | None:
     return None
 
 
-def read_mesh(path: str | Path, *, spacing_m: float = spacing_default) -> RawCloud:
+def read_mesh(path: str | Path, *, spacing_m: float = spacing_default, up: str | None = None) -> RawCloud:
     """Sample a mesh's surfaces into a cloud (see the module docstring).
 
     Parameters
@@ -97,19 +114,45 @@ def read_mesh(path: str | Path, *, spacing_m: float = spacing_default) -> RawClo
         ``.obj``, ``.glb``, ``.gltf`` or ``.ply`` with faces.
     spacing_m : float, keyword-only
         Mean distance between samples [m] (about one per ``spacing_m``^2 of surface).
+    up : {'x', 'y', 'z'}, optional, keyword-only
+        The mesh's up axis (default: found, see the module docstring).
 
     Returns
     -------
     RawCloud
         ``kind`` 'mesh'; ``rgb`` uint8 when the mesh has a texture or colours.
     """
+    import warnings
+
+    from .._limits import require_memory
+    from ..errors import MalformedRowsWarning
+
     path = Path(path)
+    if up is not None and up not in AXES:
+        raise InputError(f"--up must be x, y or z, got {up!r}")
     mesh = _load(path)
     verts = np.asarray(mesh.vertices, np.float64)
     faces = np.asarray(mesh.faces, np.int64)
+    bad_vert = ~(np.isfinite(verts).all(axis=1) & (np.abs(verts) <= max_coordinate_m).all(axis=1))
+    bad = bad_vert[faces].any(axis=1) if bad_vert.any() else np.zeros(len(faces), bool)
+    if bad.any():
+        first = np.flatnonzero(bad)[:5] + 1
+        warnings.warn(MalformedRowsWarning(
+            f"{path.name}: skipped {int(bad.sum()):,} face(s) with a vertex that is not a finite number or lies "
+            f"beyond {max_coordinate_m:g} m (faces {', '.join(map(str, first))}{', ...' if bad.sum() > 5 else ''})"),
+            stacklevel=3)
+        faces = faces[~bad]
+    if len(faces) == 0:
+        raise EmptyDataError(f"{path.name}: no face of the mesh has finite vertices within {max_coordinate_m:g} m")
     tri = verts[faces]  # (F, 3, 3)
-    up, area = _up_axis(tri)
+    convention = 1 if path.suffix.lower() in (".glb", ".gltf") else 2
+    found, area, uncertain = _up_axis(tri, convention=convention)
     notes = []
+    if up is not None:
+        found = AXES.index(up)
+    elif uncertain:
+        warnings.warn(PanavWarning(f"{path.name}: {uncertain}"), stacklevel=3)
+    up_i = found
     total = float(area.sum())
     if not total > 0 or not np.isfinite(total):
         raise EmptyDataError(f"{path.name}: the mesh's faces have no area")
@@ -119,6 +162,8 @@ def read_mesh(path: str | Path, *, spacing_m: float = spacing_default) -> RawClo
         spacing = float(np.sqrt(total / max_samples))
         notes.append(f"{path.name}: {total:,.0f} m2 of surface sampled at {spacing * 100:.1f} cm (not "
                      f"{spacing_m * 100:.1f} cm: at most {max_samples:,} samples)")
+    require_memory(min(need, max_samples) * bytes_per_sample, what=f"sampling {path.name}'s {total:,.0f} m2",
+                   hint="give a coarser sample spacing")
     rng = np.random.default_rng(sampling_seed)
     expect = area / spacing ** 2
     counts = np.floor(expect + rng.random(len(expect))).astype(np.int64)  # unbiased: E[count] = area / spacing^2
@@ -128,10 +173,10 @@ def read_mesh(path: str | Path, *, spacing_m: float = spacing_default) -> RawClo
     bary = np.column_stack([1.0 - s, s * (1.0 - r2), s * r2])  # uniform over the triangle
     xyz = np.einsum("nk,nkj->nj", bary, tri[face])
     rgb = _colours(mesh, face, bary)
-    if up == 1:  # Y-up (glTF, most apps): turn Z-up, keeping a right-handed frame
+    if up_i == 1:  # Y-up (glTF, most apps): turn Z-up, keeping a right-handed frame
         xyz = np.column_stack([xyz[:, 0], -xyz[:, 2], xyz[:, 1]])
         notes.append(f"{path.name}: the mesh is Y-up; turned Z-up (x, -z, y)")
-    elif up == 0:
+    elif up_i == 0:
         xyz = np.column_stack([xyz[:, 1], xyz[:, 2], xyz[:, 0]])
         notes.append(f"{path.name}: the mesh is X-up; turned Z-up (y, z, x)")
     notes.append(f"{path.name}: a mesh of {len(faces):,} faces ({total:,.0f} m2) sampled into {len(xyz):,} points "

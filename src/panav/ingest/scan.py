@@ -461,12 +461,29 @@ def scan_format(path: str | os.PathLike) -> str | None:
     return fmt
 
 
-def read_cloud(path: str | os.PathLike, fmt: str, *, spacing_m: float | None = None) -> RawCloud:
+def read_cloud(path: str | os.PathLike, fmt: str, *, spacing_m: float | None = None,
+               up: str | None = None) -> RawCloud:
     """The points of a scan file of format ``fmt`` (``ply``, ``las``, ``pcd``, ``e57``, ``mesh``) as stored.
 
-    ``spacing_m`` [m]: the sample spacing of a mesh (default :data:`panav.ingest.mesh.spacing_default`).
+    ``spacing_m`` [m]: the sample spacing of a mesh (default :data:`panav.ingest.mesh.spacing_default`); ``up``:
+    the axis that is up in the file (x, y or z; the cloud is turned so that it is z).
     """
     path = Path(path)
+    if up is not None and up not in ("x", "y", "z"):
+        raise InputError(f"--up must be x, y or z, got {up!r}")
+    if fmt == "mesh":
+        from .mesh import read_mesh, spacing_default
+
+        return read_mesh(path, spacing_m=spacing_m or spacing_default, up=up)
+    cloud = _read_cloud(path, fmt)
+    if up in ("x", "y"):
+        x, y, z = cloud.xyz.T
+        cloud.xyz = np.column_stack([x, -z, y] if up == "y" else [y, z, x])
+        cloud.notes.append(f"{path.name}: --up {up}: turned {up}-up to z-up")
+    return cloud
+
+
+def _read_cloud(path: Path, fmt: str) -> RawCloud:
     if fmt == "ply":
         return _read_ply(path)
     if fmt == "las":
@@ -479,10 +496,6 @@ def read_cloud(path: str | os.PathLike, fmt: str, *, spacing_m: float | None = N
         from .e57 import read_e57
 
         return read_e57(path)
-    if fmt == "mesh":
-        from .mesh import read_mesh, spacing_default
-
-        return read_mesh(path, spacing_m=spacing_m or spacing_default)
     raise InputError(f"unknown scan format: {path.name}",
                      hint=f"use {', '.join(sorted(SCAN_SUFFIXES))}, or --format")
 
@@ -503,8 +516,9 @@ def scan_colours(cloud: RawCloud) -> tuple[np.ndarray, str]:
 
 def load_scan(path: str | os.PathLike, *, rooms: str | os.PathLike | list[RoomPolygon] | None = None,
               fmt: str = "auto", tolerance_m: float = 0.25, room_field: str | None = None,
-              spacing_m: float | None = None) -> Scene:
-    """Load a scan (PLY, LAS/LAZ, PCD, E57 or a mesh) and split it into rooms.
+              spacing_m: float | None = None, up: str | None = None) -> Scene:
+    """Load a scan (PLY, LAS/LAZ, PCD, E57 or a mesh) and split it into rooms (``up``: the file's up axis, see
+    :func:`read_cloud`).
 
     Parameters
     ----------
@@ -538,7 +552,7 @@ def load_scan(path: str | os.PathLike, *, rooms: str | os.PathLike | list[RoomPo
     if not path.is_file():
         raise InputError(f"no such file: {path}")
     fmt = fmt if fmt != "auto" else (scan_format(path) or "")
-    cloud = read_cloud(path, fmt, spacing_m=spacing_m)
+    cloud = read_cloud(path, fmt, spacing_m=spacing_m, up=up)
     for note in cloud.notes:
         warnings.warn(ScanNoteWarning(note), stacklevel=2)
     xyz, fields = cloud.xyz, cloud.fields

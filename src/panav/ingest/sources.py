@@ -31,10 +31,10 @@ def detect_format(path: str | os.PathLike) -> str:
 
 def load_scene(path: str | os.PathLike, *, fmt: str = "auto", rooms: str | os.PathLike | None = None,
                cache: bool = True, progress=None, tolerance_m: float = 0.25, room_field: str | None = None,
-               spacing_m: float | None = None) -> Scene:
+               spacing_m: float | None = None, up: str | None = None) -> Scene:
     """Load any supported source into a :class:`Scene` (see the format loaders).
 
-    ``spacing_m`` [m]: the sample spacing of a mesh. ``rooms='auto'`` gives every point as one room, to be segmented
+    ``spacing_m`` [m]: the sample spacing of a mesh; ``up``: a scan's or mesh's up axis as stored (x, y or z). ``rooms='auto'`` gives every point as one room, to be segmented
     (:func:`panav.maps.segment_free_space`), whatever rooms the source has.
     """
     path = Path(path)
@@ -47,6 +47,8 @@ def load_scene(path: str | os.PathLike, *, fmt: str = "auto", rooms: str | os.Pa
         raise InputError(f"{path.name} is a 2-D map, not a point cloud",
                          hint="build it with panav.pipeline.build_bundle (panav build MAP.yaml)")
     auto = isinstance(rooms, str) and rooms == "auto"
+    if up is not None and fmt in ("s3dis", "mat"):
+        raise InputError(f"--up is for scans and meshes; {path.name} is {fmt} (z is up)")
     if fmt in ("s3dis", "mat"):  # rooms come with the data; 'auto' ignores them
         if fmt == "s3dis":
             from .s3dis import load_s3dis
@@ -63,4 +65,7 @@ def load_scene(path: str | os.PathLike, *, fmt: str = "auto", rooms: str | os.Pa
         return merge_rooms(scene)
     from .scan import load_scan
 
-    return load_scan(path, rooms=rooms, fmt=fmt, tolerance_m=tolerance_m, room_field=room_field, spacing_m=spacing_m)
+    if up is not None and fmt in ("s3dis", "mat"):
+        raise InputError(f"--up is for scans and meshes; {path.name} is {fmt} (z is up)")
+    return load_scan(path, rooms=rooms, fmt=fmt, tolerance_m=tolerance_m, room_field=room_field, spacing_m=spacing_m,
+                     up=up)

@@ -157,16 +157,17 @@ def _params_dict(p: MapParams) -> dict:
 
 
 def save_bundle(bundle: MapBundle, mapdir: str | os.PathLike, *, pictures: bool = True,
-                files: dict[str, str] | None = None) -> Path:
+                files: dict[str, str] | None = None, force: bool = False) -> Path:
     """Write ``bundle`` to ``mapdir`` (atomically, as a whole folder).
 
-    ``files``: further text files of the folder, by name (e.g. ``rooms.yaml``).
+    ``files``: further text files of the folder, by name (e.g. ``rooms.yaml``). ``force``: an existing ``mapdir``
+    may hold another kind of panav output (never files panav did not write; see :func:`panav._io.atomic_dir`).
     """
     mapdir = Path(mapdir)
     m = bundle.maps
     from concurrent.futures import ThreadPoolExecutor
 
-    with atomic_dir(mapdir, kind="map bundle") as tmp:
+    with atomic_dir(mapdir, kind="map bundle", force=force) as tmp:
         jobs = [lambda: _write_layers(tmp / MAPS_FILE, top_view=m.top_view, traversable=m.traversable,
                                       room_id=m.room_id, height=m.height)]
         if pictures:

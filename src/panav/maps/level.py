@@ -173,6 +173,122 @@ def _rotation(a: float, b: float) -> np.ndarray:
     return np.eye(3) + vx + vx @ vx * ((1 - c) / (s * s))
 
 
+up_sample = 30_000  # points whose local planes vote for the up direction
+up_neighbours = 12  # points of each local plane
+planar_max = 0.03  # a neighbourhood is a plane when its smallest eigenvalue is below this share of the sum
+up_prior = 0.75  # the file's z stays up unless another direction has this much more planar area (1 / up_prior)
+orient_min_deg = 20.0  # [deg] up further than this from the file's z is turned here; nearer, levelling turns it
+flip_ratio = 1.5  # upside down: the band under the top layer holds this many times the points above the bottom one
+
+
+@dataclass(frozen=True)
+class Orientation:
+    """Which way is up in a scan (:func:`orient_scene`): the rotation applied (float64 (3, 3), ``R @ p``), the
+    planar shares of the three dominant plane directions (up first), and whether it was turned or flipped."""
+
+    rotation: np.ndarray
+    shares: tuple[float, float, float]
+    turned_deg: float
+    flipped: bool
+
+    def to_dict(self) -> dict:
+        return {"turned_deg": round(self.turned_deg, 2), "flipped": self.flipped,
+                "plane_shares": [round(v, 3) for v in self.shares]}
+
+
+def _turn_to_z(u: np.ndarray) -> np.ndarray:
+    """The rotation taking the unit vector ``u`` to +z (any angle, 180 deg included)."""
+    u = u / np.linalg.norm(u)
+    if u[2] < -1 + 1e-12:
+        return np.diag([1.0, -1.0, -1.0])
+    v = np.cross(u, [0.0, 0.0, 1.0])
+    c = float(u[2])
+    vx = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
+    return np.eye(3) + vx + vx @ vx / (1 + c)
+
+
+def _normals(xyz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unit normals (float64 (M, 3), sign free) of the planar neighbourhoods among ``xyz`` (a sample), and which
+    points of ``xyz`` they belong to (bool (N,))."""
+    from scipy.spatial import cKDTree
+
+    _, idx = cKDTree(xyz).query(xyz, k=min(up_neighbours, len(xyz)))
+    nb = xyz[idx]  # (M, k, 3)
+    d = nb - nb.mean(axis=1, keepdims=True)
+    cov = np.einsum("mki,mkj->mij", d, d)
+    w, v = np.linalg.eigh(cov)  # ascending
+    planar = w[:, 0] <= planar_max * np.maximum(w.sum(axis=1), 1e-12)
+    return v[planar, :, 0], planar
+
+
+def orient_scene(scene: Scene) -> tuple[Scene, Orientation]:
+    """Find which way is up in a scan and turn it so (gravity from the dominant planes, floor below ceiling).
+
+    The normals of the cloud's planar neighbourhoods (a sample of :data:`up_sample` points) give the dominant
+    plane directions (the eigenvectors of their orientation tensor): floors and ceilings share one, each wall
+    direction another. Up is the one nearest the file's z unless another holds clearly more planar area (a scan
+    saved on its side). Then the floor must lie below the ceiling: furniture stands on the floor, so the band just
+    above the bottom layer holds more points than the band just under the top one (or, with no ceiling, the
+    points lie above the one layer); a scan the other way round is turned over.
+
+    Returns the scene unchanged (the same object) when z is up already.
+    """
+    pts = _sample(scene)
+    rng = np.random.default_rng(0)
+    xyz = pts[rng.choice(len(pts), min(up_sample, len(pts)), replace=False)] if len(pts) > up_sample else pts
+    R = np.eye(3)
+    shares = (1.0, 0.0, 0.0)
+    n, planar = np.zeros((0, 3)), np.zeros(len(xyz), bool)
+    if len(xyz) >= 100:
+        n, planar = _normals(xyz)
+        if len(n) >= 50:
+            T = n.T @ n / len(n)
+            w, v = np.linalg.eigh(T)
+            order = np.argsort(w)[::-1]
+            w, v = w[order], v[:, order]
+            zi = int(np.argmax(np.abs(v[2])))  # the direction nearest the file's z
+            up = zi if w[zi] >= up_prior * w[0] else 0
+            u = v[:, up] * (1 if v[2, up] >= 0 else -1)
+            if abs(u[2]) < math.cos(math.radians(orient_min_deg)):  # far from z: turned; smaller tilts are levelling's
+                R = _turn_to_z(u)
+            rest = [i for i in range(3) if i != up]
+            shares = tuple(float(x) for x in (w[up], w[rest[0]], w[rest[1]]))
+    z = xyz @ R[2]
+    flat = np.abs(n @ R[2]) > 0.95  # horizontal planes, once z is up: floors, ceilings, table and seat tops
+    flipped = _upside_down(z[planar][flat])
+    if flipped:
+        R = np.diag([1.0, -1.0, -1.0]) @ R
+    turned = math.degrees(math.acos(float(np.clip(R[2, 2], -1.0, 1.0))))
+    o = Orientation(R, shares, turned, flipped)
+    if turned < 1e-6:
+        return scene, o
+    rooms = []
+    for r in scene.rooms:  # loop over rooms and chunks of their points, vectorised within
+        out = np.empty_like(r.points)
+        for i in range(0, len(r.points), level_chunk):
+            out[i:i + level_chunk] = r.points[i:i + level_chunk].astype(np.float64) @ R.T
+        rooms.append(replace(r, points=out))
+    return replace(scene, rooms=tuple(rooms)), o
+
+
+def _upside_down(z: np.ndarray) -> bool:
+    """True when the heights ``z`` [m] of a sample's horizontal planes put the floor on top: between the bottom
+    and the top layer, furniture's tops (seats, desks, tables) lie in the lower half of a storey, and nothing
+    but lamps in the upper; with one layer only (no ceiling), the planes stand on it, not hang under it."""
+    if len(z) < 50:
+        return False
+    bins = np.arange(z.min(), z.max() + 2 * layer_bin_m, layer_bin_m)
+    hist, edges = np.histogram(z, bins=bins)
+    strong = np.flatnonzero(hist >= 0.3 * hist.max())
+    lo_z, hi_z = edges[strong[0]], edges[strong[-1] + 1]
+    if hi_z - lo_z >= storey_min_m:  # floor and ceiling: the furniture's side is the floor's
+        inner = z[(z > lo_z + 0.2) & (z < hi_z - 0.2)]
+        mid = 0.5 * (lo_z + hi_z)
+        return np.count_nonzero(inner > mid) > flip_ratio * max(np.count_nonzero(inner < mid), 1)
+    mid = 0.5 * (lo_z + hi_z)  # one layer: the planes stand on it, or hang under it
+    return np.count_nonzero(z < mid - 0.2) > flip_ratio * max(np.count_nonzero(z > mid + 0.2), 1)
+
+
 def level_scene(scene: Scene) -> tuple[Scene, Levelling]:
     """The scene levelled (see the module docstring) and what was found.
 

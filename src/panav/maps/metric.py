@@ -233,30 +233,21 @@ def _drop_outliers(scene: Scene, lo: np.ndarray, hi: np.ndarray) -> tuple[np.nda
     return tlo.astype(np.float64), thi.astype(np.float64)
 
 
-def _available_memory() -> int | None:
-    """Bytes of memory available now (Linux MemAvailable), or None when unknown."""
-    try:
-        with open("/proc/meminfo") as fh:
-            for line in fh:
-                if line.startswith("MemAvailable:"):
-                    return int(line.split()[1]) * 1024
-    except OSError:
-        pass
-    return None
-
-
 def _check_memory(H: int, W: int, res: float, threads: int) -> None:
-    """Refuse a grid whose maps would not fit in memory, naming a resolution that would."""
+    """Refuse a grid whose maps would not fit in the memory left (the machine's, the process's limit, its
+    cgroup's), naming a resolution that would."""
+    from .._limits import headroom, memory_left, require_memory, unknown_memory_bytes
+
     cells = H * W
     need = cells * (bytes_per_cell + bytes_per_cell_thread * threads)
-    avail = _available_memory()
-    limit = 0.8 * avail if avail else 64e9
-    if need > limit or cells > 2_000_000_000:
-        fit = res * float(np.sqrt(need / limit)) if need > limit else res * float(np.sqrt(cells / 2e9))
-        fit = float(np.ceil(fit * 1000) / 1000)
-        raise InputError(f"a {H:,} x {W:,} grid at {res:g} m needs about {need / 1e9:.1f} GB; "
-                         f"{(avail or 0) / 1e9:.1f} GB are available",
+    left = memory_left()[0]
+    limit = headroom * (left if left is not None else unknown_memory_bytes)
+    fit = res * float(np.sqrt(max(need / limit, cells / 2e9)))
+    fit = float(np.ceil(fit * 1000) / 1000)
+    if cells > 2_000_000_000:
+        raise InputError(f"a {H:,} x {W:,} grid at {res:g} m has more than 2e9 cells",
                          hint=f"use --resolution {fit:g} or coarser")
+    require_memory(need, what=f"a {H:,} x {W:,} grid at {res:g} m", hint=f"use --resolution {fit:g} or coarser")
 
 
 @dataclass

@@ -67,6 +67,9 @@ class BuildOptions:
         Which storey of a multi-storey scan to build (1 = the lowest, the default).
     glass : bool
         Keep a scan's glass partitions as walls (:mod:`panav.maps.glass`).
+    up : {'x', 'y', 'z'} or None
+        The scan's or mesh's up axis, as the file stores it (``--up``); None: found
+        (:func:`panav.maps.level.orient_scene`, :mod:`panav.ingest.mesh`).
     """
 
     fmt: str = "auto"
@@ -82,6 +85,7 @@ class BuildOptions:
     level: bool = True
     storey: int | None = None
     glass: bool = True
+    up: str | None = None
 
     @property
     def auto_rooms(self) -> bool:
@@ -102,6 +106,8 @@ class BuildOptions:
             self.segment.validate(map_resolution=self.maps.resolution)
         if self.storey is not None and not (isinstance(self.storey, int) and 1 <= self.storey <= 100):
             raise InputError(f"--storey must be a storey number from 1 (the lowest), got {self.storey!r}")
+        if self.up is not None and self.up not in ("x", "y", "z"):
+            raise InputError(f"--up must be x, y or z, got {str(self.up)[:20]!r}")
 
     def map_kwargs(self) -> dict:
         """The keywords of :func:`panav.maps.build_maps`."""
@@ -162,14 +168,15 @@ def build_bundle(source: str | os.PathLike, options: BuildOptions | None = None,
     t0 = time.perf_counter()
     scene = load_scene(source, fmt=opts.fmt, rooms=ROOMS_AUTO if opts.auto_rooms else opts.rooms, cache=opts.cache,
                        progress=progress, tolerance_m=opts.room_tolerance_m, room_field=opts.room_field,
-                       spacing_m=opts.maps.resolution / 2)
+                       spacing_m=opts.maps.resolution / 2, up=opts.up)
     n_points = scene.n_points
     crs = opts.crs or scene.meta.get("crs")
     scan_meta = dict(scene.meta)
     dropped = 0
     own_scan = scene.source.split(":", 1)[0] not in ("s3dis", "mat")
     if own_scan:  # a user's scan: level it, find its storeys
-        scene, scan_meta, dropped = prepare_scan(scene, level=opts.level, storey=opts.storey)
+        scene, scan_meta, dropped = prepare_scan(scene, level=opts.level, storey=opts.storey,
+                                                    orient=opts.up is None)
     t1 = time.perf_counter()
     found = None
     if opts.auto_rooms:
@@ -242,7 +249,7 @@ class PointsLeftOutWarning(PanavWarning):
     """Most of the points read are not in the maps: the reasons, in one line."""
 
 
-def prepare_scan(scene, *, level: bool = True, storey: int | None = None):
+def prepare_scan(scene, *, level: bool = True, storey: int | None = None, orient: bool = True):
     """A user's scan levelled (``level``) and cut to one storey: (scene, scan record, points left out).
 
     The record (scene.json's ``scan``) says where the colours came from, the tilt found and
@@ -255,9 +262,20 @@ def prepare_scan(scene, *, level: bool = True, storey: int | None = None):
     """
     import warnings
 
-    from ..maps.level import StoreysWarning, find_storeys, keep_storey, level_scene
+    from ..maps.level import StoreysWarning, TiltWarning, find_storeys, keep_storey, level_scene, orient_scene
 
     meta = dict(scene.meta)
+    if level and orient:  # (not when the user named the up axis)
+        scene, ori = orient_scene(scene)
+        if ori.turned_deg > 0:
+            meta["orientation"] = ori.to_dict()
+            how = "upside down" if ori.flipped and ori.turned_deg > 135 else "on its side" if not ori.flipped else \
+                "on its side and upside down"
+            warnings.warn(TiltWarning(
+                f"the scan was {how}: turned {ori.turned_deg:.0f} deg so that its floor is down (its floors and "
+                f"ceilings {ori.shares[0]:.0%} of the planar surface, the walls {ori.shares[1]:.0%} and "
+                f"{ori.shares[2]:.0%}); the maps are in the turned frame: check top_view.png, or build with "
+                "--no-level to keep the file's frame"), stacklevel=3)
     if level:
         scene, lv = level_scene(scene)
         meta["level"] = lv.to_dict()
@@ -350,8 +368,9 @@ def _build_from_map(source, opts: BuildOptions, *, progress=None) -> BuildResult
                        {"read_s": t1 - t0, "rooms_s": t2 - t1, "maps_s": t3 - t2}, input_kind="map")
 
 
-def write_bundle(result: BuildResult | MapBundle, mapdir: str | os.PathLike) -> Path:
-    """Write a built bundle (and its further files) as the folder ``mapdir``, whole and atomically."""
+def write_bundle(result: BuildResult | MapBundle, mapdir: str | os.PathLike, *, force: bool = False) -> Path:
+    """Write a built bundle (and its further files) as the folder ``mapdir``, whole and atomically (``force``: it
+    may replace another kind of panav output)."""
     if isinstance(result, MapBundle):
-        return save_bundle(result, mapdir)
-    return save_bundle(result.bundle, mapdir, files=result.files)
+        return save_bundle(result, mapdir, force=force)
+    return save_bundle(result.bundle, mapdir, files=result.files, force=force)

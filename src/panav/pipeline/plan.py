@@ -209,14 +209,15 @@ def apply_selector(plan: Plan, selector: str, bundle: MapBundle, images: list[by
 
 
 def write_plan(plan: Plan, bundle: MapBundle, pics: CandidatePictures, outdir: str | Path, opts: PlanOptions,
-               *, map_dir: str | Path | None = None) -> Path:
+               *, map_dir: str | Path | None = None, force: bool = False) -> Path:
     """Write the candidate pictures, overview.png, plan.json and report.html as the folder ``outdir``,
-    whole and atomically. ``map_dir``: the bundle's folder, recorded so ``panav report`` can redraw."""
+    whole and atomically. ``map_dir``: the bundle's folder, recorded so ``panav report`` can redraw; ``force``:
+    it may replace another kind of panav output."""
     from .. import report
     from .._io import atomic_dir
 
     outdir = Path(outdir)
-    with atomic_dir(outdir, kind="plan") as tmp:
+    with atomic_dir(outdir, kind="plan", force=force) as tmp:
         render.save_plan_pictures(plan, bundle.maps, tmp, max_side=opts.max_image_px, room_labels=opts.room_labels,
                                   encoded=pics.png)
         save_plan(plan, tmp / "plan.json", map_dir=map_dir)

@@ -203,7 +203,7 @@ def label_map(mapdir, opts: VLMOptions, *, relabel: bool = False, only: list[str
     from pathlib import Path
 
     from .. import render
-    from .._io import write_json_atomic, write_text_atomic
+    from .._io import check_can_write, write_json_atomic, write_text_atomic
     from ..errors import InputError, VLMError
     from ..ingest.scan import LABEL_COMMENT, load_rooms_file, retype_rooms_file
     from ..maps import load_bundle, update_scene_json
@@ -215,6 +215,7 @@ def label_map(mapdir, opts: VLMOptions, *, relabel: bool = False, only: list[str
     if not rooms_path.is_file():
         raise InputError(f"{mapdir} has no rooms.yaml to label",
                          hint="build the map with `panav build SCAN --rooms auto -o MAPDIR`")
+    check_can_write(mapdir, ["labels.json"], what="panav label")  # before asking any VLM
     rooms = load_rooms_file(rooms_path)
     seg = bundle.segmentation or {}
     wrote = {r["name"]: r["type"] for r in seg.get("regions", [])} | dict(bundle.labels)
@@ -281,6 +282,7 @@ def label_map(mapdir, opts: VLMOptions, *, relabel: bool = False, only: list[str
               "rooms": [{"name": lb.name, "type": lb.type, "was": old[lb.name], "tally": lb.votes, "valid": lb.valid,
                          "asked": lb.asked, "failure": lb.failure, "samples": lb.samples} for lb in labels],
               "kept_user_types": kept, "not_on_map": missing}
+    check_can_write(mapdir, ["labels.json"], what="panav label")  # again: one may have appeared meanwhile
     write_json_atomic(mapdir / "labels.json", record)
     written.append(str(mapdir / "labels.json"))
     from .._io import add_to_manifest

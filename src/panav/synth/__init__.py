@@ -13,7 +13,8 @@ SYNTH_FORMATS = ("s3dis", "mat", "ply")
 
 
 def synthesize(out: str | os.PathLike, *, preset: str = "small", archetype: str | None = None, seed: int = 0,
-               spacing_m: float = 0.04, area: str = "Area_1", formats: tuple[str, ...] = ("s3dis",)) -> dict:
+               spacing_m: float = 0.04, area: str = "Area_1", formats: tuple[str, ...] = ("s3dis",),
+               force: bool = False) -> dict:
     """Generate a building and write it to ``out`` in the given formats, plus ``truth.json`` and ``episodes.json``.
 
     ``out`` is written as a whole folder (atomically; it replaces an earlier one). Returns a dict of what was
@@ -27,7 +28,7 @@ def synthesize(out: str | os.PathLike, *, preset: str = "small", archetype: str 
     b = generate_building(preset, archetype=archetype, seed=seed, spacing_m=spacing_m, area=area)
     out = Path(out)
     written: dict = {"area": area, "archetype": b.truth["archetype"], "rooms": len(b.rooms), "points": b.n_points}
-    with atomic_dir(out, kind="synthetic dataset") as tmp:  # written whole, like every panav output folder
+    with atomic_dir(out, kind="synthetic dataset", force=force) as tmp:  # written whole, like every panav output folder
 
         def final(p) -> str:
             return str(out / Path(p).relative_to(tmp))

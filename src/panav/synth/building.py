@@ -9,6 +9,7 @@ room counts by type and hallway counts (read from the room graphs vendored in
 from __future__ import annotations
 
 import json
+import re
 from collections import Counter
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -102,6 +103,24 @@ class SynthBuilding:
         return int(sum(len(o.points) for r in self.rooms for o in r.objects))
 
 
+AREA_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_-]{0,63}")  #: what --area may be: one plain folder name
+bytes_per_point = 96  # [bytes] a sampled point while the building is made and written (xyz, colour, copies)
+
+
+def _check_points(layout, spacing_m: float, ceiling_m: float) -> None:
+    """Refuse a spacing whose points would not fit in memory, before sampling any (floor, ceiling and walls of
+    every region, furniture included by a factor)."""
+    from .._limits import require_memory
+
+    regions = [r for r in layout.regions if r.kind != "void"]
+    floor = sum(r.rect.width * r.rect.height for r in regions)
+    walls = sum(2 * (r.rect.width + r.rect.height) * ceiling_m for r in regions)
+    points = (2 * floor + 2 * walls) / spacing_m ** 2  # both faces of a wall; furniture
+    fit = spacing_m * float(np.sqrt(points * bytes_per_point / 4e9))
+    require_memory(points * bytes_per_point, what=f"{points:,.0f} points at --spacing {spacing_m:g} m",
+                   hint=f"use --spacing {max(fit, spacing_m * 2):.3g} or coarser")
+
+
 def generate_building(preset: str | Preset = "small", *, archetype: str | None = None, seed: int = 0,
                       spacing_m: float = 0.04, area: str = "Area_1", furniture: bool = True) -> SynthBuilding:
     """Generate a synthetic building.
@@ -138,11 +157,15 @@ def generate_building(preset: str | Preset = "small", *, archetype: str | None =
         raise InputError(f"unknown archetype '{archetype}'", hint=f"one of {', '.join(ARCHETYPES)}")
     if not (spacing_m > 0 and np.isfinite(spacing_m)):
         raise InputError(f"spacing must be > 0 m, got {spacing_m}")
+    if not AREA_NAME.fullmatch(str(area)):
+        raise InputError(f"--area must be a plain folder name such as Area_1 (letters, digits, '_', '-'), got "
+                         f"{str(area)[:60]!r}", hint="it names a folder inside OUT, never a path")
     rng = np.random.default_rng(seed)
     ceiling = float(rng.uniform(*ceiling_range))
     z0 = float(np.round(rng.uniform(*floor_z_range), 3))
     ox, oy = float(np.round(rng.uniform(-30, 10), 2)), float(np.round(rng.uniform(-20, 20), 2))
     layout = make_layout(archetype, preset.room_counts, preset.hallways, rng).shifted(ox, oy)
+    _check_points(layout, spacing_m, ceiling)
     smp = Sampler(rng, spacing_m, z0)
     regions = sorted((r for r in layout.regions if r.kind != "void"), key=lambda r: r.name)
     tints = rng.normal(0, 10, (len(regions), 3))
