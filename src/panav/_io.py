@@ -170,13 +170,23 @@ def atomic_path(target: str | os.PathLike) -> Iterator[Path]:
         if tmp_path.exists():
             os.chmod(tmp_path, 0o666 & ~_umask())  # mkstemp makes 0600: give the usual mode
         os.replace(tmp_path, target)
-    except BaseException:
+    except BaseException as exc:
         with contextlib.suppress(FileNotFoundError):
             tmp_path.unlink()
+        _name_the_file(exc, tmp_path)
         raise
     finally:
         if entry is not None:
             entry.close()
+
+
+def _name_the_file(exc: BaseException, path: Path) -> None:
+    """Give a disk-full or read-only error the file it happened on (a write()'s error names none), so that the
+    message names the output's file system, not the current folder."""
+    import errno
+
+    if isinstance(exc, OSError) and exc.errno in (errno.ENOSPC, errno.EDQUOT, errno.EROFS) and not exc.filename:
+        exc.filename = str(path)
 
 
 def write_bytes_atomic(target: str | os.PathLike, data: bytes) -> None:
@@ -527,7 +537,8 @@ def atomic_dir(target: str | os.PathLike, *, kind: str = "output", force: bool =
                 _drop_old(old)
             else:
                 os.replace(tmp, target)
-        except BaseException:
+        except BaseException as exc:
+            _name_the_file(exc, tmp)
             with contextlib.suppress(OSError):
                 if os.lstat(tmp).st_ino == tmp_ino:  # still the new folder: the swap did not happen
                     shutil.rmtree(tmp, ignore_errors=True)
@@ -551,7 +562,8 @@ def _drop_old(folder: Path) -> None:
                       stacklevel=3)
 
 
-max_structured_bytes = 64 * 1024 * 1024  # [bytes] a rooms, episodes, topology or config file larger than this is refused
+max_structured_bytes = 4 * 1024 * 1024  # [bytes] a rooms, episodes, topology or config file larger than this is
+# refused: 4 MB of YAML is about 200,000 polygon vertices (a building's rooms need thousands), read in under 10 s
 
 
 def _yaml_loader():
@@ -570,20 +582,27 @@ def _yaml_loader():
     return NoAliases
 
 
-def load_structured(path: str | os.PathLike) -> Any:
+def load_structured(path: str | os.PathLike, *, max_bytes: int | None = None) -> Any:
     """Load a YAML or JSON file (chosen by suffix; YAML is a superset of JSON).
 
-    UTF-8 text only, at most :data:`max_structured_bytes`; YAML aliases and nesting deeper than
-    Python can follow are refused (DataFormatError): a file cannot make panav do unbounded work.
+    UTF-8 text only, at most ``max_bytes`` (default :data:`max_structured_bytes`); YAML aliases and nesting deeper
+    than Python can follow are refused (DataFormatError): a file cannot make panav do unbounded work. YAML is
+    parsed by libyaml (PyYAML's C loader) when the file defines no anchor, else by the pure-Python loader that
+    refuses the first alias.
     """
     from .errors import DataFormatError, InputError
 
     path = Path(path)
     if not path.is_file():
+        if path.exists():
+            raise InputError(f"{path} is not a regular file")
         raise InputError(f"file not found: {path}")
-    if path.stat().st_size > max_structured_bytes:
-        raise DataFormatError(f"{path}: {path.stat().st_size / 1e6:.0f} MB; files panav reads are at most "
-                              f"{max_structured_bytes / 1e6:.0f} MB")
+    limit = max_structured_bytes if max_bytes is None else max_bytes
+    if path.stat().st_size > limit:
+        size = path.stat().st_size
+        raise DataFormatError(f"{path}: {size / 1e6:.1f} MB; a file of this kind is at most "
+                              f"{limit / 1e6:.2g} MB" if size >= 1e5 else f"{path}: {size:,} bytes; a file of this kind "
+                              f"is at most {limit:,} bytes")
     try:
         text = path.read_bytes().decode("utf-8")
     except UnicodeDecodeError as exc:
@@ -591,8 +610,12 @@ def load_structured(path: str | os.PathLike) -> Any:
     try:
         if path.suffix.lower() == ".json":
             return json.loads(text)
+        import re
+
         import yaml
 
+        if not re.search(r"(^|[\s\[{,:-])&[^\s,\[\]{}]", text) and hasattr(yaml, "CSafeLoader"):
+            return yaml.load(text, Loader=yaml.CSafeLoader)  # noqa: S506 (no anchor, so no alias can resolve)
         return yaml.load(text, Loader=_yaml_loader())  # noqa: S506 (a safe loader, aliases refused)
     except (ValueError, RecursionError, Exception) as exc:  # yaml.YAMLError, json.JSONDecodeError
         if isinstance(exc, InputError):

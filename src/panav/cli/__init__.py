@@ -114,9 +114,16 @@ def main(argv: Optional[List[str]] = None) -> int:
         except PanavError as e:
             if debug:
                 err.print_exception()
-            err.print(f"[red]error:[/] {_escape(e.message)}" + (f"\n  hint: {_escape(e.hint)}" if e.hint else ""),
-                      markup=True, highlight=False)
+            err.print(f"[red]error:[/] {_escape(_one_line(e.message))}" +
+                      (f"\n  hint: {_escape(_one_line(e.hint))}" if e.hint else ""), markup=True, highlight=False)
             return e.exit_status
+        except MemoryError:  # a bound that a reader missed: still one line, and no traceback
+            if debug:
+                err.print_exception()
+            err.print("error: panav ran out of memory (the input needs more than this machine or the process's limit "
+                      "allows)", markup=False, highlight=False)
+            err.print("  hint: a coarser --resolution, a smaller input, or more memory", markup=False)
+            return ExitStatus.BAD_INPUT
         except OSError as e:
             if e.errno not in _NO_ROOM:
                 return _internal(e, debug)
@@ -126,12 +133,14 @@ def main(argv: Optional[List[str]] = None) -> int:
             while not where.exists() and where != where.parent:
                 where = where.parent
             try:
-                free = f"; {shutil.disk_usage(where).free / 1e6:,.0f} MB free there"
+                free = "" if e.errno == errno.EROFS else f"; {shutil.disk_usage(where).free / 1e6:,.0f} MB free there"
             except OSError:
                 free = ""
-            err.print(f"error: cannot write in {where}: {e.strerror or e}{free}; nothing half-written was left",
-                      markup=False, highlight=False)
-            err.print("  hint: free some space (or write elsewhere with -o) and run it again", markup=False)
+            err.print(f"error: cannot write in {_one_line(str(where))}: {e.strerror or e}{free}; nothing half-written "
+                      "was left", markup=False, highlight=False)
+            hint = ("the file system is read-only: write elsewhere (-o), or copy the map folder to a writable place"
+                    if e.errno == errno.EROFS else "free some space (or write elsewhere with -o) and run it again")
+            err.print(f"  hint: {hint}", markup=False)
             return ExitStatus.BAD_INPUT
         except Exception as e:  # a bug: one line, the traceback with --debug
             return _internal(e, debug)
@@ -143,9 +152,15 @@ _NO_ROOM = (errno.ENOSPC, errno.EDQUOT, errno.EROFS)  # the disk is full or read
 def _internal(e: BaseException, debug: bool) -> int:
     if debug:
         err.print_exception()
-    err.print(f"[red]internal error:[/] {type(e).__name__}: {_escape(str(e))} (run with --debug for the traceback)",
+    err.print(f"[red]internal error:[/] {type(e).__name__}: {_escape(_one_line(str(e)))} (run with --debug for the "
+              "traceback)",
               markup=True, highlight=False)
     return ExitStatus.ERROR
+
+
+def _one_line(text: str) -> str:
+    """``text`` on one line: a newline or carriage return (in a file's name) shown as ``\\n``, ``\\r``."""
+    return str(text).replace("\r", "\\r").replace("\n", "\\n")
 
 
 def _escape(text: str) -> str:

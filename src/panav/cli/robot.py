@@ -106,7 +106,7 @@ def _align_to(bundle, mapdir: Path, to: Path, parsed, near, as_json: bool) -> No
     robot = load_map(to)
     guess = None
     if near is not None:
-        g = Alignment.parse(near)
+        g = Alignment.parse(near, option="--near")
         guess = (g.x_m, g.y_m, g.yaw_rad)
     if len(parsed) > 1:
         raise InputError("with --to, give at most one --pair (it ties one scan point to its place on the map)")

@@ -115,8 +115,11 @@ class EvaluationOptions:
         check_number("--workers", self.workers, lo=1, hi=256)
         if self.executor not in EXECUTORS:
             raise InputError(f"unknown --executor '{self.executor}'", hint=f"one of {', '.join(EXECUTORS)}")
-        if not all(np.isfinite(v) and v >= 0 for v in self.privacy_weights):
-            raise InputError(f"--privacy-weights must be numbers >= 0, got {self.privacy_weights}")
+        from ..selection.registry import max_privacy_weight
+
+        if not all(np.isfinite(v) and 0 <= v <= max_privacy_weight for v in self.privacy_weights):
+            raise InputError(f"--privacy-weights must be numbers from 0 to {max_privacy_weight:g}, got "
+                             f"{self.privacy_weights}")
 
 
 def evaluate(episodes: list[Episode], outdir: str | os.PathLike, options: EvaluationOptions | None = None, *,

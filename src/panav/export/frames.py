@@ -64,14 +64,14 @@ class Alignment:
         return cls(float(d["x_m"]), float(d["y_m"]), float(d["yaw_rad"]), d.get("residual_m"), int(d.get("pairs", 0)))
 
     @classmethod
-    def parse(cls, text: str) -> "Alignment":
-        """``"x,y,yaw"`` with x, y [m] and yaw [rad]."""
+    def parse(cls, text: str, *, option: str = "--align") -> "Alignment":
+        """``"x,y,yaw"`` with x, y [m] and yaw [rad]; ``option``: the option it came from, for the message."""
         try:
             x, y, yaw = (float(v) for v in text.split(","))
         except ValueError:
-            raise InputError(f"--align must be x,y,yaw (metres, metres, radians), got '{text}'") from None
+            raise InputError(f"{option} must be x,y,yaw (metres, metres, radians), got '{text[:60]}'") from None
         if not all(math.isfinite(v) and abs(v) < 1e7 for v in (x, y, yaw)):
-            raise InputError(f"--align needs finite numbers under 1e7 (metres, metres, radians), got '{text}'")
+            raise InputError(f"{option} needs finite numbers under 1e7 (metres, metres, radians), got '{text[:60]}'")
         return cls(x, y, yaw)
 
 

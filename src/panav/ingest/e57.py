@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import DataFormatError, InputError
+from .._limits import require_memory
 from .raw import RawCloud
 
 
@@ -24,6 +25,24 @@ def _limits(header, name: str, default: tuple[float, float]) -> tuple[float, flo
         return float(node[keys[0]].value()), float(node[keys[1]].value())
     except Exception:  # the group is optional in E57
         return default
+
+
+bytes_per_point = 96  # [bytes] what reading takes per point (pye57's float64 columns, the cloud's copies)
+max_translation_m = 1e7  # [m] a scan pose further than this is no building's
+
+
+def _check_pose(path: Path, i: int, header) -> None:
+    """Refuse a scan pose that is no rigid motion: a NaN, or a quaternion whose norm is not 1 (zero included)."""
+    try:
+        q = np.asarray(header.rotation, np.float64).ravel()
+        t = np.asarray(header.translation, np.float64).ravel()
+    except Exception:  # no pose: the identity
+        return
+    qn = float(np.linalg.norm(q)) if q.size == 4 and np.isfinite(q).all() else float("nan")
+    if not (0.5 < qn < 2.0) or not np.isfinite(t).all() or (t.size and np.abs(t).max() > max_translation_m):
+        raise DataFormatError(f"{path.name}: scan {i + 1}'s pose is no rigid motion (rotation quaternion "
+                              f"{' '.join(f'{v:g}' for v in q)}, translation {' '.join(f'{v:g}' for v in t)} m)",
+                              hint="fix the scan's pose in the E57 (a unit quaternion, finite translation)")
 
 
 def read_e57(path: str | Path) -> RawCloud:
@@ -57,8 +76,12 @@ def read_e57(path: str | Path) -> RawCloud:
         if n == 0:
             raise DataFormatError(f"{path.name}: the E57 file holds no scan")
         xyz, rgb, inten, invalid, notes = [], [], [], 0, []
+        total = sum(int(e57.get_header(i).point_count) for i in range(n))
+        require_memory(total * bytes_per_point, what=f"{path.name}: {total:,} points",
+                       hint="a smaller or subsampled scan")
         for i in range(n):  # loop over scans, each read whole
             header = e57.get_header(i)
+            _check_pose(path, i, header)
             fields = set(header.point_fields)
             data = e57.read_scan(i, intensity="intensity" in fields, colors="colorRed" in fields,
                                  transform=True, ignore_missing_fields=True)
@@ -76,7 +99,7 @@ def read_e57(path: str | Path) -> RawCloud:
                 inten.append((np.asarray(data["intensity"], np.float64) - lo) / max(hi - lo, 1e-12))
             else:
                 inten.append(None)
-    except DataFormatError:
+    except InputError:
         raise
     except Exception as exc:
         why = str(exc).strip().splitlines()[0][:200] if str(exc).strip() else type(exc).__name__

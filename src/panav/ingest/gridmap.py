@@ -28,6 +28,9 @@ from ..errors import DataFormatError, InputError, PanavWarning
 MODES = ("trinary", "scale", "raw")  #: map_server's image modes
 OCCUPIED, FREE, UNKNOWN = 100, 0, -1  #: map_server's cell values
 max_map_pixels = 400_000_000  # a 20 km x 20 km floor at 1 m, or 1 km x 1 km at 5 cm
+max_yaml_bytes = 64 * 1024  # [bytes] a map.yaml is a few hundred bytes
+max_resolution_m = 1.0  # [m/pixel] a coarser map is no floor map (map_saver writes 0.01-0.1)
+bytes_per_pixel_read = 48  # [bytes] decoding a pixel (its bands as float64, the shade, the values)
 alpha_warn_share = 0.01  # [1] of the pixels: alpha turning more of them from unknown to free is warned of
 
 
@@ -145,6 +148,14 @@ def _number(path: Path, d: dict, key: str, default=None, *, lo=None, hi=None) ->
     return f
 
 
+def _negate(path: Path, v) -> int:
+    """map_server's ``negate``: the integer 0 or 1 (yaml-cpp's ``as<int>``: 0.5 or true are refused, as there)."""
+    if isinstance(v, bool) or not (isinstance(v, int) or (isinstance(v, str) and v.strip() in ("0", "1"))) \
+            or int(v) not in (0, 1):
+        raise DataFormatError(f"{path.name}: 'negate' must be 0 or 1, got {v!r} (map_server refuses it too)")
+    return int(v)
+
+
 def _warn_alpha(image: Path, arr: np.ndarray, values: np.ndarray, **thresholds) -> None:
     """Warn when the alpha channel alone makes unknown pixels free (see :class:`MapAlphaWarning`)."""
     import warnings
@@ -173,11 +184,14 @@ def load_map(path: str | os.PathLike) -> GridMap:
     path = Path(path)
     if not path.is_file():
         raise InputError(f"no such file: {path}")
-    d = load_structured(path)
+    d = load_structured(path, max_bytes=max_yaml_bytes)
     if not isinstance(d, dict) or "image" not in d:
         raise DataFormatError(f"{path.name}: not a map_server map (no 'image' entry)",
                               hint="a Nav2 map YAML has image, resolution, origin, negate, occupied_thresh, free_thresh")
-    res = _number(path, d, "resolution", lo=1e-4, hi=100.0)
+    res = _number(path, d, "resolution", lo=1e-4)
+    if res > max_resolution_m:
+        raise DataFormatError(f"{path.name}: 'resolution' is {res:g} m per pixel; a floor map's is at most "
+                              f"{max_resolution_m:g} (map_saver writes 0.05)", hint="resolution is metres per pixel")
     origin = d.get("origin", [0.0, 0.0, 0.0])
     if not isinstance(origin, (list, tuple)) or len(origin) not in (2, 3):
         raise DataFormatError(f"{path.name}: 'origin' must be [x, y, yaw], got {origin!r}")
@@ -190,7 +204,7 @@ def load_map(path: str | os.PathLike) -> GridMap:
     mode = str(d.get("mode", "trinary")).lower()
     if mode not in MODES:
         raise DataFormatError(f"{path.name}: unknown mode '{mode}'", hint=f"one of {', '.join(MODES)}")
-    negate = int(_number(path, d, "negate", 0, lo=0, hi=1))
+    negate = _negate(path, d.get("negate", 0))
     occ = _number(path, d, "occupied_thresh", 0.65, lo=0.0, hi=1.0)
     free = _number(path, d, "free_thresh", 0.196, lo=0.0, hi=1.0)
     if not free < occ:
@@ -198,6 +212,9 @@ def load_map(path: str | os.PathLike) -> GridMap:
     image = Path(str(d["image"]))
     image = image if image.is_absolute() else path.parent / image
     if not image.is_file():
+        if image.exists():
+            raise DataFormatError(f"{path.name}: its image {image} is not a regular file",
+                                  hint="'image' names the PGM or PNG map_saver wrote")
         raise InputError(f"{path.name}: its image {image} does not exist",
                          hint="'image' is relative to the YAML file's folder")
     from PIL import Image, UnidentifiedImageError
@@ -208,6 +225,11 @@ def load_map(path: str | os.PathLike) -> GridMap:
             if im.width * im.height > max_map_pixels:
                 raise DataFormatError(f"{image.name}: {im.width} x {im.height} pixels is more than panav maps "
                                       f"({max_map_pixels:,})")
+            from .._limits import require_memory
+
+            require_memory(im.width * im.height * (bytes_per_pixel_read + 8 * len(im.getbands())),
+                           what=f"{image.name}: a {im.width:,} x {im.height:,} map",
+                           hint="crop the map to the building, or save it coarser")
             if im.mode in ("P", "PA"):
                 im = im.convert("RGBA")
             elif im.mode in ("I;16", "I;16B", "I"):

@@ -22,6 +22,11 @@ from ..errors import DataFormatError, InputError, MalformedRowsWarning
 from .raw import RawCloud
 
 max_header_bytes = 1 << 16  # [bytes] a PCD header is a few hundred bytes; beyond this, not PCD
+max_count = 1024  # the largest COUNT of one field (PCL's descriptors: FPFH 33, VFH 308, SHOT 352)
+max_columns = 2048  # numbers per point in all (an ascii row); more is no point cloud
+max_viewpoint_m = 1e7  # [m] a VIEWPOINT translation further than this is no sensor's pose
+lzf_max_ratio = 140  # LZF unpacks at most about 132 bytes per compressed byte (a 2-byte back-reference of 264)
+bytes_per_point_work = 64  # [bytes] what reading takes per point beyond its record (float64 xyz, colour, masks)
 _KEYS = ("VERSION", "FIELDS", "SIZE", "TYPE", "COUNT", "WIDTH", "HEIGHT", "VIEWPOINT", "POINTS", "DATA")
 _TYPES = {("F", 2): np.float16, ("F", 4): np.float32, ("F", 8): np.float64,
           ("I", 1): np.int8, ("I", 2): np.int16, ("I", 4): np.int32, ("I", 8): np.int64,
@@ -76,6 +81,13 @@ def _layout(path: Path, entries: dict):
     if len(kinds) != n:
         raise DataFormatError(f"{path.name}: PCD TYPE lists {len(kinds)} values for {n} FIELDS")
     counts = _ints(path, entries, "COUNT", n) if "COUNT" in entries else [1] * n
+    if any(c > max_count for c in counts) or sum(counts) > max_columns:
+        raise DataFormatError(f"{path.name}: PCD COUNT {' '.join(map(str, counts))[:80]} declares "
+                              f"{sum(counts):,} numbers per point; a point cloud's fields have at most {max_count}",
+                              hint="a PCD's x, y, z have COUNT 1")
+    for name, c in zip(names, counts):
+        if name.lower() in ("x", "y", "z") and c != 1:
+            raise DataFormatError(f"{path.name}: PCD field {name} has COUNT {c}; x, y and z are one number each")
     types = []
     for name, k, s in zip(names, kinds, sizes):
         t = _TYPES.get((k, s))
@@ -103,6 +115,13 @@ def _layout(path: Path, entries: dict):
         viewpoint = np.empty(0)
     if viewpoint.shape != (7,) or not np.isfinite(viewpoint).all():
         raise DataFormatError(f"{path.name}: PCD VIEWPOINT must be 7 numbers (tx ty tz qw qx qy qz)")
+    if np.abs(viewpoint[:3]).max() > max_viewpoint_m:
+        raise DataFormatError(f"{path.name}: PCD VIEWPOINT translation {np.abs(viewpoint[:3]).max():.3g} m is no "
+                              f"sensor pose (at most {max_viewpoint_m:g} m)", hint="set it to 0 0 0 1 0 0 0")
+    qn = float(np.linalg.norm(viewpoint[3:]))
+    if not 0.5 < qn < 2.0:  # a rotation's quaternion has norm 1 (writers round it)
+        raise DataFormatError(f"{path.name}: PCD VIEWPOINT quaternion {' '.join(f'{v:g}' for v in viewpoint[3:])} "
+                              f"has norm {qn:.3g}, not 1: no rotation", hint="the identity is 1 0 0 0 (qw qx qy qz)")
     data = (entries["DATA"] or [""])[0].lower()
     if data not in ("ascii", "binary", "binary_compressed"):
         raise DataFormatError(f"{path.name}: PCD DATA '{data[:30]}' is not ascii, binary or binary_compressed")
@@ -132,9 +151,16 @@ def _read_compressed(path: Path, raw: memoryview, offset: int, dtype: np.dtype, 
     if len(raw) - offset < 8:
         raise DataFormatError(f"{path.name}: binary_compressed PCD ends before its sizes")
     csize, usize = (int(v) for v in np.frombuffer(raw, np.uint32, count=2, offset=offset))
+    if usize > lzf_max_ratio * max(csize, 1) + 64:
+        raise DataFormatError(f"{path.name}: binary_compressed PCD claims {csize:,} compressed bytes unpack to "
+                              f"{usize:,}, more than LZF can ({lzf_max_ratio}x)")
     if usize != points * dtype.itemsize:
         raise DataFormatError(f"{path.name}: binary_compressed PCD unpacks to {usize:,} bytes, but {points:,} points "
                               f"of {dtype.itemsize} bytes need {points * dtype.itemsize:,}")
+    from .._limits import require_memory
+
+    require_memory(2.0 * usize + points * bytes_per_point_work, what=f"{path.name}: {points:,} points "
+                   f"({usize / 1e6:,.0f} MB unpacked)", hint="a smaller or voxel-filtered cloud")
     body = bytes(raw[offset + 8: offset + 8 + csize])
     if len(body) < csize:
         raise DataFormatError(f"{path.name}: binary_compressed PCD is truncated ({len(body):,} of {csize:,} "
@@ -142,7 +168,8 @@ def _read_compressed(path: Path, raw: memoryview, offset: int, dtype: np.dtype, 
     try:
         dec = lzf.decompress(body, usize) if usize else b""
     except Exception as exc:  # lzf raises ValueError on corrupt input
-        raise DataFormatError(f"{path.name}: binary_compressed PCD data does not decompress ({exc})") from None
+        why = str(exc).strip() or "corrupt LZF data"
+        raise DataFormatError(f"{path.name}: binary_compressed PCD data does not decompress ({why})") from None
     if dec is None or len(dec) != usize:
         raise DataFormatError(f"{path.name}: binary_compressed PCD data does not decompress to {usize:,} bytes")
     out = np.empty(points, dtype=dtype)
@@ -176,11 +203,18 @@ def _read_ascii(path: Path, raw: memoryview, offset: int, dtype: np.dtype, heade
         bad_rows.append(row.number)
         return "skip"
 
-    tbl = pacsv.read_csv(io.BytesIO(bytes(raw[offset:])), read_options=pacsv.ReadOptions(
-        column_names=cols, use_threads=False, block_size=1 << 24),
-        parse_options=pacsv.ParseOptions(delimiter=" ", quote_char=False, ignore_empty_lines=True,
-                                          invalid_row_handler=on_bad),
-        convert_options=pacsv.ConvertOptions(column_types={c: pa.string() for c in cols}))
+    body = np.frombuffer(raw, np.uint8, offset=offset)
+    if (body >= 0x80).any():  # not ascii: such a byte makes its row's word no number (the row is skipped)
+        body = np.where(body >= 0x80, np.uint8(ord("?")), body)
+    try:
+        tbl = pacsv.read_csv(io.BytesIO(body.tobytes()), read_options=pacsv.ReadOptions(
+            column_names=cols, use_threads=False, block_size=1 << 24),
+            parse_options=pacsv.ParseOptions(delimiter=" ", quote_char=False, ignore_empty_lines=True,
+                                              invalid_row_handler=on_bad),
+            convert_options=pacsv.ConvertOptions(column_types={c: pa.string() for c in cols}))
+    except (pa.ArrowInvalid, pa.ArrowException) as exc:
+        first = str(exc).strip().splitlines()[0][:160] if str(exc).strip() else type(exc).__name__
+        raise DataFormatError(f"{path.name}: PCD ascii data is not readable ({first})") from None
     ok = np.ones(tbl.num_rows, bool)
     values = {}
     for c in cols:  # a word that is not a number marks its row bad (vectorised: one regex per column)
@@ -261,10 +295,19 @@ def read_pcd(path: str | Path) -> RawCloud:
     """
     path = Path(path)
     with open(path, "rb") as fh:
+        head = fh.read(max_header_bytes)
+    entries, offset, header_lines = _header(path, head)
+    names, types, counts, width, height, points, vp, kind = _layout(path, entries)
+    from .._limits import require_memory
+
+    size = path.stat().st_size
+    dtype0 = _dtype(names, types, counts)
+    held = min(points, size // max(1, dtype0.itemsize if kind == "binary" else 2 * len(names)))  # what can be there
+    require_memory(size + held * (dtype0.itemsize + bytes_per_point_work) * (3 if kind == "ascii" else 1),
+                   what=f"{path.name}: {held:,} points", hint="a smaller or voxel-filtered cloud")
+    with open(path, "rb") as fh:
         data = fh.read()
     raw = memoryview(data)
-    entries, offset, header_lines = _header(path, bytes(raw[:max_header_bytes]))
-    names, types, counts, width, height, points, vp, kind = _layout(path, entries)
     low = [n.lower() for n in names]
     if not {"x", "y", "z"} <= set(low):
         raise DataFormatError(f"{path.name}: PCD points have no x, y, z (fields: {' '.join(names)[:120]})")
@@ -311,6 +354,12 @@ def read_pcd(path: str | Path) -> RawCloud:
             fields = {k: v[keep] for k, v in fields.items()}
             notes.append(f"{path.name}: an organised {width} x {height} cloud; {no_return:,} pixels with no return "
                          "(NaN) skipped")
+    if len(xyz) == 0:
+        from ..errors import EmptyDataError
+
+        why = (f"POINTS {points}" if points == 0 else
+               f"all {no_return:,} points are NaN (no return)" if no_return else "no row holds a point")
+        raise EmptyDataError(f"{path.name}: the PCD holds no point ({why})")
     t, q = vp[:3], vp[3:]
     if not (np.allclose(t, 0) and np.allclose(np.abs(q), [1, 0, 0, 0])):
         xyz = xyz @ _quat_matrix(*q).T + t

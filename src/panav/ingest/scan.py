@@ -351,6 +351,7 @@ def _room_field(path: Path, fields: dict, asked: str | None) -> tuple[str | None
     return (name, np.asarray(fields[name]).astype(np.int64)) if name else (None, None)
 
 
+max_room_labels = 100_000  # different values of a per-point room field (a building has hundreds of rooms)
 field_agreement_min = 0.9  # share of the polygon-assigned points whose room field agrees, for the field to be used
 
 
@@ -423,7 +424,8 @@ def _rooms_from_labels(name, xyz, rgb8, cls, label, names, *, source, tolerance_
             f"fall in no room (beyond {tolerance_m} m of every polygon) and are left out"), stacklevel=3)
     empty = [n for (n, _), k in zip(names, range(len(names))) if bounds[k] == bounds[k + 1]]
     if empty:
-        warnings.warn(UnassignedPointsWarning(f"{name}: rooms with no points: {', '.join(empty)}"), stacklevel=3)
+        shown = ", ".join(empty[:10]) + (f" and {len(empty) - 10:,} more" if len(empty) > 10 else "")
+        warnings.warn(UnassignedPointsWarning(f"{name}: rooms with no points: {shown}"), stacklevel=3)
     return Scene(name=name, rooms=tuple(room_list), source=source, unassigned_points=unassigned,
                  offset_m=tuple(float(v) for v in offset_m))
 
@@ -608,11 +610,22 @@ def load_scan(path: str | os.PathLike, *, rooms: str | os.PathLike | list[RoomPo
         label = by_poly
         names = [(p.name, p.type) for p in polys]
     else:
-        n_lab = int(label.max()) + 1 if label.size else 0
-        if polys is not None and n_lab > len(polys):
-            raise DataFormatError(f"{path.name}: room label {n_lab - 1} but the rooms file lists {len(polys)} rooms")
-        names = ([(p.name, p.type) for p in polys] if polys is not None
-                 else [(f"room_{k + 1}", "room") for k in range(n_lab)])
+        if polys is not None:
+            n_lab = int(label.max()) + 1 if label.size else 0
+            if n_lab > len(polys):
+                raise DataFormatError(f"{path.name}: room label {n_lab - 1} but the rooms file lists {len(polys)} "
+                                      "rooms")
+            names = [(p.name, p.type) for p in polys]
+        else:  # labels are names, not indices: mapped to a dense range (a label of 3e9 is one room, not 3e9)
+            values, dense = np.unique(np.where(ok, label, -1), return_inverse=True)
+            rooms_v = values[values >= 0]
+            if len(rooms_v) > max_room_labels:
+                raise DataFormatError(f"{path.name}: the field '{field}' holds {len(rooms_v):,} different room labels "
+                                      f"(at most {max_room_labels:,})", hint="is it a room field? --rooms auto finds "
+                                                                              "the rooms instead")
+            shift = int(values[0] < 0)
+            label = np.where(np.where(ok, label, -1) >= 0, dense.astype(np.int64) - shift, -1)
+            names = [(f"room_{int(v) + 1}", "room") for v in rooms_v]
     label = np.where(ok, label, -1)
     scene = _rooms_from_labels(path.stem, xyz, rgb8, None, label, names, source=source, tolerance_m=tolerance_m,
                               offset_m=offset, skipped=bad)

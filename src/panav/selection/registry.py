@@ -254,6 +254,9 @@ def selectors_help() -> str:
     return "; ".join(f"{s.name}: {s.help}" for s in _builtins().values())
 
 
+max_privacy_weight = 1e4  # [m of detour per m at exposure 1] beyond this the path costs overflow float32 arithmetic
+
+
 def check_selectors(names, options: SelectionOptions) -> None:
     """Refuse unknown names, a VLM selector without a model and an unknown fallback (InputError)."""
     for n in names:
@@ -272,8 +275,9 @@ def check_selectors(names, options: SelectionOptions) -> None:
     if options.on_vlm_failure not in fallback_names():
         raise InputError(f"unknown --on-vlm-failure '{options.on_vlm_failure}'",
                          hint=f"one of {', '.join(fallback_names())}")
-    if not (np.isfinite(options.privacy_weight) and options.privacy_weight >= 0):
-        raise InputError(f"--privacy-weight must be a number >= 0, got {options.privacy_weight}")
+    if not (np.isfinite(options.privacy_weight) and 0 <= options.privacy_weight <= max_privacy_weight):
+        raise InputError(f"--privacy-weight must be a number from 0 to {max_privacy_weight:g} [m per m], got "
+                         f"{options.privacy_weight:g}", hint="the privacy frontier spans 1 ... 64")
     if options.max_detour is not None and not (np.isfinite(options.max_detour) and 1.0 <= options.max_detour <= 100.0):
         raise InputError(f"--max-detour must be a ratio from 1 to 100 (1.5: up to 50% longer), got {options.max_detour}")
     if not (np.isfinite(options.exposure_range_m) and options.exposure_range_m > 0):

@@ -410,7 +410,12 @@ def quorum_failure(votes: list[Vote], opts: VLMOptions) -> str | None:
     if valid >= opts.needed:
         return None
     errors = Counter(v.error for v in votes if not v.valid and v.error)
-    why = "; ".join(f"{e} ({n}x)" for e, n in errors.most_common(3)) or "no valid answer"
+    requests = Counter()
+    for v in votes:
+        if not v.valid and v.error:
+            requests[v.error] += v.attempts
+    why = "; ".join(f"{e} ({n} vote{'s' if n != 1 else ''}, {requests[e]} request{'s' if requests[e] != 1 else ''})"
+                    for e, n in errors.most_common(3)) or "no valid answer"
     return f"{valid} valid vote(s) of {opts.votes}, {opts.needed} needed: {why}"
 
 
