@@ -363,7 +363,7 @@ def _content_problem(target: Path, kind: str | None, what: str) -> tuple[str | N
     marker = read_marker(target)
     foreign = foreign_files(target, marker) if marker is not None else []
     if marker is None:
-        return f"{what} {target} is a folder panav did not write", None, []
+        return f"{what} {target} is a folder panav did not write (it holds {_named(_files_below(target))})", None, []
     if kind is not None and marker["kind"] != kind:
         return (f"{what} {target} holds a panav {marker['kind']}, not a {kind}" + (
             f", and files panav did not write: {_named(foreign)}" if foreign else ""), marker, foreign)

@@ -202,3 +202,166 @@ def test_the_output_check_waits_for_a_panav_run_writing_into_the_folder(tmp_path
         write_marker(out, "evaluation")
     check.join(10)
     assert seen == [True]
+
+
+# --- round 4 (issue 29, items 1-6 and 14) -------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("area", ["/elsewhere", "../outside", "a/b", "..", "Area 1"])
+def test_synth_area_is_a_plain_name_never_a_path(tmp_path, cli, area):
+    target = tmp_path / "elsewhere" / "office_1"
+    target.mkdir(parents=True)
+    (target / "office_1.txt").write_text("the user's")
+    area = str(tmp_path / "elsewhere") if area == "/elsewhere" else area
+    for fmt in ("s3dis", "mat"):
+        code, _, err = cli("-q", "synth", tmp_path / "data", "--area", area, "--format", fmt)
+        assert code == 2 and "--area" in err and len(err.strip().splitlines()) <= 2, err
+    assert (target / "office_1.txt").read_text() == "the user's"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["elsewhere"]  # nothing written anywhere
+
+
+def test_a_users_copy_of_a_panav_folder_beside_the_target_is_never_recovered(small_mapdir, tmp_path, capsys):
+    """A backup the user made with cp -r (panav's marker inside) under the names panav's swap uses: no journal
+    names it, so no run restores, swaps or removes it."""
+    import shutil
+
+    out = tmp_path / "results"
+    assert plan(capsys, small_mapdir, out)[0] == 0
+    old = tmp_path / ".results.old"
+    bak = tmp_path / ".results.bak.tmp"
+    for d in (old, bak):
+        shutil.copytree(out, d)
+        (d / "notes.txt").write_text("mine")
+        (d / "mine").mkdir()
+        (d / "mine" / "data.csv").write_text("1,2")
+    shutil.rmtree(out)  # the target gone: a name-trusting recovery would "restore" .results.old onto it
+    code, err = plan(capsys, small_mapdir, out)
+    assert code == 0, err
+    for d in (old, bak):
+        assert (d / "notes.txt").read_text() == "mine" and (d / "mine" / "data.csv").read_text() == "1,2"
+    assert not (out / "notes.txt").exists()
+
+
+def _eval(cli, eps, out, *extra):
+    return cli("-q", "evaluate", "--episodes", eps, "-o", out, "--selectors", "shortest", *extra)
+
+
+def test_a_failed_episode_removes_only_what_it_wrote(small_mapdir, tmp_path, cli, monkeypatch):
+    import panav.evaluation.harness as harness
+
+    eps = tmp_path / "e.json"
+    eps.write_text(json.dumps({"episodes": [{"area": str(small_mapdir), "start": "office_1", "goal": "WC_1"}]}))
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "top.txt").write_text("mine")
+    assert _eval(cli, eps, mine, "--force")[0] == 0
+    ep, = (mine / "episodes").iterdir()
+    (ep / "notes.txt").write_text("my notes")
+    (ep / "mine").mkdir()
+    (ep / "mine" / "data.csv").write_text("1,2")
+    real = harness.run_episode
+
+    def interrupted(*a, **k):  # the episode writes its files, then Ctrl-C
+        real(*a, **k)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(harness, "run_episode", interrupted)
+    code, _, err = _eval(cli, eps, mine, "--force", "--no-resume")
+    assert code == 130, err
+    assert (ep / "notes.txt").read_text() == "my notes" and (ep / "mine" / "data.csv").read_text() == "1,2"
+    assert (mine / "top.txt").read_text() == "mine"
+    assert not (ep / "plan.json").exists()  # what the unfinished episode wrote is gone
+
+
+def test_files_named_like_an_evaluations_are_not_panavs(small_mapdir, tmp_path, cli):
+    eps = tmp_path / "e.json"
+    eps.write_text(json.dumps({"episodes": [{"area": str(small_mapdir), "start": "office_1", "goal": "WC_1"}]}))
+    ev = tmp_path / "E"
+    assert _eval(cli, eps, ev)[0] == 0
+    ep, = (ev / "episodes").iterdir()
+    (ep / "my_sketch.png").write_bytes(b"mine")
+    (ev / ".draft.tmp").write_text("mine")
+    code, _, err = cli("-q", "plan", small_mapdir, "--start", "office_1", "--goal", "WC_1", "-o", ev, "--force")
+    assert code == 2 and "my_sketch.png" in err
+    assert (ep / "my_sketch.png").read_bytes() == b"mine" and (ev / ".draft.tmp").read_text() == "mine"
+    code, _, err = _eval(cli, eps, ev)  # an evaluation again into its own folder: the user's files stay
+    assert (ep / "my_sketch.png").read_bytes() == b"mine" and (ev / ".draft.tmp").read_text() == "mine"
+
+
+def _copy_bundle(src, dst):
+    import shutil
+
+    shutil.copytree(src, dst)
+    return dst
+
+
+def test_align_and_label_never_overwrite_a_users_picture_or_record(small_mapdir, tmp_path, cli):
+    m = _copy_bundle(small_mapdir, tmp_path / "m")
+    (m / "alignment.png").write_bytes(b"my picture")
+    code, _, err = cli("-q", "align", m, "--to", tmp_path / "robot.yaml")
+    assert code == 2 and "alignment.png" in err and "did not write" in err
+    assert (m / "alignment.png").read_bytes() == b"my picture"
+    assert "alignment.png" not in json.loads((m / ".panav-output").read_text())["files"]
+    (m / "rooms.yaml").write_text("rooms: []\n")
+    (m / "labels.json").write_text('{"mine": true}')
+    code, _, err = cli("-q", "label", m, "--vlm-model", "m", "--vlm-base-url", "http://127.0.0.1:9/v1")
+    assert code == 2 and "labels.json" in err and (m / "labels.json").read_text() == '{"mine": true}'
+
+
+def test_an_output_that_appears_during_the_work_is_checked_again_at_the_swap(small_dataset, tmp_path, cli,
+                                                                             monkeypatch):
+    import panav.pipeline.build as build
+
+    out = tmp_path / "CC2"
+    real = build.build_bundle
+
+    def meanwhile_the_user(*a, **k):  # the folder is made, with a file of the user's, while panav builds
+        r = real(*a, **k)
+        out.mkdir()
+        (out / "notes.txt").write_text("mine")
+        return r
+
+    monkeypatch.setattr(build, "build_bundle", meanwhile_the_user)
+    code, _, err = cli("-q", "build", small_dataset["s3dis"], "-o", out)
+    assert code == 2 and "notes.txt" in err and (out / "notes.txt").read_text() == "mine"
+    assert not list(tmp_path.glob(".CC2.*"))  # the new folder dropped, no leftover
+
+    import shutil
+
+    shutil.rmtree(out)
+
+    def meanwhile_synth(*a, **k):  # another panav command writes another kind there meanwhile
+        r = real(*a, **k)
+        assert cli("-q", "synth", out, "--seed", "1")[0] == 0
+        return r
+
+    monkeypatch.setattr(build, "build_bundle", meanwhile_synth)
+    code, _, err = cli("-q", "build", small_dataset["s3dis"], "-o", out)
+    assert code == 2 and "synthetic dataset" in err
+    assert json.loads((out / ".panav-output").read_text())["kind"] == "synthetic dataset"
+    assert cli("-q", "build", small_dataset["s3dis"], "-o", out, "--force")[0] == 0  # --force: one kind for another
+
+
+def test_a_temporary_left_by_a_killed_run_is_cleaned_and_the_folder_rebuilt(small_dataset, small_mapdir, tmp_path,
+                                                                            cli):
+    import subprocess
+    import sys
+    import textwrap
+
+    m = _copy_bundle(small_mapdir, tmp_path / "m")
+    script = textwrap.dedent(f"""
+        import os
+        from panav._io import atomic_path
+        with atomic_path({str(m / 'scene.json')!r}) as tmp:
+            tmp.write_text("half")
+            os._exit(9)  # kill -9 while align writes scene.json
+    """)
+    assert subprocess.run([sys.executable, "-c", script]).returncode == 9
+    left, = m.glob(".scene.json.*.tmp")
+    mine = m / ".scene.json.mine.tmp"  # the same pattern, the user's: stays, and is named
+    code, _, err = cli("-q", "build", small_dataset["s3dis"], "-o", m)
+    assert code == 0, err
+    assert not left.exists()
+    mine.write_text("mine")
+    code, _, err = cli("-q", "build", small_dataset["s3dis"], "-o", m)
+    assert code == 2 and ".scene.json.mine.tmp" in err and mine.read_text() == "mine"

@@ -20,6 +20,10 @@ def scan_lines(scan: dict | None) -> list[str]:
               "none": "heights, shaded (the scan has neither colour nor intensity)"}.get(scan.get("colour"))
     if colour:
         out.append(f"top view  from {colour}")
+    ori = scan.get("orientation")
+    if ori:
+        out.append(f"up        the scan was {'upside down' if ori.get('flipped') and ori['turned_deg'] > 135 else 'on its side'}"
+                   f": turned {ori['turned_deg']:.0f} deg so that its floor is down")
     lv = scan.get("level")
     if lv and lv.get("applied"):
         out.append(f"level     tilt {lv['tilt_deg']:.2f} deg found and removed (rising towards {lv['axis_deg']:.0f} "

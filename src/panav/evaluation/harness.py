@@ -227,30 +227,28 @@ def _evaluate(episodes, outdir: Path, ev: EvaluationOptions, opts: PlanOptions, 
                 return None
         return None
 
-    def finish(i, ep, row, fresh, before=None):
+    def finish(i, ep, row, fresh):
         folder = folder_of(i, ep)
         if fresh:
             write_json_atomic(folder / "episode.json", {"key": keys[i], "row": row.to_dict()})
-            record(_new_files(outdir, folder, before or set()))
+            record(_snapshot(outdir, folder) - foreign)
         return row.with_(plan=str((folder / "plan.json").relative_to(outdir)))
 
     def one(item):
         i, ep = item
         row = resumed(i, ep)
         fresh = row is None
-        before = None
         if fresh:
             bundle, costmap = bundle_of(ep.area)
-            before = _snapshot(outdir, folder_of(i, ep))
             try:
                 row = run_episode(ep, bundle, selectors=selectors, opts=opts, outdir=folder_of(i, ep),
                                   sensitive_types=sensitive_types, sigma_d=sigma_d, save_field=save_field,
                                   backend=backend, costmap=costmap, privacy_weights=privacy_weights,
                                   limiters=limiters)
-            except BaseException:  # nothing half-written: what this episode wrote goes (it is recomputed); the
-                _remove_new(outdir, folder_of(i, ep), before)  # files that were there before it stay
+            except BaseException:  # nothing half-written: panav's files of this episode go (it is recomputed); the
+                _remove_ours(outdir, folder_of(i, ep), foreign)  # user's files in its folder stay
                 raise
-        row = finish(i, ep, row, fresh, before)
+        row = finish(i, ep, row, fresh)
         with lock:
             done[0] += 1
             if progress:
@@ -260,13 +258,12 @@ def _evaluate(episodes, outdir: Path, ev: EvaluationOptions, opts: PlanOptions, 
     if executor == "ray":
         rows: list = [resumed(i, ep) for i, ep in enumerate(episodes)]
         todo = [i for i, r in enumerate(rows) if r is None]
-        befores = {i: _snapshot(outdir, folder_of(i, episodes[i])) for i in todo}
         jobs = [{"episode": episodes[i], "area": episodes[i].area, "folder": folder_of(i, episodes[i]).resolve(),
                  "selectors": tuple(selectors), "opts": opts, "sensitive_types": tuple(sensitive_types),
                  "sigma_d": sigma_d, "save_field": save_field, "privacy_weights": privacy_weights} for i in todo]
         for i, d in zip(todo, run_on_ray(jobs, address=ray_address, progress=progress) if jobs else []):
             rows[i] = EpisodeResult.from_dict(d)
-        rows = [finish(i, ep, r, i in todo, befores.get(i)) for i, (ep, r) in enumerate(zip(episodes, rows))]
+        rows = [finish(i, ep, r, i in todo) for i, (ep, r) in enumerate(zip(episodes, rows))]
     else:
         with ThreadPoolExecutor(max(1, workers)) as pool:
             rows = list(pool.map(one, enumerate(episodes)))
@@ -293,23 +290,20 @@ def _snapshot(outdir: Path, folder: Path) -> set[str]:
     return {f"{folder.relative_to(outdir).as_posix()}/{f}" for f in _files_below(folder)} if folder.is_dir() else set()
 
 
-def _new_files(outdir: Path, folder: Path, before: set[str]) -> set[str]:
-    return _snapshot(outdir, folder) - before
-
-
-def _remove_new(outdir: Path, folder: Path, before: set[str]) -> None:
-    """Remove the files an episode wrote into ``folder`` (those not there ``before``) and the folders it left
-    empty; nothing else."""
+def _remove_ours(outdir: Path, folder: Path, foreign: set[str]) -> None:
+    """Remove panav's files of an unfinished episode (everything in ``folder`` but the user's, ``foreign``: paths
+    relative to ``outdir``) and the folders left empty; the user's files and folders stay."""
     import contextlib
 
-    for rel in _new_files(outdir, folder, before):
-        with contextlib.suppress(OSError):
-            (outdir / rel).unlink()
+    for rel in _snapshot(outdir, folder) - foreign:
+        p = outdir / rel
+        if p.is_file() or p.is_symlink():
+            with contextlib.suppress(OSError):
+                p.unlink()
     if folder.is_dir():
         for d in sorted((p for p in folder.rglob("*") if p.is_dir()), key=lambda p: len(p.parts), reverse=True):
-            if d.relative_to(outdir).as_posix() not in before:  # an empty folder of the user's stays
+            if d.relative_to(outdir).as_posix() not in foreign:  # an empty folder of the user's stays
                 with contextlib.suppress(OSError):
                     d.rmdir()
-        if not before:
-            with contextlib.suppress(OSError):
-                folder.rmdir()
+        with contextlib.suppress(OSError):
+            folder.rmdir()

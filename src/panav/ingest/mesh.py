@@ -7,8 +7,9 @@ triangle is sampled uniformly by area at ``spacing_m`` (about one point per
 texture (the UV at the sample), the vertex colours (interpolated) or the face colours,
 whichever the mesh has. Loading is trimesh's (it applies a glTF scene's node transforms).
 
-The up axis: ``up`` when given (``--up x|y|z``); else the one along which the mesh's faces' area-weighted
-normals point most (a building's floors and ceilings outweigh any one wall direction), unless that lead is slim
+The up axis: ``up`` when given (``--up x|y|z``); else the one axis whose faces all face one way while the
+others' face each other (:data:`one_sided`: a floor with no ceiling between walls); else the one along which the
+mesh's faces' area-weighted normals point most (a building's floors and ceilings outweigh any one wall direction), unless that lead is slim
 (under :data:`up_margin`), where the format's own convention (glTF and GLB are Y-up) or z is kept and a warning
 says the choice is uncertain. Y-up meshes (glTF's convention, most apps' OBJ) are turned Z-up, and the note says
 so. The build then checks the result as for any scan (:func:`panav.maps.level.orient_scene`: a floor below its
@@ -29,6 +30,7 @@ spacing_default = 0.01  # [m] sample spacing: four samples per 2 cm map cell on 
 max_samples = 40_000_000  # a mesh needing more samples at the spacing is sampled coarser (and says so)
 bytes_per_sample = 120  # [bytes] a sample while it is drawn (face index, barycentric, xyz, colour)
 max_coordinate_m = 1e7  # [m] a vertex further from the origin than this is no building's (skipped)
+one_sided = 0.6  # faces along an axis all facing one way (|sum of normals| / sum of |normals|): an open floor
 up_margin = 1.5  # the largest area share must lead the next by this factor, else the convention is kept
 AXES = "xyz"
 sampling_seed = 0  # the draw is seeded: the same file gives the same cloud
@@ -65,8 +67,13 @@ def _up_axis(tri: np.ndarray, *, convention: int = 2) -> tuple[int, np.ndarray, 
     """Index of the up axis, the per-face area [m2] (float64 (F,)) and a warning when the choice is uncertain."""
     cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     area = 0.5 * np.linalg.norm(cross, axis=1)
-    share = np.abs(cross).sum(axis=0)
-    share = share / max(float(share.sum()), 1e-300)
+    absolute = np.abs(cross).sum(axis=0)
+    share = absolute / max(float(absolute.sum()), 1e-300)
+    facing = np.abs(cross.sum(axis=0)) / np.maximum(absolute, 1e-300)  # 1: every face looks the same way
+    alone = [i for i in range(3) if facing[i] > one_sided and share[i] > 0.1
+             and all(facing[j] < 0.5 * one_sided for j in range(3) if j != i)]
+    if len(alone) == 1:  # a floor with no ceiling over it (walls face each other, a floor faces up alone)
+        return alone[0], area, None
     order = np.argsort(share)[::-1]
     best, second = int(order[0]), int(order[1])
     if share[best] >= up_margin * share[second]:

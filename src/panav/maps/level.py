@@ -226,8 +226,10 @@ def orient_scene(scene: Scene) -> tuple[Scene, Orientation]:
 
     The normals of the cloud's planar neighbourhoods (a sample of :data:`up_sample` points) give the dominant
     plane directions (the eigenvectors of their orientation tensor): floors and ceilings share one, each wall
-    direction another. Up is the one nearest the file's z unless another holds clearly more planar area (a scan
-    saved on its side). Then the floor must lie below the ceiling: furniture stands on the floor, so the band just
+    direction another. A direction whose planes form one strong layer with the cloud on one side of it (a floor
+    with no ceiling over it: a walls' direction has two, facing each other) is up; else up is the one nearest the
+    file's z unless another holds clearly more planar area (a scan saved on its side). Then the floor must lie
+    below the ceiling: furniture stands on the floor, so the band just
     above the bottom layer holds more points than the band just under the top one (or, with no ceiling, the
     points lie above the one layer); a scan the other way round is turned over.
 
@@ -248,6 +250,10 @@ def orient_scene(scene: Scene) -> tuple[Scene, Orientation]:
             w, v = w[order], v[:, order]
             zi = int(np.argmax(np.abs(v[2])))  # the direction nearest the file's z
             up = zi if w[zi] >= up_prior * w[0] else 0
+            alone = [i for i in range(3) if _floor_alone(xyz[planar] @ v[:, i], np.abs(n @ v[:, i]) > 0.95,
+                                                          xyz @ v[:, i])]
+            if len(alone) == 1:  # an open top: its floor is the only one-sided layer
+                up = alone[0]
             u = v[:, up] * (1 if v[2, up] >= 0 else -1)
             if abs(u[2]) < math.cos(math.radians(orient_min_deg)):  # far from z: turned; smaller tilts are levelling's
                 R = _turn_to_z(u)
@@ -269,6 +275,24 @@ def orient_scene(scene: Scene) -> tuple[Scene, Orientation]:
             out[i:i + level_chunk] = r.points[i:i + level_chunk].astype(np.float64) @ R.T
         rooms.append(replace(r, points=out))
     return replace(scene, rooms=tuple(rooms)), o
+
+
+def _floor_alone(pos: np.ndarray, along: np.ndarray, every: np.ndarray) -> bool:
+    """True when the planes facing one direction (their positions ``pos`` [m] along it, ``along`` marking the
+    planes that face it) form one strong layer, no other layer half as strong over 1 m away, and 90 % of the
+    sample's points (``every``) on one side of it: a floor with nothing over it."""
+    p = pos[along]
+    if len(p) < 50:
+        return False
+    bins = np.arange(p.min(), p.max() + 2 * layer_bin_m, layer_bin_m)
+    hist, edges = np.histogram(p, bins=bins)
+    top = int(np.argmax(hist))
+    at = 0.5 * (edges[top] + edges[top + 1])
+    centres = 0.5 * (edges[:-1] + edges[1:])
+    if np.any((hist >= 0.5 * hist[top]) & (np.abs(centres - at) > 1.0)):
+        return False
+    side = np.count_nonzero(every > at + 0.1), np.count_nonzero(every < at - 0.1)
+    return max(side) >= 0.9 * max(1, side[0] + side[1]) and min(side) <= 0.1 * len(every)
 
 
 def _upside_down(z: np.ndarray) -> bool:

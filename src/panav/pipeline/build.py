@@ -234,7 +234,7 @@ def build_bundle(source: str | os.PathLike, options: BuildOptions | None = None,
     elif rooms_text is not None:
         files["rooms.yaml"] = rooms_text
     offset = tuple(round(float(v), 3) for v in scene.offset_m) if any(scene.offset_m) else None
-    scan = {k: scan_meta[k] for k in ("colour", "kind", "no_return_points", "level", "storeys", "glass_walls_m")
+    scan = {k: scan_meta[k] for k in ("colour", "kind", "no_return_points", "orientation", "level", "storeys", "glass_walls_m")
             if k in scan_meta}
     bundle = MapBundle(maps, source=scene.source, edges=tuple(topo.edges), topology_rule=rule,
                        frame_offset_m=offset, segmentation=segmentation, crs=crs, scan=scan or None)
