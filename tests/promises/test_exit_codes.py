@@ -7,6 +7,7 @@ import json
 import os
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from panav.cli import main
@@ -204,3 +205,163 @@ def test_a_las_whose_header_lies_about_its_point_count_says_why(tmp_path, capsys
     (tmp_path / "t.las").write_bytes(data[:200])  # the header itself cut: unreadable, and said why
     code, _, err = run(capsys, "build", tmp_path / "t.las", "--rooms", "auto", "-o", tmp_path / "m")
     assert code == 2 and "not a readable LAS/LAZ file (" in err and "()" not in err
+
+
+# --- round 4 (issue 29, items 13 and 15-17) -----------------------------------------------------------------
+
+
+def _pcd(path, header: str, body: bytes = b"") -> Path:
+    path.write_bytes(("VERSION .7\n" + header.strip() + "\n").encode() + body)
+    return path
+
+
+@pytest.mark.parametrize("header, body, needle", [
+    ("FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 0\nHEIGHT 1\nPOINTS 0\nDATA binary", b"",
+     "POINTS 0"),
+    ("FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 2\nHEIGHT 2\nPOINTS 4\nDATA binary",
+     np.full(12, np.nan, np.float32).tobytes(), "NaN"),
+    ("FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 2 1 1\nWIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA binary",
+     np.zeros(4, np.float32).tobytes(), "COUNT 2"),
+    ("FIELDS x y z i\nSIZE 4 4 4 4\nTYPE F F F F\nCOUNT 1 1 1 1000000000000\nWIDTH 1\nHEIGHT 1\nPOINTS 1\n"
+     "DATA binary", np.zeros(4, np.float32).tobytes(), "COUNT"),
+    ("FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 1\nHEIGHT 1\nVIEWPOINT 1e300 0 0 1 0 0 0\nPOINTS 1\n"
+     "DATA ascii", b"1 2 3\n", "VIEWPOINT"),
+    ("FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 1\nHEIGHT 1\nVIEWPOINT 0 0 0 0 0 0 0\nPOINTS 1\n"
+     "DATA ascii", b"1 2 3\n", "quaternion"),
+])
+def test_a_pcd_that_holds_no_usable_point_exits_2_saying_why(tmp_path, capsys, header, body, needle):
+    code, _, err = run(capsys, "build", _pcd(tmp_path / "c.pcd", header, body), "--rooms", "auto", "-o",
+                       tmp_path / "m")
+    assert code == ExitStatus.BAD_INPUT and needle in err, err
+
+
+def test_non_ascii_bytes_in_an_ascii_pcd_are_malformed_rows(tmp_path):
+    from panav.errors import MalformedRowsWarning
+    from panav.ingest.pcd import read_pcd
+
+    p = _pcd(tmp_path / "a.pcd", "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 3\nHEIGHT 1\nPOINTS 3\n"
+             "DATA ascii", b"1 2 3\n4 \xff\xfe 6\n7 8 9\n")
+    with pytest.warns(MalformedRowsWarning, match="skipped 1 malformed row"):
+        c = read_pcd(p)
+    np.testing.assert_allclose(c.xyz, [[1, 2, 3], [7, 8, 9]])
+
+
+def test_a_privacy_weight_beyond_float32_is_refused(small_mapdir, tmp_path, capsys):
+    code, _, err = run(capsys, "plan", small_mapdir, "--start", "office_1", "--goal", "WC_1", "-o", tmp_path / "p",
+                       "--selector", "privacy-path", "--privacy-weight", "1e39")
+    assert code == ExitStatus.BAD_INPUT and "--privacy-weight" in err and "RuntimeWarning" not in err
+
+
+def test_a_full_disk_names_the_outputs_file_system_not_the_current_folder(small_mapdir, tmp_path, capsys,
+                                                                         monkeypatch):
+    import panav._io as io
+
+    real = io.write_marker
+
+    def full(folder, kind, **k):  # a write() that fails names no file
+        if kind != io.TEMPORARY:
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        return real(folder, kind, **k)
+
+    elsewhere = tmp_path / "cwd"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    monkeypatch.setattr(io, "write_marker", full)
+    out = tmp_path / "outputs" / "p"
+    code, _, err = run(capsys, "plan", small_mapdir, "--start", "office_1", "--goal", "WC_1", "-o", out)
+    assert code == ExitStatus.BAD_INPUT and str(out.parent) in err and str(elsewhere) not in err, err
+    monkeypatch.setattr(io, "write_marker", lambda *a, **k: (_ for _ in ()).throw(
+        OSError(errno.EROFS, os.strerror(errno.EROFS))) if a[1] != io.TEMPORARY else real(*a, **k))
+    code, _, err = run(capsys, "plan", small_mapdir, "--start", "office_1", "--goal", "WC_1", "-o", out)
+    assert code == ExitStatus.BAD_INPUT and "read-only" in err and "free some space" not in err, err
+
+
+def test_each_message_names_its_own_option_and_file(small_mapdir, tmp_path, capsys):
+    import shutil
+
+    m = tmp_path / "m"
+    shutil.copytree(small_mapdir, m)
+    robot = tmp_path / "robot.yaml"
+    robot.write_text("image: robot.pgm\nresolution: 0.05\norigin: [0, 0, 0]\n")
+    code, _, err = run(capsys, "align", m, "--to", robot, "--near", "1,2")
+    assert code == 2 and "--near" in err and "--align" not in err
+    (tmp_path / "r100.yaml").write_text("image: robot.pgm\nresolution: 100\norigin: [0, 0, 0]\n")
+    code, _, err = run(capsys, "build", tmp_path / "r100.yaml", "-o", tmp_path / "b")
+    assert code == 2 and "'resolution'" in err and "--seg-resolution" not in err
+    (tmp_path / "dev.yaml").write_text("image: /dev/zero\nresolution: 0.05\norigin: [0, 0, 0]\n")
+    code, _, err = run(capsys, "build", tmp_path / "dev.yaml", "-o", tmp_path / "b")
+    assert code == 2 and "not a regular file" in err
+    code, _, err = run(capsys, "build", tmp_path / "no\nsuch.ply", "-o", tmp_path / "b")
+    lines = err.strip().splitlines()
+    assert code == 2 and len(lines) <= 2 and "no\\nsuch.ply" in lines[0], err
+
+
+@pytest.mark.parametrize("negate", ["0.5", "true", "2"])
+def test_negate_is_read_as_map_server_reads_it(tmp_path, capsys, negate):
+    from PIL import Image
+
+    Image.fromarray(np.full((20, 20), 254, np.uint8)).save(tmp_path / "m.pgm")
+    (tmp_path / "m.yaml").write_text(f"image: m.pgm\nresolution: 0.05\norigin: [0, 0, 0]\nnegate: {negate}\n")
+    code, _, err = run(capsys, "build", tmp_path / "m.yaml", "-o", tmp_path / "b")
+    assert code == 2 and "negate" in err
+
+
+def test_one_nan_vertex_skips_its_faces_not_the_mesh(tmp_path):
+    from panav.errors import MalformedRowsWarning
+    from panav.ingest.mesh import read_mesh
+
+    p = tmp_path / "m.obj"
+    p.write_text("v 0 0 0\nv 4 0 0\nv 4 4 0\nv 0 4 0\nv nan 0 0\nf 1 2 3\nf 1 3 4\nf 1 2 5\n")
+    with pytest.warns(MalformedRowsWarning, match="skipped 1 face"):
+        c = read_mesh(p, spacing_m=0.1)
+    assert len(c.xyz) > 1000 and np.isfinite(c.xyz).all()
+
+
+@pytest.mark.parametrize("rotation", [[0.0, 0.0, 0.0, 0.0], [3.0, 0.0, 0.0, 0.0]])
+def test_an_e57_pose_that_is_no_rotation_is_refused(tmp_path, capsys, rotation):
+    pye57 = pytest.importorskip("pye57")
+    path = tmp_path / "s.e57"
+    e = pye57.E57(str(path), mode="w")
+    x = np.arange(200, dtype=np.float64)
+    e.write_scan_raw({"cartesianX": x, "cartesianY": x, "cartesianZ": x}, rotation=np.array(rotation),
+                     translation=np.zeros(3))
+    e.close()
+    code, _, err = run(capsys, "build", path, "--rooms", "auto", "-o", tmp_path / "m")
+    assert code == 2 and "pose" in err, err
+
+
+def test_the_vlm_failure_counts_the_requests_it_made(small_mapdir, tmp_path, capsys, vlm_server):
+    vlm_server.script = lambda i, body: Reply(status=500)
+    code, _, err = vlm_plan(capsys, small_mapdir, tmp_path / "p", vlm_server, "--votes", "1")
+    n = len(vlm_server.requests)
+    assert code == ExitStatus.VLM_FAILURE and f"1 vote, {n} request" in err, (n, err)
+
+
+# --- what the fuzz harness found (tests/promises/test_fuzz.py), each as a plain regression test --------------
+
+
+@pytest.mark.parametrize("inserted", [b"\0", b"\0" * 5])
+def test_a_binary_pcd_with_bytes_slipped_in_its_middle_exits_cleanly(tmp_path, capsys, inserted):
+    """The records after the slip read shifted: huge, NaN and denormal coordinates (a histogram of 1e8 bins, a
+    grid of kilometres): skipped, counted, and the rest built or refused in one line."""
+    from tests.promises.fuzzing import _pcd, mutate, tiny_floor
+
+    xyz, _, inten = tiny_floor()
+    p = tmp_path / "s.pcd"
+    p.write_bytes(mutate(_pcd(xyz, inten, "binary"), [("insert", 0.5, inserted)]))
+    code, _, err = run(capsys, "build", p, "--rooms", "auto", "-o", tmp_path / "m", "--resolution", "0.05")
+    assert code in (0, 2) and "ran out of memory" not in err, err
+
+
+def test_an_obj_vertex_with_a_coordinate_missing_is_refused(tmp_path, capsys):
+    p = tmp_path / "m.obj"
+    p.write_text("v 0 0\nv 4 0 0\nv 4 4 0\nf 1 2 3\n")
+    code, _, err = run(capsys, "build", p, "--rooms", "auto", "-o", tmp_path / "m")
+    assert code == 2, err
+
+
+def test_a_pgm_with_a_broken_header_is_refused(tmp_path, capsys):
+    (tmp_path / "m.pgm").write_bytes(b"P5P5\n10 10\n255\n" + b"\xfe" * 100)
+    (tmp_path / "m.yaml").write_text("image: m.pgm\nresolution: 0.05\norigin: [0, 0, 0]\n")
+    code, _, err = run(capsys, "build", tmp_path / "m.yaml", "-o", tmp_path / "b")
+    assert code == 2 and "not a readable map image" in err, err

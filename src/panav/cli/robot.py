@@ -103,11 +103,11 @@ def _align_to(bundle, mapdir: Path, to: Path, parsed, near, as_json: bool) -> No
     from ..maps.bundle import update_scene_json
 
     check_can_write(mapdir, ["alignment.png"], what="align --to")  # before the search
-    robot = load_map(to)
     guess = None
     if near is not None:
         g = Alignment.parse(near, option="--near")
         guess = (g.x_m, g.y_m, g.yaw_rad)
+    robot = load_map(to)
     if len(parsed) > 1:
         raise InputError("with --to, give at most one --pair (it ties one scan point to its place on the map)")
     reg = register_to_map(bundle, robot, near=guess, pair=parsed[0] if parsed else None)

@@ -217,7 +217,7 @@ def load_map(path: str | os.PathLike) -> GridMap:
                                   hint="'image' names the PGM or PNG map_saver wrote")
         raise InputError(f"{path.name}: its image {image} does not exist",
                          hint="'image' is relative to the YAML file's folder")
-    from PIL import Image, UnidentifiedImageError
+    from PIL import Image
 
     Image.MAX_IMAGE_PIXELS = max_map_pixels
     try:
@@ -235,8 +235,11 @@ def load_map(path: str | os.PathLike) -> GridMap:
             elif im.mode in ("I;16", "I;16B", "I"):
                 im = im.point(lambda v: v / 256).convert("L") if im.mode != "I" else im.convert("L")
             arr = np.asarray(im)
-    except (UnidentifiedImageError, OSError, Image.DecompressionBombError) as exc:
-        raise DataFormatError(f"{image.name}: not a readable map image ({exc})") from None
+    except (InputError, MemoryError):
+        raise
+    except Exception as exc:  # PIL's many errors on a malformed image (OSError, ValueError, SyntaxError, ...)
+        why = str(exc).strip().splitlines()[0][:160] if str(exc).strip() else type(exc).__name__
+        raise DataFormatError(f"{image.name}: not a readable map image ({why})") from None
     values = decode_map_image(arr, mode=mode, negate=negate, occupied_thresh=occ, free_thresh=free)
     if mode == "trinary" and arr.ndim == 3 and arr.shape[2] in (2, 4):
         _warn_alpha(image, arr, values, negate=negate, occupied_thresh=occ, free_thresh=free)

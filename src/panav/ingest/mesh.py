@@ -140,6 +140,14 @@ def read_mesh(path: str | Path, *, spacing_m: float = spacing_default, up: str |
     mesh = _load(path)
     verts = np.asarray(mesh.vertices, np.float64)
     faces = np.asarray(mesh.faces, np.int64)
+    if verts.ndim != 2 or verts.shape[1] != 3 or faces.ndim != 2 or faces.shape[1] != 3:
+        raise DataFormatError(f"{path.name}: not a triangle mesh of 3-D vertices (vertices {verts.shape}, faces "
+                              f"{faces.shape})")
+    if len(faces) and (faces.min() < 0 or faces.max() >= len(verts)):
+        bad_idx = (faces < 0).any(axis=1) | (faces >= len(verts)).any(axis=1)
+        warnings.warn(MalformedRowsWarning(f"{path.name}: skipped {int(bad_idx.sum()):,} face(s) naming a vertex "
+                                           "the mesh does not have"), stacklevel=3)
+        faces = faces[~bad_idx]
     bad_vert = ~(np.isfinite(verts).all(axis=1) & (np.abs(verts) <= max_coordinate_m).all(axis=1))
     bad = bad_vert[faces].any(axis=1) if bad_vert.any() else np.zeros(len(faces), bool)
     if bad.any():

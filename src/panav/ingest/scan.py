@@ -567,19 +567,21 @@ def load_scan(path: str | os.PathLike, *, rooms: str | os.PathLike | list[RoomPo
     auto = isinstance(rooms, str) and rooms == "auto"
     polys = None if auto else load_rooms_file(rooms) if isinstance(rooms, (str, os.PathLike)) else rooms
     field, label = (None, None) if auto else _room_field(path, fields, room_field)
-    ok = np.isfinite(xyz).all(axis=1)
+    with np.errstate(invalid="ignore"):
+        ok = (np.abs(xyz) < max_coordinate_m).all(axis=1)  # (False for NaN)
     bad = int((~ok).sum())
-    if bad:  # NaN/inf points are malformed rows: skipped and counted, with where they are
+    if bad:  # NaN, infinite or far-off points are malformed rows: skipped and counted, with where they are
         from ..errors import MalformedRowsWarning
 
         first = np.flatnonzero(~ok)[:5] + 1
         warnings.warn(MalformedRowsWarning(
-            f"{path.name}: skipped {bad} point(s) with a NaN or infinite coordinate (points "
-            f"{', '.join(map(str, first))}{', ...' if bad > 5 else ''})"), stacklevel=2)
-    offset = local_offset(xyz)
+            f"{path.name}: skipped {bad:,} point(s) with a coordinate that is NaN, infinite or beyond "
+            f"{max_coordinate_m:g} m (points {', '.join(map(str, first))}{', ...' if bad > 5 else ''})"), stacklevel=2)
+    offset = local_offset(xyz[ok] if bad else xyz)
     if offset.any():  # shifted in float64, before the one cast to float32
         xyz = xyz - offset
-    xyz = xyz.astype(np.float32)
+    with np.errstate(over="ignore", invalid="ignore"):  # (the skipped points only)
+        xyz = xyz.astype(np.float32)
     source = f"{fmt}:{path}"
     if auto:
         keep = np.flatnonzero(ok)

@@ -94,3 +94,17 @@ class Grid:
         """True when ``other`` describes the same cells (within ``tol_m`` [m])."""
         return (self.shape == other.shape and abs(self.resolution - other.resolution) <= tol_m
                 and all(abs(a - b) <= tol_m for a, b in zip(self.origin_m, other.origin_m)))
+
+
+max_height_span_m = 1000.0  # [m] the bulk of a scan's heights spans less (a building, not a corrupt file)
+
+
+def height_bulk(z: np.ndarray) -> tuple[float, float]:
+    """The bulk of heights ``z`` [m]: their 0.05 %-99.95 % quantiles, 1 m more either side (InputError when it
+    spans more than :data:`max_height_span_m`: no building's, so no histogram of it is drawn)."""
+    lo, hi = np.quantile(z, [0.0005, 0.9995]) if len(z) else (0.0, 0.0)
+    lo, hi = float(lo) - 1.0, float(hi) + 1.0
+    if not hi - lo <= max_height_span_m:
+        raise InputError(f"the scan's points spread over {hi - lo:,.0f} m in height: not one building (a corrupt "
+                         "file?)", hint="check the file, or crop it to the building")
+    return lo, hi

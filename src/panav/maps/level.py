@@ -29,6 +29,7 @@ import numpy as np
 
 from ..errors import InputError, PanavWarning
 from ..ingest.scene import Scene
+from .grid import height_bulk, max_height_span_m
 
 floor_cell_m = 0.5  # [m] side of the columns whose floors the plane is fitted to
 floor_quantile = 0.02  # a column's floor: this quantile of its points' heights (robust to points below the floor)
@@ -106,9 +107,20 @@ class Storeys:
 
 
 def _sample(scene: Scene) -> np.ndarray:
+    """A strided sample of the scene's points (float64 (M, 3) [m]) within the building's bulk: x and y within
+    their 0.05 %-99.95 % quantiles grown by max(5 m, 10 %), as the maps take them, z within its bulk
+    (:func:`panav.maps.grid.height_bulk`): a few far points size no grid here either."""
     n = scene.n_points
     step = max(1, n // fit_sample)
-    return np.concatenate([r.points[::step] for r in scene.rooms]).astype(np.float64)
+    xyz = np.concatenate([r.points[::step] for r in scene.rooms]).astype(np.float64)
+    if len(xyz) == 0:
+        return xyz
+    qlo, qhi = np.quantile(xyz[:, :2], [0.0005, 0.9995], axis=0)
+    grow = np.maximum(5.0, 0.1 * (qhi - qlo))
+    zlo, zhi = height_bulk(xyz[:, 2])
+    keep = ((xyz[:, :2] >= qlo - grow) & (xyz[:, :2] <= qhi + grow)).all(axis=1) & (xyz[:, 2] >= zlo) \
+        & (xyz[:, 2] <= zhi)
+    return xyz[keep]
 
 
 def _columns(xyz: np.ndarray, cell: float) -> np.ndarray:
@@ -140,7 +152,8 @@ def fit_floor_plane(xyz: np.ndarray) -> tuple[np.ndarray, float, np.ndarray, np.
     if len(cols) < 10:
         raise InputError("too few points to find the floor", hint="is the scan a building floor?")
     z = cols[:, 2]
-    bins = np.arange(z.min(), z.max() + 2 * layer_bin_m, layer_bin_m)
+    zlo, zhi = height_bulk(z)
+    bins = np.arange(max(z.min(), zlo), min(z.max(), zhi) + 2 * layer_bin_m, layer_bin_m)
     hist, edges = np.histogram(z, bins=bins)
     strong = np.flatnonzero(hist >= 0.3 * hist.max())
     seed = 0.5 * (edges[strong[0]] + edges[strong[0] + 1])  # the lowest strong layer of column floors
@@ -284,6 +297,10 @@ def _floor_alone(pos: np.ndarray, along: np.ndarray, every: np.ndarray) -> bool:
     p = pos[along]
     if len(p) < 50:
         return False
+    lo, hi = np.quantile(p, [0.0005, 0.9995])
+    if not hi - lo <= max_height_span_m:
+        return False
+    p = p[(p >= lo) & (p <= hi)]
     bins = np.arange(p.min(), p.max() + 2 * layer_bin_m, layer_bin_m)
     hist, edges = np.histogram(p, bins=bins)
     top = int(np.argmax(hist))
@@ -301,6 +318,8 @@ def _upside_down(z: np.ndarray) -> bool:
     but lamps in the upper; with one layer only (no ceiling), the planes stand on it, not hang under it."""
     if len(z) < 50:
         return False
+    zlo, zhi = height_bulk(z)
+    z = z[(z >= zlo) & (z <= zhi)]
     bins = np.arange(z.min(), z.max() + 2 * layer_bin_m, layer_bin_m)
     hist, edges = np.histogram(z, bins=bins)
     strong = np.flatnonzero(hist >= 0.3 * hist.max())
@@ -393,6 +412,8 @@ def _correction_grid(cols: np.ndarray, value: np.ndarray):
 def find_storeys(scene: Scene) -> Storeys:
     """The storeys of a levelled scene (see the module docstring)."""
     xyz = _sample(scene)
+    zlo, zhi = height_bulk(xyz[:, 2])
+    xyz = xyz[(xyz[:, 2] >= zlo) & (xyz[:, 2] <= zhi)]
     cell = layer_cell_m
     lo = xyz[:, :2].min(axis=0)
     ij = np.floor((xyz[:, :2] - lo) / cell).astype(np.int64)
@@ -400,8 +421,10 @@ def find_storeys(scene: Scene) -> Storeys:
     col = ij[:, 1] * W + ij[:, 0]
     zb = np.floor((xyz[:, 2] - xyz[:, 2].min()) / layer_bin_m).astype(np.int64)
     nb = int(zb.max()) + 1
-    pairs = np.unique(zb * (int(col.max()) + 1) + col)  # (bin, column) pairs with a point
-    cover = np.bincount(pairs // (int(col.max()) + 1), minlength=nb).astype(np.float64)  # columns per height bin
+    _, col = np.unique(col, return_inverse=True)  # the columns with a point, numbered densely (no overflow below)
+    ncol = int(col.max()) + 1
+    pairs = np.unique(zb * ncol + col)  # (bin, column) pairs with a point
+    cover = np.bincount(pairs // ncol, minlength=nb).astype(np.float64)  # columns per height bin
     cover = np.maximum(cover, np.r_[cover[1:], 0])  # a layer may straddle two bins
     z0 = float(xyz[:, 2].min())
     peaks = [i for i in range(nb) if cover[i] > 0 and cover[i] >= cover[max(0, i - 1)]

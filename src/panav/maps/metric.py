@@ -24,7 +24,7 @@ from ..ingest.scene import CLASS_INDEX, Scene
 from .._lazy import lazy_module
 
 _kernels = lazy_module(__package__ + "._kernels")  # numba-compiled; imported on first use
-from .grid import Grid
+from .grid import Grid, height_bulk
 
 resolution_default = 0.02  # [m] cell side, as the paper
 ceiling_cut_default = 1.5  # [m] above the floor: points above are left out of top view and room map
@@ -176,6 +176,8 @@ def estimate_floor_z(scene: Scene) -> float:
     if zs:
         return float(np.median(np.concatenate(zs)))
     z = np.concatenate([r.points[::step, 2] for r in scene.rooms])
+    blo, bhi = height_bulk(z)  # (a corrupt file's far points draw no histogram of kilometres)
+    z = z[(z >= blo) & (z <= bhi)]
     lo, hi = float(z.min()), float(z.max())
     bins = max(1, int(np.ceil((hi - lo) / 0.02)))
     hist, edges = np.histogram(z, bins=bins, range=(lo, lo + bins * 0.02))

@@ -312,6 +312,10 @@ def _check_kept(n_read: int, scene, dropped: int) -> None:
                                        + "; ".join(why)), stacklevel=3)
 
 
+bytes_per_map_cell = 150  # [bytes] a robot map's build per cell: its layers, the segmentation, the topology (measured:
+# 1.05 GB at the peak for 7.2 M cells, 0.3 GB of it the interpreter)
+
+
 def _build_from_map(source, opts: BuildOptions, *, progress=None) -> BuildResult:
     """A robot's 2-D map (map_server YAML) to a bundle on its own grid; rooms found unless a rooms file is given."""
     import warnings
@@ -322,8 +326,13 @@ def _build_from_map(source, opts: BuildOptions, *, progress=None) -> BuildResult
     from ..maps.segment import segmentation_dict
     from ..topology import apply_given_topology, load_topology, topology_from_maps
 
+    from .._limits import require_memory
+
     t0 = time.perf_counter()
     gm = load_map(source)
+    h, w = gm.values.shape
+    require_memory(h * w * bytes_per_map_cell, what=f"building a {w:,} x {h:,} map",
+                   hint="crop the map to the building (map_saver writes the whole explored area)")
     auto = opts.rooms is None or opts.auto_rooms
     polys = None if auto else load_rooms_file(opts.rooms)
     t1 = time.perf_counter()
