@@ -25,8 +25,8 @@ from pathlib import Path
 import numpy as np
 from hypothesis import strategies as st
 
-memory_limit_bytes = 1536 * 1024 ** 2  # [bytes] a case may map this much beyond the worker's imports
-case_timeout_s = 40  # [s] one case: a small input never takes longer
+memory_limit_bytes = 1024 ** 3  # [bytes] a case may map this much beyond the worker's imports
+case_timeout_s = 20  # [s] one case: a small input never takes longer
 NASTY = ["0", "-1", "1e12", "2147483648", "9223372036854775808", "nan", "inf", "-inf", "1e300", "3e9", "", "x",
          "0.5", "1e-300", "99999999999999999999"]
 

@@ -340,17 +340,23 @@ def test_the_vlm_failure_counts_the_requests_it_made(small_mapdir, tmp_path, cap
 # --- what the fuzz harness found (tests/promises/test_fuzz.py), each as a plain regression test --------------
 
 
-@pytest.mark.parametrize("inserted", [b"\0", b"\0" * 5])
-def test_a_binary_pcd_with_bytes_slipped_in_its_middle_exits_cleanly(tmp_path, capsys, inserted):
+@pytest.mark.parametrize("edits", [[("insert", 0.5, b"\0")], [("insert", 0.5, b"\0" * 5)],
+                                   [("delete", 0.5, 1), ("delete", 0.75, 3)]])
+def test_a_binary_pcd_with_bytes_slipped_in_its_middle_exits_cleanly(tmp_path, capsys, edits):
     """The records after the slip read shifted: huge, NaN and denormal coordinates (a histogram of 1e8 bins, a
     grid of kilometres): skipped, counted, and the rest built or refused in one line."""
     from tests.promises.fuzzing import _pcd, mutate, tiny_floor
 
     xyz, _, inten = tiny_floor()
     p = tmp_path / "s.pcd"
-    p.write_bytes(mutate(_pcd(xyz, inten, "binary"), [("insert", 0.5, inserted)]))
+    p.write_bytes(mutate(_pcd(xyz, inten, "binary"), edits))
+    import resource
+
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     code, _, err = run(capsys, "build", p, "--rooms", "auto", "-o", tmp_path / "m", "--resolution", "0.05")
     assert code in (0, 2) and "ran out of memory" not in err, err
+    grew = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - before  # [KB]; a histogram of 1e7 m took 1.5 GB
+    assert grew < 500_000, grew
 
 
 def test_an_obj_vertex_with_a_coordinate_missing_is_refused(tmp_path, capsys):
@@ -365,3 +371,10 @@ def test_a_pgm_with_a_broken_header_is_refused(tmp_path, capsys):
     (tmp_path / "m.yaml").write_text("image: m.pgm\nresolution: 0.05\norigin: [0, 0, 0]\n")
     code, _, err = run(capsys, "build", tmp_path / "m.yaml", "-o", tmp_path / "b")
     assert code == 2 and "not a readable map image" in err, err
+
+
+def test_a_mesh_whose_faces_hold_no_sample_is_refused(tmp_path, capsys):
+    p = tmp_path / "m.obj"
+    p.write_text("v 0 0 0\nv 0.001 0 0\nv 0 0.001 0\nf 1 2 3\n")
+    code, _, err = run(capsys, "build", p, "--rooms", "auto", "-o", tmp_path / "m")
+    assert code == 2 and "no sample" in err, err

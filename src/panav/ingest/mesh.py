@@ -194,6 +194,9 @@ def read_mesh(path: str | Path, *, spacing_m: float = spacing_default, up: str |
     elif up_i == 0:
         xyz = np.column_stack([xyz[:, 1], xyz[:, 2], xyz[:, 0]])
         notes.append(f"{path.name}: the mesh is X-up; turned Z-up (y, z, x)")
+    if len(xyz) < 3:
+        raise EmptyDataError(f"{path.name}: its {len(faces):,} faces ({total:.3g} m2) hold no sample at "
+                             f"{spacing * 100:.1f} cm: not a building's surfaces")
     notes.append(f"{path.name}: a mesh of {len(faces):,} faces ({total:,.0f} m2) sampled into {len(xyz):,} points "
                  f"({spacing * 100:.1f} cm apart)")
     return RawCloud(xyz, rgb, None, {}, None, 0, notes, kind="mesh")

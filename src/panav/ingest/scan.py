@@ -570,6 +570,9 @@ def load_scan(path: str | os.PathLike, *, rooms: str | os.PathLike | list[RoomPo
     with np.errstate(invalid="ignore"):
         ok = (np.abs(xyz) < max_coordinate_m).all(axis=1)  # (False for NaN)
     bad = int((~ok).sum())
+    if not ok.any():
+        raise EmptyDataError(f"{path.name}: no point has finite coordinates within {max_coordinate_m:g} m"
+                             + (f" ({len(ok):,} read)" if len(ok) else " (the file holds no point)"))
     if bad:  # NaN, infinite or far-off points are malformed rows: skipped and counted, with where they are
         from ..errors import MalformedRowsWarning
 

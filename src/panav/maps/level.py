@@ -372,6 +372,11 @@ def level_scene(scene: Scene) -> tuple[Scene, Levelling]:
     corr = None
     if bump.any():  # a grid of corrections [m] over the floor columns (0 where the floor is on the plane)
         corr = _correction_grid(fl, np.where(bump, resid, 0.0))
+        if corr is None:  # the floor columns spread over kilometres: no building's floor to flatten
+            flattened = 0.0
+            lv = replace(lv, flattened_share=0.0)
+            if not applied:
+                return scene, lv
     Rf = R.astype(np.float64)
     rooms = []
     for r in scene.rooms:  # loop over rooms and chunks of their points (bounded float64 copies), vectorised within
@@ -387,13 +392,19 @@ def level_scene(scene: Scene) -> tuple[Scene, Levelling]:
     return replace(scene, rooms=tuple(rooms)), lv
 
 
+max_correction_cells = 4_000_000  # columns of the local-floor grid: 1 km x 1 km at 0.5 m
+
+
 def _correction_grid(cols: np.ndarray, value: np.ndarray):
-    """A function (x, y) -> correction [m], bilinear over the columns' grid, nearest column beyond."""
+    """A function (x, y) -> correction [m], bilinear over the columns' grid, nearest column beyond; None when the
+    columns span more than :data:`max_correction_cells`."""
     from scipy import ndimage
 
     lo = cols[:, :2].min(axis=0) - floor_cell_m / 2
     ij = np.floor((cols[:, :2] - lo) / floor_cell_m).astype(np.int64)
     shape = (int(ij[:, 1].max()) + 1, int(ij[:, 0].max()) + 1)
+    if shape[0] * shape[1] > max_correction_cells:  # (a corrupt file's far columns): no grid of kilometres
+        return None
     grid = np.zeros(shape)
     have = np.zeros(shape, bool)
     grid[ij[:, 1], ij[:, 0]] = value

@@ -74,7 +74,7 @@ from .._lazy import lazy_module
 
 ndimage = lazy_module("scipy.ndimage")  # imported on first use (panav info and --help never pay for it)
 _kernels = lazy_module(__package__ + "._kernels")  # numba-compiled; imported on first use
-from .grid import Grid
+from .grid import Grid, height_bulk
 
 resolution_default = 0.05  # [m] cell side of the segmentation
 door_width_max_default = 1.3  # [m] passages up to this wide are doors; wider openings join regions
@@ -836,6 +836,9 @@ def overhead_map(scene, grid: Grid, floor_z: float) -> np.ndarray | None:
     """
     zs = np.concatenate([r.points[:: max(1, scene.n_points // 1_000_000), 2] for r in scene.rooms]) - floor_z
     high = zs[zs > door_top_m]
+    if high.size < 100:
+        return None
+    high = high[high <= height_bulk(zs)[1]]  # a corrupt file's far points draw no histogram of kilometres
     if high.size < 100:
         return None
     bins = np.arange(door_top_m, float(high.max()) + 0.1, 0.05)
