@@ -9,7 +9,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-KERNEL_MODULES = ("maps/_kernels", "planning/astar", "planning/exposure", "_geometry", "topology/_kernels")
+KERNEL_MODULES = ("maps/_kernels", "planning/astar", "planning/exposure", "_geometry", "topology/_kernels",
+                  "synth/_lidar_kernels")
 
 
 def needs_compile() -> bool:
@@ -47,6 +48,10 @@ def warm() -> None:
     PathPlanner(maps, cm)
     simplify(np.array([[0.0, 0.0], [1.0, 0.1], [2.0, 0.0]]))
     segment_free_space(maps.traversable, grid=maps.grid, resolution_m=0.1)  # the watershed kernel
+    from .synth._lidar_kernels import cast
+
+    cast(np.ones((4, 4, 4), bool), np.zeros(3), 1.0, np.full((1, 3), 1.5), np.array([[1.0, 0.0, 0.0]]), np.zeros(1),
+         10.0)  # the lidar simulator's ray caster
 
 
 if __name__ == "__main__":

@@ -1,0 +1,80 @@
+"""Compiled ray casting of the lidar simulator (numba): first returns through a voxel grid (3-D DDA).
+
+Amanatides and Woo's traversal: from the ray's origin, step to whichever voxel boundary (x, y or z) comes first,
+until an occupied voxel or the range. The return is the point where the ray enters that voxel, with the axis of the
+face it entered (its normal) and the cosine of the angle of incidence on it.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+
+@njit(cache=True, nogil=True)
+def _ray(occ, lo, size, ox, oy, oz, dx, dy, dz, max_range):
+    """(t [m], face axis) of the first occupied voxel along the ray, or (inf, -1)."""
+    nx, ny, nz = occ.shape
+    fx, fy, fz = (ox - lo[0]) / size, (oy - lo[1]) / size, (oz - lo[2]) / size
+    i, j, k = int(math.floor(fx)), int(math.floor(fy)), int(math.floor(fz))
+    if i < 0 or j < 0 or k < 0 or i >= nx or j >= ny or k >= nz:
+        return np.inf, -1
+    si = 1 if dx > 0 else -1
+    sj = 1 if dy > 0 else -1
+    sk = 1 if dz > 0 else -1
+    big = 1e30
+    tdx = size / abs(dx) if dx != 0 else big
+    tdy = size / abs(dy) if dy != 0 else big
+    tdz = size / abs(dz) if dz != 0 else big
+    tx = ((i + (1 if dx > 0 else 0)) - fx) * size / dx if dx != 0 else big
+    ty = ((j + (1 if dy > 0 else 0)) - fy) * size / dy if dy != 0 else big
+    tz = ((k + (1 if dz > 0 else 0)) - fz) * size / dz if dz != 0 else big
+    t = 0.0
+    axis = -1
+    while t <= max_range:
+        if tx < ty and tx < tz:
+            i += si
+            t = tx
+            tx += tdx
+            axis = 0
+        elif ty < tz:
+            j += sj
+            t = ty
+            ty += tdy
+            axis = 1
+        else:
+            k += sk
+            t = tz
+            tz += tdz
+            axis = 2
+        if i < 0 or j < 0 or k < 0 or i >= nx or j >= ny or k >= nz:
+            return np.inf, -1
+        if occ[i, j, k]:
+            return t, axis
+    return np.inf, -1
+
+
+@njit(cache=True, parallel=True)
+def cast(occ, lo, size, poses, dirs, spin, max_range):
+    """Every beam ``dirs`` (float64 (B, 3), unit) from every pose (float64 (P, 3) [m]), turned about z by the pose's
+    ``spin`` [rad]: (points float64 (P*B, 3) [m], NaN for no return; face axis int8; cosine of incidence)."""
+    P, B = poses.shape[0], dirs.shape[0]
+    pts = np.full((P * B, 3), np.nan)
+    face = np.full(P * B, -1, np.int8)
+    cosi = np.zeros(P * B)
+    for p in prange(P):
+        c, s = math.cos(spin[p]), math.sin(spin[p])
+        for b in range(B):
+            dx = c * dirs[b, 0] - s * dirs[b, 1]
+            dy = s * dirs[b, 0] + c * dirs[b, 1]
+            dz = dirs[b, 2]
+            t, axis = _ray(occ, lo, size, poses[p, 0], poses[p, 1], poses[p, 2], dx, dy, dz, max_range)
+            if axis >= 0:
+                n = p * B + b
+                pts[n, 0] = poses[p, 0] + t * dx
+                pts[n, 1] = poses[p, 1] + t * dy
+                pts[n, 2] = poses[p, 2] + t * dz
+                face[n] = axis
+                cosi[n] = abs(dx) if axis == 0 else abs(dy) if axis == 1 else abs(dz)
+    return pts, face, cosi

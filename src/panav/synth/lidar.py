@@ -1,0 +1,207 @@
+"""A lidar SLAM map of a synthetic building: what FAST-LIO or LIO-SAM saves after a walk through every room.
+
+The building's dense surfaces (:func:`panav.synth.generate_building`) are voxelised (:data:`voxel_m`); a
+trajectory at the sensor's mount height visits every room (a greedy tour of the rooms' free centres, walked on the
+floor's free space, :func:`trajectory`); at every :data:`pose_step_m` along it the sensor's beams are cast through
+the voxels (compiled 3-D DDA, first returns only) out to the sensor's range. Each return gets range noise and an
+intensity from its angle of incidence. The map is what SLAM keeps: the returns merged in one frame and thinned by a
+voxel filter (``map_voxel_m``, one point per voxel, as the map's downsampling does), optionally cropped under the
+ceiling. The sensors (:data:`SENSORS`): a 16-beam spinning lidar (Velodyne VLP-16, +-15 deg), a 64-beam one
+(Ouster OS1-64, +-22.5 deg) and the Livox Mid-360's field (-7 to 52 deg). Seeded: the same arguments give the same
+map.
+
+Ground truth is the building's (``truth.json``: rooms, doors); the trajectory can be written as a TUM file
+(``t x y z qx qy qz qw``), as FAST-LIO and LIO-SAM users export it.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .._lazy import lazy_module
+
+voxel_m = 0.05  # [m] the building's surfaces as voxels (its points are 4 cm apart: closed sheets)
+pose_step_m = 1.0  # [m] between the scans along the trajectory
+map_voxel_default_m = 0.12  # [m] the map's voxel filter
+intensity_noise = 6.0  # [0-255] spread of a return's intensity
+
+
+@dataclass(frozen=True)
+class Sensor:
+    """A lidar: its beams' elevations [deg], horizontal step [deg], range [m], range noise [m] and the height it is
+    usually mounted at [m]."""
+
+    name: str
+    elevations_deg: tuple[float, ...]
+    azimuth_step_deg: float
+    max_range_m: float
+    noise_m: float
+    mount_m: float
+
+
+SENSORS = {
+    "vlp16": Sensor("Velodyne VLP-16", tuple(np.linspace(-15.0, 15.0, 16)), 0.4, 100.0, 0.02, 0.45),
+    "os1-64": Sensor("Ouster OS1-64", tuple(np.linspace(-22.5, 22.5, 64)), 0.7, 120.0, 0.02, 0.6),
+    "mid360": Sensor("Livox Mid-360", tuple(np.linspace(-7.0, 52.0, 40)), 0.6, 40.0, 0.02, 0.3),
+}
+
+
+@dataclass(frozen=True)
+class LidarMap:
+    """A simulated lidar SLAM map: points (float32 (N, 3) [m], the building's frame), intensity (float32 (N,),
+    0-255), the trajectory's positions (float64 (P, 3) [m]) and the sensor."""
+
+    xyz: np.ndarray
+    intensity: np.ndarray
+    poses: np.ndarray
+    sensor: Sensor
+
+    def write_pcd(self, path: str | Path) -> Path:
+        """Write the map as FAST-LIO saves it: a binary PCD with ``x y z intensity`` (float32), atomically."""
+        from .._io import write_bytes_atomic
+
+        n = len(self.xyz)
+        head = (f"# .PCD v0.7 - Point Cloud Data file format\nVERSION 0.7\nFIELDS x y z intensity\nSIZE 4 4 4 4\n"
+                f"TYPE F F F F\nCOUNT 1 1 1 1\nWIDTH {n}\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS {n}\n"
+                "DATA binary\n").encode()
+        rec = np.column_stack([self.xyz.astype("<f4"), self.intensity.astype("<f4")])
+        write_bytes_atomic(path, head + rec.tobytes())
+        return Path(path)
+
+    def write_tum(self, path: str | Path, *, speed_m_s: float = 0.5) -> Path:
+        """Write the trajectory as a TUM file (``t x y z qx qy qz qw``, t [s] at ``speed_m_s``, heading along the
+        path), atomically."""
+        from .._io import write_text_atomic
+
+        p = self.poses
+        step = np.diff(p[:, :2], axis=0, append=p[-1:, :2] + (p[-1:, :2] - p[-2:-1, :2] if len(p) > 1 else 1e-9))
+        yaw = np.arctan2(step[:, 1], step[:, 0])
+        t = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))] / speed_m_s
+        rows = [f"{ti:.3f} {x:.4f} {y:.4f} {z:.4f} 0 0 {math.sin(a / 2):.6f} {math.cos(a / 2):.6f}"
+                for ti, (x, y, z), a in zip(t, p, yaw)]
+        write_text_atomic(path, "# timestamp tx ty tz qx qy qz qw\n" + "\n".join(rows) + "\n")
+        return Path(path)
+
+
+def _voxels(xyz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The occupied voxels (bool (X, Y, Z)) of points ``xyz`` [m] and the grid's corner [m]."""
+    lo = xyz.min(axis=0) - 2 * voxel_m
+    ijk = np.floor((xyz - lo) / voxel_m).astype(np.int64)
+    shape = tuple(int(v) + 3 for v in ijk.max(axis=0))
+    occ = np.zeros(shape, bool)
+    occ[ijk[:, 0], ijk[:, 1], ijk[:, 2]] = True
+    return occ, lo
+
+
+def trajectory(maps, truth: dict, *, seed: int = 0) -> np.ndarray:
+    """The sensor's path (float64 (P, 2) [m]) through every room: from the first hallway's free centre, to each
+    room's free centre in a greedy nearest-first tour, each leg walked on the floor's free space (A* on the maps'
+    costmap), resampled every :data:`pose_step_m`."""
+    from scipy import ndimage
+
+    from ..planning import astar, build_costmap
+
+    g = maps.grid
+    free = maps.traversable
+    clearance = ndimage.distance_transform_edt(free) * g.resolution
+    centres = []
+    for r in truth["rooms"]:  # each room's free cell nearest its centre, kept 0.4 m from obstacles where it can be
+        fp = np.asarray(r["footprint_m"], np.float64)
+        c = fp.mean(axis=0)
+        row, col = g.world_to_cell(np.array([c[0]]), np.array([c[1]]))
+        inside = np.zeros(free.shape, bool)
+        (r0, c0), (r1, c1) = g.world_to_cell(fp[:, 0].min(keepdims=True), fp[:, 1].max(keepdims=True)), \
+            g.world_to_cell(fp[:, 0].max(keepdims=True), fp[:, 1].min(keepdims=True))
+        inside[max(0, int(r0[0])):int(r1[0]) + 1, max(0, int(c0[0])):int(c1[0]) + 1] = True
+        ok = inside & (clearance >= min(0.4, clearance[inside].max(initial=0) * 0.8))
+        if not ok.any():
+            continue
+        rr, cc = np.nonzero(ok)
+        k = int(np.argmin((rr - row[0]) ** 2 + (cc - col[0]) ** 2))
+        centres.append((r["type"] == "hallway", rr[k], cc[k]))
+    if not centres:
+        raise ValueError("the building has no free room centre to visit")
+    centres.sort(key=lambda c: (not c[0], c[1], c[2]))  # start in a hallway
+    todo = [(r, c) for _, r, c in centres]
+    cost = build_costmap(maps.traversable, g.resolution, robot_radius_m=0.15).cost
+    here = todo.pop(0)
+    cells = [np.array([here])]
+    while todo:  # greedy: the nearest room next (straight-line), walked on the free space
+        k = int(np.argmin([(r - here[0]) ** 2 + (c - here[1]) ** 2 for r, c in todo]))
+        nxt = todo.pop(k)
+        if not (np.isfinite(cost[here]) and np.isfinite(cost[nxt])):
+            continue
+        path, total = astar(cost, (int(here[0]), int(here[1])), (int(nxt[0]), int(nxt[1])))
+        if not np.isfinite(total):  # a room the walk cannot reach (closed off): skipped
+            continue
+        cells.append(np.asarray(path, np.int64))
+        here = nxt
+    rc = np.concatenate(cells)
+    x, y = g.cell_to_world(rc[:, 0], rc[:, 1])
+    xy = np.column_stack([x, y])
+    seg = np.linalg.norm(np.diff(xy, axis=0), axis=1)
+    s = np.r_[0.0, np.cumsum(seg)]
+    at = np.arange(0.0, s[-1] + 1e-9, pose_step_m)
+    return np.column_stack([np.interp(at, s, xy[:, 0]), np.interp(at, s, xy[:, 1])])
+
+
+def simulate(building, sensor: str | Sensor = "vlp16", *, maps=None, mount_m: float | None = None,
+             map_voxel_m: float = map_voxel_default_m, ceiling_crop_m: float | None = None,
+             max_range_m: float | None = None, noise_m: float | None = None, seed: int = 0) -> LidarMap:
+    """The lidar SLAM map of ``building`` (a :class:`~panav.synth.building.SynthBuilding`) seen by ``sensor``.
+
+    Parameters
+    ----------
+    sensor : str or Sensor
+        A key of :data:`SENSORS` or a sensor of your own.
+    maps : MetricMaps, optional, keyword-only
+        The building's maps (for the walk); built from its dense cloud when not given.
+    mount_m, max_range_m, noise_m : float, optional, keyword-only
+        The sensor's height above the floor [m], range [m] and range noise [m] (default: the sensor's).
+    map_voxel_m : float, keyword-only
+        The map's voxel filter [m].
+    ceiling_crop_m : float, optional, keyword-only
+        Drop the returns higher than this above the floor [m] (a map cropped under its ceiling).
+    seed : int, keyword-only
+        Seeds the noise and the intensities.
+    """
+    s = SENSORS[sensor] if isinstance(sensor, str) else sensor
+    mount = s.mount_m if mount_m is None else mount_m
+    rng_max = s.max_range_m if max_range_m is None else max_range_m
+    sigma = s.noise_m if noise_m is None else noise_m
+    scene = building.scene()
+    dense = np.concatenate([r.points for r in scene.rooms]).astype(np.float64)
+    if maps is None:
+        from ..maps import build_maps
+
+        maps = build_maps(scene)
+    floor_z = float(building.truth["floor_z"])
+    xy = trajectory(maps, building.truth, seed=seed)
+    poses = np.column_stack([xy, np.full(len(xy), floor_z + mount)])
+    occ, lo = _voxels(dense)
+    el = np.radians(np.asarray(s.elevations_deg, np.float64))
+    az = np.radians(np.arange(0.0, 360.0, s.azimuth_step_deg))
+    dirs = np.column_stack([np.outer(np.cos(el), np.cos(az)).ravel(), np.outer(np.cos(el), np.sin(az)).ravel(),
+                            np.repeat(np.sin(el), len(az))])
+    rng = np.random.default_rng(seed)
+    spin = rng.uniform(0, math.radians(s.azimuth_step_deg), len(poses))  # each scan starts at its own azimuth
+    _k = lazy_module("panav.synth._lidar_kernels")
+    pts, face, cosi = _k.cast(occ, lo, voxel_m, poses, dirs, spin, rng_max)
+    keep = np.isfinite(pts[:, 0])
+    pts, face, cosi = pts[keep], face[keep], cosi[keep]
+    rays = pts - np.repeat(poses, len(dirs), axis=0)[keep]
+    rn = np.linalg.norm(rays, axis=1, keepdims=True)
+    pts = pts + rays / np.maximum(rn, 1e-9) * rng.normal(0, sigma, (len(pts), 1))
+    inten = np.clip(40 + 180 * cosi + rng.normal(0, intensity_noise, len(cosi)), 0, 255)
+    if ceiling_crop_m is not None:
+        low = pts[:, 2] <= floor_z + ceiling_crop_m
+        pts, inten = pts[low], inten[low]
+    key = np.floor(pts / map_voxel_m).astype(np.int64)  # the map's voxel filter, its grid anchored at 0
+    key -= key.min(axis=0)
+    ny, nz = int(key[:, 1].max()) + 1, int(key[:, 2].max()) + 1
+    _, first = np.unique((key[:, 0] * ny + key[:, 1]) * nz + key[:, 2], return_index=True)
+    first = np.sort(first)
+    return LidarMap(pts[first].astype(np.float32), inten[first].astype(np.float32), poses, s)

@@ -1,0 +1,57 @@
+"""The lidar simulator: a lidar SLAM map of a synthetic building (panav.synth.lidar)."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from panav.synth.lidar import SENSORS, simulate
+
+
+@pytest.fixture(scope="module")
+def vlp(small_building, small_maps):
+    return simulate(small_building, "vlp16", maps=small_maps, seed=1)
+
+
+def test_the_walk_visits_every_room(vlp, small_building):
+    xy = vlp.poses[:, :2]
+    for r in small_building.truth["rooms"]:
+        fp = np.asarray(r["footprint_m"])
+        inside = ((xy >= fp.min(axis=0)) & (xy <= fp.max(axis=0))).all(axis=1)
+        assert inside.any(), r["name"]
+    assert np.allclose(vlp.poses[:, 2], small_building.truth["floor_z"] + SENSORS["vlp16"].mount_m)
+
+
+def test_returns_lie_on_the_buildings_surfaces_thinned_by_the_map_voxel(vlp, small_building):
+    from scipy.spatial import cKDTree
+
+    dense = np.concatenate([r.points for r in small_building.scene().rooms])
+    d, _ = cKDTree(dense).query(vlp.xyz, k=1)
+    assert np.quantile(d, 0.99) < 0.05 + 4 * SENSORS["vlp16"].noise_m  # first returns: on a surface
+    key = np.floor(vlp.xyz.astype(np.float64) / 0.12).astype(np.int64)
+    assert len(np.unique(key, axis=0)) >= 0.999 * len(key)  # one point per map voxel (float32 may move a few)
+    assert 0 <= vlp.intensity.min() and vlp.intensity.max() <= 255 and vlp.intensity.std() > 10
+    floor = np.abs(vlp.xyz[:, 2] - small_building.truth["floor_z"]) < 0.06
+    assert 0.05 < floor.mean() < 0.6  # some floor, seen at grazing angles, and mostly walls and furniture
+
+
+def test_the_same_seed_gives_the_same_map_and_sensors_differ(vlp, small_building, small_maps):
+    again = simulate(small_building, "vlp16", maps=small_maps, seed=1)
+    np.testing.assert_array_equal(again.xyz, vlp.xyz)
+    mid = simulate(small_building, "mid360", maps=small_maps, seed=1, ceiling_crop_m=2.0)
+    assert mid.xyz[:, 2].max() <= small_building.truth["floor_z"] + 2.0 + 1e-3
+    assert len(mid.xyz) != len(vlp.xyz)
+
+
+def test_a_lidar_map_and_its_trajectory_are_written_as_fast_lio_users_have_them(vlp, tmp_path):
+    from panav.ingest.pcd import read_pcd
+
+    c = read_pcd(vlp.write_pcd(tmp_path / "map.pcd"))
+    np.testing.assert_allclose(c.xyz, vlp.xyz, atol=1e-6)
+    assert c.rgb is None and c.intensity is not None
+    rows = [ln.split() for ln in (vlp.write_tum(tmp_path / "traj.tum")).read_text().splitlines()
+            if not ln.startswith("#")]
+    arr = np.asarray(rows, np.float64)
+    assert arr.shape == (len(vlp.poses), 8)
+    assert np.all(np.diff(arr[:, 0]) > 0)  # time increases
+    np.testing.assert_allclose(np.linalg.norm(arr[:, 4:], axis=1), 1.0, atol=1e-5)
+    np.testing.assert_allclose(arr[:, 1:4], vlp.poses, atol=1e-3)
