@@ -280,3 +280,63 @@ def test_open_fronts_between_wall_tips_are_closed_and_an_office_stays_whole(tmp_
                                                                                             for r in regions]
     old = before.segmentation  # what it was: both open fronts onto the corridor
     assert at(3.1, 5.0, old) == at(5.0, 1.2, old) and at(7.0, 5.0, old) == at(5.0, 1.2, old)
+
+
+def _variant(robot_map, folder, *, image=None, yaml_extra: dict | None = None):
+    """A copy of the robot map in ``folder``: its image replaced by ``image`` (uint8 (H, W)), YAML keys changed."""
+    import yaml as pyyaml
+
+    folder.mkdir()
+    d = pyyaml.safe_load(robot_map.read_text())
+    img = np.asarray(Image.open(robot_map.parent / d["image"])) if image is None else image
+    Image.fromarray(img).save(folder / "map.pgm", format="PPM")
+    d.update(image="map.pgm", **(yaml_extra or {}))
+    (folder / "map.yaml").write_text(pyyaml.safe_dump(d))
+    return folder / "map.yaml"
+
+
+def test_map_savers_legacy_threshold_builds_as_the_fixed_one(robot_map, tmp_path):
+    """Nav2 Humble's map_saver wrote free_thresh 0.25 beside unknown cells of 205, which map_server reads as free:
+    panav reads 205 as unknown, warns, and builds what the same map saved with 0.196 builds."""
+    import warnings
+
+    from panav.ingest.gridmap import MapSaverWarning
+    from panav.pipeline import BuildOptions, build_bundle
+
+    legacy = _variant(robot_map, tmp_path / "humble", yaml_extra={"free_thresh": 0.25})
+    fixed = _variant(robot_map, tmp_path / "jazzy", yaml_extra={"free_thresh": 0.196})
+    with pytest.warns(MapSaverWarning, match="free_thresh: 0.196"):
+        a = build_bundle(legacy, BuildOptions(rooms="auto"))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", MapSaverWarning)
+        b = build_bundle(fixed, BuildOptions(rooms="auto"))
+    np.testing.assert_array_equal(a.bundle.maps.traversable, b.bundle.maps.traversable)
+    np.testing.assert_array_equal(a.bundle.maps.room_id, b.bundle.maps.room_id)
+    strict = load_map(legacy, strict=True)  # --strict-map: as map_server reads it, 205 free
+    with pytest.warns(MapSaverWarning):
+        read = load_map(legacy)
+    assert strict.free.sum() > read.free.sum() and strict.unknown.sum() < read.unknown.sum()
+
+
+def test_speckle_of_unknown_cells_blocks_no_corridor(robot_map, tmp_path, cli):
+    """1 % of the free cells left unknown as single pixels (a slam_toolbox map): every room pair still plans with
+    the default robot radius."""
+    import itertools
+
+    gm = load_map(robot_map)
+    img = np.asarray(Image.open(gm.image_path)).copy()
+    rng = np.random.default_rng(0)
+    free = np.flatnonzero(gm.free.ravel())
+    pick = rng.choice(free, int(0.01 * len(free)), replace=False)
+    img.ravel()[pick] = 205
+    speckled = _variant(robot_map, tmp_path / "speckled", image=img)
+    m = tmp_path / "m"
+    code, _, err = cli("-q", "build", speckled, "-o", m)
+    assert code == 0, err
+    rooms = [r["name"] for r in json.loads((m / "scene.json").read_text())["rooms"] if r["type"] != "hallway"]
+    for k, (a, b) in enumerate(itertools.combinations(sorted(rooms), 2)):
+        code, _, err = cli("-q", "routes", m, "--start", a, "--goal", b)
+        assert code == 0, (a, b, err)
+    for a, b in list(itertools.combinations(sorted(rooms), 2))[:3]:
+        code, _, err = cli("-q", "plan", m, "--start", a, "--goal", b, "-o", tmp_path / f"p_{a}_{b}")
+        assert code == 0, (a, b, err)

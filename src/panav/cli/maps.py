@@ -104,6 +104,8 @@ def build(ctx: typer.Context,
                                                                       "(1 = the lowest, the default)."),
           no_level: bool = typer.Option(False, "--no-level", help="Do not level a tilted scan (nor flatten its "
                                                                   "local floor)."),
+          strict_map: bool = typer.Option(False, "--strict-map", help="A robot's map.yaml read exactly as map_server "
+                                                                        "reads it (map_saver's legacy 205 as free)."),
           up: Optional[str] = typer.Option(None, "--up", help="The scan's or mesh's up axis as stored: x | y | z "
                                                               "(default: found from its floors and ceilings)."),
           no_cache: bool = typer.Option(False, "--no-cache", help="Do not use panav's cache of parsed files."),
@@ -129,7 +131,7 @@ def build(ctx: typer.Context,
     maps = dict(maps, obstacle_band_m=floats(maps["obstacle_band_m"], 2, "--obstacle-band"),
                 furniture_band_m=floats(maps["furniture_band_m"], 2, "--furniture-band"))
     opts = merge(BuildOptions(cache=not no_cache, topology_file=topology, room_field=room_field, crs=crs,
-                              level=not no_level, storey=storey, up=up), fmt=fmt, rooms=rooms,
+                              level=not no_level, storey=storey, up=up, strict_map=strict_map), fmt=fmt, rooms=rooms,
                  room_tolerance_m=room_tolerance, maps=merge(MapParams(), **maps),
                  segment=merge(SegmentOptions(), **segment), topology=merge(TopologyOptions(), **topology_))
     t0 = time.perf_counter()

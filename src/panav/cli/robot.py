@@ -66,6 +66,9 @@ def align(mapdir: Path = typer.Argument(..., help="A map folder written by `pana
                                                                          "more (one with --to)."),
           near: Optional[str] = typer.Option(None, "--near", help="With --to: a rough guess x,y,yaw [m, m, rad] of "
                                                                   "the transform to search around."),
+          strict_map: bool = typer.Option(False, "--strict-map", help="With --to: read the robot's map exactly as "
+                                                                        "map_server does (map_saver's legacy 205 as "
+                                                                        "free)."),
           as_json: bool = typer.Option(False, "--json", help="Print the alignment as JSON.")) -> None:
     """Tie the scan's frame to the robot map's: from point pairs, or found by itself with --to.
 
@@ -91,10 +94,10 @@ def align(mapdir: Path = typer.Argument(..., help="A map folder written by `pana
             f"({a.yaw_rad:.5f} rad); RMS residual {a.residual_m:.3f} m over {a.pairs} pairs")
         say(f"stored in {mapdir}/scene.json; `panav export nav2` uses it")
         return
-    _align_to(bundle, mapdir, to, parsed, near, as_json)
+    _align_to(bundle, mapdir, to, parsed, near, as_json, strict_map)
 
 
-def _align_to(bundle, mapdir: Path, to: Path, parsed, near, as_json: bool) -> None:
+def _align_to(bundle, mapdir: Path, to: Path, parsed, near, as_json: bool, strict_map: bool = False) -> None:
     from .. import render
     from .._io import add_to_manifest, check_can_write, write_bytes_atomic
     from ..export.frames import Alignment
@@ -107,7 +110,7 @@ def _align_to(bundle, mapdir: Path, to: Path, parsed, near, as_json: bool) -> No
     if near is not None:
         g = Alignment.parse(near, option="--near")
         guess = (g.x_m, g.y_m, g.yaw_rad)
-    robot = load_map(to)
+    robot = load_map(to, strict=strict_map)
     if len(parsed) > 1:
         raise InputError("with --to, give at most one --pair (it ties one scan point to its place on the map)")
     reg = register_to_map(bundle, robot, near=guess, pair=parsed[0] if parsed else None)

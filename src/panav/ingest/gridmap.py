@@ -34,6 +34,15 @@ bytes_per_pixel_read = 48  # [bytes] decoding a pixel (its bands as float64, the
 alpha_warn_share = 0.01  # [1] of the pixels: alpha turning more of them from unknown to free is warned of
 
 
+map_saver_unknown = 205  #: the grey map_saver writes for unknown cells
+map_saver_free_thresh = 0.196  #: the free_thresh at which map_server reads 205 as unknown ((255 - 205) / 255 = 0.196)
+
+
+class MapSaverWarning(PanavWarning):
+    """A map saved by Nav2's map_saver before its 2025 fix (Humble, Iron: ``free_thresh: 0.25``) holds unknown as
+    205, which map_server then reads as free; panav reads it as unknown (``--strict-map``: as map_server does)."""
+
+
 class MapAlphaWarning(PanavWarning):
     """An opaque alpha channel, averaged in as map_server does in ``trinary`` mode, turns grey
     (unknown) pixels into free ones; map_saver writes no alpha, so the image was made elsewhere."""
@@ -169,8 +178,14 @@ def _warn_alpha(image: Path, arr: np.ndarray, values: np.ndarray, **thresholds) 
                       stacklevel=3)
 
 
-def load_map(path: str | os.PathLike) -> GridMap:
+def load_map(path: str | os.PathLike, *, strict: bool = False) -> GridMap:
     """Read a map_server map (YAML + image), as map_server would.
+
+    One exception, unless ``strict``: a ``trinary`` map whose ``free_thresh`` lies above
+    :data:`map_saver_free_thresh` and whose image holds the grey 205 is map_saver's legacy (Nav2 Humble and Iron
+    wrote ``free_thresh: 0.25`` beside unknown cells of 205, slam_toolbox issue 587, Nav2 PR 5278): map_server reads
+    those cells as free; panav reads them as unknown and warns (:class:`MapSaverWarning`), so the map builds as the
+    same map saved with 0.196.
 
     Raises
     ------
@@ -241,6 +256,20 @@ def load_map(path: str | os.PathLike) -> GridMap:
         why = str(exc).strip().splitlines()[0][:160] if str(exc).strip() else type(exc).__name__
         raise DataFormatError(f"{image.name}: not a readable map image ({why})") from None
     values = decode_map_image(arr, mode=mode, negate=negate, occupied_thresh=occ, free_thresh=free)
+    if mode == "trinary" and not negate and not strict and free > map_saver_free_thresh + 1e-9:
+        legacy = (arr == map_saver_unknown) if arr.ndim == 2 else \
+            (arr[..., :min(3, arr.shape[2])] == map_saver_unknown).all(axis=2)
+        turned = legacy & (values == FREE)
+        if turned.any():
+            import warnings
+
+            values = values.copy()
+            values[turned] = UNKNOWN
+            warnings.warn(MapSaverWarning(
+                f"{path.name}: free_thresh {free:g} reads map_saver's unknown grey (205) as free, as map_server does "
+                f"({turned.mean():.0%} of the pixels): a map saved by Nav2 Humble or Iron; panav reads them as unknown "
+                f"(set free_thresh: 0.196 in {path.name} so that map_server does too, or --strict-map to read them as "
+                "free)"), stacklevel=2)
     if mode == "trinary" and arr.ndim == 3 and arr.shape[2] in (2, 4):
         _warn_alpha(image, arr, values, negate=negate, occupied_thresh=occ, free_thresh=free)
     return GridMap(str(path), str(image), res, (ox, oy, yaw), values, negate, occ, free, mode)

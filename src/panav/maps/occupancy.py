@@ -104,6 +104,37 @@ def _renumber(room_id: np.ndarray, names: list[tuple[str, str]], infos: tuple) -
     return np.where(room_id >= 0, table[np.maximum(room_id, 0)], NO_ROOM).astype(np.int32)
 
 
+speckle_max_m2 = 0.1  # [m2] an unknown patch inside the floor up to this size, touching no obstacle, is speckle
+
+
+def unknown_speckle(free: np.ndarray, occupied: np.ndarray, unknown: np.ndarray, *, resolution: float,
+                    max_m2: float = speckle_max_m2) -> np.ndarray:
+    """The speckle of a SLAM map (bool (H, W)): unknown patches of at most ``max_m2`` [m2] that touch free cells
+    only (not an obstacle, not the map's edge). Nav2 reads unknown as no information; panav reads these as the
+    floor they lie in, so that single unseen pixels, grown by the robot's radius, block no corridor.
+
+    Parameters
+    ----------
+    free, occupied, unknown : ndarray of bool, shape (H, W)
+        The map's cells.
+    resolution : float, keyword-only
+        Cell side [m].
+    """
+    from scipy import ndimage
+
+    lab, n = ndimage.label(unknown)  # 4-connected patches
+    if n == 0:
+        return np.zeros_like(unknown)
+    size = np.bincount(lab.ravel(), minlength=n + 1)
+    small = size * resolution ** 2 <= max_m2
+    near = ndimage.binary_dilation(occupied, structure=np.ones((3, 3), bool))
+    small[np.unique(lab[near & unknown])] = False  # touching an obstacle: a wall's shadow, not speckle
+    edge = np.unique(np.concatenate([lab[0], lab[-1], lab[:, 0], lab[:, -1]]))
+    small[edge] = False
+    small[0] = False
+    return small[lab]
+
+
 def maps_from_grid_map(gm: GridMap, *, rooms: str | list[RoomPolygon] = "auto", segment_options: dict | None = None,
                        params: MapParams | None = None, tolerance_m: float = 0.25) -> GridMapMaps:
     """The metric maps (and rooms) of a robot's 2-D map, on its own grid.
@@ -138,6 +169,9 @@ def maps_from_grid_map(gm: GridMap, *, rooms: str | list[RoomPolygon] = "auto", 
     p = MapParams(grid.resolution, base.ceiling_cut_m, base.obstacle_band_m, base.furniture_band_m, base.floor_band_m,
                   0.0, 0.0)
     free, occupied, unknown = gm.free, gm.occupied, gm.unknown
+    speckle = unknown_speckle(free, occupied, unknown, resolution=grid.resolution)
+    if speckle.any():  # a SLAM map's unseen pixels inside the floor: no information, not a wall (as Nav2 reads them)
+        free, unknown = free | speckle, unknown & ~speckle
     height = np.full(grid.shape, np.nan, np.float32)
     height[free] = 0.0
     height[occupied] = float(p.obstacle_band_m[1])

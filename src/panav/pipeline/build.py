@@ -67,6 +67,9 @@ class BuildOptions:
         Which storey of a multi-storey scan to build (1 = the lowest, the default).
     glass : bool
         Keep a scan's glass partitions as walls (:mod:`panav.maps.glass`).
+    strict_map : bool
+        Read a robot's map exactly as map_server does, map_saver's legacy grey included
+        (:func:`panav.ingest.gridmap.load_map`).
     up : {'x', 'y', 'z'} or None
         The scan's or mesh's up axis, as the file stores it (``--up``); None: found
         (:func:`panav.maps.level.orient_scene`, :mod:`panav.ingest.mesh`).
@@ -86,6 +89,7 @@ class BuildOptions:
     storey: int | None = None
     glass: bool = True
     up: str | None = None
+    strict_map: bool = False
 
     @property
     def auto_rooms(self) -> bool:
@@ -329,7 +333,7 @@ def _build_from_map(source, opts: BuildOptions, *, progress=None) -> BuildResult
     from .._limits import require_memory
 
     t0 = time.perf_counter()
-    gm = load_map(source)
+    gm = load_map(source, strict=opts.strict_map)
     h, w = gm.values.shape
     require_memory(h * w * bytes_per_map_cell, what=f"building a {w:,} x {h:,} map",
                    hint="crop the map to the building (map_saver writes the whole explored area)")
