@@ -3,7 +3,7 @@
 Started by :mod:`tests.promises.fuzzing` as ``python _fuzz_worker.py LIMIT_BYTES``. Its address space is capped
 at what it has mapped after importing panav plus ``LIMIT_BYTES`` (RLIMIT_AS), so an allocation a header merely
 claims fails here, not on the machine. Each line on stdin is a case, ``{"args": [...], "timeout_s": T}``; each line
-on stdout its outcome, ``{"code", "err", "seconds", "timeout"}``. A case past its time raises an alarm in the run.
+on stdout its outcome, ``{"id", "code", "err", "seconds", "timeout"}`` (the case's ``id`` echoed). A case past its time raises an alarm in the run.
 """
 from __future__ import annotations
 
@@ -65,8 +65,8 @@ def main() -> None:
             code = -1
         finally:
             signal.alarm(0)
-        print(json.dumps({"code": code, "err": err.getvalue()[-4000:], "seconds": time.monotonic() - t0,
-                          "timeout": timed_out}), file=out, flush=True)
+        print(json.dumps({"id": case.get("id"), "code": code, "err": err.getvalue()[-4000:],
+                          "seconds": time.monotonic() - t0, "timeout": timed_out}), file=out, flush=True)
 
 
 if __name__ == "__main__":

@@ -242,6 +242,7 @@ class Worker:
     def __init__(self, env: dict):
         self.env = env
         self.proc = None
+        self.sent = 0
 
     def _start(self) -> None:
         script = Path(__file__).with_name("_fuzz_worker.py")
@@ -254,7 +255,8 @@ class Worker:
     def run(self, args: list[str], timeout_s: float = case_timeout_s) -> dict:
         if self.proc is None or self.proc.poll() is not None:
             self._start()
-        self.proc.stdin.write(json.dumps({"args": args, "timeout_s": timeout_s}) + "\n")
+        self.sent += 1
+        self.proc.stdin.write(json.dumps({"id": self.sent, "args": args, "timeout_s": timeout_s}) + "\n")
         self.proc.stdin.flush()
         import select
 
@@ -266,7 +268,13 @@ class Worker:
             code = self.proc.returncode
             self.proc = None
             return {"code": None, "err": f"the worker died ({code}) or hung", "seconds": timeout_s, "timeout": True}
-        return json.loads(line)
+        r = json.loads(line)
+        if r.get("id") != self.sent:  # an answer to an earlier case (this one's caller was interrupted): start afresh
+            self.proc.kill()
+            self.proc.wait()
+            self.proc = None
+            return self.run(args, timeout_s)
+        return r
 
     def close(self) -> None:
         if self.proc is not None and self.proc.poll() is None:

@@ -77,6 +77,7 @@ def test_mutated_inputs_keep_the_promise(fuzz, data):
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(1800)
 @long
 @given(data=st.data())
 def test_mutated_inputs_keep_the_promise_long(fuzz, data):
