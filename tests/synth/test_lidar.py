@@ -8,8 +8,8 @@ from panav.synth.lidar import SENSORS, simulate
 
 
 @pytest.fixture(scope="module")
-def vlp(small_building, small_maps):
-    return simulate(small_building, "vlp16", maps=small_maps, seed=1)
+def vlp(small_building):
+    return simulate(small_building, "vlp16", seed=1)
 
 
 def test_the_walk_visits_every_room(vlp, small_building):
@@ -34,10 +34,10 @@ def test_returns_lie_on_the_buildings_surfaces_thinned_by_the_map_voxel(vlp, sma
     assert 0.05 < floor.mean() < 0.6  # some floor, seen at grazing angles, and mostly walls and furniture
 
 
-def test_the_same_seed_gives_the_same_map_and_sensors_differ(vlp, small_building, small_maps):
-    again = simulate(small_building, "vlp16", maps=small_maps, seed=1)
+def test_the_same_seed_gives_the_same_map_and_sensors_differ(vlp, small_building):
+    again = simulate(small_building, "vlp16", seed=1)
     np.testing.assert_array_equal(again.xyz, vlp.xyz)
-    mid = simulate(small_building, "mid360", maps=small_maps, seed=1, ceiling_crop_m=2.0)
+    mid = simulate(small_building, "mid360", seed=1, ceiling_crop_m=2.0)
     assert mid.xyz[:, 2].max() <= small_building.truth["floor_z"] + 2.0 + 1e-3
     assert len(mid.xyz) != len(vlp.xyz)
 

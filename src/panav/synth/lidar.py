@@ -1,8 +1,8 @@
 """A lidar SLAM map of a synthetic building: what FAST-LIO or LIO-SAM saves after a walk through every room.
 
 The building's dense surfaces (:func:`panav.synth.generate_building`) are voxelised (:data:`voxel_m`); a
-trajectory at the sensor's mount height visits every room (a greedy tour of the rooms' free centres, walked on the
-floor's free space, :func:`trajectory`); at every :data:`pose_step_m` along it the sensor's beams are cast through
+trajectory at the sensor's mount height visits every room (a greedy tour of the rooms' free centres, each leg the
+shortest walk over the floor, :func:`trajectory`); at every :data:`pose_step_m` along it the sensor's beams are cast through
 the voxels (compiled 3-D DDA, first returns only) out to the sensor's range. Each return gets range noise and an
 intensity from its angle of incidence. The map is what SLAM keeps: the returns merged in one frame and thinned by a
 voxel filter (``map_voxel_m``, one point per voxel, as the map's downsampling does), optionally cropped under the
@@ -96,59 +96,104 @@ def _voxels(xyz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return occ, lo
 
 
-def trajectory(maps, truth: dict, *, seed: int = 0) -> np.ndarray:
-    """The sensor's path (float64 (P, 2) [m]) through every room: from the first hallway's free centre, to each
-    room's free centre in a greedy nearest-first tour, each leg walked on the floor's free space (A* on the maps'
-    costmap), resampled every :data:`pose_step_m`."""
+walk_cell_m = 0.1  # [m] the grid the walk is planned on
+walk_clearance_m = 0.18  # [m] the walk keeps this far from walls and furniture where it can
+
+
+def _walkable(dense: np.ndarray, floor_z: float) -> tuple[np.ndarray, np.ndarray]:
+    """The floor a sensor can be carried over (bool (H, W) at :data:`walk_cell_m`) and the grid's corner [m]."""
     from scipy import ndimage
 
-    from ..planning import astar, build_costmap
+    lo = dense[:, :2].min(axis=0) - walk_cell_m
+    ij = np.floor((dense[:, :2] - lo) / walk_cell_m).astype(np.int64)
+    H, W = int(ij[:, 1].max()) + 2, int(ij[:, 0].max()) + 2
+    h = dense[:, 2] - floor_z
+    floor = np.zeros((H, W), bool)
+    obst = np.zeros((H, W), bool)
+    f, o = np.abs(h) < 0.05, (h > 0.1) & (h < 1.8)
+    floor[ij[f, 1], ij[f, 0]] = True
+    obst[ij[o, 1], ij[o, 0]] = True
+    clear = ndimage.distance_transform_edt(~obst) * walk_cell_m
+    return floor & (clear >= walk_clearance_m), lo
 
-    g = maps.grid
-    free = maps.traversable
-    clearance = ndimage.distance_transform_edt(free) * g.resolution
-    centres = []
-    for r in truth["rooms"]:  # each room's free cell nearest its centre, kept 0.4 m from obstacles where it can be
+
+def _leg(free: np.ndarray, a: int, b: int) -> np.ndarray | None:
+    """The shortest 8-connected walk (flat cell indices) from cell ``a`` to ``b`` over ``free``, or None."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import dijkstra
+
+    H, W = free.shape
+    idx = np.flatnonzero(free.ravel())
+    node = np.full(H * W, -1, np.int64)
+    node[idx] = np.arange(len(idx))
+    r, c = np.divmod(idx, W)
+    rows, cols, w = [], [], []
+    for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):  # each edge once; the graph is undirected
+        rr, cc = r + dr, c + dc
+        ok = (rr < H) & (cc >= 0) & (cc < W)
+        nb = np.full(len(idx), -1, np.int64)
+        nb[ok] = node[rr[ok] * W + cc[ok]]
+        ok &= nb >= 0
+        rows.append(node[idx[ok]])
+        cols.append(nb[ok])
+        w.append(np.full(int(ok.sum()), math.hypot(dr, dc)))
+    g = coo_matrix((np.concatenate(w), (np.concatenate(rows), np.concatenate(cols))), shape=(len(idx),) * 2).tocsr()
+    dist, pred = dijkstra(g, directed=False, indices=int(node[a]), return_predecessors=True)
+    t = int(node[b])
+    if not np.isfinite(dist[t]):
+        return None
+    out = [t]
+    while out[-1] != node[a]:
+        out.append(int(pred[out[-1]]))
+    return idx[np.asarray(out[::-1])]
+
+
+def trajectory(building) -> np.ndarray:
+    """The sensor's path (float64 (P, 2) [m]) through every room of ``building`` it can walk into: from a hallway's free centre to
+    each room's free centre in a greedy nearest-first tour, each leg the shortest walk over the floor kept
+    :data:`walk_clearance_m` from walls and furniture, resampled every :data:`pose_step_m`."""
+    from scipy import ndimage
+
+    dense = np.concatenate([r.points for r in building.scene().rooms]).astype(np.float64)
+    free, lo = _walkable(dense, float(building.truth["floor_z"]))
+    lab, _ = ndimage.label(free, structure=np.ones((3, 3), bool))
+    H, W = free.shape
+    targets = []
+    for r in building.truth["rooms"]:  # each room's free cell nearest its centre
         fp = np.asarray(r["footprint_m"], np.float64)
-        c = fp.mean(axis=0)
-        row, col = g.world_to_cell(np.array([c[0]]), np.array([c[1]]))
-        inside = np.zeros(free.shape, bool)
-        (r0, c0), (r1, c1) = g.world_to_cell(fp[:, 0].min(keepdims=True), fp[:, 1].max(keepdims=True)), \
-            g.world_to_cell(fp[:, 0].max(keepdims=True), fp[:, 1].min(keepdims=True))
-        inside[max(0, int(r0[0])):int(r1[0]) + 1, max(0, int(c0[0])):int(c1[0]) + 1] = True
-        ok = inside & (clearance >= min(0.4, clearance[inside].max(initial=0) * 0.8))
-        if not ok.any():
+        (x0, y0), (x1, y1) = fp.min(axis=0), fp.max(axis=0)
+        c0, r0 = np.floor((np.array([x0, y0]) - lo) / walk_cell_m).astype(int)
+        c1, r1 = np.floor((np.array([x1, y1]) - lo) / walk_cell_m).astype(int)
+        box = free[max(0, r0):r1 + 1, max(0, c0):c1 + 1]
+        if not box.any():
             continue
-        rr, cc = np.nonzero(ok)
-        k = int(np.argmin((rr - row[0]) ** 2 + (cc - col[0]) ** 2))
-        centres.append((r["type"] == "hallway", rr[k], cc[k]))
-    if not centres:
+        rr, cc = np.nonzero(box)
+        mid = ((r0 + r1) / 2 - max(0, r0), (c0 + c1) / 2 - max(0, c0))
+        k = int(np.argmin((rr - mid[0]) ** 2 + (cc - mid[1]) ** 2))
+        targets.append((r["type"] != "hallway", (rr[k] + max(0, r0)) * W + cc[k] + max(0, c0)))
+    if not targets:
         raise ValueError("the building has no free room centre to visit")
-    centres.sort(key=lambda c: (not c[0], c[1], c[2]))  # start in a hallway
-    todo = [(r, c) for _, r, c in centres]
-    cost = build_costmap(maps.traversable, g.resolution, robot_radius_m=0.15).cost
-    here = todo.pop(0)
+    targets.sort()
+    here = targets[0][1]
+    todo = [t for _, t in targets[1:] if lab.ravel()[t] == lab.ravel()[here]]
     cells = [np.array([here])]
-    while todo:  # greedy: the nearest room next (straight-line), walked on the free space
-        k = int(np.argmin([(r - here[0]) ** 2 + (c - here[1]) ** 2 for r, c in todo]))
+    while todo:  # greedy: the nearest room next (straight-line), walked on the floor
+        hr, hc = divmod(here, W)
+        k = int(np.argmin([(t // W - hr) ** 2 + (t % W - hc) ** 2 for t in todo]))
         nxt = todo.pop(k)
-        if not (np.isfinite(cost[here]) and np.isfinite(cost[nxt])):
+        leg = _leg(free, here, nxt)
+        if leg is None:
             continue
-        path, total = astar(cost, (int(here[0]), int(here[1])), (int(nxt[0]), int(nxt[1])))
-        if not np.isfinite(total):  # a room the walk cannot reach (closed off): skipped
-            continue
-        cells.append(np.asarray(path, np.int64))
+        cells.append(leg)
         here = nxt
     rc = np.concatenate(cells)
-    x, y = g.cell_to_world(rc[:, 0], rc[:, 1])
-    xy = np.column_stack([x, y])
-    seg = np.linalg.norm(np.diff(xy, axis=0), axis=1)
-    s = np.r_[0.0, np.cumsum(seg)]
+    xy = np.column_stack([lo[0] + (rc % W + 0.5) * walk_cell_m, lo[1] + (rc // W + 0.5) * walk_cell_m])
+    s = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(xy, axis=0), axis=1))]
     at = np.arange(0.0, s[-1] + 1e-9, pose_step_m)
     return np.column_stack([np.interp(at, s, xy[:, 0]), np.interp(at, s, xy[:, 1])])
 
 
-def simulate(building, sensor: str | Sensor = "vlp16", *, maps=None, mount_m: float | None = None,
+def simulate(building, sensor: str | Sensor = "vlp16", *, mount_m: float | None = None,
              map_voxel_m: float = map_voxel_default_m, ceiling_crop_m: float | None = None,
              max_range_m: float | None = None, noise_m: float | None = None, seed: int = 0) -> LidarMap:
     """The lidar SLAM map of ``building`` (a :class:`~panav.synth.building.SynthBuilding`) seen by ``sensor``.
@@ -157,8 +202,6 @@ def simulate(building, sensor: str | Sensor = "vlp16", *, maps=None, mount_m: fl
     ----------
     sensor : str or Sensor
         A key of :data:`SENSORS` or a sensor of your own.
-    maps : MetricMaps, optional, keyword-only
-        The building's maps (for the walk); built from its dense cloud when not given.
     mount_m, max_range_m, noise_m : float, optional, keyword-only
         The sensor's height above the floor [m], range [m] and range noise [m] (default: the sensor's).
     map_voxel_m : float, keyword-only
@@ -174,12 +217,8 @@ def simulate(building, sensor: str | Sensor = "vlp16", *, maps=None, mount_m: fl
     sigma = s.noise_m if noise_m is None else noise_m
     scene = building.scene()
     dense = np.concatenate([r.points for r in scene.rooms]).astype(np.float64)
-    if maps is None:
-        from ..maps import build_maps
-
-        maps = build_maps(scene)
     floor_z = float(building.truth["floor_z"])
-    xy = trajectory(maps, building.truth, seed=seed)
+    xy = trajectory(building)
     poses = np.column_stack([xy, np.full(len(xy), floor_z + mount)])
     occ, lo = _voxels(dense)
     el = np.radians(np.asarray(s.elevations_deg, np.float64))
