@@ -34,7 +34,8 @@ def say(text: str) -> None:
 
 def warn(text: str) -> None:
     """One warning line on stderr (``text`` is plain text; a newline in it, from a file's name, is shown as \\n)."""
-    err.print(f"[yellow]warning:[/] {escape(str(text).replace(chr(13), chr(92) + 'r').replace(chr(10), chr(92) + 'n'))}")
+    one_line = str(text).replace("\r", "\\r").replace("\n", "\\n")
+    err.print(f"[yellow]warning:[/] {escape(one_line)}")
 
 
 def show_warning(message, category, filename, lineno, file=None, line=None, *, seen: set | None = None) -> None:

@@ -22,8 +22,8 @@ def scan_lines(scan: dict | None) -> list[str]:
         out.append(f"top view  from {colour}")
     ori = scan.get("orientation")
     if ori:
-        out.append(f"up        the scan was {'upside down' if ori.get('flipped') and ori['turned_deg'] > 135 else 'on its side'}"
-                   f": turned {ori['turned_deg']:.0f} deg so that its floor is down")
+        how = "upside down" if ori.get("flipped") and ori["turned_deg"] > 135 else "on its side"
+        out.append(f"up        the scan was {how}: turned {ori['turned_deg']:.0f} deg so that its floor is down")
     lv = scan.get("level")
     if lv and lv.get("applied"):
         out.append(f"level     tilt {lv['tilt_deg']:.2f} deg found and removed (rising towards {lv['axis_deg']:.0f} "

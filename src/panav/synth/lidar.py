@@ -149,9 +149,9 @@ def _leg(free: np.ndarray, a: int, b: int) -> np.ndarray | None:
 
 
 def trajectory(building) -> np.ndarray:
-    """The sensor's path (float64 (P, 2) [m]) through every room of ``building`` it can walk into: from a hallway's free centre to
-    each room's free centre in a greedy nearest-first tour, each leg the shortest walk over the floor kept
-    :data:`walk_clearance_m` from walls and furniture, resampled every :data:`pose_step_m`."""
+    """The sensor's path (float64 (P, 2) [m]) through every room of ``building`` it can walk into: from a
+    hallway's free centre to each room's free centre in a greedy nearest-first tour, each leg the shortest walk
+    over the floor kept :data:`walk_clearance_m` from walls and furniture, resampled every :data:`pose_step_m`."""
     from scipy import ndimage
 
     dense = np.concatenate([r.points for r in building.scene().rooms]).astype(np.float64)
