@@ -144,3 +144,13 @@ def test_a_grid_past_the_process_limit_is_refused_naming_it(small_dataset, tmp_p
     code, err, s = run_limited("synth", tmp_path / "d", "--spacing", "0.0001")
     one_line_exit_2(code, err)
     assert "--spacing" in err and s < 20
+
+
+def test_a_map_larger_than_any_floor_is_refused_from_its_header(tmp_path, cli):
+    """Without any memory limit: a 120 KB PNG of 10,000 x 10,000 cells (500 x 500 m) is refused before it is
+    decoded (it took 588 s and 11.9 GB to build as one room)."""
+    _png(tmp_path / "map.png", 10_000, 10_000)
+    (tmp_path / "map.yaml").write_text("image: map.png\nresolution: 0.05\norigin: [0, 0, 0]\n")
+    t0 = time.monotonic()
+    code, _, err = cli("-q", "build", tmp_path / "map.yaml", "-o", tmp_path / "m")
+    assert code == 2 and "crop the map" in err and time.monotonic() - t0 < 10, err

@@ -178,14 +178,16 @@ def _warn_alpha(image: Path, arr: np.ndarray, values: np.ndarray, **thresholds) 
                       stacklevel=3)
 
 
-def load_map(path: str | os.PathLike, *, strict: bool = False) -> GridMap:
+def load_map(path: str | os.PathLike, *, strict: bool = False, max_pixels: int | None = None,
+             too_big_hint: str | None = None) -> GridMap:
     """Read a map_server map (YAML + image), as map_server would.
 
     One exception, unless ``strict``: a ``trinary`` map whose ``free_thresh`` lies above
     :data:`map_saver_free_thresh` and whose image holds the grey 205 is map_saver's legacy (Nav2 Humble and Iron
     wrote ``free_thresh: 0.25`` beside unknown cells of 205, slam_toolbox issue 587, Nav2 PR 5278): map_server reads
     those cells as free; panav reads them as unknown and warns (:class:`MapSaverWarning`), so the map builds as the
-    same map saved with 0.196.
+    same map saved with 0.196. ``max_pixels``: a larger image is refused from its header (``too_big_hint`` says
+    what to do), before it is decoded.
 
     Raises
     ------
@@ -240,6 +242,10 @@ def load_map(path: str | os.PathLike, *, strict: bool = False) -> GridMap:
             if im.width * im.height > max_map_pixels:
                 raise DataFormatError(f"{image.name}: {im.width} x {im.height} pixels is more than panav maps "
                                       f"({max_map_pixels:,})")
+            if max_pixels is not None and im.width * im.height > max_pixels:
+                area = im.width * im.height * res * res
+                raise InputError(f"{image.name}: a {im.width:,} x {im.height:,} map ({area:,.0f} m2 at {res:g} m) is "
+                                 f"more than one building's floor ({max_pixels:,} cells)", hint=too_big_hint)
             from .._limits import require_memory
 
             require_memory(im.width * im.height * (bytes_per_pixel_read + 8 * len(im.getbands())),

@@ -316,6 +316,7 @@ def _check_kept(n_read: int, scene, dropped: int) -> None:
                                        + "; ".join(why)), stacklevel=3)
 
 
+max_map_cells = 25_000_000  # a robot map's cells: a 250 m x 250 m floor at 5 cm (finding its rooms takes minutes)
 bytes_per_map_cell = 150  # [bytes] a robot map's build per cell: its layers, the segmentation, the topology (measured:
 # 1.05 GB at the peak for 7.2 M cells, 0.3 GB of it the interpreter)
 
@@ -333,7 +334,9 @@ def _build_from_map(source, opts: BuildOptions, *, progress=None) -> BuildResult
     from .._limits import require_memory
 
     t0 = time.perf_counter()
-    gm = load_map(source, strict=opts.strict_map)
+    gm = load_map(source, strict=opts.strict_map, max_pixels=max_map_cells,
+                  too_big_hint="crop the map to the building (map_saver writes the whole explored area), or save it "
+                               "coarser")
     h, w = gm.values.shape
     require_memory(h * w * bytes_per_map_cell, what=f"building a {w:,} x {h:,} map",
                    hint="crop the map to the building (map_saver writes the whole explored area)")
