@@ -82,12 +82,12 @@ def test_a_small_png_of_a_huge_map_is_refused_before_it_is_decoded(small_mapdir,
                                        "occupied_thresh: 0.65\nfree_thresh: 0.196\n")
     code, err, s = run_limited("build", tmp_path / "map.yaml", "-o", tmp_path / "m")
     one_line_exit_2(code, err)
-    assert f"{side:,} x {side:,}" in err and "GB" in err and s < 30
+    assert f"{side:,} x {side:,}" in err and ("GB" in err or "building's floor" in err) and s < 30
     m = tmp_path / "bundle"
     shutil.copytree(small_mapdir, m)
-    code, err, _ = run_limited("align", m, "--to", tmp_path / "map.yaml")  # align's loader too
+    code, err, _ = run_limited("align", m, "--to", tmp_path / "map.yaml")  # align's loader: by the memory left
     one_line_exit_2(code, err)
-    assert f"{side:,} x {side:,}" in err
+    assert f"{side:,} x {side:,}" in err and "GB" in err
 
 
 def test_yaml_files_are_bounded_by_what_they_may_hold(tmp_path):
