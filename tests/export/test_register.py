@@ -53,6 +53,23 @@ def test_align_to_a_robot_map_puts_the_waypoints_in_its_frame(scan_dir, tmp_path
     goal = bundle.maps.room(rooms[-1]).center_m
     last = np.array([wp[-1]["position"]["x"], wp[-1]["position"]["y"]])
     assert np.hypot(*(last - truth.apply(np.array([goal]))[0])) < 3.0  # the goal room, in the robot's frame
+    import yaml
+
+    robot_yaml = yaml.safe_load(rm.yaml.read_text())
+    robot_img = np.asarray(Image.open(rm.yaml.parent / robot_yaml["image"]))
+    mask_yaml = yaml.safe_load((tmp_path / "NAV2" / "privacy_mask.yaml").read_text())
+    mask = np.asarray(Image.open(tmp_path / "NAV2" / "privacy_mask.pgm"))
+    assert mask.shape == robot_img.shape  # the robot map's grid, cell for cell
+    assert mask_yaml["resolution"] == robot_yaml["resolution"]
+    np.testing.assert_allclose(mask_yaml["origin"], robot_yaml["origin"], atol=1e-6)
+    assert not (tmp_path / "NAV2" / "map.pgm").exists()  # Nav2 keeps the robot's own map
+    assert (mask < 255).mean() > 0.01  # exposure near the rooms, on the robot's grid
+    robot_free = robot_img >= 250
+    assert (mask[robot_free] < 255).mean() > (mask[~robot_free] < 255).mean()  # ... where the robot's floor is
+    code, _, err = cli("export", "nav2", mapdir, "--plan", tmp_path / "PLAN" / "plan.json", "-o", tmp_path / "N2",
+                       "--with-map")
+    assert code == 0, err
+    assert np.asarray(Image.open(tmp_path / "N2" / "map.pgm")).shape == robot_img.shape
     assert plan  # (the plan is unchanged by the alignment: it lives in the scan's frame)
     # the report shows the robot map's walls on the scan's: a layer, through the stored transform
     from scipy import ndimage

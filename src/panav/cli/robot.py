@@ -34,6 +34,9 @@ def export_nav2(mapdir: Path = typer.Argument(..., help="A map folder written by
                 exposure_range: Optional[float] = typer.Option(None, "--exposure-range",
                                                                help="Walking distance [m] at which an occupied room's "
                                                                     f"exposure falls to 0 (default {X.exposure_range_m})."),
+                with_map: bool = typer.Option(False, "--with-map", help="After `align --to`: also write map.pgm, the "
+                                                                        "scan's map on the robot map's grid (Nav2 "
+                                                                        "keeps localising on the robot's own map)."),
                 force: bool = typer.Option(False, "--force", help=FORCE_HELP),
                 as_json: bool = typer.Option(False, "--json", help="Print the files written as JSON.")) -> None:
     """Nav2 map (map.pgm/yaml), waypoints, path, rooms and route graph (GeoJSON), privacy mask."""
@@ -47,13 +50,18 @@ def export_nav2(mapdir: Path = typer.Argument(..., help="A map folder written by
     bundle = load_bundle(mapdir)
     written = run_export(bundle, output, plan=load_plan(plan) if plan is not None else None,
                          alignment=Alignment.parse(align) if align else None,
-                         opts=merge(ExportOptions(privacy_weighted_costs=privacy_costs), spacing_m=spacing,
+                         opts=merge(ExportOptions(privacy_weighted_costs=privacy_costs, with_map=with_map),
+                                    spacing_m=spacing,
                                     privacy_max_cost=privacy_max_cost, exposure_range_m=exposure_range), force=force)
     if as_json:
         print_json(written)
         return
     for name, path in written.items():
         say(f"  {name:<28} {path}")
+    robot = (bundle.alignment or {}).get("robot_map")
+    if robot and align is None and "map.pgm" not in written:
+        say(f"no map.pgm: keep the robot's own map ({robot}) for map_server and localisation; the privacy mask, "
+            "route graph and waypoints are on its grid and in its frame (--with-map writes the scan's map too)")
     if plan is None:
         say("no --plan given: wrote the map, room graph and privacy mask only (no waypoints)")
 

@@ -106,6 +106,27 @@ def resample(grid: Grid, arrays: dict[str, np.ndarray], fill: dict[str, object],
     return out_grid, out
 
 
+def resample_onto(grid: Grid, arrays: dict[str, np.ndarray], fill: dict[str, object], align: Alignment,
+                  target: Grid, target_yaw_rad: float = 0.0) -> dict[str, np.ndarray]:
+    """The arrays (on ``grid``, the scan's frame) on the robot map's own grid ``target`` (nearest cell): each target
+    cell's centre, turned by the target's origin yaw [rad] about its origin, taken back through ``align``."""
+    rr, cc = np.indices(target.shape)
+    wx, wy = target.cell_to_world(rr.ravel(), cc.ravel())
+    if target_yaw_rad:
+        ox, oy = target.origin_m
+        c, s = math.cos(target_yaw_rad), math.sin(target_yaw_rad)
+        wx, wy = ox + c * (wx - ox) - s * (wy - oy), oy + s * (wx - ox) + c * (wy - oy)
+    src = align.inverse(np.column_stack([wx, wy]))
+    sr, sc = grid.world_to_cell(src[:, 0], src[:, 1])
+    ok = grid.contains(sr, sc)
+    out = {}
+    for name, a in arrays.items():
+        flat = np.full(target.shape[0] * target.shape[1], fill[name], dtype=a.dtype)
+        flat[ok] = a[sr[ok], sc[ok]]
+        out[name] = flat.reshape(target.shape)
+    return out
+
+
 def _quat(yaw: float) -> dict:
     return {"x": 0.0, "y": 0.0, "z": round(math.sin(yaw / 2), 9), "w": round(math.cos(yaw / 2), 9)}
 
@@ -190,6 +211,7 @@ class ExportOptions:
     privacy_weighted_costs: bool = False
     privacy_max_cost: int = privacy_max_cost_default
     exposure_range_m: float = exposure_range_default
+    with_map: bool = False  # after align --to: also write the scan's map on the robot map's grid (map.pgm)
 
 
 def _check_plan(plan: Plan, grid: Grid) -> np.ndarray:
@@ -232,9 +254,23 @@ def export_nav2(bundle: MapBundle, outdir: str | os.PathLike, *, plan: Plan | No
     im = bundle.input_map
     native = im is not None and alignment is None and (not bundle.alignment or
                                                        bundle.alignment.get("from") == "map_server origin yaw")
+    robot_map = (bundle.alignment or {}).get("robot_map") if alignment is None and not native else None
+    write_map = True
     if native:  # a robot's own map: written back on its grid, cell for cell, with its origin pose
         grid_m, arrs = maps.grid, layers
         yaw = float(im["origin"][2]) if len(im.get("origin", ())) > 2 else 0.0
+    elif robot_map:  # aligned to the robot's map (align --to): on its grid, resolution and frame
+        from ..ingest.gridmap import load_map
+        from ..maps.occupancy import grid_of
+
+        if not Path(robot_map).is_file():
+            raise InputError(f"the robot map this bundle was aligned to is gone: {robot_map}",
+                             hint="align again with `panav align MAPDIR --to ROBOT.yaml`, or give --align x,y,yaw")
+        rgm = load_map(robot_map)
+        grid_m = grid_of(rgm)
+        yaw = float(rgm.origin[2])
+        arrs = resample_onto(maps.grid, layers, {"map": UNKNOWN_PIXEL, "mask": 255}, align, grid_m, yaw)
+        write_map = opts.with_map  # Nav2 localises on the robot's own map: keep it; the mask fits it cell for cell
     else:
         grid_m, arrs = resample(maps.grid, layers, {"map": UNKNOWN_PIXEL, "mask": 255}, align)
         yaw = 0.0
@@ -242,10 +278,12 @@ def export_nav2(bundle: MapBundle, outdir: str | os.PathLike, *, plan: Plan | No
     outdir = Path(outdir)
     with atomic_dir(outdir, kind="Nav2 export", force=force) as tmp:
         origin = [round(grid_m.origin_m[0], 6), round(grid_m.origin_m[1], 6), round(yaw, 9)]
-        Image.fromarray(arrs["map"], mode="L").save(tmp / "map.pgm", format="PPM")
-        (tmp / "map.yaml").write_text(_yaml({"image": "map.pgm", "mode": "trinary", "resolution": grid_m.resolution,
-                                             "origin": origin, "negate": 0, "occupied_thresh": OCCUPIED_THRESH,
-                                             "free_thresh": FREE_THRESH}, "# panav: Nav2 map_server map\n"))
+        if write_map:
+            Image.fromarray(arrs["map"], mode="L").save(tmp / "map.pgm", format="PPM")
+            (tmp / "map.yaml").write_text(_yaml({"image": "map.pgm", "mode": "trinary",
+                                                 "resolution": grid_m.resolution, "origin": origin, "negate": 0,
+                                                 "occupied_thresh": OCCUPIED_THRESH, "free_thresh": FREE_THRESH},
+                                                "# panav: Nav2 map_server map\n"))
         Image.fromarray(arrs["mask"], mode="L").save(tmp / "privacy_mask.pgm", format="PPM")
         (tmp / "privacy_mask.yaml").write_text(_yaml(
             {"image": "privacy_mask.pgm", "mode": "scale", "resolution": grid_m.resolution, "origin": origin,
