@@ -98,10 +98,13 @@ def test_privacy_mask_and_filter_params(small_mapdir, exported):
     # the mask is the planner's exposure layer: the plan's instruction, its start and goal left out
     _, w = room_weights([r.type for r in b.rooms], "send a classified file")
     ids = {r.name: r.id for r in b.rooms}
+    from panav.export.nav2 import mask_range_default
+
+    # ... at the mask's own range (3 m: it steers the robot's planner; benchmarks/bench_mask.py)
     E = exposure_layer(b.maps.room_id, b.maps.traversable, w, resolution=b.grid.resolution,
-                       exclude=(ids["office_1"], ids["WC_1"]))
+                       exclude=(ids["office_1"], ids["WC_1"]), range_m=mask_range_default)
     np.testing.assert_allclose(E, privacy_exposure(b, instruction="send a classified file",
-                                                   exclude=("office_1", "WC_1")))
+                                                   exclude=("office_1", "WC_1"), range_m=mask_range_default))
     expect = np.round(np.minimum(E, 1.0) * 60)
     np.testing.assert_array_equal(cost, expect.astype(np.int8))
     assert cost.max() == 60 and cost[~b.maps.traversable].max() == 0

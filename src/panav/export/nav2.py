@@ -56,6 +56,10 @@ spacing_default = 1.0  # [m] between waypoints
 #: (Web Mercator, as the Nav2 Route Server's sample graphs use) keeps GIS tools from reading metres as degrees.
 MAP_FRAME_CRS = {"type": "name", "properties": {"name": "urn:ogc:def:crs:EPSG::3857"}}
 privacy_max_cost_default = 60  # mask cost (0-100) at an office door; < 100 keeps it non-lethal
+#: [m] the mask's exposure range: wider than the planner's (panav.planning.exposure_range_default, 2 m, chosen to rank
+#: candidates as P_risk does), because the mask's job is to steer the robot's own planner (benchmarks/bench_mask.py:
+#: NavFn's cost model reaches 0.32 of A*'s P_risk on double-loaded floors at 3 m, 0.49 at 2 m)
+mask_range_default = 3.0
 
 
 def occupancy_image(maps) -> np.ndarray:
@@ -210,7 +214,7 @@ class ExportOptions:
     spacing_m: float = spacing_default
     privacy_weighted_costs: bool = False
     privacy_max_cost: int = privacy_max_cost_default
-    exposure_range_m: float = exposure_range_default
+    exposure_range_m: float = mask_range_default
     with_map: bool = False  # after align --to: also write the scan's map on the robot map's grid (map.pgm)
 
 
