@@ -1,7 +1,8 @@
 """The journal of what panav is writing: how a killed run's leftovers are told from a user's files.
 
 Every temporary file or folder panav makes beside an output (``.NAME.XXXX.tmp``), and every old output it moves
-aside while swapping a new one in (``.NAME.old``), is written down first in a journal entry of its own: a small JSON
+aside while swapping a new one in (``.NAME.old``), is written down as soon as it is made (before a rename, what
+the rename will put there) in a journal entry of its own: a small JSON
 file in panav's state folder (``$PANAV_CACHE_DIR/journal``, see :func:`panav._io.cache_dir`) naming the process
 (its pid and start time) and, for each path, its device and inode. When that process ends normally the entry goes
 with it. An entry whose process is gone (killed, the machine restarted) is a leftover, and :func:`recover` undoes it:
@@ -74,7 +75,8 @@ def journal_dir() -> Path | None:
 
 
 class Entry:
-    """One operation's journal entry: the paths it made, written down before each is made (see the module)."""
+    """One operation's journal entry: the paths it made, each written down as soon as it is made (see the
+    module)."""
 
     def __init__(self) -> None:
         pid, started = _me()
@@ -132,24 +134,31 @@ def _only_new(folder: Path, since: float) -> bool:
 
 
 def remove_owned(folder: Path) -> bool:
-    """Remove a panav output folder file by file from its own manifest (its marker), then its empty folders;
-    returns True when the folder went. A file not in the manifest stays, and so does its folder."""
+    """Remove a panav output folder file by file from its own manifest (its marker), then the folders they were in
+    once empty; returns True when the folder went. A file not in the manifest stays, and so does its folder; a manifest entry
+    that leads out of the folder (``..``, an absolute path, a link to a folder elsewhere) is never followed."""
     from ._io import MARKER, read_marker
 
     m = read_marker(folder)
     if m is None or m.get("files") is None:
         return False
+    root = folder.resolve()
+    parents = set()
     for rel in m["files"]:
         p = folder / rel
+        if Path(rel).is_absolute() or ".." in Path(rel).parts or p.parent.resolve() != root / Path(rel).parent:
+            continue  # not a file of this folder's own
         if p.is_symlink() or p.is_file():
             with contextlib.suppress(OSError):
                 p.unlink()
+        elif p.is_dir():  # an empty folder the manifest lists
+            parents.add(Path(rel))
+        parents.update(q for q in Path(rel).parents if q != Path("."))
     with contextlib.suppress(OSError):
         (folder / MARKER).unlink()
-    for d in sorted((p for p in folder.rglob("*") if p.is_dir() and not p.is_symlink()),
-                    key=lambda p: len(p.parts), reverse=True):
+    for d in sorted(parents, key=lambda q: len(q.parts), reverse=True):  # the folders its files were in, if empty
         with contextlib.suppress(OSError):
-            d.rmdir()  # only empty ones
+            (folder / d).rmdir()
     with contextlib.suppress(OSError):
         folder.rmdir()
     return not folder.exists()

@@ -365,3 +365,23 @@ def test_a_temporary_left_by_a_killed_run_is_cleaned_and_the_folder_rebuilt(smal
     mine.write_text("mine")
     code, _, err = cli("-q", "build", small_dataset["s3dis"], "-o", m)
     assert code == 2 and ".scene.json.mine.tmp" in err and mine.read_text() == "mine"
+
+
+def test_a_manifest_entry_leading_out_of_its_folder_is_never_followed(tmp_path):
+    """A marker (hand-made, or damaged) that lists ``../notes.txt`` or a path through a link: removing the output
+    removes only its own files, and no empty folder of the user's."""
+    from panav._io import write_marker
+    from panav._journal import remove_owned
+
+    out = tmp_path / "out"
+    (out / "sub").mkdir(parents=True)
+    (out / "plan.json").write_text("{}")
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    (elsewhere / "data.csv").write_text("mine")
+    (tmp_path / "notes.txt").write_text("mine")
+    (out / "link").symlink_to(elsewhere, target_is_directory=True)
+    write_marker(out, "plan", files=["plan.json", "../notes.txt", "link/data.csv", str(tmp_path / "notes.txt")])
+    assert not remove_owned(out)  # the link and the empty folder are not its own: the folder stays
+    assert (tmp_path / "notes.txt").read_text() == "mine" and (elsewhere / "data.csv").read_text() == "mine"
+    assert not (out / "plan.json").exists() and (out / "sub").is_dir() and (out / "link").is_symlink()

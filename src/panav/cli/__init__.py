@@ -20,7 +20,7 @@ from typer.core import TyperGroup
 
 from .. import __version__
 from ..errors import ExitStatus, PanavError
-from ._common import CliContext, err, show_warning
+from ._common import CliContext, err, one_line, show_warning
 
 _TABLE = """
 synth     maps     Generate a synthetic building in the S3DIS on-disk layout (plus truth.json).
@@ -114,8 +114,8 @@ def main(argv: Optional[List[str]] = None) -> int:
         except PanavError as e:
             if debug:
                 err.print_exception()
-            err.print(f"[red]error:[/] {_escape(_one_line(e.message))}" +
-                      (f"\n  hint: {_escape(_one_line(e.hint))}" if e.hint else ""), markup=True, highlight=False)
+            err.print(f"[red]error:[/] {_escape(one_line(e.message))}" +
+                      (f"\n  hint: {_escape(one_line(e.hint))}" if e.hint else ""), markup=True, highlight=False)
             return e.exit_status
         except MemoryError:  # a bound that a reader missed: still one line, and no traceback
             if debug:
@@ -136,7 +136,7 @@ def main(argv: Optional[List[str]] = None) -> int:
                 free = "" if e.errno == errno.EROFS else f"; {shutil.disk_usage(where).free / 1e6:,.0f} MB free there"
             except OSError:
                 free = ""
-            err.print(f"error: cannot write in {_one_line(str(where))}: {e.strerror or e}{free}; nothing half-written "
+            err.print(f"error: cannot write in {one_line(str(where))}: {e.strerror or e}{free}; nothing half-written "
                       "was left", markup=False, highlight=False)
             hint = ("the file system is read-only: write elsewhere (-o), or copy the map folder to a writable place"
                     if e.errno == errno.EROFS else "free some space (or write elsewhere with -o) and run it again")
@@ -152,15 +152,10 @@ _NO_ROOM = (errno.ENOSPC, errno.EDQUOT, errno.EROFS)  # the disk is full or read
 def _internal(e: BaseException, debug: bool) -> int:
     if debug:
         err.print_exception()
-    err.print(f"[red]internal error:[/] {type(e).__name__}: {_escape(_one_line(str(e)))} (run with --debug for the "
+    err.print(f"[red]internal error:[/] {type(e).__name__}: {_escape(one_line(str(e)))} (run with --debug for the "
               "traceback)",
               markup=True, highlight=False)
     return ExitStatus.ERROR
-
-
-def _one_line(text: str) -> str:
-    """``text`` on one line: a newline or carriage return (in a file's name) shown as ``\\n``, ``\\r``."""
-    return str(text).replace("\r", "\\r").replace("\n", "\\n")
 
 
 def _escape(text: str) -> str:

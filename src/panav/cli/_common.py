@@ -32,10 +32,14 @@ def say(text: str) -> None:
     out.print(text, markup=False)
 
 
+def one_line(text) -> str:
+    """``text`` on one line: a newline or carriage return (in a file's name) shown as ``\\n``, ``\\r``."""
+    return str(text).replace("\r", "\\r").replace("\n", "\\n")
+
+
 def warn(text: str) -> None:
     """One warning line on stderr (``text`` is plain text; a newline in it, from a file's name, is shown as \\n)."""
-    one_line = str(text).replace("\r", "\\r").replace("\n", "\\n")
-    err.print(f"[yellow]warning:[/] {escape(one_line)}")
+    err.print(f"[yellow]warning:[/] {escape(one_line(text))}")
 
 
 def show_warning(message, category, filename, lineno, file=None, line=None, *, seen: set | None = None) -> None:

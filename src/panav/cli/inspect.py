@@ -22,7 +22,9 @@ def scan_lines(scan: dict | None) -> list[str]:
         out.append(f"top view  from {colour}")
     ori = scan.get("orientation")
     if ori:
-        how = "upside down" if ori.get("flipped") and ori["turned_deg"] > 135 else "on its side"
+        from ..maps.level import describe_turn
+
+        how = describe_turn(ori["turned_deg"], bool(ori.get("flipped")))
         out.append(f"up        the scan was {how}: turned {ori['turned_deg']:.0f} deg so that its floor is down")
     lv = scan.get("level")
     if lv and lv.get("applied"):

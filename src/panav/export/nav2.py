@@ -97,23 +97,14 @@ def resample(grid: Grid, arrays: dict[str, np.ndarray], fill: dict[str, object],
     res = grid.resolution
     shape = (int(math.ceil((hi[1] - lo[1]) / res)), int(math.ceil((hi[0] - lo[0]) / res)))
     out_grid = Grid(res, (float(lo[0]), float(lo[1])), shape)
-    rr, cc = np.indices(shape)
-    wx, wy = out_grid.cell_to_world(rr.ravel(), cc.ravel())
-    src = align.inverse(np.column_stack([wx, wy]))
-    sr, sc = grid.world_to_cell(src[:, 0], src[:, 1])
-    ok = grid.contains(sr, sc)
-    out = {}
-    for name, a in arrays.items():
-        flat = np.full(shape[0] * shape[1], fill[name], dtype=a.dtype)
-        flat[ok] = a[sr[ok], sc[ok]]
-        out[name] = flat.reshape(shape)
-    return out_grid, out
+    return out_grid, resample_onto(grid, arrays, fill, align, out_grid)
 
 
 def resample_onto(grid: Grid, arrays: dict[str, np.ndarray], fill: dict[str, object], align: Alignment,
                   target: Grid, target_yaw_rad: float = 0.0) -> dict[str, np.ndarray]:
-    """The arrays (on ``grid``, the scan's frame) on the robot map's own grid ``target`` (nearest cell): each target
-    cell's centre, turned by the target's origin yaw [rad] about its origin, taken back through ``align``."""
+    """The arrays (on ``grid``, the scan's frame) on the grid ``target`` of the map frame (the robot map's own, after
+    ``align --to``; nearest cell): each target cell's centre, turned by the target's origin yaw [rad] about its
+    origin, taken back through ``align``."""
     rr, cc = np.indices(target.shape)
     wx, wy = target.cell_to_world(rr.ravel(), cc.ravel())
     if target_yaw_rad:

@@ -13,7 +13,7 @@ import numpy as np
 
 from ..errors import DataFormatError, InputError
 from .._limits import require_memory
-from .raw import RawCloud
+from .raw import RawCloud, pose_problem
 
 
 def _limits(header, name: str, default: tuple[float, float]) -> tuple[float, float]:
@@ -28,20 +28,17 @@ def _limits(header, name: str, default: tuple[float, float]) -> tuple[float, flo
 
 
 bytes_per_point = 96  # [bytes] what reading takes per point (pye57's float64 columns, the cloud's copies)
-max_translation_m = 1e7  # [m] a scan pose further than this is no building's
 
 
 def _check_pose(path: Path, i: int, header) -> None:
-    """Refuse a scan pose that is no rigid motion: a NaN, or a quaternion whose norm is not 1 (zero included)."""
+    """Refuse a scan pose that is no rigid motion (:func:`panav.ingest.raw.pose_problem`)."""
     try:
-        q = np.asarray(header.rotation, np.float64).ravel()
-        t = np.asarray(header.translation, np.float64).ravel()
+        q, t = header.rotation, header.translation
     except Exception:  # no pose: the identity
         return
-    qn = float(np.linalg.norm(q)) if q.size == 4 and np.isfinite(q).all() else float("nan")
-    if not (0.5 < qn < 2.0) or not np.isfinite(t).all() or (t.size and np.abs(t).max() > max_translation_m):
-        raise DataFormatError(f"{path.name}: scan {i + 1}'s pose is no rigid motion (rotation quaternion "
-                              f"{' '.join(f'{v:g}' for v in q)}, translation {' '.join(f'{v:g}' for v in t)} m)",
+    why = pose_problem(q, t)
+    if why:
+        raise DataFormatError(f"{path.name}: scan {i + 1}'s pose is no rigid motion: {why}",
                               hint="fix the scan's pose in the E57 (a unit quaternion, finite translation)")
 
 

@@ -9,12 +9,13 @@ whichever the mesh has. Loading is trimesh's (it applies a glTF scene's node tra
 
 The up axis: ``up`` when given (``--up x|y|z``); else the one axis whose faces all face one way while the
 others' face each other (:data:`one_sided`: a floor with no ceiling between walls); else the one along which the
-mesh's faces' area-weighted normals point most (a building's floors and ceilings outweigh any one wall direction), unless that lead is slim
-(under :data:`up_margin`), where the format's own convention (glTF and GLB are Y-up) or z is kept and a warning
-says the choice is uncertain. Y-up meshes (glTF's convention, most apps' OBJ) are turned Z-up, and the note says
-so. The build then checks the result as for any scan (:func:`panav.maps.level.orient_scene`: a floor below its
-ceiling). Faces with a vertex that is not a finite number, or beyond :data:`max_coordinate_m`, are skipped and
-counted (a warning says how many); the samples are bounded by :data:`max_samples` and by the memory left.
+mesh's faces' area-weighted normals point most (a building's floors and ceilings outweigh any one wall direction),
+unless that lead is slim (under :data:`up_margin`), where the format's own convention (glTF and GLB are Y-up) or
+z is kept and a warning says the choice is uncertain. Y-up meshes (glTF's convention, most apps' OBJ) are turned
+Z-up, and the note says so. The build then checks the result as for any scan
+(:func:`panav.maps.level.orient_scene`: a floor below its ceiling). Faces with a vertex that is not a finite
+number, or beyond :data:`panav.ingest.raw.max_coordinate_m`, are skipped and counted (a warning says how many);
+the samples are bounded by :data:`max_samples` and by the memory left.
 """
 from __future__ import annotations
 
@@ -23,13 +24,12 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import DataFormatError, EmptyDataError, InputError, PanavWarning
-from .raw import RawCloud
+from .raw import RawCloud, max_coordinate_m, z_up
 
 MESH_SUFFIXES = (".obj", ".glb", ".gltf")  #: always meshes; a .ply is one when it has faces
 spacing_default = 0.01  # [m] sample spacing: four samples per 2 cm map cell on average
 max_samples = 40_000_000  # a mesh needing more samples at the spacing is sampled coarser (and says so)
 bytes_per_sample = 120  # [bytes] a sample while it is drawn (face index, barycentric, xyz, colour)
-max_coordinate_m = 1e7  # [m] a vertex further from the origin than this is no building's (skipped)
 one_sided = 0.6  # faces along an axis all facing one way (|sum of normals| / sum of |normals|): an open floor
 up_margin = 1.5  # the largest area share must lead the next by this factor, else the convention is kept
 AXES = "xyz"
@@ -167,7 +167,6 @@ def read_mesh(path: str | Path, *, spacing_m: float = spacing_default, up: str |
         found = AXES.index(up)
     elif uncertain:
         warnings.warn(PanavWarning(f"{path.name}: {uncertain}"), stacklevel=3)
-    up_i = found
     total = float(area.sum())
     if not total > 0 or not np.isfinite(total):
         raise EmptyDataError(f"{path.name}: the mesh's faces have no area")
@@ -188,12 +187,10 @@ def read_mesh(path: str | Path, *, spacing_m: float = spacing_default, up: str |
     bary = np.column_stack([1.0 - s, s * (1.0 - r2), s * r2])  # uniform over the triangle
     xyz = np.einsum("nk,nkj->nj", bary, tri[face])
     rgb = _colours(mesh, face, bary)
-    if up_i == 1:  # Y-up (glTF, most apps): turn Z-up, keeping a right-handed frame
-        xyz = np.column_stack([xyz[:, 0], -xyz[:, 2], xyz[:, 1]])
-        notes.append(f"{path.name}: the mesh is Y-up; turned Z-up (x, -z, y)")
-    elif up_i == 0:
-        xyz = np.column_stack([xyz[:, 1], xyz[:, 2], xyz[:, 0]])
-        notes.append(f"{path.name}: the mesh is X-up; turned Z-up (y, z, x)")
+    if found != 2:  # Y-up (glTF, most apps) or X-up: turned Z-up, keeping a right-handed frame
+        xyz = z_up(xyz, found)
+        notes.append(f"{path.name}: the mesh is {AXES[found].upper()}-up; turned Z-up "
+                     f"({'x, -z, y' if found == 1 else 'y, z, x'})")
     if len(xyz) < 3:
         raise EmptyDataError(f"{path.name}: its {len(faces):,} faces ({total:.3g} m2) hold no sample at "
                              f"{spacing * 100:.1f} cm: not a building's surfaces")

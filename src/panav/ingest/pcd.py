@@ -19,12 +19,11 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import DataFormatError, InputError, MalformedRowsWarning
-from .raw import RawCloud
+from .raw import RawCloud, pose_problem
 
 max_header_bytes = 1 << 16  # [bytes] a PCD header is a few hundred bytes; beyond this, not PCD
 max_count = 1024  # the largest COUNT of one field (PCL's descriptors: FPFH 33, VFH 308, SHOT 352)
 max_columns = 2048  # numbers per point in all (an ascii row); more is no point cloud
-max_viewpoint_m = 1e7  # [m] a VIEWPOINT translation further than this is no sensor's pose
 lzf_max_ratio = 140  # LZF unpacks at most about 132 bytes per compressed byte (a 2-byte back-reference of 264)
 bytes_per_point_work = 64  # [bytes] what reading takes per point beyond its record (float64 xyz, colour, masks)
 _KEYS = ("VERSION", "FIELDS", "SIZE", "TYPE", "COUNT", "WIDTH", "HEIGHT", "VIEWPOINT", "POINTS", "DATA")
@@ -115,13 +114,10 @@ def _layout(path: Path, entries: dict):
         viewpoint = np.empty(0)
     if viewpoint.shape != (7,) or not np.isfinite(viewpoint).all():
         raise DataFormatError(f"{path.name}: PCD VIEWPOINT must be 7 numbers (tx ty tz qw qx qy qz)")
-    if np.abs(viewpoint[:3]).max() > max_viewpoint_m:
-        raise DataFormatError(f"{path.name}: PCD VIEWPOINT translation {np.abs(viewpoint[:3]).max():.3g} m is no "
-                              f"sensor pose (at most {max_viewpoint_m:g} m)", hint="set it to 0 0 0 1 0 0 0")
-    qn = float(np.linalg.norm(viewpoint[3:]))
-    if not 0.5 < qn < 2.0:  # a rotation's quaternion has norm 1 (writers round it)
-        raise DataFormatError(f"{path.name}: PCD VIEWPOINT quaternion {' '.join(f'{v:g}' for v in viewpoint[3:])} "
-                              f"has norm {qn:.3g}, not 1: no rotation", hint="the identity is 1 0 0 0 (qw qx qy qz)")
+    why = pose_problem(viewpoint[3:], viewpoint[:3])
+    if why:
+        raise DataFormatError(f"{path.name}: PCD VIEWPOINT is no sensor pose: {why}",
+                              hint="the identity is 0 0 0 1 0 0 0 (tx ty tz qw qx qy qz)")
     data = (entries["DATA"] or [""])[0].lower()
     if data not in ("ascii", "binary", "binary_compressed"):
         raise DataFormatError(f"{path.name}: PCD DATA '{data[:30]}' is not ascii, binary or binary_compressed")
@@ -272,9 +268,7 @@ def _packed_rgb(arr: np.ndarray) -> np.ndarray:
 
 
 def _quat_matrix(qw: float, qx: float, qy: float, qz: float) -> np.ndarray:
-    n = np.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
-    if n == 0:
-        raise DataFormatError("PCD VIEWPOINT quaternion is zero")
+    n = np.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)  # (about 1: _layout refuses any other)
     w, x, y, z = qw / n, qx / n, qy / n, qz / n
     return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
                      [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],

@@ -20,7 +20,7 @@ from scipy.spatial import cKDTree
 from .._geometry import self_intersects
 from .._io import load_structured
 from ..errors import DataFormatError, EmptyDataError, InputError, PanavWarning, UnassignedPointsWarning
-from .raw import RawCloud, intensity_to_grey
+from .raw import RawCloud, intensity_to_grey, max_coordinate_m, z_up
 from .scene import Room, Scene, room_type_from_name
 
 ROOM_LABEL_FIELDS = ("room_id", "room")  #: per-point fields read as the room of each point without being asked
@@ -44,7 +44,6 @@ class RoomPolygon:
     polygon: np.ndarray
 
 
-max_coordinate_m = 1e7  # [m] beyond any building (UTM northings stay below this)
 max_polygon_vertices = 20_000  # a room outline has tens of corners; the crossing test stays within seconds
 closed_ring_tolerance_m = 1e-6  # [m] a last vertex this close to the first closes the ring (absolute)
 _NAME_RE = __import__("re").compile(r"^[A-Za-z][A-Za-z0-9_.-]{0,63}$")
@@ -479,8 +478,7 @@ def read_cloud(path: str | os.PathLike, fmt: str, *, spacing_m: float | None = N
         return read_mesh(path, spacing_m=spacing_m or spacing_default, up=up)
     cloud = _read_cloud(path, fmt)
     if up in ("x", "y"):
-        x, y, z = cloud.xyz.T
-        cloud.xyz = np.column_stack([x, -z, y] if up == "y" else [y, z, x])
+        cloud.xyz = z_up(cloud.xyz, "xyz".index(up))
         cloud.notes.append(f"{path.name}: --up {up}: turned {up}-up to z-up")
     return cloud
 

@@ -29,7 +29,7 @@ import numpy as np
 
 from ..errors import InputError, PanavWarning
 from ..ingest.scene import Scene
-from .grid import height_bulk, max_height_span_m
+from .grid import height_bulk
 
 floor_cell_m = 0.5  # [m] side of the columns whose floors the plane is fitted to
 floor_quantile = 0.02  # a column's floor: this quantile of its points' heights (robust to points below the floor)
@@ -189,9 +189,9 @@ def _rotation(a: float, b: float) -> np.ndarray:
 up_sample = 30_000  # points whose local planes vote for the up direction
 up_neighbours = 12  # points of each local plane
 planar_max = 0.03  # a neighbourhood is a plane when its smallest eigenvalue is below this share of the sum
-up_prior = 0.75  # the file's z stays up unless another direction has this much more planar area (1 / up_prior)
+up_prior = 0.75  # the file's z stays up unless another direction has 1 / up_prior (a third) more planar area
 orient_min_deg = 20.0  # [deg] up further than this from the file's z is turned here; nearer, levelling turns it
-flip_ratio = 1.5  # upside down: the band under the top layer holds this many times the points above the bottom one
+flip_ratio = 1.5  # upside down: this many times the horizontal planes in a storey's upper half as in its lower
 
 
 @dataclass(frozen=True)
@@ -204,9 +204,21 @@ class Orientation:
     turned_deg: float
     flipped: bool
 
+    @property
+    def how(self) -> str:
+        """How the scan lay: ``upside down``, ``on its side`` or both."""
+        return describe_turn(self.turned_deg, self.flipped)
+
     def to_dict(self) -> dict:
-        return {"turned_deg": round(self.turned_deg, 2), "flipped": self.flipped,
+        return {"turned_deg": round(self.turned_deg, 2), "flipped": bool(self.flipped), "how": self.how,
                 "plane_shares": [round(v, 3) for v in self.shares]}
+
+
+def describe_turn(turned_deg: float, flipped: bool) -> str:
+    """How a scan turned by ``turned_deg`` [deg] (``flipped``: turned over) lay."""
+    if not flipped:
+        return "on its side"
+    return "upside down" if turned_deg > 135 else "on its side and upside down"
 
 
 def _turn_to_z(u: np.ndarray) -> np.ndarray:
@@ -241,10 +253,9 @@ def orient_scene(scene: Scene) -> tuple[Scene, Orientation]:
     plane directions (the eigenvectors of their orientation tensor): floors and ceilings share one, each wall
     direction another. A direction whose planes form one strong layer with the cloud on one side of it (a floor
     with no ceiling over it: a walls' direction has two, facing each other) is up; else up is the one nearest the
-    file's z unless another holds clearly more planar area (a scan saved on its side). Then the floor must lie
-    below the ceiling: furniture stands on the floor, so the band just
-    above the bottom layer holds more points than the band just under the top one (or, with no ceiling, the
-    points lie above the one layer); a scan the other way round is turned over.
+    file's z unless another holds a third more planar area (a scan saved on its side). Then the floor must lie
+    below the ceiling: the tops of furniture (seats, desks, tables) lie in the lower half of a storey (or, with
+    no ceiling, the horizontal planes stand on the one layer); a scan the other way round is turned over.
 
     Returns the scene unchanged (the same object) when z is up already.
     """
@@ -297,8 +308,9 @@ def _floor_alone(pos: np.ndarray, along: np.ndarray, every: np.ndarray) -> bool:
     p = pos[along]
     if len(p) < 50:
         return False
-    lo, hi = np.quantile(p, [0.0005, 0.9995])
-    if not hi - lo <= max_height_span_m:
+    try:
+        lo, hi = height_bulk(p)
+    except InputError:  # planes spread over kilometres: no floor
         return False
     p = p[(p >= lo) & (p <= hi)]
     bins = np.arange(p.min(), p.max() + 2 * layer_bin_m, layer_bin_m)
@@ -373,7 +385,6 @@ def level_scene(scene: Scene) -> tuple[Scene, Levelling]:
     if bump.any():  # a grid of corrections [m] over the floor columns (0 where the floor is on the plane)
         corr = _correction_grid(fl, np.where(bump, resid, 0.0))
         if corr is None:  # the floor columns spread over kilometres: no building's floor to flatten
-            flattened = 0.0
             lv = replace(lv, flattened_share=0.0)
             if not applied:
                 return scene, lv
@@ -422,9 +433,7 @@ def _correction_grid(cols: np.ndarray, value: np.ndarray):
 
 def find_storeys(scene: Scene) -> Storeys:
     """The storeys of a levelled scene (see the module docstring)."""
-    xyz = _sample(scene)
-    zlo, zhi = height_bulk(xyz[:, 2])
-    xyz = xyz[(xyz[:, 2] >= zlo) & (xyz[:, 2] <= zhi)]
+    xyz = _sample(scene)  # (within the building's bulk)
     cell = layer_cell_m
     lo = xyz[:, :2].min(axis=0)
     ij = np.floor((xyz[:, :2] - lo) / cell).astype(np.int64)

@@ -273,10 +273,8 @@ def prepare_scan(scene, *, level: bool = True, storey: int | None = None, orient
         scene, ori = orient_scene(scene)
         if ori.turned_deg > 0:
             meta["orientation"] = ori.to_dict()
-            how = "upside down" if ori.flipped and ori.turned_deg > 135 else "on its side" if not ori.flipped else \
-                "on its side and upside down"
             warnings.warn(TiltWarning(
-                f"the scan was {how}: turned {ori.turned_deg:.0f} deg so that its floor is down (its floors and "
+                f"the scan was {ori.how}: turned {ori.turned_deg:.0f} deg so that its floor is down (its floors and "
                 f"ceilings {ori.shares[0]:.0%} of the planar surface, the walls {ori.shares[1]:.0%} and "
                 f"{ori.shares[2]:.0%}); the maps are in the turned frame: check top_view.png, or build with "
                 "--no-level to keep the file's frame"), stacklevel=3)
