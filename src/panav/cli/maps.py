@@ -108,6 +108,11 @@ def build(ctx: typer.Context,
                                                                         "reads it (map_saver's legacy 205 as free)."),
           up: Optional[str] = typer.Option(None, "--up", help="The scan's or mesh's up axis as stored: x | y | z "
                                                               "(default: found from its floors and ceilings)."),
+          cloud: Optional[str] = _opt(B.cloud, "--cloud", "A scan's kind: auto (told from its spacing and floor "
+                                      "coverage) | dense (a scanner's) | lidar-map (a FAST-LIO / LIO-SAM map)"),
+          trajectory: Optional[Path] = typer.Option(None, "--trajectory", help="A lidar map's sensor path (TUM 't x y z "
+                                                                              "qx qy qz qw' or KITTI poses): free space "
+                                                                              "is carved along its rays."),
           no_cache: bool = typer.Option(False, "--no-cache", help="Do not use panav's cache of parsed files."),
           force: bool = typer.Option(False, "--force", help=FORCE_HELP),
           as_json: bool = typer.Option(False, "--json", help="Print scene.json instead of a summary."),
@@ -127,11 +132,13 @@ def build(ctx: typer.Context,
     from ..pipeline.build import ROOMS_AUTO, build_bundle, write_bundle
 
     auto = rooms == ROOMS_AUTO
-    check_output_dir(output, kind="map bundle", force=force, sources=(source, None if auto or rooms is None else Path(rooms), topology))
+    check_output_dir(output, kind="map bundle", force=force,
+                     sources=(source, None if auto or rooms is None else Path(rooms), topology, trajectory))
     maps = dict(maps, obstacle_band_m=floats(maps["obstacle_band_m"], 2, "--obstacle-band"),
                 furniture_band_m=floats(maps["furniture_band_m"], 2, "--furniture-band"))
     opts = merge(BuildOptions(cache=not no_cache, topology_file=topology, room_field=room_field, crs=crs,
-                              level=not no_level, storey=storey, up=up, strict_map=strict_map), fmt=fmt, rooms=rooms,
+                              level=not no_level, storey=storey, up=up, strict_map=strict_map,
+                              trajectory=trajectory), fmt=fmt, rooms=rooms, cloud=cloud,
                  room_tolerance_m=room_tolerance, maps=merge(MapParams(), **maps),
                  segment=merge(SegmentOptions(), **segment), topology=merge(TopologyOptions(), **topology_))
     t0 = time.perf_counter()

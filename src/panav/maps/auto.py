@@ -115,6 +115,10 @@ def auto_rooms(scene: Scene, *, map_options: dict | None = None, segment_options
     maps = build_maps(whole, progress=progress, **(map_options or {}))
     if progress:
         progress("segment rooms", 0, 1)
+    if maps.lidar is not None:  # a lidar map: the room space its walls enclose, furniture included; no lintel
+        # is seen by a sensor under door height, so openings are told from doors by their width alone
+        seg = segment_free_space(maps.lidar.room_space, grid=maps.grid, **(segment_options or {}))
+        return _finish(scene, whole, maps, seg, None, tolerance_m)
     advice = _check_density(maps, whole, (segment_options or {}).get("resolution_m"))
     over = overhead_map(whole, maps.grid, maps.floor_z)
     trav = maps.traversable
@@ -134,9 +138,14 @@ def auto_rooms(scene: Scene, *, map_options: dict | None = None, segment_options
         raise EmptyDataError(f"{exc.message}: the scan is too sparse for this resolution", hint=advice) from exc
     if progress:
         progress("segment rooms", 1, 1)
+    return _finish(scene, whole, maps, seg, found_glass, tolerance_m)
+
+
+def _finish(scene: Scene, whole: Scene, maps: MetricMaps, seg: Segmentation, found_glass, tolerance_m: float):
+    """The scene split into the segmentation's regions: a point on a labelled cell takes its region (vectorised),
+    the rest (wall cores, outer faces) the polygon rule."""
     off = np.asarray(scene.offset_m[:2], np.float64)
     polys = [RoomPolygon(r.name, r.type, np.round(r.polygon_m + off, 3)) for r in seg.regions]
-    # points on a labelled cell take its region (vectorised); the rest (wall cores, outer faces) the polygon rule
     pts = whole.rooms[0].points
     row, col = maps.grid.world_to_cell(pts[:, 0], pts[:, 1])
     ok = maps.grid.contains(row, col)

@@ -32,6 +32,7 @@ obstacle_band_default = (1.8, 2.0)  # [m] above the floor: structure here blocks
 floor_band_default = 0.08  # [m] |height| below this counts as floor
 close_holes_default = 0.06  # [m] radius of the morphological closing of floor and obstacles
 margin_default = 0.2  # [m] empty border around the scene
+FREE_MODELS = ("floor", "lidar")  #: how free space is told: floor points, or a lidar map's evidence
 NO_ROOM = -1  #: room_id of a cell that belongs to no room
 
 Progress = Callable[[str, int, int], None]
@@ -48,6 +49,7 @@ class MapParams:
     floor_band_m: float = floor_band_default  # [m]
     close_holes_m: float = close_holes_default  # [m]
     margin_m: float = margin_default  # [m]
+    free_model: str = "floor"  # 'floor' (floor points, a scanner's cloud) or 'lidar' (:mod:`panav.maps.lidar`)
 
     @classmethod
     def from_dict(cls, d: dict, *, resolution: float | None = None) -> "MapParams":
@@ -58,7 +60,7 @@ class MapParams:
                    tuple(float(v) for v in d.get("obstacle_band_m", base.obstacle_band_m)),
                    tuple(float(v) for v in band) if band else None,
                    float(d.get("floor_band_m", base.floor_band_m)), float(d.get("close_holes_m", base.close_holes_m)),
-                   float(d.get("margin_m", base.margin_m)))
+                   float(d.get("margin_m", base.margin_m)), str(d.get("free_model", base.free_model)))
 
     def validate(self) -> None:
         from ..errors import check_number
@@ -68,6 +70,8 @@ class MapParams:
         check_number("--close-holes", self.close_holes_m, lo=0.0, hi=5.0, unit="m")
         check_number("floor band", self.floor_band_m, lo=0.0, hi=5.0, lo_open=True, unit="m")
         check_number("margin", self.margin_m, lo=0.0, hi=100.0, unit="m")
+        if self.free_model not in FREE_MODELS:
+            raise InputError(f"free-space model must be one of {', '.join(FREE_MODELS)}, got {self.free_model!r}")
         for name, band in (("--obstacle-band", self.obstacle_band_m), ("--furniture-band", self.furniture_band_m)):
             if band is None:
                 continue
@@ -139,6 +143,9 @@ class MetricMaps:
     floor_z : float
         Floor height in the scan's frame [m].
     params : MapParams
+    lidar : LidarFreeSpace or None
+        A lidar map's inferred free space (``params.free_model == 'lidar'``), with the room space the
+        segmentation divides; None otherwise and for a loaded bundle.
     """
 
     grid: Grid
@@ -149,6 +156,7 @@ class MetricMaps:
     rooms: tuple[RoomInfo, ...]
     floor_z: float
     params: MapParams
+    lidar: object | None = None  #: the :class:`~panav.maps.lidar.LidarFreeSpace` of a lidar map (not saved)
 
     def room(self, name: str) -> RoomInfo:
         for r in self.rooms:
@@ -297,8 +305,8 @@ def build_maps(scene: Scene, *, resolution: float = resolution_default, ceiling_
                obstacle_band_m: tuple[float, float] = obstacle_band_default,
                furniture_band_m: tuple[float, float] | None = None, floor_band_m: float = floor_band_default,
                close_holes_m: float = close_holes_default, margin_m: float = margin_default,
-               floor_z: float | None = None, workers: int | None = None,
-               progress: Progress | None = None) -> MetricMaps:
+               floor_z: float | None = None, workers: int | None = None, free_model: str = "floor",
+               poses_xy: np.ndarray | None = None, progress: Progress | None = None) -> MetricMaps:
     """Build the top-view, traversability and room maps of a scene.
 
     Parameters
@@ -325,13 +333,22 @@ def build_maps(scene: Scene, *, resolution: float = resolution_default, ceiling_
         Floor height [m]; estimated when not given (:func:`estimate_floor_z`).
     workers : int, optional, keyword-only
         Threads for the per-point pass (default: the number of CPUs).
+    free_model : {'floor', 'lidar'}, keyword-only
+        'floor': a cell is free where floor points are and no structure is in the obstacle band (a scanner's
+        cloud). 'lidar': the free space a lidar SLAM map implies (:func:`panav.maps.lidar.lidar_free_space`):
+        every return from :data:`panav.maps.lidar.obstacle_low_m` to the band's top blocks, floor evidence
+        spreads to the walls and fills what they enclose.
+    poses_xy : ndarray of float, shape (P, 2), optional, keyword-only
+        With ``free_model='lidar'``: the sensor's positions [m] in the scene's frame, to carve free space
+        along its rays.
 
     Returns
     -------
     MetricMaps
     """
     params = MapParams(resolution, ceiling_cut_m, tuple(obstacle_band_m),
-                       tuple(furniture_band_m) if furniture_band_m else None, floor_band_m, close_holes_m, margin_m)
+                       tuple(furniture_band_m) if furniture_band_m else None, floor_band_m, close_holes_m, margin_m,
+                       free_model)
     params.validate()
     if not scene.rooms or scene.n_points == 0:
         raise EmptyDataError(f"scene {scene.name} has no points")
@@ -352,6 +369,13 @@ def build_maps(scene: Scene, *, resolution: float = resolution_default, ceiling_
     n_cells = H * W
     ob_lo, ob_hi = params.obstacle_band_m
     fb_lo, fb_hi = params.furniture_band_m or (np.inf, -np.inf)
+    lidar = free_model == "lidar"
+    if lidar:  # everything from just above the floor to the band's bottom blocks (furniture too); not the band
+        # itself, whose top a lintel's noisy returns reach
+        from .lidar import obstacle_low_m
+
+        fb_lo, fb_hi = min(fb_lo, obstacle_low_m), max(fb_hi, ob_lo) if params.furniture_band_m else ob_lo
+        ob_lo, ob_hi = np.inf, -np.inf
     offsets = np.concatenate([[0], np.cumsum([r.n_points for r in scene.rooms])])
     if offsets[-1] >= 1 << _kernels.INDEX_BITS:
         raise InputError(f"{offsets[-1]} points: more than panav's 2**32 per scene")
@@ -391,9 +415,16 @@ def build_maps(scene: Scene, *, resolution: float = resolution_default, ceiling_
     bboxes = [(float(b[0]), float(b[1]), float(b[3]), float(b[4])) for b in bounds]
     shape = (H, W)
     rad = int(round(close_holes_m / res))
-    floor_m = _close(floor_hit.reshape(shape), rad)
-    obst_m = _close(obst_hit.reshape(shape), rad)
-    traversable = floor_m & ~obst_m
+    free_space = None
+    if lidar:
+        from .glass import band_map
+        from .lidar import lidar_free_space, tall_band_m
+
+        free_space = lidar_free_space(floor_hit.reshape(shape), obst_hit.reshape(shape), grid=grid,
+                                      high_hit=band_map(scene, grid, float(floor_z), tall_band_m), poses_xy=poses_xy)
+        traversable = free_space.traversable.copy()
+    else:
+        traversable = _close(floor_hit.reshape(shape), rad) & ~_close(obst_hit.reshape(shape), rad)
     seen_m = seen.reshape(shape)
     room_id = room_of.reshape(shape)
     height = height.reshape(shape)
@@ -401,9 +432,17 @@ def build_maps(scene: Scene, *, resolution: float = resolution_default, ceiling_
     if rad:  # holes closed above take room, colour and height of the nearest observed cell
         fill = _close(seen_m, rad) & ~seen_m
         _kernels.fill_nearest(fill, seen_m, rad, room_id, top, height)
+    if lidar:  # the inferred floor holds few points: each free cell takes the room of its nearest seen cell
+        from scipy import ndimage
+
+        far = room_id == NO_ROOM
+        if far.any() and not far.all():
+            near = ndimage.distance_transform_edt(far, return_distances=False, return_indices=True)
+            room_id = np.where(traversable & far, room_id[near[0], near[1]], room_id)
+    if rad or lidar:
         traversable &= room_id != NO_ROOM
     rooms = _room_infos(scene, grid, room_id, traversable, bboxes)
-    return MetricMaps(grid, top, traversable, room_id, height, rooms, float(floor_z), params)
+    return MetricMaps(grid, top, traversable, room_id, height, rooms, float(floor_z), params, free_space)
 
 
 def _room_infos(scene: Scene, grid: Grid, room_id: np.ndarray, traversable: np.ndarray, bboxes) -> tuple[RoomInfo, ...]:

@@ -73,6 +73,14 @@ class BuildOptions:
     up : {'x', 'y', 'z'} or None
         The scan's or mesh's up axis, as the file stores it (``--up``); None: found
         (:func:`panav.maps.level.orient_scene`, :mod:`panav.ingest.mesh`).
+    cloud : {'auto', 'dense', 'lidar-map'}
+        What kind of cloud a scan is (``--cloud``): 'auto' tells it from its spacing and floor coverage
+        (:func:`panav.maps.lidar.cloud_kind`); a 'lidar-map' (a FAST-LIO / LIO-SAM map) is built with the
+        lidar free-space model (:mod:`panav.maps.lidar`) and, unless a resolution other than the default is
+        given, on :data:`panav.maps.lidar.lidar_resolution_m` cells.
+    trajectory : path or None
+        The lidar's path (``--trajectory``: a TUM or KITTI pose file, :mod:`panav.ingest.trajectory`), in
+        the scan's frame: free space is carved along its rays.
     """
 
     fmt: str = "auto"
@@ -90,6 +98,8 @@ class BuildOptions:
     glass: bool = True
     up: str | None = None
     strict_map: bool = False
+    cloud: str = "auto"
+    trajectory: str | os.PathLike | None = None
 
     @property
     def auto_rooms(self) -> bool:
@@ -110,6 +120,11 @@ class BuildOptions:
             self.segment.validate(map_resolution=self.maps.resolution)
         if self.storey is not None and not (isinstance(self.storey, int) and 1 <= self.storey <= 100):
             raise InputError(f"--storey must be a storey number from 1 (the lowest), got {self.storey!r}")
+        if self.cloud not in CLOUD_KINDS:
+            raise InputError(f"--cloud must be one of {', '.join(CLOUD_KINDS)}, got {str(self.cloud)[:30]!r}")
+        if self.trajectory is not None and not Path(self.trajectory).is_file():
+            raise InputError(f"no such trajectory file: {self.trajectory}",
+                             hint="give the lidar's poses as a TUM (t x y z qx qy qz qw) or KITTI file")
         if self.up is not None and self.up not in ("x", "y", "z"):
             raise InputError(f"--up must be x, y or z, got {str(self.up)[:20]!r}")
 
@@ -117,7 +132,7 @@ class BuildOptions:
         """The keywords of :func:`panav.maps.build_maps`."""
         p = self.maps
         return {"resolution": p.resolution, "ceiling_cut_m": p.ceiling_cut_m, "obstacle_band_m": p.obstacle_band_m,
-                "furniture_band_m": p.furniture_band_m, "close_holes_m": p.close_holes_m}
+                "furniture_band_m": p.furniture_band_m, "close_holes_m": p.close_holes_m, "free_model": p.free_model}
 
 
 @dataclass(frozen=True)
@@ -178,13 +193,23 @@ def build_bundle(source: str | os.PathLike, options: BuildOptions | None = None,
     scan_meta = dict(scene.meta)
     dropped = 0
     own_scan = scene.source.split(":", 1)[0] not in ("s3dis", "mat")
-    if own_scan:  # a user's scan: level it, find its storeys
+    map_kw = opts.map_kwargs()
+    if own_scan:  # a user's scan: level it, find its storeys, tell a lidar map from a dense scan
+        from ..maps.lidar import points_per_voxel, voxel_filtered_per_voxel
+
+        ppv = points_per_voxel(_points(scene))
+        slam = opts.cloud == "lidar-map" or (opts.cloud == "auto" and ppv < voxel_filtered_per_voxel)
+        # a SLAM map is gravity-aligned (its IMU): its walls outweigh its sparse floor, so it is never turned
         scene, scan_meta, dropped = prepare_scan(scene, level=opts.level, storey=opts.storey,
-                                                    orient=opts.up is None)
+                                                    orient=opts.up is None and not slam)
+        opts, map_kw, scan_meta = _cloud_model(scene, opts, map_kw, scan_meta, ppv)
+    elif opts.cloud == "lidar-map" or opts.trajectory is not None:
+        raise InputError("--cloud lidar-map and --trajectory are for a scan of your own (PLY, LAS, PCD, E57), "
+                         f"not a {scene.source.split(':', 1)[0]} area")
     t1 = time.perf_counter()
     found = None
     if opts.auto_rooms:
-        found = auto_rooms(scene, map_options=opts.map_kwargs(), segment_options=opts.segment.kwargs(),
+        found = auto_rooms(scene, map_options=map_kw, segment_options=opts.segment.kwargs(),
                            tolerance_m=opts.room_tolerance_m, progress=progress, glass=opts.glass and own_scan)
         scene = found.scene
     t2 = time.perf_counter()
@@ -198,8 +223,8 @@ def build_bundle(source: str | os.PathLike, options: BuildOptions | None = None,
             topo_f = pool.submit(lambda: apply_given_topology(scene.room_names(), load_topology(opts.topology_file)))
         elif rule == "clouds":
             topo_f = pool.submit(build_topology, scene, door_gap_m=t.door_gap_m, hall_gap_m=t.hall_gap_m)
-        maps = build_maps(scene, progress=progress, **opts.map_kwargs())
-        if own_scan and opts.glass:  # glass partitions: walls seen above door height only, kept as walls
+        maps = build_maps(scene, progress=progress, **map_kw)
+        if own_scan and opts.glass and map_kw.get("free_model") != "lidar":  # glass partitions: walls seen above door height only, kept as walls
             from dataclasses import replace
 
             from ..maps.glass import band_map, close_glass, find_glass_walls, sill_band_m, warn_glass
@@ -238,11 +263,59 @@ def build_bundle(source: str | os.PathLike, options: BuildOptions | None = None,
     elif rooms_text is not None:
         files["rooms.yaml"] = rooms_text
     offset = tuple(round(float(v), 3) for v in scene.offset_m) if any(scene.offset_m) else None
-    scan = {k: scan_meta[k] for k in ("colour", "kind", "no_return_points", "orientation", "level", "storeys", "glass_walls_m")
+    scan = {k: scan_meta[k] for k in ("colour", "kind", "cloud", "no_return_points", "orientation", "level", "storeys",
+                                      "glass_walls_m")
             if k in scan_meta}
     bundle = MapBundle(maps, source=scene.source, edges=tuple(topo.edges), topology_rule=rule,
                        frame_offset_m=offset, segmentation=segmentation, crs=crs, scan=scan or None)
     return BuildResult(bundle, files, found, n_points, {"read_s": t1 - t0, "rooms_s": t2 - t1, "maps_s": t3 - t2})
+
+
+CLOUD_KINDS = ("auto", "dense", "lidar-map")
+
+
+def _points(scene) -> np.ndarray:
+    """All of a scene's points (float32 (N, 3) [m]; no copy for a one-room scan)."""
+    return np.concatenate([r.points for r in scene.rooms]) if len(scene.rooms) > 1 else scene.rooms[0].points
+
+
+def _cloud_model(scene, opts: BuildOptions, map_kw: dict, meta: dict, ppv: float):
+    """The free-space model a scan needs: (options, build_maps keywords, scan record with ``cloud``).
+
+    'auto' asks :func:`panav.maps.lidar.cloud_kind`; a lidar map gets the lidar model, the lidar grid
+    (unless the user chose a resolution) and the trajectory's positions, moved into the map frame.
+    """
+    from dataclasses import replace
+
+    from ..maps.lidar import cloud_kind, lidar_resolution_m
+    from ..maps.metric import estimate_floor_z, resolution_default
+
+    found = cloud_kind(_points(scene), estimate_floor_z(scene), ppv=ppv)
+    kind = found.kind if opts.cloud == "auto" else opts.cloud
+    meta = dict(meta, cloud=found.to_dict() | {"kind": kind, "model": "lidar" if kind == "lidar-map" else "floor",
+                                               "told": "found" if opts.cloud == "auto" else "given"})
+    if kind != "lidar-map":
+        if opts.trajectory is not None:
+            raise InputError(f"--trajectory is for a lidar SLAM map; this scan is a dense cloud (points "
+                             f"{found.spacing_m * 100:.1f} cm apart, floor returns on {found.floor_coverage:.0%} of "
+                             "the floor)", hint="add --cloud lidar-map to treat it as one")
+        return opts, map_kw, meta
+    map_kw = dict(map_kw, free_model="lidar")
+    if opts.maps.resolution == resolution_default:  # the scanner's 2 cm cells: a lidar map's points are 10+ cm apart
+        map_kw["resolution"] = lidar_resolution_m
+        opts = replace(opts, maps=replace(opts.maps, resolution=lidar_resolution_m))
+    opts = replace(opts, maps=replace(opts.maps, free_model="lidar"))
+    if opts.trajectory is not None:
+        from ..ingest.trajectory import read_trajectory
+
+        poses = read_trajectory(opts.trajectory)
+        if "orientation" in meta:
+            raise InputError("the scan was turned to put its floor down, and its trajectory would need the same turn",
+                             hint="build with --up z (or the file's up axis) to keep the file's frame")
+        map_kw["poses_xy"] = poses[:, :2] - np.asarray(scene.offset_m[:2], np.float64)
+        meta["cloud"]["trajectory_poses"] = int(len(poses))
+    meta["cloud"]["resolution_m"] = map_kw["resolution"]
+    return opts, map_kw, meta
 
 
 intensity_share = 0.55  # of a colourless scan's top view: the rest is the height relief (furniture, walls)

@@ -1,0 +1,246 @@
+"""Free space of a lidar SLAM map: what a FAST-LIO or LIO-SAM map says about the floor it never saw.
+
+A scanner-grade cloud (S3DIS, a phone or terrestrial scan) shows the floor itself: a cell is free where
+floor points are and no structure blocks it (:func:`panav.maps.build_maps`). A lidar SLAM map does not:
+its voxel filter keeps a point every 10-20 cm, the floor is seen only at grazing angles near the
+sensor's path, furniture casts shadows, and there is often no ceiling. This module infers the floor from
+what such a map does hold, in four steps on the map's grid:
+
+1. **Obstacles.** Every return between ``obstacle_low_m`` and the robot-height band's top blocks its
+   cell; the gaps the voxel filter leaves along a wall (``gap_m``) are closed.
+2. **Walls.** Obstacle blobs that stand free (smaller than ``furniture_m2`` and
+   ``furniture_extent_m`` across: tables, chairs, clutter) are furniture; the rest are walls.
+3. **Floor evidence.** Cells with floor returns, spread up to ``reach_m`` without crossing a wall,
+   and, when the sensor's path is known (``poses_xy``), every cell a horizontal ray from a pose crosses
+   before it meets an obstacle (up to ``carve_range_m``).
+4. **Enclosure.** Unseen pockets the evidence and the walls close in (shadows behind furniture,
+   missing returns) are inside; what reaches the map's edge is outside.
+
+The outcome has two masks: ``room_space`` (the enclosed floor with the furniture's footprints: what the
+room segmentation divides, so that a desk does not cut a room in two) and ``traversable`` (``room_space``
+without any obstacle: where the robot may drive).
+
+Which model a cloud needs is told by :func:`cloud_kind`: a voxel-filtered lidar map has its points
+about 7 cm apart or more and floor returns on part of its floor only.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+from .._lazy import lazy_module
+from .grid import Grid
+
+_kernels = lazy_module(__package__ + "._lidar_kernels")  # numba-compiled; imported on first use
+
+obstacle_low_m = 0.12  # [m] above the floor: returns higher than this (up to the band's top) are obstacles
+gap_m = 0.15  # [m] gaps between a wall's returns this wide are closed (the map's voxel filter)
+reach_m = 1.2  # [m] floor evidence spreads this far without crossing a wall
+furniture_m2 = 2.5  # [m2] free-standing obstacle blobs smaller than this are furniture, not walls
+furniture_extent_m = 2.6  # [m] ... and no longer than this across
+wall_piece_min_m = 0.9  # [m] a free-standing obstacle this long ...
+wall_piece_thick_m = 0.4  # [m] ... and at most this thick is a piece of wall (between two doors), not furniture
+furniture_thick_m = 0.45  # [m] obstacles at least this thick (a desk, a cabinet) ...
+tall_band_m = (1.3, 2.0)  # [m] ... with no return in this band above the floor are furniture, not a wall
+carve_range_m = 8.0  # [m] reach of a horizontal ray carved from a pose of the trajectory
+carve_rays = 720  # rays per pose, one every 0.5 deg
+lidar_points_per_voxel = 2.0  # fewer points per occupied 10 cm voxel: a voxel-filtered map (about 7 cm apart)
+lidar_floor_share = 0.85  # ... whose floor returns cover less than this share of its 20 cm floor cells
+voxel_filtered_per_voxel = 1.45  # fewer: a map's voxel filter (one point per 10-20 cm voxel), whatever its floor
+bare_floor_share = 0.25  # floor returns on less than this share: a lidar map whatever its spacing
+lidar_resolution_m = 0.05  # [m] the grid a lidar map is built on unless the user names one
+
+
+@dataclass(frozen=True)
+class LidarFreeSpace:
+    """The free space inferred from a lidar map (every mask bool (H, W), row 0 north, on the map's grid).
+
+    Attributes
+    ----------
+    traversable : ndarray of bool
+        Floor the robot may drive on: enclosed, no obstacle.
+    room_space : ndarray of bool
+        The enclosed floor with the free-standing furniture's footprints: what the rooms divide.
+    walls : ndarray of bool
+        Obstacles that are not free-standing furniture.
+    evidence : ndarray of bool
+        Cells seen free: floor returns, their spread, and the carved rays.
+    carved : bool
+        Whether the sensor's path carved free space.
+    """
+
+    traversable: np.ndarray
+    room_space: np.ndarray
+    walls: np.ndarray
+    evidence: np.ndarray
+    carved: bool
+
+
+def _disk(radius_cells: int) -> np.ndarray:
+    r = max(1, int(radius_cells))
+    y, x = np.ogrid[-r:r + 1, -r:r + 1]
+    return x * x + y * y <= r * r
+
+
+def lidar_free_space(floor_hit: np.ndarray, obstacle_hit: np.ndarray, *, grid: Grid, high_hit: np.ndarray | None = None,
+                     poses_xy: np.ndarray | None = None, gap: float = gap_m, reach: float = reach_m,
+                     furniture_area_m2: float = furniture_m2, carve_range: float = carve_range_m) -> LidarFreeSpace:
+    """Infer the free space of a lidar SLAM map (see the module's description).
+
+    Parameters
+    ----------
+    floor_hit : ndarray of bool, shape (H, W)
+        Cells holding a floor return.
+    obstacle_hit : ndarray of bool, shape (H, W)
+        Cells holding a return between ``obstacle_low_m`` and the top of the robot-height band.
+    grid : Grid, keyword-only
+        The map's grid [m].
+    high_hit : ndarray of bool, shape (H, W), optional, keyword-only
+        Cells holding a return in the tall band (:data:`tall_band_m`): a wall is seen there from afar, a desk
+        never is. With it, thick obstacles (:data:`furniture_thick_m` across) never seen tall are furniture
+        even against a wall.
+    poses_xy : ndarray of float, shape (P, 2), optional, keyword-only
+        The sensor's positions [m] in the map frame (the trajectory), for ray carving.
+    gap, reach : float, keyword-only
+        Wall gaps closed [m]; how far floor evidence spreads [m].
+    furniture_area_m2 : float, keyword-only
+        Free-standing blobs smaller than this [m2] are furniture.
+    carve_range : float, keyword-only
+        Reach of a carved ray [m].
+
+    Returns
+    -------
+    LidarFreeSpace
+    """
+    res = grid.resolution
+    occ = ndimage.binary_closing(obstacle_hit, structure=_disk(round(gap / res)), border_value=0) | obstacle_hit
+    lab, n = ndimage.label(occ, structure=np.ones((3, 3), bool))
+    if n:
+        area = np.bincount(lab.ravel(), minlength=n + 1) * res * res
+        sl = ndimage.find_objects(lab)
+        ext = np.array([0.0] + [max(s[0].stop - s[0].start, s[1].stop - s[1].start) * res for s in sl])
+        half = ndimage.maximum(ndimage.distance_transform_edt(occ), lab, np.arange(n + 1)) * res
+        wall_piece = (ext >= wall_piece_min_m) & (2 * np.asarray(half) <= wall_piece_thick_m)  # between two doors
+        small = (area < furniture_area_m2) & (ext < furniture_extent_m) & ~wall_piece
+        small[0] = False
+        furniture = small[lab]
+    else:
+        furniture = np.zeros_like(occ)
+    if high_hit is not None:  # furniture against a wall: obstacle thick as a desk or a cabinet, never seen tall
+        rt = max(1, int(round(furniture_thick_m / 2 / res)))
+        thick = ndimage.binary_opening(occ & ~furniture, structure=_disk(rt))
+        tall = ndimage.binary_dilation(high_hit, structure=_disk(round(gap / res)))
+        furniture |= thick & ~tall
+    walls = occ & ~furniture
+    evidence = floor_hit & ~occ
+    carved = poses_xy is not None and len(poses_xy) > 0
+    if carved:
+        rows, cols = grid.world_to_cell(poses_xy[:, 0], poses_xy[:, 1])
+        ok = grid.contains(rows, cols)
+        out = np.zeros(occ.shape, np.bool_)
+        _kernels.carve(occ, np.ascontiguousarray(rows[ok], np.int64), np.ascontiguousarray(cols[ok], np.int64),
+                       int(round(carve_range / res)), carve_rays, out)
+        evidence |= out & ~occ
+    steps = max(1, int(round(reach / res)))
+    spread = ndimage.binary_dilation(evidence, structure=np.ones((3, 3), bool), iterations=steps,
+                                     mask=~walls) if evidence.any() else evidence
+    inside = ndimage.binary_fill_holes(spread | walls) & ~walls
+    # a pocket that only the walls' own outline closes (the space between two parallel walls' faces, a
+    # wall's hollow) holds no evidence: keep the pockets that touch evidence
+    plab, pn = ndimage.label(inside)
+    if pn:
+        keep = np.zeros(pn + 1, bool)
+        keep[np.unique(plab[spread])] = True
+        keep[0] = False
+        inside = keep[plab]
+    room_space = inside
+    traversable = room_space & ~occ
+    return LidarFreeSpace(traversable, room_space, walls, spread, carved)
+
+
+@dataclass(frozen=True)
+class CloudKind:
+    """What kind of cloud a scan is: ``kind`` 'dense' (a scanner's) or 'lidar-map' (a voxel-filtered SLAM map),
+    with the spacing between points on a surface [m] and the share of the floor's extent (20 cm cells) holding
+    floor returns."""
+
+    kind: str
+    spacing_m: float
+    floor_coverage: float
+
+    def to_dict(self) -> dict:
+        return {"kind": self.kind, "spacing_m": round(self.spacing_m, 4), "floor_coverage": round(self.floor_coverage, 3)}
+
+
+def points_per_voxel(points: np.ndarray, *, window_points: int = 2_000_000) -> float:
+    """Points per occupied 10 cm voxel (a larger cloud's on a slab of about ``window_points`` around its median
+    x): about 1.2-1.4 in a SLAM map's voxel-filtered cloud, 6 in a 4 cm scan. Independent of which way is up."""
+    pts = np.asarray(points)
+    win = pts
+    if len(pts) > window_points:  # a slab around the median x holding about window_points points
+        x = np.asarray(pts[:: max(1, len(pts) // 100_000), 0], np.float64)
+        q = 0.5 * window_points / len(pts)
+        lo_x, hi_x = np.quantile(x, [0.5 - q, 0.5 + q])
+        win = pts[(pts[:, 0] >= lo_x) & (pts[:, 0] <= hi_x)]
+    if len(win) == 0:
+        return float("inf")
+    k = np.floor(np.asarray(win, np.float64) / 0.1).astype(np.int64)
+    k -= k.min(axis=0)
+    dims = k.max(axis=0) + 1
+    return len(win) / max(1, len(np.unique((k[:, 0] * dims[1] + k[:, 1]) * dims[2] + k[:, 2])))
+
+
+def is_voxel_filtered(points: np.ndarray) -> bool:
+    """Whether a cloud holds its points as a SLAM map's voxel filter leaves them (:func:`points_per_voxel` under
+    :data:`voxel_filtered_per_voxel`): such a map is gravity-aligned by its IMU, z up."""
+    return len(points) >= 10 and points_per_voxel(points) < voxel_filtered_per_voxel
+
+
+def cloud_kind(points: np.ndarray, floor_z: float, *, window_points: int = 2_000_000,
+               ppv: float | None = None) -> CloudKind:
+    """Tell a dense scan from a lidar SLAM map.
+
+    Parameters
+    ----------
+    points : ndarray of float, shape (N, 3)
+        The cloud [m], z up.
+    floor_z : float
+        The floor's height [m].
+    window_points : int, keyword-only
+        A larger cloud's spacing is measured on a window of about this many points around its middle.
+    ppv : float, optional, keyword-only
+        :func:`points_per_voxel`, when known.
+
+    Returns
+    -------
+    CloudKind
+        'lidar-map' when its points are as a SLAM map's voxel filter leaves them (fewer than
+        :data:`voxel_filtered_per_voxel` per occupied 10 cm voxel: one per 10-20 cm voxel), or sparse (fewer
+        than :data:`lidar_points_per_voxel`, about 7 cm apart) with floor returns on less than
+        :data:`lidar_floor_share` of the floor's 20 cm cells, or with floor returns on less than
+        :data:`bare_floor_share` whatever the spacing. A scanner's cloud thinned at random to 10 cm holds
+        about 1.5 points per voxel and shows nearly all its floor: it stays 'dense'.
+    """
+    pts = np.asarray(points)
+    if len(pts) < 10:
+        return CloudKind("dense", 0.0, 1.0)
+    ppv = points_per_voxel(pts, window_points=window_points) if ppv is None else ppv
+    spacing = 0.1 / float(np.sqrt(ppv))  # on a surface, n points per 10 cm square: 10 / sqrt(n) cm apart
+    cell = 0.2
+    xy = np.asarray(pts[:, :2], np.float64)
+    ij = np.floor((xy - xy.min(axis=0)) / cell).astype(np.int64)
+    shape = tuple(ij.max(axis=0) + 1)
+    if shape[0] * shape[1] > 50_000_000:  # a cloud kilometres across: no one floor to measure
+        return CloudKind("dense", spacing, 1.0)
+    any_pt = np.zeros(shape, bool)
+    any_pt[ij[:, 0], ij[:, 1]] = True
+    fl = np.zeros(shape, bool)
+    f = np.abs(pts[:, 2] - floor_z) < 0.08
+    fl[ij[f, 0], ij[f, 1]] = True
+    footprint = ndimage.binary_fill_holes(ndimage.binary_closing(any_pt, structure=np.ones((5, 5), bool)))
+    cover = float(fl.sum()) / max(1, int(footprint.sum()))
+    lidar = (ppv < voxel_filtered_per_voxel or (ppv < lidar_points_per_voxel and cover < lidar_floor_share)
+             or cover < bare_floor_share)
+    return CloudKind("lidar-map" if lidar else "dense", spacing, cover)
