@@ -20,6 +20,14 @@ def scan_lines(scan: dict | None) -> list[str]:
               "none": "heights, shaded (the scan has neither colour nor intensity)"}.get(scan.get("colour"))
     if colour:
         out.append(f"top view  from {colour}")
+    cl = scan.get("cloud")
+    if cl:
+        what = ("a lidar SLAM map: free space from its returns and the walls' enclosure (panav.maps.lidar)"
+                if cl.get("kind") == "lidar-map" else "a dense scan: free space from its floor points")
+        how = "found" if cl.get("told") == "found" else "given (--cloud)"
+        traj = f"; {cl['trajectory_poses']} trajectory poses carved" if cl.get("trajectory_poses") else ""
+        out.append(f"cloud     {what}, {how}: points about {cl.get('spacing_m', 0) * 100:.0f} cm apart, floor returns "
+                   f"on {cl.get('floor_coverage', 0):.0%} of the floor{traj}")
     ori = scan.get("orientation")
     if ori:
         from ..maps.level import describe_turn

@@ -13,8 +13,10 @@ what such a map does hold, in four steps on the map's grid:
 3. **Floor evidence.** Cells with floor returns, spread up to ``reach_m`` without crossing a wall,
    and, when the sensor's path is known (``poses_xy``), every cell a horizontal ray from a pose crosses
    before it meets an obstacle (up to ``carve_range_m``).
-4. **Enclosure.** Unseen pockets the evidence and the walls close in (shadows behind furniture,
-   missing returns) are inside; what reaches the map's edge is outside.
+4. **Enclosure.** Unseen pockets the evidence and the walls close in are inside when they are shadows
+   (behind furniture, under a table, along a wall: no cell farther than ``pocket_depth_m`` from seen floor
+   or a wall); a deeper pocket (a shaft, a void the sensor never looked into) and what reaches the map's
+   edge stay outside.
 
 The outcome has two masks: ``room_space`` (the enclosed floor with the furniture's footprints: what the
 room segmentation divides, so that a desk does not cut a room in two) and ``traversable`` (``room_space``
@@ -38,12 +40,18 @@ _kernels = lazy_module(__package__ + "._lidar_kernels")  # numba-compiled; impor
 obstacle_low_m = 0.12  # [m] above the floor: returns higher than this (up to the band's top) are obstacles
 gap_m = 0.15  # [m] gaps between a wall's returns this wide are closed (the map's voxel filter)
 reach_m = 1.2  # [m] floor evidence spreads this far without crossing a wall
+pocket_depth_m = 0.8  # [m] unseen pockets the walls enclose are floor (shadows) when no cell lies farther than this
+                     # from seen floor or a wall; deeper ones stay unknown
 furniture_m2 = 2.5  # [m2] free-standing obstacle blobs smaller than this are furniture, not walls
 furniture_extent_m = 2.6  # [m] ... and no longer than this across
 wall_piece_min_m = 0.9  # [m] a free-standing obstacle this long ...
-wall_piece_thick_m = 0.4  # [m] ... and at most this thick is a piece of wall (between two doors), not furniture
+wall_piece_thick_m = 0.5  # [m] ... and at most this thick is a piece of wall (between two doors), not furniture
+wall_piece_tall_share = 0.1  # ... and has returns in the tall band on at least this share of its cells
 furniture_thick_m = 0.45  # [m] obstacles at least this thick (a desk, a cabinet) ...
 tall_band_m = (1.3, 2.0)  # [m] ... with no return in this band above the floor are furniture, not a wall
+low_band_m = (0.12, 0.55)  # [m] a wall's foot (a table's top is higher) ...
+upper_band_m = (0.9, 2.0)  # [m] ... and its upper part (a table's top is lower): a wall is seen in both
+wall_piece_span_share = 0.2  # ... on at least this share of its cells
 carve_range_m = 8.0  # [m] reach of a horizontal ray carved from a pose of the trajectory
 carve_rays = 720  # rays per pose, one every 0.5 deg
 lidar_points_per_voxel = 2.0  # fewer points per occupied 10 cm voxel: a voxel-filtered map (about 7 cm apart)
@@ -84,7 +92,24 @@ def _disk(radius_cells: int) -> np.ndarray:
     return x * x + y * y <= r * r
 
 
-def lidar_free_space(floor_hit: np.ndarray, obstacle_hit: np.ndarray, *, grid: Grid, high_hit: np.ndarray | None = None,
+@dataclass(frozen=True)
+class HeightBands:
+    """Cells (bool (H, W)) holding returns in three height bands above the floor: ``low``
+    (:data:`low_band_m`), ``upper`` (:data:`upper_band_m`) and ``tall`` (:data:`tall_band_m`)."""
+
+    low: np.ndarray
+    upper: np.ndarray
+    tall: np.ndarray
+
+
+def height_bands(scene, grid: Grid, floor_z: float) -> HeightBands:
+    """The :class:`HeightBands` of a scene's points on ``grid`` (``floor_z`` [m])."""
+    from .glass import band_map
+
+    return HeightBands(*(band_map(scene, grid, floor_z, b) for b in (low_band_m, upper_band_m, tall_band_m)))
+
+
+def lidar_free_space(floor_hit: np.ndarray, obstacle_hit: np.ndarray, *, grid: Grid, bands: HeightBands | None = None,
                      poses_xy: np.ndarray | None = None, gap: float = gap_m, reach: float = reach_m,
                      furniture_area_m2: float = furniture_m2, carve_range: float = carve_range_m) -> LidarFreeSpace:
     """Infer the free space of a lidar SLAM map (see the module's description).
@@ -97,10 +122,11 @@ def lidar_free_space(floor_hit: np.ndarray, obstacle_hit: np.ndarray, *, grid: G
         Cells holding a return between ``obstacle_low_m`` and the top of the robot-height band.
     grid : Grid, keyword-only
         The map's grid [m].
-    high_hit : ndarray of bool, shape (H, W), optional, keyword-only
-        Cells holding a return in the tall band (:data:`tall_band_m`): a wall is seen there from afar, a desk
-        never is. With it, thick obstacles (:data:`furniture_thick_m` across) never seen tall are furniture
-        even against a wall.
+    bands : HeightBands, optional, keyword-only
+        Where returns were seen low, upper and tall (:func:`height_bands`). A wall is seen tall from afar, a
+        desk never is: with the bands, thick obstacles (:data:`furniture_thick_m` across) never seen tall are
+        furniture even against a wall, and a thin free-standing piece is a wall only when seen tall or both
+        low and upper.
     poses_xy : ndarray of float, shape (P, 2), optional, keyword-only
         The sensor's positions [m] in the map frame (the trajectory), for ray carving.
     gap, reach : float, keyword-only
@@ -122,16 +148,25 @@ def lidar_free_space(floor_hit: np.ndarray, obstacle_hit: np.ndarray, *, grid: G
         sl = ndimage.find_objects(lab)
         ext = np.array([0.0] + [max(s[0].stop - s[0].start, s[1].stop - s[1].start) * res for s in sl])
         half = ndimage.maximum(ndimage.distance_transform_edt(occ), lab, np.arange(n + 1)) * res
-        wall_piece = (ext >= wall_piece_min_m) & (2 * np.asarray(half) <= wall_piece_thick_m)  # between two doors
+        # a thin straight piece between two doors is a wall when it was seen tall (a table's edge never is)
+        wall_piece = (ext >= wall_piece_min_m) & (2 * np.asarray(half) <= wall_piece_thick_m)
+        if bands is not None:  # ... or seen both low and high (a table's edge is seen at its top's height only)
+            cells = np.maximum(np.bincount(lab.ravel(), minlength=n + 1), 1)
+
+            def share(m):
+                return np.bincount(lab.ravel(), weights=m.ravel(), minlength=n + 1) / cells
+
+            wall_piece &= (share(bands.tall) >= wall_piece_tall_share) | (
+                (share(bands.low) >= wall_piece_span_share) & (share(bands.upper) >= wall_piece_span_share))
         small = (area < furniture_area_m2) & (ext < furniture_extent_m) & ~wall_piece
         small[0] = False
         furniture = small[lab]
     else:
         furniture = np.zeros_like(occ)
-    if high_hit is not None:  # furniture against a wall: obstacle thick as a desk or a cabinet, never seen tall
+    if bands is not None:  # furniture against a wall: obstacle thick as a desk or a cabinet, never seen tall
         rt = max(1, int(round(furniture_thick_m / 2 / res)))
         thick = ndimage.binary_opening(occ & ~furniture, structure=_disk(rt))
-        tall = ndimage.binary_dilation(high_hit, structure=_disk(round(gap / res)))
+        tall = ndimage.binary_dilation(bands.tall, structure=_disk(round(gap / res)))
         furniture |= thick & ~tall
     walls = occ & ~furniture
     evidence = floor_hit & ~occ
@@ -155,6 +190,16 @@ def lidar_free_space(floor_hit: np.ndarray, obstacle_hit: np.ndarray, *, grid: G
         keep[np.unique(plab[spread])] = True
         keep[0] = False
         inside = keep[plab]
+    # an unseen pocket is a shadow (behind furniture, under a table, along a wall) when every cell of it lies near
+    # the evidence; one the sensor never looked into (a shaft, a void between rooms) reaches far from it and stays
+    # unknown
+    unseen = inside & ~spread
+    ulab, un = ndimage.label(unseen)
+    if un:
+        depth = ndimage.distance_transform_edt(unseen) * res
+        deep = np.asarray(ndimage.maximum(depth, ulab, np.arange(un + 1))) > pocket_depth_m
+        deep[0] = False
+        inside &= ~deep[ulab]
     room_space = inside
     traversable = room_space & ~occ
     return LidarFreeSpace(traversable, room_space, walls, spread, carved)

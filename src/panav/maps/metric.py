@@ -417,11 +417,10 @@ def build_maps(scene: Scene, *, resolution: float = resolution_default, ceiling_
     rad = int(round(close_holes_m / res))
     free_space = None
     if lidar:
-        from .glass import band_map
-        from .lidar import lidar_free_space, tall_band_m
+        from .lidar import height_bands, lidar_free_space
 
         free_space = lidar_free_space(floor_hit.reshape(shape), obst_hit.reshape(shape), grid=grid,
-                                      high_hit=band_map(scene, grid, float(floor_z), tall_band_m), poses_xy=poses_xy)
+                                      bands=height_bands(scene, grid, float(floor_z)), poses_xy=poses_xy)
         traversable = free_space.traversable.copy()
     else:
         traversable = _close(floor_hit.reshape(shape), rad) & ~_close(obst_hit.reshape(shape), rad)

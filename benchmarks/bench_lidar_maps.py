@@ -1,0 +1,206 @@
+"""Issue 30: a robot's lidar SLAM map in, the right rooms out, with no option.
+
+Every archetype (the area3 room counts) x 3 seeds x {VLP-16 at 0.45 m, Livox Mid-360 at 0.3 m, Ouster OS1-64 at
+0.6 m} (:func:`panav.synth.lidar.simulate`: first returns, 2 cm range noise, the map's 12 cm voxel filter,
+intensity only), written as FAST-LIO writes it (binary PCD, ``x y z intensity``) with its trajectory (TUM). Each map
+is built as a user would, ``build map.pcd --rooms auto`` with no option, and again with ``--trajectory
+traj.tum``; beside it, what users do today: a pcd2pgm-style projection with hand thresholds (points 0.1-1.8 m above
+the floor occupied, cells within 0.35 m of a floor return free, the rest unknown, 5 cm cells) written as a
+map_server map and built through panav's map.yaml path. Scores against the building's truth
+(:mod:`panav.evaluation.segmentation`): mean room IoU, rooms at IoU >= 0.5, door recall, hallway IoU; and the
+build's time against a dense (4 cm) scan of the same floor, built with its defaults in the same run.
+
+Targets: with default options every map builds (exit 0) with mean room IoU >= 0.85, rooms at IoU >= 0.5 >= 0.90,
+door recall >= 0.95; every case at or above the baseline's mean room IoU; with the trajectory at least as good;
+the build within 2x the dense scan's time. The real FAST-LIO map of the development set is built too when
+``PANAV_REAL_MAPS`` (or ``../shared/data/real_maps``) holds it: its figures (no truth: rooms, hallways, passages,
+rooms left out of routing) are reported, never a target.
+"""
+from __future__ import annotations
+
+import json
+import multiprocessing as mp
+import os
+import tempfile
+import time
+import warnings
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+from common import Result
+
+ARCHETYPES = ("double-loaded", "core", "wings", "ring")
+SENSORS = ("vlp16", "mid360", "os1-64")  # at their usual mounts: 0.45, 0.3 and 0.6 m
+SEEDS = (1, 2, 3)
+BASELINE_BAND_M = (0.1, 1.8)  # [m] the hand thresholds of a pcd2pgm-style projection
+BASELINE_FREE_M = 0.35  # [m]
+BASELINE_CELL_M = 0.05  # [m]
+
+
+def pcd2pgm(xyz: np.ndarray, floor_z: float, out: Path) -> Path:
+    """The projection users make by hand, as a map_server map (``map.yaml`` + ``map.pgm``): occupied where a point
+    lies in :data:`BASELINE_BAND_M`, free within :data:`BASELINE_FREE_M` of a floor return, unknown elsewhere."""
+    from PIL import Image
+    from scipy import ndimage
+
+    res = BASELINE_CELL_M
+    lo = xyz[:, :2].min(axis=0) - 0.5
+    hi = xyz[:, :2].max(axis=0) + 0.5
+    W, H = (np.ceil((hi - lo) / res).astype(int) + 1).tolist()
+    col = np.floor((xyz[:, 0] - lo[0]) / res).astype(int)
+    row = H - 1 - np.floor((xyz[:, 1] - lo[1]) / res).astype(int)
+    h = xyz[:, 2] - floor_z
+    occ = np.zeros((H, W), bool)
+    o = (h > BASELINE_BAND_M[0]) & (h < BASELINE_BAND_M[1])
+    occ[row[o], col[o]] = True
+    floor = np.zeros((H, W), bool)
+    f = np.abs(h) < 0.05
+    floor[row[f], col[f]] = True
+    free = (ndimage.distance_transform_edt(~floor) * res <= BASELINE_FREE_M) & ~occ
+    img = np.full((H, W), 205, np.uint8)
+    img[free] = 254
+    img[occ] = 0
+    out.mkdir(parents=True, exist_ok=True)
+    Image.fromarray(img).save(out / "map.pgm")
+    (out / "map.yaml").write_text(f"image: map.pgm\nmode: trinary\nresolution: {res}\n"
+                                  f"origin: [{lo[0]:.4f}, {lo[1]:.4f}, 0.0]\nnegate: 0\noccupied_thresh: 0.65\n"
+                                  "free_thresh: 0.196\n")
+    return out / "map.yaml"
+
+
+def _score(result, truth: dict) -> dict:
+    from panav.evaluation.segmentation import score_segmentation
+
+    found = result.found
+    off = found.scene.offset_m[:2] if hasattr(found, "scene") else (0.0, 0.0)
+    s = score_segmentation(found.segmentation, truth["rooms"], truth["doors"], offset_m=off)
+    return {"iou": round(s.mean_room_iou, 4), "at50": round(s.share_iou_50, 4), "door": round(s.door_recall, 4),
+            "hall": round(s.corridor_iou, 4), "rooms_found": s.rooms_found, "rooms_true": s.rooms_true}
+
+
+def _one(args) -> list[dict]:
+    archetype, seed, tmp = args
+    warnings.simplefilter("ignore")
+    from panav.pipeline import build_bundle
+    from panav.pipeline.build import BuildOptions
+    from panav.synth import generate_building
+    from panav.synth.lidar import simulate
+    from panav.synth.writers import write_ply_scan
+
+    b = generate_building("area3", archetype=archetype, seed=seed)
+    root = Path(tmp) / f"{archetype}_{seed}"
+    rows = []
+    dense, _ = write_ply_scan(b, root / "dense")
+    t = time.perf_counter()
+    build_bundle(dense, BuildOptions(rooms="auto", cache=False))
+    dense_s = time.perf_counter() - t
+    for sensor in SENSORS:
+        m = simulate(b, sensor, seed=seed)
+        d = root / sensor
+        d.mkdir(parents=True)
+        pcd, traj = m.write_pcd(d / "map.pcd"), m.write_tum(d / "traj.tum")
+        row = {"archetype": archetype, "seed": seed, "sensor": sensor, "points": int(len(m.xyz)),
+               "dense_s": round(dense_s, 3)}
+        for label, opts in (("default", BuildOptions(rooms="auto", cache=False)),
+                            ("trajectory", BuildOptions(rooms="auto", cache=False, trajectory=traj))):
+            t = time.perf_counter()
+            try:
+                res = build_bundle(pcd, opts)
+            except Exception as exc:  # a failed build is a finding: exit != 0 for the user
+                row[label] = {"exit": 2, "error": str(exc)[:200]}
+                continue
+            row[label] = _score(res, b.truth) | {"exit": 0, "seconds": round(time.perf_counter() - t, 3),
+                                                  "cloud": (res.bundle.scan or {}).get("cloud", {}).get("kind")}
+        yaml_path = pcd2pgm(m.xyz.astype(np.float64), float(b.truth["floor_z"]), d / "pcd2pgm")
+        try:
+            row["baseline"] = _score(build_bundle(yaml_path, BuildOptions(rooms="auto", cache=False)), b.truth)
+        except Exception as exc:
+            row["baseline"] = {"iou": 0.0, "at50": 0.0, "door": 0.0, "hall": 0.0, "error": str(exc)[:200]}
+        rows.append(row)
+    return rows
+
+
+def _real_map() -> dict | None:
+    """The development set's FAST-LIO office map built with no option: what it gives (no truth)."""
+    from panav.pipeline import build_bundle
+    from panav.pipeline.build import BuildOptions
+
+    here = Path(__file__).resolve().parent
+    folder = Path(os.environ.get("PANAV_REAL_MAPS", here.parent.parent / "shared" / "data" / "real_maps"))
+    f = folder / "office_fastlio_gongwei.pcd"
+    if not f.is_file():
+        return None
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        t = time.perf_counter()
+        try:
+            res = build_bundle(f, BuildOptions(rooms="auto", cache=False))
+        except Exception as exc:
+            return {"file": f.name, "exit": 2, "error": str(exc)[:200]}
+    seg = res.found.segmentation
+    halls = sum(r.type == "hallway" for r in seg.regions)
+    left_out = [str(w.message)[:160] for w in caught if "left out of routing" in str(w.message)]
+    return {"file": f.name, "exit": 0, "seconds": round(time.perf_counter() - t, 2),
+            "cloud": (res.bundle.scan or {}).get("cloud"), "rooms": len(seg.regions) - halls, "hallways": halls,
+            "passages": len(seg.passages), "left_out_warning": left_out[:1]}
+
+
+def _mean(rows, label, key):
+    vals = [r[label].get(key, 0.0) for r in rows if label in r]
+    return float(np.mean(vals)) if vals else 0.0
+
+
+def bench_lidar_maps() -> list[Result]:
+    with tempfile.TemporaryDirectory() as tmp:
+        jobs = [(a, s, tmp) for a in ARCHETYPES for s in SEEDS]
+        with ProcessPoolExecutor(2, mp_context=mp.get_context("spawn")) as pool:
+            rows = [r for part in pool.map(_one, jobs) for r in part]
+    real = _real_map()
+    ok_exit = all(r["default"].get("exit") == 0 for r in rows)
+    iou, at50, door, hall = (_mean(rows, "default", k) for k in ("iou", "at50", "door", "hall"))
+    t_iou, t_at50, t_door = (_mean(rows, "trajectory", k) for k in ("iou", "at50", "door"))
+    b_iou, b_at50, b_door = (_mean(rows, "baseline", k) for k in ("iou", "at50", "door"))
+    below_base = [f"{r['archetype']}/{r['sensor']}/{r['seed']}" for r in rows
+                  if r["default"].get("iou", 0.0) < r["baseline"].get("iou", 0.0)]
+    worst = min(rows, key=lambda r: r["default"].get("iou", 0.0))
+    time_ratio = float(np.median([r["default"]["seconds"] / r["dense_s"] for r in rows if "seconds" in r["default"]]))
+    # the table: per archetype and sensor, means over the seeds
+    lines = ["| archetype | sensor | room IoU | at IoU >= 0.5 | door recall | hallway IoU | with trajectory (IoU, doors) "
+             "| pcd2pgm baseline (IoU, at 0.5, doors) |", "|---|---|---|---|---|---|---|---|"]
+    for a in ARCHETYPES:
+        for s in SENSORS:
+            sub = [r for r in rows if r["archetype"] == a and r["sensor"] == s]
+            lines.append(f"| {a} | {s} | {_mean(sub, 'default', 'iou'):.3f} | {_mean(sub, 'default', 'at50'):.2f} | "
+                         f"{_mean(sub, 'default', 'door'):.2f} | {_mean(sub, 'default', 'hall'):.2f} | "
+                         f"{_mean(sub, 'trajectory', 'iou'):.3f}, {_mean(sub, 'trajectory', 'door'):.2f} | "
+                         f"{_mean(sub, 'baseline', 'iou'):.3f}, {_mean(sub, 'baseline', 'at50'):.2f}, "
+                         f"{_mean(sub, 'baseline', 'door'):.2f} |")
+    lines.append(f"| **all** | | **{iou:.3f}** | **{at50:.2f}** | **{door:.2f}** | **{hall:.2f}** | "
+                 f"{t_iou:.3f}, {t_door:.2f} | {b_iou:.3f}, {b_at50:.2f}, {b_door:.2f} |")
+    details = {"rows": rows, "real_map": real, "table_md": "\n".join(lines),
+               "worst": {k: worst[k] for k in ("archetype", "sensor", "seed")} | worst["default"]}
+    base = "the pcd2pgm-style projection through map.yaml"
+    return [
+        Result(30, "lidar map: mean room IoU (default options)", round(iou, 3), "", ">= 0.85, exit 0 on every map",
+               iou >= 0.85 and ok_exit, base, round(iou / max(b_iou, 1e-9), 2), details),
+        Result(30, "lidar map: rooms at IoU >= 0.5", round(at50, 3), "", ">= 0.90", at50 >= 0.90, base,
+               round(at50 / max(b_at50, 1e-9), 2)),
+        Result(30, "lidar map: door recall", round(door, 3), "", ">= 0.95", door >= 0.95, base,
+               round(door / max(b_door, 1e-9), 2)),
+        Result(30, "lidar map: cases below the baseline's room IoU", len(below_base), "cases", "0", not below_base,
+               details={"cases": below_base}),
+        Result(30, "lidar map: with the trajectory, mean room IoU", round(t_iou, 3), "", ">= without",
+               t_iou >= iou - 1e-9, "without the trajectory", round(t_iou / max(iou, 1e-9), 3),
+               {"at50": round(t_at50, 3), "door": round(t_door, 3)}),
+        Result(30, "lidar map: build time / dense scan's", round(time_ratio, 2), "x", "<= 2", time_ratio <= 2.0,
+               "build of a dense 4 cm scan of the same floor", round(time_ratio, 2)),
+    ]
+
+
+BENCHES = [bench_lidar_maps]
+
+if __name__ == "__main__":
+    for r in bench_lidar_maps():
+        print(json.dumps(r.to_dict() | {"details": {k: v for k, v in r.details.items() if k != "rows"}}, indent=1))

@@ -1,0 +1,140 @@
+"""A lidar SLAM map (panav.maps.lidar): told from a dense scan, its free space inferred, its rooms found with no option."""
+from __future__ import annotations
+
+import json
+import warnings
+
+import numpy as np
+import pytest
+
+from panav.errors import EmptyDataError, InputError
+from panav.ingest.trajectory import TrajectoryRowsWarning, read_trajectory
+from panav.maps.grid import Grid
+from panav.maps.lidar import cloud_kind, lidar_free_space, HeightBands
+
+
+@pytest.fixture(scope="module")
+def lidar_files(small_building, tmp_path_factory):
+    """The small building's VLP-16 map (at 0.45 m), as FAST-LIO writes it, with its trajectory."""
+    from panav.synth.lidar import simulate
+
+    m = simulate(small_building, "vlp16", seed=1)
+    d = tmp_path_factory.mktemp("lidar")
+    return m.write_pcd(d / "map.pcd"), m.write_tum(d / "traj.tum"), m
+
+
+def _scores(mapdir, truth):
+    from panav.evaluation.segmentation import score_rooms
+    from panav.maps import load_bundle
+
+    b = load_bundle(mapdir)
+    seg = b.segmentation
+    m = b.maps
+    passages = [(p["a"], p["b"], p["kind"], p["center_m"]) for p in seg["passages"]]
+    return score_rooms(m.room_id, m.grid, [(r.name, r.type) for r in m.rooms], passages, truth["rooms"],
+                       truth["doors"], offset_m=b.frame_offset_m or (0.0, 0.0))
+
+
+def test_a_voxel_filtered_lidar_map_is_told_from_a_dense_scan(lidar_files, small_building):
+    from panav.synth import conditions as C
+
+    _, _, m = lidar_files
+    fz = float(small_building.truth["floor_z"])
+    assert cloud_kind(m.xyz, fz).kind == "lidar-map"
+    dense = np.concatenate([r.points for r in small_building.scene().rooms])
+    assert cloud_kind(dense, fz).kind == "dense"
+    thin, _ = C.thin(dense, np.zeros((len(dense), 3), np.uint8), spacing_m=0.10, from_spacing_m=0.04, seed=1)
+    assert cloud_kind(thin, fz).kind == "dense"  # a scanner's cloud thinned at random still shows its floor
+
+
+def test_the_lidar_map_builds_into_its_rooms_with_no_option(lidar_files, small_building, tmp_path, cli):
+    pcd, _, _ = lidar_files
+    code, out, err = cli("build", pcd, "--rooms", "auto", "-o", tmp_path / "M")
+    assert code == 0, err
+    scene = json.loads((tmp_path / "M" / "scene.json").read_text())
+    assert scene["scan"]["cloud"]["kind"] == "lidar-map" and scene["scan"]["cloud"]["told"] == "found"
+    assert scene["grid"]["resolution"] == pytest.approx(0.05)  # the lidar grid, not the scanner's 2 cm
+    assert "orientation" not in scene["scan"]  # a SLAM map is never turned over
+    s = _scores(tmp_path / "M", small_building.truth)
+    assert s.mean_room_iou >= 0.8 and s.share_iou_50 >= 0.8, s.room_iou
+    code, out, _ = cli("info", tmp_path / "M")
+    assert "lidar SLAM map" in out
+
+
+def test_the_trajectory_carves_free_space_and_a_dense_scan_refuses_it(lidar_files, small_building, small_dataset,
+                                                                       tmp_path, cli):
+    pcd, traj, m = lidar_files
+    code, _, err = cli("build", pcd, "--rooms", "auto", "--trajectory", traj, "-o", tmp_path / "T")
+    assert code == 0, err
+    scene = json.loads((tmp_path / "T" / "scene.json").read_text())
+    assert scene["scan"]["cloud"]["trajectory_poses"] == len(m.poses)
+    assert _scores(tmp_path / "T", small_building.truth).mean_room_iou >= 0.8
+    code, _, err = cli("build", small_dataset["ply"], "--rooms", "auto", "--trajectory", traj, "-o", tmp_path / "D")
+    assert code == 2 and "dense" in err and "--cloud lidar-map" in err
+    code, _, err = cli("build", pcd, "--rooms", "auto", "--trajectory", tmp_path / "none.tum", "-o", tmp_path / "N")
+    assert code == 2 and "no such trajectory file" in err
+
+
+def test_tum_and_kitti_poses_are_read_and_malformed_rows_counted(tmp_path):
+    tum = tmp_path / "a.tum"
+    tum.write_text("# t x y z qx qy qz qw\n0 1 2 0.5 0 0 0 1\n1 2 3 0.5 0 0 0 1\nbad row\n2 3 4 0.5 0 0\n")
+    with pytest.warns(TrajectoryRowsWarning, match=r"2 malformed row\(s\) skipped \(first at line 4\)"):
+        xyz = read_trajectory(tum)
+    np.testing.assert_allclose(xyz, [[1, 2, 0.5], [2, 3, 0.5]])
+    kitti = tmp_path / "a.kitti"
+    kitti.write_text("1 0 0 5 0 1 0 6 0 0 1 0.4\n1 0 0 7 0 1 0 8 0 0 1 0.4\n")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        np.testing.assert_allclose(read_trajectory(kitti), [[5, 6, 0.4], [7, 8, 0.4]])
+    (tmp_path / "empty.tum").write_text("# nothing\n")
+    with pytest.raises(EmptyDataError):
+        read_trajectory(tmp_path / "empty.tum")
+    with pytest.raises(InputError, match="no such trajectory"):
+        read_trajectory(tmp_path / "missing.tum")
+
+
+def _two_rooms():
+    """Two 4 x 4 m rooms side by side at 5 cm, a wall between them with a 1 m door, walls seen as sparse returns."""
+    res = 0.05
+    H, W = 100, 180
+    obst = np.zeros((H, W), bool)
+    obst[8:12, 8:173] = obst[88:92, 8:173] = True  # walls 20 cm thick
+    obst[8:92, 8:12] = obst[8:92, 169:173] = True
+    obst[8:92, 88:92] = True
+    obst[45:66, 88:92] = False  # the door
+    rng = np.random.default_rng(0)
+    sparse = obst & (rng.random(obst.shape) < 0.7)  # the voxel filter's gaps along the walls
+    return res, Grid(res, (0.0, 0.0), (H, W)), obst, sparse
+
+
+def test_floor_evidence_spreads_to_the_walls_and_fills_what_they_enclose():
+    res, grid, walls, sparse = _two_rooms()
+    floor = np.zeros(walls.shape, bool)
+    floor[40:60, 30:60] = floor[40:60, 120:150] = True  # floor seen near the sensor's path only
+    table = np.zeros(walls.shape, bool)
+    table[20:34, 40:68] = True  # a free-standing table seen from below (0.7 x 1.4 m)
+    fs = lidar_free_space(floor, sparse | table, grid=grid)
+    inner = np.zeros(walls.shape, bool)
+    inner[13:87, 13:87] = inner[13:87, 93:168] = True
+    assert fs.room_space[inner].mean() > 0.97  # the whole of both rooms, the table's footprint included
+    assert not fs.traversable[table].any()  # ... which the robot may not cross
+    assert not fs.room_space[:8].any() and not fs.room_space[:, :8].any()  # nothing outside the outer walls
+    assert fs.walls[walls].mean() > 0.8 and not fs.walls[table].any()  # the gaps of the filter closed, mostly
+
+
+def test_a_thin_wall_between_two_doors_stays_a_wall_when_seen_tall_and_low():
+    res, grid, walls, _ = _two_rooms()
+    obst = walls.copy()
+    obst[8:12, 60:80] = obst[8:12, 100:120] = False  # two doors in the north wall ...
+    floor = np.zeros(walls.shape, bool)
+    floor[40:60, 30:150] = True
+    fs_plain = lidar_free_space(floor, obst, grid=grid)
+    piece = np.zeros(walls.shape, bool)
+    piece[8:12, 80:100] = True  # ... with the wall between them standing alone (1 m)
+    low = upper = tall = piece & obst
+    fs = lidar_free_space(floor, obst, grid=grid, bands=HeightBands(low, upper, tall))
+    assert fs.walls[piece & obst].all()
+    none = np.zeros_like(obst)
+    fs_table = lidar_free_space(floor, obst, grid=grid, bands=HeightBands(none, upper, none))
+    assert not fs_table.walls[piece & obst].any()  # seen at one height only: a table's edge, not a wall
+    assert fs_plain.walls[piece & obst].all()  # with no heights, a thin long piece is a wall
