@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 
 from panav.errors import InputError
@@ -61,3 +62,32 @@ def test_list_routes_of_a_map_and_of_a_topology_file(small_mapdir, tmp_path):
                                 "edges": [[e.a, e.b] for e in b.edges]}))
     by_file = list_routes(topo, "office_1", "WC_1", PlanOptions(k=2))
     assert 1 <= len(by_file.rows) <= 2 and all(r["length_m"] is None for r in by_file.rows)
+
+
+def _slot(path):
+    """A 6 x 0.35 m slot between walls: a floor with no room in it."""
+    from panav.synth.conditions import write_cloud
+
+    rng = np.random.default_rng(0)
+    n, L, w = 100_000, 6.0, 0.35
+    parts = [np.column_stack([rng.uniform(0, L, n), rng.uniform(0, w, n), np.zeros(n)])]
+    for x0, y0, x1, y1 in ((0, 0, L, 0), (0, w, L, w), (0, 0, 0, w), (L, 0, L, w)):
+        t = rng.uniform(0, 1, n // 2)
+        parts.append(np.column_stack([x0 + (x1 - x0) * t, y0 + (y1 - y0) * t, rng.uniform(0, 2.6, n // 2)]))
+    return write_cloud(path, np.vstack(parts).astype(np.float32))
+
+
+def test_a_build_that_finds_no_room_leaves_the_pictures_it_looked_at_and_names_them(tmp_path, cli):
+    src = _slot(tmp_path / "slot.ply")
+    code, _, err = cli("build", src, "--rooms", "auto", "--up", "z", "-o", tmp_path / "M")
+    assert code == 2 and "no free area large enough for a room" in err
+    diag = tmp_path / "M-diagnostics"
+    assert f"{diag}/" in err and {"top_view.png", "traversable.png"} <= {p.name for p in diag.iterdir()}
+    assert not (tmp_path / "M").exists()  # nothing half-written where the bundle was to go
+    code, _, err = cli("build", src, "--rooms", "auto", "--up", "z", "-o", tmp_path / "M")
+    assert code == 2 and f"{diag}/" in err  # the next run replaces its own pictures
+    mine = tmp_path / "N-diagnostics"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("mine")
+    code, _, err = cli("build", src, "--rooms", "auto", "--up", "z", "-o", tmp_path / "N")
+    assert code == 2 and "N-diagnostics" not in err and [p.name for p in mine.iterdir()] == ["notes.txt"]

@@ -55,6 +55,13 @@ class EmptyDataError(InputError):
     """A source holds no usable points (empty area, room with no valid rows)."""
 
 
+class RoomsNotFoundError(EmptyDataError):
+    """``--rooms auto`` found no region large enough for a room; ``maps`` holds the maps it looked at (the first
+    pass's :class:`~panav.maps.MetricMaps`), for the diagnostic pictures."""
+
+    maps = None
+
+
 class UnknownRoomError(InputError):
     """A room name that the scene does not have."""
 

@@ -142,8 +142,18 @@ def build(ctx: typer.Context,
                  room_tolerance_m=room_tolerance, maps=merge(MapParams(), **maps),
                  segment=merge(SegmentOptions(), **segment), topology=merge(TopologyOptions(), **topology_))
     t0 = time.perf_counter()
-    with progress_bar(ctx) as prog:
-        res = build_bundle(source, opts, progress=prog)
+    from ..errors import RoomsNotFoundError
+
+    try:
+        with progress_bar(ctx) as prog:
+            res = build_bundle(source, opts, progress=prog)
+    except RoomsNotFoundError as exc:  # the pictures of what was looked at, in a folder the message names
+        from ..pipeline.build import diagnostics_dir, write_diagnostics
+
+        where = write_diagnostics(exc.maps, diagnostics_dir(output)) if exc.maps is not None else None
+        if where is not None:
+            exc.message = f"{exc.message}; the maps it looked at are in {where}/ (top_view.png, traversable.png)"
+        raise
     t1 = time.perf_counter()
     write_bundle(res, output, force=force)
     t2 = time.perf_counter()

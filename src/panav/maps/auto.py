@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import EmptyDataError, PanavWarning
+from ..errors import EmptyDataError, PanavWarning, RoomsNotFoundError
 from ..ingest.scan import RoomPolygon, merge_rooms, split_scene
 from ..ingest.scene import Scene
 from .metric import MetricMaps, build_maps
@@ -108,8 +108,9 @@ def auto_rooms(scene: Scene, *, map_options: dict | None = None, segment_options
 
     Raises
     ------
-    EmptyDataError
-        No region large enough for a room (with the sparse-scan advice when it applies).
+    RoomsNotFoundError
+        No region large enough for a room (with the sparse-scan advice when it applies); it holds the maps
+        looked at.
     """
     whole = merge_rooms(scene)
     maps = build_maps(whole, progress=progress, **(map_options or {}))
@@ -117,7 +118,10 @@ def auto_rooms(scene: Scene, *, map_options: dict | None = None, segment_options
         progress("segment rooms", 0, 1)
     if maps.lidar is not None:  # a lidar map: the room space its walls enclose, furniture included; no lintel
         # is seen by a sensor under door height, so openings are told from doors by their width alone
-        seg = segment_free_space(maps.lidar.room_space, grid=maps.grid, **(segment_options or {}))
+        try:
+            seg = segment_free_space(maps.lidar.room_space, grid=maps.grid, **(segment_options or {}))
+        except EmptyDataError as exc:
+            raise _not_found(f"{exc.message} in the lidar map's enclosed floor", exc.hint, maps) from exc
         return _finish(scene, whole, maps, seg, None, tolerance_m)
     advice = _check_density(maps, whole, (segment_options or {}).get("resolution_m"))
     over = overhead_map(whole, maps.grid, maps.floor_z)
@@ -134,11 +138,17 @@ def auto_rooms(scene: Scene, *, map_options: dict | None = None, segment_options
                                  **(segment_options or {}))
     except EmptyDataError as exc:
         if advice is None:
-            raise
-        raise EmptyDataError(f"{exc.message}: the scan is too sparse for this resolution", hint=advice) from exc
+            raise _not_found(exc.message, exc.hint, maps) from exc
+        raise _not_found(f"{exc.message}: the scan is too sparse for this resolution", advice, maps) from exc
     if progress:
         progress("segment rooms", 1, 1)
     return _finish(scene, whole, maps, seg, found_glass, tolerance_m)
+
+
+def _not_found(message: str, hint: str | None, maps: MetricMaps) -> RoomsNotFoundError:
+    err = RoomsNotFoundError(message, hint=hint)
+    err.maps = maps
+    return err
 
 
 def _finish(scene: Scene, whole: Scene, maps: MetricMaps, seg: Segmentation, found_glass, tolerance_m: float):

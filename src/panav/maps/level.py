@@ -465,6 +465,8 @@ def find_storeys(scene: Scene) -> Storeys:
             continue
         merged.append(i)
     zs = [z0 + (i + 0.5) * layer_bin_m for i in merged]
+    if not zs:  # no layer stands out of the walls around it (a scan mostly of walls): one storey, its lowest layer
+        return Storeys((z0 + (first + 0.5) * layer_bin_m,), (None,))
     floors, ceilings = [zs[0]], []
     k = 1
     while k < len(zs):

@@ -284,7 +284,7 @@ def cloud_kind(points: np.ndarray, floor_z: float, *, window_points: int = 2_000
     fl = np.zeros(shape, bool)
     f = np.abs(pts[:, 2] - floor_z) < 0.08
     fl[ij[f, 0], ij[f, 1]] = True
-    footprint = ndimage.binary_fill_holes(ndimage.binary_closing(any_pt, structure=np.ones((5, 5), bool)))
+    footprint = ndimage.binary_fill_holes(ndimage.binary_closing(any_pt, structure=np.ones((5, 5), bool)) | any_pt)
     cover = float(fl.sum()) / max(1, int(footprint.sum()))
     lidar = (ppv < voxel_filtered_per_voxel or (ppv < lidar_points_per_voxel and cover < lidar_floor_share)
              or cover < bare_floor_share)

@@ -455,6 +455,33 @@ def _build_from_map(source, opts: BuildOptions, *, progress=None) -> BuildResult
                        {"read_s": t1 - t0, "rooms_s": t2 - t1, "maps_s": t3 - t2}, input_kind="map")
 
 
+DIAGNOSTICS_KIND = "diagnostics"
+
+
+def diagnostics_dir(mapdir: str | os.PathLike) -> Path:
+    """Where a failed build of ``mapdir`` leaves its pictures: the sibling folder ``MAPDIR-diagnostics``."""
+    p = Path(mapdir)
+    return p.with_name(p.name + "-diagnostics")
+
+
+def write_diagnostics(maps, folder: str | os.PathLike) -> Path | None:
+    """Write the pictures of the maps a failed ``--rooms auto`` looked at (``top_view.png``, ``traversable.png``
+    and, for a lidar map, ``free_space.png``) as the folder ``folder``, whole and atomically; None when ``folder``
+    holds something other than an earlier run's diagnostics (a user's folder is never touched)."""
+    from .. import render
+    from .._io import atomic_dir, panav_kind
+
+    folder = Path(folder)
+    if folder.exists() and panav_kind(folder) != DIAGNOSTICS_KIND:
+        return None
+    with atomic_dir(folder, kind=DIAGNOSTICS_KIND, force=True) as tmp:
+        render.save_png(render.top_view_image(maps), tmp / "top_view.png")
+        render.save_png(render.traversable_image(maps), tmp / "traversable.png")
+        if getattr(maps, "lidar", None) is not None:
+            render.save_png(render.lidar_free_space_image(maps.lidar), tmp / "free_space.png")
+    return folder
+
+
 def write_bundle(result: BuildResult | MapBundle, mapdir: str | os.PathLike, *, force: bool = False) -> Path:
     """Write a built bundle (and its further files) as the folder ``mapdir``, whole and atomically (``force``: it
     may replace another kind of panav output)."""
