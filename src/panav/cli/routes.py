@@ -86,6 +86,10 @@ def plan(ctx: typer.Context, mapdir: Path = typer.Argument(..., help="A map fold
           [(str(c.id) + ("" if c.kind == "route" else f" ({c.kind})"), f"{c.path.length_m:.1f}", c.path.length_cells,
             " -> ".join(c.rooms), *((tally.get(c.id, 0),) if tally else ()),
             f"selected ({p.selector})" if c.id == p.selected else "") for c in p.candidates])
+    for rooms, why in p.search.unrealised[:3]:  # routes left out: never in silence
+        say(f"  not realised: {' -> '.join(rooms)}: {why.split(': ', 1)[-1]}")
+    if len(p.search.unrealised) > 3:
+        say(f"  ... and {len(p.search.unrealised) - 3} more route(s) not realised (plan.json, search.routes)")
     b = p.baseline
     say(f"A* baseline: {b.length_m:.1f} m ({b.length_cells} cells); wrote {output}/plan.json, overview.png and "
         f"{len(p.candidates)} candidate picture(s) in {sum(v for k, v in p.timings.items() if k != 'total_s'):.2f} s; "

@@ -6,6 +6,12 @@ path visits the rooms in order, never enters another room, and crosses each port
 (door or junction) where it is cheapest. It does not pass through room centroids on
 the way. Start and goal are the centres of r0 and rn, moved to the nearest cell the
 route can reach when the centre is blocked (clutter, inflation); the path says so.
+
+When the rooms alone do not connect (the robot's inflation splits a corridor segment whose
+way round clips a neighbouring room's corner), the route is realised again over its rooms
+and the cells within ``clip_m`` of them, with no order: the path is kept when it visits the
+route's rooms in the route's order (:data:`clip_m`), so that a route the A* baseline can walk
+is never lost.
 """
 from __future__ import annotations
 
@@ -22,6 +28,8 @@ from .costmap import Costmap
 from .routes import close_names
 from .._geometry import simplify, simplify_tol_default  # noqa: F401  (re-exported: panav.planning.simplify)
 crop_margin = 4  # [cells] around the rooms of a route
+clip_m = 0.6  # [m] a route's path may clip other rooms' cells this close to its own rooms when its rooms alone
+              # do not connect
 
 
 @dataclass(frozen=True)
@@ -223,8 +231,32 @@ class PathPlanner:
         cost = self.costmap.cost[rs, cs]
         order = lut[self.maps.room_id[rs, cs] + 1]
         order[~np.isfinite(cost)] = -1
-        return self._run(rooms, cost, order, rs, cs, infos[0], infos[-1], order == 0, order == len(ids) - 1,
-                         use_order=True)
+        try:
+            return self._run(rooms, cost, order, rs, cs, infos[0], infos[-1], order == 0, order == len(ids) - 1,
+                             use_order=True)
+        except NoRouteError as strict:
+            if len(set(rooms)) < len(rooms):  # a room twice: the order grid cannot say which visit a cell is
+                raise
+            path = self._clipping(rooms, cost, order, rs, cs, infos)
+            if path is None:
+                raise strict from None
+            return path
+
+    def _clipping(self, rooms, cost, order, rs, cs, infos) -> MetricPath | None:
+        """The route over its rooms' cells and those within :data:`clip_m` of them, in no fixed order; kept when it
+        visits the route's rooms in order (None otherwise)."""
+        inroute = order >= 0
+        near = ndimage.distance_transform_edt(~inroute) * self.grid.resolution <= clip_m
+        allowed = (inroute | near) & np.isfinite(cost)
+        sub = np.where(allowed, cost, np.inf).astype(np.float32)
+        try:
+            path = self._run(rooms, sub, allowed, rs, cs, infos[0], infos[-1], allowed & (order == 0),
+                             allowed & (order == len(rooms) - 1), use_order=False)
+        except NoRouteError:
+            return None
+        seen = [n for n in self.rooms_along(path.cells) if n in rooms]
+        visits = tuple(n for i, n in enumerate(seen) if i == 0 or n != seen[i - 1])
+        return path if visits == tuple(rooms) else None
 
     def baseline(self, start: str, goal: str) -> MetricPath:
         """The paper's A* baseline: start centre to goal centre, ignoring rooms."""

@@ -94,6 +94,17 @@ class Plan:
         return replace(self, candidates=cands, selector=selection.selector, selected=selection.selected,
                        selection=record, timings=dict(self.timings))
 
+    def examined_routes(self) -> list[dict]:
+        """Every route the search examined, shortest by the room graph first, and what became of it: ``candidate``
+        (with its id), ``detour`` (of which route) or ``not realised`` (why: the passage that is blocked, or the
+        rooms that do not connect on the map)."""
+        ids = {c.rooms: c.id for c in self.candidates if c.kind == ROUTE}
+        out = [{"route": list(r.rooms), "status": "candidate", "candidate": ids.get(r.rooms)}
+               for r in self.search.routes]
+        out += [{"route": list(a), "status": "detour", "detour_of": list(b)} for a, b in self.search.rejected]
+        out += [{"route": list(a), "status": "not realised", "reason": why} for a, why in self.search.unrealised]
+        return out
+
     def to_dict(self) -> dict:
         """plan.json (version 2): the plan, with the selector's record under ``selection``."""
         d = {"version": PLAN_VERSION, "start": self.start, "goal": self.goal, "instruction": self.instruction,
@@ -105,7 +116,9 @@ class Plan:
              "search": {"rule": self.search.rule, "examined": self.search.examined, "bound": self.search.bound,
                         "metric_overlap": self.search.metric,
                         "rejected_detours": [{"route": list(a), "detour_of": list(b)}
-                                             for a, b in self.search.rejected]},
+                                             for a, b in self.search.rejected],
+                        "unrealised": [{"route": list(a), "reason": why} for a, why in self.search.unrealised],
+                        "routes": self.examined_routes()},
              "params": self.params, "timings": {k: round(v, 4) for k, v in self.timings.items()},
              "selection": dict(self.selection)}
         return d
@@ -150,14 +163,8 @@ def plan_routes(maps: MetricMaps, graph: nx.Graph, start: str, goal: str, *, ins
 
     def cells_of(rooms):
         if rooms not in realised:
-            from ..errors import NoRouteError
-
-            try:
-                realised[rooms] = planner.realise(rooms)
-            except NoRouteError:
-                realised[rooms] = None
-        p = realised[rooms]
-        return None if p is None else p.cells
+            realised[rooms] = planner.realise(rooms)  # a NoRouteError's message is listed with the route
+        return realised[rooms].cells
 
     for end in (start, goal):  # a room with no passage at all: say which and where, not "widen --transit"
         planner.room(end)
@@ -244,7 +251,8 @@ def load_plan(path) -> Plan:
         search = RouteSearch([Route(c.rooms, c.path.length_m) for c in cands if c.kind == ROUTE], int(s.get("examined", 0)),
                              str(s.get("rule", "")), s.get("bound"),
                              rejected=[(tuple(r["route"]), tuple(r["detour_of"])) for r in s.get("rejected_detours", [])],
-                             metric=bool(s.get("metric_overlap", False)))
+                             metric=bool(s.get("metric_overlap", False)),
+                             unrealised=[(tuple(r["route"]), str(r["reason"])) for r in s.get("unrealised", [])])
         plan = Plan(str(d["start"]), str(d["goal"]), str(d.get("instruction", "")), grid, cands, base, search,
                     dict(d.get("params", {})), dict(d.get("timings", {})), d.get("selector"),
                     None if d.get("selected") is None else int(d["selected"]),

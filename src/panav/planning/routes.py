@@ -75,6 +75,7 @@ class RouteSearch:
     seconds: float = 0.0
     rejected: list[tuple[tuple[str, ...], tuple[str, ...]]] = field(default_factory=list)  # (detour, of route)
     metric: bool = False  # True when the overlap test used metric paths
+    unrealised: list[tuple[tuple[str, ...], str]] = field(default_factory=list)  # (route, why it cannot be walked)
 
 
 def close_names(name: str, names: Sequence[str]) -> str:
@@ -176,8 +177,9 @@ def candidate_routes(graph: nx.Graph, start: str, goal: str, *, k: int = 5, tran
     overlap : float, keyword-only
         Overlap fraction above which a route is a detour.
     path_cells : callable, optional, keyword-only
-        rooms -> (K, 2) metric path cells (or None if it cannot be realised). With it the
-        overlap is measured on metric paths and unrealisable routes are skipped.
+        rooms -> (K, 2) metric path cells; None or a NoRouteError (its message the reason) when it cannot be
+        realised. With it the overlap is measured on metric paths, and routes that cannot be realised are
+        left out of the candidates and listed, with their reason, in ``unrealised``.
     resolution : float, keyword-only
         Cell side [m] of those paths.
     max_examined, time_limit_s : keyword-only
@@ -199,10 +201,15 @@ def candidate_routes(graph: nx.Graph, start: str, goal: str, *, k: int = 5, tran
     cells: dict[tuple[str, ...], np.ndarray] = {}
     out = RouteSearch([], 0, rule, metric=path_cells is not None)
     seen: set[tuple[str, ...]] = set()
+    why: dict[tuple[str, ...], str] = {}
 
     def cells_of(r: tuple[str, ...]):
         if r not in cells:
-            cells[r] = path_cells(r)
+            try:
+                cells[r] = path_cells(r)
+            except NoRouteError as exc:  # the reason is listed with the route
+                cells[r] = None
+                why[r] = exc.message
         return cells[r]
 
     for route in iter_routes(graph, start, goal, transit=transit):
@@ -210,8 +217,8 @@ def candidate_routes(graph: nx.Graph, start: str, goal: str, *, k: int = 5, tran
         if route.rooms in seen:
             continue
         seen.add(route.rooms)
-        if path_cells is not None and cells_of(route.rooms) is None:
-            pass  # cannot be realised on the map: skipped
+        if path_cells is not None and cells_of(route.rooms) is None:  # cannot be realised: listed with its reason
+            out.unrealised.append((route.rooms, why.get(route.rooms, "cannot be realised on the map")))
         else:
             detour_of = None
             for p in accepted:

@@ -1,0 +1,85 @@
+"""No candidate is lost in silence: a route A* can walk is realised; one that cannot be is listed with its reason."""
+from __future__ import annotations
+
+import json
+
+import networkx as nx
+import numpy as np
+import pytest
+
+from panav.maps.grid import Grid
+from panav.maps.metric import MapParams, MetricMaps, RoomInfo
+from panav.planning import plan_routes
+
+RES = 0.05  # [m]
+
+
+def _floor(*, pillar_gap_cells: int = 3) -> tuple[MetricMaps, nx.Graph]:
+    """room_7 opens onto hallway_5, which runs east into hallway_3 and room_9. A pillar stands in hallway_5 with only
+    ``pillar_gap_cells`` of it free beside the pillar; below that gap, an alcove typed room (room_x) opens wide onto
+    the corridor: the robot's way round the pillar clips the alcove's edge. hallway_9 stands apart."""
+    H, W = 90, 250
+    room = np.full((H, W), -1, np.int32)
+    free = np.zeros((H, W), bool)
+    boxes = {"room_7": (2, 19, 10, 50), "hallway_5": (20, 41, 2, 200), "hallway_3": (20, 41, 200, 245),
+             "room_x": (41, 80, 70, 140), "room_9": (42, 70, 210, 240), "hallway_9": (83, 88, 150, 200)}
+    names = list(boxes)
+    for i, (r0, r1, c0, c1) in enumerate(boxes.values()):
+        room[r0:r1, c0:c1] = i
+        free[r0:r1, c0:c1] = True
+    free[19, 25:42] = True  # room_7's door
+    room[19, 25:42] = 0
+    free[41, 218:232] = True  # room_9's door
+    room[41, 218:232] = 4
+    free[41, 140:218] = False  # the wall between the corridor and room_9
+    free[20:41 - pillar_gap_cells, 100:112] = False  # the pillar
+    grid = Grid(RES, (0.0, 0.0), (H, W))
+    infos = []
+    for i, n in enumerate(names):
+        r, c = np.argwhere((room == i) & free).mean(axis=0)
+        cell = tuple(int(v) for v in np.argwhere((room == i) & free)[
+            np.argmin(np.sum((np.argwhere((room == i) & free) - [r, c]) ** 2, axis=1))])
+        x, y = grid.cell_to_world(cell[0], cell[1])
+        infos.append(RoomInfo(n, "hallway" if n.startswith("hallway") else "office", i, (float(x), float(y)), cell,
+                              (0.0, 0.0, 1.0, 1.0), 100, int((room == i).sum())))
+    maps = MetricMaps(grid, np.zeros((H, W, 3), np.uint8), free & (room >= 0), room,
+                      np.zeros((H, W), np.float32), tuple(infos), 0.0, MapParams(resolution=RES))
+    g = nx.Graph()
+    for r in infos:
+        g.add_node(r.name, type=r.type, pos=r.center_m)
+    g.add_edges_from([("room_7", "hallway_5"), ("hallway_5", "hallway_3"), ("hallway_3", "room_9"),
+                      ("hallway_5", "room_x")])
+    return maps, g
+
+
+def test_a_corridor_split_by_the_robot_s_size_is_walked_round_the_alcove_it_clips():
+    maps, g = _floor()
+    plan = plan_routes(maps, g, "room_7", "room_9", k=3)
+    assert [c.rooms for c in plan.candidates] == [("room_7", "hallway_5", "hallway_3", "room_9")]
+    assert plan.candidates[0].path.length_m <= plan.baseline.length_m * 1.1  # the A* baseline's way, not a detour
+    assert plan.search.unrealised == []
+    listed = plan.to_dict()["search"]["routes"]
+    assert listed == [{"route": ["room_7", "hallway_5", "hallway_3", "room_9"], "status": "candidate",
+                       "candidate": 0}]
+
+
+def test_a_route_that_truly_cannot_be_walked_is_listed_with_its_reason(tmp_path):
+    from panav.errors import NoRouteError
+    from panav.planning import load_plan, save_plan
+
+    maps, g = _floor()
+    g.add_edge("room_7", "room_x")  # a passage the map does not have
+    g.add_edges_from([("room_7", "hallway_9"), ("hallway_9", "hallway_3")])
+    plan = plan_routes(maps, g, "room_7", "room_9", k=3)
+    assert [c.rooms for c in plan.candidates] == [("room_7", "hallway_5", "hallway_3", "room_9")]
+    (route, why), = plan.search.unrealised
+    assert route == ("room_7", "hallway_9", "hallway_3", "room_9") and "hallway_9" in why
+    save_plan(plan, tmp_path / "plan.json")
+    d = json.loads((tmp_path / "plan.json").read_text())
+    statuses = {tuple(r["route"]): r["status"] for r in d["search"]["routes"]}
+    assert statuses[route] == "not realised"
+    assert load_plan(tmp_path / "plan.json").search.unrealised == plan.search.unrealised
+    with pytest.raises(NoRouteError):  # no gap at all beside the pillar and no alcove: no route
+        m2, g2 = _floor(pillar_gap_cells=0)
+        m2.traversable[41:80, 70:140] = False
+        plan_routes(m2, g2, "room_7", "room_9", k=3)
