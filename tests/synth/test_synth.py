@@ -173,3 +173,18 @@ def test_bad_options():
         generate_building("small", archetype="pyramid")
     with pytest.raises(InputError, match="spacing"):
         generate_building("small", spacing_m=0)
+
+
+def test_synth_writes_the_forms_a_robot_s_owner_brings_and_build_reads_them(tmp_path, cli):
+    """--format pcd: a lidar SLAM map and its TUM trajectory (as FAST-LIO saves them); --format map: a robot's 2-D
+    map (map.yaml + map.pgm, as slam_toolbox saves it). Each builds with no option."""
+    code, out, err = cli("synth", tmp_path / "d", "--preset", "small", "--seed", "2", "--format", "pcd,map")
+    assert code == 0, err
+    pcd, traj, yaml = (tmp_path / "d" / p for p in ("lidar/map.pcd", "lidar/trajectory.tum", "robot_map/map.yaml"))
+    assert pcd.is_file() and traj.is_file() and yaml.is_file() and "map.pcd" in out
+    from PIL import Image
+
+    img = np.asarray(Image.open(yaml.with_suffix(".pgm")))
+    assert {0, 205, 254} <= set(np.unique(img).tolist())  # occupied, unknown and free, trinary
+    assert cli("build", pcd, "--rooms", "auto", "--trajectory", traj, "-o", tmp_path / "P")[0] == 0
+    assert cli("build", yaml, "-o", tmp_path / "M")[0] == 0

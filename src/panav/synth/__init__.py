@@ -9,7 +9,7 @@ from .archetypes import ARCHETYPE_HELP, ARCHETYPES
 from .building import PRESETS, Preset, SynthBuilding, SynthRoom, generate_building
 from .writers import format_rows, write_mat, write_ply_scan, write_s3dis
 
-SYNTH_FORMATS = ("s3dis", "mat", "ply")
+SYNTH_FORMATS = ("s3dis", "mat", "ply", "pcd", "map")  #: pcd: a lidar SLAM map; map: a robot's 2-D map
 
 
 def synthesize(out: str | os.PathLike, *, preset: str = "small", archetype: str | None = None, seed: int = 0,
@@ -41,6 +41,17 @@ def synthesize(out: str | os.PathLike, *, preset: str = "small", archetype: str 
         if "ply" in formats:
             ply, rooms = write_ply_scan(b, tmp / "scan", seed=seed)
             written["ply"], written["rooms_file"] = final(ply), final(rooms)
+        if "pcd" in formats:  # what FAST-LIO / LIO-SAM saves: the map and the trajectory
+            from .lidar import simulate
+
+            m = simulate(b, "vlp16", seed=seed)
+            (tmp / "lidar").mkdir()
+            written["pcd"] = final(m.write_pcd(tmp / "lidar" / "map.pcd"))
+            written["trajectory"] = final(m.write_tum(tmp / "lidar" / "trajectory.tum"))
+        if "map" in formats:  # what slam_toolbox saves: the robot's own 2-D map
+            from .lidar import robot_grid_map
+
+            written["map"] = final(robot_grid_map(b, tmp / "robot_map", seed=seed))
         write_json_atomic(tmp / "truth.json", b.truth)
         written["truth"] = str(out / "truth.json")
         write_json_atomic(tmp / "episodes.json", {"episodes": paper_episodes(b.truth, area_dir=f"maps/{area}")})

@@ -78,3 +78,24 @@ def cast(occ, lo, size, poses, dirs, spin, max_range):
                 face[n] = axis
                 cosi[n] = abs(dx) if axis == 0 else abs(dy) if axis == 1 else abs(dz)
     return pts, face, cosi
+
+
+@njit(cache=True)
+def trace_free(free, x0, y0, x1, y1, res, H):
+    """Mark in ``free`` (bool (H, W), row 0 north, grid corner at the origin) the cells a segment (x0, y0) ->
+    (x1, y1) [m] crosses before its end (a half-cell step; the end cell is left to the caller)."""
+    W = free.shape[1]
+    n = int(math.hypot(x1 - x0, y1 - y0) / (0.5 * res))
+    for k in range(n):
+        t = k / max(n, 1)
+        col = int(math.floor((x0 + t * (x1 - x0)) / res))
+        row = H - 1 - int(math.floor((y0 + t * (y1 - y0)) / res))
+        if 0 <= row < H and 0 <= col < W:
+            free[row, col] = True
+
+
+@njit(cache=True)
+def trace_all(free, starts, ends, res, H):
+    """:func:`trace_free` for every segment (``starts``, ``ends``: float64 (N, 2) [m])."""
+    for i in range(starts.shape[0]):
+        trace_free(free, starts[i, 0], starts[i, 1], ends[i, 0], ends[i, 1], res, H)

@@ -244,3 +244,62 @@ def simulate(building, sensor: str | Sensor = "vlp16", *, mount_m: float | None 
     _, first = np.unique((key[:, 0] * ny + key[:, 1]) * nz + key[:, 2], return_index=True)
     first = np.sort(first)
     return LidarMap(pts[first].astype(np.float32), inten[first].astype(np.float32), poses, s)
+
+
+planar_height_m = 0.25  # [m] a 2-D lidar's height on a base (a TurtleBot's, a Nav2 robot's)
+planar_range_m = 12.0  # [m] its range
+planar_step_deg = 0.5  # [deg] between its beams
+
+
+def robot_grid_map(building, out_dir, *, resolution: float = 0.05, speckle: float = 0.01, seed: int = 0,
+                   name: str = "map") -> Path:
+    """Write the 2-D map a robot's laser SLAM (slam_toolbox, GMapping, Cartographer 2-D) would save of ``building``:
+    a planar lidar at :data:`planar_height_m` carried along :func:`trajectory`; every cell a beam crossed is free,
+    every cell it ended on occupied, the rest unknown; ``speckle`` of the free cells left unknown (single pixels,
+    as SLAM maps have them). ``name.yaml`` + ``name.pgm`` (map_server's trinary, unknown 205, atomically) in
+    ``out_dir``; returns the YAML's path. Seeded."""
+    import io
+
+    from PIL import Image
+
+    from .._io import write_bytes_atomic, write_text_atomic
+
+    scene = building.scene()
+    dense = np.concatenate([r.points for r in scene.rooms]).astype(np.float64)
+    floor_z = float(building.truth["floor_z"])
+    xy = trajectory(building)
+    poses = np.column_stack([xy, np.full(len(xy), floor_z + planar_height_m)])
+    occ, lo = _voxels(dense)
+    az = np.radians(np.arange(0.0, 360.0, planar_step_deg))
+    dirs = np.column_stack([np.cos(az), np.sin(az), np.zeros(len(az))])
+    rng = np.random.default_rng(seed)
+    _k = lazy_module("panav.synth._lidar_kernels")
+    pts, _, _ = _k.cast(occ, lo, voxel_m, poses, dirs, rng.uniform(0, math.radians(planar_step_deg), len(poses)),
+                        planar_range_m)
+    start = np.repeat(poses[:, :2], len(dirs), axis=0)
+    hit = np.isfinite(pts[:, 0])
+    end = np.where(hit[:, None], pts[:, :2], start + np.tile(dirs[:, :2], (len(poses), 1)) * planar_range_m)
+    o = np.floor((np.vstack([dense[:, :2].min(axis=0), end.min(axis=0)]).min(axis=0) - 0.5) / resolution) * resolution
+    top = np.vstack([dense[:, :2].max(axis=0), end.max(axis=0)]).max(axis=0) + 0.5
+    W, H = (int(math.ceil(v)) for v in (top - o) / resolution)
+    free = np.zeros((H, W), np.bool_)
+    _k.trace_all(free, np.ascontiguousarray(start - o), np.ascontiguousarray(end - o), resolution, H)
+    img = np.full((H, W), 205, np.uint8)
+    img[free] = 254
+    col = np.floor((pts[hit, 0] - o[0]) / resolution).astype(np.int64)
+    row = H - 1 - np.floor((pts[hit, 1] - o[1]) / resolution).astype(np.int64)
+    ok = (row >= 0) & (row < H) & (col >= 0) & (col < W)
+    img[row[ok], col[ok]] = 0
+    cells = np.flatnonzero(img.ravel() == 254)
+    if speckle > 0 and cells.size:
+        img.ravel()[rng.choice(cells, int(speckle * cells.size), replace=False)] = 205
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    buf = io.BytesIO()
+    Image.fromarray(img, mode="L").save(buf, format="PPM")
+    write_bytes_atomic(out / f"{name}.pgm", buf.getvalue())
+    yaml = out / f"{name}.yaml"
+    write_text_atomic(yaml, f"image: {name}.pgm\nmode: trinary\nresolution: {resolution}\n"
+                            f"origin: [{o[0]:.6f}, {o[1]:.6f}, 0.0]\nnegate: 0\noccupied_thresh: 0.65\n"
+                            "free_thresh: 0.196\n")
+    return yaml
