@@ -40,6 +40,7 @@ nav:
   - How-tos:
       - Your own building: howto/own-scan.md
       - The robot (Nav2): howto/nav2.md
+      - Your robot's lidar map: howto/lidar-map.md
       - S3DIS and Table II: howto/s3dis.md
       - VLM servers and profiles: howto/vlm.md
       - Many episodes on Ray: howto/ray.md

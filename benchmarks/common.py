@@ -38,7 +38,8 @@ def best_of(fn, repeat: int = 3) -> float:
     return best
 
 
-#: the speed benchmarks' floor plan: panav 0.1's lattice, so that their figures stay comparable across releases
+#: the speed benchmarks' floor plan: the ring archetype (corridors along the facades, blocks of rooms between them),
+#: so that their figures stay comparable across releases
 #: (grid cells per point depend on the plan; the privacy benchmark covers every archetype)
 SPEED_ARCHETYPE = "ring"
 

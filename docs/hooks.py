@@ -59,7 +59,7 @@ def on_page_markdown(markdown: str, page, config, files) -> str:
     if "<!-- panav:cli-reference -->" in markdown:
         from panav.cli.reference import markdown as cli_reference
 
-        markdown = markdown.replace("<!-- panav:cli-reference -->", cli_reference().split("\n", 2)[2])
+        markdown = markdown.replace("<!-- panav:cli-reference -->", cli_reference().split("\n", 4)[4])  # no 2nd heading
     if "<!-- panav:benchmark-table -->" in markdown:
         markdown = markdown.replace("<!-- panav:benchmark-table -->", _benchmark_table())
     if "<!-- panav:privacy-tables -->" in markdown:

@@ -236,7 +236,7 @@ def wings(counts: dict[str, int], rng: np.random.Generator) -> list[Region]:
 
 
 def ring(counts: dict[str, int], rng: np.random.Generator) -> list[Region]:
-    """panav 0.1's lattice: corridors along the facades and between blocks of rooms back to back."""
+    """Corridors along the facades and between blocks of rooms back to back (the speed benchmarks' floor)."""
     front, service = _split(counts)
     types = front + service
     rng.shuffle(types)
@@ -296,7 +296,7 @@ ARCHETYPE_HELP = {
     "double-loaded": "main corridor lined by offices, back corridor reached at both ends past service rooms only",
     "core": "offices along the facades, service core in the middle, one ring corridor",
     "wings": "S3DIS-like: two long corridors joined by cross corridors, a service block, lobbies at junctions",
-    "ring": "panav 0.1's lattice of corridors along the facades (low choice: offices line every corridor)",
+    "ring": "corridors along the facades, blocks of rooms between them (low choice: offices line every corridor)",
 }
 
 
