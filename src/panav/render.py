@@ -169,14 +169,21 @@ def _header(pil: Image.Image, text: str, font_px: int, *, legend: bool = True) -
     return canvas
 
 
-def _scaled_base(maps, max_side: int, room_labels: bool):
+def _scaled_base(maps, max_side: int, room_labels: bool, *, clear_of=(), clear_px: float = 0.0):
+    """The top view fitted to ``max_side`` with the room names; a name whose centre lies within ``clear_px`` of a
+    cell of ``clear_of`` (the start and goal markers) is written that far below it, so no marker hides it."""
     img = top_view_image(maps)
     pil = fit(img, max_side)
     s = pil.size[1] / img.shape[0]
     if room_labels:
-        arr = draw_labels(np.asarray(pil), [((r.center_cell[0] * s, r.center_cell[1] * s), r.name)
-                                            for r in maps.rooms])
-        pil = Image.fromarray(arr)
+        marks = [((c[0] + 0.5) * s, (c[1] + 0.5) * s) for c in clear_of if c is not None]
+        items = []
+        for r in maps.rooms:
+            y, x = r.center_cell[0] * s, r.center_cell[1] * s
+            if any(abs(y - my) < clear_px and abs(x - mx) < 3 * clear_px for my, mx in marks):
+                y += 1.6 * clear_px
+            items.append(((y, x), r.name))
+        pil = Image.fromarray(draw_labels(np.asarray(pil), items))
     return pil.convert("RGB"), s
 
 
@@ -258,7 +265,12 @@ def candidate_image(maps, cells: np.ndarray, *, label: str, start_cell=None, goa
     -------
     ndarray of uint8, shape (h, w, 3)
     """
-    pil, s = _scaled_base(maps, max_side, room_labels)
+    if len(cells):
+        start_cell = start_cell if start_cell is not None else cells[0]
+        goal_cell = goal_cell if goal_cell is not None else cells[-1]
+    long0 = max_side  # the fitted map's long side [px], at most max_side
+    pil, s = _scaled_base(maps, max_side, room_labels, clear_of=(start_cell, goal_cell),
+                          clear_px=2.5 * max(3, round(long0 / 220)))
     d = ImageDraw.Draw(pil)
     long = max(pil.size)
     width = max(3, round(long / 220))
@@ -266,8 +278,8 @@ def candidate_image(maps, cells: np.ndarray, *, label: str, start_cell=None, goa
     if len(pts) >= 2:
         d.line(pts, fill=color, width=width, joint="curve")
     if len(cells):
-        _marker(d, start_cell if start_cell is not None else cells[0], s, width * 2, START_RGB)
-        _marker(d, goal_cell if goal_cell is not None else cells[-1], s, width * 2, GOAL_RGB, square=True)
+        _marker(d, start_cell, s, width * 2, START_RGB)
+        _marker(d, goal_cell, s, width * 2, GOAL_RGB, square=True)
     font_px = max(16, long // 40)
     _scale_bar(d, pil.size, maps.grid.resolution / s, max(12, long // 60))
     return np.asarray(_header(pil, label, font_px))
@@ -278,7 +290,8 @@ def overview_image(maps, paths, *, room_labels: bool = True, max_side: int = max
 
     ``paths``: (label, cells, legend text) per candidate, drawn in :data:`CANDIDATE_RGB` order.
     """
-    pil, s = _scaled_base(maps, max_side, room_labels)
+    ends = (paths[0][1][0], paths[0][1][-1]) if paths and len(paths[0][1]) else ()
+    pil, s = _scaled_base(maps, max_side, room_labels, clear_of=ends, clear_px=3.5 * max(2, round(max_side / 300)))
     d = ImageDraw.Draw(pil)
     long = max(pil.size)
     width = max(2, round(long / 300))
@@ -498,4 +511,17 @@ def alignment_image(robot, walls_xy: np.ndarray, *, title: str = "", max_side: i
     pil = fit(img, max_side)
     if title:
         pil = _header(pil, title, max(12, pil.width // 60), legend=False)
-    return np.asarray(pil)
+    # the legend: what each colour is, in a strip below the map
+    size = max(12, pil.width // 60)
+    f = font(size)
+    items = [(ALIGN_WALL, "the scan's walls, moved by the transform found"), (ALIGN_OCCUPIED, "robot map: occupied"),
+             (ALIGN_FREE, "robot map: free"), (ALIGN_UNKNOWN, "robot map: unknown")]
+    band = int(size * 1.8)
+    out = Image.new("RGB", (pil.width, pil.height + band * len(items) + size // 2), (255, 255, 255))
+    out.paste(pil, (0, 0))
+    d = ImageDraw.Draw(out)
+    for i, (rgb, text) in enumerate(items):
+        y = pil.height + size // 2 + i * band
+        d.rectangle((size, y, 2 * size, y + size), fill=tuple(int(v) for v in rgb), outline=(0, 0, 0))
+        d.text((3 * size, y - size // 8), text, fill=(0, 0, 0), font=f)
+    return np.asarray(out)

@@ -87,8 +87,8 @@ def test_table_layout():
                       {}, oracle_agreement={"vlm": 0.67})
     md = table_markdown(summary, ["astar", "vlm", "oracle"])
     lines = [l for l in md.splitlines() if l.startswith("|")]
-    assert lines[0] == "| Method | Area_3 P_risk | Area_3 Distance |"
-    assert lines[2] == "| astar | 100.000 | 10 |" and lines[3] == "| vlm | 50.000 (50%) | 20 |"
+    assert lines[0] == "| Method | Area_3 P_risk | Area_3 Distance [m] (cells) |"
+    assert lines[2] == "| astar | 100.000 | 0.0 (10) |" and lines[3] == "| vlm | 50.000 (50%) | 0.0 (20) |"
     assert "vlm 0.67" in md
 
 

@@ -83,3 +83,18 @@ def test_a_route_that_truly_cannot_be_walked_is_listed_with_its_reason(tmp_path)
         m2, g2 = _floor(pillar_gap_cells=0)
         m2.traversable[41:80, 70:140] = False
         plan_routes(m2, g2, "room_7", "room_9", k=3)
+
+
+def test_a_clipped_corner_is_not_a_visit_in_the_rooms_a_path_lists():
+    from panav.planning.costmap import build_costmap
+    from panav.planning.paths import PathPlanner, excursion_max_m
+
+    maps, _ = _floor()
+    pl = PathPlanner(maps, build_costmap(maps.traversable, RES))
+    row = 40  # hallway_5's last row; room_x lies below it from column 70 to 139
+    dip = int(excursion_max_m / RES) - 4  # shorter than a visit
+    cells = np.array([(row, c) for c in range(60, 90)] + [(41, c) for c in range(90, 90 + dip)]
+                     + [(row, c) for c in range(90 + dip, 150)])
+    assert pl.rooms_along(cells) == ("hallway_5",)
+    long = np.array([(row, c) for c in range(60, 80)] + [(45, c) for c in range(80, 130)] + [(row, 131)])
+    assert pl.rooms_along(long) == ("hallway_5", "room_x", "hallway_5")  # a metre and more inside: a visit

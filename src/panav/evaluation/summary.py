@@ -116,18 +116,20 @@ def _f(v, d=2) -> str:
 
 
 def table_markdown(summary: Summary, methods: list[str]) -> str:
-    """The paper's Table II layout: one row per method; per area P_risk and Distance (cells)."""
+    """The paper's Table II layout: one row per method; per area P_risk and Distance [m] (the paper's cells in
+    brackets)."""
     areas = list(summary.areas)
-    head = "| Method | " + " | ".join(f"{a} P_risk | {a} Distance" for a in areas) + " |"
+    head = "| Method | " + " | ".join(f"{a} P_risk | {a} Distance [m] (cells)" for a in areas) + " |"
     sep = "|---|" + "---:|---:|" * len(areas)
-    lines = ["# Results (Table II layout): P_risk and distance [cells], summed over each area's episodes", "",
+    lines = ["# Results (Table II layout): P_risk and distance [m] (in cells, as the paper counts), summed over "
+             "each area's episodes", "",
              head, sep]
     for m in methods:
         cells = []
         for a in areas:
             v = summary.areas[a][m]
             ratio = "" if m == BASELINE or v.p_risk_vs_astar is None else f" ({100 * v.p_risk_vs_astar:.0f}%)"
-            cells.append(f"{v.p_risk:.3f}{ratio} | {v.length_cells}")
+            cells.append(f"{v.p_risk:.3f}{ratio} | {v.length_m:.1f} ({v.length_cells})")
         lines.append(f"| {m} | " + " | ".join(cells) + " |")
     lines += ["", "Percentages: P_risk relative to the A* baseline."]
     if summary.choice:

@@ -178,6 +178,9 @@ def _warn_alpha(image: Path, arr: np.ndarray, values: np.ndarray, **thresholds) 
                       stacklevel=3)
 
 
+IMAGE_SUFFIXES = (".pgm", ".png", ".ppm", ".pbm", ".bmp", ".jpg", ".jpeg", ".tif", ".tiff")  #: a map's image, not its YAML
+
+
 def load_map(path: str | os.PathLike, *, strict: bool = False, max_pixels: int | None = None,
              too_big_hint: str | None = None) -> GridMap:
     """Read a map_server map (YAML + image), as map_server would.
@@ -201,6 +204,11 @@ def load_map(path: str | os.PathLike, *, strict: bool = False, max_pixels: int |
     path = Path(path)
     if not path.is_file():
         raise InputError(f"no such file: {path}")
+    if path.suffix.lower() in IMAGE_SUFFIXES:  # the map's picture, not the map: its YAML says how to read it
+        beside = sorted(p.name for p in path.parent.glob("*.yaml"))[:3]
+        raise InputError(f"{path.name} is the map's image; give its YAML (map_server's description of it: resolution, "
+                         "origin, thresholds)", hint=f"e.g. {path.parent / beside[0]}" if beside else
+                         "map_saver writes NAME.yaml beside NAME.pgm")
     d = load_structured(path, max_bytes=max_yaml_bytes)
     if not isinstance(d, dict) or "image" not in d:
         raise DataFormatError(f"{path.name}: not a map_server map (no 'image' entry)",

@@ -120,6 +120,13 @@ class BuildOptions:
             self.segment.validate(map_resolution=self.maps.resolution)
         if self.storey is not None and not (isinstance(self.storey, int) and 1 <= self.storey <= 100):
             raise InputError(f"--storey must be a storey number from 1 (the lowest), got {self.storey!r}")
+        if self.rooms is not None and not self.auto_rooms and not Path(self.rooms).exists():
+            import difflib
+
+            near_auto = difflib.SequenceMatcher(None, str(self.rooms).lower(), ROOMS_AUTO).ratio() >= 0.6
+            raise InputError(f"no such rooms file: {self.rooms}",
+                             hint="did you mean --rooms auto (find the rooms)?" if near_auto else
+                             "give a rooms file (YAML/JSON: rooms: [{name, type, polygon}]) or --rooms auto")
         if self.cloud not in CLOUD_KINDS:
             raise InputError(f"--cloud must be one of {', '.join(CLOUD_KINDS)}, got {str(self.cloud)[:30]!r}")
         if self.trajectory is not None and not Path(self.trajectory).is_file():

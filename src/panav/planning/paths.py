@@ -28,6 +28,8 @@ from .costmap import Costmap
 from .routes import close_names
 from .._geometry import simplify, simplify_tol_default  # noqa: F401  (re-exported: panav.planning.simplify)
 crop_margin = 4  # [cells] around the rooms of a route
+excursion_max_m = 1.0  # [m] a path inside another room for less than this, between two stretches in one room, clips
+                       # its corner: not a visit
 clip_m = 0.6  # [m] a route's path may clip other rooms' cells this close to its own rooms when its rooms alone
               # do not connect
 
@@ -287,13 +289,20 @@ class PathPlanner:
                           path.start_moved_m, path.goal_moved_m)
 
     def rooms_along(self, cells: np.ndarray) -> tuple[str, ...]:
-        """The rooms a cell path (K, 2) passes through, in order (consecutive repeats merged)."""
+        """The rooms a cell path (K, 2) passes through, in order (consecutive repeats merged); a corner of a room
+        clipped for less than :data:`excursion_max_m` on the way through another (A -> B -> A) is not a visit."""
         rid = self.maps.room_id[cells[:, 0], cells[:, 1]]
         rid = rid[rid >= 0]
         if rid.size == 0:
             return ()
-        keep = np.concatenate([[True], rid[1:] != rid[:-1]])
-        return tuple(self.maps.rooms[int(i)].name for i in rid[keep])
+        start = np.flatnonzero(np.concatenate([[True], rid[1:] != rid[:-1]]))
+        runs = rid[start]
+        length = np.diff(np.append(start, rid.size)) * self.grid.resolution
+        short = np.zeros(len(runs), bool)
+        short[1:-1] = (length[1:-1] < excursion_max_m) & (runs[:-2] == runs[2:])
+        runs = runs[~short]
+        keep = np.concatenate([[True], runs[1:] != runs[:-1]])
+        return tuple(self.maps.rooms[int(i)].name for i in runs[keep])
 
     def _run(self, rooms, cost, order, rs, cs, a, b, first_mask, last_mask, *, use_order) -> MetricPath:
         """A* between the (moved) centres of rooms a and b on a crop (rs, cs) of the map."""
