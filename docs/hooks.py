@@ -5,11 +5,13 @@
 - ``benchmarks.md``: ``<!-- panav:benchmark-table -->`` becomes the table of the last ``make bench``
   (``benchmarks/results.json``), ``<!-- panav:privacy-tables -->`` the privacy benchmark's tables.
 - ``changelog.md``: ``<!-- panav:changelog -->`` becomes ``CHANGELOG.md``.
-- anywhere: ``<!-- panav:table NAME -->`` becomes the ``table_md`` of the result NAME in ``benchmarks/results.json``.
+- anywhere: ``<!-- panav:table NAME -->`` becomes the ``table_md`` of the result NAME in ``benchmarks/results.json``;
+  numpydoc roles (``:class:`x` ``) in the API pages become cross-references.
 """
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -68,3 +70,17 @@ def on_page_markdown(markdown: str, page, config, files) -> str:
         text = (ROOT / "CHANGELOG.md").read_text()
         markdown = markdown.replace("<!-- panav:changelog -->", text.split("\n", 1)[1])
     return markdown
+
+
+# numpydoc's Sphinx roles (:class:`~panav.maps.AutoRooms`, :func:`x`) as mkdocstrings renders them, raw; made
+# cross-references that mkdocs-autorefs resolves (a name it does not know stays code, without a link)
+_ROLE = re.compile(r":(?:py:)?(?:class|func|meth|mod|data|attr|exc|obj|const):<code>(~?)([^<]+?)</code>")
+
+
+def on_page_content(html: str, page, config, files) -> str:
+    def ref(m: re.Match) -> str:
+        ident = m.group(2).strip().lstrip(".")
+        title = ident.rsplit(".", 1)[-1] if m.group(1) else ident
+        return f'<autoref identifier="{ident}" optional><code>{title}</code></autoref>'
+
+    return _ROLE.sub(ref, html)
