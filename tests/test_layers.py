@@ -44,3 +44,47 @@ def test_the_package_version_is_the_projects():
     text = (ROOT / "pyproject.toml").read_text()
     assert f'version = "{panav.__version__}"' in text
     assert f"## [{panav.__version__}]" in (ROOT / "CHANGELOG.md").read_text()
+
+
+def _import_graph():
+    """panav's modules and whom each imports (every import, deferred ones inside functions too), from the source."""
+    import ast
+
+    import networkx as nx
+
+    src = ROOT / "src"
+    g = nx.DiGraph()
+
+    def exists(name):
+        p = src / name.replace(".", "/")
+        return p.with_suffix(".py").is_file() or (p / "__init__.py").is_file()
+
+    for path in (src / "panav").rglob("*.py"):
+        parts = list(path.relative_to(src).with_suffix("").parts)
+        is_pkg = parts[-1] == "__init__"
+        mod = ".".join(parts[:-1] if is_pkg else parts)
+        pkg = mod if is_pkg else mod.rsplit(".", 1)[0]
+        for node in ast.walk(ast.parse(path.read_text())):
+            targets = []
+            if isinstance(node, ast.ImportFrom):
+                base = pkg.split(".")[:len(pkg.split(".")) - (node.level - 1)] if node.level else []
+                t = ".".join(base + ([node.module] if node.module else [])) if node.level else (node.module or "")
+                targets = [t] + [f"{t}.{a.name}" for a in node.names]
+            elif isinstance(node, ast.Import):
+                targets = [a.name for a in node.names]
+            for t in targets:
+                if t.startswith("panav") and t != mod and exists(t):
+                    g.add_edge(mod, t)
+    return g
+
+
+def test_no_two_modules_import_each_other():
+    """No import cycle between modules, deferred imports included (a package's ``__init__``, which re-exports its
+    modules lazily, is not a module of its own here)."""
+    import networkx as nx
+
+    g = _import_graph()
+    pkgs = [n for n in g if (ROOT / "src" / n.replace(".", "/") / "__init__.py").is_file()]
+    g.remove_nodes_from(pkgs)
+    assert list(nx.simple_cycles(g)) == []
+    assert "panav.selection.selectors" not in nx.descendants(g, "panav.selection.base")

@@ -13,35 +13,12 @@ from typing import Any, Iterator
 import numpy as np
 
 
+from ._state import MARKER, cache_dir, read_marker  # noqa: F401  (re-exported: panav._io.cache_dir ...)
+
 def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
     return mask
-
-
-def cache_dir(*parts: str) -> Path:
-    """panav's cache folder (created on demand).
-
-    ``$PANAV_CACHE_DIR``, else ``$XDG_CACHE_HOME/panav``, else ``~/.cache/panav``,
-    with ``parts`` appended. Never inside a dataset (it may be read-only).
-    """
-    root = os.environ.get("PANAV_CACHE_DIR")
-    if root:
-        base = Path(root)
-    else:
-        xdg = os.environ.get("XDG_CACHE_HOME")
-        base = Path(xdg) / "panav" if xdg else Path.home() / ".cache" / "panav"
-    path = base.joinpath(*parts)
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-    except OSError:  # the cache is an optimisation: without it panav is only slower
-        import warnings
-
-        from .errors import CacheWarning
-
-        warnings.warn(f"panav's cache folder {base} is not a writable folder; going on without the cache "
-                      "(set PANAV_CACHE_DIR to a writable folder)", CacheWarning, stacklevel=1)
-    return path
 
 
 cache_max_default = 2 * 1024 ** 3  # [bytes] the cache is pruned (least recently used first) above this
@@ -220,7 +197,6 @@ def write_json_atomic(target: str | os.PathLike, obj: Any, *, indent: int | None
     write_text_atomic(target, to_json(obj, indent=indent))
 
 
-MARKER = ".panav-output"  #: the file inside every folder panav writes as a whole
 MARKER_VERSION = 2  #: 2: the marker lists the files panav wrote (0.1's named the kind only)
 TEMPORARY = "temporary"  #: the kind of a folder panav is still writing (a leftover when a run was killed)
 #: the files each kind of output holds (glob patterns, relative): what a 0.1 marker (no manifest) vouches for, and
@@ -254,27 +230,6 @@ def write_marker(folder: Path, kind: str, *, files: list[str] | None = None, tar
     if target is not None:
         d["target"] = target
     write_text_atomic(folder / MARKER, json.dumps(d) + "\n")
-
-
-def read_marker(path: str | os.PathLike) -> dict | None:
-    """The marker of a folder panav wrote (a dict with ``kind`` and, since 0.2, ``files``), or None.
-
-    Only a marker panav wrote counts: a JSON object naming panav as its tool and a kind. An empty or
-    hand-made marker file does not make a folder panav's.
-    """
-    marker = Path(path) / MARKER
-    try:
-        if not marker.is_file() or marker.stat().st_size > 16 * 1024 * 1024:
-            return None
-        d = json.loads(marker.read_text(encoding="utf-8"))
-    except (ValueError, OSError, UnicodeDecodeError, RecursionError):
-        return None
-    if not isinstance(d, dict) or d.get("tool") != "panav" or not isinstance(d.get("kind"), str):
-        return None
-    files = d.get("files")
-    if files is not None and not (isinstance(files, list) and all(isinstance(f, str) for f in files)):
-        return None
-    return d
 
 
 def panav_kind(path: str | os.PathLike) -> str | None:

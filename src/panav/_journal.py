@@ -64,7 +64,7 @@ def _alive(pid: int, started: str | None) -> bool:
 
 def journal_dir() -> Path | None:
     """The journal's folder, or None when panav has no writable state folder."""
-    from ._io import cache_dir
+    from ._state import cache_dir
 
     import warnings
 
@@ -137,7 +137,7 @@ def remove_owned(folder: Path) -> bool:
     """Remove a panav output folder file by file from its own manifest (its marker), then the folders they were in
     once empty; returns True when the folder went. A file not in the manifest stays, and so does its folder; a manifest entry
     that leads out of the folder (``..``, an absolute path, a link to a folder elsewhere) is never followed."""
-    from ._io import MARKER, read_marker
+    from ._state import MARKER, read_marker
 
     m = read_marker(folder)
     if m is None or m.get("files") is None:

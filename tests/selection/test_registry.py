@@ -37,7 +37,7 @@ def test_every_name_comes_from_the_registry():
 def test_the_selection_input_is_immutable_and_its_copies_share_the_work(inp, monkeypatch):
     with pytest.raises(dataclasses.FrozenInstanceError):
         inp.plan = None
-    import panav.selection.registry as reg
+    import panav.selection.base as reg
 
     calls = []
     real = reg.exposure_layer

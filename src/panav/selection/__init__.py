@@ -1,6 +1,7 @@
 """Stage 5, selection: choose one candidate of a :class:`~panav.planning.Plan`.
 
-Every selector is registered by name in :data:`REGISTRY` (:mod:`.registry`); the
+Every selector is registered by name in :data:`REGISTRY` (the protocol in :mod:`.base`, the
+lookup in :mod:`.registry`); the
 built-ins are in :mod:`.selectors`: ``shortest``, ``privacy`` (offline exposure rule),
 ``vlm`` (the paper's VLM vote), ``privacy-path`` and ``privacy-path-vlm`` (one least-cost
 path on length + lambda x exposure, with rule or VLM room weights). A selector returns an

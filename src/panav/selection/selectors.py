@@ -22,7 +22,7 @@ from ..planning import (PRIVACY_PATH, Candidate, budgeted_privacy_path, max_deto
 from .backend import public_url
 from .parse import json_objects
 from .privacy import WEIGHTS, room_weights
-from .registry import FAIL_ERROR, REGISTRY, Selection, SelectionInput, register, run_selector  # noqa: F401 (REGISTRY: re-exported with the built-ins in it)
+from .base import FAIL_ERROR, REGISTRY, Selection, SelectionInput, register  # noqa: F401 (REGISTRY: re-exported with the built-ins in it)
 from .vlm import build_messages, collect_samples, load_prompts, quorum_failure, run_votes, vote_record
 
 
@@ -54,7 +54,7 @@ def _fallback(inp: SelectionInput, failure: str, what: str) -> Selection:
     if opts.on_vlm_failure == FAIL_ERROR:
         raise VLMError(f"{what} failed ({opts.vlm.model} at {where}): {failure}",
                        hint="check --vlm-base-url and --vlm-model, or use --on-vlm-failure privacy|shortest")
-    return run_selector(opts.on_vlm_failure, inp)
+    return REGISTRY[opts.on_vlm_failure].run(inp)  # a built-in needing no model (checked with the options)
 
 
 @register("vlm", help="the paper's method: a vision-language model votes among the route pictures", needs_vlm=True)
