@@ -1,18 +1,21 @@
-"""Issue 19: ``build --rooms auto`` under real scan conditions, against the truth of a synthetic floor.
+"""Issue 19 (seeds and types: issue 32): ``build --rooms auto`` under real scan conditions, against the truth.
 
-The area3 floor (double-loaded, seed 3, 4 cm spacing) as an unlabelled scan, through the user's
+The area3 floor (double-loaded, 4 cm spacing; seeds 3-7, each case's worst seed shown) as an unlabelled scan, through the user's
 path (:func:`panav.pipeline.build_bundle`: levelling, storeys, glass, then the segmentation),
 clean and under each condition of :mod:`panav.synth.conditions`: tilted 1-3 deg (rolled and
-pitched), 2-3 cm noise, thinned to 5 and 10 cm spacing (built at the resolution the sparse-scan
+pitched), turned 0.4 rad in its frame (with and without 1 cm noise), 1-3 cm noise, thinned to 5 and 10 cm spacing (built at the resolution the sparse-scan
 warning advises), intensity only and no colour at all, a dozen people in the corridors, two
 closed doors, a glass wall over a sill, a second storey above, and PCD (binary, x y z
 intensity as FAST-LIO writes it) and E57 (a posed scan) copies. Each case: mean room IoU,
 rooms at IoU >= 0.5, door recall (:mod:`panav.evaluation.segmentation`), and what the user is
 told (the warnings' classes and first words).
 
+Each case also counts its mistyped rooms (a room whose region is typed hallway, or a corridor's typed room) and
+how many of them the build marked uncertain (``Region.type_uncertain``, rooms.yaml's comment).
+
 Targets: tilt <= 3 deg, noise <= 3 cm, 10 cm spacing and the colourless copies score within
-0.03 (mean room IoU) of the clean floor; every other case ends right (within 0.03) or with a
-warning that names its problem.
+0.03 (mean room IoU) of the clean floor on every seed; every other case ends right (within 0.03) or with a
+warning that names its problem; no room mistyped without the mark.
 """
 from __future__ import annotations
 
@@ -29,6 +32,20 @@ from common import Result
 WITHIN = 0.03  # mean room IoU of a case against the clean floor's
 
 
+def _turned(xyz: np.ndarray, truth: dict, yaw: float) -> tuple[np.ndarray, dict]:
+    """The cloud and its truth turned by ``yaw`` [rad] about z (about the origin)."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    R = np.array([[c, -s], [s, c]])
+    out = xyz.copy()
+    out[:, :2] = xyz[:, :2] @ R.T
+    t = json.loads(json.dumps(truth))
+    for r in t["rooms"]:
+        r["footprint_m"] = (np.asarray(r["footprint_m"]) @ R.T).round(4).tolist()
+    for d in t["doors"]:
+        d["center_m"] = (np.asarray(d["center_m"]) @ R.T).round(4).tolist()
+    return out, t
+
+
 def _cases(xyz, rgb, truth, tmp: Path) -> list[tuple[str, Path, dict, str]]:
     """(label, file, build options, what is expected: 'same' or the problem a warning must name)."""
     from panav.synth import conditions as C
@@ -38,10 +55,21 @@ def _cases(xyz, rgb, truth, tmp: Path) -> list[tuple[str, Path, dict, str]]:
     out = []
 
     def ply(label, x, c=rgb, intensity=None, expect="same", plan_from=None, **opts):
-        p = C.write_cloud(tmp / f"{label}.ply", x, c, intensity)
+        p = C.write_cloud(tmp / f"{label.replace('/', '_')}.ply", x, c, intensity)
         out.append((label, p, dict(opts, plan_from=plan_from) if plan_from else opts, expect))
 
     ply("clean", xyz)
+    for yaw, sigma in ((0.4, 0.0), (0.4, 0.01), (0.0, 0.01)):  # a floor turned in its frame, 1 cm noise
+        x = xyz
+        if sigma:
+            x, _ = C.noise(x, rgb, sigma_m=sigma, seed=1)
+        label = " ".join(filter(None, [f"turned {yaw:g} rad" if yaw else "", f"noise {sigma * 100:.0f} cm" if sigma
+                                       else ""]))
+        if yaw:
+            x, turned = _turned(x, truth, yaw)
+            ply(label, x, truth=turned)
+        else:
+            ply(label, x)
     for r, p in ((1.0, 0.0), (0.0, 2.0), (2.1, 2.1), (3.0, 0.0)):
         x, _ = C.tilt(xyz, rgb, roll_deg=r, pitch_deg=p)
         ply(f"tilt {np.hypot(r, p):.1f} deg (roll {r:g}, pitch {p:g})", x)
@@ -87,7 +115,24 @@ def _cases(xyz, rgb, truth, tmp: Path) -> list[tuple[str, Path, dict, str]]:
     return out
 
 
-def run() -> list[dict]:
+SEEDS = (3, 4, 5, 6, 7)  # the area3 floor (double-loaded) under five seeds: each case's worst seed is shown
+
+
+def _mistyped(seg, s, truth: dict) -> tuple[int, int]:
+    """(true rooms whose region has the wrong kind, hallway or not; of those, how many are marked uncertain)."""
+    regions = {r.name: r for r in seg.regions}
+    wrong = flagged = 0
+    for r in truth["rooms"]:
+        found = regions.get(s.match.get(r["name"]) or "")
+        if found is None or (found.type == "hallway") == (r["type"] == "hallway"):
+            continue
+        wrong += 1
+        flagged += found.type_uncertain
+    return wrong, flagged
+
+
+def _one_seed(seed: int) -> list[dict]:
+    warnings.simplefilter("ignore")
     from panav.evaluation.segmentation import score_segmentation
     from panav.maps.metric import MapParams
     from panav.maps.segment import SegmentOptions
@@ -98,12 +143,13 @@ def run() -> list[dict]:
     rows = []
     with tempfile.TemporaryDirectory() as td:
         tmp = Path(td)
-        w = synthesize(tmp / "floor", preset="area3", seed=3, formats=("ply",))
+        w = synthesize(tmp / "floor", preset="area3", seed=seed, formats=("ply",))
         truth = json.loads(Path(w["truth"]).read_text())
         xyz, rgb = C.read_cloud(w["ply"])
-        for label, path, opts, expect in _cases(xyz, rgb, truth, tmp):  # loop over cases (~18 builds)
+        for label, path, opts, expect in _cases(xyz, rgb, truth, tmp):  # loop over cases (~21 builds)
             res = opts.get("resolution")
             opts = dict(opts)
+            case_truth = opts.pop("truth", truth)
             o = BuildOptions(rooms="auto", cache=False, glass=opts.get("glass", True),
                              **({"maps": MapParams(resolution=res), "segment": SegmentOptions(resolution_m=res)}
                                 if res else {}))
@@ -112,26 +158,54 @@ def run() -> list[dict]:
                 warnings.simplefilter("always")
                 built = build_bundle(path, o)
             sec = time.perf_counter() - t0
-            s = score_segmentation(built.found.segmentation, truth["rooms"], truth["doors"])
+            s = score_segmentation(built.found.segmentation, case_truth["rooms"], case_truth["doors"])
             told = sorted({f"{type(x.message).__name__}: {str(x.message)[:90]}" for x in seen
                            if type(x.message).__name__ not in ("ScanNoteWarning",)})
             if opts.get("plan_from"):  # a plan out of the room behind a closed door: what does the user hear?
                 told.append(_plan_error(built.bundle, s.match.get(opts["plan_from"])))
+            wrong, flagged = _mistyped(built.found.segmentation, s, case_truth)
             scan = built.bundle.scan or {}
-            rows.append({"case": label, "expect": expect, "points": built.n_points, "seconds": round(sec, 2),
-                         "mean_room_iou": round(s.mean_room_iou, 4), "share_iou_50": round(s.share_iou_50, 3),
-                         "door_recall": round(s.door_recall, 3), "rooms_found": s.rooms_found,
-                         "rooms_true": s.rooms_true, "told": told,
+            rows.append({"case": label, "seed": seed, "expect": expect, "points": built.n_points,
+                         "seconds": round(sec, 2), "mean_room_iou": round(s.mean_room_iou, 4),
+                         "share_iou_50": round(s.share_iou_50, 3), "door_recall": round(s.door_recall, 3),
+                         "rooms_found": s.rooms_found, "rooms_true": s.rooms_true, "told": told,
+                         "mistyped": wrong, "mistyped_marked": flagged,
                          "tilt_found_deg": (scan.get("level") or {}).get("tilt_deg"),
                          "storeys": (scan.get("storeys") or {}).get("floors_z"), "colour": scan.get("colour")})
     clean = rows[0]["mean_room_iou"]
     for r in rows:
         r["delta_iou"] = round(r["mean_room_iou"] - clean, 4)
-        same = abs(r["delta_iou"]) <= WITHIN
-        named = r["expect"] != "same" and any(r["expect"] in t for t in r["told"])
-        r["outcome"] = "right" if same else ("warned" if named else "SILENTLY WRONG")
-        if r["expect"] == "reference":
-            r["outcome"] = "reference (" + ("right" if same else "wrong") + ")"
+    return rows
+
+
+def run() -> list[dict]:
+    """Every case on every seed (two processes), then per case: the mean over the seeds and the worst seed."""
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(2, mp_context=mp.get_context("spawn")) as pool:
+        per_seed = [r for part in pool.map(_one_seed, SEEDS) for r in part]
+    rows = []
+    for case in dict.fromkeys(r["case"] for r in per_seed):  # the cases in their order
+        runs = [r for r in per_seed if r["case"] == case]
+        worst = min(runs, key=lambda r: r["delta_iou"] if r["expect"] == "same" else r["mean_room_iou"])
+        told = sorted({t for r in runs for t in r["told"]})
+        row = {"case": case, "expect": runs[0]["expect"], "seeds": [r["seed"] for r in runs],
+               "mean_room_iou": round(float(np.mean([r["mean_room_iou"] for r in runs])), 4),
+               "share_iou_50": round(float(np.mean([r["share_iou_50"] for r in runs])), 3),
+               "door_recall": round(float(np.mean([r["door_recall"] for r in runs])), 3),
+               "delta_iou": round(float(np.mean([r["delta_iou"] for r in runs])), 4),
+               "worst": {k: worst[k] for k in ("seed", "mean_room_iou", "delta_iou", "rooms_found", "rooms_true")},
+               "mistyped": sum(r["mistyped"] for r in runs), "mistyped_marked": sum(r["mistyped_marked"] for r in runs),
+               "told": told, "runs": runs}
+        same = all(abs(r["delta_iou"]) <= WITHIN for r in runs)
+        named = row["expect"] != "same" and any(row["expect"] in t for t in told)
+        silent_type = row["mistyped"] > row["mistyped_marked"]
+        row["outcome"] = ("right" if same and not silent_type else "warned" if named
+                          else "SILENTLY WRONG" + (" (types)" if same else ""))
+        if row["expect"] == "reference":
+            row["outcome"] = "reference (" + ("right" if same else "wrong") + ")"
+        rows.append(row)
     return rows
 
 
@@ -158,12 +232,15 @@ def _short(told: str) -> str:
 
 
 def _table(rows) -> str:
-    lines = ["| case | mean room IoU | vs clean | IoU >= 0.5 | door recall | rooms found / true | what the user is "
-             "told | outcome |", "|---|---:|---:|---:|---:|---:|---|---|"]
+    lines = [f"| case | mean room IoU ({len(SEEDS)} seeds) | worst seed: IoU (vs clean) | IoU >= 0.5 | door recall | "
+             "mistyped rooms (marked uncertain) | what the user is told | outcome |",
+             "|---|---:|---:|---:|---:|---:|---|---|"]
     for r in rows:
-        told = "; ".join(_short(t) for t in r["told"]) or "-"
-        lines.append(f"| {r['case']} | {r['mean_room_iou']:.3f} | {r['delta_iou']:+.3f} | {r['share_iou_50']:.2f} | "
-                     f"{r['door_recall']:.2f} | {r['rooms_found']} / {r['rooms_true']} | {told} | {r['outcome']} |")
+        told = "; ".join(sorted({_short(t) for t in r["told"]})) or "-"
+        w = r["worst"]
+        lines.append(f"| {r['case']} | {r['mean_room_iou']:.3f} | seed {w['seed']}: {w['mean_room_iou']:.3f} "
+                     f"({w['delta_iou']:+.3f}) | {r['share_iou_50']:.2f} | {r['door_recall']:.2f} | "
+                     f"{r['mistyped']} ({r['mistyped_marked']}) | {told} | {r['outcome']} |")
     return "\n".join(lines)
 
 
@@ -197,13 +274,14 @@ def bench_conditions() -> list[Result]:
     cost = bench_prepare_cost()
     by = {r["case"]: r for r in rows}
     target_cases = [c for c in by if c.startswith(("tilt", "noise", "thinned to 10", "intensity", "no colour"))]
-    worst = max(target_cases, key=lambda c: abs(by[c]["delta_iou"]))
-    silent = [r["case"] for r in rows if r["outcome"] == "SILENTLY WRONG"]
-    details = {"cases": rows, "table_md": _table(rows), "clean_mean_room_iou": rows[0]["mean_room_iou"]}
+    worst = max(target_cases, key=lambda c: abs(by[c]["worst"]["delta_iou"]))
+    silent = [r["case"] for r in rows if r["outcome"].startswith("SILENTLY WRONG")]
+    details = {"cases": rows, "table_md": _table(rows), "clean_mean_room_iou": rows[0]["mean_room_iou"],
+               "seeds": list(SEEDS)}
     return [
         Result(19, "scan conditions: worst of tilt <= 3 deg, noise <= 3 cm, 10 cm, colourless (IoU vs clean)",
-               by[worst]["delta_iou"], "", f"within {WITHIN}", abs(by[worst]["delta_iou"]) <= WITHIN,
-               details=details | {"worst_case": worst}),
+               by[worst]["worst"]["delta_iou"], "", f"within {WITHIN} on every seed",
+               abs(by[worst]["worst"]["delta_iou"]) <= WITHIN, details=details | {"worst_case": worst}),
         Result(19, "scan conditions: cases silently wrong", float(len(silent)), "", "0", not silent,
                details={"silent": silent}),
         Result(19, f"levelling + storeys of a {cost['points'] / 1e6:.1f} M-point scan", cost["level_storeys_s"], "s",

@@ -98,8 +98,11 @@ def robot_map_layer(maps, alignment: dict | None, *, frame_offset_m=None) -> np.
     return img
 
 
-def area_data(maps, *, frame_offset_m=None, alignment: dict | None = None) -> dict:
+def area_data(maps, *, frame_offset_m=None, alignment: dict | None = None, segmentation: dict | None = None) -> dict:
     """The map part of a page: extent [m], image layers, rooms and the room-lookup grid.
+
+    ``segmentation``: scene.json's record of ``--rooms auto``; a room whose type it holds uncertain says so
+    (``type_doubt``) where the pointer names the room.
 
     ``frame_offset_m``: a georeferenced scan's shift (scene.json); the pointer then also
     reads in the scan's own coordinates. ``alignment``: scene.json's record; after ``panav align
@@ -124,12 +127,14 @@ def area_data(maps, *, frame_offset_m=None, alignment: dict | None = None) -> di
         layers.append({"id": "robot", "name": "robot map (aligned)", "src": _data_uri(robot, "png"), "on": False})
     step = max(1, int(np.ceil(max(H, W) / room_grid_max)))
     grid = maps.room_id[::step, ::step].astype(np.int16)
+    doubts = {d["name"]: d["type_doubt"] for d in (segmentation or {}).get("regions", []) if d.get("type_doubt")}
     off = [float(v) for v in (frame_offset_m or (0.0, 0.0))[:2]]
     return {"extent": [round(v, 4) for v in extent], "resolution": g.resolution,
             "frame_offset": off if any(off) else None,
             "layers": layers,
             "rooms": [{"id": r.id, "name": r.name, "type": r.type, "center": [round(r.center_m[0], 3),
                                                                              round(r.center_m[1], 3)]}
+                      | ({"type_doubt": doubts[r.name]} if r.name in doubts else {})
                       for r in maps.rooms],
             "room_grid": {"rows": int(grid.shape[0]), "cols": int(grid.shape[1]), "cell_m": step * g.resolution,
                           "data": base64.b64encode(grid.tobytes()).decode()}}
@@ -211,7 +216,8 @@ def write_plan_report(outdir: str | os.PathLike, bundle, plan: PlanFile) -> Path
     """Write ``outdir/report.html`` for one plan (its map bundle and its plan.json record)."""
     E, mask = _exposure_for(bundle, plan)
     title = f"panav plan: {plan.start} -> {plan.goal}"
-    area = area_data(bundle.maps, frame_offset_m=bundle.frame_offset_m, alignment=bundle.alignment)
+    area = area_data(bundle.maps, frame_offset_m=bundle.frame_offset_m, alignment=bundle.alignment,
+                     segmentation=bundle.segmentation)
     exposure = {c.id: polyline_exposure(E, bundle.maps.grid, c.waypoints_m) for c in plan.candidates}
     data = {"kind": "plan", "title": title, "areas": {"map": area},
             "episodes": [episode_data(plan, area="map", title=title, exposure=exposure,
@@ -235,7 +241,8 @@ def write_evaluation_report(outdir: str | os.PathLike, results: Results) -> Path
             bundles[name] = load_bundle(ref.path if ref else name)
         folder = plan_path.parent
         if name not in areas:
-            areas[name] = area_data(bundles[name].maps, frame_offset_m=bundles[name].frame_offset_m)
+            areas[name] = area_data(bundles[name].maps, frame_offset_m=bundles[name].frame_offset_m,
+                                    segmentation=bundles[name].segmentation)
         layer = folder / "risk_layer.png"
         pareto = (folder / "pareto.png").read_bytes() if (folder / "pareto.png").is_file() else None
         ep = episode_data(plan, area=name, title=f"{name}: {row.start} -> {row.goal}", pareto_png=pareto,

@@ -168,6 +168,10 @@ def build(ctx: typer.Context,
         n_hall = sum(r.type == "hallway" for r in regions)
         say(f"  found     {len(regions) - n_hall} rooms and {n_hall} hallway segments, {len(passages)} passages; "
             f"outlines in {output / 'rooms.yaml'}")
+        unsure = [r for r in regions if r.type_uncertain]
+        if unsure:
+            say(f"  unsure    {len(unsure)} type(s): " + "; ".join(f"{r.name} ({r.type_doubt})" for r in unsure[:4])
+                + (f"; and {len(unsure) - 4} more" if len(unsure) > 4 else "") + " (marked in rooms.yaml)")
         say(f"            check rooms.png, correct names and types in rooms.yaml (or `panav label {output}`), "
             f"then: panav build {source} --rooms {output / 'rooms.yaml'} -o NEWDIR")
     tm = res.timings_s

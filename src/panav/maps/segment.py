@@ -88,6 +88,9 @@ speck_max_m2 = 0.25  # [m2] free specks up to this size are dropped
 grow_m = 0.1  # [m] regions grow this far into walls before they are traced
 hall_width_max_default = 3.0  # [m] widest corridor
 hall_elongation_default = 3.0  # area / width^2 of a corridor, at least
+type_width_band = 0.25  # a region within this share of the width limit of it is near the corridor rule ...
+type_elongation_band = 0.5  # ... within this share of the elongation limit ...
+type_uncertain_below = 0.5  # ... and a type whose confidence is under this is reported uncertain
 hall_segment_min_m2 = 2.0  # [m2] smaller corridor pieces join a neighbour
 hall_segment_max_m = 10.0  # [m] longer corridor arms are cut into segments (S3DIS-like), clear of doors
 cut_clearance_m = 0.5  # [m] a cut keeps this far from any doorway onto the arm
@@ -134,6 +137,11 @@ class Region:
         For a hallway segment, the corridor it is a segment of (``corridor_1``): the connected
         corridor region before it was split at junctions and every ``hall_segment_max_m``, as
         hand-drawn ground truths (ipa's) draw a corridor; empty for rooms.
+    type_confidence : float
+        How clearly its region met or missed the corridor rules, 0-1 (:func:`type_confidence`): under
+        :data:`type_uncertain_below` the type may be wrong either way, and ``type_doubt`` says why.
+    type_doubt : str
+        The rule it nearly met or nearly missed (``width 2.8 m, near the 3.0 m corridor limit``); empty when sure.
     """
 
     name: str
@@ -143,6 +151,12 @@ class Region:
     center_m: tuple[float, float]
     polygon_m: np.ndarray
     corridor: str = ""
+    type_confidence: float = 1.0
+    type_doubt: str = ""
+
+    @property
+    def type_uncertain(self) -> bool:
+        return self.type_confidence < type_uncertain_below
 
 
 @dataclass(frozen=True)
@@ -916,7 +930,9 @@ def segmentation_dict(seg: Segmentation, options: dict | None = None) -> dict:
     return {"method": "distance-transform cores + watershed (panav.maps.segment)",
             "options": {k: float(v) for k, v in (options or {}).items()},
             "regions": [{"name": r.name, "type": r.type, "area_m2": round(r.area_m2, 2), "width_m": round(r.width_m, 2),
-                         "center_m": [round(v, 3) for v in r.center_m]} | ({"corridor": r.corridor} if r.corridor else {})
+                         "center_m": [round(v, 3) for v in r.center_m], "type_confidence": r.type_confidence}
+                        | ({"corridor": r.corridor} if r.corridor else {})
+                        | ({"type_doubt": r.type_doubt} if r.type_doubt else {})
                         for r in seg.regions],
             "passages": [{"a": p.a, "b": p.b, "kind": p.kind, "center_m": [round(v, 3) for v in p.center_m],
                           "width_m": round(p.width_m, 2)} for p in seg.passages]}
@@ -1012,15 +1028,53 @@ def segment_free_space(traversable: np.ndarray, *, grid: Grid, resolution_m: flo
         elong = np.concatenate([[0.0], area / np.maximum(width[1:], res) ** 2])
     hall = (width <= hall_width_max_m) & (elong >= hall_elongation) & (degree >= 2)
     hall[0] = False
+    confidence = type_confidence(width, elong, degree, hall_width_max_m=hall_width_max_m,
+                                 hall_elongation=hall_elongation)
     whole = labels
     labels, hall = _split_corridors(labels, hall, np.maximum(width / res, 1.0), depth, hall_segment_min_m2 / cell,
                                     hall_segment_max_m / res, cut_clearance_m / res)
     parent = np.zeros(int(labels.max()) + 1, np.int64)  # each segment's region before the corridors were split
     parent[labels.ravel()] = whole.ravel()
-    return _finish(labels, hall, depth, grid, k, res, parent)
+    return _finish(labels, hall, depth, grid, k, res, parent, confidence)
 
 
-def _finish(labels, hall, depth, grid: Grid, k: int, res: float, parent: np.ndarray) -> Segmentation:
+def type_confidence(width_m: np.ndarray, elongation: np.ndarray, degree: np.ndarray, *, hall_width_max_m: float,
+                    hall_elongation: float) -> tuple[np.ndarray, list[str]]:
+    """How clearly each region met (a hallway) or missed (a room) the corridor rules, and the rule it came
+    nearest to, per region (index 0 unused).
+
+    A region is a hallway when it is narrow (``width_m`` <= ``hall_width_max_m``), long (``elongation`` >=
+    ``hall_elongation``) and joins two others or more (``degree``). Each rule's margin is scaled to its own
+    band (a quarter of the width limit, half the elongation limit, one neighbour); a hallway's confidence is
+    its smallest margin (every rule must hold), a room's the largest (one failed rule is enough), clipped to 0-1.
+
+    Returns
+    -------
+    confidence : ndarray of float, shape (n + 1,)
+    doubt : list of str
+        The nearest rule in words where the confidence is under :data:`type_uncertain_below`, else "".
+    """
+    mw = (hall_width_max_m - width_m) / (type_width_band * hall_width_max_m)
+    me = (elongation - hall_elongation) / (type_elongation_band * hall_elongation)
+    md = (degree - 1.5) * 2.0
+    margins = np.stack([mw, me, md])
+    hall = (margins > 0).all(axis=0)
+    conf = np.where(hall, margins.min(axis=0), (-margins).max(axis=0))
+    conf = np.clip(np.nan_to_num(conf, nan=1.0), 0.0, 1.0)
+    doubt = []
+    for j in range(len(conf)):  # loop over regions (tens): the words for the rule nearest its limit
+        if conf[j] >= type_uncertain_below:
+            doubt.append("")
+            continue
+        k = int(np.argmin(np.abs(margins[:, j])))
+        doubt.append([f"width {width_m[j]:.1f} m, near the {hall_width_max_m:g} m corridor limit",
+                      f"length {elongation[j]:.1f} widths, near the {hall_elongation:g} a corridor needs",
+                      f"joins {int(degree[j])} regions"][k])
+    return conf, doubt
+
+
+def _finish(labels, hall, depth, grid: Grid, k: int, res: float, parent: np.ndarray,
+            confidence: tuple[np.ndarray, list[str]] | None = None) -> Segmentation:
     n = int(labels.max())
     cell = res * res
     # grow into the walls (not into other regions' free cells)
@@ -1062,8 +1116,10 @@ def _finish(labels, hall, depth, grid: Grid, k: int, res: float, parent: np.ndar
         new_id[j] = len(regions)
         cx, cy = to_world(mr[j], mc[j])[0]
         corridor = corridors.setdefault(int(parent[j]), f"corridor_{len(corridors) + 1}") if hall[j] else ""
+        conf, doubt = (1.0, "") if confidence is None else (float(confidence[0][parent[j]]),
+                                                              confidence[1][parent[j]])
         regions.append(Region(f"{rtype}_{counters[rtype]}", rtype, float(count[j] * cell), float(width[j]),
-                              (float(cx), float(cy)), poly, corridor))
+                              (float(cx), float(cy)), poly, corridor, round(conf, 3), doubt))
     final = np.where(grown > 0, new_id[grown], NO_REGION).astype(np.int32)
     passages = []
     for (a, b), r, cl, d in _boundary_pieces(np.where(labels > 0, new_id[labels] + 1, 0), depth):

@@ -266,7 +266,8 @@ def build_bundle(source: str | os.PathLike, options: BuildOptions | None = None,
         from ..maps.segment import segmentation_dict
 
         segmentation = segmentation_dict(found.segmentation, opts.segment.kwargs())
-        files["rooms.yaml"] = format_rooms_file(found.polygons, header=_ROOMS_HEADER.format(source=source))
+        files["rooms.yaml"] = format_rooms_file(found.polygons, header=_ROOMS_HEADER.format(source=source),
+                                                comments=type_doubts(found.segmentation))
     elif rooms_text is not None:
         files["rooms.yaml"] = rooms_text
     offset = tuple(round(float(v), 3) for v in scene.offset_m) if any(scene.offset_m) else None
@@ -279,6 +280,12 @@ def build_bundle(source: str | os.PathLike, options: BuildOptions | None = None,
 
 
 CLOUD_KINDS = ("auto", "dense", "lidar-map")
+
+
+def type_doubts(seg) -> dict[str, str]:
+    """The rooms.yaml comments of the regions whose type is uncertain (name -> ``type uncertain: why; check``)."""
+    return {r.name: f"type uncertain ({r.type_confidence:.2f}): {r.type_doubt}; check it"
+            for r in seg.regions if r.type_uncertain}
 
 
 def _points(scene) -> np.ndarray:
@@ -440,7 +447,8 @@ def _build_from_map(source, opts: BuildOptions, *, progress=None) -> BuildResult
     if made.segmentation is not None:
         seg_opts["resolution_m"] = max(seg_opts["resolution_m"], maps.grid.resolution)
         segmentation = segmentation_dict(made.segmentation, seg_opts)
-        files["rooms.yaml"] = format_rooms_file(made.polygons, header=_ROOMS_HEADER.format(source=source))
+        files["rooms.yaml"] = format_rooms_file(made.polygons, header=_ROOMS_HEADER.format(source=source),
+                                                comments=type_doubts(made.segmentation))
     else:
         files["rooms.yaml"] = Path(opts.rooms).read_text(errors="replace")
     alignment = None
