@@ -55,6 +55,11 @@ def test_the_lidar_map_builds_into_its_rooms_with_no_option(lidar_files, small_b
     assert scene["scan"]["cloud"]["kind"] == "lidar-map" and scene["scan"]["cloud"]["told"] == "found"
     assert scene["grid"]["resolution"] == pytest.approx(0.05)  # the lidar grid, not the scanner's 2 cm
     assert "orientation" not in scene["scan"]  # a SLAM map is never turned over
+    regions = scene["segmentation"]["regions"]
+    assert all(0.0 <= r["type_confidence"] <= 1.0 for r in regions)
+    unsure = {r["name"] for r in regions if r.get("type_doubt")}
+    text = (tmp_path / "M" / "rooms.yaml").read_text()
+    assert text.count("# type uncertain") == len(unsure)  # each unsure type marked where it is corrected
     s = _scores(tmp_path / "M", small_building.truth)
     assert s.mean_room_iou >= 0.8 and s.share_iou_50 >= 0.8, s.room_iou
     code, out, _ = cli("info", tmp_path / "M")

@@ -180,3 +180,17 @@ def test_a_synthetic_building_is_segmented_as_its_truth(small_dataset):
     assert s.door_recall >= 0.9 and s.door_precision >= 0.9
     assert s.corridor_iou >= 0.85
     assert s.rooms_found == s.rooms_true
+
+
+def test_a_type_near_the_corridor_rules_is_marked_uncertain_either_way():
+    from panav.maps.segment import type_confidence, type_uncertain_below
+
+    # index 0 unused; 1: a clear corridor; 2: a clear office; 3: a corridor 2.9 m wide (limit 3.0);
+    # 4: a room 3.1 m wide that is long and joins three (a corridor but for 10 cm); 5: a room long 2.8 widths
+    width = np.array([0.0, 1.8, 4.5, 2.9, 3.1, 2.0])
+    elong = np.array([0.0, 12.0, 1.2, 6.0, 6.0, 2.8])
+    degree = np.array([0, 4, 1, 3, 3, 3])
+    conf, doubt = type_confidence(width, elong, degree, hall_width_max_m=3.0, hall_elongation=3.0)
+    assert conf[1] == 1.0 and conf[2] == 1.0 and doubt[1] == doubt[2] == ""
+    assert all(conf[j] < type_uncertain_below for j in (3, 4, 5))
+    assert "width 2.9 m" in doubt[3] and "width 3.1 m" in doubt[4] and "length 2.8 widths" in doubt[5]
