@@ -172,4 +172,63 @@ def bench_astar() -> list[Result]:
     ]
 
 
-BENCHES = [bench_topology, bench_routes, bench_astar]
+def _listed_on(archetype: str, auto: bool) -> dict:
+    """One benchmark floor (area3 counts, seed 0): every pair of rooms planned; what became of every route."""
+    import itertools
+    import tempfile
+    import warnings
+    from pathlib import Path
+
+    from panav.errors import NoRouteError
+    from panav.pipeline import BuildOptions, build_bundle
+    from panav.planning import PathPlanner, build_costmap, plan_routes
+    from panav.synth import synthesize
+    from panav.topology import topomap_from_bundle
+
+    warnings.simplefilter("ignore")
+    with tempfile.TemporaryDirectory() as tmp:
+        w = synthesize(Path(tmp) / "d", preset="area3", archetype=archetype, seed=0, spacing_m=0.05,
+                       formats=("ply",) if auto else ("s3dis",))
+        b = build_bundle(w["ply"], BuildOptions(rooms="auto")).bundle if auto else build_bundle(w["s3dis"]).bundle
+    g = topomap_from_bundle(b.rooms, b.edges).graph()
+    rooms = [r.name for r in b.maps.rooms if r.type != "hallway" and g.degree(r.name) > 0]
+    planner = PathPlanner(b.maps, build_costmap(b.maps.traversable, b.maps.grid.resolution))
+    out = {"pairs": 0, "examined": 0, "listed": 0, "not_realised": 0, "walkable_lost": 0, "no_route": 0}
+    for a, c in itertools.islice(itertools.combinations(rooms, 2), 60):  # loop over room pairs (60 at most)
+        try:
+            p = plan_routes(b.maps, g, a, c, k=5)
+        except NoRouteError:
+            out["no_route"] += 1
+            continue
+        out["pairs"] += 1
+        out["examined"] += p.search.examined
+        out["listed"] += len(p.examined_routes())
+        out["not_realised"] += len(p.search.unrealised)
+        # the rooms A* walks (a corner clipped is no visit): when they are a route through hallways, it must be
+        # a candidate, a listed detour, or one that cannot be realised for a reason other than "it can be walked"
+        walk = planner.rooms_along(p.baseline.cells)
+        if len(set(walk)) == len(walk) and all(g.nodes[n]["type"] == "hallway" for n in walk[1:-1]):
+            try:
+                planner.realise(walk)
+            except NoRouteError:
+                out["walkable_lost"] += 1
+    return out
+
+
+def bench_routes_listed() -> list[Result]:
+    """Issue 32: no candidate lost in silence on any benchmark floor (the four archetypes, their S3DIS-style
+    clouds and their scans with --rooms auto): every route examined is listed in plan.json (a candidate, a detour
+    of which, or not realised and why), and the rooms the A* baseline walks are never a route left out."""
+    rows = {f"{a}{' (rooms auto)' if auto else ''}": _listed_on(a, auto)
+            for a in ("double-loaded", "core", "wings", "ring") for auto in (False, True)}
+    lost = sum(r["examined"] - r["listed"] for r in rows.values())
+    walk_lost = sum(r["walkable_lost"] for r in rows.values())
+    lines = ["| floor | room pairs | routes examined | listed | not realised (with their reason) | A*'s own route "
+             "left out |", "|---|---:|---:|---:|---:|---:|"]
+    lines += [f"| {k} | {r['pairs']} | {r['examined']} | {r['listed']} | {r['not_realised']} | {r['walkable_lost']} |"
+              for k, r in rows.items()]
+    return [Result(32, "routes lost without a listed reason (benchmark floors)", float(lost + walk_lost), "routes",
+                   "0", lost + walk_lost == 0, details={"floors": rows, "table_md": "\n".join(lines)})]
+
+
+BENCHES = [bench_topology, bench_routes, bench_astar, bench_routes_listed]
