@@ -85,3 +85,20 @@ def test_a_mesh_whose_walls_outweigh_its_floor_stands_on_its_floor(tmp_path, y_u
     h, w = g.shape
     assert sorted((h * g.resolution, w * g.resolution))[0] < 3.0  # 2 m wide (plus the margin), not 2.7 m tall
     assert built.bundle.maps.traversable.sum() * g.resolution ** 2 > 40  # its floor: ~60 m2 less the walls
+
+
+@pytest.mark.parametrize("seed", [4, 5])
+def test_a_floor_tilted_by_a_degree_is_never_turned_over(seed):
+    """Seed 4's floor tilted 1 deg was once read upside down (its floor's layer smeared over 0.7 m of z)."""
+    from dataclasses import replace
+
+    from panav.ingest.scan import merge_rooms
+    from panav.maps.level import orient_scene
+    from panav.synth import conditions as C
+    from panav.synth import generate_building
+
+    sc = merge_rooms(generate_building("area3", seed=seed).scene())
+    pts = sc.rooms[0].points
+    x, _ = C.tilt(pts, np.zeros(pts.shape, np.uint8), roll_deg=1.0)
+    _, o = orient_scene(replace(sc, rooms=(replace(sc.rooms[0], points=x.astype(np.float32)),)))
+    assert not o.flipped and o.turned_deg < 1e-6

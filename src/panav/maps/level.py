@@ -263,6 +263,7 @@ def orient_scene(scene: Scene) -> tuple[Scene, Orientation]:
     rng = np.random.default_rng(0)
     xyz = pts[rng.choice(len(pts), min(up_sample, len(pts)), replace=False)] if len(pts) > up_sample else pts
     R = np.eye(3)
+    u = None
     shares = (1.0, 0.0, 0.0)
     n, planar = np.zeros((0, 3)), np.zeros(len(xyz), bool)
     if len(xyz) >= 100:
@@ -283,8 +284,11 @@ def orient_scene(scene: Scene) -> tuple[Scene, Orientation]:
                 R = _turn_to_z(u)
             rest = [i for i in range(3) if i != up]
             shares = tuple(float(x) for x in (w[up], w[rest[0]], w[rest[1]]))
-    z = xyz @ R[2]
-    flat = np.abs(n @ R[2]) > 0.95  # horizontal planes, once z is up: floors, ceilings, table and seat tops
+    # heights along the floor's own normal (the dominant up direction, not z: a floor tilted by a degree spans
+    # 0.7 m over 40 m in z, and its layer would smear into the furniture's)
+    axis = R[2] if u is None else u * (1.0 if float(u @ R[2]) >= 0 else -1.0)
+    z = xyz @ axis
+    flat = np.abs(n @ axis) > 0.95  # horizontal planes, once z is up: floors, ceilings, table and seat tops
     flipped = _upside_down(z[planar][flat])
     if flipped:
         R = np.diag([1.0, -1.0, -1.0]) @ R
