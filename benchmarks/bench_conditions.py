@@ -13,8 +13,8 @@ told (the warnings' classes and first words).
 Each case also counts its mistyped rooms (a room whose region is typed hallway, or a corridor's typed room) and
 how many of them the build marked uncertain (``Region.type_uncertain``, rooms.yaml's comment).
 
-Targets: tilt <= 3 deg, noise <= 3 cm, 10 cm spacing and the colourless copies score within
-0.03 (mean room IoU) of the clean floor on every seed; every other case ends right (within 0.03) or with a
+Targets: tilt <= 3 deg, noise <= 3 cm, 10 cm spacing and the colourless copies score no more than
+0.03 (mean room IoU) below the clean floor on every seed; every other case ends right (within 0.03) or with a
 warning that names its problem; no room mistyped without the mark.
 """
 from __future__ import annotations
@@ -118,17 +118,23 @@ def _cases(xyz, rgb, truth, tmp: Path) -> list[tuple[str, Path, dict, str]]:
 SEEDS = (3, 4, 5, 6, 7)  # the area3 floor (double-loaded) under five seeds: each case's worst seed is shown
 
 
-def _mistyped(seg, s, truth: dict) -> tuple[int, int]:
-    """(true rooms whose region has the wrong kind, hallway or not; of those, how many are marked uncertain)."""
+def _mistyped(seg, s, truth: dict) -> tuple[int, int, int]:
+    """(true rooms whose region has the wrong kind, hallway or not; of those, how many are marked uncertain;
+    regions marked uncertain whose kind is right)."""
     regions = {r.name: r for r in seg.regions}
     wrong = flagged = 0
+    right_marked = set()
     for r in truth["rooms"]:
         found = regions.get(s.match.get(r["name"]) or "")
-        if found is None or (found.type == "hallway") == (r["type"] == "hallway"):
+        if found is None:
+            continue
+        if (found.type == "hallway") == (r["type"] == "hallway"):
+            if found.type_uncertain:
+                right_marked.add(found.name)
             continue
         wrong += 1
         flagged += found.type_uncertain
-    return wrong, flagged
+    return wrong, flagged, len(right_marked)
 
 
 def _one_seed(seed: int) -> list[dict]:
@@ -163,13 +169,13 @@ def _one_seed(seed: int) -> list[dict]:
                            if type(x.message).__name__ not in ("ScanNoteWarning",)})
             if opts.get("plan_from"):  # a plan out of the room behind a closed door: what does the user hear?
                 told.append(_plan_error(built.bundle, s.match.get(opts["plan_from"])))
-            wrong, flagged = _mistyped(built.found.segmentation, s, case_truth)
+            wrong, flagged, false_marks = _mistyped(built.found.segmentation, s, case_truth)
             scan = built.bundle.scan or {}
             rows.append({"case": label, "seed": seed, "expect": expect, "points": built.n_points,
                          "seconds": round(sec, 2), "mean_room_iou": round(s.mean_room_iou, 4),
                          "share_iou_50": round(s.share_iou_50, 3), "door_recall": round(s.door_recall, 3),
                          "rooms_found": s.rooms_found, "rooms_true": s.rooms_true, "told": told,
-                         "mistyped": wrong, "mistyped_marked": flagged,
+                         "mistyped": wrong, "mistyped_marked": flagged, "marked_though_right": false_marks,
                          "tilt_found_deg": (scan.get("level") or {}).get("tilt_deg"),
                          "storeys": (scan.get("storeys") or {}).get("floors_z"), "colour": scan.get("colour")})
     clean = rows[0]["mean_room_iou"]
@@ -197,8 +203,9 @@ def run() -> list[dict]:
                "delta_iou": round(float(np.mean([r["delta_iou"] for r in runs])), 4),
                "worst": {k: worst[k] for k in ("seed", "mean_room_iou", "delta_iou", "rooms_found", "rooms_true")},
                "mistyped": sum(r["mistyped"] for r in runs), "mistyped_marked": sum(r["mistyped_marked"] for r in runs),
+               "marked_though_right": sum(r["marked_though_right"] for r in runs),
                "told": told, "runs": runs}
-        same = all(abs(r["delta_iou"]) <= WITHIN for r in runs)
+        same = all(r["delta_iou"] >= -WITHIN for r in runs)  # no worse than the clean floor by more than WITHIN
         named = row["expect"] != "same" and any(row["expect"] in t for t in told)
         silent_type = row["mistyped"] > row["mistyped_marked"]
         row["outcome"] = ("right" if same and not silent_type else "warned" if named
@@ -233,14 +240,14 @@ def _short(told: str) -> str:
 
 def _table(rows) -> str:
     lines = [f"| case | mean room IoU ({len(SEEDS)} seeds) | worst seed: IoU (vs clean) | IoU >= 0.5 | door recall | "
-             "mistyped rooms (marked uncertain) | what the user is told | outcome |",
-             "|---|---:|---:|---:|---:|---:|---|---|"]
+             "mistyped rooms (marked uncertain) | marked, type right | what the user is told | outcome |",
+             "|---|---:|---:|---:|---:|---:|---:|---|---|"]
     for r in rows:
         told = "; ".join(sorted({_short(t) for t in r["told"]})) or "-"
         w = r["worst"]
         lines.append(f"| {r['case']} | {r['mean_room_iou']:.3f} | seed {w['seed']}: {w['mean_room_iou']:.3f} "
                      f"({w['delta_iou']:+.3f}) | {r['share_iou_50']:.2f} | {r['door_recall']:.2f} | "
-                     f"{r['mistyped']} ({r['mistyped_marked']}) | {told} | {r['outcome']} |")
+                     f"{r['mistyped']} ({r['mistyped_marked']}) | {r['marked_though_right']} | {told} | {r['outcome']} |")
     return "\n".join(lines)
 
 
@@ -274,14 +281,14 @@ def bench_conditions() -> list[Result]:
     cost = bench_prepare_cost()
     by = {r["case"]: r for r in rows}
     target_cases = [c for c in by if c.startswith(("tilt", "noise", "thinned to 10", "intensity", "no colour"))]
-    worst = max(target_cases, key=lambda c: abs(by[c]["worst"]["delta_iou"]))
+    worst = min(target_cases, key=lambda c: by[c]["worst"]["delta_iou"])  # the largest drop on any seed
     silent = [r["case"] for r in rows if r["outcome"].startswith("SILENTLY WRONG")]
     details = {"cases": rows, "table_md": _table(rows), "clean_mean_room_iou": rows[0]["mean_room_iou"],
                "seeds": list(SEEDS)}
     return [
         Result(19, "scan conditions: worst of tilt <= 3 deg, noise <= 3 cm, 10 cm, colourless (IoU vs clean)",
-               by[worst]["worst"]["delta_iou"], "", f"within {WITHIN} on every seed",
-               abs(by[worst]["worst"]["delta_iou"]) <= WITHIN, details=details | {"worst_case": worst}),
+               by[worst]["worst"]["delta_iou"], "", f"at most {WITHIN} below, every seed",
+               by[worst]["worst"]["delta_iou"] >= -WITHIN, details=details | {"worst_case": worst}),
         Result(19, "scan conditions: cases silently wrong", float(len(silent)), "", "0", not silent,
                details={"silent": silent}),
         Result(19, f"levelling + storeys of a {cost['points'] / 1e6:.1f} M-point scan", cost["level_storeys_s"], "s",

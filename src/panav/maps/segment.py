@@ -1035,7 +1035,7 @@ def segment_free_space(traversable: np.ndarray, *, grid: Grid, resolution_m: flo
                                     hall_segment_max_m / res, cut_clearance_m / res)
     parent = np.zeros(int(labels.max()) + 1, np.int64)  # each segment's region before the corridors were split
     parent[labels.ravel()] = whole.ravel()
-    return _finish(labels, hall, depth, grid, k, res, parent, confidence)
+    return _finish(labels, hall, depth, grid, k, res, parent, confidence, hall_width_max_m)
 
 
 def type_confidence(width_m: np.ndarray, elongation: np.ndarray, degree: np.ndarray, *, hall_width_max_m: float,
@@ -1074,7 +1074,8 @@ def type_confidence(width_m: np.ndarray, elongation: np.ndarray, degree: np.ndar
 
 
 def _finish(labels, hall, depth, grid: Grid, k: int, res: float, parent: np.ndarray,
-            confidence: tuple[np.ndarray, list[str]] | None = None) -> Segmentation:
+            confidence: tuple[np.ndarray, list[str]] | None = None, hall_width_max_m: float | None = None
+            ) -> Segmentation:
     n = int(labels.max())
     cell = res * res
     # grow into the walls (not into other regions' free cells)
@@ -1118,6 +1119,12 @@ def _finish(labels, hall, depth, grid: Grid, k: int, res: float, parent: np.ndar
         corridor = corridors.setdefault(int(parent[j]), f"corridor_{len(corridors) + 1}") if hall[j] else ""
         conf, doubt = (1.0, "") if confidence is None else (float(confidence[0][parent[j]]),
                                                               confidence[1][parent[j]])
+        if hall[j] and hall_width_max_m:  # a segment cut from a corridor may be a room it swallowed: its own width
+            own = float(np.clip((hall_width_max_m - width[j]) / (type_width_band * hall_width_max_m), 0.0, 1.0))
+            if own < conf:
+                conf = own
+                doubt = (f"a hallway segment {width[j]:.1f} m wide, near or over the {hall_width_max_m:g} m corridor "
+                         "limit: a room joined to its corridor?") if own < type_uncertain_below else doubt
         regions.append(Region(f"{rtype}_{counters[rtype]}", rtype, float(count[j] * cell), float(width[j]),
                               (float(cx), float(cy)), poly, corridor, round(conf, 3), doubt))
     final = np.where(grown > 0, new_id[grown], NO_REGION).astype(np.int32)
