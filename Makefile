@@ -25,7 +25,7 @@ demo: $(STAMP)
 	$(PY) -m panav.demo ./panav-demo
 
 test: $(STAMP)  # the default suite: offline, seeded, in parallel; slow tests excluded
-	$(PY) -m pytest -q -n $(PYTEST_WORKERS)
+	$(PY) -m pytest -q -n $(PYTEST_WORKERS) --dist worksteal
 
 test-slow: $(STAMP)  # Ray and real-timeout tests
 	$(PY) -m pytest -q -m slow

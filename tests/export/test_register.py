@@ -124,21 +124,24 @@ def test_a_symmetric_floor_is_reported_unsure_with_both_poses(tmp_path, cli):
     assert code == 2
     assert "two poses fit" in err and "--pair" in err and "--near" in err
     assert (tmp_path / "MAP" / "scene.json").read_text() == before  # nothing stored
-    # a rough guess near either candidate picks that one
-    from panav.export.register import UnsureAlignmentError, register_to_map
+    # a rough guess near either pose the message names picks that one
+    import re
+
+    from panav.export.register import register_to_map
     from panav.ingest.gridmap import load_map
     from panav.maps import load_bundle
 
+    poses = [(float(x), float(y), math.radians(float(a))) for x, y, a in
+             re.findall(r"x (-?[\d.]+) m, y (-?[\d.]+) m, yaw (-?[\d.]+) deg", err)]
+    assert len(poses) == 2
+    first, second = poses
+    assert abs(abs(math.degrees(math.remainder(first[2] - second[2], 2 * math.pi))) - 180) < 2
     bundle, gm = load_bundle(tmp_path / "MAP"), load_map(robot)
-    with pytest.raises(UnsureAlignmentError) as err:
-        register_to_map(bundle, gm)
-    first, second = err.value.candidates
-    assert abs(abs(math.degrees(math.remainder(first.yaw_rad - second.yaw_rad, 2 * math.pi))) - 180) < 2
     for want in (first, second):
-        guess = (want.x_m + 0.4, want.y_m - 0.3, want.yaw_rad + math.radians(4))
+        guess = (want[0] + 0.4, want[1] - 0.3, want[2] + math.radians(4))
         got = register_to_map(bundle, gm, near=guess).alignment
-        assert abs(math.remainder(got.yaw_rad - want.yaw_rad, 2 * math.pi)) < math.radians(0.5)
-        assert math.hypot(got.x_m - want.x_m, got.y_m - want.y_m) < 0.1
+        assert abs(math.remainder(got.yaw_rad - want[2], 2 * math.pi)) < math.radians(0.5)
+        assert math.hypot(got.x_m - want[0], got.y_m - want[1]) < 0.1
 
 
 def test_align_needs_a_robot_map_or_pairs(scan_dir, tmp_path, cli):

@@ -224,15 +224,19 @@ def test_an_obj_mesh_is_sampled_by_area_not_read_as_vertices(tmp_path):
     ply = tmp_path / "office_mesh.ply"
     mesh.export(ply)
     assert scan_format(ply) == "mesh" and scan_format(obj) == "mesh"
-    # the reference: the same surfaces sampled by trimesh's own sampler, saved as a plain cloud
-    pts, _ = trimesh.sample.sample_surface(mesh, 1_200_000, seed=1)
+    # the reference: the same surfaces sampled by trimesh's own sampler, saved as a plain cloud; 4 cm cells (the
+    # mesh is sampled at half the cell: 2 cm apart, as a scanner's cloud)
+    from panav.maps.metric import MapParams
+
+    opts = BuildOptions(rooms="auto", maps=MapParams(resolution=0.04))
+    pts, _ = trimesh.sample.sample_surface(mesh, 300_000, seed=1)
     cloud = tmp_path / "office_cloud.ply"
     trimesh.PointCloud(pts).export(cloud)
-    ref = build_bundle(cloud, BuildOptions(rooms="auto"))
+    ref = build_bundle(cloud, opts)
     for path in (obj, ply):
         with warnings.catch_warnings(record=True) as seen:
             warnings.simplefilter("always")
-            built = build_bundle(path, BuildOptions(rooms="auto"))
+            built = build_bundle(path, opts)
         assert any("sampled into" in str(w.message) for w in seen)
         assert built.n_points > 100 * len(mesh.vertices)  # surfaces, not vertices
         _same_rooms(built, ref, area_tol=0.08)

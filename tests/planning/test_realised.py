@@ -98,3 +98,27 @@ def test_a_clipped_corner_is_not_a_visit_in_the_rooms_a_path_lists():
     assert pl.rooms_along(cells) == ("hallway_5",)
     long = np.array([(row, c) for c in range(60, 80)] + [(45, c) for c in range(80, 130)] + [(row, 131)])
     assert pl.rooms_along(long) == ("hallway_5", "room_x", "hallway_5")  # a metre and more inside: a visit
+
+
+def test_an_office_reached_only_through_another_room_is_routed_through_it():
+    """A suite: room_9's inner office (room_10) opens only into room_9. The free-space rule joins them (a door,
+    whatever the types) and every route to room_10 walks through room_9."""
+    from dataclasses import replace
+
+    from panav.topology import topology_from_maps
+
+    maps, _ = _floor()
+    room, free = maps.room_id.copy(), maps.traversable.copy()
+    room[72:88, 210:240] = 6  # below room_9, a wall between them with a door
+    free[72:88, 210:240] = True
+    free[70:72, 210:240] = False
+    free[70:72, 220:230] = True
+    room[70:72, 220:230] = 4
+    r9 = maps.rooms[4]
+    inner = replace(r9, name="room_10", id=6, center_m=tuple(maps.grid.cell_to_world(80, 225)), center_cell=(80, 225))
+    maps = replace(maps, room_id=room, traversable=free & (room >= 0), rooms=maps.rooms + (inner,))
+    with pytest.warns(Warning, match="hallway_9"):  # the stand-alone hallway of the floor, as it should
+        topo = topology_from_maps(maps)
+    assert any({e.a, e.b} == {"room_9", "room_10"} and e.kind == "door" for e in topo.edges)
+    plan = plan_routes(maps, topo.graph(), "room_7", "room_10", k=3)
+    assert plan.candidates and all(c.rooms[-2:] == ("room_9", "room_10") for c in plan.candidates)

@@ -126,9 +126,15 @@ def test_route_errors():
     g.add_node("lobby_1", type="lobby", pos=(20, 0))
     g.add_node("office_far", type="office", pos=(25, 0))
     g.add_edges_from([("h2", "lobby_1"), ("lobby_1", "office_far")])
-    with pytest.raises(NoRouteError, match="no route"):
-        candidate_routes(g, "s", "office_far")
+    # an office whose only door opens into another room (a suite's anteroom): reached through it
+    res = candidate_routes(g, "s", "office_far")
+    assert res.routes[0].rooms[-2:] == ("lobby_1", "office_far")
+    assert all(r.rooms[-2:] == ("lobby_1", "office_far") for r in res.routes)
     res = candidate_routes(g, "s", "office_far", transit=("hallway", "lobby"))
     assert res.routes[0].rooms[-2:] == ("lobby_1", "office_far")
+    g.add_nodes_from([("island_a", {"type": "office", "pos": (60, 60)}), ("island_b", {"type": "office", "pos": (61, 60)})])
+    g.add_edge("island_a", "island_b")  # two rooms joined to each other and to nothing else
+    with pytest.raises(NoRouteError, match="no route"):
+        candidate_routes(g, "s", "island_a")
     with pytest.raises(InputError, match="detour rule"):
         candidate_routes(g, "s", "t", rule="nope")

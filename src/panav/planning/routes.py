@@ -85,11 +85,54 @@ def close_names(name: str, names: Sequence[str]) -> str:
     return f"did you mean {' or '.join(close)}?" if close else "see `panav rooms`"
 
 
+def _entry_chain(graph: nx.Graph, end: str, other: str, transit: Sequence[str]) -> list[str] | None:
+    """The rooms from ``end`` to the nearest room with a transit neighbour, through rooms only (a suite's office
+    reached through its anteroom): ``[end, ..., last]``; None when ``end`` has a transit neighbour (or the other
+    endpoint) itself, or no transit room can be reached."""
+    def is_transit(n):
+        return graph.nodes[n].get("type") in transit
+
+    if any(is_transit(n) or n == other for n in graph.neighbors(end)):
+        return None
+    prev: dict[str, str | None] = {end: None}
+    todo = [end]
+    while todo:  # breadth first over rooms (a suite has a few)
+        nxt = []
+        for u in todo:
+            for v in sorted(graph.neighbors(u)):
+                if v in prev or v == other:
+                    continue
+                if is_transit(v):
+                    chain, x = [], u
+                    while x is not None:
+                        chain.append(x)
+                        x = prev[x]
+                    return chain[::-1]
+                prev[v] = u
+                nxt.append(v)
+        todo = nxt
+    return None
+
+
+def _weight(graph: nx.Graph, a: str, b: str, positioned: bool) -> float:
+    """Metres centre -> portal -> centre of the edge (a, b) (a hop's 1 without positions)."""
+    if not positioned:
+        return 1.0
+    d = graph.edges[a, b]
+    pa, pb = np.asarray(graph.nodes[a]["pos"]), np.asarray(graph.nodes[b]["pos"])
+    portal = d.get("portal")
+    w = (float(np.linalg.norm(pa - np.asarray(portal)) + np.linalg.norm(np.asarray(portal) - pb))
+         if portal is not None else float(np.linalg.norm(pa - pb)))
+    return max(w, 1e-6)
+
+
 def transit_graph(graph: nx.Graph, start: str, goal: str, *, transit: Sequence[str] = ("hallway",)) -> nx.Graph:
     """The subgraph a route may use: transit rooms plus the two endpoints.
 
     Edge weight ``w``: metres centre -> portal -> centre where the nodes have a ``pos``
-    (and the edge a ``portal``), else 1 (a hop).
+    (and the edge a ``portal``), else 1 (a hop). An endpoint whose doors all open into other rooms (an office of
+    a suite, reached through its anteroom) is joined to the transit rooms its nearest such room opens onto; the
+    rooms on the way are in ``graph["chains"][endpoint]`` and every route walks them (:func:`iter_routes`).
 
     Raises
     ------
@@ -106,23 +149,28 @@ def transit_graph(graph: nx.Graph, start: str, goal: str, *, transit: Sequence[s
             raise NoRouteError(f"{name} has no door or junction: it is left out of routing",
                                hint="check the topology (`panav rooms`) or give one with --topology")
     keep = {n for n, d in graph.nodes(data=True) if d.get("type") in transit} | {start, goal}
+    chains = {e: c for e, c in ((start, _entry_chain(graph, start, goal, transit)),
+                                (goal, _entry_chain(graph, goal, start, transit))) if c is not None}
+    positioned = all(graph.nodes[n].get("pos") is not None for n in keep | {r for c in chains.values() for r in c})
     sub = nx.Graph()
     sub.add_nodes_from((n, graph.nodes[n]) for n in keep)
-    sub.add_edges_from((a, b, d) for a, b, d in graph.edges(data=True) if a in keep and b in keep)
-    positioned = all(graph.nodes[n].get("pos") is not None for n in keep)
-    for a, b, d in sub.edges(data=True):
-        if positioned:
-            pa, pb = np.asarray(graph.nodes[a]["pos"]), np.asarray(graph.nodes[b]["pos"])
-            portal = d.get("portal")
-            if portal is not None:
-                p = np.asarray(portal)
-                d["w"] = float(np.linalg.norm(pa - p) + np.linalg.norm(p - pb))
-            else:
-                d["w"] = float(np.linalg.norm(pa - pb))
-            d["w"] = max(d["w"], 1e-6)
-        else:
-            d["w"] = 1.0
+    for a, b, d in graph.edges(data=True):
+        if a in keep and b in keep and not ({a, b} & set(chains)):
+            sub.add_edge(a, b, **d, w=_weight(graph, a, b, positioned))
+    for end in (start, goal):
+        chain = chains.get(end)
+        if chain is None:  # its own doors
+            for n in graph.neighbors(end):
+                if n in keep:
+                    sub.add_edge(end, n, **graph.edges[end, n], w=_weight(graph, end, n, positioned))
+            continue
+        walk = sum(_weight(graph, a, b, positioned) for a, b in zip(chain, chain[1:]))
+        last = chain[-1]
+        for n in graph.neighbors(last):
+            if n in keep and n not in chains:
+                sub.add_edge(end, n, **graph.edges[last, n], w=walk + _weight(graph, last, n, positioned))
     sub.graph["metric"] = positioned
+    sub.graph["chains"] = chains
     return sub
 
 
@@ -130,13 +178,18 @@ def iter_routes(graph: nx.Graph, start: str, goal: str, *, transit: Sequence[str
     """Every transit route from ``start`` to ``goal``, lazily, in increasing length.
 
     A generator (Yen's algorithm): the first routes cost about one shortest-path search
-    each, so callers take what they need and stop.
+    each, so callers take what they need and stop. An endpoint reached through other rooms (a suite) has them
+    at its end of every route (:func:`transit_graph`).
     """
     sub = transit_graph(graph, start, goal, transit=transit)
+    chains = sub.graph["chains"]
+    head = tuple(chains.get(start, (start,)))
+    tail = tuple(reversed(chains.get(goal, (goal,))))
     try:
         for path in nx.shortest_simple_paths(sub, start, goal, weight="w"):
             # endpoints appear only at the ends of a path, so intermediates are transit rooms
-            yield Route(tuple(path), float(sum(sub.edges[a, b]["w"] for a, b in zip(path, path[1:]))))
+            yield Route(head + tuple(path[1:-1]) + tail,
+                        float(sum(sub.edges[a, b]["w"] for a, b in zip(path, path[1:]))))
     except nx.NetworkXNoPath:
         return
 

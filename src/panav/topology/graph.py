@@ -233,12 +233,15 @@ def topology_from_maps(maps, *, min_passage_m: float = min_passage_default,
                        hallway_types: tuple[str, ...] = HALLWAY_TYPES) -> TopoMap:
     """The topological map from the metric maps: rooms joined where their free cells touch.
 
-    The free-space rule (for own scans and ``--rooms auto``): a room and a hallway, or
-    two hallways, are joined when traversable cells of one are 4-adjacent to traversable
-    cells of the other along at least ``min_passage_m`` [m]; the portal is the boundary
-    cell nearest to the middle of the shared boundary. Unlike the cloud rule it needs no
-    wall thickness and joins no two hallways across a room. Room-room passages are left
-    out, as in the paper's graph.
+    The free-space rule (for own scans and ``--rooms auto``): two regions, whatever their
+    types, are joined when traversable cells of one are 4-adjacent to traversable cells of
+    the other along at least ``min_passage_m`` [m]; the portal is the boundary cell nearest to
+    the middle of the shared boundary. Unlike the cloud rule it needs no wall thickness and
+    joins no two hallways across a room. A room-room passage (a suite's inner door, an office
+    open to its neighbour) is a ``door`` as a room-hallway one is, as the paper's real-world
+    graph joins every pair of neighbouring nodes; routes still pass only through transit rooms,
+    but a room whose doors all open into other rooms is reached through them
+    (:func:`panav.planning.routes.transit_graph`), not left out of routing.
 
     Parameters
     ----------
@@ -262,7 +265,6 @@ def topology_from_maps(maps, *, min_passage_m: float = min_passage_default,
         a, b = rid[: rid.shape[0] - dr, : rid.shape[1] - dc], rid[dr:, dc:]
         fa, fb = free[: rid.shape[0] - dr, : rid.shape[1] - dc], free[dr:, dc:]
         m = fa & fb & (a != b) & (a >= 0) & (b >= 0)
-        m &= hall[a] | hall[b]
         r, c = np.nonzero(m)
         lo, hi = np.minimum(a[m], b[m]).astype(np.int64), np.maximum(a[m], b[m]).astype(np.int64)
         keys.append(lo * (n + 1) + hi)
