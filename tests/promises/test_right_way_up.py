@@ -89,7 +89,8 @@ def test_a_mesh_whose_walls_outweigh_its_floor_stands_on_its_floor(tmp_path, y_u
 
 @pytest.mark.parametrize("seed", [4, 5])
 def test_a_floor_tilted_by_a_degree_is_never_turned_over(seed):
-    """Seed 4's floor tilted 1 deg was once read upside down (its floor's layer smeared over 0.7 m of z)."""
+    """Seed 4's floor tilted 1 deg was once read upside down (its floor's layer smeared over 0.7 m of z), and so was
+    the same floor under a second storey (the storeys' furniture split at the middle of the two)."""
     from dataclasses import replace
 
     from panav.ingest.scan import merge_rooms
@@ -99,6 +100,13 @@ def test_a_floor_tilted_by_a_degree_is_never_turned_over(seed):
 
     sc = merge_rooms(generate_building("area3", seed=seed).scene())
     pts = sc.rooms[0].points
-    x, _ = C.tilt(pts, np.zeros(pts.shape, np.uint8), roll_deg=1.0)
-    _, o = orient_scene(replace(sc, rooms=(replace(sc.rooms[0], points=x.astype(np.float32)),)))
-    assert not o.flipped and o.turned_deg < 1e-6
+    grey = np.zeros(pts.shape, np.uint8)
+    x, _ = C.tilt(pts, grey, roll_deg=1.0)
+    two, c2 = C.second_storey(pts, sc.rooms[0].colors)  # seed 4's floor under a second storey was read upside down
+    lab = sc.rooms[0].labels
+    for cloud, colours, labels in ((x, sc.rooms[0].colors, lab), (two, c2, np.concatenate([lab, lab]))):
+        room = replace(sc.rooms[0], points=cloud.astype(np.float32), colors=colours, labels=labels)
+        _, o = orient_scene(replace(sc, rooms=(room,)))
+        assert not o.flipped and o.turned_deg < 1e-6
+    _, o = orient_scene(replace(sc, rooms=(replace(sc.rooms[0], points=(pts * [1, -1, -1]).astype(np.float32)),)))
+    assert o.flipped  # and upside down it is still turned over

@@ -331,7 +331,8 @@ def _floor_alone(pos: np.ndarray, along: np.ndarray, every: np.ndarray) -> bool:
 def _upside_down(z: np.ndarray) -> bool:
     """True when the heights ``z`` [m] of a sample's horizontal planes put the floor on top: between the bottom
     and the top layer, furniture's tops (seats, desks, tables) lie in the lower half of a storey, and nothing
-    but lamps in the upper; with one layer only (no ceiling), the planes stand on it, not hang under it."""
+    but lamps in the upper (each top nearer the layer below it than the one above, storey by storey); with one
+    layer only (no ceiling), the planes stand on it, not hang under it."""
     if len(z) < 50:
         return False
     zlo, zhi = height_bulk(z)
@@ -340,10 +341,15 @@ def _upside_down(z: np.ndarray) -> bool:
     hist, edges = np.histogram(z, bins=bins)
     strong = np.flatnonzero(hist >= 0.3 * hist.max())
     lo_z, hi_z = edges[strong[0]], edges[strong[-1] + 1]
-    if hi_z - lo_z >= storey_min_m:  # floor and ceiling: the furniture's side is the floor's
+    if hi_z - lo_z >= storey_min_m:  # floors and ceilings: a piece of furniture's top is nearer its floor
+        layers = 0.5 * (edges[strong] + edges[strong + 1])  # the strong layers' heights, bottom up
         inner = z[(z > lo_z + 0.2) & (z < hi_z - 0.2)]
-        mid = 0.5 * (lo_z + hi_z)
-        return np.count_nonzero(inner > mid) > flip_ratio * max(np.count_nonzero(inner < mid), 1)
+        inner = inner[np.min(np.abs(inner[:, None] - layers[None, :]), axis=1) > 0.2] if len(inner) else inner
+        k = np.clip(np.searchsorted(layers, inner), 1, len(layers) - 1)  # the layers below and above each top
+        below, above = inner - layers[k - 1], layers[k] - inner
+        spans = above + below >= storey_min_m  # between a floor and a ceiling, not within one smeared layer
+        nearer_above = np.count_nonzero(spans & (above < below))
+        return nearer_above > flip_ratio * max(np.count_nonzero(spans & (below < above)), 1)
     mid = 0.5 * (lo_z + hi_z)  # one layer: the planes stand on it, or hang under it
     return np.count_nonzero(z < mid - 0.2) > flip_ratio * max(np.count_nonzero(z > mid + 0.2), 1)
 
