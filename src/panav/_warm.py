@@ -10,7 +10,7 @@ from __future__ import annotations
 from pathlib import Path
 
 KERNEL_MODULES = ("maps/_kernels", "planning/astar", "planning/exposure", "_geometry", "topology/_kernels",
-                  "synth/_lidar_kernels")
+                  "synth/_lidar_kernels", "maps/_lidar_kernels")
 
 
 def needs_compile() -> bool:
@@ -48,10 +48,13 @@ def warm() -> None:
     PathPlanner(maps, cm)
     simplify(np.array([[0.0, 0.0], [1.0, 0.1], [2.0, 0.0]]))
     segment_free_space(maps.traversable, grid=maps.grid, resolution_m=0.1)  # the watershed kernel
-    from .synth._lidar_kernels import cast
+    from .maps._lidar_kernels import carve
+    from .synth._lidar_kernels import cast, trace_all
 
     cast(np.ones((4, 4, 4), bool), np.zeros(3), 1.0, np.full((1, 3), 1.5), np.array([[1.0, 0.0, 0.0]]), np.zeros(1),
          10.0)  # the lidar simulator's ray caster
+    trace_all(np.zeros((4, 4), np.bool_), np.ones((1, 2)), np.full((1, 2), 2.0), 1.0, 4)  # its 2-D map's rays
+    carve(np.zeros((4, 4), np.bool_), np.ones(1, np.int64), np.ones(1, np.int64), 2, 8, np.zeros((4, 4), np.bool_))
 
 
 if __name__ == "__main__":
