@@ -41,6 +41,8 @@ def scan_lines(scan: dict | None) -> list[str]:
     elif lv:
         out.append(f"level     level within {lv['tilt_deg']:.2f} deg (left as it is); floor residual "
                    f"{lv['residual_m'] * 100:.1f} cm RMS")
+    if scan.get("robot_height_m"):
+        out.append(f"robot     furniture up to {scan['robot_height_m']:g} m blocks the routes' map (--robot-height)")
     st = scan.get("storeys")
     if st and len(st.get("floors_z", ())) > 1:
         out.append(f"storeys   {len(st['floors_z'])} (floors at " + ", ".join(f"{z:.2f}" for z in st["floors_z"])

@@ -115,6 +115,10 @@ def build(ctx: typer.Context,
           trajectory: Optional[Path] = typer.Option(None, "--trajectory", help="A lidar map's sensor path (TUM 't x y z "
                                                                               "qx qy qz qw' or KITTI poses): free space "
                                                                               "is carved along its rays."),
+          robot_height: Optional[float] = typer.Option(None, "--robot-height",
+                                                       help="The robot's height [m]: furniture up to it blocks the "
+                                                            "routes' map (default 1.2 for a scan of your own; an "
+                                                            "S3DIS area keeps the paper's band)."),
           no_cache: bool = typer.Option(False, "--no-cache", help="Do not use panav's cache of parsed files."),
           force: bool = typer.Option(False, "--force", help=FORCE_HELP),
           as_json: bool = typer.Option(False, "--json", help="Print scene.json instead of a summary."),
@@ -140,7 +144,7 @@ def build(ctx: typer.Context,
                 furniture_band_m=floats(maps["furniture_band_m"], 2, "--furniture-band"))
     opts = merge(BuildOptions(cache=not no_cache, topology_file=topology, room_field=room_field, crs=crs,
                               level=not no_level, storey=storey, up=up, strict_map=strict_map,
-                              trajectory=trajectory), fmt=fmt, rooms=rooms, cloud=cloud,
+                              trajectory=trajectory, robot_height_m=robot_height), fmt=fmt, rooms=rooms, cloud=cloud,
                  room_tolerance_m=room_tolerance, maps=merge(MapParams(), **maps),
                  segment=merge(SegmentOptions(), **segment), topology=merge(TopologyOptions(), **topology_))
     t0 = time.perf_counter()

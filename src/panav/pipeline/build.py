@@ -81,6 +81,11 @@ class BuildOptions:
     trajectory : path or None
         The lidar's path (``--trajectory``: a TUM or KITTI pose file, :mod:`panav.ingest.trajectory`), in
         the scan's frame: free space is carved along its rays.
+    robot_height_m : float or None
+        The robot's height [m] (``--robot-height``): furniture from :data:`furniture_low_m` up to it blocks the
+        traversability map the routes are planned on. A scan of your own gets it by default
+        (:data:`robot_height_default`); an S3DIS or 2D-3D-S area keeps the paper's band unless it is given. The
+        rooms are still found on the floor under the paper's band, so that a desk cuts no room in two.
     """
 
     fmt: str = "auto"
@@ -100,6 +105,7 @@ class BuildOptions:
     strict_map: bool = False
     cloud: str = "auto"
     trajectory: str | os.PathLike | None = None
+    robot_height_m: float | None = None
 
     @property
     def auto_rooms(self) -> bool:
@@ -127,6 +133,8 @@ class BuildOptions:
             raise InputError(f"no such rooms file: {self.rooms}",
                              hint="did you mean --rooms auto (find the rooms)?" if near_auto else
                              "give a rooms file (YAML/JSON: rooms: [{name, type, polygon}]) or --rooms auto")
+        if self.robot_height_m is not None:
+            check_number("--robot-height", self.robot_height_m, lo=0.3, hi=3.0, unit="m")
         if self.cloud not in CLOUD_KINDS:
             raise InputError(f"--cloud must be one of {', '.join(CLOUD_KINDS)}, got {str(self.cloud)[:30]!r}")
         if self.trajectory is not None and not Path(self.trajectory).is_file():
@@ -221,6 +229,11 @@ def build_bundle(source: str | os.PathLike, options: BuildOptions | None = None,
         scene = found.scene
     t2 = time.perf_counter()
     _check_kept(n_points, scene, dropped)
+    height = opts.robot_height_m if opts.robot_height_m is not None else (robot_height_default if own_scan else None)
+    if height is not None and map_kw.get("free_model") != "lidar" and opts.maps.furniture_band_m is None:
+        # the routes' map: furniture up to the robot's height blocks it (the rooms were found without it)
+        map_kw = dict(map_kw, furniture_band_m=(furniture_low_m, float(height)))
+        scan_meta["robot_height_m"] = float(height)
     rule = "given" if opts.topology_file is not None else opts.topology.rule_for(scene.source,
                                                                                  auto_rooms=opts.auto_rooms)
     t = opts.topology
@@ -272,7 +285,7 @@ def build_bundle(source: str | os.PathLike, options: BuildOptions | None = None,
         files["rooms.yaml"] = rooms_text
     offset = tuple(round(float(v), 3) for v in scene.offset_m) if any(scene.offset_m) else None
     scan = {k: scan_meta[k] for k in ("colour", "kind", "cloud", "no_return_points", "orientation", "level", "storeys",
-                                      "glass_walls_m")
+                                      "glass_walls_m", "robot_height_m")
             if k in scan_meta}
     bundle = MapBundle(maps, source=scene.source, edges=tuple(topo.edges), topology_rule=rule,
                        frame_offset_m=offset, segmentation=segmentation, crs=crs, scan=scan or None)
@@ -280,6 +293,8 @@ def build_bundle(source: str | os.PathLike, options: BuildOptions | None = None,
 
 
 CLOUD_KINDS = ("auto", "dense", "lidar-map")
+robot_height_default = 1.2  # [m] a scan of your own: furniture up to this height blocks the routes' map
+furniture_low_m = 0.1  # [m] above the floor: from here up to the robot's height, furniture blocks
 
 
 def type_doubts(seg) -> dict[str, str]:
