@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -78,19 +79,16 @@ def _slot(path):
 
 
 def test_a_build_that_finds_no_room_leaves_the_pictures_it_looked_at_and_names_them(tmp_path, cli):
+    import re
+
     src = _slot(tmp_path / "slot.ply")
     code, _, err = cli("build", src, "--rooms", "auto", "--up", "z", "-o", tmp_path / "M")
     assert code == 2 and "no free area large enough for a room" in err
-    diag = tmp_path / "M-diagnostics"
-    assert f"{diag}/" in err and {"top_view.png", "traversable.png"} <= {p.name for p in diag.iterdir()}
-    assert not (tmp_path / "M").exists()  # nothing half-written where the bundle was to go
+    diag = Path(re.search(r"the maps it looked at are in (\S+)/ ", err).group(1))
+    assert {"top_view.png", "traversable.png"} <= {p.name for p in diag.iterdir()}
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["slot.ply"]  # nothing beside the output, nothing half
     code, _, err = cli("build", src, "--rooms", "auto", "--up", "z", "-o", tmp_path / "M")
     assert code == 2 and f"{diag}/" in err  # the next run replaces its own pictures
-    mine = tmp_path / "N-diagnostics"
-    mine.mkdir()
-    (mine / "notes.txt").write_text("mine")
-    code, _, err = cli("build", src, "--rooms", "auto", "--up", "z", "-o", tmp_path / "N")
-    assert code == 2 and "N-diagnostics" not in err and [p.name for p in mine.iterdir()] == ["notes.txt"]
 
 
 def test_furniture_blocks_a_scan_s_routes_up_to_the_robot_s_height_but_cuts_no_room(small_dataset):

@@ -489,9 +489,15 @@ DIAGNOSTICS_KIND = "diagnostics"
 
 
 def diagnostics_dir(mapdir: str | os.PathLike) -> Path:
-    """Where a failed build of ``mapdir`` leaves its pictures: the sibling folder ``MAPDIR-diagnostics``."""
-    p = Path(mapdir)
-    return p.with_name(p.name + "-diagnostics")
+    """Where a failed build of ``mapdir`` leaves its pictures: a folder of panav's own state
+    (``$PANAV_CACHE_DIR/diagnostics/NAME-<hash of the output's path>``), never beside the output, so that a failed
+    run leaves nothing where the user's files are; the next failure of the same output replaces it."""
+    import hashlib
+
+    from .._io import cache_dir
+
+    p = Path(mapdir).absolute()
+    return cache_dir("diagnostics") / f"{p.name}-{hashlib.sha256(str(p).encode()).hexdigest()[:10]}"
 
 
 def write_diagnostics(maps, folder: str | os.PathLike) -> Path | None:
