@@ -132,3 +132,17 @@ def require_memory(need_bytes: float, *, what: str, hint: str | None = None) -> 
 def _gb(n: float) -> str:
     return f"{n / 1e9:.1f} GB" if n >= 1e8 else f"{n / 1e6:.0f} MB"
 
+
+
+
+def fit_arrow_to_limits() -> None:
+    """Make pyarrow allocate with the system allocator when the process has an address-space limit (``ulimit -v``):
+    jemalloc and mimalloc reserve address space in large chunks, and under a limit such a reservation fails inside
+    pyarrow, which aborts the process instead of raising. Without a limit, pyarrow's default pool stays."""
+    import resource
+
+    import pyarrow as pa
+
+    soft, _ = resource.getrlimit(resource.RLIMIT_AS)
+    if soft != resource.RLIM_INFINITY and pa.default_memory_pool().backend_name != "system":
+        pa.set_memory_pool(pa.system_memory_pool())

@@ -203,6 +203,9 @@ def _read_ascii(path: Path, raw: memoryview, offset: int, dtype: np.dtype, heade
     if (body >= 0x80).any():  # not ascii: such a byte makes its row's word no number (the row is skipped)
         body = np.where(body >= 0x80, np.uint8(ord("?")), body)
     try:
+        from .._limits import fit_arrow_to_limits
+
+        fit_arrow_to_limits()  # under ulimit -v, an allocation that fails raises, never aborts
         tbl = pacsv.read_csv(io.BytesIO(body.tobytes()), read_options=pacsv.ReadOptions(
             column_names=cols, use_threads=False, block_size=1 << 24),
             parse_options=pacsv.ParseOptions(delimiter=" ", quote_char=False, ignore_empty_lines=True,

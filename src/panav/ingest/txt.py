@@ -58,6 +58,9 @@ class PointTable:
 
 def _parse_clean(buf: bytes) -> pa.Table:
     """pyarrow parse of space-separated rows; raises pa.ArrowInvalid on any irregularity."""
+    from .._limits import fit_arrow_to_limits
+
+    fit_arrow_to_limits()  # under ulimit -v, an allocation that fails raises, never aborts
     return pacsv.read_csv(
         io.BytesIO(buf),
         read_options=pacsv.ReadOptions(column_names=_COLS, use_threads=True, block_size=_BLOCK),
