@@ -6,10 +6,13 @@ its voxel filter keeps a point every 10-20 cm, the floor is seen only at grazing
 sensor's path, furniture casts shadows, and there is often no ceiling. This module infers the floor from
 what such a map does hold, in four steps on the map's grid:
 
-1. **Obstacles.** Every return between ``obstacle_low_m`` and the robot-height band's top blocks its
-   cell; the gaps the voxel filter leaves along a wall (``gap_m``) are closed.
+1. **Obstacles.** Every return between ``obstacle_low_m`` and the obstacle band's bottom (1.8 m: a lintel's
+   noisy returns reach its top) blocks its cell; the gaps the voxel filter leaves along a wall (``gap_m``) are
+   closed.
 2. **Walls.** Obstacle blobs that stand free (smaller than ``furniture_m2`` and
-   ``furniture_extent_m`` across: tables, chairs, clutter) are furniture; the rest are walls.
+   ``furniture_extent_m`` across: tables, chairs, clutter) are furniture, unless they are a thin piece of wall
+   between two doors (seen tall, or both low and high); obstacles thicker than ``furniture_thick_m`` never seen
+   in the tall band are furniture even against a wall; the rest are walls.
 3. **Floor evidence.** Cells with floor returns, spread up to ``reach_m`` without crossing a wall,
    and, when the sensor's path is known (``poses_xy``), every cell a horizontal ray from a pose crosses
    before it meets an obstacle (up to ``carve_range_m``).
@@ -46,7 +49,8 @@ furniture_m2 = 2.5  # [m2] free-standing obstacle blobs smaller than this are fu
 furniture_extent_m = 2.6  # [m] ... and no longer than this across
 wall_piece_min_m = 0.9  # [m] a free-standing obstacle this long ...
 wall_piece_thick_m = 0.5  # [m] ... and at most this thick is a piece of wall (between two doors), not furniture
-wall_piece_tall_share = 0.1  # ... and has returns in the tall band on at least this share of its cells
+wall_piece_tall_share = 0.1  # ... and has returns in the tall band on at least this share of its cells (or the low
+                             # and upper bands on wall_piece_span_share of them)
 furniture_thick_m = 0.45  # [m] obstacles at least this thick (a desk, a cabinet) ...
 tall_band_m = (1.3, 2.0)  # [m] ... with no return in this band above the floor are furniture, not a wall
 low_band_m = (0.12, 0.55)  # [m] a wall's foot (a table's top is higher) ...
