@@ -154,3 +154,21 @@ def test_a_map_larger_than_any_floor_is_refused_from_its_header(tmp_path, cli):
     t0 = time.monotonic()
     code, _, err = cli("-q", "build", tmp_path / "map.yaml", "-o", tmp_path / "m")
     assert code == 2 and "crop the map" in err and time.monotonic() - t0 < 10, err
+
+
+def test_under_an_address_space_limit_pyarrow_allocates_so_that_a_failure_raises():
+    """jemalloc's and mimalloc's reservations failed inside pyarrow under ulimit -v and aborted the process (the
+    fuzzer's worker died on a PCD one run in two); under a limit panav's readers switch it to the system allocator."""
+    import subprocess
+    import sys
+
+    probe = ("import resource, pyarrow as pa\n"
+             "from panav._limits import fit_arrow_to_limits\n"
+             "before = pa.default_memory_pool().backend_name\n"
+             "fit_arrow_to_limits(); free = pa.default_memory_pool().backend_name\n"
+             "resource.setrlimit(resource.RLIMIT_AS, (1 << 40, resource.RLIM_INFINITY))\n"
+             "fit_arrow_to_limits(); print(before, free, pa.default_memory_pool().backend_name)\n")
+    before, free, limited = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
+                                           check=True).stdout.split()
+    assert free == before  # no limit: pyarrow's own pool is left as it is
+    assert limited == "system"
