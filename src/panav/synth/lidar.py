@@ -148,13 +148,14 @@ def _leg(free: np.ndarray, a: int, b: int) -> np.ndarray | None:
     return idx[np.asarray(out[::-1])]
 
 
-def trajectory(building) -> np.ndarray:
+def trajectory(building, *, dense: np.ndarray | None = None) -> np.ndarray:
     """The sensor's path (float64 (P, 2) [m]) through every room of ``building`` it can walk into: from a
     hallway's free centre to each room's free centre in a greedy nearest-first tour, each leg the shortest walk
     over the floor kept :data:`walk_clearance_m` from walls and furniture, resampled every :data:`pose_step_m`."""
     from scipy import ndimage
 
-    dense = np.concatenate([r.points for r in building.scene().rooms]).astype(np.float64)
+    if dense is None:  # the building's points (float64 (N, 3) [m]), when the caller has them not already
+        dense = np.concatenate([r.points for r in building.scene().rooms]).astype(np.float64)
     free, lo = _walkable(dense, float(building.truth["floor_z"]))
     lab, _ = ndimage.label(free, structure=np.ones((3, 3), bool))
     H, W = free.shape
@@ -193,6 +194,16 @@ def trajectory(building) -> np.ndarray:
     return np.column_stack([np.interp(at, s, xy[:, 0]), np.interp(at, s, xy[:, 1])])
 
 
+def _walk(building, height_m: float):
+    """What every simulated sensor needs: the building's dense points (float64 (N, 3) [m]), the sensor's poses along
+    :func:`trajectory` at ``height_m`` above the floor (float64 (P, 3) [m]), and the voxels rays are cast through."""
+    dense = np.concatenate([r.points for r in building.scene().rooms]).astype(np.float64)
+    xy = trajectory(building, dense=dense)
+    poses = np.column_stack([xy, np.full(len(xy), float(building.truth["floor_z"]) + height_m)])
+    occ, lo = _voxels(dense)
+    return dense, poses, occ, lo
+
+
 def simulate(building, sensor: str | Sensor = "vlp16", *, mount_m: float | None = None,
              map_voxel_m: float = map_voxel_default_m, ceiling_crop_m: float | None = None,
              max_range_m: float | None = None, noise_m: float | None = None, seed: int = 0) -> LidarMap:
@@ -215,12 +226,8 @@ def simulate(building, sensor: str | Sensor = "vlp16", *, mount_m: float | None 
     mount = s.mount_m if mount_m is None else mount_m
     rng_max = s.max_range_m if max_range_m is None else max_range_m
     sigma = s.noise_m if noise_m is None else noise_m
-    scene = building.scene()
-    dense = np.concatenate([r.points for r in scene.rooms]).astype(np.float64)
+    dense, poses, occ, lo = _walk(building, mount)
     floor_z = float(building.truth["floor_z"])
-    xy = trajectory(building)
-    poses = np.column_stack([xy, np.full(len(xy), floor_z + mount)])
-    occ, lo = _voxels(dense)
     el = np.radians(np.asarray(s.elevations_deg, np.float64))
     az = np.radians(np.arange(0.0, 360.0, s.azimuth_step_deg))
     dirs = np.column_stack([np.outer(np.cos(el), np.cos(az)).ravel(), np.outer(np.cos(el), np.sin(az)).ravel(),
@@ -258,18 +265,7 @@ def robot_grid_map(building, out_dir, *, resolution: float = 0.05, speckle: floa
     every cell it ended on occupied, the rest unknown; ``speckle`` of the free cells left unknown (single pixels,
     as SLAM maps have them). ``name.yaml`` + ``name.pgm`` (map_server's trinary, unknown 205, atomically) in
     ``out_dir``; returns the YAML's path. Seeded."""
-    import io
-
-    from PIL import Image
-
-    from .._io import write_bytes_atomic, write_text_atomic
-
-    scene = building.scene()
-    dense = np.concatenate([r.points for r in scene.rooms]).astype(np.float64)
-    floor_z = float(building.truth["floor_z"])
-    xy = trajectory(building)
-    poses = np.column_stack([xy, np.full(len(xy), floor_z + planar_height_m)])
-    occ, lo = _voxels(dense)
+    dense, poses, occ, lo = _walk(building, planar_height_m)
     az = np.radians(np.arange(0.0, 360.0, planar_step_deg))
     dirs = np.column_stack([np.cos(az), np.sin(az), np.zeros(len(az))])
     rng = np.random.default_rng(seed)
@@ -293,13 +289,6 @@ def robot_grid_map(building, out_dir, *, resolution: float = 0.05, speckle: floa
     cells = np.flatnonzero(img.ravel() == 254)
     if speckle > 0 and cells.size:
         img.ravel()[rng.choice(cells, int(speckle * cells.size), replace=False)] = 205
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    buf = io.BytesIO()
-    Image.fromarray(img, mode="L").save(buf, format="PPM")
-    write_bytes_atomic(out / f"{name}.pgm", buf.getvalue())
-    yaml = out / f"{name}.yaml"
-    write_text_atomic(yaml, f"image: {name}.pgm\nmode: trinary\nresolution: {resolution}\n"
-                            f"origin: [{o[0]:.6f}, {o[1]:.6f}, 0.0]\nnegate: 0\noccupied_thresh: 0.65\n"
-                            "free_thresh: 0.196\n")
-    return yaml
+    from .robotmap import write_map
+
+    return write_map(img, out_dir, resolution=resolution, origin_m=(float(o[0]), float(o[1])), name=name)

@@ -90,6 +90,14 @@ def robot_map(maps, out_dir, *, yaw_rad: float, shift_m: tuple[float, float], re
             box = (slice(max(0, r0 - 9), r0 + 10), slice(max(0, c0 - 9), c0 + 10))
             disc = (rr[box] - r0) ** 2 + (cc[box] - c0) ** 2 <= rad * rad
             img[box][disc] = 0
+    yaml = write_map(img, out_dir, resolution=resolution, origin_m=(float(lo[0]), float(lo[1])), name=name)
+    return RobotMap(yaml, float(shift_m[0]), float(shift_m[1]), float(yaw_rad))
+
+
+def write_map(img: np.ndarray, out_dir, *, resolution: float, origin_m: tuple[float, float], name: str = "map") -> Path:
+    """Write a map_server map, trinary (``img``: uint8 (H, W), 0 occupied, 205 unknown, 254 free, row 0 north), as
+    ``name.pgm`` + ``name.yaml`` in ``out_dir``, each atomically; returns the YAML's path. ``origin_m``: the world
+    x, y [m] of the lower-left corner."""
     import io
 
     from PIL import Image
@@ -100,6 +108,7 @@ def robot_map(maps, out_dir, *, yaw_rad: float, shift_m: tuple[float, float], re
     Image.fromarray(img, mode="L").save(buf, format="PPM")
     write_bytes_atomic(out / f"{name}.pgm", buf.getvalue())
     yaml = out / f"{name}.yaml"
-    write_text_atomic(yaml, f"image: {name}.pgm\nmode: trinary\nresolution: {resolution}\norigin: [{lo[0]:.6f}, {lo[1]:.6f}, 0.0]"
-                    "\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n")
-    return RobotMap(yaml, float(shift_m[0]), float(shift_m[1]), float(yaw_rad))
+    write_text_atomic(yaml, f"image: {name}.pgm\nmode: trinary\nresolution: {resolution}\n"
+                            f"origin: [{origin_m[0]:.6f}, {origin_m[1]:.6f}, 0.0]\nnegate: 0\noccupied_thresh: 0.65\n"
+                            "free_thresh: 0.196\n")
+    return yaml
