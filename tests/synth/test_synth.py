@@ -188,3 +188,28 @@ def test_synth_writes_the_forms_a_robot_s_owner_brings_and_build_reads_them(tmp_
     assert {0, 205, 254} <= set(np.unique(img).tolist())  # occupied, unknown and free, trinary
     assert cli("build", pcd, "--rooms", "auto", "--trajectory", traj, "-o", tmp_path / "P")[0] == 0
     assert cli("build", yaml, "-o", tmp_path / "M")[0] == 0
+
+
+def test_synth_writes_a_mesh_of_the_building_and_build_finds_its_rooms(tmp_path, cli):
+    """--format mesh: the building as a coloured OBJ (Matterport, Polycam, a BIM export): exact walls with the doors
+    cut out, furniture as boxes; `build --rooms auto` finds the true rooms and doors in it."""
+    from panav.evaluation.segmentation import score_rooms
+    from panav.ingest.scan import scan_format
+    from panav.maps import load_bundle
+
+    code, out, err = cli("synth", tmp_path / "d", "--preset", "small", "--seed", "7", "--format", "mesh")
+    assert code == 0, err
+    obj = tmp_path / "d" / "mesh" / "building.obj"
+    assert obj.is_file() and "building.obj" in out and scan_format(obj) == "mesh"
+    text = obj.read_text()
+    faces = [ln for ln in text.splitlines() if ln.startswith("f ")]
+    verts = [ln for ln in text.splitlines() if ln.startswith("v ")]
+    assert 200 < len(faces) < 5000 and len(verts) < 2 * len(faces)  # exact surfaces, shared corners merged
+    truth = json.loads((tmp_path / "d" / "truth.json").read_text())
+    code, out, err = cli("build", obj, "--rooms", "auto", "--resolution", "0.05", "-o", tmp_path / "M")
+    assert code == 0, err
+    b = load_bundle(tmp_path / "M")
+    passages = [(p["a"], p["b"], p["kind"], p["center_m"]) for p in b.segmentation["passages"]]
+    s = score_rooms(b.maps.room_id, b.maps.grid, [(r.name, r.type) for r in b.maps.rooms], passages,
+                    truth["rooms"], truth["doors"], offset_m=b.frame_offset_m or (0.0, 0.0))
+    assert s.rooms_found == s.rooms_true == 6 and s.mean_room_iou > 0.9 and s.door_recall == 1.0

@@ -29,7 +29,8 @@ def synth(out_dir: Path = typer.Argument(..., metavar="OUT", help="Folder to wri
           area: str = typer.Option("Area_1", "--area", help="Area folder name (Area_<x>)."),
           formats: str = typer.Option("s3dis", "--format", help="Comma list of s3dis, mat, ply (a scan + rooms.yaml), pcd (a lidar SLAM map + "
                                                        "its TUM trajectory, as FAST-LIO saves them), map (a robot's "
-                                                       "2-D map.yaml + map.pgm, as slam_toolbox saves it)."),
+                                                       "2-D map.yaml + map.pgm, as slam_toolbox saves it), mesh (a "
+                                                       "coloured OBJ mesh, as Matterport or a BIM export gives)."),
           force: bool = typer.Option(False, "--force", help=FORCE_HELP),
           as_json: bool = typer.Option(False, "--json", help="Print what was written as JSON.")) -> None:
     """Generate a synthetic building in the S3DIS on-disk layout (plus truth.json)."""
@@ -46,7 +47,7 @@ def synth(out_dir: Path = typer.Argument(..., metavar="OUT", help="Folder to wri
         return
     say(f"{preset} building ({written['archetype']}), seed {seed}: {written['rooms']} rooms, {written['points']:,} "
         f"points in {written['seconds']:.1f} s")
-    for k in ("s3dis", "mat", "ply", "rooms_file", "pcd", "trajectory", "map", "truth"):
+    for k in ("s3dis", "mat", "ply", "rooms_file", "pcd", "trajectory", "map", "mesh", "truth"):
         if k in written:
             say(f"  {k:<10} {written[k]}")
 

@@ -9,7 +9,7 @@ from .archetypes import ARCHETYPE_HELP, ARCHETYPES
 from .building import PRESETS, Preset, SynthBuilding, SynthRoom, generate_building
 from .writers import format_rows, write_mat, write_ply_scan, write_s3dis
 
-SYNTH_FORMATS = ("s3dis", "mat", "ply", "pcd", "map")  #: pcd: a lidar SLAM map; map: a robot's 2-D map
+SYNTH_FORMATS = ("s3dis", "mat", "ply", "pcd", "map", "mesh")  #: pcd: a lidar SLAM map; map: a robot's 2-D map
 
 
 def synthesize(out: str | os.PathLike, *, preset: str = "small", archetype: str | None = None, seed: int = 0,
@@ -52,6 +52,13 @@ def synthesize(out: str | os.PathLike, *, preset: str = "small", archetype: str 
             from .lidar import robot_grid_map
 
             written["map"] = final(robot_grid_map(b, tmp / "robot_map", seed=seed))
+        if "mesh" in formats:  # what a Matterport / Polycam / BIM export gives: a coloured triangle mesh
+            from .mesh import building_mesh, write_obj
+
+            (tmp / "mesh").mkdir()
+            corners, colors = building_mesh(b.layout, floor_z=b.truth["floor_z"], ceiling_m=b.truth["ceiling_height_m"],
+                                            seed=seed)
+            written["mesh"] = final(write_obj(corners, colors, tmp / "mesh" / "building.obj"))
         write_json_atomic(tmp / "truth.json", b.truth)
         written["truth"] = str(out / "truth.json")
         write_json_atomic(tmp / "episodes.json", {"episodes": paper_episodes(b.truth, area_dir=f"maps/{area}")})
