@@ -24,8 +24,8 @@ $(DOCS_STAMP): $(STAMP)
 demo: $(STAMP)
 	$(PY) -m panav.demo ./panav-demo
 
-test: $(STAMP)  # the default suite: offline, seeded, in parallel; slow tests excluded
-	$(PY) -m pytest -q -n $(PYTEST_WORKERS) --dist worksteal
+test: $(STAMP)  # the default suite: offline, seeded, in parallel (one compute thread per worker); slow tests excluded
+	NUMBA_NUM_THREADS=1 OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 $(PY) -m pytest -q -n $(PYTEST_WORKERS) --dist worksteal
 
 test-slow: $(STAMP)  # Ray and real-timeout tests
 	$(PY) -m pytest -q -m slow

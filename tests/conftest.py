@@ -14,6 +14,15 @@ def _isolated_cache(tmp_path_factory, monkeypatch):
     monkeypatch.setenv("PANAV_CACHE_DIR", str(tmp_path_factory.getbasetemp() / "cache"))
 
 
+@pytest.fixture(autouse=True)
+def _quick_backoff(monkeypatch):
+    """Transport retries back off from 20 ms instead of 0.5 s: the tries, their count and Retry-After are the
+    same, the suite sleeps less (the real backoff is what a user gets)."""
+    import panav.selection.vlm as vlm
+
+    monkeypatch.setattr(vlm, "backoff_base", 0.02)
+
+
 @pytest.fixture
 def cli(capsys):
     """Run ``panav ARGS`` in process: ``cli(*args)`` -> (exit code, stdout, stderr); arguments may be paths."""

@@ -233,14 +233,18 @@ def test_an_obj_mesh_is_sampled_by_area_not_read_as_vertices(tmp_path):
     cloud = tmp_path / "office_cloud.ply"
     trimesh.PointCloud(pts).export(cloud)
     ref = build_bundle(cloud, opts)
-    for path in (obj, ply):
-        with warnings.catch_warnings(record=True) as seen:
-            warnings.simplefilter("always")
-            built = build_bundle(path, opts)
-        assert any("sampled into" in str(w.message) for w in seen)
-        assert built.n_points > 100 * len(mesh.vertices)  # surfaces, not vertices
-        _same_rooms(built, ref, area_tol=0.08)
-        assert sum(r.type != "hallway" for r in built.bundle.rooms) == 4
+    with warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("always")
+        built = build_bundle(obj, opts)
+    assert any("sampled into" in str(w.message) for w in seen)
+    assert built.n_points > 100 * len(mesh.vertices)  # surfaces, not vertices
+    _same_rooms(built, ref, area_tol=0.08)
+    assert sum(r.type != "hallway" for r in built.bundle.rooms) == 4
+    # the PLY with faces is the same mesh: sampled the same way (the draw is seeded), point for point
+    from panav.ingest.mesh import read_mesh
+
+    a, b = read_mesh(obj, spacing_m=0.02), read_mesh(ply, spacing_m=0.02)
+    assert len(a.xyz) == len(b.xyz) and np.allclose(np.sort(a.xyz[:, 2]), np.sort(b.xyz[:, 2]), atol=1e-4)
 
 
 def test_a_y_up_gltf_is_turned_z_up(tmp_path):

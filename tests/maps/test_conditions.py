@@ -129,6 +129,7 @@ def test_a_colourless_cloud_shows_its_heights(cloud, tmp_path):
     assert (m.top_view[np.isnan(m.height)] == 0).all()
 
 
+@pytest.mark.slow  # benchmark bench_conditions ("glass wall") scores the rooms of this floor on five seeds
 def test_a_glass_wall_over_a_rail_is_kept_as_a_wall(cloud, clean, tmp_path):
     from panav.maps.glass import GlassWallWarning
 
