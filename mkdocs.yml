@@ -44,6 +44,7 @@ nav:
       - S3DIS and Table II: howto/s3dis.md
       - VLM servers and profiles: howto/vlm.md
       - Many episodes on Ray: howto/ray.md
+      - People who move (simulation): howto/simulation.md
   - The method: method.md
   - Files and promises: files.md
   - CLI reference: cli.md

@@ -525,3 +525,31 @@ def alignment_image(robot, walls_xy: np.ndarray, *, title: str = "", max_side: i
         d.rectangle((size, y, 2 * size, y + size), fill=tuple(int(v) for v in rgb), outline=(0, 0, 0))
         d.text((3 * size, y - size // 8), text, fill=(0, 0, 0), font=f)
     return np.asarray(out)
+
+
+def simulation_png(rows: list[dict]) -> bytes:
+    """Encounters (mean, 95 % interval) and travel time per policy, one group per building and scenario
+    (``panav simulate``'s table rows; matplotlib, PNG bytes)."""
+    fig = _figure((11, 4))
+    groups = sorted({(r["building"], r["scenario"]) for r in rows})
+    policies = list(dict.fromkeys(r["policy"] for r in rows))
+    width = 0.8 / max(1, len(policies))
+    by = {(r["building"], r["scenario"], r["policy"]): r for r in rows}
+    for ax, metric, unit in ((fig.add_subplot(1, 2, 1), "encounters", "encounters per trip"),
+                             (fig.add_subplot(1, 2, 2), "travel_time_s", "travel time [s]")):
+        for j, pol in enumerate(policies):
+            xs, ys, lo, hi = [], [], [], []
+            for i, g in enumerate(groups):
+                r = by.get((*g, pol))
+                if r is None:
+                    continue
+                xs.append(i + (j - (len(policies) - 1) / 2) * width)
+                ys.append(r[metric])
+                ci = r[metric + "_ci95"]
+                lo.append(max(0.0, r[metric] - ci[0]))
+                hi.append(max(0.0, ci[1] - r[metric]))
+            ax.bar(xs, ys, width, yerr=[lo, hi], capsize=2, label=pol)
+        ax.set_xticks(range(len(groups)), [f"{b}\n{s}" for b, s in groups], fontsize=7)
+        ax.set_ylabel(unit)
+    fig.axes[0].legend(fontsize=7)
+    return _png_of(fig)

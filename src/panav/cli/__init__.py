@@ -31,6 +31,7 @@ rooms     inspect  List the rooms with their type, centre and neighbours.
 routes    routes   List candidate room sequences between two rooms.
 plan      routes   Candidate routes as metric paths, their pictures, and the chosen one.
 evaluate  routes   Every episode with the A* baseline, the selectors and the oracle (Table II).
+simulate  simulate Judge the policies among moving people (JuPedSim): encounters, exposure, travel time.
 report    routes   (Re)write report.html of a plan or an evaluation.
 export    robot    Export a map and a plan for a robot (Nav2).
 align     robot    Estimate the scan -> robot map transform and store it in the bundle.

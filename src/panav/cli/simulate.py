@@ -1,0 +1,71 @@
+"""``panav simulate``: the policies among moving people (JuPedSim), over scenarios and runs."""
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from ._common import FORCE_HELP, JSON_HELP, print_json, say
+from ._params import names
+
+app = typer.Typer(add_completion=False, rich_markup_mode=None)
+
+
+@app.command()
+def simulate(episodes: Path = typer.Option(..., "--episodes", help="Episodes file (YAML/JSON: area, start, goal, "
+                                                                     "instruction), as for `panav evaluate`."),
+             output: Path = typer.Option(..., "-o", "--output", help="Folder for results.json, results.md, "
+                                                                      "results.png."),
+             policies: str = typer.Option("shortest,privacy-path,timed,oracle", "--policies",
+                                          help="Comma list of shortest, privacy-path, timed, oracle."),
+             runs: int = typer.Option(20, "--runs", help="Runs (draws of the people) per episode and scenario."),
+             seed: int = typer.Option(0, "--seed", help="Seed of the occupancy and of the runs."),
+             scenarios: str = typer.Option("morning,meeting,lunch", "--scenarios",
+                                           help="Comma list of morning (09:20), meeting (10:55, a meeting letting "
+                                                "out), lunch (12:05)."),
+             occupancy: Optional[Path] = typer.Option(None, "--occupancy",
+                                                      help="Occupancy file (YAML; default: the typical day)."),
+             depart_within: float = typer.Option(120.0, "--depart-within",
+                                                 help="Longest wait before leaving that timed and oracle may choose "
+                                                      "[s]."),
+             max_detour: float = typer.Option(3.0, "--max-detour", help="Detour budget R (x the shortest path)."),
+             workers: int = typer.Option(2, "--workers", help="Runs simulated in parallel (threads)."),
+             force: bool = typer.Option(False, "--force", help=FORCE_HELP),
+             as_json: bool = typer.Option(False, "--json", help=JSON_HELP)) -> None:
+    """Judge the policies among moving people: encounters, exposure, P_risk in time, travel time (JuPedSim)."""
+    from .._io import atomic_dir, check_output_dir, to_json, write_text_atomic
+    from ..evaluation.episode import load_episodes
+    from ..maps import load_bundle
+    from ..render import simulation_png
+    from ..simulation import SimEpisode, SimOptions, results_markdown, simulate as run
+
+    opts = SimOptions(policies=names(policies, "--policies"), runs=runs, seed=seed,
+                      scenarios=names(scenarios, "--scenarios"), depart_within_s=depart_within,
+                      max_detour=max_detour, workers=workers, occupancy_file=str(occupancy) if occupancy else None)
+    opts.validate()
+    eps, _ = load_episodes(episodes)
+    check_output_dir(output, kind="simulation", force=force, what="-o", sources=[episodes, *{e.area for e in eps}])
+    bundles, per = {}, {}
+    for e in eps:
+        name = Path(e.area).name
+        if name not in bundles:
+            bundles[name] = load_bundle(e.area)
+        per.setdefault(name, []).append(SimEpisode(e.start, e.goal, e.instruction or "send a classified file"))
+    t0 = time.perf_counter()
+
+    def progress(building, ep, scenario, n):
+        say(f"  {building}: {ep.start} -> {ep.goal}, {scenario}: {n} run(s)")
+
+    results = run(bundles, per, opts, progress=None if as_json else progress)
+    results["seconds"] = round(time.perf_counter() - t0, 2)
+    with atomic_dir(output, kind="simulation", force=force) as tmp:
+        write_text_atomic(tmp / "results.json", to_json(results))
+        write_text_atomic(tmp / "results.md", results_markdown(results))
+        (tmp / "results.png").write_bytes(simulation_png(results["table"]))
+    if as_json:
+        print_json({"output": str(output), "table": results["table"], "seconds": results["seconds"]})
+        return
+    say(results_markdown(results).rstrip())
+    say(f"wrote {output}/results.json, results.md and results.png in {results['seconds']:.1f} s")

@@ -1,0 +1,13 @@
+"""Occupancy over time: who is where when on a floor (seats, presence, meetings, trips).
+
+:func:`typical_day` draws a day from the room types (the default); :func:`load_occupancy` reads a
+YAML file and iCalendar exports over it. A simulation draws the concrete trips of a window with
+:meth:`Occupancy.trips`; a planner reads what the schedule lets it expect with
+:meth:`Occupancy.expected_trips` and :meth:`Occupancy.present`.
+"""
+from .files import CalendarWarning, load_occupancy, read_calendar
+from .model import (DESK_TYPES, MEETING_TYPES, PRESENCE, TRIP_RATES, Meeting, Occupancy, Trip, bundle_rooms, clock,
+                    hhmm, typical_day)
+
+__all__ = ["CalendarWarning", "DESK_TYPES", "MEETING_TYPES", "Meeting", "Occupancy", "PRESENCE", "TRIP_RATES", "Trip",
+           "bundle_rooms", "clock", "hhmm", "load_occupancy", "read_calendar", "typical_day"]

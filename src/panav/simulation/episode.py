@@ -1,0 +1,251 @@
+"""One simulated segment: people walking their trips and the robot on its path, in JuPedSim.
+
+The pedestrians move by JuPedSim's collision-free speed model (Tordeux et al.) in the floor's
+walkable area (:mod:`panav.simulation.world`). Each :class:`~panav.occupancy.Trip` becomes an agent
+at its departure, set down at an anchor point of its origin room and removed on reaching a
+0.6 m square around an anchor of its destination; after a WC, pantry, lobby or copy-room
+trip the person stays a while (:data:`panav.occupancy.model.dwell_s`) and walks back. The robot
+is an agent of the same model (so people give way to it, and it waits when blocked), slower
+than people, following waypoints along its metric path from its departure until it reaches its
+goal. Positions are recorded every :data:`record_s`.
+
+Seated people (desks, meetings) are not agents: they are points in their rooms, counted by the
+metrics (:mod:`panav.simulation.metrics`) through their room's door.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import PanavError
+from ..occupancy.model import dwell_s as DWELL
+from .world import SimWorld
+
+dt_s = 0.02  # [s] JuPedSim's time step
+record_s = 0.2  # [s] positions recorded this often
+robot_speed_m_s = 0.8  # [m/s] the robot's desired speed
+robot_radius_m = 0.3  # [m]
+person_radius_m = 0.2  # [m]
+person_speed_m_s = (1.1, 1.4)  # [m/s] desired walking speeds (uniform)
+waypoint_every_m = 1.0  # [m] the robot's waypoints along its path
+waypoint_reach_m = 0.5  # [m] a waypoint counts as reached this close
+goal_box_m = 0.6  # [m] side of the square that ends a walk
+robot_goal_box_m = 0.4  # [m] side of the square that ends the robot's trip
+spawn_clear_m = 0.5  # [m] a person is set down only this far from every agent (else a moment later)
+RETURNS = ("WC", "pantry", "lobby", "copyRoom", "office")  #: trip purposes whose people walk back
+
+
+class SimulationError(PanavError):
+    """The simulator refused the floor or an agent (a geometry it cannot mesh, a path outside the walkable area)."""
+
+
+@dataclass
+class SimRun:
+    """What one segment recorded.
+
+    Attributes
+    ----------
+    t_s : ndarray of float64, shape (F,)
+        Frame times [s since midnight].
+    robot_xy : ndarray of float64, shape (F, 2)
+        The robot [m]; NaN before its departure and after its arrival.
+    people_xy : ndarray of float32, shape (F, P, 2)
+        Every walking person [m] (one column per walk); NaN when not walking.
+    seated_xy : ndarray of float64, shape (S, 2)
+        Seated people [m] at the segment's start.
+    seated_room : ndarray of int32, shape (S,)
+        Their room (index into the world's rooms).
+    depart_s, arrive_s : float
+        The robot's departure and arrival [s since midnight]; ``arrive_s`` NaN when it did not arrive.
+    walks : int
+        Walks simulated (trips and returns).
+    """
+
+    t_s: np.ndarray
+    robot_xy: np.ndarray
+    people_xy: np.ndarray
+    seated_xy: np.ndarray
+    seated_room: np.ndarray
+    depart_s: float
+    arrive_s: float
+    walks: int
+
+    @property
+    def arrived(self) -> bool:
+        return bool(np.isfinite(self.arrive_s))
+
+
+def path_waypoints(path_xy: np.ndarray, *, every_m: float = waypoint_every_m) -> np.ndarray:
+    """Points every ``every_m`` [m] along a polyline (N, 2) [m], its end included: float64 (K, 2)."""
+    p = np.asarray(path_xy, np.float64)
+    if len(p) < 2:
+        return p.copy()
+    seg = np.linalg.norm(np.diff(p, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    at = np.append(np.arange(every_m, s[-1], every_m), s[-1])
+    return np.column_stack([np.interp(at, s, p[:, 0]), np.interp(at, s, p[:, 1])])
+
+
+def _inside(world: SimWorld, xy, margin: float = 0.25) -> tuple[float, float]:
+    """``xy`` moved into the walkable area (at least ``margin`` [m] inside) when it is not."""
+    import shapely
+    from shapely.ops import nearest_points
+
+    pt = shapely.Point(float(xy[0]), float(xy[1]))
+    inner = world.walkable.buffer(-margin)
+    if inner.is_empty:
+        inner = world.walkable
+    if inner.contains(pt):
+        return float(xy[0]), float(xy[1])
+    q = nearest_points(inner, pt)[0]
+    return float(q.x), float(q.y)
+
+
+def simulate_segment(world: SimWorld, trips, seated: dict, *, t0_s: float, t_end_s: float,
+                     robot_path_xy: np.ndarray | None = None, depart_s: float | None = None, seed: int = 0,
+                     dt: float = dt_s) -> SimRun:
+    """Simulate from ``t0_s`` to ``t_end_s`` [s since midnight] (or until the robot arrives).
+
+    Parameters
+    ----------
+    world : SimWorld
+    trips : list of Trip
+        The walks that set off in the segment (:meth:`panav.occupancy.Occupancy.trips`).
+    seated : mapping of str to int
+        People sitting in each room at ``t0_s`` (:meth:`panav.occupancy.Occupancy.seated`).
+    robot_path_xy : ndarray of float64, shape (N, 2), optional, keyword-only
+        The robot's path [m]; None: people only (what the oracle knows).
+    depart_s : float, keyword-only
+        When the robot sets off [s since midnight] (default ``t0_s``).
+    seed : int, keyword-only
+        Where people are set down and their speeds.
+    """
+    import jupedsim as jps
+    import shapely
+
+    rng = np.random.default_rng(seed)
+    try:
+        sim = jps.Simulation(model=jps.CollisionFreeSpeedModel(), geometry=world.walkable, dt=dt)
+    except Exception as exc:  # the simulator's own error types
+        raise SimulationError(f"JuPedSim refused the walkable area: {exc}") from None
+    journeys: dict[tuple[str, int], tuple[int, int]] = {}
+
+    def anchor(room: str) -> tuple[int, np.ndarray] | None:
+        pts = world.anchors.get(room)
+        if pts is None or not len(pts):
+            return None
+        i = int(rng.integers(len(pts)))
+        return i, pts[i]
+
+    def journey_to(room: str, i: int) -> tuple[int, int]:
+        key = (room, i)
+        if key not in journeys:
+            x, y = world.anchors[room][i]
+            h = goal_box_m / 2
+            stage = sim.add_exit_stage(shapely.box(x - h, y - h, x + h, y + h))  # anchors keep clear of walls
+            journeys[key] = (sim.add_journey(jps.JourneyDescription([stage])), stage)
+        return journeys[key]
+
+    # the walks waiting to start: (time, origin, destination, purpose)
+    pending = sorted(((tr.depart_s, tr.origin, tr.destination, tr.purpose) for tr in trips), key=lambda w: w[0])
+    walk_of: dict[int, int] = {}  # agent id -> walk column
+    walk_info: list[tuple[str, str, str]] = []
+    robot_id = None
+    robot_wps = None
+    if robot_path_xy is not None:
+        depart_s = t0_s if depart_s is None else float(depart_s)
+        robot_wps = [_inside(world, p) for p in path_waypoints(robot_path_xy)]
+    arrive_s = float("nan")
+    frames_t, frames_robot, frames_people = [], [], []
+    steps = max(1, int(round(record_s / dt)))
+    t = t0_s
+    pi = 0
+    try:
+        while t < t_end_s:
+            # set down the walks due by now
+            due = []
+            while pi < len(pending) and pending[pi][0] <= t:
+                due.append(pending[pi])
+                pi += 1
+            for w in due:
+                _, origin, dest, purpose = w
+                a, b = anchor(origin), anchor(dest)
+                if a is None or b is None:
+                    continue
+                pos = _inside(world, a[1])
+                near = list(sim.agents_in_range(pos, spawn_clear_m))
+                if near:
+                    pending.insert(pi, (t + 1.0, origin, dest, purpose))  # a moment later
+                    pending[pi:] = sorted(pending[pi:], key=lambda x: x[0])
+                    continue
+                jid, sid = journey_to(dest, b[0])
+                v0 = float(rng.uniform(*person_speed_m_s))
+                try:
+                    aid = sim.add_agent(jps.CollisionFreeSpeedModelAgentParameters(
+                        position=pos, journey_id=jid, stage_id=sid, desired_speed=v0, radius=person_radius_m))
+                except Exception:  # a spot the simulator will not take: skip this walk
+                    continue
+                walk_of[aid] = len(walk_info)
+                walk_info.append((origin, dest, purpose))
+            if robot_wps is not None and robot_id is None and np.isnan(arrive_s) and t >= depart_s:
+                pos = robot_wps[0]
+                if not list(sim.agents_in_range(pos, robot_radius_m + person_radius_m + 0.05)):
+                    jd = jps.JourneyDescription()
+                    stages = [sim.add_waypoint_stage(p, waypoint_reach_m) for p in robot_wps[1:-1]]
+                    x, y = robot_wps[-1]
+                    h = robot_goal_box_m / 2  # the goal is at least 0.25 m inside the walkable area
+                    stages.append(sim.add_exit_stage(shapely.box(x - h, y - h, x + h, y + h)))
+                    for s in stages:
+                        jd.add(s)
+                    for s, nxt in zip(stages[:-1], stages[1:]):
+                        jd.set_transition_for_stage(s, jps.Transition.create_fixed_transition(nxt))
+                    jid = sim.add_journey(jd)
+                    robot_id = sim.add_agent(jps.CollisionFreeSpeedModelAgentParameters(
+                        position=pos, journey_id=jid, stage_id=stages[0], desired_speed=robot_speed_m_s,
+                        radius=robot_radius_m))
+            sim.iterate(steps)
+            t = t0_s + sim.elapsed_time()
+            rxy = (np.nan, np.nan)
+            cols, xy, present = [], [], set()
+            for ag in sim.agents():
+                present.add(ag.id)
+                if ag.id == robot_id:
+                    rxy = ag.position
+                elif ag.id in walk_of:
+                    cols.append(walk_of[ag.id])
+                    xy.append(ag.position)
+            if robot_id is not None and robot_id not in present:  # it reached its goal in this step
+                arrive_s = t
+                robot_id = None
+            for aid in [a for a in walk_of if a not in present]:  # the walks that ended in this step
+                origin, dest, purpose = walk_info[walk_of.pop(aid)]
+                if purpose in RETURNS:
+                    lo, hi = DWELL.get(purpose, (60.0, 240.0))
+                    pending.insert(pi, (t + float(rng.uniform(lo, hi)), dest, origin, "back"))
+                    pending[pi:] = sorted(pending[pi:], key=lambda x: x[0])
+            frames_t.append(t)
+            frames_robot.append(rxy)
+            frames_people.append((np.asarray(cols, np.int64), np.asarray(xy, np.float64).reshape(-1, 2)))
+            if robot_wps is not None and np.isfinite(arrive_s):
+                break
+    except PanavError:
+        raise
+    except Exception as exc:  # JuPedSim's errors: name them as ours
+        raise SimulationError(f"the simulation failed at {t:.0f} s: {str(exc).splitlines()[0][:200]}") from None
+    F, P = len(frames_t), len(walk_info)
+    people = np.full((F, P, 2), np.nan, np.float32)
+    for f, (cols, xy) in enumerate(frames_people):  # loop over frames (each a vector write)
+        if len(cols):
+            people[f, cols] = xy
+    seated_xy, seated_room = [], []
+    for i, room in enumerate(world.rooms):  # loop over rooms
+        n = int(seated.get(room, 0))
+        pts = world.anchors.get(room)
+        if n and pts is not None and len(pts):
+            pick = rng.choice(len(pts), size=n, replace=n > len(pts))
+            seated_xy.append(pts[pick])
+            seated_room += [i] * n
+    return SimRun(np.asarray(frames_t), np.asarray(frames_robot, np.float64).reshape(-1, 2), people,
+                  np.concatenate(seated_xy) if seated_xy else np.zeros((0, 2)), np.asarray(seated_room, np.int32),
+                  float(depart_s) if depart_s is not None else float("nan"), arrive_s, P)

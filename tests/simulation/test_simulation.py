@@ -1,0 +1,104 @@
+"""Occupancy over time and the pedestrian simulation (JuPedSim): the model, its files, the metrics, the command."""
+from __future__ import annotations
+
+import json
+import warnings
+
+import numpy as np
+import pytest
+
+pytest.importorskip("jupedsim")
+
+from panav.errors import InputError
+from panav.occupancy import CalendarWarning, Meeting, clock, hhmm, load_occupancy, typical_day
+
+ROOMS = [("office_1", "office", 18.0), ("office_2", "office", 30.0), ("conferenceRoom_1", "conferenceRoom", 30.0),
+         ("WC_1", "WC", 6.0), ("pantry_1", "pantry", 12.0), ("hallway_1", "hallway", 40.0)]
+
+
+def test_the_typical_day_is_seeded_and_its_people_follow_the_clock():
+    a, b = typical_day(ROOMS, seed=4), typical_day(ROOMS, seed=4)
+    assert a == b and a.seats == {"office_1": 2, "office_2": 3, "conferenceRoom_1": 12}
+    assert a.present("office_2", clock("10:00")) == pytest.approx(3 * 0.85)
+    assert a.present("office_2", clock("03:00")) == 0.0
+    lunch = a.trips(clock("12:00"), clock("13:00"), seed=1)
+    morning = a.trips(clock("10:00"), clock("11:00"), seed=1)
+    assert sum(t.destination == "pantry_1" for t in lunch) > sum(t.destination == "pantry_1" for t in morning)
+    assert all(clock("12:00") <= t.depart_s < clock("13:00") for t in lunch)
+    assert a.trips(clock("12:00"), clock("13:00"), seed=1) == lunch  # the same seed, the same walks
+    m = Meeting("conferenceRoom_1", clock("10:00"), clock("10:55"), 10)
+    occ = a.with_meeting(m)
+    out = [t for t in occ.trips(clock("10:55"), clock("11:00"), seed=2) if t.purpose == "meeting"]
+    assert len(out) == 10 and all(t.origin == "conferenceRoom_1" for t in out)
+    expected = [t for t in occ.expected_trips(clock("10:55"), clock("11:00")) if t.purpose == "meeting"]
+    assert sum(t.weight for t in expected) == pytest.approx(10)
+    assert hhmm(clock("10:55")) == "10:55"
+    with pytest.raises(InputError, match="HH:MM"):
+        clock("25 past ten")
+
+
+def test_an_occupancy_file_and_a_calendar_replace_the_typical_meetings(tmp_path):
+    (tmp_path / "board.ics").write_text(
+        "BEGIN:VCALENDAR\r\nVERSION:2.0\r\nPRODID:-//test//EN\r\n"
+        "BEGIN:VEVENT\r\nUID:1\r\nDTSTART:20261221T140000\r\nDTEND:20261221T143000\r\nSUMMARY:review\r\n"
+        "LOCATION:Conference Room 1\r\nATTENDEE:mailto:a@x\r\nATTENDEE:mailto:b@x\r\nEND:VEVENT\r\n"
+        "BEGIN:VEVENT\r\nUID:2\r\nDTSTART:20261221T150000\r\nDTEND:20261221T153000\r\nLOCATION:Mars\r\nEND:VEVENT\r\n"
+        "END:VCALENDAR\r\n")
+    (tmp_path / "occ.yaml").write_text(
+        "seed: 2\nseats: {office_1: 4}\nmeetings:\n  - {room: conferenceRoom_1, start: '10:00', end: '10:55', "
+        "people: 9}\ncalendars:\n  - {file: board.ics}\n")
+    with warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("always")
+        occ = load_occupancy(tmp_path / "occ.yaml", ROOMS)
+    assert any(isinstance(w.message, CalendarWarning) and "1 event(s) skipped" in str(w.message) for w in seen)
+    assert occ.seats["office_1"] == 4 and occ.seed == 2
+    assert [(m.room, hhmm(m.start_s), hhmm(m.end_s), m.people) for m in occ.meetings] == [
+        ("conferenceRoom_1", "10:00", "10:55", 9), ("conferenceRoom_1", "14:00", "14:30", 3)]
+    (tmp_path / "bad.yaml").write_text("meetings:\n  - {room: boardroom, start: '10:00', end: '11:00'}\n")
+    with pytest.raises(InputError, match="no room named 'boardroom'"):
+        load_occupancy(tmp_path / "bad.yaml", ROOMS)
+    (tmp_path / "typo.yaml").write_text("meetngs: []\n")
+    with pytest.raises(InputError, match="unknown key"):
+        load_occupancy(tmp_path / "typo.yaml", ROOMS)
+
+
+def test_an_encounter_is_counted_once_per_approach(small_mapdir):
+    from panav.maps import load_bundle
+    from panav.simulation import SimRun, sim_world, trip_cost
+
+    world = sim_world(load_bundle(small_mapdir))
+    hall = world.anchors[next(r for r, t in zip(world.rooms, world.types) if t == "hallway")]
+    a = hall[0]
+    ways = [np.array(v, float) for v in ((1, 0), (-1, 0), (0, 1), (0, -1))]
+    u = next(v for v in ways if world.line_of_sight(a[None], (a + 2.6 * v)[None])[0])  # along the corridor
+    F = 100
+    t = np.arange(F) * 0.2
+    robot = np.tile(a, (F, 1))
+    person = np.full((F, 1, 2), np.nan, np.float32)
+    person[10:20, 0] = a + 1.0 * u  # close, then gone, then close again: two approaches
+    person[40:50, 0] = a + 1.5 * u
+    person[50:60, 0] = a + 2.5 * u  # still within 3 m: the same approach
+    person[60:70, 0] = a + 1.0 * u
+    run = SimRun(t, robot, person, np.zeros((0, 2)), np.zeros(0, np.int32), 0.0, float(t[-1]), 1)
+    cost = trip_cost(run, world, sigma_m=2.0)
+    assert cost.encounters == 2
+    assert cost.exposure_person_s == pytest.approx(40 * 0.2)
+    assert cost.wait_s == pytest.approx(99 * 0.2)  # it never moved
+    assert cost.p_risk_dynamic > 0
+
+
+def test_simulate_runs_every_policy_and_writes_its_results(small_mapdir, tmp_path, cli):
+    eps = tmp_path / "episodes.json"
+    eps.write_text(json.dumps({"episodes": [{"area": str(small_mapdir), "start": "office_1", "goal": "WC_1"}]}))
+    code, out, err = cli("simulate", "--episodes", eps, "--runs", "2", "--scenarios", "meeting", "--depart-within",
+                         "60", "-o", tmp_path / "S")
+    assert code == 0, err
+    res = json.loads((tmp_path / "S" / "results.json").read_text())
+    rows = {r["policy"]: r for r in res["table"]}
+    assert set(rows) == {"shortest", "privacy-path", "timed", "oracle"}
+    runs = res["buildings"]["small"]["episodes"][0]["scenarios"]["meeting"]["runs"]
+    assert len(runs) == 2 and all(r[p]["arrived"] for r in runs for p in rows)
+    assert all(0 <= r["timed"]["chose_wait_s"] <= 60 for r in runs)
+    assert (tmp_path / "S" / "results.png").read_bytes()[:4] == b"\x89PNG" and "| small |" in out
+    code, _, err = cli("simulate", "--episodes", eps, "--policies", "teleport", "-o", tmp_path / "T")
+    assert code == 2 and "unknown policy: teleport" in err
