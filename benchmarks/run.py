@@ -16,7 +16,7 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 MODULES = ["bench_startup", "bench_ingest_maps", "bench_planning", "bench_evaluation", "bench_exposure", "bench_privacy", "bench_scale",
-           "bench_segmentation", "bench_ipa", "bench_conditions", "bench_align", "bench_mask", "bench_lidar_maps"]
+           "bench_segmentation", "bench_ipa", "bench_conditions", "bench_align", "bench_mask", "bench_lidar_maps", "bench_dynamic"]
 
 
 def main(argv: list[str]) -> int:

@@ -398,6 +398,7 @@ class PlanFile:
     baseline_waypoints_m: tuple[tuple[float, float], ...] = ()
     map_dir: str | None = None
     version: int = PLAN_VERSION
+    time: Mapping[str, Any] | None = None  # ``panav plan --at``'s record (params.time): the time, the wait, ...
 
     def candidate(self, cid: int | None) -> CandidateRecord | None:
         return next((c for c in self.candidates if c.id == cid), None)
@@ -416,7 +417,8 @@ class PlanFile:
                    tuple(CandidateRecord.from_dict(c) for c in d["candidates"]), selection,
                    None if ev is None else EvaluationRecord.from_dict(ev),
                    _r(base.get("length_m"), 3) if base else None, _r(base.get("p_risk"), 6) if base else None,
-                   tuple((float(x), float(y)) for x, y in base.get("waypoints_m", ())), d.get("map_dir"), version)
+                   tuple((float(x), float(y)) for x, y in base.get("waypoints_m", ())), d.get("map_dir"), version,
+                   (d.get("params") or {}).get("time") if isinstance(d.get("params"), dict) else None)
 
 
 def plan_dict_v2(d: Mapping) -> dict:

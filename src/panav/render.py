@@ -553,3 +553,56 @@ def simulation_png(rows: list[dict]) -> bytes:
         ax.set_ylabel(unit)
     fig.axes[0].legend(fontsize=7)
     return _png_of(fig)
+
+
+def replay_image(maps, robots: dict, people_xy: np.ndarray, seated_xy: np.ndarray, *, title: str = "",
+                 max_side: int = max_side_default) -> np.ndarray:
+    """One simulated trip replayed on the top view: the walkers' trails (blue, their last place a dot), the seated
+    people (grey dots) and each policy's robot track (``robots``: label -> float (F, 2) [m], NaN off its way), with
+    a legend band. ``people_xy``: float (F, P, 2) [m] of the same frames, NaN when not walking."""
+    pil, s = _scaled_base(maps, max_side, True)
+    d = ImageDraw.Draw(pil)
+    long = max(pil.size)
+    width = max(2, round(long / 350))
+    g = maps.grid
+
+    def px(xy):
+        xy = np.asarray(xy, np.float64).reshape(-1, 2)
+        x = (xy[:, 0] - g.origin_m[0]) / g.resolution * s
+        y = (g.height - (xy[:, 1] - g.origin_m[1]) / g.resolution) * s
+        return np.column_stack([x, y])
+
+    P = people_xy.shape[1] if people_xy.ndim == 3 else 0
+    for k in range(P):  # loop over walkers (a trail each)
+        tr = people_xy[:, k]
+        ok = np.isfinite(tr[:, 0])
+        if ok.sum() >= 2:
+            pts = [tuple(p) for p in px(tr[ok][:: max(1, int(ok.sum() // 200))])]
+            d.line(pts, fill=(70, 120, 220), width=max(1, width // 2))
+            x, y = pts[-1]
+            d.ellipse((x - width, y - width, x + width, y + width), fill=(30, 70, 200))
+    for x, y in px(seated_xy) if len(seated_xy) else []:
+        d.ellipse((x - width, y - width, x + width, y + width), fill=(110, 110, 110))
+    for i, (label, tr) in enumerate(robots.items()):
+        ok = np.isfinite(np.asarray(tr)[:, 0])
+        if ok.sum() >= 2:
+            off = (i - (len(robots) - 1) / 2) * width * 0.9  # side by side where tracks share a corridor
+            pts = [(x + off, y + off) for x, y in px(np.asarray(tr)[ok])]
+            d.line(pts, fill=CANDIDATE_RGB[i % len(CANDIDATE_RGB)], width=width, joint="curve")
+    size = max(12, long // 60)
+    f = font(size)
+    lines = [(CANDIDATE_RGB[i % len(CANDIDATE_RGB)], f"robot: {label}") for i, label in enumerate(robots)]
+    lines += [((70, 120, 220), "walkers' trails (dot: last seen)"), ((110, 110, 110), "seated people")]
+    band = int((len(lines) + (1 if title else 0)) * size * 1.4 + size)
+    canvas = Image.new("RGB", (pil.size[0], pil.size[1] + band), (255, 255, 255))
+    canvas.paste(pil, (0, 0))
+    d = ImageDraw.Draw(canvas)
+    x, y = size, pil.size[1] + size // 2
+    if title:
+        d.text((x, y), title, fill=(0, 0, 0), font=f)
+        y += size * 1.4
+    for col, text in lines:
+        d.rectangle((x, y + size * 0.2, x + size, y + size * 0.9), fill=col)
+        d.text((x + 1.5 * size, y), text, fill=(0, 0, 0), font=f)
+        y += size * 1.4
+    return np.asarray(canvas)

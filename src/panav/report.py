@@ -189,7 +189,8 @@ def episode_data(plan: PlanFile, *, area: str, title: str, pareto_png: bytes | N
            "votes": votes, "tally": sel.get("tally"), "model": sel.get("model"),
            "vote_agreement": (sel.get("vlm") or {}).get("vote_agreement"), "fallback": sel.get("fallback"),
            "selections": None if plan.evaluation is None else plan.evaluation.to_dict()["selections"],
-           "privacy_path": sel.get("privacy_path"), "privacy": (sel.get("privacy") or {}).get("scores")}
+           "privacy_path": sel.get("privacy_path"), "privacy": (sel.get("privacy") or {}).get("scores"),
+           "time": plan.time}
     if pareto_png:
         out["pareto"] = _uri(pareto_png, "image/png")
     if field:

@@ -231,3 +231,16 @@ def test_custom_prompt_file(small_mapdir, tmp_path, capsys, vlm_server):
     code, plan, _, err = plan_cli(capsys, small_mapdir, tmp_path / "o", vlm_server, "--prompt", p)
     assert code == 0, err
     assert vlm_server.requests[0]["body"]["messages"][0]["content"] == p.read_text()
+
+
+def test_a_plan_at_a_time_tells_the_vlm_the_moment_and_its_choice_stands(small_mapdir, tmp_path, capsys, vlm_server):
+    pytest.importorskip("jupedsim")
+    vlm_server.script = lambda i, body: answer(1)
+    code, plan, out, err = plan_cli(capsys, small_mapdir, tmp_path / "p", vlm_server, "--at", "10:55",
+                                    "--depart-within", "60")
+    assert code == 0, err
+    texts = [p["text"] for p in vlm_server.requests[0]["body"]["messages"][1]["content"] if p["type"] == "text"]
+    moment = next(t for t in texts if t.startswith("It is 10:55"))
+    assert "within 60 s" in moment and "path_0:" in moment and "people met" in moment
+    t = plan["params"]["time"]
+    assert plan["selected"] == t["selected"] == t["selector_choice"] == 1 and t["how"].startswith("the VLM")

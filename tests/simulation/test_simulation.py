@@ -91,14 +91,95 @@ def test_simulate_runs_every_policy_and_writes_its_results(small_mapdir, tmp_pat
     eps = tmp_path / "episodes.json"
     eps.write_text(json.dumps({"episodes": [{"area": str(small_mapdir), "start": "office_1", "goal": "WC_1"}]}))
     code, out, err = cli("simulate", "--episodes", eps, "--runs", "2", "--scenarios", "meeting", "--depart-within",
-                         "60", "-o", tmp_path / "S")
+                         "60", "--policies", "shortest,privacy-path,timed,replan,oracle,selector:privacy",
+                         "-o", tmp_path / "S")
     assert code == 0, err
     res = json.loads((tmp_path / "S" / "results.json").read_text())
     rows = {r["policy"]: r for r in res["table"]}
-    assert set(rows) == {"shortest", "privacy-path", "timed", "oracle"}
+    assert set(rows) == {"shortest", "privacy-path", "timed", "replan", "oracle", "selector:privacy"}
     runs = res["buildings"]["small"]["episodes"][0]["scenarios"]["meeting"]["runs"]
     assert len(runs) == 2 and all(r[p]["arrived"] for r in runs for p in rows)
     assert all(0 <= r["timed"]["chose_wait_s"] <= 60 for r in runs)
     assert (tmp_path / "S" / "results.png").read_bytes()[:4] == b"\x89PNG" and "| small |" in out
+    assert (tmp_path / "S" / "replay_small_meeting.png").read_bytes()[:4] == b"\x89PNG"
     code, _, err = cli("simulate", "--episodes", eps, "--policies", "teleport", "-o", tmp_path / "T")
     assert code == 2 and "unknown policy: teleport" in err
+
+
+@pytest.fixture(scope="module")
+def navigator_parts(small_mapdir):
+    from panav.live import plan_options
+    from panav.maps import load_bundle
+    from panav.occupancy import sim_world
+
+    b = load_bundle(small_mapdir)
+    return b, sim_world(b), plan_options(b, "office_1", "WC_1")
+
+
+def test_the_navigator_keeps_its_route_and_goes_round_or_waits_for_a_crowd_it_sees(navigator_parts):
+    from panav.live import LiveOptions, Navigator
+    from panav.occupancy import typical_day, bundle_rooms
+
+    b, world, plan = navigator_parts
+    occ = typical_day(bundle_rooms(b), seed=0)
+    t0 = clock("10:00")
+    nav = Navigator(b, "office_1", "WC_1", t_s=t0, occupancy=occ, world=world, plan=plan,
+                    options=LiveOptions(depart_within_s=60))
+    first = nav.decision
+    assert first.route in {o.origin for o in plan.all} and 0 <= first.wait_s <= 60
+    pose = first.waypoints_m[0]
+    d = nav.next_waypoints(pose, t0 + 1)
+    assert not d.changed and d.route == first.route and np.allclose(d.waypoints_m[0], pose)
+    assert d.seconds < 5  # the update's own clock is reported (the 200 ms target is benchmark bench_dynamic)
+    # ten people standing in the corridor the route takes next: it goes round them or waits for them to go
+    path = d.waypoints_m
+    length = np.concatenate([[0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
+    ahead = path[np.searchsorted(length, min(6.0, length[-1] / 2))]
+    crowd = ahead + np.random.default_rng(0).normal(0, 0.3, (10, 2))
+    nav.observe(crowd, t0 + 2)
+    nav.observe(crowd, t0 + 3)  # still there: standing
+    d2 = nav.next_waypoints(pose, t0 + 3)
+    assert d2.changed or d2.wait_s > 0
+    if d2.changed:
+        assert np.min(np.linalg.norm(d2.waypoints_m[:, None] - crowd[None], axis=2)) > 1.0
+
+
+def test_the_navigator_speaks_the_robot_s_frame(navigator_parts):
+    from dataclasses import replace
+
+    from panav.live import LiveOptions, Navigator
+
+    b, world, plan = navigator_parts
+    yaw = 0.5
+    moved = replace(b, alignment={"x_m": 10.0, "y_m": -4.0, "yaw_rad": yaw})
+    ref = Navigator(b, "office_1", "WC_1", t_s=clock("10:00"), world=world, plan=plan,
+                    options=LiveOptions(depart_within_s=0))
+    nav = Navigator(moved, "office_1", "WC_1", t_s=clock("10:00"), world=world, plan=plan,
+                    options=LiveOptions(depart_within_s=0), robot_frame=True)
+    c, s = np.cos(yaw), np.sin(yaw)
+    to_robot = ref.decision.waypoints_m @ np.array([[c, s], [-s, c]]) + [10.0, -4.0]
+    np.testing.assert_allclose(nav.decision.waypoints_m, to_robot, atol=1e-9)
+    d = nav.next_waypoints(to_robot[0], clock("10:00") + 1)  # a pose in the robot's frame
+    np.testing.assert_allclose(d.waypoints_m[0], to_robot[0], atol=1e-6)
+
+
+def test_plan_at_a_time_chooses_for_the_people_expected_then(small_mapdir, tmp_path, cli):
+    (tmp_path / "occ.yaml").write_text("meetings:\n  - {room: conferenceRoom_1, start: '10:00', end: '10:56', "
+                                       "people: 12}\n")
+    code, out, err = cli("plan", small_mapdir, "--start", "office_1", "--goal", "WC_1", "--selector", "privacy",
+                         "--at", "10:55", "--depart-within", "1m", "--occupancy", tmp_path / "occ.yaml",
+                         "-o", tmp_path / "P")
+    assert code == 0, err
+    plan = json.loads((tmp_path / "P" / "plan.json").read_text())
+    t = plan["params"]["time"]
+    assert t["at"] == "10:55" and t["depart_within_s"] == 60 and 0 <= t["wait_s"] <= 60
+    assert plan["selected"] == t["selected"] and {c["id"] for c in t["candidates"]} == {c["id"] for c in
+                                                                                         plan["candidates"]}
+    assert t["meetings_running"] or t["wait_s"] > 0  # the meeting of 12 runs at 10:55, unless it waited past 10:56
+    assert "at 10:55: leave" in out and "Occupancy at departure" in (tmp_path / "P" / "report.html").read_text()
+    code, _, err = cli("plan", small_mapdir, "--start", "office_1", "--goal", "WC_1", "--depart-within", "60",
+                       "-o", tmp_path / "Q")
+    assert code == 2 and "go with --at" in err
+    code, _, err = cli("plan", small_mapdir, "--start", "office_1", "--goal", "WC_1", "--at", "10:55",
+                       "--depart-within", "soon", "-o", tmp_path / "Q")
+    assert code == 2 and "a duration such as 120" in err

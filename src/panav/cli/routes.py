@@ -7,6 +7,7 @@ from typing import Optional
 import typer
 
 from ..evaluation.harness import EvaluationOptions
+from ..errors import InputError
 from ._common import FORCE_HELP, JSON_HELP, float_list, print_json, progress_bar, say, table, warn
 from .shared import SELECTOR_HELP, PlanningArgs, names, planning, route_search
 
@@ -39,6 +40,19 @@ def routes(source: Path = typer.Argument(..., metavar="TOPOLOGY_OR_MAPDIR",
            for i, r in enumerate(listing.rows)])
 
 
+def duration_s(text: str, option: str) -> float:
+    """Seconds of ``120``, ``90s`` or ``5m``; InputError otherwise (0-3600 s)."""
+    import re
+
+    m = re.fullmatch(r"\s*(\d+(?:\.\d+)?)\s*(s|m|min)?\s*", str(text))
+    if not m:
+        raise InputError(f"{option} must be a duration such as 120, 90s or 5m, got {str(text)[:30]!r}")
+    v = float(m.group(1)) * (60.0 if m.group(2) in ("m", "min") else 1.0)
+    if v > 3600:
+        raise InputError(f"{option} is at most an hour, got {v:g} s")
+    return v
+
+
 @app.command()
 @planning
 def plan(ctx: typer.Context, mapdir: Path = typer.Argument(..., help="A map folder written by `panav build`."),
@@ -49,6 +63,13 @@ def plan(ctx: typer.Context, mapdir: Path = typer.Argument(..., help="A map fold
          selector: str = typer.Option("shortest", "--selector", help=SELECTOR_HELP),
          force: bool = typer.Option(False, "--force", help=FORCE_HELP),
          as_json: bool = typer.Option(False, "--json", help="Print a JSON summary."),
+         at: Optional[str] = typer.Option(None, "--at", help="Leave at this time of day (HH:MM): choose among the "
+                                                            "candidates for the people expected then (panav[sim])."),
+         depart_within: Optional[str] = typer.Option(None, "--depart-within",
+                                                     help="With --at: also choose when to leave, within this wait "
+                                                          "(e.g. 120, 90s, 5m) [s]."),
+         occupancy: Optional[Path] = typer.Option(None, "--occupancy",
+                                                  help="With --at: occupancy file (YAML; default the typical day)."),
          planning: PlanningArgs = None) -> None:
     """Candidate routes as metric paths, their pictures, and the chosen one (plan.json)."""
     from .._io import check_output_dir
@@ -57,12 +78,28 @@ def plan(ctx: typer.Context, mapdir: Path = typer.Argument(..., help="A map fold
 
     opts = planning.options(selector)
     opts.validate()
-    check_output_dir(output, kind="plan", force=force, sources=(mapdir, *planning.inputs))
+    if (depart_within is not None or occupancy is not None) and at is None:
+        raise InputError("--depart-within and --occupancy go with --at", hint="e.g. --at 10:55 --depart-within 120")
+    at_s = wait_s = None
+    if at is not None:
+        from ..occupancy import clock
+
+        at_s, wait_s = clock(at), duration_s(depart_within or "0", "--depart-within")
+    check_output_dir(output, kind="plan", force=force, sources=(mapdir, *planning.inputs,
+                                                                *((occupancy,) if occupancy else ())))
     bundle = load_bundle(mapdir)
     with progress_bar(ctx) as prog:
         if prog:
             prog("plan", 0, 1)
-        p, pics = make_plan(bundle, start, goal, instruction, opts)
+        if at_s is None:
+            p, pics = make_plan(bundle, start, goal, instruction, opts)
+        else:
+            from ..live import plan_at
+            from ..occupancy import bundle_rooms, load_occupancy
+
+            occ = load_occupancy(occupancy, bundle_rooms(bundle)) if occupancy else None
+            p, pics = plan_at(bundle, start, goal, instruction, opts, t_s=at_s, depart_within_s=wait_s,
+                              occupancy=occ)
         write_plan(p, bundle, pics, output, opts, map_dir=mapdir, force=force)
         if prog:
             prog("plan", 1, 1)
@@ -94,6 +131,15 @@ def plan(ctx: typer.Context, mapdir: Path = typer.Argument(..., help="A map fold
     say(f"A* baseline: {b.length_m:.1f} m ({b.length_cells} cells); wrote {output}/plan.json, overview.png and "
         f"{len(p.candidates)} candidate picture(s) in {sum(v for k, v in p.timings.items() if k != 'total_s'):.2f} s; "
         f"open {output}/report.html")
+    tm = p.params.get("time")
+    if tm:
+        c = next(x for x in tm["candidates"] if x["id"] == tm["selected"])
+        say(f"at {tm['at']}: leave {'now' if not tm['wait_s'] else 'after ' + format(tm['wait_s'], '.0f') + ' s'} "
+            f"({tm['depart']}) along candidate {tm['selected']}: {c['expected_encounters']:.2f} encounter(s), "
+            f"{c['expected_exposure_person_s']:.0f} person-s of exposure expected; {tm['people_expected']:.0f} "
+            f"people in the rooms" + (f", {len(tm['meetings_running'])} meeting(s) running" if tm['meetings_running']
+                                      else "") + (f" (the selector chose {tm['selector_choice']})"
+                                                  if tm['selector_choice'] != tm['selected'] else ""))
     if p.selector == "privacy" and not fb:
         say("selector 'privacy' is an offline rule; for the paper's VLM choice use --selector vlm "
             "--vlm-model NAME [--vlm-base-url URL] (see the docs)")

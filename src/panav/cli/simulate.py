@@ -18,8 +18,9 @@ def simulate(episodes: Path = typer.Option(..., "--episodes", help="Episodes fil
                                                                      "instruction), as for `panav evaluate`."),
              output: Path = typer.Option(..., "-o", "--output", help="Folder for results.json, results.md, "
                                                                       "results.png."),
-             policies: str = typer.Option("shortest,privacy-path,timed,oracle", "--policies",
-                                          help="Comma list of shortest, privacy-path, timed, oracle."),
+             policies: str = typer.Option("shortest,privacy-path,timed,replan,oracle", "--policies",
+                                          help="Comma list of shortest, privacy-path, timed, replan, oracle, and "
+                                               "selector:NAME (a `panav plan` selector's pick, e.g. selector:vlm)."),
              runs: int = typer.Option(20, "--runs", help="Runs (draws of the people) per episode and scenario."),
              seed: int = typer.Option(0, "--seed", help="Seed of the occupancy and of the runs."),
              scenarios: str = typer.Option("morning,meeting,lunch", "--scenarios",
@@ -32,18 +33,25 @@ def simulate(episodes: Path = typer.Option(..., "--episodes", help="Episodes fil
                                                       "[s]."),
              max_detour: float = typer.Option(3.0, "--max-detour", help="Detour budget R (x the shortest path)."),
              workers: int = typer.Option(2, "--workers", help="Runs simulated in parallel (threads)."),
+             vlm_model: Optional[str] = typer.Option(None, "--vlm-model", help="For selector:vlm: the model."),
+             vlm_base_url: Optional[str] = typer.Option(None, "--vlm-base-url",
+                                                        help="For selector:vlm: an OpenAI-compatible server."),
              force: bool = typer.Option(False, "--force", help=FORCE_HELP),
              as_json: bool = typer.Option(False, "--json", help=JSON_HELP)) -> None:
     """Judge the policies among moving people: encounters, exposure, P_risk in time, travel time (JuPedSim)."""
     from .._io import atomic_dir, check_output_dir, to_json, write_text_atomic
     from ..evaluation.episode import load_episodes
     from ..maps import load_bundle
-    from ..render import simulation_png
+    from ..render import replay_image, save_png, simulation_png
     from ..simulation import SimEpisode, SimOptions, results_markdown, simulate as run
 
+    from ..pipeline.plan import plan_options
+
+    vlm = {k: v for k, v in (("model", vlm_model), ("base_url", vlm_base_url)) if v is not None}
     opts = SimOptions(policies=names(policies, "--policies"), runs=runs, seed=seed,
                       scenarios=names(scenarios, "--scenarios"), depart_within_s=depart_within,
-                      max_detour=max_detour, workers=workers, occupancy_file=str(occupancy) if occupancy else None)
+                      max_detour=max_detour, workers=workers, occupancy_file=str(occupancy) if occupancy else None,
+                      plan_options=plan_options(vlm=vlm))
     opts.validate()
     eps, _ = load_episodes(episodes)
     check_output_dir(output, kind="simulation", force=force, what="-o", sources=[episodes, *{e.area for e in eps}])
@@ -58,14 +66,21 @@ def simulate(episodes: Path = typer.Option(..., "--episodes", help="Episodes fil
     def progress(building, ep, scenario, n):
         say(f"  {building}: {ep.start} -> {ep.goal}, {scenario}: {n} run(s)")
 
-    results = run(bundles, per, opts, progress=None if as_json else progress)
+    replays: dict = {}
+    results = run(bundles, per, opts, progress=None if as_json else progress, replays=replays)
     results["seconds"] = round(time.perf_counter() - t0, 2)
     with atomic_dir(output, kind="simulation", force=force) as tmp:
         write_text_atomic(tmp / "results.json", to_json(results))
         write_text_atomic(tmp / "results.md", results_markdown(results))
         (tmp / "results.png").write_bytes(simulation_png(results["table"]))
+        for (building, scenario), (ep, runs) in replays.items():  # the first run of the first episode, replayed
+            first = next(iter(runs.values()))
+            img = replay_image(bundles[building].maps, {p: r.robot_xy for p, r in runs.items()}, first.people_xy,
+                               first.seated_xy, title=f"{building}, {scenario}: {ep.start} -> {ep.goal}, run 1")
+            save_png(img, tmp / f"replay_{building}_{scenario}.png")
     if as_json:
         print_json({"output": str(output), "table": results["table"], "seconds": results["seconds"]})
         return
     say(results_markdown(results).rstrip())
-    say(f"wrote {output}/results.json, results.md and results.png in {results['seconds']:.1f} s")
+    say(f"wrote {output}/results.json, results.md, results.png and {len(replays)} replay picture(s) in "
+        f"{results['seconds']:.1f} s")

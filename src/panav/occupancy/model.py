@@ -45,6 +45,7 @@ PRESENCE = ((0, 0.0), (7, 0.1), (8, 0.35), (9, 0.8), (10, 0.85), (12, 0.5), (13,
 #: trips per present person per hour, by destination kind; lunch raises the pantry's
 TRIP_RATES = {"WC": 0.45, "pantry": 0.3, "lobby": 0.08, "copyRoom": 0.1, "office": 0.3}
 LUNCH = (12 * 3600.0, 13 * 3600.0, 1.2)  # [s, s, trips per person per hour] to the pantry, or the lobby without one
+expected_spread = 6  # an expected meeting walk is spread over this many moments of its window
 meeting_share = 0.55  # chance a meeting room is booked in a given hour of the working day
 meeting_hours = (9, 17)  # the hours in which meetings start
 
@@ -172,13 +173,13 @@ class Occupancy:
 
     def meeting_trips(self, t0_s: float, t1_s: float, *, rng: np.random.Generator | None = None) -> list[Trip]:
         """The walks to and from the meetings that set off in [t0_s, t1_s): with ``rng`` drawn (each person's
-        office and moment), without it expected (each desk room weighted by its share of the desks)."""
+        office and moment), without it expected (each desk room weighted by its share of the desks, each walk
+        spread over :data:`expected_spread` moments of its window)."""
         offices = self.desk_rooms()
         if not offices:
             return []
         desks = np.array([self.seats[o] for o in offices], np.float64)
         p = desks / desks.sum()
-        mid_in, mid_out = sum(walk_in_s) / 2, sum(walk_out_s) / 2
         out: list[Trip] = []
         for m in self.meetings:
             legs = ((m.start_s - walk_in_s[1], m.start_s - walk_in_s[0], True),
@@ -186,12 +187,13 @@ class Occupancy:
             for lo, hi, going in legs:
                 if hi < t0_s or lo >= t1_s:
                     continue
-                if rng is None:
-                    t = m.start_s - mid_in if going else m.end_s + mid_out
-                    if t0_s <= t < t1_s:
-                        for o, w in zip(offices, p):
-                            a, b = (o, m.room) if going else (m.room, o)
-                            out.append(Trip(t, a, b, "meeting", float(m.people * w)))
+                if rng is None:  # spread over the leg's window: its quantiles, each with its share of the people
+                    for q in (np.arange(expected_spread) + 0.5) / expected_spread:
+                        t = float(lo + q * (hi - lo))
+                        if t0_s <= t < t1_s:
+                            for o, w in zip(offices, p):
+                                a, b = (o, m.room) if going else (m.room, o)
+                                out.append(Trip(t, a, b, "meeting", float(m.people * w / expected_spread)))
                     continue
                 whose = rng.choice(len(offices), size=m.people, p=p)
                 when = rng.uniform(lo, hi, size=m.people)

@@ -45,6 +45,7 @@ class PlanOptions:
     exposure_range_m: float = exposure_range_default
     profiles: tuple[tuple[str, VLMOptions], ...] = ()  # [vlm.NAME] profiles, run as vlm:NAME
     frontier: int = 0  # privacy-frontier paths added to the candidates (0: the k routes only, as the paper)
+    context: str = ""  # what is happening now, for the VLM's prompt (panav plan --at)
 
     @property
     def detour_budget(self) -> float | None:
@@ -58,7 +59,7 @@ class PlanOptions:
         lam = privacy_weight_default if self.privacy_weight is None else self.privacy_weight
         return SelectionOptions(vlm=self.vlm, profiles=dict(self.profiles), on_vlm_failure=self.on_vlm_failure,
                                 privacy_weight=lam, exposure_range_m=self.exposure_range_m,
-                                max_detour=self.detour_budget, transit=self.transit)
+                                max_detour=self.detour_budget, transit=self.transit, context=self.context)
 
     def validate(self, selectors: tuple[str, ...] | None = None) -> None:
         """Check the options for running ``selectors`` (default: ``selector``); InputError otherwise."""

@@ -38,6 +38,7 @@ class SelectionOptions:
     exposure_range_m: float = exposure_range_default
     transit: tuple[str, ...] = ("hallway",)
     max_detour: float | None = None  # R: privacy paths within R x the shortest (None: lambda fixed)
+    context: str = ""  # what is happening now (panav plan --at: the time, meetings, people expected): the VLM reads it
 
 
 @dataclass(frozen=True)

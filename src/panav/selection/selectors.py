@@ -68,8 +68,8 @@ def select_vlm(inp: SelectionInput) -> Selection:
     system, user = load_prompts(opts.vlm.prompt_file)
     ids = [c.id for c in routes]
     messages = build_messages(system=system, user_template=user, instruction=plan.instruction, start=plan.start,
-                              goal=plan.goal, ids=ids, images=inp.images, mime=inp.mime)
-    prompt_text = system + "\n" + user + "\n" + plan.instruction + plan.start + plan.goal
+                              goal=plan.goal, ids=ids, images=inp.images, mime=inp.mime, context=opts.context)
+    prompt_text = system + "\n" + user + "\n" + plan.instruction + plan.start + plan.goal + opts.context
     result = run_votes(inp.vlm_backend(), opts.vlm, messages=messages, prompt_text=prompt_text, images=inp.images,
                        candidate_ids=ids, lengths={c.id: c.path.length_m for c in routes}, cache=inp.answer_cache(),
                        limiters=inp.request_limits())

@@ -191,11 +191,14 @@ def load_prompts(prompt_file: str | None = None) -> tuple[str, str]:
 
 
 def build_messages(*, system: str, user_template: str, instruction: str, start: str, goal: str, ids: list[int],
-                   images: list[bytes], mime: str) -> list[dict]:
-    """Chat messages: the system prompt, then the instruction and one image per candidate, in id order."""
+                   images: list[bytes], mime: str, context: str = "") -> list[dict]:
+    """Chat messages: the system prompt, then the instruction (and ``context``: what is happening now, the time and
+    the people expected, when given) and one image per candidate, in id order."""
     text = user_template.format(instruction=instruction or "(none given)", start=start, goal=goal, n=len(ids),
                                 ids=", ".join(f"path_{i}" for i in ids))
     content: list[dict] = [{"type": "text", "text": text}]
+    if context:
+        content.append({"type": "text", "text": context})
     for cid, img in zip(ids, images):
         content.append({"type": "text", "text": f"path_{cid}:"})
         content.append({"type": "image_url",

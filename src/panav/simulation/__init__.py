@@ -8,8 +8,8 @@ scenarios and runs, with 95 % intervals). Needs ``panav[sim]`` (JuPedSim, icalen
 from .episode import SimRun, SimulationError, simulate_segment
 from .metrics import TripCost, trip_cost
 from .policies import POLICIES
-from .runner import SCENARIOS, SimEpisode, SimOptions, plan_episode, results_markdown, simulate
-from .world import SimWorld, sim_world
+from .runner import SCENARIOS, SimEpisode, SimOptions, results_markdown, simulate
+from ..occupancy.world import SimWorld, sim_world  # noqa: F401 (re-exported)
 
 __all__ = ["POLICIES", "SCENARIOS", "SimEpisode", "SimOptions", "SimRun", "SimWorld", "SimulationError", "TripCost",
-           "plan_episode", "results_markdown", "sim_world", "simulate", "simulate_segment", "trip_cost"]
+           "results_markdown", "sim_world", "simulate", "simulate_segment", "trip_cost"]

@@ -1,7 +1,7 @@
 """One simulated segment: people walking their trips and the robot on its path, in JuPedSim.
 
 The pedestrians move by JuPedSim's collision-free speed model (Tordeux et al.) in the floor's
-walkable area (:mod:`panav.simulation.world`). Each :class:`~panav.occupancy.Trip` becomes an agent
+walkable area (:mod:`panav.occupancy.world`). Each :class:`~panav.occupancy.Trip` becomes an agent
 at its departure, set down at an anchor point of its origin room and removed on reaching a
 0.6 m square around an anchor of its destination; after a WC, pantry, lobby or copy-room
 trip the person stays a while (:data:`panav.occupancy.model.dwell_s`) and walks back. The robot
@@ -19,12 +19,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import PanavError
+from ..live import robot_speed_default_m_s
 from ..occupancy.model import dwell_s as DWELL
-from .world import SimWorld
+from ..occupancy.world import SimWorld
 
 dt_s = 0.02  # [s] JuPedSim's time step
 record_s = 0.2  # [s] positions recorded this often
-robot_speed_m_s = 0.8  # [m/s] the robot's desired speed
+robot_speed_m_s = robot_speed_default_m_s  # [m/s] the robot's desired speed
 robot_radius_m = 0.3  # [m]
 person_radius_m = 0.2  # [m]
 person_speed_m_s = (1.1, 1.4)  # [m/s] desired walking speeds (uniform)
@@ -60,6 +61,8 @@ class SimRun:
         The robot's departure and arrival [s since midnight]; ``arrive_s`` NaN when it did not arrive.
     walks : int
         Walks simulated (trips and returns).
+    switches : int
+        Times a controller changed the robot's route.
     """
 
     t_s: np.ndarray
@@ -70,6 +73,7 @@ class SimRun:
     depart_s: float
     arrive_s: float
     walks: int
+    switches: int = 0
 
     @property
     def arrived(self) -> bool:
@@ -104,7 +108,8 @@ def _inside(world: SimWorld, xy, margin: float = 0.25) -> tuple[float, float]:
 
 def simulate_segment(world: SimWorld, trips, seated: dict, *, t0_s: float, t_end_s: float,
                      robot_path_xy: np.ndarray | None = None, depart_s: float | None = None, seed: int = 0,
-                     dt: float = dt_s) -> SimRun:
+                     dt: float = dt_s, controller=None, control_s: float = 1.0,
+                     sensor_range_m: float = 8.0) -> SimRun:
     """Simulate from ``t0_s`` to ``t_end_s`` [s since midnight] (or until the robot arrives).
 
     Parameters
@@ -120,6 +125,11 @@ def simulate_segment(world: SimWorld, trips, seated: dict, *, t0_s: float, t_end
         When the robot sets off [s since midnight] (default ``t0_s``).
     seed : int, keyword-only
         Where people are set down and their speeds.
+    controller : callable, optional, keyword-only
+        ``controller(t_s, robot_xy, seen_xy) -> (waypoints or None, hold_s)``, called every ``control_s`` [s] on the
+        way with the walkers within ``sensor_range_m`` [m] in sight (float64 (S, 2) [m]); waypoints (float64 (K, 2)
+        [m]) replace the robot's route from where it is, and the robot stands still for ``hold_s`` [s] first (a
+        replanning robot, :class:`panav.live.Navigator`).
     """
     import jupedsim as jps
     import shapely
@@ -157,6 +167,23 @@ def simulate_segment(world: SimWorld, trips, seated: dict, *, t0_s: float, t_end
         depart_s = t0_s if depart_s is None else float(depart_s)
         robot_wps = [_inside(world, p) for p in path_waypoints(robot_path_xy)]
     arrive_s = float("nan")
+    next_control = float("inf")
+    hold_until, held = -float("inf"), False
+    switches = 0
+
+    def robot_journey(wps):
+        """A journey through ``wps`` (the robot's waypoints [m]) ending in a small square at the last: (id, first)."""
+        jd = jps.JourneyDescription()
+        stages = [sim.add_waypoint_stage(p, waypoint_reach_m) for p in wps[1:-1]]
+        x, y = wps[-1]
+        h = robot_goal_box_m / 2  # the goal is at least 0.25 m inside the walkable area
+        stages.append(sim.add_exit_stage(shapely.box(x - h, y - h, x + h, y + h)))
+        for st in stages:
+            jd.add(st)
+        for st, nxt in zip(stages[:-1], stages[1:]):
+            jd.set_transition_for_stage(st, jps.Transition.create_fixed_transition(nxt))
+        return sim.add_journey(jd), stages[0]
+
     frames_t, frames_robot, frames_people = [], [], []
     steps = max(1, int(round(record_s / dt)))
     t = t0_s
@@ -191,19 +218,11 @@ def simulate_segment(world: SimWorld, trips, seated: dict, *, t0_s: float, t_end
             if robot_wps is not None and robot_id is None and np.isnan(arrive_s) and t >= depart_s:
                 pos = robot_wps[0]
                 if not list(sim.agents_in_range(pos, robot_radius_m + person_radius_m + 0.05)):
-                    jd = jps.JourneyDescription()
-                    stages = [sim.add_waypoint_stage(p, waypoint_reach_m) for p in robot_wps[1:-1]]
-                    x, y = robot_wps[-1]
-                    h = robot_goal_box_m / 2  # the goal is at least 0.25 m inside the walkable area
-                    stages.append(sim.add_exit_stage(shapely.box(x - h, y - h, x + h, y + h)))
-                    for s in stages:
-                        jd.add(s)
-                    for s, nxt in zip(stages[:-1], stages[1:]):
-                        jd.set_transition_for_stage(s, jps.Transition.create_fixed_transition(nxt))
-                    jid = sim.add_journey(jd)
+                    jid, first = robot_journey(robot_wps)
                     robot_id = sim.add_agent(jps.CollisionFreeSpeedModelAgentParameters(
-                        position=pos, journey_id=jid, stage_id=stages[0], desired_speed=robot_speed_m_s,
+                        position=pos, journey_id=jid, stage_id=first, desired_speed=robot_speed_m_s,
                         radius=robot_radius_m))
+                    next_control = t + control_s
             sim.iterate(steps)
             t = t0_s + sim.elapsed_time()
             rxy = (np.nan, np.nan)
@@ -224,6 +243,29 @@ def simulate_segment(world: SimWorld, trips, seated: dict, *, t0_s: float, t_end
                     lo, hi = DWELL.get(purpose, (60.0, 240.0))
                     pending.insert(pi, (t + float(rng.uniform(lo, hi)), dest, origin, "back"))
                     pending[pi:] = sorted(pending[pi:], key=lambda x: x[0])
+            if controller is not None and robot_id is not None and t >= next_control:
+                next_control = t + control_s
+                here = np.asarray(rxy, np.float64)
+                pts = np.asarray(xy, np.float64).reshape(-1, 2)
+                if len(pts):
+                    near = np.linalg.norm(pts - here, axis=1) <= sensor_range_m
+                    pts = pts[near]
+                    if len(pts):
+                        pts = pts[world.line_of_sight(np.broadcast_to(here, pts.shape), pts)]
+                if t >= hold_until:
+                    if held:
+                        sim.agent(robot_id).model.desired_speed = robot_speed_m_s
+                        held = False
+                    new, hold = controller(t, here, pts)
+                    if new is not None and len(new) >= 2:
+                        wps = [_inside(world, p) for p in path_waypoints(new)]
+                        if len(wps) >= 2:
+                            jid, first = robot_journey(wps)
+                            sim.switch_agent_journey(robot_id, jid, first)
+                            switches += 1
+                    if hold > 0:
+                        sim.agent(robot_id).model.desired_speed = 0.0
+                        hold_until, held = t + hold, True
             frames_t.append(t)
             frames_robot.append(rxy)
             frames_people.append((np.asarray(cols, np.int64), np.asarray(xy, np.float64).reshape(-1, 2)))
@@ -248,4 +290,4 @@ def simulate_segment(world: SimWorld, trips, seated: dict, *, t0_s: float, t_end
             seated_room += [i] * n
     return SimRun(np.asarray(frames_t), np.asarray(frames_robot, np.float64).reshape(-1, 2), people,
                   np.concatenate(seated_xy) if seated_xy else np.zeros((0, 2)), np.asarray(seated_room, np.int32),
-                  float(depart_s) if depart_s is not None else float("nan"), arrive_s, P)
+                  float(depart_s) if depart_s is not None else float("nan"), arrive_s, P, switches)

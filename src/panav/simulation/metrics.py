@@ -26,11 +26,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..live import encounter_m, exposure_m
+from ..occupancy.world import SimWorld
 from .episode import SimRun, robot_speed_m_s
-from .world import SimWorld
 
-encounter_m = 2.0  # [m]
-exposure_m = 3.0  # [m]
 still_m_s = 0.1  # [m/s]
 sigma_default_m = 2.0  # [m] the people field's sigma when none is given
 reach_sigmas = 3.0  # people farther than this many sigma add nothing to the field

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -20,14 +20,17 @@ from ..errors import InputError
 from ..occupancy import Meeting, Occupancy, bundle_rooms, clock, hhmm, typical_day
 from .episode import robot_speed_m_s, simulate_segment
 from .metrics import trip_cost
-from .policies import POLICIES, Option, Oracle, Predictor, choose, wait_step_s
-from .world import SimWorld, sim_world
+from ..live import EpisodeOptions, LiveOptions, Navigator, Predictor, plan_options, prediction_horizon_s, with_waits
+from ..occupancy.world import SimWorld, sim_world
+from .policies import POLICIES, Oracle, choose, control_s
 
 #: name -> (time of day, what it adds): the benchmark's three moments of a typical day
 SCENARIOS = {"morning": ("09:20", None), "meeting": ("10:55", "meeting"), "lunch": ("12:05", None)}
 depart_within_default_s = 120.0  # [s]
 warm_up_s = 90.0  # [s] people walk this long before the request, so corridors are not empty at its start
 meeting_people = 10  # the "meeting letting out" scenario's head count
+meeting_ends_after_s = 15.0  # [s] after the request, that meeting ends: its people walk out as the robot sets off
+SELECTOR_PREFIX = "selector:"  #: a policy ``selector:NAME``: that panav plan selector's choice among the candidates
 METRICS = ("encounters", "exposure_person_s", "p_risk_dynamic", "travel_time_s", "wait_s")
 
 
@@ -52,11 +55,19 @@ class SimOptions:
     max_detour: float = 3.0
     workers: int = 2
     occupancy_file: str | None = None
+    plan_options: object = None  # PlanOptions for the ``selector:NAME`` policies (the VLM's settings); None: defaults
 
     def validate(self) -> None:
-        bad = [p for p in self.policies if p not in POLICIES]
+        bad = [p for p in self.policies if p not in POLICIES and not p.startswith(SELECTOR_PREFIX)]
         if bad:
-            raise InputError(f"unknown policy: {', '.join(bad)}", hint=f"use {', '.join(POLICIES)}")
+            raise InputError(f"unknown policy: {', '.join(bad)}",
+                             hint=f"use {', '.join(POLICIES)} or {SELECTOR_PREFIX}NAME (a panav plan selector)")
+        sels = [p[len(SELECTOR_PREFIX):] for p in self.policies if p.startswith(SELECTOR_PREFIX)]
+        if sels:
+            from ..pipeline.plan import PlanOptions
+            from ..selection import check_selectors
+
+            check_selectors(tuple(sels), (self.plan_options or PlanOptions()).selection_options())
         bad = [s for s in self.scenarios if s not in SCENARIOS]
         if bad:
             raise InputError(f"unknown scenario: {', '.join(bad)}", hint=f"use {', '.join(SCENARIOS)}")
@@ -68,60 +79,10 @@ class SimOptions:
             raise InputError(f"--max-detour must be 1-100, got {self.max_detour:g}")
 
 
-@dataclass
-class EpisodePlan:
-    """The options of one episode: the A* path, the static privacy path, every candidate route; the field's sigma."""
-
-    astar: Option
-    privacy: Option
-    routes: list[Option]
-    sigma_m: float
-    cell_m: float
-    shortest_m: float
-    record: dict = field(default_factory=dict)
-
-
-def plan_episode(bundle, ep: SimEpisode, *, max_detour: float = 3.0) -> EpisodePlan:
-    """Plan ``ep`` once: candidates and A* (:func:`panav.planning.plan_routes`), the privacy path (the
-    ``privacy-path`` selector within ``max_detour``), the paper's sigma for the episode [m]."""
-    from ..evaluation.risk import risk_field
-    from ..pipeline.plan import PlanOptions, apply_selector, selection_input
-    from ..planning import plan_routes
-    from ..topology import topomap_from_bundle
-
-    graph = topomap_from_bundle(bundle.rooms, bundle.edges).graph()
-    plan = plan_routes(bundle.maps, graph, ep.start, ep.goal, instruction=ep.instruction)
-    opts = PlanOptions(selector="privacy-path", max_detour=max_detour)
-    inp = selection_input(plan, bundle, [], "image/jpeg", opts)
-    chosen = apply_selector(plan, "privacy-path", bundle, [], "image/jpeg", opts, inp=inp)
-    pp = chosen.candidate(chosen.selected).path
-    if plan.baseline is None:
-        raise InputError(f"no path from {ep.start} to {ep.goal}")
-    base = plan.baseline
-
-    def opt(path, origin):
-        return Option(np.asarray(path.waypoints_m, np.float64), float(path.length_m), 0.0, origin)
-
-    rooms = {r.name: r for r in bundle.rooms}
-    f = risk_field(bundle.maps.room_id, [r.type for r in bundle.maps.rooms], rooms[ep.start].id, rooms[ep.goal].id)
-    res = bundle.grid.resolution
-    routes = [opt(c.path, f"route:{c.id}") for c in plan.routes if c.path.length_m <= max_detour * base.length_m]
-    return EpisodePlan(opt(base, "astar"), opt(pp, "privacy-path"), routes, float(f.sigma * res), res,
-                       float(base.length_m))
-
-
-def _with_waits(options: list[Option], within_s: float) -> list[Option]:
-    waits = np.arange(0.0, within_s + 1e-9, wait_step_s) if within_s > 0 else np.zeros(1)
-    return [replace_wait(o, float(w)) for o in options for w in waits]
-
-
-def replace_wait(o: Option, wait_s: float) -> Option:
-    return Option(o.path_xy, o.length_m, wait_s, o.origin)
-
-
-def scenario_occupancy(base: Occupancy, world: SimWorld, name: str, ep: SimEpisode, plan: EpisodePlan) -> tuple:
+def scenario_occupancy(base: Occupancy, world: SimWorld, name: str, ep: SimEpisode, plan: EpisodeOptions) -> tuple:
     """(request time [s], occupancy) of a scenario: its time of day; "meeting" adds a meeting of
-    :data:`meeting_people` in the meeting room nearest the A* path, ending a minute after the request."""
+    :data:`meeting_people` in the meeting room nearest the A* path, ending :data:`meeting_ends_after_s` after the
+    request."""
     t0 = clock(SCENARIOS[name][0])
     occ = base
     if SCENARIOS[name][1] == "meeting":
@@ -135,8 +96,32 @@ def scenario_occupancy(base: Occupancy, world: SimWorld, name: str, ep: SimEpiso
                     return math.inf
                 return float(np.min(np.linalg.norm(plan.astar.path_xy - pts.mean(axis=0), axis=1)))
             room = min(rooms, key=dist)
-            occ = base.with_meeting(Meeting(room, t0 - 3000.0, t0 + 60.0, meeting_people, "letting out"))
+            occ = base.with_meeting(Meeting(room, t0 - 3000.0, t0 + meeting_ends_after_s, meeting_people,
+                                            "letting out"))
     return t0, occ
+
+
+def selector_picks(bundle, ep: SimEpisode, opts: SimOptions, occ: Occupancy, t0: float) -> dict:
+    """Each ``selector:NAME`` policy's choice for one episode and scenario, as ``panav plan --at`` makes it (a VLM
+    sees the moment in its prompt and leaves after its pick's best wait; an offline selector's pick leaves now):
+    policy -> (Option, record)."""
+    from dataclasses import replace as dc_replace
+
+    from ..live import Option as LiveOption, plan_at
+    from ..pipeline.plan import PlanOptions
+
+    out = {}
+    base = opts.plan_options or PlanOptions()
+    for pol in (p for p in opts.policies if p.startswith(SELECTOR_PREFIX)):
+        name = pol[len(SELECTOR_PREFIX):]
+        p, _ = plan_at(bundle, ep.start, ep.goal, ep.instruction, dc_replace(base, selector=name), t_s=t0,
+                       depart_within_s=opts.depart_within_s if name.startswith("vlm") else 0.0, occupancy=occ)
+        rec = p.params["time"]
+        c = p.candidate(rec["selector_choice"])  # the selector's own pick (plan --at replaces an offline one)
+        wait = rec["wait_s"] if name.startswith("vlm") else 0.0
+        out[pol] = (LiveOption(np.asarray(c.path.waypoints_m, np.float64), float(c.path.length_m), float(wait),
+                               f"candidate:{c.id}"), {"selector_choice": rec["selector_choice"]})
+    return out
 
 
 def _ci95(x: np.ndarray) -> tuple[float, float, float]:
@@ -153,24 +138,36 @@ def _ci95(x: np.ndarray) -> tuple[float, float, float]:
     return m, m - h, m + h
 
 
-def run_one(world: SimWorld, plan: EpisodePlan, occ: Occupancy, t0: float, *, policies, seed: int,
-            depart_within_s: float, ends: tuple[str, str]) -> dict:
-    """Every policy's cost on one draw of the people (``seed``)."""
-    horizon = depart_within_s + 3.0 * (plan.shortest_m * 3.0) / robot_speed_m_s + 60.0
+def run_one(world: SimWorld, plan: EpisodeOptions, occ: Occupancy, t0: float, *, policies, seed: int,
+            live: LiveOptions, ends: tuple[str, str], predictor: Predictor, keep: dict | None = None,
+            picks: dict | None = None) -> dict:
+    """Every policy's cost on one draw of the people (``seed``); ``predictor``: the schedule's expectations for
+    this trip and request, shared by the runs; ``keep``: a dict that receives each policy's :class:`SimRun`."""
+    horizon = prediction_horizon_s(plan, live)
     trips = occ.trips(t0 - warm_up_s, t0 + horizon, seed=seed)
     seated = occ.seated(t0, seed=seed)
-    everything = [plan.astar, plan.privacy] + plan.routes
-    options = _with_waits(everything, depart_within_s)
+    options = with_waits(plan.all, live.depart_within_s)
     out = {}
     future = None
     for pol in policies:
-        if pol == "shortest":
-            o, how = plan.astar, {}
+        controller = None
+        how: dict = {}
+        if pol.startswith(SELECTOR_PREFIX):  # chosen once per episode and scenario (``picks``)
+            o, how = picks[pol]
+        elif pol == "shortest":
+            o = plan.astar
         elif pol == "privacy-path":
-            o, how = plan.privacy, {}
-        elif pol == "timed":
-            o, c = choose(options, Predictor(world, occ, t0, horizon, exclude=ends))
-            how = {"expected_cost": round(c, 4)}
+            o = plan.privacy
+        elif pol in ("timed", "replan"):
+            nav = Navigator(None, *ends, t_s=t0, occupancy=occ, options=live, world=world, plan=plan,
+                            predictor=predictor)
+            o = nav.current
+            how = {"expected_cost": round(nav.decision.cost, 4)}
+            if pol == "replan":
+                def controller(t, here, seen, nav=nav):
+                    nav.observe(seen, t)
+                    d = nav.next_waypoints(here, t)
+                    return (d.waypoints_m if d.changed else None), d.wait_s
         else:  # oracle
             if future is None:
                 future = simulate_segment(world, trips, seated, t0_s=t0 - warm_up_s, t_end_s=t0 + horizon,
@@ -178,14 +175,21 @@ def run_one(world: SimWorld, plan: EpisodePlan, occ: Occupancy, t0: float, *, po
             o, c = choose(options, Oracle(world, future, t0, exclude=ends))
             how = {"true_cost": round(c, 4) if math.isfinite(c) else None}
         run = simulate_segment(world, trips, seated, t0_s=t0 - warm_up_s, t_end_s=t0 + horizon,
-                               robot_path_xy=o.path_xy, depart_s=t0 + o.wait_s, seed=seed)
+                               robot_path_xy=o.path_xy, depart_s=t0 + o.wait_s, seed=seed, controller=controller,
+                               control_s=control_s, sensor_range_m=live.sensor_range_m)
+        if keep is not None:
+            keep[pol] = run
         cost = trip_cost(run, world, sigma_m=plan.sigma_m, cell_m=plan.cell_m, t_request_s=t0, exclude=ends)
-        out[pol] = {**cost.to_dict(), "route": o.origin, "chose_wait_s": o.wait_s, "walks": run.walks, **how}
+        out[pol] = {**cost.to_dict(), "route": o.origin, "chose_wait_s": o.wait_s, "walks": run.walks,
+                    "switches": run.switches, **how}
     return out
 
 
-def simulate(bundles: dict, episodes: dict, opts: SimOptions, *, progress=None) -> dict:
+def simulate(bundles: dict, episodes: dict, opts: SimOptions, *, progress=None, replays: dict | None = None) -> dict:
     """Simulate ``episodes[name]`` (lists of :class:`SimEpisode`) on ``bundles[name]`` (map bundles).
+
+    ``replays``: a dict that receives, per (building, scenario), the first episode and its first run's
+    :class:`~panav.simulation.episode.SimRun` per policy (for :func:`panav.render.replay_image`).
 
     Returns the results record (``results.json``): per building, scenario and policy the means and
     95 % intervals over runs, with every run's row.
@@ -205,7 +209,8 @@ def simulate(bundles: dict, episodes: dict, opts: SimOptions, *, progress=None) 
             typical_day(rooms, seed=opts.seed)
         b_out = {"occupancy": base.to_dict(), "episodes": []}
         for ep in episodes[name]:
-            plan = plan_episode(bundle, ep, max_detour=opts.max_detour)
+            plan = plan_options(bundle, ep.start, ep.goal, instruction=ep.instruction, max_detour=opts.max_detour)
+            live = LiveOptions(depart_within_s=opts.depart_within_s, max_detour=opts.max_detour)
             e_out = {"start": ep.start, "goal": ep.goal, "instruction": ep.instruction,
                      "shortest_m": round(plan.shortest_m, 2), "privacy_path_m": round(plan.privacy.length_m, 2),
                      "routes": len(plan.routes), "scenarios": {}}
@@ -213,12 +218,21 @@ def simulate(bundles: dict, episodes: dict, opts: SimOptions, *, progress=None) 
                 t0, occ = scenario_occupancy(base, world, sc, ep, plan)
                 seeds = [opts.seed * 100_003 + k for k in range(opts.runs)]
 
-                def one(s, occ=occ, t0=t0):
-                    return run_one(world, plan, occ, t0, policies=opts.policies, seed=s,
-                                   depart_within_s=opts.depart_within_s, ends=(ep.start, ep.goal))
+                pred = Predictor(world, occ, t0, prediction_horizon_s(plan, live), exclude=(ep.start, ep.goal))
+                picks = selector_picks(bundle, ep, opts, occ, t0) if any(
+                    p.startswith(SELECTOR_PREFIX) for p in opts.policies) else {}
 
+                def one(s, occ=occ, t0=t0, pred=pred, picks=picks):
+                    return run_one(world, plan, occ, t0, policies=opts.policies, seed=s, live=live,
+                                   ends=(ep.start, ep.goal), predictor=pred, picks=picks)
+
+                kept: dict = {}
+                first_row = run_one(world, plan, occ, t0, policies=opts.policies, seed=seeds[0], live=live,
+                                    ends=(ep.start, ep.goal), predictor=pred, keep=kept, picks=picks)
                 with ThreadPoolExecutor(max(1, opts.workers)) as pool:
-                    rows = list(pool.map(one, seeds))
+                    rows = [first_row] + list(pool.map(one, seeds[1:]))
+                if replays is not None and ep is episodes[name][0]:
+                    replays[(name, sc)] = (ep, kept)
                 if progress is not None:
                     progress(name, ep, sc, len(rows))
                 summary = {}

@@ -1,0 +1,138 @@
+"""Issue 33: privacy among moving people, in JuPedSim (``panav simulate``'s policies on every archetype).
+
+Floors: the area3 preset in each archetype (seed 3, 5 cm spacing), built as ``panav build`` does.
+Episodes: each floor's three paper episodes (office -> farthest office, -> meeting room, -> WC).
+Occupancy: the typical day of the floor's rooms (seed 0). Scenarios: the quiet morning (09:20), a meeting
+of 10 letting out 15 s after the request in the meeting room nearest the shortest path (10:55), lunch
+(12:05). RUNS draws of the people per episode and scenario; every policy meets the same people in a run.
+
+Rows: per archetype and scenario, each policy's mean encounters, exposure, travel time (95 % intervals in
+the details) and the ratios the issue's targets name: replan / privacy-path encounters (<= 0.5) at <= 1.25x
+its travel time; timed / privacy-path in the meeting scenario (<= 0.7); privacy-path / shortest (<= 0.7, or
+the row says where it is not). Where the reference has no encounter at all the ratio is undefined and the
+row says so. Speed: a 10-minute segment with 60 walkers on the largest floor (<= 10 s), and one
+``Navigator.next_waypoints`` update (<= 0.2 s), each against the time of one people-only segment of 60 s
+(the baseline in the same run).
+"""
+from __future__ import annotations
+
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from common import Result
+
+ARCHETYPES = ("double-loaded", "core", "wings", "ring")
+PRESET = "area3"
+SEED = 3
+SPACING_M = 0.05  # [m]
+RUNS = 20
+
+
+def _floor(archetype: str, root: Path):
+    from panav.pipeline import build_bundle, write_bundle
+    from panav.synth import synthesize
+    from panav.evaluation import load_episodes
+    from panav.maps import load_bundle
+
+    w = synthesize(root / archetype, preset=PRESET, archetype=archetype, seed=SEED, spacing_m=SPACING_M)
+    write_bundle(build_bundle(w["s3dis"]), root / archetype / "maps" / "Area_1")
+    eps = load_episodes(w["episodes"])[0]
+    return load_bundle(root / archetype / "maps" / "Area_1"), eps
+
+
+def _ratio(a: float, b: float):
+    return round(a / b, 3) if b > 0 else None
+
+
+def bench_dynamic() -> list[Result]:
+    from panav.simulation import SimEpisode, SimOptions, results_markdown, simulate
+
+    out: list[Result] = []
+    t_all = time.perf_counter()
+    with tempfile.TemporaryDirectory() as tmp:
+        root = Path(tmp)
+        bundles, per = {}, {}
+        for a in ARCHETYPES:
+            b, eps = _floor(a, root)
+            bundles[a] = b
+            per[a] = [SimEpisode(e.start, e.goal, e.instruction) for e in eps]
+        res = simulate(bundles, per, SimOptions(runs=RUNS, seed=0, workers=2))
+        speed = _speed(bundles, per)
+    rows = {(r["building"], r["scenario"], r["policy"]): r for r in res["table"]}
+    for a in ARCHETYPES:
+        for sc in ("morning", "meeting", "lunch"):
+            pp, sh = rows[(a, sc, "privacy-path")], rows[(a, sc, "shortest")]
+            rp, tm = rows[(a, sc, "replan")], rows[(a, sc, "timed")]
+            d = {p: {k: rows[(a, sc, p)][k] for k in ("encounters", "encounters_ci95", "exposure_person_s",
+                                                        "travel_time_s", "wait_s", "p_risk_dynamic")}
+                 for p in ("shortest", "privacy-path", "timed", "replan", "oracle")}
+            r = _ratio(rp["encounters"], pp["encounters"])
+            t = _ratio(rp["travel_time_s"], pp["travel_time_s"])
+            ok = (r is None and rp["encounters"] == 0) or (r is not None and r <= 0.5)
+            out.append(Result(33, f"dynamic {a} {sc}: replan / privacy-path encounters", r if r is not None else 0.0,
+                              "x", "<= 0.50 at <= 1.25x travel time", bool(ok and t is not None and t <= 1.25),
+                              details={"time_ratio": t, "undefined": r is None, "policies": d}))
+            s = _ratio(pp["encounters"], sh["encounters"])
+            out.append(Result(33, f"dynamic {a} {sc}: privacy-path / shortest encounters", s if s is not None else 0.0,
+                              "x", "<= 0.70 (or said)", s is None and pp["encounters"] == 0 or (s is not None and s <= 0.7),
+                              details={"undefined": s is None}))
+            if sc == "meeting":
+                m = _ratio(tm["encounters"], pp["encounters"])
+                out.append(Result(33, f"dynamic {a} meeting: timed / privacy-path encounters",
+                                  m if m is not None else 0.0, "x", "<= 0.70",
+                                  (m is None and tm["encounters"] == 0) or (m is not None and m <= 0.7),
+                                  details={"undefined": m is None}))
+    out.append(Result(33, "simulated 10 min with 60 walkers (largest floor)", speed["segment_s"], "s", "<= 10",
+                      speed["segment_s"] <= 10.0, baseline="one 60 s segment of the same floor with no walker",
+                      ratio=round(speed["segment_s"] / speed["baseline_s"], 2), details=speed))
+    out.append(Result(33, "live Navigator.next_waypoints update (largest floor)", speed["update_s"], "s", "<= 0.2",
+                      speed["update_s"] <= 0.2, baseline="one 60 s segment of the same floor with no walker",
+                      ratio=round(speed["update_s"] / speed["baseline_s"], 3), details=speed))
+    out.append(Result(33, "dynamic benchmark wall time", round(time.perf_counter() - t_all, 1), "s", "report", True,
+                      details={"table_md": results_markdown(res), "runs": RUNS, "archetypes": list(ARCHETYPES)}))
+    return out
+
+
+def _speed(bundles: dict, per: dict) -> dict:
+    """The segment and update timings on the floor with the most walkable area."""
+    from panav.live import LiveOptions, Navigator
+    from panav.occupancy import Trip, clock, typical_day, bundle_rooms
+    from panav.simulation import sim_world, simulate_segment
+
+    name = max(bundles, key=lambda a: sim_world(bundles[a]).walkable.area)
+    b = bundles[name]
+    w = sim_world(b)
+    occ = typical_day(bundle_rooms(b), seed=0)
+    rng = np.random.default_rng(1)
+    rooms = [r for r, t in zip(w.rooms, w.types) if t != "hallway" and len(w.anchors[r])]
+    t0 = clock("10:00")
+    trips = [Trip(float(t0 + rng.uniform(0, 540)), rooms[rng.integers(len(rooms))], rooms[rng.integers(len(rooms))],
+                  "meeting") for _ in range(60)]
+    trips = [tr for tr in trips if tr.origin != tr.destination]
+    t = time.perf_counter()
+    simulate_segment(w, [], {}, t0_s=t0, t_end_s=t0 + 60)
+    base = time.perf_counter() - t
+    t = time.perf_counter()
+    run = simulate_segment(w, trips, {}, t0_s=t0, t_end_s=t0 + 600)
+    seg = time.perf_counter() - t
+    ep = per[name][0]
+    nav = Navigator(b, ep.start, ep.goal, t_s=t0, occupancy=occ, options=LiveOptions(), world=w)
+    path = nav.decision.waypoints_m
+    upd = []
+    for k in range(10):  # the robot along its route, seeing the walkers of the segment's frames
+        pose = path[min(len(path) - 1, k)]
+        f = min(len(run.t_s) - 1, 50 * k)
+        seen = run.people_xy[f][np.isfinite(run.people_xy[f][:, 0])]
+        nav.observe(seen, t0 + k)
+        tt = time.perf_counter()
+        nav.next_waypoints(pose, t0 + k)
+        upd.append(time.perf_counter() - tt)
+    return {"floor": name, "walkers": len(trips), "walks": run.walks, "segment_s": round(seg, 3),
+            "baseline_s": round(base, 3), "update_s": round(float(np.max(upd)), 4),
+            "update_median_s": round(float(np.median(upd)), 4)}
+
+
+BENCHES = [bench_dynamic]
