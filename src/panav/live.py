@@ -9,7 +9,8 @@ is a ROS 2 node around it)::
     d = nav.next_waypoints(robot_xy, t_s)                                  # the route re-chosen from here
     if d.changed: send(d.waypoints_m)
 
-**Options** are every candidate route of the episode (:func:`panav.planning.plan_routes`), its A* path and
+At the request the static privacy path leaving now is kept unless another option's expected cost is lower by
+:data:`prefer_static_margin`. **Options** are every candidate route of the episode (:func:`panav.planning.plan_routes`), its A* path and
 panav's static privacy path (the ``privacy-path`` selector within the detour budget), each leaving now or
 after a wait (steps of :data:`wait_step_s`, up to ``depart_within_s``). An option's **cost**
 (:func:`objective`) is its expected encounters + exposure / :data:`exposure_per_encounter_s` + travel time x
@@ -44,6 +45,8 @@ exposure_per_encounter_s = 30.0  # [person-s] of exposure weigh as much as one e
 time_weight = 1.0 / 600.0  # encounters per second of travel time: ten minutes weigh one encounter
 join_m = 1.0  # [m] the robot is on a route when this close to it
 switch_margin = 0.15  # a route replaces the current one only when its cost is lower by this much
+prefer_static_margin = 0.1  # at the request, another option replaces the static privacy path, leaving now, only
+#                             when its expected cost is lower by this much (the predictions are noisy)
 seen_horizon_s = 20.0  # [s] a person seen is carried on at its velocity this long
 match_m = 1.5  # [m] a person seen now and one seen at the last observation within this are the same
 hold_steps_s = (10.0, 20.0)  # [s] on the way, the robot may also hold where it is this long (within depart_within_s)
@@ -299,6 +302,9 @@ class Navigator:
         costs = [(self.predictor.cost(o), i, o) for i, o in
                  enumerate(with_waits(self.plan.all, options.depart_within_s))]
         c, _, best = min(costs, key=lambda x: (x[0], x[1]))
+        static = next(x for x in costs if x[2].origin == "privacy-path" and x[2].wait_s == 0.0)
+        if c > static[0] - prefer_static_margin:  # the static privacy path unless the schedule clearly beats it
+            c, _, best = static
         self.current = best
         self.decision = self._out(Decision(best.path_xy.copy(), best.wait_s, best.origin, c, True))
 

@@ -131,11 +131,23 @@ def test_the_navigator_keeps_its_route_and_goes_round_or_waits_for_a_crowd_it_se
     d = nav.next_waypoints(pose, t0 + 1)
     assert not d.changed and d.route == first.route and np.allclose(d.waypoints_m[0], pose)
     assert d.seconds < 5  # the update's own clock is reported (the 200 ms target is benchmark bench_dynamic)
-    # ten people standing in the corridor the route takes next: it goes round them or waits for them to go
+    # ten people standing where only the current route goes (farthest from every other route): it goes round them
+    # or waits for them to go
+    from panav.live import along
+
+    def dense(p, n):
+        return along(p, np.linspace(0, np.linalg.norm(np.diff(p, axis=0), axis=1).sum(), n))
+
     path = d.waypoints_m
-    length = np.concatenate([[0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
-    ahead = path[np.searchsorted(length, min(6.0, length[-1] / 2))]
-    crowd = ahead + np.random.default_rng(0).normal(0, 0.3, (10, 2))
+    pts = dense(path, 200)
+    def gap(a, b):
+        return np.min(np.linalg.norm(a[:, None] - b[None], axis=2), axis=1)
+
+    others = [q for q in (dense(o.path_xy, 400) for o in plan.all) if gap(q, pts).max() > 1.0]  # other ways
+    others = np.concatenate(others)
+    away = gap(pts, others)
+    assert away.max() > 3.0  # the small floor's routes part ways
+    crowd = pts[int(away.argmax())] + np.random.default_rng(0).normal(0, 0.3, (10, 2))
     nav.observe(crowd, t0 + 2)
     nav.observe(crowd, t0 + 3)  # still there: standing
     d2 = nav.next_waypoints(pose, t0 + 3)

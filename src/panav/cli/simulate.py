@@ -54,7 +54,8 @@ def simulate(episodes: Path = typer.Option(..., "--episodes", help="Episodes fil
                       plan_options=plan_options(vlm=vlm))
     opts.validate()
     eps, _ = load_episodes(episodes)
-    check_output_dir(output, kind="simulation", force=force, what="-o", sources=[episodes, *{e.area for e in eps}])
+    check_output_dir(output, kind="simulation", force=force, what="-o", sources=[episodes, *{e.area for e in eps},
+                                                                    *((occupancy,) if occupancy else ())])
     bundles, per = {}, {}
     for e in eps:
         name = Path(e.area).name
