@@ -606,3 +606,10 @@ def replay_image(maps, robots: dict, people_xy: np.ndarray, seated_xy: np.ndarra
         d.text((x + 1.5 * size, y), text, fill=(0, 0, 0), font=f)
         y += size * 1.4
     return np.asarray(canvas)
+
+
+def replay_base(maps, *, max_side: int = max_side_default) -> tuple[np.ndarray, float]:
+    """The top view with room names fitted to ``max_side`` px (RGB uint8 (h, w, 3)) and its scale [px per cell], for
+    a replay drawn over it (world (x, y) [m] -> px: ((x - x0) / res * s, (H - (y - y0) / res) * s))."""
+    pil, s = _scaled_base(maps, max_side, True)
+    return np.asarray(pil), float(s)

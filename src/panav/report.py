@@ -289,3 +289,51 @@ def rewrite(folder: str | os.PathLike) -> Path:
         return write_plan_report(folder, load_bundle(plan.map_dir), plan)
     raise InputError(f"{folder} holds neither plan.json nor results.json",
                      hint="give a folder written by `panav plan` or `panav evaluate`")
+
+
+replay_lead_s = 5.0  # [s] a replay starts this long before the first robot leaves
+replay_step = 5  # recorded frames per replay frame (the simulation records every 0.2 s: one replay frame a second)
+
+
+def _points(xy: np.ndarray) -> list:
+    """[x, y] rounded to cm, or None where NaN, of points (N, 2) [m]."""
+    return [None if not np.isfinite(p[0]) else [round(float(p[0]), 2), round(float(p[1]), 2)] for p in xy]
+
+
+def simulation_report_data(bundles: dict, replays: dict, results: dict) -> dict:
+    """What the simulation page shows: the results' table and, per (building, scenario) replay (the first episode's
+    first run of each policy, :func:`panav.simulation.simulate`'s ``replays``), the top view and the people's and
+    robots' positions once a second."""
+    from .occupancy import hhmm
+
+    out = []
+    for (building, scenario), (ep, runs) in replays.items():
+        maps = bundles[building].maps
+        base, s = render.replay_base(maps)
+        longest = max(runs.values(), key=lambda r: len(r.t_s))
+        leave = min(float(r.depart_s) for r in runs.values() if np.isfinite(r.depart_s))
+        first = int(np.searchsorted(longest.t_s, leave - replay_lead_s))  # from just before the first departure
+        idx = np.arange(first, len(longest.t_s), replay_step)
+        people = [[p for p in _points(longest.people_xy[k].astype(np.float64)) if p is not None] for k in idx]
+        robots = {}
+        for pol, r in runs.items():
+            n = len(r.t_s)
+            robots[pol] = [_points(r.robot_xy[[k]])[0] if k < n else None for k in idx]
+        g = maps.grid
+        out.append({"title": f"{building}, {scenario}: {ep.start} -> {ep.goal}", "base": _data_uri(base, "jpeg"),
+                    "width": int(base.shape[1]), "height": int(base.shape[0]), "scale": s,
+                    "origin": [float(g.origin_m[0]), float(g.origin_m[1])], "res": float(g.resolution),
+                    "rows": int(g.height), "t_s": [round(float(longest.t_s[k]), 2) for k in idx],
+                    "clock": [hhmm(float(longest.t_s[k])) for k in idx], "people": people,
+                    "seated": [p for p in _points(longest.seated_xy) if p is not None], "robots": robots})
+    return {"options": results["options"], "table": results["table"], "replays": out}
+
+
+def simulation_page(data: dict, *, title: str) -> str:
+    """The simulation report's HTML text (``panav simulate``'s report.html: the table and the replays' time
+    sliders)."""
+    tpl = (resources.files("panav") / "data" / "simulation.html").read_text(encoding="utf-8")
+    payload = to_json(data, indent=None).replace("<", "\\u003c").replace(">", "\\u003e").replace("&", "\\u0026")
+    colors = "[" + ", ".join(f'"rgb{c}"' for c in render.CANDIDATE_RGB) + "]"
+    return (tpl.replace("__TITLE__", html.escape(title)).replace("__COLORS__", colors)
+            .replace("__DATA__", payload))

@@ -104,6 +104,44 @@ def test_simulate_runs_every_policy_and_writes_its_results(small_mapdir, tmp_pat
     assert (tmp_path / "S" / "replay_small_meeting.png").read_bytes()[:4] == b"\x89PNG"
     code, _, err = cli("simulate", "--episodes", eps, "--policies", "teleport", "-o", tmp_path / "T")
     assert code == 2 and "unknown policy: teleport" in err
+    _replay_in_a_browser(tmp_path / "S" / "report.html")
+
+
+def _replay_in_a_browser(report):
+    """The simulation page's time slider moves every policy's robot and the people, with no script error."""
+    import re
+    import shutil
+
+    text = report.read_text()
+    data = json.loads(re.search(r'<script id="data" type="application/json">(.*?)</script>', text, re.S).group(1))
+    rp = data["replays"][0]
+    assert set(rp["robots"]) == {"shortest", "privacy-path", "timed", "replan", "oracle", "selector:privacy"}
+    assert len(rp["t_s"]) >= 10 and all(len(tr) == len(rp["t_s"]) for tr in rp["robots"].values())
+    chromium = shutil.which("chromium") or shutil.which("chromium-browser")
+    if chromium is None:
+        return  # the page's data is checked above; the browser part needs Debian's chromium (.ci/run installs it)
+    pw = pytest.importorskip("playwright.sync_api")
+    with pw.sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=chromium, args=["--no-sandbox", "--disable-gpu"])
+        try:
+            page = browser.new_page(viewport={"width": 1400, "height": 1000})
+            errors, requests = [], []
+            page.on("pageerror", lambda e: errors.append(str(e)))
+            page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+            page.on("request", lambda r: requests.append(r.url))
+            page.goto(report.resolve().as_uri())
+            canvas = page.locator("[data-testid=replay]").first
+            pw.expect(canvas).to_have_attribute("data-frame", "0")
+            slider = page.locator("[data-testid=time-slider]").first
+            last = str(len(rp["t_s"]) - 1)
+            slider.fill(last)
+            pw.expect(canvas).to_have_attribute("data-frame", last)
+            pw.expect(page.locator("[data-testid=clock]").first).to_contain_text(rp["clock"][-1])
+            assert page.locator("table#table tr").count() == 1 + len(data["table"])
+            assert not errors, errors
+            assert all(u.startswith(("file:", "data:")) for u in requests), requests  # nothing from the network
+        finally:
+            browser.close()
 
 
 @pytest.fixture(scope="module")

@@ -43,6 +43,7 @@ def simulate(episodes: Path = typer.Option(..., "--episodes", help="Episodes fil
     from ..evaluation.episode import load_episodes
     from ..maps import load_bundle
     from ..render import replay_image, save_png, simulation_png
+    from ..report import simulation_page, simulation_report_data
     from ..simulation import SimEpisode, SimOptions, results_markdown, simulate as run
 
     from ..pipeline.plan import plan_options
@@ -79,9 +80,11 @@ def simulate(episodes: Path = typer.Option(..., "--episodes", help="Episodes fil
             img = replay_image(bundles[building].maps, {p: r.robot_xy for p, r in runs.items()}, first.people_xy,
                                first.seated_xy, title=f"{building}, {scenario}: {ep.start} -> {ep.goal}, run 1")
             save_png(img, tmp / f"replay_{building}_{scenario}.png")
+        write_text_atomic(tmp / "report.html", simulation_page(simulation_report_data(bundles, replays, results),
+                                                               title="panav simulate"))
     if as_json:
         print_json({"output": str(output), "table": results["table"], "seconds": results["seconds"]})
         return
     say(results_markdown(results).rstrip())
     say(f"wrote {output}/results.json, results.md, results.png and {len(replays)} replay picture(s) in "
-        f"{results['seconds']:.1f} s")
+        f"{results['seconds']:.1f} s; open {output}/report.html")
