@@ -233,3 +233,17 @@ def test_plan_at_a_time_chooses_for_the_people_expected_then(small_mapdir, tmp_p
     code, _, err = cli("plan", small_mapdir, "--start", "office_1", "--goal", "WC_1", "--at", "10:55",
                        "--depart-within", "soon", "-o", tmp_path / "Q")
     assert code == 2 and "a duration such as 120" in err
+
+
+@pytest.mark.slow  # starts a local Ray instance (15-20 s)
+def test_ray_runs_give_the_threads_results(small_mapdir, tmp_path, cli):
+    pytest.importorskip("ray")
+    eps = tmp_path / "episodes.json"
+    eps.write_text(json.dumps({"episodes": [{"area": str(small_mapdir), "start": "office_1", "goal": "WC_1"}]}))
+    common = ["simulate", "--episodes", eps, "--runs", "3", "--scenarios", "lunch", "--policies",
+              "shortest,privacy-path,replan"]
+    assert cli(*common, "-o", tmp_path / "L")[0] == 0
+    code, _, err = cli(*common, "--executor", "ray", "-o", tmp_path / "R")
+    assert code == 0, err
+    local, ray = (json.loads((tmp_path / d / "results.json").read_text()) for d in ("L", "R"))
+    assert ray["options"]["executor"] == "ray" and local["table"] == ray["table"]  # seeded: the same runs

@@ -11,6 +11,7 @@ Ray actor per profile, which every task's requests ask before they start.
 """
 from __future__ import annotations
 
+import contextlib
 import os
 import time
 
@@ -109,16 +110,51 @@ def _episode_task(job: dict) -> dict:
     return row.to_dict()
 
 
-def run_on_ray(jobs: list[dict], *, address: str | None = None, progress=None) -> list[dict]:
-    """Run the episode ``jobs`` as Ray tasks (starting a local Ray instance unless ``address`` names one);
-    returns their rows in order."""
+@contextlib.contextmanager
+def ray_session(address: str | None = None):
+    """Ray, started for the block (a local instance that dies with this run, unless ``address`` names a cluster)
+    and shut down after it; nothing is started when Ray is already up."""
     ray = _ray()
     started = not ray.is_initialized()
-    reaper = _start_reaper() if started and not address else None  # a local instance dies with this run
+    reaper = _start_reaper() if started and not address else None
     if started:
         ray.init(address=address or None, namespace="panav", include_dashboard=False, log_to_driver=False,
                  configure_logging=False)
     try:
+        yield ray
+    finally:
+        if started:
+            ray.shutdown()
+        if reaper is not None:
+            reaper.terminate()
+
+
+def map_on_ray(fn, items: list, *, progress=None) -> list:
+    """``fn(item)`` for every item as Ray tasks (inside :func:`ray_session`), the results in order. ``fn`` must
+    pickle (a module-level function, or a functools.partial of one); ``progress(what, done, total)``."""
+    ray = _ray()
+    task = ray.remote(_call)
+    refs = [task.remote(fn, it) for it in items]
+    index = {r: i for i, r in enumerate(refs)}
+    out: list = [None] * len(refs)
+    pending = list(refs)
+    while pending:
+        done, pending = ray.wait(pending, num_returns=1)
+        for r in done:
+            out[index[r]] = ray.get(r)
+        if progress:
+            progress("tasks", len(refs) - len(pending), len(refs))
+    return out
+
+
+def _call(fn, item):
+    return fn(item)
+
+
+def run_on_ray(jobs: list[dict], *, address: str | None = None, progress=None) -> list[dict]:
+    """Run the episode ``jobs`` as Ray tasks (starting a local Ray instance unless ``address`` names one);
+    returns their rows in order."""
+    with ray_session(address) as ray:
         profiles = {}
         for job in jobs:
             opts = job["opts"]
@@ -128,24 +164,10 @@ def run_on_ray(jobs: list[dict], *, address: str | None = None, progress=None) -
         actor_cls = ray.remote(_Limits)
         actors = [actor_cls.options(name=name, namespace="panav", get_if_exists=True, lifetime=None)
                   .remote(p.max_concurrency, p.requests_per_minute) for name, p in profiles.items()]
-        task = ray.remote(_episode_task)
-        refs = [task.remote(job) for job in jobs]
-        index = {r: i for i, r in enumerate(refs)}
-        out: list = [None] * len(refs)
-        pending = list(refs)
-        while pending:
-            done, pending = ray.wait(pending, num_returns=1)
-            for r in done:
-                out[index[r]] = ray.get(r)
-            if progress:
-                progress("episodes", len(refs) - len(pending), len(refs))
+        out = map_on_ray(_episode_task, jobs, progress=(lambda _, n, m: progress("episodes", n, m)) if progress
+                         else None)
         del actors
         return out
-    finally:
-        if started:
-            ray.shutdown()
-        if reaper is not None:
-            reaper.terminate()
 
 
 def _start_reaper():

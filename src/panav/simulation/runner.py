@@ -10,6 +10,7 @@ of every cost, and the ratios to ``privacy-path`` and ``shortest``.
 """
 from __future__ import annotations
 
+import functools
 import math
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -56,6 +57,8 @@ class SimOptions:
     workers: int = 2
     occupancy_file: str | None = None
     plan_options: object = None  # PlanOptions for the ``selector:NAME`` policies (the VLM's settings); None: defaults
+    executor: str = "local"  # local (threads) or ray (pip install 'panav[ray]'): where the runs go
+    ray_address: str | None = None  # an existing Ray cluster (None: a local instance for this run)
 
     def validate(self) -> None:
         bad = [p for p in self.policies if p not in POLICIES and not p.startswith(SELECTOR_PREFIX)]
@@ -71,6 +74,8 @@ class SimOptions:
         bad = [s for s in self.scenarios if s not in SCENARIOS]
         if bad:
             raise InputError(f"unknown scenario: {', '.join(bad)}", hint=f"use {', '.join(SCENARIOS)}")
+        if self.executor not in ("local", "ray"):
+            raise InputError(f"unknown executor '{self.executor}'", hint="use local or ray")
         if not 1 <= self.runs <= 10_000:
             raise InputError(f"--runs must be 1-10000, got {self.runs}")
         if not 0 <= self.depart_within_s <= 3600:
@@ -185,9 +190,16 @@ def run_one(world: SimWorld, plan: EpisodeOptions, occ: Occupancy, t0: float, *,
     return out
 
 
+def _run_seed(world, plan, occ, t0, policies, live, ends, predictor, picks, seed):
+    """:func:`run_one` for one seed (picklable as a partial: the Ray executor's task)."""
+    return run_one(world, plan, occ, t0, policies=policies, seed=seed, live=live, ends=ends, predictor=predictor,
+                   picks=picks)
+
+
 def simulate(bundles: dict, episodes: dict, opts: SimOptions, *, progress=None, replays: dict | None = None) -> dict:
     """Simulate ``episodes[name]`` (lists of :class:`SimEpisode`) on ``bundles[name]`` (map bundles).
 
+    With ``opts.executor == "ray"`` the runs are Ray tasks of one Ray session.
     ``replays``: a dict that receives, per (building, scenario), the first episode and its first run's
     :class:`~panav.simulation.episode.SimRun` per policy (for :func:`panav.render.replay_image`).
 
@@ -195,12 +207,23 @@ def simulate(bundles: dict, episodes: dict, opts: SimOptions, *, progress=None, 
     95 % intervals over runs, with every run's row.
     """
     opts.validate()
+    if opts.executor == "ray":
+        from ..evaluation.executors import ray_session
+
+        with ray_session(opts.ray_address):
+            return _simulate(bundles, episodes, opts, progress=progress, replays=replays)
+    return _simulate(bundles, episodes, opts, progress=progress, replays=replays)
+
+
+def _simulate(bundles: dict, episodes: dict, opts: SimOptions, *, progress=None, replays: dict | None = None) -> dict:
+    """The body of :func:`simulate`."""
+    opts.validate()
     from ..occupancy import load_occupancy
 
     out = {"options": {"policies": list(opts.policies), "runs": opts.runs, "seed": opts.seed,
                        "scenarios": {s: SCENARIOS[s][0] for s in opts.scenarios},
                        "depart_within_s": opts.depart_within_s, "max_detour": opts.max_detour,
-                       "occupancy": opts.occupancy_file or "typical day"},
+                       "occupancy": opts.occupancy_file or "typical day", "executor": opts.executor},
            "buildings": {}}
     for name, bundle in bundles.items():  # loop over buildings
         world = sim_world(bundle, seed=opts.seed)
@@ -222,15 +245,19 @@ def simulate(bundles: dict, episodes: dict, opts: SimOptions, *, progress=None, 
                 picks = selector_picks(bundle, ep, opts, occ, t0) if any(
                     p.startswith(SELECTOR_PREFIX) for p in opts.policies) else {}
 
-                def one(s, occ=occ, t0=t0, pred=pred, picks=picks):
-                    return run_one(world, plan, occ, t0, policies=opts.policies, seed=s, live=live,
-                                   ends=(ep.start, ep.goal), predictor=pred, picks=picks)
+                one = functools.partial(_run_seed, world, plan, occ, t0, opts.policies, live, (ep.start, ep.goal),
+                                        pred, picks)
 
                 kept: dict = {}
                 first_row = run_one(world, plan, occ, t0, policies=opts.policies, seed=seeds[0], live=live,
                                     ends=(ep.start, ep.goal), predictor=pred, keep=kept, picks=picks)
-                with ThreadPoolExecutor(max(1, opts.workers)) as pool:
-                    rows = [first_row] + list(pool.map(one, seeds[1:]))
+                if opts.executor == "ray":
+                    from ..evaluation.executors import map_on_ray
+
+                    rows = [first_row] + map_on_ray(one, seeds[1:])
+                else:
+                    with ThreadPoolExecutor(max(1, opts.workers)) as pool:
+                        rows = [first_row] + list(pool.map(one, seeds[1:]))
                 if replays is not None and ep is episodes[name][0]:
                     replays[(name, sc)] = (ep, kept)
                 if progress is not None:
