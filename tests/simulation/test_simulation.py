@@ -247,3 +247,20 @@ def test_ray_runs_give_the_threads_results(small_mapdir, tmp_path, cli):
     assert code == 0, err
     local, ray = (json.loads((tmp_path / d / "results.json").read_text()) for d in ("L", "R"))
     assert ray["options"]["executor"] == "ray" and local["table"] == ray["table"]  # seeded: the same runs
+
+
+def test_the_sampled_predictor_walks_futures_drawn_from_the_schedule(navigator_parts):
+    from panav.live import Option
+    from panav.occupancy import typical_day, bundle_rooms
+    from panav.simulation.policies import sampled_predictor
+
+    b, world, plan = navigator_parts
+    occ = typical_day(bundle_rooms(b), seed=0).with_meeting(Meeting("conferenceRoom_1", clock("10:00"),
+                                                                     clock("10:55"), 12))
+    p = sampled_predictor(world, occ, clock("10:55"), 120.0, exclude=("office_1", "WC_1"), futures=3)
+    assert p.who.shape[0] == len(p.times) == 120 and p.who.shape[1] == len(p.weight)
+    assert np.allclose(p.weight, 1 / 3)  # every person of a future stands for a third
+    walking = np.isfinite(p.who[:, :, 0]).any(axis=0) & ~np.isfinite(p.who[:, :, 0]).all(axis=0)
+    assert walking.sum() >= 12  # the meeting's people walk out in each future (12 of them in 3 futures at least)
+    o = plan.privacy
+    assert np.isfinite(p.cost(Option(o.path_xy, o.length_m, 0.0, o.origin)))

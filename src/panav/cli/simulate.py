@@ -33,6 +33,9 @@ def simulate(episodes: Path = typer.Option(..., "--episodes", help="Episodes fil
                                                       "[s]."),
              max_detour: float = typer.Option(3.0, "--max-detour", help="Detour budget R (x the shortest path)."),
              workers: int = typer.Option(2, "--workers", help="Runs simulated in parallel (threads)."),
+             predictor: str = typer.Option("mean", "--predictor",
+                                           help="What timed and replan expect from the schedule: mean (its walks, "
+                                                "weighted) or sampled (12 futures drawn and walked in JuPedSim)."),
              executor: str = typer.Option("local", "--executor",
                                           help="Where the runs go: local (threads) or ray (panav[ray])."),
              ray_address: Optional[str] = typer.Option(None, "--ray-address",
@@ -56,7 +59,7 @@ def simulate(episodes: Path = typer.Option(..., "--episodes", help="Episodes fil
     opts = SimOptions(policies=names(policies, "--policies"), runs=runs, seed=seed,
                       scenarios=names(scenarios, "--scenarios"), depart_within_s=depart_within,
                       max_detour=max_detour, workers=workers, occupancy_file=str(occupancy) if occupancy else None,
-                      plan_options=plan_options(vlm=vlm), executor=executor, ray_address=ray_address)
+                      plan_options=plan_options(vlm=vlm), executor=executor, ray_address=ray_address, predictor=predictor)
     opts.validate()
     eps, _ = load_episodes(episodes)
     check_output_dir(output, kind="simulation", force=force, what="-o", sources=[episodes, *{e.area for e in eps},

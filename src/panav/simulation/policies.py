@@ -59,3 +59,40 @@ def choose(options: list[Option], scorer) -> tuple[Option, float]:
     costs = [scorer.cost(o) for o in options]
     i = int(np.argmin(costs))
     return options[i], float(costs[i])
+
+
+sampled_futures = 12  # people-only futures drawn from the schedule for the sampled predictor
+sample_seed_offset = 7_700_000  # its draws are seeded apart from the runs it is judged on
+
+
+def sampled_predictor(world: SimWorld, occupancy, t_request_s: float, horizon_s: float, *,
+                      exclude: tuple[str, ...] = (), futures: int = sampled_futures, seed: int = 0,
+                      warm_up_s: float = 90.0):
+    """A :class:`panav.live.Predictor` whose expected people are ``futures`` people-only JuPedSim runs drawn from the
+    schedule (:meth:`~panav.occupancy.Occupancy.trips` with seeds of its own, never the run's), each person weighted
+    1 / futures: the schedule's distribution, walked by the simulator, instead of its weighted mean walks. What the
+    ``timed`` and ``replan`` policies expect."""
+    from ..live import Predictor, predict_step_s
+    from .episode import simulate_segment
+
+    times = np.arange(t_request_s, t_request_s + horizon_s, predict_step_s)
+    tracks, weights, counts = [], [], np.zeros(len(world.rooms))
+    keep = [i for i, r in enumerate(world.rooms) if r not in exclude]
+    for k in range(futures):  # loop over sampled futures (a dozen), each a vector resampling
+        s = seed + sample_seed_offset + k
+        trips = occupancy.trips(t_request_s - warm_up_s, t_request_s + horizon_s, seed=s)
+        run = simulate_segment(world, trips, occupancy.seated(t_request_s, seed=s), t0_s=t_request_s - warm_up_s,
+                               t_end_s=t_request_s + horizon_s, seed=s)
+        f = np.clip(np.searchsorted(run.t_s, times), 0, len(run.t_s) - 1)
+        tracks.append(run.people_xy[f].astype(np.float64))
+        weights.append(np.full(run.people_xy.shape[1], 1.0 / futures))
+        sit = ~np.isin(run.seated_room, [world.rooms.index(r) for r in exclude if r in world.rooms])
+        tracks.append(np.broadcast_to(run.seated_xy[sit][None], (len(times), int(sit.sum()), 2)))
+        weights.append(np.full(int(sit.sum()), 1.0 / futures))
+        counts += np.bincount(run.seated_room[sit], minlength=len(world.rooms)) / futures
+    p = Predictor.__new__(Predictor)
+    p.world, p.t0, p.speed, p.times = world, float(t_request_s), robot_speed_m_s, times
+    p.who = np.concatenate(tracks, axis=1) if tracks else np.zeros((len(times), 0, 2))
+    p.weight = np.concatenate(weights) if weights else np.zeros(0)
+    p.rooms = [(world.doors.get(world.rooms[i], np.zeros((0, 2))), float(counts[i])) for i in keep]
+    return p

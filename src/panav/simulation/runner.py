@@ -23,7 +23,7 @@ from .episode import robot_speed_m_s, simulate_segment
 from .metrics import trip_cost
 from ..live import EpisodeOptions, LiveOptions, Navigator, Predictor, plan_options, prediction_horizon_s, with_waits
 from ..occupancy.world import SimWorld, sim_world
-from .policies import POLICIES, Oracle, choose, control_s
+from .policies import POLICIES, Oracle, choose, control_s, sampled_predictor
 
 #: name -> (time of day, what it adds): the benchmark's three moments of a typical day
 SCENARIOS = {"morning": ("09:20", None), "meeting": ("10:55", "meeting"), "lunch": ("12:05", None)}
@@ -57,6 +57,7 @@ class SimOptions:
     workers: int = 2
     occupancy_file: str | None = None
     plan_options: object = None  # PlanOptions for the ``selector:NAME`` policies (the VLM's settings); None: defaults
+    predictor: str = "mean"  # what timed and replan expect: mean (weighted walks) or sampled (futures drawn, walked)
     executor: str = "local"  # local (threads) or ray (pip install 'panav[ray]'): where the runs go
     ray_address: str | None = None  # an existing Ray cluster (None: a local instance for this run)
 
@@ -74,6 +75,8 @@ class SimOptions:
         bad = [s for s in self.scenarios if s not in SCENARIOS]
         if bad:
             raise InputError(f"unknown scenario: {', '.join(bad)}", hint=f"use {', '.join(SCENARIOS)}")
+        if self.predictor not in ("sampled", "mean"):
+            raise InputError(f"unknown predictor '{self.predictor}'", hint="use sampled or mean")
         if self.executor not in ("local", "ray"):
             raise InputError(f"unknown executor '{self.executor}'", hint="use local or ray")
         if not 1 <= self.runs <= 10_000:
@@ -241,7 +244,11 @@ def _simulate(bundles: dict, episodes: dict, opts: SimOptions, *, progress=None,
                 t0, occ = scenario_occupancy(base, world, sc, ep, plan)
                 seeds = [opts.seed * 100_003 + k for k in range(opts.runs)]
 
-                pred = Predictor(world, occ, t0, prediction_horizon_s(plan, live), exclude=(ep.start, ep.goal))
+                if opts.predictor == "sampled":
+                    pred = sampled_predictor(world, occ, t0, prediction_horizon_s(plan, live),
+                                             exclude=(ep.start, ep.goal), seed=opts.seed)
+                else:
+                    pred = Predictor(world, occ, t0, prediction_horizon_s(plan, live), exclude=(ep.start, ep.goal))
                 picks = selector_picks(bundle, ep, opts, occ, t0) if any(
                     p.startswith(SELECTOR_PREFIX) for p in opts.policies) else {}
 
