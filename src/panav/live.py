@@ -9,24 +9,25 @@ is a ROS 2 node around it)::
     d = nav.next_waypoints(robot_xy, t_s)                                  # the route re-chosen from here
     if d.changed: send(d.waypoints_m)
 
-At the request the static privacy path leaving now is kept unless another option's expected cost is lower by
-:data:`prefer_static_margin`. **Options** are every candidate route of the episode (:func:`panav.planning.plan_routes`), its A* path and
-panav's static privacy path (the ``privacy-path`` selector within the detour budget), each leaving now or
-after a wait (steps of :data:`wait_step_s`, up to ``depart_within_s``). An option's **cost**
-(:func:`objective`) is its expected encounters + exposure / :data:`exposure_per_encounter_s` + travel time x
-:data:`time_weight`, against (i) what the schedule lets the robot expect
-(:meth:`panav.occupancy.Occupancy.expected_trips`: the meetings' walks at their expected moments, the
-background trips as rates, each walked along the walkable area's shortest route at :data:`walk_speed_m_s`;
-the people in rooms spread over the room's anchor points, and seen through its doors) and (ii) the people it has seen, each carried on at the velocity
-it was last seen with for :data:`seen_horizon_s`. On the way, the options are the routes the robot is still on
-(within :data:`join_m` of its pose), from where it is, going on now or, while it is still in a room (never in a
-corridor), after holding :data:`hold_steps_s` (the holds of a trip within ``depart_within_s`` in all); a new route is taken only when it is cheaper by
-:data:`switch_margin`.
+**Options** are every candidate route of the episode (:func:`panav.planning.plan_routes`), its A* path and
+panav's static privacy path (the ``privacy-path`` selector within the detour budget), each leaving now or after
+a wait (steps of :data:`wait_step_s`, up to ``depart_within_s``). An option's **cost** (:func:`objective`) is its
+expected encounters + exposure / :data:`exposure_per_encounter_s` + travel time x :data:`time_weight`, against
+(i) what the schedule lets the robot expect (:meth:`panav.occupancy.Occupancy.expected_trips`: the meetings'
+walks at their expected moments, the background trips as rates, each walked along the walkable area's shortest
+route at :data:`walk_speed_m_s`; the people in rooms spread over the room's anchor points, and seen through its
+doors) and (ii) the people it has seen, each carried on at the velocity it was last seen with for
+:data:`seen_horizon_s`. At the request the static privacy path leaving now is kept unless another option's
+expected cost is lower by :data:`prefer_static_margin`. On the way, the options are the routes the robot is
+still on (within :data:`join_m` of its pose), from where it is, going on now or, while it is still in a room
+(never in a corridor), after holding :data:`hold_steps_s` (the holds of a trip within ``depart_within_s`` in
+all); a new route is taken only when it is cheaper by :data:`switch_margin`.
 
 Encounter and exposure distances are the simulation's (:mod:`panav.simulation.metrics`).
 """
 from __future__ import annotations
 
+import copy
 import time
 from dataclasses import dataclass, field
 
@@ -161,7 +162,15 @@ def score(world: SimWorld, R: np.ndarray, who: np.ndarray, weight: np.ndarray, r
         met = (sight & (d <= encounter_m)).any(axis=0)
         enc = float((weight * met).sum())
         exp = float((near * weight[None]).sum() * dt)
-    for doors, n in rooms_present:
+    return enc, exp + room_exposure(world, R, rooms_present, dt)
+
+
+def room_exposure(world: SimWorld, R: np.ndarray, rooms_present, dt: float) -> float:
+    """Person-seconds of the people inside rooms (``rooms_present``: (door points float64 (D, 2) [m], people)
+    pairs), each room's counted while one of its doors is within :data:`exposure_m` of the robot (``R``: float64
+    (T, 2) [m], one row per ``dt`` [s]) in sight."""
+    out = 0.0
+    for doors, n in rooms_present:  # loop over rooms with people
         if n <= 0 or not len(doors) or not len(R):
             continue
         dd = np.linalg.norm(R[:, None, :] - doors[None], axis=2)
@@ -169,27 +178,47 @@ def score(world: SimWorld, R: np.ndarray, who: np.ndarray, weight: np.ndarray, r
         if len(ff):
             seen = np.zeros(len(R), bool)
             seen[ff[world.line_of_sight(R[ff], doors[kk])]] = True
-            exp += float(n * seen.sum() * dt)
-    return enc, exp
+            out += float(n * seen.sum() * dt)
+    return out
 
 
 class Predictor:
-    """What the schedule lets the robot expect from ``t_request_s`` over ``horizon_s`` [s]: the expected walkers'
-    tracks (float64 (T, K, 2) [m]) and weights, the expected people in each room."""
+    """People a robot expects on a time grid, and what an option costs among them.
 
-    def __init__(self, world: SimWorld, occupancy: Occupancy, t_request_s: float, horizon_s: float, *,
-                 exclude: tuple[str, ...] = (), speed_m_s: float = robot_speed_default_m_s):
-        from jupedsim import RoutingEngine
+    ``times`` (float64 (T,) [s since midnight], from the request ``t_request_s``), ``who`` (float64 (T, K, 2) [m],
+    NaN when absent) and ``weight`` (K,) are the people (a weight: the chance or share a track stands for);
+    ``rooms`` the (door points, people) of the rooms; ``dt_s`` [s] between rows. ``strict``: an option still on
+    its way when the times end costs infinity (a recorded future ends there). :meth:`from_schedule` builds what a
+    schedule lets the robot expect.
+    """
 
+    def __init__(self, world: SimWorld, t_request_s: float, times: np.ndarray, who: np.ndarray, weight: np.ndarray,
+                 rooms: list, *, speed_m_s: float = robot_speed_default_m_s, dt_s: float = predict_step_s,
+                 strict: bool = False):
         self.world = world
         self.t0 = float(t_request_s)
+        self.times = np.asarray(times, np.float64)
+        self.who = who
+        self.weight = np.asarray(weight, np.float64)
+        self.rooms = rooms
         self.speed = float(speed_m_s)
-        self.times = np.arange(self.t0, self.t0 + horizon_s, predict_step_s)
-        trips = occupancy.expected_trips(self.t0 - 120.0, self.t0 + horizon_s)
+        self.dt = float(dt_s)
+        self.strict = strict
+
+    @classmethod
+    def from_schedule(cls, world: SimWorld, occupancy: Occupancy, t_request_s: float, horizon_s: float, *,
+                      exclude: tuple[str, ...] = (), speed_m_s: float = robot_speed_default_m_s) -> "Predictor":
+        """What the schedule lets the robot expect from ``t_request_s`` over ``horizon_s`` [s]: the expected walks
+        (:meth:`~panav.occupancy.Occupancy.expected_trips`) along the walkable area's shortest routes, the people
+        in rooms spread over each room's anchor points, none in the ``exclude`` rooms."""
+        from jupedsim import RoutingEngine
+
+        t0 = float(t_request_s)
+        times = np.arange(t0, t0 + horizon_s, predict_step_s)
         engine = RoutingEngine(world.walkable)
         routes: dict = {}
         tracks, weights = [], []
-        for tr in trips:  # loop over expected trips (a few hundred), each a vector evaluation
+        for tr in occupancy.expected_trips(t0 - 120.0, t0 + horizon_s):  # a few hundred, each a vector evaluation
             key = (tr.origin, tr.destination)
             if key not in routes:
                 a, b = world.anchors.get(tr.origin), world.anchors.get(tr.destination)
@@ -202,31 +231,40 @@ class Predictor:
             line = routes[key]
             if line is None or len(line) < 2:
                 continue
-            tracks.append(along(line, (self.times - tr.depart_s) * walk_speed_m_s))
+            tracks.append(along(line, (times - tr.depart_s) * walk_speed_m_s))
             weights.append(tr.weight)
-        t_mid = self.t0 + horizon_s / 2
+        t_mid = t0 + horizon_s / 2
         for r in world.rooms:  # the seated: each of a room's anchor points holds its share of the expected people
             pts = world.anchors.get(r)
             n = occupancy.present(r, t_mid) if r not in exclude else 0.0
             if n > 0 and pts is not None and len(pts):
-                tracks += [np.broadcast_to(p, (len(self.times), 2)) for p in pts]
+                tracks += [np.broadcast_to(p, (len(times), 2)) for p in pts]
                 weights += [n / len(pts)] * len(pts)
-        self.who = np.stack(tracks, axis=1) if tracks else np.zeros((len(self.times), 0, 2))
-        self.weight = np.asarray(weights, np.float64)
-        self.rooms = [(world.doors.get(r, np.zeros((0, 2))), occupancy.present(r, t_mid)) for r in world.rooms
-                      if r not in exclude]
+        who = np.stack(tracks, axis=1) if tracks else np.zeros((len(times), 0, 2))
+        rooms = [(world.doors.get(r, np.zeros((0, 2))), occupancy.present(r, t_mid)) for r in world.rooms
+                 if r not in exclude]
+        return cls(world, t0, times, who, np.asarray(weights, np.float64), rooms, speed_m_s=speed_m_s)
 
-    def cost(self, option: Option, *, t_s: float | None = None, extra=None) -> float:
-        """The cost of ``option`` leaving (after its wait) from ``t_s`` (default the request) [s]; ``extra``:
-        (tracks float64 (T, K2, 2), weights (K2,)) on the same times, added (the people seen)."""
+    def expected(self, option: Option, *, t_s: float | None = None, extra=None) -> tuple[float, float, float]:
+        """(encounters, exposure [person-s], travel time [s] from the request) of ``option`` leaving (after its
+        wait) from ``t_s`` (default the request) [s]; encounters are infinite when the prediction is ``strict`` and
+        ends before the robot arrives. ``extra``: (tracks float64 (T, K2, 2), weights (K2,)) on the same times,
+        added (the people seen)."""
         t = self.t0 if t_s is None else float(t_s)
         R = along(option.path_xy, (self.times - t - option.wait_s) * self.speed)
+        travel = (t - self.t0) + option.wait_s + option.length_m / self.speed
+        if self.strict and np.isfinite(R[-1, 0]):
+            return float("inf"), float("inf"), travel
         who, w = self.who, self.weight
         if extra is not None and extra[0].shape[1]:
             who = np.concatenate([who, extra[0]], axis=1)
             w = np.concatenate([w, extra[1]])
-        enc, exp = score(self.world, R, who, w, self.rooms, predict_step_s)
-        return objective(enc, exp, (t - self.t0) + option.wait_s + option.length_m / self.speed)
+        enc, exp = score(self.world, R, who, w, self.rooms, self.dt)
+        return enc, exp, travel
+
+    def cost(self, option: Option, *, t_s: float | None = None, extra=None) -> float:
+        """:func:`objective` of :meth:`expected`."""
+        return objective(*self.expected(option, t_s=t_s, extra=extra))
 
 
 @dataclass(frozen=True)
@@ -244,8 +282,8 @@ class LiveOptions:
 @dataclass(frozen=True)
 class Decision:
     """What the navigator chose: the waypoints from here (float64 (K, 2) [m], map frame), the wait before going on
-    [s] (before leaving, or a hold where the robot is), the route (``astar``, ``privacy-path``, ``route:ID``), its cost, whether it changed,
-    and the update's time [s]."""
+    [s] (before leaving, or a hold where the robot is), the route (``astar``, ``privacy-path``, ``route:ID``), its
+    cost, whether it changed, and the update's time [s]."""
 
     waypoints_m: np.ndarray
     wait_s: float
@@ -293,9 +331,8 @@ class Navigator:
                                                                  max_detour=options.max_detour)
         self.occupancy = occupancy if occupancy is not None else typical_day(bundle_rooms(bundle))
         self.opts = options
-        self.t_request = float(t_s)
         horizon = prediction_horizon_s(self.plan, options)
-        self.predictor = predictor if predictor is not None else Predictor(
+        self.predictor = predictor if predictor is not None else Predictor.from_schedule(
             self.world, self.occupancy, t_s, horizon, exclude=(start, goal), speed_m_s=options.speed_m_s)
         self.seen = _Seen()
         self.held_s = 0.0  # [s] the robot has held on its way so far
@@ -305,8 +342,9 @@ class Navigator:
         static = next(x for x in costs if x[2].origin == "privacy-path" and x[2].wait_s == 0.0)
         if c > static[0] - prefer_static_margin:  # the static privacy path unless the schedule clearly beats it
             c, _, best = static
-        self.current = best
-        self.decision = self._out(Decision(best.path_xy.copy(), best.wait_s, best.origin, c, True))
+        self.current = self.first = best
+        self.decision = self.first_decision = self._out(Decision(best.path_xy.copy(), best.wait_s, best.origin, c,
+                                                                 True))
 
     def _out(self, d: Decision) -> Decision:
         if self.frame is None:
@@ -316,6 +354,14 @@ class Navigator:
     def _in(self, xy) -> np.ndarray:
         xy = np.asarray(xy, np.float64).reshape(-1, 2)
         return xy if self.frame is None else self.frame.inverse(xy)
+
+    def fresh(self) -> "Navigator":
+        """A navigator of the same trip at its request: the same first decision, nothing seen, nothing held (what
+        was built once, the world, the options and the predictor, shared)."""
+        nav = copy.copy(self)
+        nav.seen, nav.held_s, nav.current = _Seen(), 0.0, self.first
+        nav.decision = self.first_decision
+        return nav
 
     def observe(self, people_xy, t_s: float) -> None:
         """People a tracker sees now (float (P, 2) [m], map frame) at ``t_s`` [s]: each is matched to the nearest
@@ -397,32 +443,32 @@ def _from_pose(path_xy: np.ndarray, pose: np.ndarray, *, join: float = join_m) -
 
 
 def timed_choice(bundle, plan, *, t_s: float, depart_within_s: float = 0.0, occupancy: Occupancy | None = None,
-                 speed_m_s: float = robot_speed_default_m_s) -> dict:
+                 speed_m_s: float = robot_speed_default_m_s, world: SimWorld | None = None) -> dict:
     """``panav plan --at``: among a plan's candidates, each leaving at ``t_s`` [s since midnight] or after a wait up to
     ``depart_within_s`` [s], the one of least expected cost under the schedule (see the module docstring).
 
     Returns the record plan.json keeps under ``params.time``: the time, the candidate chosen (``selected``) and
     its wait, the selector's own choice, each candidate's best wait and expected encounters, exposure and cost,
-    and the meetings running at the departure.
+    and the meetings running at the departure. ``world``: the bundle's :func:`~panav.occupancy.sim_world`, when
+    made before.
     """
     from .occupancy import hhmm
 
     occ = occupancy if occupancy is not None else typical_day(bundle_rooms(bundle))
-    world = sim_world(bundle)
+    world = world if world is not None else sim_world(bundle)
     opts = [Option(np.asarray(c.path.waypoints_m, np.float64), float(c.path.length_m), 0.0, str(c.id))
             for c in plan.candidates]
     if not opts:
         raise InputError("no candidate to time")
     longest = max(o.length_m for o in opts) / speed_m_s
-    pred = Predictor(world, occ, t_s, depart_within_s + horizon_factor * longest + 60.0,
-                     exclude=(plan.start, plan.goal), speed_m_s=speed_m_s)
+    pred = Predictor.from_schedule(world, occ, t_s, depart_within_s + horizon_factor * longest + 60.0,
+                                   exclude=(plan.start, plan.goal), speed_m_s=speed_m_s)
     rows = []
     for o in opts:  # loop over candidates (a handful) and their waits
         best = None
         for w in with_waits([o], depart_within_s):
-            R = along(w.path_xy, (pred.times - t_s - w.wait_s) * speed_m_s)
-            enc, exp = score(world, R, pred.who, pred.weight, pred.rooms, predict_step_s)
-            c = objective(enc, exp, w.wait_s + w.length_m / speed_m_s)
+            enc, exp, travel = pred.expected(w)
+            c = objective(enc, exp, travel)
             if best is None or c < best["cost"] - 1e-12:
                 best = {"id": int(o.origin), "wait_s": w.wait_s, "expected_encounters": round(enc, 4),
                         "expected_exposure_person_s": round(exp, 3), "cost": round(c, 5)}
@@ -451,7 +497,7 @@ def time_context(rec: dict) -> str:
 
 
 def plan_at(bundle, start: str, goal: str, instruction: str, opts, *, t_s: float, depart_within_s: float = 0.0,
-            occupancy: Occupancy | None = None, backend=None, cache=None):
+            occupancy: Occupancy | None = None, backend=None, cache=None, world: SimWorld | None = None):
     """``panav plan --at``: the candidates, timed (:func:`timed_choice`), then the selector with the moment in view.
 
     A VLM selector reads the moment in its prompt (:func:`time_context`) and its choice stands, leaving after that
@@ -466,7 +512,7 @@ def plan_at(bundle, start: str, goal: str, instruction: str, opts, *, t_s: float
 
     opts.validate()
     plan, pics = plan_candidates(bundle, start, goal, instruction, opts)
-    rec = timed_choice(bundle, plan, t_s=t_s, depart_within_s=depart_within_s, occupancy=occupancy)
+    rec = timed_choice(bundle, plan, t_s=t_s, depart_within_s=depart_within_s, occupancy=occupancy, world=world)
     t = time.perf_counter()
     chosen = apply_selector(plan, opts.selector, bundle, pics.payload, pics.mime,
                             replace(opts, context=time_context(rec)), backend=backend, cache=cache)

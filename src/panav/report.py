@@ -201,9 +201,12 @@ def episode_data(plan: PlanFile, *, area: str, title: str, pareto_png: bytes | N
 def page(data: dict, *, title: str) -> str:
     """The HTML text: the template with ``data`` (JSON) and ``title`` filled in."""
     tpl = (resources.files("panav") / "data" / "report.html").read_text(encoding="utf-8")
-    # JSON with <, > and & as \u escapes: inert inside the script element whatever the user's text holds
-    payload = to_json(data, indent=None).replace("<", "\\u003c").replace(">", "\\u003e").replace("&", "\\u0026")
-    return tpl.replace("__TITLE__", html.escape(title)).replace("__DATA__", payload)
+    return tpl.replace("__TITLE__", html.escape(title)).replace("__DATA__", _payload(data))
+
+
+def _payload(data: dict) -> str:
+    """``data`` as JSON with <, > and & as \\u escapes: inert inside a script element whatever the user's text holds."""
+    return to_json(data, indent=None).replace("<", "\\u003c").replace(">", "\\u003e").replace("&", "\\u0026")
 
 
 def _exposure_for(bundle, plan: PlanFile) -> tuple[np.ndarray, np.ndarray]:
@@ -333,7 +336,6 @@ def simulation_page(data: dict, *, title: str) -> str:
     """The simulation report's HTML text (``panav simulate``'s report.html: the table and the replays' time
     sliders)."""
     tpl = (resources.files("panav") / "data" / "simulation.html").read_text(encoding="utf-8")
-    payload = to_json(data, indent=None).replace("<", "\\u003c").replace(">", "\\u003e").replace("&", "\\u0026")
     colors = "[" + ", ".join(f'"rgb{c}"' for c in render.CANDIDATE_RGB) + "]"
     return (tpl.replace("__TITLE__", html.escape(title)).replace("__COLORS__", colors)
-            .replace("__DATA__", payload))
+            .replace("__DATA__", _payload(data)))

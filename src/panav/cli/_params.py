@@ -44,3 +44,16 @@ def names(text: Optional[str], option: str) -> Optional[tuple[str, ...]]:
     if not vals:
         raise InputError(f"{option} needs at least one name")
     return vals
+
+
+def duration_s(text: str, option: str) -> float:
+    """Seconds of ``120``, ``90s`` or ``5m``; InputError otherwise (0-3600 s)."""
+    import re
+
+    m = re.fullmatch(r"\s*(\d+(?:\.\d+)?)\s*(s|m|min)?\s*", str(text))
+    if not m:
+        raise InputError(f"{option} must be a duration such as 120, 90s or 5m, got {str(text)[:30]!r}")
+    v = float(m.group(1)) * (60.0 if m.group(2) in ("m", "min") else 1.0)
+    if v > 3600:
+        raise InputError(f"{option} is at most an hour, got {v:g} s")
+    return v

@@ -9,6 +9,7 @@ import typer
 from ..evaluation.harness import EvaluationOptions
 from ..errors import InputError
 from ._common import FORCE_HELP, JSON_HELP, float_list, print_json, progress_bar, say, table, warn
+from ._params import duration_s
 from .shared import SELECTOR_HELP, PlanningArgs, names, planning, route_search
 
 app = typer.Typer(add_completion=False, rich_markup_mode=None)
@@ -38,19 +39,6 @@ def routes(source: Path = typer.Argument(..., metavar="TOPOLOGY_OR_MAPDIR",
           f"{listing.search.rule})", ("#", "hops", "length [m]", "rooms"),
           [(i, r["hops"], "-" if r["length_m"] is None else f"{r['length_m']:.1f}", " -> ".join(r["rooms"]))
            for i, r in enumerate(listing.rows)])
-
-
-def duration_s(text: str, option: str) -> float:
-    """Seconds of ``120``, ``90s`` or ``5m``; InputError otherwise (0-3600 s)."""
-    import re
-
-    m = re.fullmatch(r"\s*(\d+(?:\.\d+)?)\s*(s|m|min)?\s*", str(text))
-    if not m:
-        raise InputError(f"{option} must be a duration such as 120, 90s or 5m, got {str(text)[:30]!r}")
-    v = float(m.group(1)) * (60.0 if m.group(2) in ("m", "min") else 1.0)
-    if v > 3600:
-        raise InputError(f"{option} is at most an hour, got {v:g} s")
-    return v
 
 
 @app.command()

@@ -8,7 +8,7 @@ from typing import Optional
 import typer
 
 from ._common import FORCE_HELP, JSON_HELP, print_json, say
-from ._params import names
+from ._params import duration_s, names
 
 app = typer.Typer(add_completion=False, rich_markup_mode=None)
 
@@ -28,9 +28,9 @@ def simulate(episodes: Path = typer.Option(..., "--episodes", help="Episodes fil
                                                 "out), lunch (12:05)."),
              occupancy: Optional[Path] = typer.Option(None, "--occupancy",
                                                       help="Occupancy file (YAML; default: the typical day)."),
-             depart_within: float = typer.Option(120.0, "--depart-within",
-                                                 help="Longest wait before leaving that timed and oracle may choose "
-                                                      "[s]."),
+             depart_within: str = typer.Option("120", "--depart-within",
+                                               help="Longest wait before leaving that timed, replan and oracle may "
+                                                    "choose (e.g. 120, 90s, 2m) [s]."),
              max_detour: float = typer.Option(3.0, "--max-detour", help="Detour budget R (x the shortest path)."),
              workers: int = typer.Option(2, "--workers", help="Runs simulated in parallel (threads)."),
              predictor: str = typer.Option("mean", "--predictor",
@@ -57,9 +57,11 @@ def simulate(episodes: Path = typer.Option(..., "--episodes", help="Episodes fil
 
     vlm = {k: v for k, v in (("model", vlm_model), ("base_url", vlm_base_url)) if v is not None}
     opts = SimOptions(policies=names(policies, "--policies"), runs=runs, seed=seed,
-                      scenarios=names(scenarios, "--scenarios"), depart_within_s=depart_within,
+                      scenarios=names(scenarios, "--scenarios"),
+                      depart_within_s=duration_s(depart_within, "--depart-within"),
                       max_detour=max_detour, workers=workers, occupancy_file=str(occupancy) if occupancy else None,
-                      plan_options=plan_options(vlm=vlm), executor=executor, ray_address=ray_address, predictor=predictor)
+                      plan_options=plan_options(vlm=vlm), executor=executor, ray_address=ray_address,
+                      predictor=predictor)
     opts.validate()
     eps, _ = load_episodes(episodes)
     check_output_dir(output, kind="simulation", force=force, what="-o", sources=[episodes, *{e.area for e in eps},

@@ -77,8 +77,8 @@ def read_calendar(path: str | os.PathLike, rooms: dict, *, room: str | None = No
     try:
         cal = icalendar.Calendar.from_ical(path.read_bytes())
     except Exception as exc:  # icalendar raises ValueError and others on malformed files
-        raise DataFormatError(f"{path}: not an iCalendar file ({str(exc).splitlines()[0][:120] if str(exc) else type(exc).__name__})",
-                              hint="export the calendar as .ics") from None
+        why = str(exc).splitlines()[0][:120] if str(exc) else type(exc).__name__
+        raise DataFormatError(f"{path}: not an iCalendar file ({why})", hint="export the calendar as .ics") from None
     keyed = {_key(r): r for r in rooms}
     out, skipped = [], 0
     for ev in cal.walk("VEVENT"):

@@ -22,6 +22,7 @@ from ..errors import InputError
 cell_m = 0.1  # [m] the simulation's cell: walkable area and sight
 walkable_share = 0.5  # a coarse cell is walkable when this share of its fine cells is traversable
 clear_of_walls_m = 0.35  # [m] anchors and seats keep this far from a wall
+inside_m = 0.25  # [m] where agents are set down and the robot's waypoints lie: at least this far inside
 sight_step_m = 0.1  # [m] samples along a line of sight
 anchors_per_room = 24  # points drawn per room for trip ends and seats
 
@@ -46,6 +47,8 @@ class SimWorld:
         Points [m] inside each room, in the walkable area, clear of walls (K may be 0).
     doors : dict of str to ndarray of float64, shape (D, 2)
         Each room's passage points [m].
+    inner : shapely.Polygon
+        The walkable area :data:`inside_m` in from its edges (the whole area where that leaves nothing), prepared.
     """
 
     walkable: object
@@ -56,6 +59,7 @@ class SimWorld:
     types: tuple
     anchors: dict
     doors: dict
+    inner: object
 
     def cells(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(row, col) int64 of points (…, 2) [m], clipped to the grid."""
@@ -132,11 +136,11 @@ def sim_world(bundle, *, seed: int = 0) -> SimWorld:
     for rid_, i in index.items():
         lut[rid_] = i
     room_of = np.where(room_c >= 0, lut[np.clip(room_c, 0, len(lut) - 1)], -1).astype(np.int32)
-    inner = shapely.buffer(walk, -clear_of_walls_m)
+    clear = shapely.buffer(walk, -clear_of_walls_m)
     rng = np.random.default_rng(seed)
     rr, cc = np.nonzero(Tc & (room_of >= 0))
     centres = np.column_stack([ox + (cc + 0.5) * cell_m, oy + (H - rr - 0.5) * cell_m])
-    inside = shapely.contains_xy(inner, centres[:, 0], centres[:, 1]) if len(centres) else np.zeros(0, bool)
+    inside = shapely.contains_xy(clear, centres[:, 0], centres[:, 1]) if len(centres) else np.zeros(0, bool)
     anchors = {}
     owner = room_of[rr, cc]
     for i, name in enumerate(rooms):  # loop over rooms
@@ -150,5 +154,8 @@ def sim_world(bundle, *, seed: int = 0) -> SimWorld:
             for n in (e.a, e.b):
                 if n in doors:
                     doors[n].append(e.portal_m)
+    near_edge = shapely.buffer(walk, -inside_m)
+    near_edge = walk if near_edge.is_empty else near_edge
+    shapely.prepare(near_edge)
     return SimWorld(walk, see, (float(ox), float(oy)), room_of, rooms, types, anchors,
-                    {n: np.asarray(v, np.float64).reshape(-1, 2) for n, v in doors.items()})
+                    {n: np.asarray(v, np.float64).reshape(-1, 2) for n, v in doors.items()}, near_edge)

@@ -14,6 +14,8 @@ metrics (:mod:`panav.simulation.metrics`) through their room's door.
 """
 from __future__ import annotations
 
+import heapq
+import itertools
 from dataclasses import dataclass
 
 import numpy as np
@@ -91,18 +93,15 @@ def path_waypoints(path_xy: np.ndarray, *, every_m: float = waypoint_every_m) ->
     return np.column_stack([np.interp(at, s, p[:, 0]), np.interp(at, s, p[:, 1])])
 
 
-def _inside(world: SimWorld, xy, margin: float = 0.25) -> tuple[float, float]:
-    """``xy`` moved into the walkable area (at least ``margin`` [m] inside) when it is not."""
+def _inside(world: SimWorld, xy) -> tuple[float, float]:
+    """``xy`` moved into the walkable area (at least :data:`panav.occupancy.world.inside_m` inside) when it is not."""
     import shapely
     from shapely.ops import nearest_points
 
     pt = shapely.Point(float(xy[0]), float(xy[1]))
-    inner = world.walkable.buffer(-margin)
-    if inner.is_empty:
-        inner = world.walkable
-    if inner.contains(pt):
+    if world.inner.contains(pt):
         return float(xy[0]), float(xy[1])
-    q = nearest_points(inner, pt)[0]
+    q = nearest_points(world.inner, pt)[0]
     return float(q.x), float(q.y)
 
 
@@ -157,8 +156,11 @@ def simulate_segment(world: SimWorld, trips, seated: dict, *, t0_s: float, t_end
             journeys[key] = (sim.add_journey(jps.JourneyDescription([stage])), stage)
         return journeys[key]
 
-    # the walks waiting to start: (time, origin, destination, purpose)
-    pending = sorted(((tr.depart_s, tr.origin, tr.destination, tr.purpose) for tr in trips), key=lambda w: w[0])
+    # the walks waiting to start, a heap of (time, order, origin, destination, purpose): equal times keep their order
+    order = itertools.count()
+    pending = [(tr.depart_s, next(order), tr.origin, tr.destination, tr.purpose)
+               for tr in sorted(trips, key=lambda tr: tr.depart_s)]
+    heapq.heapify(pending)
     walk_of: dict[int, int] = {}  # agent id -> walk column
     walk_info: list[tuple[str, str, str]] = []
     robot_id = None
@@ -187,24 +189,20 @@ def simulate_segment(world: SimWorld, trips, seated: dict, *, t0_s: float, t_end
     frames_t, frames_robot, frames_people = [], [], []
     steps = max(1, int(round(record_s / dt)))
     t = t0_s
-    pi = 0
     try:
         while t < t_end_s:
             # set down the walks due by now
             due = []
-            while pi < len(pending) and pending[pi][0] <= t:
-                due.append(pending[pi])
-                pi += 1
-            for w in due:
-                _, origin, dest, purpose = w
+            while pending and pending[0][0] <= t:
+                due.append(heapq.heappop(pending))
+            for _, _, origin, dest, purpose in due:
                 a, b = anchor(origin), anchor(dest)
                 if a is None or b is None:
                     continue
                 pos = _inside(world, a[1])
                 near = list(sim.agents_in_range(pos, spawn_clear_m))
                 if near:
-                    pending.insert(pi, (t + 1.0, origin, dest, purpose))  # a moment later
-                    pending[pi:] = sorted(pending[pi:], key=lambda x: x[0])
+                    heapq.heappush(pending, (t + 1.0, next(order), origin, dest, purpose))  # a moment later
                     continue
                 jid, sid = journey_to(dest, b[0])
                 v0 = float(rng.uniform(*person_speed_m_s))
@@ -241,8 +239,7 @@ def simulate_segment(world: SimWorld, trips, seated: dict, *, t0_s: float, t_end
                 origin, dest, purpose = walk_info[walk_of.pop(aid)]
                 if purpose in RETURNS:
                     lo, hi = DWELL.get(purpose, (60.0, 240.0))
-                    pending.insert(pi, (t + float(rng.uniform(lo, hi)), dest, origin, "back"))
-                    pending[pi:] = sorted(pending[pi:], key=lambda x: x[0])
+                    heapq.heappush(pending, (t + float(rng.uniform(lo, hi)), next(order), dest, origin, "back"))
             if controller is not None and robot_id is not None and t >= next_control:
                 next_control = t + control_s
                 here = np.asarray(rxy, np.float64)

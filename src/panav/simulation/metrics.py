@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..live import encounter_m, exposure_m
+from ..live import encounter_m, exposure_m, room_exposure
 from ..occupancy.world import SimWorld
 from .episode import SimRun, robot_speed_m_s
 
@@ -101,16 +101,8 @@ def trip_cost(run: SimRun, world: SimWorld, *, sigma_m: float = sigma_default_m,
     # people inside rooms: counted while one of their room's doors is in view within the exposure distance
     if len(seated_room):
         counts = np.bincount(seated_room, minlength=len(world.rooms))
-        for i in np.nonzero(counts)[0]:  # loop over occupied rooms
-            doors = world.doors.get(world.rooms[i])
-            if doors is None or not len(doors):
-                continue
-            dd = np.linalg.norm(R[:, None, :] - doors[None], axis=2)
-            ff, kk = np.nonzero(dd <= exposure_m)
-            seen = np.zeros(len(R), bool)
-            if len(ff):
-                seen[ff[world.line_of_sight(R[ff], doors[kk])]] = True
-            exposure += float(counts[i] * seen.sum() * dt)
+        exposure += room_exposure(world, R, [(world.doors.get(world.rooms[i], np.zeros((0, 2))), int(counts[i]))
+                                             for i in np.nonzero(counts)[0]], dt)
     G = np.where(sight, np.exp(-np.nan_to_num(d) ** 2 / (2 * sigma_m ** 2)), 0.0).sum(axis=1)
     p_dyn = float(G.sum() * robot_speed_m_s * dt / cell_m)
     end = run.arrive_s if run.arrived else float(t[-1])

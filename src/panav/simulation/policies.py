@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..live import Option, objective, score
+from ..live import Option, Predictor
 from ..occupancy.world import SimWorld
 from .episode import SimRun, robot_speed_m_s
 
@@ -25,33 +25,23 @@ POLICIES = ("shortest", "privacy-path", "timed", "replan", "oracle")
 control_s = 1.0  # [s] the replanning robot observes and chooses again this often
 
 
-class Oracle:
-    """Scores options on a recorded future of the same people (a :class:`SimRun` without the robot)."""
-
-    def __init__(self, world: SimWorld, future: SimRun, t_request_s: float, *, exclude: tuple[str, ...] = ()):
-        self.world = world
-        self.t0 = t_request_s
-        keep = future.t_s >= t_request_s
-        self.times = future.t_s[keep]
-        out = np.isin(future.seated_room, [world.rooms.index(r) for r in exclude if r in world.rooms])
-        walkers = future.people_xy[keep].astype(np.float64)
-        sitting = np.broadcast_to(future.seated_xy[~out][None], (len(self.times), int((~out).sum()), 2))
-        self.who = np.concatenate([walkers, sitting], axis=1)
-        self.weight = np.ones(self.who.shape[1])
-        counts = np.bincount(future.seated_room[~out], minlength=len(world.rooms)) if len(future.seated_room) else \
-            np.zeros(len(world.rooms), np.int64)
-        self.rooms = [(world.doors.get(r, np.zeros((0, 2))), int(counts[i])) for i, r in enumerate(world.rooms)
-                      if r not in exclude]
-        self.dt = float(np.median(np.diff(self.times))) if len(self.times) > 1 else 0.2
-
-    def cost(self, option: Option) -> float:
-        from ..live import along
-
-        R = along(option.path_xy, (self.times - self.t0 - option.wait_s) * robot_speed_m_s)
-        if np.isfinite(R[-1, 0]):  # the robot would still be on its way when the record ends: unknown, penalised
-            return float("inf")
-        enc, exp = score(self.world, R, self.who, self.weight, self.rooms, self.dt)
-        return objective(enc, exp, option.wait_s + option.length_m / robot_speed_m_s)
+def oracle_predictor(world: SimWorld, future: SimRun, t_request_s: float, *,
+                     exclude: tuple[str, ...] = ()) -> Predictor:
+    """The oracle's scorer: a ``strict`` :class:`panav.live.Predictor` on a recorded future of the same people (a
+    :class:`SimRun` without the robot), every walker and seated person (none of the ``exclude`` rooms) weighing 1."""
+    keep = future.t_s >= t_request_s
+    times = future.t_s[keep]
+    out = np.isin(future.seated_room, [world.rooms.index(r) for r in exclude if r in world.rooms])
+    walkers = future.people_xy[keep].astype(np.float64)
+    sitting = np.broadcast_to(future.seated_xy[~out][None], (len(times), int((~out).sum()), 2))
+    who = np.concatenate([walkers, sitting], axis=1)
+    counts = np.bincount(future.seated_room[~out], minlength=len(world.rooms)) if len(future.seated_room) else \
+        np.zeros(len(world.rooms), np.int64)
+    rooms = [(world.doors.get(r, np.zeros((0, 2))), int(counts[i])) for i, r in enumerate(world.rooms)
+             if r not in exclude]
+    dt = float(np.median(np.diff(times))) if len(times) > 1 else 0.2
+    return Predictor(world, t_request_s, times, who, np.ones(who.shape[1]), rooms, speed_m_s=robot_speed_m_s,
+                     dt_s=dt, strict=True)
 
 
 def choose(options: list[Option], scorer) -> tuple[Option, float]:
@@ -72,7 +62,7 @@ def sampled_predictor(world: SimWorld, occupancy, t_request_s: float, horizon_s:
     schedule (:meth:`~panav.occupancy.Occupancy.trips` with seeds of its own, never the run's), each person weighted
     1 / futures: the schedule's distribution, walked by the simulator, instead of its weighted mean walks. What the
     ``timed`` and ``replan`` policies expect."""
-    from ..live import Predictor, predict_step_s
+    from ..live import predict_step_s
     from .episode import simulate_segment
 
     times = np.arange(t_request_s, t_request_s + horizon_s, predict_step_s)
@@ -90,9 +80,6 @@ def sampled_predictor(world: SimWorld, occupancy, t_request_s: float, horizon_s:
         tracks.append(np.broadcast_to(run.seated_xy[sit][None], (len(times), int(sit.sum()), 2)))
         weights.append(np.full(int(sit.sum()), 1.0 / futures))
         counts += np.bincount(run.seated_room[sit], minlength=len(world.rooms)) / futures
-    p = Predictor.__new__(Predictor)
-    p.world, p.t0, p.speed, p.times = world, float(t_request_s), robot_speed_m_s, times
-    p.who = np.concatenate(tracks, axis=1) if tracks else np.zeros((len(times), 0, 2))
-    p.weight = np.concatenate(weights) if weights else np.zeros(0)
-    p.rooms = [(world.doors.get(world.rooms[i], np.zeros((0, 2))), float(counts[i])) for i in keep]
-    return p
+    return Predictor(world, t_request_s, times, np.concatenate(tracks, axis=1), np.concatenate(weights),
+                     [(world.doors.get(world.rooms[i], np.zeros((0, 2))), float(counts[i])) for i in keep],
+                     speed_m_s=robot_speed_m_s)

@@ -19,11 +19,11 @@ import numpy as np
 
 from ..errors import InputError
 from ..occupancy import Meeting, Occupancy, bundle_rooms, clock, hhmm, typical_day
-from .episode import robot_speed_m_s, simulate_segment
+from .episode import simulate_segment
 from .metrics import trip_cost
 from ..live import EpisodeOptions, LiveOptions, Navigator, Predictor, plan_options, prediction_horizon_s, with_waits
 from ..occupancy.world import SimWorld, sim_world
-from .policies import POLICIES, Oracle, choose, control_s, sampled_predictor
+from .policies import POLICIES, choose, control_s, oracle_predictor, sampled_predictor
 
 #: name -> (time of day, what it adds): the benchmark's three moments of a typical day
 SCENARIOS = {"morning": ("09:20", None), "meeting": ("10:55", "meeting"), "lunch": ("12:05", None)}
@@ -109,7 +109,7 @@ def scenario_occupancy(base: Occupancy, world: SimWorld, name: str, ep: SimEpiso
     return t0, occ
 
 
-def selector_picks(bundle, ep: SimEpisode, opts: SimOptions, occ: Occupancy, t0: float) -> dict:
+def selector_picks(bundle, world: SimWorld, ep: SimEpisode, opts: SimOptions, occ: Occupancy, t0: float) -> dict:
     """Each ``selector:NAME`` policy's choice for one episode and scenario, as ``panav plan --at`` makes it (a VLM
     sees the moment in its prompt and leaves after its pick's best wait; an offline selector's pick leaves now):
     policy -> (Option, record)."""
@@ -123,7 +123,8 @@ def selector_picks(bundle, ep: SimEpisode, opts: SimOptions, occ: Occupancy, t0:
     for pol in (p for p in opts.policies if p.startswith(SELECTOR_PREFIX)):
         name = pol[len(SELECTOR_PREFIX):]
         p, _ = plan_at(bundle, ep.start, ep.goal, ep.instruction, dc_replace(base, selector=name), t_s=t0,
-                       depart_within_s=opts.depart_within_s if name.startswith("vlm") else 0.0, occupancy=occ)
+                       depart_within_s=opts.depart_within_s if name.startswith("vlm") else 0.0, occupancy=occ,
+                       world=world)
         rec = p.params["time"]
         c = p.candidate(rec["selector_choice"])  # the selector's own pick (plan --at replaces an offline one)
         wait = rec["wait_s"] if name.startswith("vlm") else 0.0
@@ -147,10 +148,11 @@ def _ci95(x: np.ndarray) -> tuple[float, float, float]:
 
 
 def run_one(world: SimWorld, plan: EpisodeOptions, occ: Occupancy, t0: float, *, policies, seed: int,
-            live: LiveOptions, ends: tuple[str, str], predictor: Predictor, keep: dict | None = None,
+            live: LiveOptions, ends: tuple[str, str], navigator: Navigator, keep: dict | None = None,
             picks: dict | None = None) -> dict:
-    """Every policy's cost on one draw of the people (``seed``); ``predictor``: the schedule's expectations for
-    this trip and request, shared by the runs; ``keep``: a dict that receives each policy's :class:`SimRun`."""
+    """Every policy's cost on one draw of the people (``seed``); ``navigator``: the trip's
+    :class:`~panav.live.Navigator` at its request (its first choice, and the schedule's expectations), shared by
+    the runs; ``keep``: a dict that receives each policy's :class:`SimRun`."""
     horizon = prediction_horizon_s(plan, live)
     trips = occ.trips(t0 - warm_up_s, t0 + horizon, seed=seed)
     seated = occ.seated(t0, seed=seed)
@@ -167,20 +169,15 @@ def run_one(world: SimWorld, plan: EpisodeOptions, occ: Occupancy, t0: float, *,
         elif pol == "privacy-path":
             o = plan.privacy
         elif pol in ("timed", "replan"):
-            nav = Navigator(None, *ends, t_s=t0, occupancy=occ, options=live, world=world, plan=plan,
-                            predictor=predictor)
-            o = nav.current
-            how = {"expected_cost": round(nav.decision.cost, 4)}
+            o = navigator.first
+            how = {"expected_cost": round(navigator.first_decision.cost, 4)}
             if pol == "replan":
-                def controller(t, here, seen, nav=nav):
-                    nav.observe(seen, t)
-                    d = nav.next_waypoints(here, t)
-                    return (d.waypoints_m if d.changed else None), d.wait_s
+                controller = _replanner(navigator.fresh())
         else:  # oracle
             if future is None:
                 future = simulate_segment(world, trips, seated, t0_s=t0 - warm_up_s, t_end_s=t0 + horizon,
                                           seed=seed)
-            o, c = choose(options, Oracle(world, future, t0, exclude=ends))
+            o, c = choose(options, oracle_predictor(world, future, t0, exclude=ends))
             how = {"true_cost": round(c, 4) if math.isfinite(c) else None}
         run = simulate_segment(world, trips, seated, t0_s=t0 - warm_up_s, t_end_s=t0 + horizon,
                                robot_path_xy=o.path_xy, depart_s=t0 + o.wait_s, seed=seed, controller=controller,
@@ -193,9 +190,19 @@ def run_one(world: SimWorld, plan: EpisodeOptions, occ: Occupancy, t0: float, *,
     return out
 
 
-def _run_seed(world, plan, occ, t0, policies, live, ends, predictor, picks, seed):
+def _replanner(nav: Navigator):
+    """The simulation's controller of a replanning robot: what it sees goes to ``nav``, which chooses again."""
+    def controller(t, here, seen):
+        nav.observe(seen, t)
+        d = nav.next_waypoints(here, t)
+        return (d.waypoints_m if d.changed else None), d.wait_s
+
+    return controller
+
+
+def _run_seed(world, plan, occ, t0, policies, live, ends, navigator, picks, seed):
     """:func:`run_one` for one seed (picklable as a partial: the Ray executor's task)."""
-    return run_one(world, plan, occ, t0, policies=policies, seed=seed, live=live, ends=ends, predictor=predictor,
+    return run_one(world, plan, occ, t0, policies=policies, seed=seed, live=live, ends=ends, navigator=navigator,
                    picks=picks)
 
 
@@ -243,21 +250,22 @@ def _simulate(bundles: dict, episodes: dict, opts: SimOptions, *, progress=None,
             for sc in opts.scenarios:
                 t0, occ = scenario_occupancy(base, world, sc, ep, plan)
                 seeds = [opts.seed * 100_003 + k for k in range(opts.runs)]
-
                 if opts.predictor == "sampled":
                     pred = sampled_predictor(world, occ, t0, prediction_horizon_s(plan, live),
                                              exclude=(ep.start, ep.goal), seed=opts.seed)
                 else:
-                    pred = Predictor(world, occ, t0, prediction_horizon_s(plan, live), exclude=(ep.start, ep.goal))
-                picks = selector_picks(bundle, ep, opts, occ, t0) if any(
+                    pred = Predictor.from_schedule(world, occ, t0, prediction_horizon_s(plan, live),
+                                                   exclude=(ep.start, ep.goal))
+                nav = Navigator(bundle, ep.start, ep.goal, t_s=t0, occupancy=occ, options=live, world=world,
+                                plan=plan, predictor=pred)  # the first choice, once: every run starts from it
+                picks = selector_picks(bundle, world, ep, opts, occ, t0) if any(
                     p.startswith(SELECTOR_PREFIX) for p in opts.policies) else {}
-
                 one = functools.partial(_run_seed, world, plan, occ, t0, opts.policies, live, (ep.start, ep.goal),
-                                        pred, picks)
+                                        nav, picks)
 
                 kept: dict = {}
                 first_row = run_one(world, plan, occ, t0, policies=opts.policies, seed=seeds[0], live=live,
-                                    ends=(ep.start, ep.goal), predictor=pred, keep=kept, picks=picks)
+                                    ends=(ep.start, ep.goal), navigator=nav, keep=kept, picks=picks)
                 if opts.executor == "ray":
                     from ..evaluation.executors import map_on_ray
 
@@ -321,7 +329,8 @@ def results_markdown(results: dict) -> str:
              "|---|---|---|---|---|---|---|---|---|---|"]
     for r in results["table"]:
         lo, hi = r["encounters_ci95"]
-        lines.append(f"| {r['building']} | {r['scenario']} | {r['policy']} | {r['encounters']:.2f} [{lo:.2f}, {hi:.2f}] "
+        lines.append(f"| {r['building']} | {r['scenario']} | {r['policy']} | "
+                     f"{r['encounters']:.2f} [{lo:.2f}, {hi:.2f}] "
                      f"| {r['exposure_person_s']:.1f} | {r['p_risk_dynamic']:.1f} | {r['travel_time_s']:.1f} | "
                      f"{r['wait_s']:.1f} | {r.get('encounters_vs_privacy-path', float('nan')):.2f} | "
                      f"{r.get('encounters_vs_shortest', float('nan')):.2f} |")
