@@ -340,3 +340,29 @@ def test_speckle_of_unknown_cells_blocks_no_corridor(robot_map, tmp_path, cli):
     for a, b in list(itertools.combinations(sorted(rooms), 2))[:3]:
         code, _, err = cli("-q", "plan", m, "--start", a, "--goal", b, "-o", tmp_path / f"p_{a}_{b}")
         assert code == 0, (a, b, err)
+
+
+def test_a_floor_of_rooms_with_no_corridor_is_warned_of(tmp_path):
+    """Rooms in a row opening into each other (or corridors cut into rooms: a sparse lidar map's dashed walls): no
+    region is a hallway, so no route can run through one; the build says so instead of ending in silence."""
+    from panav.pipeline import build_bundle
+    from panav.pipeline.build import NoCorridorWarning
+
+    res, wall, side = 0.05, 4, 80  # 5 cm cells, 0.2 m walls, 4 m rooms
+    n = 4
+    W, H = n * side + wall, side + 2 * wall
+    img = np.full((H + 20, W + 20), 205, np.uint8)
+    y0, x0 = 10, 10
+    img[y0:y0 + H, x0:x0 + W] = 254
+    img[y0:y0 + wall, x0:x0 + W] = img[y0 + H - wall:y0 + H, x0:x0 + W] = 0
+    for i in range(n + 1):  # partitions, each but the outer ones with a 0.9 m door in its middle
+        c = x0 + i * side
+        img[y0:y0 + H, c:c + wall] = 0
+        if 0 < i < n:
+            img[y0 + H // 2 - 9:y0 + H // 2 + 9, c:c + wall] = 254
+    yaml = tmp_path / "suite.yaml"
+    Image.fromarray(img).save(yaml.with_suffix(".pgm"))
+    yaml.write_text(f"image: suite.pgm\nresolution: {res}\norigin: [0, 0, 0]\n")
+    with pytest.warns(NoCorridorWarning, match="no corridor found among 4 regions"):
+        built = build_bundle(yaml)
+    assert sum(r.type != "hallway" for r in built.bundle.rooms) == 4

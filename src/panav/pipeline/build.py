@@ -279,6 +279,7 @@ def build_bundle(source: str | os.PathLike, options: BuildOptions | None = None,
         from ..maps.segment import segmentation_dict
 
         segmentation = segmentation_dict(found.segmentation, opts.segment.kwargs())
+        warn_if_no_corridor(found.segmentation, source)
         files["rooms.yaml"] = format_rooms_file(found.polygons, header=_ROOMS_HEADER.format(source=source),
                                                 comments=type_doubts(found.segmentation))
     elif rooms_text is not None:
@@ -349,6 +350,26 @@ def _cloud_model(scene, opts: BuildOptions, map_kw: dict, meta: dict, ppv: float
 
 intensity_share = 0.55  # of a colourless scan's top view: the rest is the height relief (furniture, walls)
 kept_warn_share = 0.6  # a build that keeps less of the points read than this says why
+
+
+corridor_check_rooms = 4  # --rooms auto finding this many regions and no hallway among them warns
+
+
+class NoCorridorWarning(PanavWarning):
+    """``--rooms auto`` found rooms but no corridor: the floor's routes cannot run through hallways."""
+
+
+def warn_if_no_corridor(segmentation, source) -> None:
+    """:class:`NoCorridorWarning` when ``--rooms auto`` found :data:`corridor_check_rooms` regions or more and none
+    is a hallway."""
+    regions = segmentation.regions
+    if len(regions) >= corridor_check_rooms and not any(r.type == "hallway" for r in regions):
+        import warnings
+
+        warnings.warn(NoCorridorWarning(
+            f"{Path(str(source)).name}: no corridor found among {len(regions)} regions (none typed hallway): routes "
+            f"through hallways will not exist, and a corridor may have been cut into rooms or joined to one; check "
+            f"rooms.png and give the corridors type hallway in rooms.yaml"), stacklevel=3)
 
 
 class PointsLeftOutWarning(PanavWarning):
@@ -462,6 +483,7 @@ def _build_from_map(source, opts: BuildOptions, *, progress=None) -> BuildResult
     if made.segmentation is not None:
         seg_opts["resolution_m"] = max(seg_opts["resolution_m"], maps.grid.resolution)
         segmentation = segmentation_dict(made.segmentation, seg_opts)
+        warn_if_no_corridor(made.segmentation, source)
         files["rooms.yaml"] = format_rooms_file(made.polygons, header=_ROOMS_HEADER.format(source=source),
                                                 comments=type_doubts(made.segmentation))
     else:
