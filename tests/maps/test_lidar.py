@@ -143,3 +143,69 @@ def test_a_thin_wall_between_two_doors_stays_a_wall_when_seen_tall_and_low():
     fs_table = lidar_free_space(floor, obst, grid=grid, bands=HeightBands(none, upper, none))
     assert not fs_table.walls[piece & obst].any()  # seen at one height only: a table's edge, not a wall
     assert fs_plain.walls[piece & obst].all()  # with no heights, a thin long piece is a wall
+
+
+def _bands(walls, **extra):
+    """Height bands with the walls seen low, upper and tall, and each extra mask added to the bands it names."""
+    b = {"low": walls.copy(), "upper": walls.copy(), "tall": walls.copy(), "middle": np.zeros_like(walls)}
+    for name, mask in extra.items():
+        for band in name.split("_"):
+            b[band] = b[band] | mask
+    return HeightBands(b["low"], b["upper"], b["tall"], b["middle"])
+
+
+def test_a_desk_seen_only_at_its_top_is_furniture_even_against_a_wall():
+    res, grid, walls, _ = _two_rooms()
+    desk = np.zeros(walls.shape, bool)
+    desk[12:26, 30:58] = True
+    desk[13:25, 31:57] = False  # a desk's top seen from below its edge: an outline 1.4 x 0.7 m, joined to the wall
+    floor = np.zeros(walls.shape, bool)
+    floor[40:60, 30:60] = floor[40:60, 120:150] = True
+    fs = lidar_free_space(floor, walls | desk, grid=grid, bands=_bands(walls))
+    assert not fs.walls[16:, :][desk[16:, :]].any()  # beyond the wall's own face (the filter's gap)
+    assert fs.room_space[13:87, 13:87].mean() > 0.97  # the desk's footprint is room, not a wall cutting it off
+    assert not fs.traversable[desk].any()
+
+
+def test_a_wall_between_two_doors_keeps_its_cells_when_joined_to_a_chair_beside_it():
+    res, grid, walls, _ = _two_rooms()
+    obst = walls.copy()
+    obst[8:12, 20:40] = obst[8:12, 60:80] = False  # two doors in the west room's north wall ...
+    piece = np.zeros(walls.shape, bool)
+    piece[8:12, 40:60] = True  # ... the 1 m of wall between them standing alone
+    chair = np.zeros(walls.shape, bool)
+    chair[14:26, 44:56] = True  # a 0.6 m chair 10 cm from it: the filter's gap closing joins the two
+    floor = np.zeros(walls.shape, bool)
+    floor[40:60, 30:150] = True
+    fs = lidar_free_space(floor, obst | chair, grid=grid, bands=_bands(obst & ~piece, low_upper_tall=piece,
+                                                                       low_middle=chair))
+    assert fs.walls[piece].all()
+    assert not fs.walls[16:, :][chair[16:, :]].any()  # beyond the piece's own face (the filter's gap)
+
+
+def _glass_front():
+    """Two rooms (5 m tall) parted by a glass front seen only as dashes of its frame: 25 cm dashes, 45 cm apart."""
+    res = 0.05
+    H, W = 120, 180
+    walls = np.zeros((H, W), bool)
+    walls[8:12, 8:173] = walls[108:112, 8:173] = True
+    walls[8:112, 8:12] = walls[8:112, 169:173] = True
+    dashes = np.zeros((H, W), bool)
+    for r0 in range(12, 108, 14):
+        dashes[r0:r0 + 5, 88:91] = True
+    floor = np.zeros((H, W), bool)
+    floor[20:100, 20:80] = floor[20:100, 100:160] = True
+    return res, Grid(res, (0.0, 0.0), (H, W)), walls, dashes, floor
+
+
+def test_a_glass_front_seen_as_dashes_of_its_frame_is_a_wall():
+    from scipy import ndimage
+
+    res, grid, walls, dashes, floor = _glass_front()
+    fs = lidar_free_space(floor, walls | dashes, grid=grid, bands=_bands(walls, low=dashes))
+    assert fs.walls[12:108, 88:91].mean() > 0.9  # the dashes and the gaps between them
+    assert ndimage.label(fs.room_space)[1] == 2  # two rooms, not one
+    # the same dashes seen above the frame's height too (a sofa's back, a row of chairs) stay furniture
+    fs_sofa = lidar_free_space(floor, walls | dashes, grid=grid, bands=_bands(walls, low_middle=dashes))
+    assert not fs_sofa.walls[20:100][dashes[20:100]].any()  # (the end dashes touch the walls: walls)
+    assert ndimage.label(fs_sofa.room_space)[1] == 1

@@ -11,8 +11,11 @@ what such a map does hold, in four steps on the map's grid:
    closed.
 2. **Walls.** Obstacle blobs that stand free (smaller than ``furniture_m2`` and
    ``furniture_extent_m`` across: tables, chairs, clutter) are furniture, unless they are a thin piece of wall
-   between two doors (seen tall, or both low and high); obstacles thicker than ``furniture_thick_m`` never seen
-   in the tall band are furniture even against a wall; the rest are walls.
+   between two doors (seen tall, or both low and high; such a piece keeps its cells when the gap closing joined
+   it to a chair beside it); obstacles thicker than ``furniture_thick_m`` never seen in the tall band are
+   furniture even against a wall, and so are returns seen only at a desk's height (never at a wall's foot nor in
+   the tall band); but what of the furniture lines up into long thin runs seen at their foot and not above
+   (a glass front's frame, a low partition: ``dash_wall_min_m``) is a wall. The rest are walls.
 3. **Floor evidence.** Cells with floor returns, spread up to ``reach_m`` without crossing a wall,
    and, when the sensor's path is known (``poses_xy``), every cell a horizontal ray from a pose crosses
    before it meets an obstacle (up to ``carve_range_m``).
@@ -51,10 +54,16 @@ wall_piece_min_m = 0.9  # [m] a free-standing obstacle this long ...
 wall_piece_thick_m = 0.5  # [m] ... and at most this thick is a piece of wall (between two doors), not furniture
 wall_piece_tall_share = 0.1  # ... and has returns in the tall band on at least this share of its cells (or the low
                              # and upper bands on wall_piece_span_share of them)
+dash_wall_min_m = 3.0  # [m] a line of dashes this long and at most dash_thick_m across is a wall ...
+dash_gap_m = 0.6  # [m] ... across gaps up to this wide (narrower than a door) ...
+dash_thick_m = 0.3  # [m] ...
+dash_low_share = 0.6  # ... when this share of its returns' cells were seen at a wall's foot (low_band_m) ...
+dash_middle_share = 0.1  # ... and at most this share in middle_band_m (a glass front's frame has nothing above it)
 furniture_thick_m = 0.45  # [m] obstacles at least this thick (a desk, a cabinet) ...
 tall_band_m = (1.3, 2.0)  # [m] ... with no return in this band above the floor are furniture, not a wall
 low_band_m = (0.12, 0.55)  # [m] a wall's foot (a table's top is higher) ...
 upper_band_m = (0.9, 2.0)  # [m] ... and its upper part (a table's top is lower): a wall is seen in both
+middle_band_m = (0.6, 1.3)  # [m] above a glass front's frame and below its head: a chair's back, a desk's top
 wall_piece_span_share = 0.2  # ... on at least this share of its cells
 carve_range_m = 3.0  # [m] reach of a horizontal ray carved from a pose of the trajectory
 carve_rays = 720  # rays per pose, one every 0.5 deg
@@ -98,19 +107,22 @@ def _disk(radius_cells: int) -> np.ndarray:
 
 @dataclass(frozen=True)
 class HeightBands:
-    """Cells (bool (H, W)) holding returns in three height bands above the floor: ``low``
-    (:data:`low_band_m`), ``upper`` (:data:`upper_band_m`) and ``tall`` (:data:`tall_band_m`)."""
+    """Cells (bool (H, W)) holding returns in height bands above the floor: ``low`` (:data:`low_band_m`),
+    ``upper`` (:data:`upper_band_m`), ``tall`` (:data:`tall_band_m`) and ``middle`` (:data:`middle_band_m`; None
+    when not measured)."""
 
     low: np.ndarray
     upper: np.ndarray
     tall: np.ndarray
+    middle: np.ndarray | None = None
 
 
 def height_bands(scene, grid: Grid, floor_z: float) -> HeightBands:
     """The :class:`HeightBands` of a scene's points on ``grid`` (``floor_z`` [m])."""
     from .glass import band_map
 
-    return HeightBands(*(band_map(scene, grid, floor_z, b) for b in (low_band_m, upper_band_m, tall_band_m)))
+    return HeightBands(*(band_map(scene, grid, floor_z, b) for b in (low_band_m, upper_band_m, tall_band_m,
+                                                                      middle_band_m)))
 
 
 def lidar_free_space(floor_hit: np.ndarray, obstacle_hit: np.ndarray, *, grid: Grid, bands: HeightBands | None = None,
@@ -146,32 +158,23 @@ def lidar_free_space(floor_hit: np.ndarray, obstacle_hit: np.ndarray, *, grid: G
     """
     res = grid.resolution
     occ = ndimage.binary_closing(obstacle_hit, structure=_disk(round(gap / res)), border_value=0) | obstacle_hit
-    lab, n = ndimage.label(occ, structure=np.ones((3, 3), bool))
-    if n:
-        area = np.bincount(lab.ravel(), minlength=n + 1) * res * res
-        sl = ndimage.find_objects(lab)
-        ext = np.array([0.0] + [max(s[0].stop - s[0].start, s[1].stop - s[1].start) * res for s in sl])
-        half = ndimage.maximum(ndimage.distance_transform_edt(occ), lab, np.arange(n + 1)) * res
-        # a thin straight piece between two doors is a wall when it was seen tall (a table's edge never is)
-        wall_piece = (ext >= wall_piece_min_m) & (2 * np.asarray(half) <= wall_piece_thick_m)
-        if bands is not None:  # ... or seen both low and high (a table's edge is seen at its top's height only)
-            cells = np.maximum(np.bincount(lab.ravel(), minlength=n + 1), 1)
-
-            def share(m):
-                return np.bincount(lab.ravel(), weights=m.ravel(), minlength=n + 1) / cells
-
-            wall_piece &= (share(bands.tall) >= wall_piece_tall_share) | (
-                (share(bands.low) >= wall_piece_span_share) & (share(bands.upper) >= wall_piece_span_share))
-        small = (area < furniture_area_m2) & (ext < furniture_extent_m) & ~wall_piece
-        small[0] = False
-        furniture = small[lab]
-    else:
-        furniture = np.zeros_like(occ)
+    furniture = _free_standing(occ, bands, res, furniture_area_m2)
     if bands is not None:  # furniture against a wall: obstacle thick as a desk or a cabinet, never seen tall
         rt = max(1, int(round(furniture_thick_m / 2 / res)))
         thick = ndimage.binary_opening(occ & ~furniture, structure=_disk(rt))
         tall = ndimage.binary_dilation(bands.tall, structure=_disk(round(gap / res)))
         furniture |= thick & ~tall
+        # a return only at a table's height (never at a wall's foot nor above a person's head): a desk's top
+        foot = ndimage.binary_dilation(bands.low | bands.tall, structure=_disk(round(gap / res)))
+        furniture |= occ & ~foot
+        # ... but what of it lines up into a long thin wall seen at its foot is a wall
+        from .segment import _dominant_angle
+
+        dashed = _dashed_walls(furniture, ndimage.binary_dilation(bands.low, structure=_disk(1)), res,
+                               _dominant_angle(occ), None if bands.middle is None else
+                               ndimage.binary_dilation(bands.middle, structure=_disk(1)), walls=occ & ~furniture)
+        furniture &= ~dashed
+        occ = occ | dashed
     walls = occ & ~furniture
     evidence = floor_hit & ~occ
     carved = poses_xy is not None and len(poses_xy) > 0
@@ -207,6 +210,105 @@ def lidar_free_space(floor_hit: np.ndarray, obstacle_hit: np.ndarray, *, grid: G
     room_space = inside
     traversable = room_space & ~occ
     return LidarFreeSpace(traversable, room_space, walls, spread, carved)
+
+
+def _dashed_walls(furniture: np.ndarray, low: np.ndarray, res: float, theta: float,
+                  middle: np.ndarray | None = None, walls: np.ndarray | None = None) -> np.ndarray:
+    """The walls a sparse map holds as dashes (bool (H, W)) among the obstacles taken for furniture
+    (``furniture``, bool (H, W)): runs of them along the building's two axes (``theta`` [rad] from the grid),
+    across gaps up to :data:`dash_gap_m`, at least :data:`dash_wall_min_m` long and :data:`dash_thick_m` thick on
+    average, seen at a wall's foot (``low``, bool (H, W): :data:`low_band_m`) on at least :data:`dash_low_share` of
+    their cells and, when ``middle`` (bool (H, W): :data:`middle_band_m`) is given, in that band on at most
+    :data:`dash_middle_share`: a glass front's frame, a low partition. Each dash alone is a small blob that would
+    pass for furniture; a table's edge is never seen low, a sofa's or a row of chairs' backs are seen above it. A
+    cell's slack either side lets a map's drift bend the line. Only the furniture's own runs count (joined to the
+    walls they end on, a row of clutter along a wall would pass too); the gaps up to :data:`dash_gap_m` between a
+    run's ends and the ``walls`` (bool (H, W)) it points at are closed with it."""
+    occ = furniture
+    grown = ndimage.binary_dilation(occ, structure=np.ones((3, 3), bool))
+    out = np.zeros_like(occ)
+    rr, cc = np.indices(occ.shape)
+    for a in (theta, theta + np.pi / 2):  # the building's two axes
+        line = ndimage.binary_closing(grown, structure=_line(a, dash_gap_m / res), border_value=0) | grown
+        straight = ndimage.binary_opening(line, structure=_line(a, dash_wall_min_m / 2 / res))
+        lab, n = ndimage.label(straight, structure=np.ones((3, 3), bool))
+        if not n:
+            continue
+        along = cc * np.cos(a) - rr * np.sin(a)
+        idx = np.arange(n + 1)
+        length = (np.asarray(ndimage.maximum(along, lab, idx)) - np.asarray(ndimage.minimum(along, lab, idx)) + 1)
+        cells = np.bincount(lab.ravel(), minlength=n + 1)
+        furn = np.bincount(lab.ravel(), weights=furniture.ravel(), minlength=n + 1)
+        seen = np.bincount(lab.ravel(), weights=(furniture & low).ravel(), minlength=n + 1) / np.maximum(furn, 1)
+        keep = ((length * res >= dash_wall_min_m) & (cells / np.maximum(length, 1) * res <= dash_thick_m + 2 * res)
+                & (furn > 0) & (seen >= dash_low_share))
+        if middle is not None:  # ... and nothing above it but its head: no chair's back, no desk
+            above = np.bincount(lab.ravel(), weights=(furniture & middle).ravel(), minlength=n + 1) / np.maximum(furn, 1)
+            keep &= above <= dash_middle_share
+        keep[0] = False
+        run = keep[lab]
+        if walls is not None and run.any():  # the gaps from the run's ends to the walls it ends on
+            close = _line(a, dash_gap_m / res)
+            run |= (ndimage.binary_closing(run | walls, structure=close, border_value=0)
+                    & ~ndimage.binary_closing(walls, structure=close, border_value=0) & ~walls)
+        out |= run
+    return out
+
+
+def _line(angle: float, length_cells: float) -> np.ndarray:
+    """A structuring element (bool, square): a line of about ``length_cells`` cells at ``angle`` [rad] from +x
+    (row 0 north: rows run against +y)."""
+    half = max(1, int(round(length_cells / 2)))
+    t = np.arange(-half, half + 1)
+    foot = np.zeros((2 * half + 1, 2 * half + 1), bool)
+    foot[np.round(half - t * np.sin(angle)).astype(int), np.round(half + t * np.cos(angle)).astype(int)] = True
+    return foot
+
+
+def _free_standing(occ: np.ndarray, bands: HeightBands | None, res: float, area_m2: float) -> np.ndarray:
+    """The obstacle blobs of ``occ`` (bool (H, W), cells ``res`` [m]) that stand free as furniture: smaller than
+    ``area_m2`` [m2] and :data:`furniture_extent_m` across, and no piece of wall between two doors (thin,
+    at least :data:`wall_piece_min_m` long, seen tall or both low and upper when ``bands`` are given)."""
+    lab, n = ndimage.label(occ, structure=np.ones((3, 3), bool))
+    if not n:
+        return np.zeros_like(occ)
+    area = np.bincount(lab.ravel(), minlength=n + 1) * res * res
+    sl = ndimage.find_objects(lab)
+    ext = np.array([0.0] + [max(s[0].stop - s[0].start, s[1].stop - s[1].start) * res for s in sl])
+    half = np.asarray(ndimage.maximum(ndimage.distance_transform_edt(occ), lab, np.arange(n + 1))) * res
+    small = (area < area_m2) & (ext < furniture_extent_m)
+    small[0] = False
+    # a thin straight piece between two doors is a wall when it was seen tall (a table's edge never is)
+    wall_piece = small & (ext >= wall_piece_min_m) & (2 * half <= wall_piece_thick_m)
+    if bands is not None:  # ... or seen both low and high (a table's edge is seen at its top's height only)
+        cells = np.maximum(np.bincount(lab.ravel(), minlength=n + 1), 1)
+
+        def share(m):
+            return np.bincount(lab.ravel(), weights=m.ravel(), minlength=n + 1) / cells
+
+        wall_piece &= (share(bands.tall) >= wall_piece_tall_share) | (
+            (share(bands.low) >= wall_piece_span_share) & (share(bands.upper) >= wall_piece_span_share))
+    furniture = (small & ~wall_piece)[lab]
+    if bands is not None:  # a piece of wall seen tall that the closing joined to a desk or chair beside it: the
+        # blob's furniture, not the wall
+        furniture &= ~_tall_pieces(occ, bands.tall, res)
+    return furniture
+
+
+def _tall_pieces(occ: np.ndarray, tall: np.ndarray, res: float) -> np.ndarray:
+    """The cells of ``occ`` (bool (H, W)) on thin straight pieces seen tall (``tall``, bool (H, W)): at least
+    :data:`wall_piece_min_m` long and at most :data:`wall_piece_thick_m` thick, grown back to the obstacle's
+    faces by the filter's gap (:data:`gap_m`)."""
+    seen = occ & ndimage.binary_closing(tall, structure=_disk(round(gap_m / res)), border_value=0)
+    lab, n = ndimage.label(seen, structure=np.ones((3, 3), bool))
+    if not n:
+        return seen
+    sl = ndimage.find_objects(lab)
+    ext = np.array([0.0] + [max(s[0].stop - s[0].start, s[1].stop - s[1].start) * res for s in sl])
+    half = np.asarray(ndimage.maximum(ndimage.distance_transform_edt(seen), lab, np.arange(n + 1))) * res
+    piece = (ext >= wall_piece_min_m) & (2 * half <= wall_piece_thick_m)
+    piece[0] = False
+    return occ & ndimage.binary_dilation(piece[lab], structure=_disk(round(gap_m / res)))
 
 
 @dataclass(frozen=True)
