@@ -161,4 +161,85 @@ def bench_synthetic_robot_maps() -> list[Result]:
                    "", ">= -0.005 (no room loses a piece to a cut)", worst_recall >= -0.005)]
 
 
-BENCHES = [bench_ipa_maps, bench_synthetic_robot_maps]
+WILLOW_PLANNED = 30  # room pairs planned on the Willow map (a seeded sample)
+
+
+def bench_willow_map() -> list[Result]:
+    """Issue 31: the Willow Garage SLAM map (a development file, ``PANAV_REAL_MAPS`` or ``../shared/data/real_maps``)
+    built as a user would (``build willow.yaml --rooms auto``, no option): the share of rooms left out of routing
+    (target <= 2 %), the share of room pairs with a route through circulation (hallways), and the plan between the
+    map's first and last room (exit 0 asked). No room truth: the figures are what routing can reach."""
+    import itertools
+    import os
+
+    from panav.errors import PanavError
+    from panav.pipeline import build_bundle
+    from panav.pipeline.build import BuildOptions
+    from panav.pipeline.plan import PlanOptions, plan_candidates
+    from panav.planning.routes import iter_routes
+    from panav.topology import topomap_from_bundle
+
+    here = Path(__file__).resolve().parent
+    folder = Path(os.environ.get("PANAV_REAL_MAPS", here.parent.parent / "shared" / "data" / "real_maps"))
+    yaml = folder / "willow" / "willow-2010-02-18-0.10.yaml"
+    if not yaml.is_file():
+        return [Result(31, "Willow map: skipped (no file)", 0.0, "", f"set PANAV_REAL_MAPS to a folder holding "
+                       f"willow/{yaml.name}", True, details={"skipped": True})]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        t = time.perf_counter()
+        res = build_bundle(yaml, BuildOptions(rooms="auto", cache=False))
+        seconds = time.perf_counter() - t
+    b = res.bundle
+    g = topomap_from_bundle(b.rooms, b.edges).graph()
+    rooms = sorted((n for n, d in g.nodes(data=True) if d.get("type") != "hallway"),
+                   key=lambda s: (s.rstrip("0123456789"), int(s[len(s.rstrip("0123456789")):] or 0)))
+    left = [n for n in rooms if g.degree(n) == 0]
+    pairs = list(itertools.combinations(rooms, 2))
+    routed = sum(next(iter_routes(g, a, c), None) is not None for a, c in pairs if a not in left and c not in left)
+    first, last = rooms[0], rooms[-1]
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            plan, _ = plan_candidates(b, first, last, "carry a file", PlanOptions())
+        plan_exit, plan_note = 0, f"{len(plan.candidates)} candidate(s)"
+    except PanavError as exc:
+        plan_exit, plan_note = 3, exc.message
+    rng = np.random.default_rng(0)  # a seeded sample of pairs planned on the map (A* paths realised)
+    sample = [pairs[i] for i in rng.choice(len(pairs), size=min(WILLOW_PLANNED, len(pairs)), replace=False)]
+    planned, failed = 0, []
+    for a, c in sample:
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                plan_candidates(b, a, c, "carry a file", PlanOptions(frontier=0))
+            planned += 1
+        except PanavError as exc:
+            failed.append(f"{a} -> {c}: {exc.message[:120]}")
+    halls = sum(1 for n, d in g.nodes(data=True) if d.get("type") == "hallway")
+    details = {"rooms": len(rooms), "hallway_segments": halls, "left_out": left, "pairs": len(pairs),
+               "pairs_routed": routed, "plan": f"{first} -> {last}", "plan_exit": plan_exit, "plan_note": plan_note,
+               "build_s": round(seconds, 2), "development_file": True, "sample_planned": planned,
+               "sample": len(sample), "sample_failed": failed[:10]}
+    share_left = len(left) / max(len(rooms), 1)
+    details["table_md"] = "\n".join([
+        "| Willow (development file) | measured | target |", "|---|---|---|",
+        f"| rooms (not hallway) / hallway segments | {len(rooms)} / {halls} | |",
+        f"| rooms left out of routing | {len(left)} ({share_left:.1%}) | <= 2 % |",
+        f"| room pairs with a route through hallways | {routed} of {len(pairs)} | every room reachable |",
+        f"| sampled pairs planned on the map (A*) | {planned} of {len(sample)} | |",
+        f"| `plan {first} -> {last}` | exit {plan_exit} ({plan_note}) | exit 0 |",
+        f"| build, no option | {seconds:.1f} s | |"])
+    return [
+        Result(31, "Willow map: rooms left out of routing", round(share_left, 4), "", "<= 0.02",
+               share_left <= 0.02, details=details),
+        Result(31, "Willow map: room pairs with a route through hallways", round(routed / max(len(pairs), 1), 4),
+               "", "reported", True),
+        Result(31, "Willow map: plan first room -> last room, exit code", float(plan_exit), "", "0",
+               plan_exit == 0),
+        Result(31, f"Willow map: {len(sample)} sampled room pairs planned on the map", round(planned / max(len(sample), 1), 4),
+               "", "reported", True),
+    ]
+
+
+BENCHES = [bench_ipa_maps, bench_synthetic_robot_maps, bench_willow_map]

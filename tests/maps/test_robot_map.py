@@ -366,3 +366,37 @@ def test_a_floor_of_rooms_with_no_corridor_is_warned_of(tmp_path):
     with pytest.warns(NoCorridorWarning, match="no corridor found among 4 regions"):
         built = build_bundle(yaml)
     assert sum(r.type != "hallway" for r in built.bundle.rooms) == 4
+
+
+def test_a_blocked_passage_says_what_blocks_it(robot_map, tmp_path, cli):
+    """A doorway narrower than the robot names its width and the robot's; a doorway painted shut names its occupied
+    cells, one painted unknown its cells never observed."""
+    m = tmp_path / "m"
+    assert cli("-q", "build", robot_map, "-o", m)[0] == 0
+    scene = json.loads((m / "scene.json").read_text())
+    halls = {r["name"] for r in scene["rooms"] if r["type"] == "hallway"}
+    door = next(p for p in scene["segmentation"]["passages"]
+                if p["kind"] == "door" and (p["a"] in halls) != (p["b"] in halls))
+    room = door["b"] if door["a"] in halls else door["a"]
+    other = next(r["name"] for r in scene["rooms"] if r["type"] != "hallway" and r["name"] != room)
+    code, _, err = cli("-q", "plan", m, "--start", room, "--goal", other, "--robot-radius", "0.8", "-o", tmp_path / "p")
+    assert code == 3 and "narrower than the robot (1.60 m)" in err, err
+    # the same door painted shut, then unknown, with the rooms and their graph kept
+    topo = tmp_path / "topo.json"
+    topo.write_text(json.dumps({"nodes": [{"name": r["name"], "type": r["type"]} for r in scene["rooms"]],
+                                "edges": scene["edges"]}))
+    gm = load_map(robot_map)
+    H = gm.values.shape[0]
+    c = int((door["center_m"][0] - gm.origin[0]) / gm.resolution)
+    r = H - 1 - int((door["center_m"][1] - gm.origin[1]) / gm.resolution)  # row 0 north
+    for value, words in ((0, "occupied"), (205, "never observed")):
+        img = np.asarray(Image.open(gm.image_path)).copy()
+        k = 20  # [cells] 1 m either side of the door's middle
+        img[max(0, r - k):r + k + 1, max(0, c - k):c + k + 1] = np.where(
+            img[max(0, r - k):r + k + 1, max(0, c - k):c + k + 1] > 200, value, 0)
+        shut = _variant(robot_map, tmp_path / f"shut{value}", image=img)
+        mm = tmp_path / f"m{value}"
+        code, _, err = cli("-q", "build", shut, "--rooms", m / "rooms.yaml", "--topology", topo, "-o", mm)
+        assert code == 0, err
+        code, _, err = cli("-q", "plan", mm, "--start", room, "--goal", other, "-o", tmp_path / f"p{value}")
+        assert code == 3 and words in err and "no opening where the rooms meet" in err, err

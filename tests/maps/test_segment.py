@@ -194,3 +194,29 @@ def test_a_type_near_the_corridor_rules_is_marked_uncertain_either_way():
     assert conf[1] == 1.0 and conf[2] == 1.0 and doubt[1] == doubt[2] == ""
     assert all(conf[j] < type_uncertain_below for j in (3, 4, 5))
     assert "width 2.9 m" in doubt[3] and "width 3.1 m" in doubt[4] and "length 2.8 widths" in doubt[5]
+
+
+def _hall_with_offices(n_offices: int):
+    """A hall 8 x 5 m with ``n_offices`` 2.5 x 3 m offices along its north side, each opening into it alone
+    through a 0.9 m door."""
+    free, g = floor(9.0, 9.5)
+    box(free, g, 0.5, 8.5, 0.5, 5.5)  # the hall
+    for i in range(n_offices):
+        x0 = 0.5 + i * 2.7
+        box(free, g, x0, x0 + 2.5, 5.7, 8.7)  # an office behind a 0.2 m wall
+        box(free, g, x0 + 0.8, x0 + 1.7, 5.5, 5.7)  # its door
+    return free, g
+
+
+def test_a_hall_that_is_the_only_way_into_several_rooms_is_a_hallway():
+    free, g = _hall_with_offices(3)
+    seg = segment_free_space(free, grid=g)
+    hall = seg.regions[int(seg.labels[g.world_to_cell(4.5, 2.0)])]
+    assert hall.type == "hallway"  # 8 x 5 m: no corridor's shape, but every office opens into it alone
+    offices = {seg.regions[int(seg.labels[g.world_to_cell(0.5 + i * 2.7 + 1.25, 7.2)])].name for i in range(3)}
+    assert len(offices) == 3 and all(r.type == "room" for r in seg.regions if r.name in offices)
+    doors = [p for p in seg.passages if hall.name in (p.a, p.b)]
+    assert len(doors) == 3 and all(p.kind == "door" for p in doors)
+    # with two offices it stays a room: a suite's anteroom, whose offices are reached through it
+    seg2 = segment_free_space(_hall_with_offices(2)[0], grid=g)
+    assert seg2.regions[int(seg2.labels[g.world_to_cell(4.5, 2.0)])].type == "room"

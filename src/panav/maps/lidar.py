@@ -182,7 +182,9 @@ def lidar_free_space(floor_hit: np.ndarray, obstacle_hit: np.ndarray, *, grid: G
         rows, cols = grid.world_to_cell(poses_xy[:, 0], poses_xy[:, 1])
         ok = grid.contains(rows, cols)
         out = np.zeros(occ.shape, np.bool_)
-        _kernels.carve(occ, np.ascontiguousarray(rows[ok], np.int64), np.ascontiguousarray(cols[ok], np.int64),
+        # a ray stops a cell short of an obstacle: it does not slip through the gaps a wall's returns leave
+        stop = ndimage.binary_dilation(occ, structure=np.ones((3, 3), bool))
+        _kernels.carve(stop, np.ascontiguousarray(rows[ok], np.int64), np.ascontiguousarray(cols[ok], np.int64),
                        int(round(carve_range / res)), carve_rays, out)
         evidence |= out & ~occ
     steps = max(1, int(round(reach / res)))

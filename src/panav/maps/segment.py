@@ -38,7 +38,10 @@ traversability map (``resolution_m``, 5 cm):
    ``tip_room_min_m2`` that reaches ``tip_room_depth`` x the cut's length behind it.
 6. **Corridors.** A region is a hallway when it is narrow (width, 2 x the 95th
    percentile of D, at most ``hall_width_max_m``), long (area / width^2 >=
-   ``hall_elongation``) and joins at least two others. Hallways are split into
+   ``hall_elongation``) and joins at least two others; so is a region of any shape that is
+   the only way into ``hub_rooms_min`` rooms or more, or opens onto ``hub_degree_min``
+   regions or more (a corridor joined to a hall, an open-plan floor: where people walk;
+   one wider than ``hall_width_max_m`` is kept whole). Hallways are split into
    segments, as S3DIS does, at junctions and corners: every hallway cell is an arm
    cell of the building's first or second axis (by its longer free run along the axes,
    inside its region; the axes are the peak of the free space's edge orientations, so a
@@ -97,6 +100,8 @@ cut_clearance_m = 0.5  # [m] a cut keeps this far from any doorway onto the arm
 axis_tolerance_deg = 1.0  # [deg] a building turned less than this from the grid is taken as aligned
 junction_factor = 1.5  # a corridor cell with both free runs longer than this x the corridor's width is a junction
 storage_max_m2 = 4.0  # [m2] rooms smaller than this are typed storage
+hub_rooms_min = 3  # a region that is the only way into this many rooms or more is a hallway (a corridor joined to a hall)
+hub_degree_min = 6  # ... and so is one that opens onto this many regions or more (no office has that many doors)
 min_passage_m = 0.3  # [m] shortest shared boundary that counts as a passage
 lintel_share = 0.5  # a passage is a door when structure overhead (a lintel) covers this share of its boundary
 lintel_reach_m = 0.1  # [m] a boundary cell this close to overhead structure is under a lintel
@@ -776,6 +781,18 @@ def _split_corridors(labels: np.ndarray, hall: np.ndarray, width_cells: np.ndarr
     return out, hall_out
 
 
+def _served_rooms(pairs: np.ndarray, n: int) -> np.ndarray:
+    """Per region 0..n, how many other regions open onto it alone (their one passage, ``pairs`` (P, 2), leads to
+    it)."""
+    degree = np.bincount(pairs.ravel(), minlength=n + 1)
+    served = np.zeros(n + 1, np.int64)
+    if len(pairs):
+        a, b = pairs[:, 0], pairs[:, 1]
+        np.add.at(served, a, degree[b] == 1)
+        np.add.at(served, b, degree[a] == 1)
+    return served
+
+
 def _widths(labels: np.ndarray, depth: np.ndarray) -> np.ndarray:
     """Typical width [m] of each label 0..n: twice the 95th percentile of its cells' depth (0 for none)."""
     n = int(labels.max())
@@ -1030,11 +1047,26 @@ def segment_free_space(traversable: np.ndarray, *, grid: Grid, resolution_m: flo
     hall[0] = False
     confidence = type_confidence(width, elong, degree, hall_width_max_m=hall_width_max_m,
                                  hall_elongation=hall_elongation)
+    # a region that is the only way into several rooms, or that opens onto many, is where people walk (a corridor
+    # joined to a hall, an open-plan floor's aisle), whatever its shape: a hallway
+    served = _served_rooms(pairs[real], n)
+    hub = ((served >= hub_rooms_min) | (degree >= hub_degree_min)) & ~hall
+    hub[0] = False
+    if hub.any():
+        hall |= hub
+        conf, doubt = confidence
+        for j in np.flatnonzero(hub).tolist():  # loop over the few such regions
+            conf[j] = float(np.clip(max((served[j] - hub_rooms_min + 1) / hub_rooms_min,
+                                        (degree[j] - hub_degree_min + 1) / hub_degree_min), 0.0, 1.0))
+            doubt[j] = (f"{width[j]:.1f} m wide, typed hallway: the only way into {int(served[j])} rooms, "
+                        f"opens onto {int(degree[j])}" if conf[j] < type_uncertain_below else "")
     whole = labels
-    labels, hall = _split_corridors(labels, hall, np.maximum(width / res, 1.0), depth, hall_segment_min_m2 / cell,
-                                    hall_segment_max_m / res, cut_clearance_m / res)
+    hall_wide = hub & (width > hall_width_max_m)  # a hall: no arms to cut it into
+    labels, hall = _split_corridors(labels, hall & ~hall_wide, np.maximum(width / res, 1.0), depth,
+                                    hall_segment_min_m2 / cell, hall_segment_max_m / res, cut_clearance_m / res)
     parent = np.zeros(int(labels.max()) + 1, np.int64)  # each segment's region before the corridors were split
     parent[labels.ravel()] = whole.ravel()
+    hall = hall | hall_wide[parent]
     return _finish(labels, hall, depth, grid, k, res, parent, confidence, hall_width_max_m)
 
 

@@ -106,11 +106,16 @@ def _to_world(grid: Grid, cells: np.ndarray) -> np.ndarray:
     return np.column_stack([x, y])
 
 
-def passage_text(blocked: tuple[str, str, tuple[float, float] | None]) -> str:
-    """One clause naming a blocked passage (:meth:`PathPlanner.blocked_passage`)."""
-    a, b, xy = blocked
+opening_min_m = 0.3  # [m] free cells where two rooms meet narrower than this are no opening (a sliver, speckle)
+meet_band_cells = 3  # [cells] two rooms meet where cells this close to both lie (a wall or a shut door between them)
+
+
+def passage_text(blocked: tuple) -> str:
+    """One clause naming a blocked passage and, where known, what blocks it (:meth:`PathPlanner.blocked_passage`)."""
+    a, b, xy = blocked[:3]
+    why = blocked[3] if len(blocked) > 3 else ""
     where = f" near ({xy[0]:.2f}, {xy[1]:.2f}) m" if xy is not None else " (the rooms do not touch on the map)"
-    return f"the passage between {a} and {b}{where} is blocked on the map"
+    return f"the passage between {a} and {b}{where} is blocked on the map" + (f": {why}" if why else "")
 
 
 def isolated_room_text(maps: MetricMaps, room) -> str:
@@ -153,10 +158,10 @@ class PathPlanner:
         self.boxes = [None if o is None else (o[0].start, o[0].stop, o[1].start, o[1].stop) for o in objs]
         self.portals = portal_pairs(maps.room_id, costmap.free)
 
-    def blocked_passage(self, rooms: tuple[str, ...]) -> tuple[str, str, tuple[float, float] | None] | None:
+    def blocked_passage(self, rooms: tuple[str, ...]) -> tuple[str, str, tuple[float, float] | None, str] | None:
         """The first pair of consecutive rooms of ``rooms`` with no free crossing on the costmap (a closed door,
         clutter, or a doorway narrower than the robot): (a, b, where the two rooms meet (x, y) [m] or None
-        when they do not touch on the map); None when every passage is open."""
+        when they do not touch on the map, what blocks it in words); None when every passage is open."""
         for na, nb in zip(rooms, rooms[1:]):
             a, b = self.room(na).id, self.room(nb).id
             if (min(a, b), max(a, b)) in self.portals:
@@ -168,12 +173,32 @@ class PathPlanner:
                 x, y = _shift_views(rid, dr, dc)
                 w = ((x == a) & (y == b)) | ((x == b) & (y == a))
                 _shift_views(where, dr, dc)[0][...] |= w
+            # the band between them (a wall, a door painted shut or never observed: cells of neither room)
+            band = (ndimage.binary_dilation(rid == a, iterations=meet_band_cells)
+                    & ndimage.binary_dilation(rid == b, iterations=meet_band_cells))
             if not where.any():
-                return na, nb, None
+                if not band.any():
+                    return na, nb, None, ""
+                where = band
             r, c = np.nonzero(where)
             x, y = self.grid.cell_to_world(r.mean() + rs.start, c.mean() + cs.start)
-            return na, nb, (round(float(x), 2), round(float(y), 2))
+            br, bc = np.nonzero(band | where)
+            return na, nb, (round(float(x), 2), round(float(y), 2)), self._what_blocks(br + rs.start, bc + cs.start)
         return None
+
+    def _what_blocks(self, rows: np.ndarray, cols: np.ndarray) -> str:
+        """What closes the cells where two rooms meet (int arrays [cells]), in words: an opening narrower than the
+        robot (with both widths), or no opening (its cells occupied or never observed)."""
+        trav = self.maps.traversable[rows, cols]
+        width = 2.0 * float(self.costmap.clearance_m[rows, cols][trav].max()) if trav.any() else 0.0
+        if width >= opening_min_m:  # free on the map, closed by the robot's size
+            need = 2.0 * self.costmap.params.robot_radius_m
+            return f"its opening is {width:.2f} m wide, narrower than the robot ({need:.2f} m)"
+        shut = ~trav
+        unknown = int(np.isnan(self.maps.height[rows, cols])[shut].sum())
+        seen = int(shut.sum()) - unknown
+        parts = ([f"{seen} occupied"] if seen else []) + ([f"{unknown} never observed (unknown)"] if unknown else [])
+        return f"no opening where the rooms meet ({', '.join(parts)} cells)"
 
     def room(self, name: str):
         try:
