@@ -242,4 +242,86 @@ def bench_willow_map() -> list[Result]:
     ]
 
 
-BENCHES = [bench_ipa_maps, bench_synthetic_robot_maps, bench_willow_map]
+VARIETY_YAWS_DEG = (0.0, 36.0)  # [deg] walls along the grid, and at 36 / 126 deg to it (a pentagon's plan)
+VARIETY_RESOLUTIONS = (0.05, 0.1)  # [m] a slam_toolbox map's usual cells
+VARIETY_SEEDS = (1, 2)
+
+
+def _variety_case(args) -> list[dict]:
+    """One archetype and seed: its robot maps at every yaw and cell size (speckle, clutter, a part never
+    explored), each segmented with the defaults and scored against the floor's rooms as ipa scores."""
+    arch, seed, td = args
+    warnings.simplefilter("ignore")
+    import math
+
+    from panav.evaluation.segmentation import score_ipa
+    from panav.ingest.gridmap import load_map
+    from panav.maps.occupancy import maps_from_grid_map
+    from panav.pipeline import build_bundle
+    from panav.synth import synthesize
+    from panav.synth.robotmap import robot_map
+
+    tmp = Path(td) / f"{arch}_{seed}"
+    b = build_bundle(synthesize(tmp, preset="area3", archetype=arch, seed=seed, formats=("s3dis",))["s3dis"]).bundle
+    rows = []
+    for yaw in VARIETY_YAWS_DEG:
+        for res in VARIETY_RESOLUTIONS:
+            rm = robot_map(b.maps, tmp / f"y{yaw:g}_r{res:g}", yaw_rad=math.radians(yaw), shift_m=(3.0, -2.0),
+                           resolution=res, speckle=0.01, blobs=25, missing=0.15, seed=seed)
+            gm = load_map(rm.yaml)
+            H, W = gm.values.shape
+            rr, cc = np.indices((H, W))
+            mx = gm.origin[0] + (cc + 0.5) * gm.resolution - rm.x_m  # robot map -> the floor's frame
+            my = gm.origin[1] + (H - 1 - rr + 0.5) * gm.resolution - rm.y_m
+            c, s = math.cos(rm.yaw_rad), math.sin(rm.yaw_rad)
+            lx, ly = c * mx + s * my, -s * mx + c * my
+            r2, c2 = b.maps.grid.world_to_cell(lx.ravel(), ly.ravel())
+            ok = b.maps.grid.contains(r2, c2)
+            # every corridor whole on both sides (the floor's truth cuts its corridors S3DIS-style, as panav does,
+            # but not at the same places): one label for all hallway cells
+            hall_t = np.array([r.type == "hallway" for r in b.maps.rooms] + [False])
+            t = np.full(H * W, -1)
+            t[ok] = b.maps.room_id[r2[ok], c2[ok]]
+            t = np.where(hall_t[t], len(b.maps.rooms), t)
+            truth = np.where(gm.free.ravel(), t + 1, 0).reshape(H, W)
+            t0 = time.perf_counter()
+            m = maps_from_grid_map(gm).maps
+            hall_f = np.array([r.type == "hallway" for r in m.rooms] + [False])
+            found = np.where(hall_f[m.room_id], len(m.rooms), m.room_id)
+            sc = score_ipa(np.where(gm.free, found, -1), truth)
+            rows.append({"archetype": arch, "seed": seed, "yaw_deg": yaw, "resolution_m": res,
+                         "recall": round(sc.recall, 4), "precision": round(sc.precision, 4),
+                         "iou50": round(sc.matched_share, 4), "seconds": round(time.perf_counter() - t0, 2)})
+    return rows
+
+
+def bench_robot_map_variety() -> list[Result]:
+    """Issue 31: robot maps the development never saw, made from the synthetic archetypes: walls along the grid and
+    at 36 deg to it, 5 and 10 cm cells, speckle, clutter and a part never explored (2 seeds each), segmented with
+    the defaults and scored as ipa scores against the floors' rooms, each floor's corridors as one region on both
+    sides (as ipa's ground truth draws them). Reported apart from the six development maps (target there: rooms at
+    IoU >= 0.5 >= 0.90)."""
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    with tempfile.TemporaryDirectory() as td:
+        jobs = [(a, s, td) for a in ("double-loaded", "core", "wings", "ring") for s in VARIETY_SEEDS]
+        with ProcessPoolExecutor(2, mp_context=mp.get_context("spawn")) as pool:
+            rows = [r for part in pool.map(_variety_case, jobs) for r in part]
+    lines = ["| walls to the grid | cells | recall | precision | rooms at IoU >= 0.5 | worst case (IoU >= 0.5) |",
+             "|---|---|---:|---:|---:|---|"]
+    for yaw in VARIETY_YAWS_DEG:
+        for res in VARIETY_RESOLUTIONS:
+            sub = [r for r in rows if r["yaw_deg"] == yaw and r["resolution_m"] == res]
+            w = min(sub, key=lambda r: r["iou50"])
+            lines.append(f"| {yaw:g} deg | {res * 100:g} cm | {np.mean([r['recall'] for r in sub]):.3f} | "
+                         f"{np.mean([r['precision'] for r in sub]):.3f} | {np.mean([r['iou50'] for r in sub]):.3f} | "
+                         f"{w['archetype']} seed {w['seed']}: {w['iou50']:.2f} |")
+    iou50 = float(np.mean([r["iou50"] for r in rows]))
+    lines.append(f"| **all** | | {np.mean([r['recall'] for r in rows]):.3f} | "
+                 f"{np.mean([r['precision'] for r in rows]):.3f} | **{iou50:.3f}** | |")
+    return [Result(31, "synthetic robot maps of every archetype: rooms at IoU >= 0.5", round(iou50, 4), "",
+                   ">= 0.90", iou50 >= 0.90, details={"rows": rows, "table_md": "\n".join(lines)})]
+
+
+BENCHES = [bench_ipa_maps, bench_synthetic_robot_maps, bench_willow_map, bench_robot_map_variety]

@@ -220,3 +220,59 @@ def test_a_hall_that_is_the_only_way_into_several_rooms_is_a_hallway():
     # with two offices it stays a room: a suite's anteroom, whose offices are reached through it
     seg2 = segment_free_space(_hall_with_offices(2)[0], grid=g)
     assert seg2.regions[int(seg2.labels[g.world_to_cell(4.5, 2.0)])].type == "room"
+
+
+def _line_cells(r0: float, c0: float, angle_rad: float, length_cells: int):
+    """The cells of a digital line (8-connected, one cell thick) from (r0, c0) at ``angle_rad`` (row 0 north)."""
+    t = np.arange(length_cells * 2) * 0.5
+    r = np.round(r0 - t * np.sin(angle_rad)).astype(int)
+    c = np.round(c0 + t * np.cos(angle_rad)).astype(int)
+    return r, c
+
+
+def test_a_wall_drawn_one_cell_thick_at_an_angle_still_parts_two_rooms():
+    """A 10 cm robot map of a floor turned 36 deg: its walls are single diagonal cells, 8-connected. They are walls,
+    not a row of specks each small enough to pass for clutter."""
+    res = 0.1
+    H = W = 90
+    g = Grid(res, (0.0, 0.0), (H, W))
+    rr, cc = np.indices((H, W))
+    a = np.radians(36.0)
+    u = (cc - 45) * np.cos(a) - (45 - rr) * np.sin(a)  # [cells] along the floor's long axis
+    v = (cc - 45) * np.sin(a) + (45 - rr) * np.cos(a)  # [cells] across it
+    free = (np.abs(u) < 38) & (np.abs(v) < 18)  # a 7.6 x 3.6 m floor, turned
+    r, c = _line_cells(45 + 19 * np.cos(a), 45 - 19 * np.sin(a), np.pi / 2 - a, 38)  # the partition, u = 0
+    pv = (c - 45) * np.sin(a) + (45 - r) * np.cos(a)
+    shut = np.abs(pv) >= 5  # a 1 m door in its middle
+    wall = np.zeros((H, W), bool)
+    wall[r[shut], c[shut]] = True
+    assert not (wall[:-1] & wall[1:]).all()  # (a diagonal line: its cells touch at corners)
+    seg = segment_free_space(free & ~wall, grid=g, resolution_m=res)
+    west = seg.labels[int(round(45 - 20 * np.sin(a))), int(round(45 - 20 * np.cos(a)))]  # u = -2 m, v = 0
+    east = seg.labels[int(round(45 + 20 * np.sin(a))), int(round(45 + 20 * np.cos(a)))]
+    assert west >= 0 and east >= 0 and west != east, seg.regions
+    names = {seg.regions[west].name, seg.regions[east].name}
+    assert any(p.kind == "door" and {p.a, p.b} == names for p in seg.passages)
+
+
+def test_laser_spray_behind_a_wall_is_no_room():
+    """A 2-D SLAM map's laser spray (10 cm cells, as Willow's): rays of free cells fanned through a wall's gaps into
+    unknown space, no door onto anything. It is no region; a room shut off by a closed door (walls all round,
+    nothing unknown beside it) stays one."""
+    res = 0.1
+    H, W = 60, 140
+    g = Grid(res, (0.0, 0.0), (H, W))
+    free = np.zeros((H, W), bool)
+    free[5:55, 5:45] = True  # a 4 x 5 m room
+    free[5:55, 55:75] = True  # a 2 x 5 m room behind a closed door: walls all round
+    unknown = np.ones((H, W), bool)
+    unknown[2:58, 2:78] = False  # what the robot saw: the two rooms and their walls
+    fan = np.zeros((H, W), bool)
+    fan[24:37, 79:92] = True  # the spray behind the east wall: a 1.3 m wedge ...
+    fan[24:37:4, 92:132] = True  # ... and its rays, a cell wide, 4 m long, unknown between them
+    free |= fan
+    unknown &= ~fan
+    seg = segment_free_space(free, grid=g, resolution_m=res, unobserved=unknown)
+    assert (seg.labels[fan] < 0).all()  # no region
+    assert seg.labels[30, 25] >= 0 and seg.labels[30, 65] >= 0 and seg.labels[30, 25] != seg.labels[30, 65]
+    assert len(seg.regions) == 2

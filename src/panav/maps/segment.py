@@ -51,6 +51,9 @@ traversability map (``resolution_m``, 5 cm):
    arms longer than ``hall_segment_max_m`` are cut across into about equal segments,
    each cut ``cut_clearance_m`` clear of any doorway (so that a room's door opens onto
    one segment, and a loop of corridors offers two ways round).
+   On a 2-D map (``unobserved`` given), free space joined by no passage to the floor the
+   robot walked whose cells lie next to unknown ones for ``spray_unknown_share`` or more
+   (laser spray: rays fanned through a wall's gaps into unknown space) is no region.
 7. **Types.** Every other region is a ``room``, or ``storage`` when smaller than
    ``storage_max_m2``. Names follow S3DIS (``hallway_3``, ``room_7``), numbered in
    reading order (north to south, west to east).
@@ -101,6 +104,9 @@ axis_tolerance_deg = 1.0  # [deg] a building turned less than this from the grid
 junction_factor = 1.5  # a corridor cell with both free runs longer than this x the corridor's width is a junction
 storage_max_m2 = 4.0  # [m2] rooms smaller than this are typed storage
 hub_rooms_min = 3  # a region that is the only way into this many rooms or more is a hallway (a corridor joined to a hall)
+spray_unknown_share = 0.4  # free space joined by no passage to the floor, this share of its cells next to unknown ones,
+                           # is laser spray: thin rays (a room behind a closed door, or one the map leaves open onto
+                           # unknown space, is a solid patch)
 hub_degree_min = 6  # ... and so is one that opens onto this many regions or more (no office has that many doors)
 min_passage_m = 0.3  # [m] shortest shared boundary that counts as a passage
 lintel_share = 0.5  # a passage is a door when structure overhead (a lintel) covers this share of its boundary
@@ -238,7 +244,9 @@ def _extent_cells(lab: np.ndarray, n: int) -> np.ndarray:
 
 def _clean(free: np.ndarray, res: float, longest_m: float) -> np.ndarray:
     cell_m2 = res * res
-    obst, n = ndimage.label(~free)
+    # obstacles 8-connected (the free space is flooded 4-connected): a wall drawn one cell thick at an angle is one
+    # obstacle, not a row of single cells each small enough to pass for clutter
+    obst, n = ndimage.label(~free, structure=np.ones((3, 3), bool))
     border = np.unique(np.concatenate([obst[0], obst[-1], obst[:, 0], obst[:, -1]]))
     small = np.concatenate([[False], _extent_cells(obst, n) * res <= longest_m])
     small[border] = False
@@ -1036,11 +1044,33 @@ def segment_free_space(traversable: np.ndarray, *, grid: Grid, resolution_m: flo
     if wall_gaps:
         labels = _compact(_close_wall_gaps(labels, free, res))
     n = int(labels.max())
-    area = np.bincount(labels.ravel(), minlength=n + 1)[1:] * cell
-    width = _widths(labels, depth)
     pairs, count, _ = _pairs(labels, depth)
     real = count * res >= min_passage_m
     degree = np.bincount(pairs[real].ravel(), minlength=n + 1)
+    if unobserved is not None and n > 1:  # a 2-D map's laser spray: rays of free cells fanned into unknown space
+        # through a wall's gaps, joined by no passage to the floor the robot walked; no room
+        from scipy.sparse import coo_matrix
+        from scipy.sparse.csgraph import connected_components
+
+        unk = ndimage.binary_dilation(_downsample_any(np.asarray(unobserved, bool) & ~trav, k),
+                                      structure=np.ones((3, 3), bool))
+        p = pairs[real]
+        _, group = connected_components(coo_matrix((np.ones(len(p)), (p[:, 0], p[:, 1])), shape=(n + 1, n + 1)),
+                                        directed=False)
+        size = np.bincount(group[labels[labels > 0]], minlength=n + 1)
+        edge = np.bincount(group[labels[unk & (labels > 0)]], minlength=n + 1) / np.maximum(size, 1)
+        spray = edge >= spray_unknown_share  # per group of regions joined by passages: thin rays in unknown space
+        spray[int(np.argmax(size))] = False  # the floor the robot walked
+        drop = spray[group]
+        drop[0] = False
+        if drop.any():
+            labels = _compact(np.where(drop[labels], 0, labels))
+            n = int(labels.max())
+            pairs, count, _ = _pairs(labels, depth)
+            real = count * res >= min_passage_m
+            degree = np.bincount(pairs[real].ravel(), minlength=n + 1)
+    area = np.bincount(labels.ravel(), minlength=n + 1)[1:] * cell
+    width = _widths(labels, depth)
     with np.errstate(divide="ignore", invalid="ignore"):
         elong = np.concatenate([[0.0], area / np.maximum(width[1:], res) ** 2])
     hall = (width <= hall_width_max_m) & (elong >= hall_elongation) & (degree >= 2)
