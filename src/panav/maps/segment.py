@@ -90,6 +90,8 @@ min_core_m2 = 0.5  # [m2] a core smaller than this is noise, not a room
 min_region_default = 1.0  # [m2] smaller regions join a neighbour
 furniture_max_m = 0.6  # [m] enclosed obstacles no longer than this count as free space (not a wall between doors)
 cabinet_max_m = 1.2  # [m] the same when the scan shows no ceiling (no lintels tell doors from gaps round furniture)
+stair_step_max_m = 0.5  # [m] a straight one-cell piece along the grid longer than this is a stub, not a step of a
+                        # wall drawn at an angle
 speck_max_m2 = 0.25  # [m2] free specks up to this size are dropped
 grow_m = 0.1  # [m] regions grow this far into walls before they are traced
 hall_width_max_default = 3.0  # [m] widest corridor
@@ -244,13 +246,28 @@ def _extent_cells(lab: np.ndarray, n: int) -> np.ndarray:
 
 def _clean(free: np.ndarray, res: float, longest_m: float) -> np.ndarray:
     cell_m2 = res * res
-    # obstacles 8-connected (the free space is flooded 4-connected): a wall drawn one cell thick at an angle is one
-    # obstacle, not a row of single cells each small enough to pass for clutter
-    obst, n = ndimage.label(~free, structure=np.ones((3, 3), bool))
+    obst, n = ndimage.label(~free)
     border = np.unique(np.concatenate([obst[0], obst[-1], obst[:, 0], obst[:, -1]]))
     small = np.concatenate([[False], _extent_cells(obst, n) * res <= longest_m])
     small[border] = False
-    free = free | small[obst]
+    # a wall drawn one cell thick at an angle is a chain of pieces that touch at their corners (the free space is
+    # flooded 4-connected, so it does part rooms), each small enough to pass for clutter: its steps (thin, no cell
+    # inside them, short) chained 8-connected with each other or with a wall are measured whole; a blob of clutter
+    # (thick) or a stub of wall (long) stays what it was even where it touches a wall at a corner
+    depth = np.asarray(ndimage.maximum(ndimage.distance_transform_cdt(~free, metric="taxicab"), obst,
+                                       np.arange(n + 1)))
+    _, _, _, box = _kernels.room_stats((obst - 1).astype(np.int32), n)
+    long_side = np.concatenate([[0], np.maximum(box[:, 1] - box[:, 0], box[:, 3] - box[:, 2]) + 1])
+    short_side = np.concatenate([[0], np.minimum(box[:, 1] - box[:, 0], box[:, 3] - box[:, 2]) + 1])
+    stub = (short_side == 1) & (long_side * res > stair_step_max_m)  # a straight stub along the grid: no step
+    thin = small & (depth <= 1) & ~stub
+    chain, m = ndimage.label((~free) & (~small | thin)[obst], structure=np.ones((3, 3), bool))
+    if m:
+        whole = np.concatenate([[False], _extent_cells(chain, m) * res > longest_m])
+        small_cells = small[obst] & ~(thin[obst] & whole[chain])
+    else:
+        small_cells = small[obst]
+    free = free | small_cells
     lab, n = ndimage.label(free)
     size = np.bincount(lab.ravel(), minlength=n + 1) * cell_m2
     keep = size > speck_max_m2
