@@ -1114,7 +1114,7 @@ def segment_free_space(traversable: np.ndarray, *, grid: Grid, resolution_m: flo
     parent = np.zeros(int(labels.max()) + 1, np.int64)  # each segment's region before the corridors were split
     parent[labels.ravel()] = whole.ravel()
     hall = hall | hall_wide[parent]
-    return _finish(labels, hall, depth, grid, k, res, parent, confidence, hall_width_max_m)
+    return _finish(labels, hall, depth, grid, k, res, parent, confidence, hall_width_max_m, by_use=hub)
 
 
 def type_confidence(width_m: np.ndarray, elongation: np.ndarray, degree: np.ndarray, *, hall_width_max_m: float,
@@ -1153,8 +1153,8 @@ def type_confidence(width_m: np.ndarray, elongation: np.ndarray, degree: np.ndar
 
 
 def _finish(labels, hall, depth, grid: Grid, k: int, res: float, parent: np.ndarray,
-            confidence: tuple[np.ndarray, list[str]] | None = None, hall_width_max_m: float | None = None
-            ) -> Segmentation:
+            confidence: tuple[np.ndarray, list[str]] | None = None, hall_width_max_m: float | None = None, *,
+            by_use: np.ndarray | None = None) -> Segmentation:
     n = int(labels.max())
     cell = res * res
     # grow into the walls (not into other regions' free cells)
@@ -1198,7 +1198,8 @@ def _finish(labels, hall, depth, grid: Grid, k: int, res: float, parent: np.ndar
         corridor = corridors.setdefault(int(parent[j]), f"corridor_{len(corridors) + 1}") if hall[j] else ""
         conf, doubt = (1.0, "") if confidence is None else (float(confidence[0][parent[j]]),
                                                               confidence[1][parent[j]])
-        if hall[j] and hall_width_max_m:  # a segment cut from a corridor may be a room it swallowed: its own width
+        if hall[j] and hall_width_max_m and not (by_use is not None and by_use[parent[j]]):  # a segment cut from
+            # a corridor may be a room it swallowed: its own width (not a hall typed by its use: wide as it is)
             own = float(np.clip((hall_width_max_m - width[j]) / (type_width_band * hall_width_max_m), 0.0, 1.0))
             if own < conf:
                 conf = own
