@@ -18,7 +18,7 @@ what such a map does hold, in four steps on the map's grid:
    (a glass front's frame, a low partition: ``dash_wall_min_m``) is a wall. The rest are walls.
 3. **Floor evidence.** Cells with floor returns, spread up to ``reach_m`` without crossing a wall,
    and, when the sensor's path is known (``poses_xy``), every cell a horizontal ray from a pose crosses
-   before it meets an obstacle (up to ``carve_range_m``).
+   before it meets an obstacle (up to ``carve_range_m``; seen free itself, not spread).
 4. **Enclosure.** Unseen pockets the evidence and the walls close in are inside when they are shadows
    (behind furniture, under a table, along a wall: no cell farther than ``pocket_depth_m`` from seen floor
    or a wall); a deeper pocket (a shaft, a void the sensor never looked into) and what reaches the map's
@@ -186,10 +186,11 @@ def lidar_free_space(floor_hit: np.ndarray, obstacle_hit: np.ndarray, *, grid: G
         stop = ndimage.binary_dilation(occ, structure=np.ones((3, 3), bool))
         _kernels.carve(stop, np.ascontiguousarray(rows[ok], np.int64), np.ascontiguousarray(cols[ok], np.int64),
                        int(round(carve_range / res)), carve_rays, out)
-        evidence |= out & ~occ
     steps = max(1, int(round(reach / res)))
     spread = ndimage.binary_dilation(evidence, structure=np.ones((3, 3), bool), iterations=steps,
                                      mask=~walls) if evidence.any() else evidence
+    if carved:  # the rays saw these cells free themselves: no spreading from them
+        spread = spread | (out & ~occ)
     inside = ndimage.binary_fill_holes(spread | walls) & ~walls
     # a pocket that only the walls' own outline closes (the space between two parallel walls' faces, a
     # wall's hollow) holds no evidence: keep the pockets that touch evidence
