@@ -227,12 +227,12 @@ def _dashed_walls(furniture: np.ndarray, low: np.ndarray, res: float, theta: flo
     cell's slack either side lets a map's drift bend the line. Only the furniture's own runs count (joined to the
     walls they end on, a row of clutter along a wall would pass too); the gaps up to :data:`dash_gap_m` between a
     run's ends and the ``walls`` (bool (H, W)) it points at are closed with it."""
-    occ = furniture
-    grown = ndimage.binary_dilation(occ, structure=np.ones((3, 3), bool))
-    out = np.zeros_like(occ)
-    rr, cc = np.indices(occ.shape)
+    grown = ndimage.binary_dilation(furniture, structure=np.ones((3, 3), bool))
+    out = np.zeros_like(furniture)
+    rr, cc = np.indices(furniture.shape)
     for a in (theta, theta + np.pi / 2):  # the building's two axes
-        line = ndimage.binary_closing(grown, structure=_line(a, dash_gap_m / res), border_value=0) | grown
+        close = _line(a, dash_gap_m / res)
+        line = ndimage.binary_closing(grown, structure=close, border_value=0) | grown
         straight = ndimage.binary_opening(line, structure=_line(a, dash_wall_min_m / 2 / res))
         lab, n = ndimage.label(straight, structure=np.ones((3, 3), bool))
         if not n:
@@ -251,7 +251,6 @@ def _dashed_walls(furniture: np.ndarray, low: np.ndarray, res: float, theta: flo
         keep[0] = False
         run = keep[lab]
         if walls is not None and run.any():  # the gaps from the run's ends to the walls it ends on
-            close = _line(a, dash_gap_m / res)
             run |= (ndimage.binary_closing(run | walls, structure=close, border_value=0)
                     & ~ndimage.binary_closing(walls, structure=close, border_value=0) & ~walls)
         out |= run
@@ -268,17 +267,26 @@ def _line(angle: float, length_cells: float) -> np.ndarray:
     return foot
 
 
+def _blobs(mask: np.ndarray, res: float) -> tuple[np.ndarray, int, np.ndarray, np.ndarray]:
+    """The 8-connected blobs of ``mask`` (bool (H, W), cells ``res`` [m]): labels, count, and per label 0..n the
+    longer side of its bounding box [m] and its half thickness (deepest cell's distance to its edge) [m]."""
+    lab, n = ndimage.label(mask, structure=np.ones((3, 3), bool))
+    if not n:
+        return lab, 0, np.zeros(1), np.zeros(1)
+    ext = np.array([0.0] + [max(s[0].stop - s[0].start, s[1].stop - s[1].start) * res
+                            for s in ndimage.find_objects(lab)])
+    half = np.asarray(ndimage.maximum(ndimage.distance_transform_edt(mask), lab, np.arange(n + 1))) * res
+    return lab, n, ext, half
+
+
 def _free_standing(occ: np.ndarray, bands: HeightBands | None, res: float, area_m2: float) -> np.ndarray:
     """The obstacle blobs of ``occ`` (bool (H, W), cells ``res`` [m]) that stand free as furniture: smaller than
     ``area_m2`` [m2] and :data:`furniture_extent_m` across, and no piece of wall between two doors (thin,
     at least :data:`wall_piece_min_m` long, seen tall or both low and upper when ``bands`` are given)."""
-    lab, n = ndimage.label(occ, structure=np.ones((3, 3), bool))
+    lab, n, ext, half = _blobs(occ, res)
     if not n:
         return np.zeros_like(occ)
     area = np.bincount(lab.ravel(), minlength=n + 1) * res * res
-    sl = ndimage.find_objects(lab)
-    ext = np.array([0.0] + [max(s[0].stop - s[0].start, s[1].stop - s[1].start) * res for s in sl])
-    half = np.asarray(ndimage.maximum(ndimage.distance_transform_edt(occ), lab, np.arange(n + 1))) * res
     small = (area < area_m2) & (ext < furniture_extent_m)
     small[0] = False
     # a thin straight piece between two doors is a wall when it was seen tall (a table's edge never is)
@@ -303,12 +311,9 @@ def _tall_pieces(occ: np.ndarray, tall: np.ndarray, res: float) -> np.ndarray:
     :data:`wall_piece_min_m` long and at most :data:`wall_piece_thick_m` thick, grown back to the obstacle's
     faces by the filter's gap (:data:`gap_m`)."""
     seen = occ & ndimage.binary_closing(tall, structure=_disk(round(gap_m / res)), border_value=0)
-    lab, n = ndimage.label(seen, structure=np.ones((3, 3), bool))
+    lab, n, ext, half = _blobs(seen, res)
     if not n:
         return seen
-    sl = ndimage.find_objects(lab)
-    ext = np.array([0.0] + [max(s[0].stop - s[0].start, s[1].stop - s[1].start) * res for s in sl])
-    half = np.asarray(ndimage.maximum(ndimage.distance_transform_edt(seen), lab, np.arange(n + 1))) * res
     piece = (ext >= wall_piece_min_m) & (2 * half <= wall_piece_thick_m)
     piece[0] = False
     return occ & ndimage.binary_dilation(piece[lab], structure=_disk(round(gap_m / res)))

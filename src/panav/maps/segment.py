@@ -106,10 +106,10 @@ axis_tolerance_deg = 1.0  # [deg] a building turned less than this from the grid
 junction_factor = 1.5  # a corridor cell with both free runs longer than this x the corridor's width is a junction
 storage_max_m2 = 4.0  # [m2] rooms smaller than this are typed storage
 hub_rooms_min = 3  # a region that is the only way into this many rooms or more is a hallway (a corridor joined to a hall)
+hub_degree_min = 6  # ... and so is one that opens onto this many regions or more (no office has that many doors)
 spray_unknown_share = 0.4  # free space joined by no passage to the floor, this share of its cells next to unknown ones,
                            # is laser spray: thin rays (a room behind a closed door, or one the map leaves open onto
                            # unknown space, is a solid patch)
-hub_degree_min = 6  # ... and so is one that opens onto this many regions or more (no office has that many doors)
 min_passage_m = 0.3  # [m] shortest shared boundary that counts as a passage
 lintel_share = 0.5  # a passage is a door when structure overhead (a lintel) covers this share of its boundary
 lintel_reach_m = 0.1  # [m] a boundary cell this close to overhead structure is under a lintel
@@ -248,7 +248,12 @@ def _clean(free: np.ndarray, res: float, longest_m: float) -> np.ndarray:
     cell_m2 = res * res
     obst, n = ndimage.label(~free)
     border = np.unique(np.concatenate([obst[0], obst[-1], obst[:, 0], obst[:, -1]]))
-    small = np.concatenate([[False], _extent_cells(obst, n) * res <= longest_m])
+    _, _, _, box = _kernels.room_stats((obst - 1).astype(np.int32), n)
+    rows, cols = box[:, 1] - box[:, 0] + 1, box[:, 3] - box[:, 2] + 1
+    long_side = np.concatenate([[0], np.maximum(rows, cols)])  # [cells] per obstacle 0..n
+    short_side = np.concatenate([[0], np.minimum(rows, cols)])
+    small = long_side * res <= longest_m
+    small[0] = False
     small[border] = False
     # a wall drawn one cell thick at an angle is a chain of pieces that touch at their corners (the free space is
     # flooded 4-connected, so it does part rooms), each small enough to pass for clutter: its steps (thin, no cell
@@ -256,9 +261,6 @@ def _clean(free: np.ndarray, res: float, longest_m: float) -> np.ndarray:
     # (thick) or a stub of wall (long) stays what it was even where it touches a wall at a corner
     depth = np.asarray(ndimage.maximum(ndimage.distance_transform_cdt(~free, metric="taxicab"), obst,
                                        np.arange(n + 1)))
-    _, _, _, box = _kernels.room_stats((obst - 1).astype(np.int32), n)
-    long_side = np.concatenate([[0], np.maximum(box[:, 1] - box[:, 0], box[:, 3] - box[:, 2]) + 1])
-    short_side = np.concatenate([[0], np.minimum(box[:, 1] - box[:, 0], box[:, 3] - box[:, 2]) + 1])
     stub = (short_side == 1) & (long_side * res > stair_step_max_m)  # a straight stub along the grid: no step
     thin = small & (depth <= 1) & ~stub
     chain, m = ndimage.label((~free) & (~small | thin)[obst], structure=np.ones((3, 3), bool))
@@ -1060,10 +1062,13 @@ def segment_free_space(traversable: np.ndarray, *, grid: Grid, resolution_m: flo
     labels = _merge_small(labels, depth, min_region_m2 / cell)
     if wall_gaps:
         labels = _compact(_close_wall_gaps(labels, free, res))
+    def passages(labels):  # the pairs of regions sharing a passage, and each region's count of them
+        pairs, count, _ = _pairs(labels, depth)
+        real = pairs[count * res >= min_passage_m]
+        return real, np.bincount(real.ravel(), minlength=int(labels.max()) + 1)
+
     n = int(labels.max())
-    pairs, count, _ = _pairs(labels, depth)
-    real = count * res >= min_passage_m
-    degree = np.bincount(pairs[real].ravel(), minlength=n + 1)
+    joined, degree = passages(labels)
     if unobserved is not None and n > 1:  # a 2-D map's laser spray: rays of free cells fanned into unknown space
         # through a wall's gaps, joined by no passage to the floor the robot walked; no room
         from scipy.sparse import coo_matrix
@@ -1071,9 +1076,8 @@ def segment_free_space(traversable: np.ndarray, *, grid: Grid, resolution_m: flo
 
         unk = ndimage.binary_dilation(_downsample_any(np.asarray(unobserved, bool) & ~trav, k),
                                       structure=np.ones((3, 3), bool))
-        p = pairs[real]
-        _, group = connected_components(coo_matrix((np.ones(len(p)), (p[:, 0], p[:, 1])), shape=(n + 1, n + 1)),
-                                        directed=False)
+        _, group = connected_components(coo_matrix((np.ones(len(joined)), (joined[:, 0], joined[:, 1])),
+                                                   shape=(n + 1, n + 1)), directed=False)
         size = np.bincount(group[labels[labels > 0]], minlength=n + 1)
         edge = np.bincount(group[labels[unk & (labels > 0)]], minlength=n + 1) / np.maximum(size, 1)
         spray = edge >= spray_unknown_share  # per group of regions joined by passages: thin rays in unknown space
@@ -1083,9 +1087,7 @@ def segment_free_space(traversable: np.ndarray, *, grid: Grid, resolution_m: flo
         if drop.any():
             labels = _compact(np.where(drop[labels], 0, labels))
             n = int(labels.max())
-            pairs, count, _ = _pairs(labels, depth)
-            real = count * res >= min_passage_m
-            degree = np.bincount(pairs[real].ravel(), minlength=n + 1)
+            joined, degree = passages(labels)
     area = np.bincount(labels.ravel(), minlength=n + 1)[1:] * cell
     width = _widths(labels, depth)
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -1096,7 +1098,7 @@ def segment_free_space(traversable: np.ndarray, *, grid: Grid, resolution_m: flo
                                  hall_elongation=hall_elongation)
     # a region that is the only way into several rooms, or that opens onto many, is where people walk (a corridor
     # joined to a hall, an open-plan floor's aisle), whatever its shape: a hallway
-    served = _served_rooms(pairs[real], n)
+    served = _served_rooms(joined, n)
     hub = ((served >= hub_rooms_min) | (degree >= hub_degree_min)) & ~hall
     hub[0] = False
     if hub.any():

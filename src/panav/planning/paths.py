@@ -110,10 +110,9 @@ opening_min_m = 0.3  # [m] free cells where two rooms meet narrower than this ar
 meet_band_cells = 3  # [cells] two rooms meet where cells this close to both lie (a wall or a shut door between them)
 
 
-def passage_text(blocked: tuple) -> str:
+def passage_text(blocked: tuple[str, str, tuple[float, float] | None, str]) -> str:
     """One clause naming a blocked passage and, where known, what blocks it (:meth:`PathPlanner.blocked_passage`)."""
-    a, b, xy = blocked[:3]
-    why = blocked[3] if len(blocked) > 3 else ""
+    a, b, xy, why = blocked
     where = f" near ({xy[0]:.2f}, {xy[1]:.2f}) m" if xy is not None else " (the rooms do not touch on the map)"
     return f"the passage between {a} and {b}{where} is blocked on the map" + (f": {why}" if why else "")
 
