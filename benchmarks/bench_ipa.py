@@ -54,10 +54,13 @@ def score_map(png: Path, gt_png: Path, tmp: Path) -> dict:
     whole_id = np.array([first.setdefault(corridor.get(r.name) or r.name, i) for i, r in enumerate(maps.rooms)] + [-1])
     merged = np.where(labels >= 0, whole_id[labels], -1)
     s, m = score_ipa(labels, truth), score_ipa(merged, truth)
+    # the ceiling of recall: the truth itself restricted to the map's free pixels (furniture covers part of a room)
+    cap = score_ipa(np.where(gm.free & (truth > 0), truth - 1, -1), truth)
     return {"map": png.stem, "seconds": round(seconds, 3), "rooms_true": s.n_true, "segments": s.n_found,
             "recall": round(s.recall, 4), "precision": round(s.precision, 4), "iou50": round(s.matched_share, 4),
             "recall_whole": round(m.recall, 4), "precision_whole": round(m.precision, 4),
-            "iou50_whole": round(m.matched_share, 4), "cells": int(gm.values.size)}
+            "iou50_whole": round(m.matched_share, 4), "recall_ceiling": round(cap.recall, 4),
+            "cells": int(gm.values.size)}
 
 
 def bench_ipa_maps() -> list[Result]:
@@ -76,11 +79,11 @@ def bench_ipa_maps() -> list[Result]:
         return [Result(22, "real maps: skipped (no ipa maps)", 0.0, "", f"no NAME.png + NAME_gt_segmentation.png "
                        f"in {folder}", True, details={"skipped": True})]
     lines = ["| map | true rooms | segments | recall | precision | IoU >= 0.5 | each corridor whole: recall / "
-             "precision / IoU >= 0.5 | s |", "|---|---:|---:|---:|---:|---:|---|---:|"]
+             "precision / IoU >= 0.5 | recall ceiling | s |", "|---|---:|---:|---:|---:|---:|---|---:|---:|"]
     for r in rows:
         lines.append(f"| {r['map']} | {r['rooms_true']} | {r['segments']} | {r['recall']:.3f} | {r['precision']:.3f} | "
                      f"{r['iou50']:.3f} | {r['recall_whole']:.3f} / {r['precision_whole']:.3f} / "
-                     f"{r['iou50_whole']:.3f} | {r['seconds']:.2f} |")
+                     f"{r['iou50_whole']:.3f} | {r['recall_ceiling']:.3f} | {r['seconds']:.2f} |")
     real = [r for r in rows if r["map"].split("_furnitures")[0] in REAL_SCANS]
 
     def mean(key, rs=real):
@@ -96,7 +99,9 @@ def bench_ipa_maps() -> list[Result]:
                    f"| SLAM maps, mean of {len(real)} | recall | precision | rooms at IoU >= 0.5 |", "|---|---:|---:|---:|",
                    f"| as built | {mean('recall'):.3f} | {mean('precision'):.3f} | {mean('iou50'):.3f} |",
                    f"| each corridor whole | {mean('recall_whole'):.3f} | {mean('precision_whole'):.3f} | "
-                   f"{mean('iou50_whole'):.3f} |", "| target | 0.95 | 0.95 | 0.90 |"])}),
+                   f"{mean('iou50_whole'):.3f} |",
+                   f"| ceiling (the truth on the free pixels) | {mean('recall_ceiling'):.3f} | 1.000 | 1.000 |",
+                   "| target | 0.95 | 0.95 | 0.90 |"])}),
         Result(22, "real maps (SLAM scans): rooms at IoU >= 0.5", mean("iou50"), "", ">= 0.90", mean("iou50") >= 0.90),
         Result(22, "real maps (SLAM scans), each corridor whole: recall", mean("recall_whole"), "", ">= 0.95",
                mean("recall_whole") >= 0.95),
@@ -104,6 +109,8 @@ def bench_ipa_maps() -> list[Result]:
                mean("precision_whole") >= 0.95),
         Result(22, "real maps (SLAM scans), each corridor whole: rooms at IoU >= 0.5", mean("iou50_whole"), "",
                ">= 0.90", mean("iou50_whole") >= 0.90),
+        Result(22, "real maps (SLAM scans): recall ceiling (the truth on the free pixels)", mean("recall_ceiling"), "",
+               "reported", True),
         Result(22, "real maps (plans): rooms at IoU >= 0.5", mean("iou50", [r for r in rows if r not in real]), "",
                "reported", True),
         Result(22, "real maps: slowest map, read and segmented", round(max(r["seconds"] for r in rows), 3), "s",
