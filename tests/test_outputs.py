@@ -58,6 +58,10 @@ def test_export_refuses_the_map_bundle_and_replaces_its_own_output(small_mapdir,
     assert run(capsys, "export", "nav2", small_mapdir, "-o", out)[0] == 0
     assert panav_kind(out) == "Nav2 export"
     assert run(capsys, "export", "nav2", small_mapdir, "-o", out)[0] == 0  # its own folder: replaced
+    eps = tmp_path / "e.json"
+    eps.write_text('{"episodes": [{"area": "%s", "start": "office_1", "goal": "WC_1"}]}' % small_mapdir)
+    code, _, err = run(capsys, "evaluate", "--episodes", eps, "-o", out)  # another kind of panav output: refused
+    assert code == 2 and "holds a panav Nav2 export, not an evaluation" in err and (out / "map.yaml").is_file()
 
 
 def test_plan_is_written_whole_and_refuses_a_user_folder(small_mapdir, tmp_path, capsys):

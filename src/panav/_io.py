@@ -320,7 +320,8 @@ def _content_problem(target: Path, kind: str | None, what: str) -> tuple[str | N
     if marker is None:
         return f"{what} {target} is a folder panav did not write (it holds {_named(_files_below(target))})", None, []
     if kind is not None and marker["kind"] != kind:
-        return (f"{what} {target} holds a panav {marker['kind']}, not a {kind}" + (
+        article = "an" if kind[:1].lower() in "aeiou" else "a"
+        return (f"{what} {target} holds a panav {marker['kind']}, not {article} {kind}" + (
             f", and files panav did not write: {_named(foreign)}" if foreign else ""), marker, foreign)
     if foreign:
         return f"{what} {target} holds files panav did not write: {_named(foreign)}", marker, foreign
