@@ -129,7 +129,12 @@ def _columns(xyz: np.ndarray, cell: float) -> np.ndarray:
     ij = np.floor((xyz[:, :2] - lo) / cell).astype(np.int64)
     W = int(ij[:, 0].max()) + 1
     key = ij[:, 1] * W + ij[:, 0]
-    order = np.lexsort((xyz[:, 2], key))
+    z = xyz[:, 2]
+    zr = float(np.ptp(z)) if len(z) else 0.0
+    # one argsort of column + z scaled into [0, 1): by column, then by height within it (a lexsort's order, ties
+    # aside, in a third of its time); exact while the keys leave float64 bits for z, else the lexsort
+    order = np.argsort(key + (z - z.min()) / (zr * 1.000001 + 1e-12)) if key.max(initial=0) < 2 ** 20 else \
+        np.lexsort((z, key))
     k, z = key[order], xyz[order, 2]
     starts = np.flatnonzero(np.r_[True, k[1:] != k[:-1]])
     counts = np.diff(np.r_[starts, len(k)])
@@ -451,9 +456,12 @@ def find_storeys(scene: Scene) -> Storeys:
     col = ij[:, 1] * W + ij[:, 0]
     zb = np.floor((xyz[:, 2] - xyz[:, 2].min()) / layer_bin_m).astype(np.int64)
     nb = int(zb.max()) + 1
-    _, col = np.unique(col, return_inverse=True)  # the columns with a point, numbered densely (no overflow below)
-    ncol = int(col.max()) + 1
-    pairs = np.unique(zb * ncol + col)  # (bin, column) pairs with a point
+    ncol = (int(ij[:, 1].max()) + 1) * W  # the grid's columns
+    if ncol * nb >= 2 ** 62:  # too many to key (bin, column) pairs in int64: the columns with a point, numbered densely
+        _, col = np.unique(col, return_inverse=True)
+        ncol = int(col.max()) + 1
+    keys = np.sort(zb * ncol + col)  # a sort, not np.unique: its hashing is several times slower on millions
+    pairs = keys[np.r_[True, keys[1:] != keys[:-1]]]  # (bin, column) pairs with a point, each once
     cover = np.bincount(pairs // ncol, minlength=nb).astype(np.float64)  # columns per height bin
     cover = np.maximum(cover, np.r_[cover[1:], 0])  # a layer may straddle two bins
     z0 = float(xyz[:, 2].min())
