@@ -185,9 +185,11 @@ def make_plan(bundle: MapBundle, start: str, goal: str, instruction: str, opts: 
               backend=None, cache=None) -> tuple[Plan, CandidatePictures]:
     """Plan, draw and select for one episode. Returns the plan (with its selection) and the route pictures."""
     opts.validate()
-    plan, pics = plan_candidates(bundle, start, goal, instruction, opts)
+    costmap = costmap_for(bundle, opts)  # one costmap for the routes and the selectors
+    plan, pics = plan_candidates(bundle, start, goal, instruction, opts, costmap=costmap)
     t = time.perf_counter()
-    plan = apply_selector(plan, opts.selector, bundle, pics.payload, pics.mime, opts, backend=backend, cache=cache)
+    inp = selection_input(plan, bundle, pics.payload, pics.mime, opts, backend=backend, cache=cache, costmap=costmap)
+    plan = apply_selector(plan, opts.selector, bundle, pics.payload, pics.mime, opts, inp=inp)
     plan.timings["selection_s"] = time.perf_counter() - t
     return plan, pics
 
