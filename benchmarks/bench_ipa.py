@@ -254,52 +254,151 @@ VARIETY_RESOLUTIONS = (0.05, 0.1)  # [m] a slam_toolbox map's usual cells
 VARIETY_SEEDS = (1, 2)
 
 
+def _robot_case(b, out: Path, *, yaw_deg: float, res: float, seed: int):
+    """A robot map of bundle ``b``'s floor (speckle, clutter, a part never explored; walls at ``yaw_deg`` to the
+    grid, ``res`` m cells) and its truth on the map's pixels, each floor's corridors one region (as ipa's ground
+    truth draws them). Returns (the map's image, uint8 (H, W); truth, int (H, W), 0 none)."""
+    import math
+
+    from PIL import Image
+
+    from panav.ingest.gridmap import load_map
+    from panav.synth.robotmap import robot_map
+
+    rm = robot_map(b.maps, out, yaw_rad=math.radians(yaw_deg), shift_m=(3.0, -2.0), resolution=res, speckle=0.01,
+                   blobs=25, missing=0.15, seed=seed)
+    gm = load_map(rm.yaml)
+    H, W = gm.values.shape
+    rr, cc = np.indices((H, W))
+    mx = gm.origin[0] + (cc + 0.5) * gm.resolution - rm.x_m  # robot map -> the floor's frame
+    my = gm.origin[1] + (H - 1 - rr + 0.5) * gm.resolution - rm.y_m
+    c, s = math.cos(rm.yaw_rad), math.sin(rm.yaw_rad)
+    lx, ly = c * mx + s * my, -s * mx + c * my
+    r2, c2 = b.maps.grid.world_to_cell(lx.ravel(), ly.ravel())
+    ok = b.maps.grid.contains(r2, c2)
+    # every corridor whole on both sides (the floor's truth cuts its corridors S3DIS-style, as panav does, but not
+    # at the same places): one label for all hallway cells
+    hall_t = np.array([r.type == "hallway" for r in b.maps.rooms] + [False])
+    t = np.full(H * W, -1)
+    t[ok] = b.maps.room_id[r2[ok], c2[ok]]
+    t = np.where(hall_t[t], len(b.maps.rooms), t)
+    truth = np.where(gm.free.ravel(), t + 1, 0).reshape(H, W)
+    return np.asarray(Image.open(Path(rm.yaml).with_name("map.pgm"))), truth
+
+
+def _segment_and_score(img: np.ndarray, truth: np.ndarray, res: float, out: Path, *, halves_at: int | None = None):
+    """Segment the robot map ``img`` (uint8 (H, W), map_server's trinary values; ``res`` m cells) with the defaults
+    and score it against ``truth`` as ipa scores, the hallway segments as one region (one per side of column
+    ``halves_at`` when two floors share the map). Returns (scores, seconds)."""
+    from PIL import Image
+
+    from panav.evaluation.segmentation import score_ipa
+    from panav.ingest.gridmap import load_map
+    from panav.maps.occupancy import maps_from_grid_map
+
+    out.mkdir(parents=True, exist_ok=True)
+    Image.fromarray(img, mode="L").save(out / "map.pgm")
+    (out / "map.yaml").write_text(f"image: map.pgm\nmode: trinary\nresolution: {res}\norigin: [0.0, 0.0, 0.0]\n"
+                                  "negate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n")
+    gm = load_map(out / "map.yaml")
+    t0 = time.perf_counter()
+    m = maps_from_grid_map(gm).maps
+    seconds = time.perf_counter() - t0
+    hall = np.array([r.type == "hallway" for r in m.rooms] + [False])[m.room_id]
+    found = np.where(hall, len(m.rooms), m.room_id)
+    if halves_at is not None:
+        found = np.where(hall & (np.arange(found.shape[1])[None, :] >= halves_at), len(m.rooms) + 1, found)
+    return score_ipa(np.where(gm.free, found, -1), truth), seconds
+
+
+def _floor_bundle(arch: str, seed: int, tmp: Path):
+    from panav.pipeline import build_bundle
+    from panav.synth import synthesize
+
+    return build_bundle(synthesize(tmp, preset="area3", archetype=arch, seed=seed, formats=("s3dis",))["s3dis"]).bundle
+
+
 def _variety_case(args) -> list[dict]:
     """One archetype and seed: its robot maps at every yaw and cell size (speckle, clutter, a part never
     explored), each segmented with the defaults and scored against the floor's rooms as ipa scores."""
     arch, seed, td = args
     warnings.simplefilter("ignore")
-    import math
-
-    from panav.evaluation.segmentation import score_ipa
-    from panav.ingest.gridmap import load_map
-    from panav.maps.occupancy import maps_from_grid_map
-    from panav.pipeline import build_bundle
-    from panav.synth import synthesize
-    from panav.synth.robotmap import robot_map
-
     tmp = Path(td) / f"{arch}_{seed}"
-    b = build_bundle(synthesize(tmp, preset="area3", archetype=arch, seed=seed, formats=("s3dis",))["s3dis"]).bundle
+    b = _floor_bundle(arch, seed, tmp / "floor")
     rows = []
     for yaw in VARIETY_YAWS_DEG:
         for res in VARIETY_RESOLUTIONS:
-            rm = robot_map(b.maps, tmp / f"y{yaw:g}_r{res:g}", yaw_rad=math.radians(yaw), shift_m=(3.0, -2.0),
-                           resolution=res, speckle=0.01, blobs=25, missing=0.15, seed=seed)
-            gm = load_map(rm.yaml)
-            H, W = gm.values.shape
-            rr, cc = np.indices((H, W))
-            mx = gm.origin[0] + (cc + 0.5) * gm.resolution - rm.x_m  # robot map -> the floor's frame
-            my = gm.origin[1] + (H - 1 - rr + 0.5) * gm.resolution - rm.y_m
-            c, s = math.cos(rm.yaw_rad), math.sin(rm.yaw_rad)
-            lx, ly = c * mx + s * my, -s * mx + c * my
-            r2, c2 = b.maps.grid.world_to_cell(lx.ravel(), ly.ravel())
-            ok = b.maps.grid.contains(r2, c2)
-            # every corridor whole on both sides (the floor's truth cuts its corridors S3DIS-style, as panav does,
-            # but not at the same places): one label for all hallway cells
-            hall_t = np.array([r.type == "hallway" for r in b.maps.rooms] + [False])
-            t = np.full(H * W, -1)
-            t[ok] = b.maps.room_id[r2[ok], c2[ok]]
-            t = np.where(hall_t[t], len(b.maps.rooms), t)
-            truth = np.where(gm.free.ravel(), t + 1, 0).reshape(H, W)
-            t0 = time.perf_counter()
-            m = maps_from_grid_map(gm).maps
-            hall_f = np.array([r.type == "hallway" for r in m.rooms] + [False])
-            found = np.where(hall_f[m.room_id], len(m.rooms), m.room_id)
-            sc = score_ipa(np.where(gm.free, found, -1), truth)
+            img, truth = _robot_case(b, tmp / f"y{yaw:g}_r{res:g}", yaw_deg=yaw, res=res, seed=seed)
+            sc, seconds = _segment_and_score(img, truth, res, tmp / f"y{yaw:g}_r{res:g}_seg")
             rows.append({"archetype": arch, "seed": seed, "yaw_deg": yaw, "resolution_m": res,
                          "recall": round(sc.recall, 4), "precision": round(sc.precision, 4),
-                         "iou50": round(sc.matched_share, 4), "seconds": round(time.perf_counter() - t0, 2)})
+                         "iou50": round(sc.matched_share, 4), "seconds": round(seconds, 2)})
     return rows
+
+
+TWO_ANGLES_DEG = (36.0, 72.0)  # [deg] the second floor's walls to the grid (a pentagonal plan's two families)
+TWO_ANGLES_RES = 0.05  # [m]
+
+
+def _two_angles_case(args) -> list[dict]:
+    """One archetype and seed: the floor's robot map along the grid and a second at each of
+    :data:`TWO_ANGLES_DEG`, each alone and both side by side in one map (3 m of unknown between)."""
+    arch, seed, td = args
+    warnings.simplefilter("ignore")
+    tmp = Path(td) / f"two_{arch}_{seed}"
+    b = _floor_bundle(arch, seed, tmp / "floor")
+    res = TWO_ANGLES_RES
+    a, ta = _robot_case(b, tmp / "y0", yaw_deg=0.0, res=res, seed=seed)
+    alone0, _ = _segment_and_score(a, ta, res, tmp / "y0_seg")
+    rows = []
+    for yaw in TWO_ANGLES_DEG:
+        c, tc = _robot_case(b, tmp / f"y{yaw:g}", yaw_deg=yaw, res=res, seed=seed + 10)
+        alone, _ = _segment_and_score(c, tc, res, tmp / f"y{yaw:g}_seg")
+        gap = int(round(3.0 / res))
+        img = np.full((max(a.shape[0], c.shape[0]), a.shape[1] + gap + c.shape[1]), 205, np.uint8)  # unknown
+        truth = np.zeros(img.shape, np.int64)
+        img[:a.shape[0], :a.shape[1]], truth[:a.shape[0], :a.shape[1]] = a, ta
+        off = a.shape[1] + gap
+        img[:c.shape[0], off:] = c
+        truth[:c.shape[0], off:] = np.where(tc > 0, tc + ta.max(), 0)
+        both, seconds = _segment_and_score(img, truth, res, tmp / f"both{yaw:g}_seg", halves_at=off)
+        rows.append({"archetype": arch, "seed": seed, "yaw_deg": yaw, "alone_0_iou50": round(alone0.matched_share, 4),
+                     "alone_iou50": round(alone.matched_share, 4), "together_iou50": round(both.matched_share, 4),
+                     "together_recall": round(both.recall, 4), "together_precision": round(both.precision, 4),
+                     "seconds": round(seconds, 2)})
+    return rows
+
+
+def bench_two_wall_angles() -> list[Result]:
+    """Issue 31: walls at two angles in one map (a pentagonal plan's 36 and 72 deg families stand-in): each
+    archetype's robot map along the grid beside the same floor's map at 36 or 72 deg, segmented as one map with the
+    defaults. Rows: the map at 72 deg alone (the variety benchmark has 0 and 36 deg), and both together against the
+    mean of each alone: one angle must not cost the other's rooms."""
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    with tempfile.TemporaryDirectory() as td:
+        jobs = [(a, s, td) for a in ("double-loaded", "core", "wings", "ring") for s in VARIETY_SEEDS]
+        with ProcessPoolExecutor(2, mp_context=mp.get_context("spawn")) as pool:
+            rows = [r for part in pool.map(_two_angles_case, jobs) for r in part]
+    lines = ["| second floor's walls | alone, 0 deg | alone, at the angle | both in one map | recall | precision |",
+             "|---|---:|---:|---:|---:|---:|"]
+    out = []
+    for yaw in TWO_ANGLES_DEG:
+        sub = [r for r in rows if r["yaw_deg"] == yaw]
+        a0, a1, both = (float(np.mean([r[k] for r in sub])) for k in ("alone_0_iou50", "alone_iou50", "together_iou50"))
+        lines.append(f"| {yaw:g} deg | {a0:.3f} | {a1:.3f} | {both:.3f} | "
+                     f"{np.mean([r['together_recall'] for r in sub]):.3f} | "
+                     f"{np.mean([r['together_precision'] for r in sub]):.3f} |")
+        loss = round(both - (a0 + a1) / 2, 4)
+        out.append(Result(31, f"two wall angles in one map (0 and {yaw:g} deg): rooms at IoU >= 0.5, together less "
+                          "the mean alone", loss, "", ">= -0.02", loss >= -0.02,
+                          details={"rows": sub, "table_md": "\n".join(lines)} if yaw == TWO_ANGLES_DEG[-1] else
+                          {"rows": sub}))
+    a72 = float(np.mean([r["alone_iou50"] for r in rows if r["yaw_deg"] == 72.0]))
+    out.append(Result(31, "synthetic robot maps at 72 deg to the grid: rooms at IoU >= 0.5", round(a72, 4), "",
+                      ">= 0.90", a72 >= 0.90))
+    return out
 
 
 def bench_robot_map_variety() -> list[Result]:
@@ -331,4 +430,5 @@ def bench_robot_map_variety() -> list[Result]:
                    ">= 0.90", iou50 >= 0.90, details={"rows": rows, "table_md": "\n".join(lines)})]
 
 
-BENCHES = [bench_ipa_maps, bench_synthetic_robot_maps, bench_willow_map, bench_robot_map_variety]
+BENCHES = [bench_ipa_maps, bench_synthetic_robot_maps, bench_willow_map, bench_robot_map_variety,
+           bench_two_wall_angles]
