@@ -4,11 +4,13 @@ Floors: the area3 preset in each archetype (seed 3, 5 cm spacing), built as ``pa
 Episodes: each floor's three paper episodes (office -> farthest office, -> meeting room, -> WC).
 Occupancy: the typical day of the floor's rooms (seed 0). Scenarios: the quiet morning (09:20), a meeting
 of 10 letting out 15 s after the request in the meeting room nearest the shortest path (10:55), lunch
-(12:05). RUNS draws of the people per episode and scenario; every policy meets the same people in a run.
+(12:05), and the same meeting in the room nearest the static privacy path (meeting-on-route: the robot's own
+way, where leaving later or going round can pay). RUNS draws of the people per episode and scenario; every
+policy meets the same people in a run.
 
 Rows: per archetype and scenario, each policy's mean encounters, exposure, travel time (95 % intervals in
 the details) and the ratios the issue's targets name: replan / privacy-path encounters (<= 0.5) at <= 1.25x
-its travel time; timed / privacy-path in the meeting scenario (<= 0.7); privacy-path / shortest (<= 0.7, or
+its travel time; timed / privacy-path in the two meeting scenarios (<= 0.7); privacy-path / shortest (<= 0.7, or
 the row says where it is not). Where the reference has no encounter at all the ratio is undefined and the
 row says so. Speed: a 10-minute segment with 60 walkers on the largest floor (<= 10 s), and one
 ``Navigator.next_waypoints`` update (<= 0.2 s), each against the time of one people-only segment of 60 s
@@ -29,6 +31,8 @@ PRESET = "area3"
 SEED = 3
 SPACING_M = 0.05  # [m]
 RUNS = 20
+#: the scenarios of `panav simulate`, and the meeting beside the static privacy path (where timing can pay)
+SCENARIO_NAMES = ("morning", "meeting", "lunch", "meeting-on-route")
 
 
 def _floor(archetype: str, root: Path):
@@ -59,11 +63,11 @@ def bench_dynamic() -> list[Result]:
             b, eps = _floor(a, root)
             bundles[a] = b
             per[a] = [SimEpisode(e.start, e.goal, e.instruction) for e in eps]
-        res = simulate(bundles, per, SimOptions(runs=RUNS, seed=0, workers=2))
+        res = simulate(bundles, per, SimOptions(runs=RUNS, seed=0, workers=2, scenarios=SCENARIO_NAMES))
         speed = _speed(bundles, per)
     rows = {(r["building"], r["scenario"], r["policy"]): r for r in res["table"]}
     for a in ARCHETYPES:
-        for sc in ("morning", "meeting", "lunch"):
+        for sc in SCENARIO_NAMES:
             pp, sh = rows[(a, sc, "privacy-path")], rows[(a, sc, "shortest")]
             rp, tm = rows[(a, sc, "replan")], rows[(a, sc, "timed")]
             d = {p: {k: rows[(a, sc, p)][k] for k in ("encounters", "encounters_ci95", "exposure_person_s",
@@ -79,9 +83,9 @@ def bench_dynamic() -> list[Result]:
             out.append(Result(33, f"dynamic {a} {sc}: privacy-path / shortest encounters", s if s is not None else 0.0,
                               "x", "<= 0.70 (or said)", s is None and pp["encounters"] == 0 or (s is not None and s <= 0.7),
                               details={"undefined": s is None}))
-            if sc == "meeting":
+            if sc.startswith("meeting"):
                 m = _ratio(tm["encounters"], pp["encounters"])
-                out.append(Result(33, f"dynamic {a} meeting: timed / privacy-path encounters",
+                out.append(Result(33, f"dynamic {a} {sc}: timed / privacy-path encounters",
                                   m if m is not None else 0.0, "x", "<= 0.70",
                                   (m is None and tm["encounters"] == 0) or (m is not None and m <= 0.7),
                                   details={"undefined": m is None}))

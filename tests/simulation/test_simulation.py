@@ -264,3 +264,27 @@ def test_the_sampled_predictor_walks_futures_drawn_from_the_schedule(navigator_p
     assert walking.sum() >= 12  # the meeting's people walk out in each future (12 of them in 3 futures at least)
     o = plan.privacy
     assert np.isfinite(p.cost(Option(o.path_xy, o.length_m, 0.0, o.origin)))
+
+
+def test_the_schedule_expects_a_meeting_s_walk_out_at_every_moment_of_it(navigator_parts):
+    """A robot walking against a meeting's people as they leave meets about as many whenever it sets off within
+    their walk-out: the expected walks are spread finely enough in time that none falls between two moments."""
+    from dataclasses import replace
+
+    from jupedsim import RoutingEngine
+
+    from panav.live import Option, Predictor
+    from panav.occupancy import bundle_rooms, typical_day
+
+    b, world, _ = navigator_parts
+    end = clock("10:55")
+    occ = typical_day(bundle_rooms(b), seed=0)
+    occ = replace(occ, trip_rates={k: 0.0 for k in occ.trip_rates}).with_meeting(
+        Meeting("conferenceRoom_1", end - 3000.0, end, 12))  # the meeting's walks only
+    pred = Predictor.from_schedule(world, occ, end, 400.0, exclude=tuple(world.rooms))  # nobody seated
+    way = np.asarray(RoutingEngine(world.walkable).compute_waypoints(tuple(world.anchors["office_2"][0]),
+                                                                     tuple(world.anchors["conferenceRoom_1"][0])))
+    length = float(np.linalg.norm(np.diff(way, axis=0), axis=1).sum())
+    met = np.array([pred.expected(Option(way, length, float(w), "against"))[0] for w in range(10, 82, 2)])
+    assert met.min() > 1.0  # the people walking to office_2 (and beyond) come towards it all along
+    assert np.abs(np.diff(met)).max() <= 0.25 * met.mean()  # no jump as the departure moves by 2 s

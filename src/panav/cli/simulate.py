@@ -25,7 +25,8 @@ def simulate(episodes: Path = typer.Option(..., "--episodes", help="Episodes fil
              seed: int = typer.Option(0, "--seed", help="Seed of the occupancy and of the runs."),
              scenarios: str = typer.Option("morning,meeting,lunch", "--scenarios",
                                            help="Comma list of morning (09:20), meeting (10:55, a meeting letting "
-                                                "out), lunch (12:05)."),
+                                                "out beside the A* path), lunch (12:05), meeting-on-route (10:55, "
+                                                "the meeting beside the static privacy path)."),
              occupancy: Optional[Path] = typer.Option(None, "--occupancy",
                                                       help="Occupancy file (YAML; default: the typical day)."),
              depart_within: str = typer.Option("120", "--depart-within",

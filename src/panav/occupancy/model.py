@@ -19,6 +19,8 @@ people in a room at a time.
 """
 from __future__ import annotations
 
+import math
+
 import re
 from dataclasses import dataclass, field, replace
 
@@ -45,7 +47,9 @@ PRESENCE = ((0, 0.0), (7, 0.1), (8, 0.35), (9, 0.8), (10, 0.85), (12, 0.5), (13,
 #: trips per present person per hour, by destination kind; lunch raises the pantry's
 TRIP_RATES = {"WC": 0.45, "pantry": 0.3, "lobby": 0.08, "copyRoom": 0.1, "office": 0.3}
 LUNCH = (12 * 3600.0, 13 * 3600.0, 1.2)  # [s, s, trips per person per hour] to the pantry, or the lobby without one
-expected_spread = 6  # an expected meeting walk is spread over this many moments of its window
+expected_step_s = 3.0  # [s] an expected meeting walk is spread over moments of its window this far apart: finer than
+#                         the 2-4 s a walker passing the robot stays within an encounter's reach. Coarser (it was 6
+#                         moments of a 2-minute window), a robot passing between two moments met none of the walk.
 meeting_share = 0.55  # chance a meeting room is booked in a given hour of the working day
 meeting_hours = (9, 17)  # the hours in which meetings start
 
@@ -174,7 +178,7 @@ class Occupancy:
     def meeting_trips(self, t0_s: float, t1_s: float, *, rng: np.random.Generator | None = None) -> list[Trip]:
         """The walks to and from the meetings that set off in [t0_s, t1_s): with ``rng`` drawn (each person's
         office and moment), without it expected (each desk room weighted by its share of the desks, each walk
-        spread over :data:`expected_spread` moments of its window)."""
+        spread over moments :data:`expected_step_s` apart in its window)."""
         offices = self.desk_rooms()
         if not offices:
             return []
@@ -188,12 +192,13 @@ class Occupancy:
                 if hi < t0_s or lo >= t1_s:
                     continue
                 if rng is None:  # spread over the leg's window: its quantiles, each with its share of the people
-                    for q in (np.arange(expected_spread) + 0.5) / expected_spread:
+                    n = max(1, math.ceil((hi - lo) / expected_step_s))
+                    for q in (np.arange(n) + 0.5) / n:
                         t = float(lo + q * (hi - lo))
                         if t0_s <= t < t1_s:
                             for o, w in zip(offices, p):
                                 a, b = (o, m.room) if going else (m.room, o)
-                                out.append(Trip(t, a, b, "meeting", float(m.people * w / expected_spread)))
+                                out.append(Trip(t, a, b, "meeting", float(m.people * w / n)))
                     continue
                 whose = rng.choice(len(offices), size=m.people, p=p)
                 when = rng.uniform(lo, hi, size=m.people)

@@ -26,7 +26,9 @@ from ..occupancy.world import SimWorld, sim_world
 from .policies import POLICIES, choose, control_s, oracle_predictor, sampled_predictor
 
 #: name -> (time of day, what it adds): the benchmark's three moments of a typical day
-SCENARIOS = {"morning": ("09:20", None), "meeting": ("10:55", "meeting"), "lunch": ("12:05", None)}
+SCENARIOS = {"morning": ("09:20", None), "meeting": ("10:55", "meeting"), "lunch": ("12:05", None),
+             "meeting-on-route": ("10:55", "meeting-on-route")}
+DEFAULT_SCENARIOS = ("morning", "meeting", "lunch")  #: what ``panav simulate`` runs unless told
 depart_within_default_s = 120.0  # [s]
 warm_up_s = 90.0  # [s] people walk this long before the request, so corridors are not empty at its start
 meeting_people = 10  # the "meeting letting out" scenario's head count
@@ -51,7 +53,7 @@ class SimOptions:
     policies: tuple[str, ...] = POLICIES
     runs: int = 20
     seed: int = 0
-    scenarios: tuple[str, ...] = tuple(SCENARIOS)
+    scenarios: tuple[str, ...] = DEFAULT_SCENARIOS
     depart_within_s: float = depart_within_default_s
     max_detour: float = 3.0
     workers: int = 2
@@ -90,10 +92,13 @@ class SimOptions:
 def scenario_occupancy(base: Occupancy, world: SimWorld, name: str, ep: SimEpisode, plan: EpisodeOptions) -> tuple:
     """(request time [s], occupancy) of a scenario: its time of day; "meeting" adds a meeting of
     :data:`meeting_people` in the meeting room nearest the A* path, ending :data:`meeting_ends_after_s` after the
-    request."""
+    request; "meeting-on-route" the same meeting in the room nearest the static privacy path (the one the robot
+    takes unless it chooses otherwise: where leaving later or another way can pay)."""
     t0 = clock(SCENARIOS[name][0])
     occ = base
-    if SCENARIOS[name][1] == "meeting":
+    kind = SCENARIOS[name][1]
+    if kind in ("meeting", "meeting-on-route"):
+        beside = plan.privacy.path_xy if kind == "meeting-on-route" else plan.astar.path_xy
         rooms = [r for r, t in zip(world.rooms, world.types) if t in ("conferenceRoom", "auditorium")
                  and r not in (ep.start, ep.goal)] or [r for r, t in zip(world.rooms, world.types)
                                                        if t == "office" and r not in (ep.start, ep.goal)]
@@ -102,7 +107,7 @@ def scenario_occupancy(base: Occupancy, world: SimWorld, name: str, ep: SimEpiso
                 pts = world.anchors.get(r)
                 if pts is None or not len(pts):
                     return math.inf
-                return float(np.min(np.linalg.norm(plan.astar.path_xy - pts.mean(axis=0), axis=1)))
+                return float(np.min(np.linalg.norm(beside - pts.mean(axis=0), axis=1)))
             room = min(rooms, key=dist)
             occ = base.with_meeting(Meeting(room, t0 - 3000.0, t0 + meeting_ends_after_s, meeting_people,
                                             "letting out"))
