@@ -288,3 +288,24 @@ def test_the_schedule_expects_a_meeting_s_walk_out_at_every_moment_of_it(navigat
     met = np.array([pred.expected(Option(way, length, float(w), "against"))[0] for w in range(10, 82, 2)])
     assert met.min() > 1.0  # the people walking to office_2 (and beyond) come towards it all along
     assert np.abs(np.diff(met)).max() <= 0.25 * met.mean()  # no jump as the departure moves by 2 s
+
+
+def test_the_meeting_on_route_scenario_lets_the_meeting_out_beside_the_robot_s_own_way(navigator_parts):
+    from panav.occupancy import bundle_rooms, typical_day
+    from panav.simulation import SimOptions
+    from panav.simulation.runner import SimEpisode, scenario_occupancy
+
+    b, world, plan = navigator_parts
+    base = typical_day(bundle_rooms(b), seed=0)
+    ep = SimEpisode("office_1", "WC_1")
+    t0, occ = scenario_occupancy(base, world, "meeting-on-route", ep, plan)
+    added = [m for m in occ.meetings if m.end_s == t0 + 15.0]
+    assert len(added) == 1 and added[0].people == 10
+    rooms = [r for r, t in zip(world.rooms, world.types) if t in ("conferenceRoom", "auditorium")]
+
+    def gap(r, path):
+        return float(np.min(np.linalg.norm(path - world.anchors[r].mean(axis=0), axis=1)))
+
+    assert gap(added[0].room, plan.privacy.path_xy) == min(gap(r, plan.privacy.path_xy) for r in rooms)
+    assert SimOptions().scenarios == ("morning", "meeting", "lunch")  # panav simulate's default three
+    SimOptions(scenarios=("meeting-on-route",)).validate()
