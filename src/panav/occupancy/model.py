@@ -20,7 +20,6 @@ people in a room at a time.
 from __future__ import annotations
 
 import math
-
 import re
 from dataclasses import dataclass, field, replace
 
