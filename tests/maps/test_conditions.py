@@ -174,3 +174,32 @@ def test_shading_is_array_in_array_out():
     assert out.shape == (20, 30, 3) and out.dtype == np.uint8
     assert (out[:, :5] == 0).all()
     assert out[2, 7].mean() > out[10, 15].mean() > out[2, 24].mean()
+
+
+def test_the_floor_fit_does_not_depend_on_the_order_of_the_points():
+    """Property (hypothesis): the floor plane, its columns and their inliers are the same whatever order a file
+    holds its points in, ties of equal heights included (the fit sorts each column by height)."""
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+
+    from panav.maps.level import fit_floor_plane
+
+    @settings(max_examples=12, deadline=None, derandomize=True)
+    @given(seed=st.integers(0, 2 ** 31 - 1), tilt=st.floats(-0.03, 0.03), rounded=st.booleans())
+    def check(seed, tilt, rounded):
+        rng = np.random.default_rng(seed)
+        n = 30_000
+        xy = rng.uniform(0.0, 18.0, (n, 2))
+        z = tilt * xy[:, 0] + rng.normal(0.0, 0.004, n)  # the floor
+        top = rng.random(n) < 0.3
+        z[top] += rng.uniform(0.4, 2.8, int(top.sum()))  # furniture, walls and a ceiling above it
+        if rounded:
+            z = np.round(z, 2)  # a file that stores cm: many equal heights in a column
+        xyz = np.column_stack([xy, z])
+        a = fit_floor_plane(xyz)
+        b = fit_floor_plane(xyz[rng.permutation(n)])
+        assert np.allclose(a[0], b[0], atol=1e-12) and a[1] == pytest.approx(b[1], abs=1e-12)
+        assert np.array_equal(a[2], b[2]) and np.array_equal(a[3], b[3])
+        assert abs(a[0][0] - tilt) < 0.002  # and the tilt is found
+
+    check()
