@@ -336,6 +336,18 @@ def _variety_case(args) -> list[dict]:
     return rows
 
 
+def _every_archetype(case) -> list[dict]:
+    """``case((archetype, seed, folder))``'s rows for every archetype and seed of :data:`VARIETY_SEEDS`, two
+    processes at a time (each builds its floor)."""
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    with tempfile.TemporaryDirectory() as td:
+        jobs = [(a, s, td) for a in ("double-loaded", "core", "wings", "ring") for s in VARIETY_SEEDS]
+        with ProcessPoolExecutor(2, mp_context=mp.get_context("spawn")) as pool:
+            return [r for part in pool.map(case, jobs) for r in part]
+
+
 TWO_ANGLES_DEG = (36.0, 72.0)  # [deg] the second floor's walls to the grid (a pentagonal plan's two families)
 TWO_ANGLES_RES = 0.05  # [m]
 
@@ -374,13 +386,7 @@ def bench_two_wall_angles() -> list[Result]:
     archetype's robot map along the grid beside the same floor's map at 36 or 72 deg, segmented as one map with the
     defaults. Rows: the map at 72 deg alone (the variety benchmark has 0 and 36 deg), and both together against the
     mean of each alone: one angle must not cost the other's rooms."""
-    import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor
-
-    with tempfile.TemporaryDirectory() as td:
-        jobs = [(a, s, td) for a in ("double-loaded", "core", "wings", "ring") for s in VARIETY_SEEDS]
-        with ProcessPoolExecutor(2, mp_context=mp.get_context("spawn")) as pool:
-            rows = [r for part in pool.map(_two_angles_case, jobs) for r in part]
+    rows = _every_archetype(_two_angles_case)
     lines = ["| second floor's walls | alone, 0 deg | alone, at the angle | both in one map | recall | precision |",
              "|---|---:|---:|---:|---:|---:|"]
     out = []
@@ -395,9 +401,10 @@ def bench_two_wall_angles() -> list[Result]:
                           "the mean alone", loss, "", ">= -0.02", loss >= -0.02,
                           details={"rows": sub, "table_md": "\n".join(lines)} if yaw == TWO_ANGLES_DEG[-1] else
                           {"rows": sub}))
-    a72 = float(np.mean([r["alone_iou50"] for r in rows if r["yaw_deg"] == 72.0]))
-    out.append(Result(31, "synthetic robot maps at 72 deg to the grid: rooms at IoU >= 0.5", round(a72, 4), "",
-                      ">= 0.90", a72 >= 0.90))
+    steep = TWO_ANGLES_DEG[-1]
+    a = float(np.mean([r["alone_iou50"] for r in rows if r["yaw_deg"] == steep]))
+    out.append(Result(31, f"synthetic robot maps at {steep:g} deg to the grid: rooms at IoU >= 0.5", round(a, 4), "",
+                      ">= 0.90", a >= 0.90))
     return out
 
 
@@ -407,13 +414,7 @@ def bench_robot_map_variety() -> list[Result]:
     the defaults and scored as ipa scores against the floors' rooms, each floor's corridors as one region on both
     sides (as ipa's ground truth draws them). Reported apart from the six development maps (target there: rooms at
     IoU >= 0.5 >= 0.90)."""
-    import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor
-
-    with tempfile.TemporaryDirectory() as td:
-        jobs = [(a, s, td) for a in ("double-loaded", "core", "wings", "ring") for s in VARIETY_SEEDS]
-        with ProcessPoolExecutor(2, mp_context=mp.get_context("spawn")) as pool:
-            rows = [r for part in pool.map(_variety_case, jobs) for r in part]
+    rows = _every_archetype(_variety_case)
     lines = ["| walls to the grid | cells | recall | precision | rooms at IoU >= 0.5 | worst case (IoU >= 0.5) |",
              "|---|---|---:|---:|---:|---|"]
     for yaw in VARIETY_YAWS_DEG:

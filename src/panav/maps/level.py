@@ -130,7 +130,7 @@ def _columns(xyz: np.ndarray, cell: float) -> np.ndarray:
     W = int(ij[:, 0].max()) + 1
     key = ij[:, 1] * W + ij[:, 0]
     z = xyz[:, 2]
-    zr = float(np.ptp(z)) if len(z) else 0.0
+    zr = float(np.ptp(z))
     # one argsort of column + z scaled into [0, 1): by column, then by height within it (a lexsort's order, ties
     # aside, in a third of its time); exact while the keys leave float64 bits for z, else the lexsort
     order = np.argsort(key + (z - z.min()) / (zr * 1.000001 + 1e-12)) if key.max(initial=0) < 2 ** 20 else \
