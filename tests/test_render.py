@@ -60,3 +60,26 @@ def test_pareto_marks_the_detour_budget():
     green = (np.abs(lined.astype(int) - [31, 122, 77]).sum(axis=2) < 60)  # the budget line's colour
     assert plain.shape == lined.shape and green.sum() > 100
     assert (np.abs(plain - [31, 122, 77]).sum(axis=2) < 60).sum() < green.sum() / 10
+
+
+def test_a_drawn_picture_as_a_palette_png_keeps_the_drawing_s_colours_and_is_close_elsewhere(small_maps):
+    import io
+
+    from PIL import Image
+
+    H, W = small_maps.traversable.shape
+    cells = np.column_stack([np.full(W // 2, H // 2), np.arange(W // 4, W // 4 + W // 2)])  # a line across the floor
+    img = render.candidate_image(small_maps, cells, label="path_0")
+    rgb = render.encode(img, "png")
+    pal = render.encode(img, "png", palette=True)
+    assert len(pal) < 0.6 * len(rgb)
+    back = Image.open(io.BytesIO(pal))
+    assert back.mode == "P"
+    got = np.asarray(back.convert("RGB")).astype(int)
+    assert got.shape == img.shape
+    for ink in render.INK_RGB:  # every pixel of a drawing colour keeps it exactly
+        where = (img == ink).all(axis=2)
+        if where.any():
+            assert (got[where] == ink).all(), ink
+    assert np.abs(got - img.astype(int)).mean() < 4.0  # the top view's speckle: a few levels at most on average
+    assert np.abs(got - img.astype(int)).max() < 80

@@ -43,9 +43,9 @@ def room_palette(n: int) -> np.ndarray:
 def top_view_image(maps) -> np.ndarray:
     """The top-view colour map; unobserved cells white (those the top view leaves black: a robot map's own
     unknown shade stays as it is)."""
-    img = maps.top_view.copy()
-    img[np.isnan(maps.height) & ~maps.top_view.any(axis=2)] = UNOBSERVED_RGB
-    return img
+    tv = maps.top_view
+    black = ((tv[..., 0] | tv[..., 1] | tv[..., 2]) == 0) & np.isnan(maps.height)  # planes or-ed: faster than any()
+    return tv + black[..., None] * np.asarray(UNOBSERVED_RGB, np.uint8)  # a black cell plus the colour is the colour
 
 
 def traversable_image(maps) -> np.ndarray:
@@ -107,11 +107,42 @@ def fit(img: np.ndarray, max_side: int = max_side_default) -> Image.Image:
     return pil
 
 
-def save_png(img: np.ndarray, path: str | os.PathLike, *, max_side: int = max_side_default) -> Path:
-    """Save an image as PNG (atomically), scaled so its long side is <= ``max_side`` px."""
+palette_colours = 256  # a drawn picture's palette (a candidate's, the overview's, a replay's)
+
+
+def _palette(pil: Image.Image) -> Image.Image:
+    """``pil`` (RGB) as a palette image: every pixel of one of the drawing's own colours (:data:`INK_RGB`: paths,
+    markers, white, black) keeps it exactly, the rest takes the nearest of an octree's colours (the palette's
+    remaining entries, no dithering). The top view's speckle is what it loses (a mean of about 3 levels); the PNG
+    is about 3x smaller and 2x faster to write than the RGB one."""
+    ink = np.unique(np.asarray(INK_RGB, np.uint32) @ np.asarray([1 << 16, 1 << 8, 1], np.uint32))  # packed, sorted
+    n = palette_colours - len(ink)
+    q = pil.quantize(n, method=Image.Quantize.FASTOCTREE, dither=Image.Dither.NONE)
+    idx = np.array(q, np.uint8)
+    rgb = np.asarray(pil)
+    key = (rgb[..., 0].astype(np.uint32) << 16) | (rgb[..., 1].astype(np.uint32) << 8) | rgb[..., 2]
+    hit = np.isin(key, ink)
+    idx[hit] = n + np.searchsorted(ink, key[hit])
+    pal = list(q.getpalette()[:3 * n]) + [0] * max(0, 3 * n - len(q.getpalette()))
+    pal += [int(v) for k in ink for v in ((k >> 16) & 255, (k >> 8) & 255, k & 255)]
+    out = Image.fromarray(idx, mode="P")
+    out.putpalette(pal)
+    return out
+
+
+def _png(pil: Image.Image, target, palette: bool) -> None:
+    if palette and pil.mode == "RGB":
+        pil = _palette(pil)
+    pil.save(target, format="PNG", compress_level=PNG_LEVEL)
+
+
+def save_png(img: np.ndarray, path: str | os.PathLike, *, max_side: int = max_side_default,
+             palette: bool = False) -> Path:
+    """Save an image as PNG (atomically), scaled so its long side is <= ``max_side`` px; ``palette``: as a
+    256-colour palette PNG (:func:`_palette`; for drawn pictures, never for a map layer)."""
     path = Path(path)
     with atomic_path(path) as tmp:
-        fit(img, max_side).save(tmp, format="PNG", compress_level=PNG_LEVEL)
+        _png(fit(img, max_side), tmp, palette)
     return path
 
 
@@ -121,6 +152,8 @@ GOAL_RGB = (30, 80, 230)  # blue square
 #: distinct colours of the overview's candidates: no green or blue, the start's and goal's colours
 CANDIDATE_RGB = [(220, 20, 20), (230, 140, 0), (150, 40, 190), (200, 60, 140), (120, 120, 0), (90, 60, 30),
                  (0, 0, 0), (250, 90, 70), (170, 110, 60), (110, 60, 130)]
+#: the colours a drawn picture's palette keeps exact
+INK_RGB = [UNOBSERVED_RGB, BLOCKED_RGB, (0, 0, 0), PATH_RGB, START_RGB, GOAL_RGB, *CANDIDATE_RGB]
 jpeg_quality_default = 80  # VLM payloads: sharp paths and labels at a sixth of the PNG's bytes
 
 
@@ -265,12 +298,31 @@ def candidate_image(maps, cells: np.ndarray, *, label: str, start_cell=None, goa
     -------
     ndarray of uint8, shape (h, w, 3)
     """
+    return next(candidate_images(maps, [(cells, label)], start_cell=start_cell, goal_cell=goal_cell, color=color,
+                                 room_labels=room_labels, max_side=max_side))
+
+
+def candidate_images(maps, items, *, start_cell=None, goal_cell=None, color=PATH_RGB, room_labels: bool = True,
+                     max_side: int = max_side_default):
+    """:func:`candidate_image` of every (cells, label) of ``items``, one at a time (a generator of uint8
+    (h, w, 3) arrays); the labelled top view under them is drawn once for the candidates that share their start
+    and goal cells."""
+    bases: dict = {}
+    for cells, label in items:
+        yield _candidate(maps, cells, label, start_cell, goal_cell, color, room_labels, max_side, bases)
+
+
+def _candidate(maps, cells, label, start_cell, goal_cell, color, room_labels, max_side, bases) -> np.ndarray:
     if len(cells):
         start_cell = start_cell if start_cell is not None else cells[0]
         goal_cell = goal_cell if goal_cell is not None else cells[-1]
     long0 = max_side  # the fitted map's long side [px], at most max_side
-    pil, s = _scaled_base(maps, max_side, room_labels, clear_of=(start_cell, goal_cell),
-                          clear_px=2.5 * max(3, round(long0 / 220)))
+    key = tuple(None if c is None else (int(c[0]), int(c[1])) for c in (start_cell, goal_cell))
+    if key not in bases:
+        bases[key] = _scaled_base(maps, max_side, room_labels, clear_of=(start_cell, goal_cell),
+                                  clear_px=2.5 * max(3, round(long0 / 220)))
+    base, s = bases[key]
+    pil = base.copy()
     d = ImageDraw.Draw(pil)
     long = max(pil.size)
     width = max(3, round(long / 220))
@@ -323,11 +375,14 @@ def overview_image(maps, paths, *, room_labels: bool = True, max_side: int = max
     return np.asarray(pil)
 
 
-def encode(img: np.ndarray, fmt: str = "png", *, quality: int = jpeg_quality_default) -> bytes:
-    """PNG or JPEG bytes of an image."""
+def encode(img: np.ndarray, fmt: str = "png", *, quality: int = jpeg_quality_default,
+           palette: bool = False) -> bytes:
+    """PNG or JPEG bytes of an image; ``palette``: a PNG as a 256-colour palette PNG (see :func:`save_png`)."""
     buf = io.BytesIO()
-    Image.fromarray(img).save(buf, format="PNG" if fmt == "png" else "JPEG",
-                              **({"compress_level": PNG_LEVEL} if fmt == "png" else {"quality": quality}))
+    if fmt == "png":
+        _png(Image.fromarray(img), buf, palette)
+    else:
+        Image.fromarray(img).save(buf, format="JPEG", quality=quality)
     return buf.getvalue()
 
 
@@ -351,10 +406,11 @@ def save_plan_pictures(plan, maps, outdir, *, max_side: int = max_side_default, 
         else:
             label = f"path_{c.id}" if c.kind == "route" else f"path_{c.id} ({c.kind})"
             img = candidate_image(maps, c.path.cells, label=label, room_labels=room_labels, max_side=max_side)
-            written.append(save_png(img, target, max_side=max_side))
+            written.append(save_png(img, target, max_side=max_side, palette=True))
     items = [(f"path_{c.id}" + ("" if c.kind == "route" else f" ({c.kind})"), c.path.cells,
               f"{c.path.length_m:.1f} m via {', '.join(c.rooms[1:-1]) or 'direct'}") for c in plan.candidates]
-    written.append(save_png(overview_image(maps, items, max_side=max_side), outdir / "overview.png", max_side=max_side))
+    written.append(save_png(overview_image(maps, items, max_side=max_side), outdir / "overview.png", max_side=max_side,
+                            palette=True))
     keep = {p.name for p in written}
     for old in outdir.glob("candidate_*.png"):
         if old.name not in keep:

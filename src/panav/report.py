@@ -37,7 +37,7 @@ def _encode_layer(img: np.ndarray, fmt: str) -> bytes:
     pil = render.fit(img, layer_max_px)
     buf = io.BytesIO()
     if fmt == "png":
-        pil.save(buf, format="PNG", compress_level=6)
+        pil.save(buf, format="PNG", compress_level=render.PNG_LEVEL)
     else:
         pil.convert("RGB").save(buf, format="JPEG", quality=82)
     return buf.getvalue()

@@ -118,10 +118,10 @@ class CandidatePictures:
 def candidate_pictures(plan: Plan, bundle: MapBundle, opts: PlanOptions) -> CandidatePictures:
     """Draw every candidate route once and encode it for the VLM and for the disk."""
     payload, png = [], []
-    for c in plan.routes:
-        img = render.candidate_image(bundle.maps, c.path.cells, label=f"path_{c.id}", room_labels=opts.room_labels,
-                                     max_side=opts.max_image_px)
-        png.append(render.encode(img, "png"))
+    images = render.candidate_images(bundle.maps, [(c.path.cells, f"path_{c.id}") for c in plan.routes],
+                                     room_labels=opts.room_labels, max_side=opts.max_image_px)
+    for img in images:
+        png.append(render.encode(img, "png", palette=True))
         payload.append(png[-1] if opts.image_format == "png" else render.encode(img, "jpeg"))
     return CandidatePictures(payload, "image/png" if opts.image_format == "png" else "image/jpeg", png)
 
