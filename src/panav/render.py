@@ -464,7 +464,7 @@ def _figure(size_in: tuple[float, float]):
 def _png_of(fig) -> bytes:
     fig.tight_layout()
     buf = io.BytesIO()
-    fig.savefig(buf, format="png")
+    fig.savefig(buf, format="png", pil_kwargs={"compress_level": PNG_LEVEL})
     return buf.getvalue()
 
 

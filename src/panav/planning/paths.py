@@ -228,14 +228,16 @@ class PathPlanner:
     def _endpoints(self, allowed, first_mask, last_mask, start_rc, goal_rc):
         """Start/goal cells: the centres if possible, else the nearest cells of their rooms
         that lie in a connected piece of ``allowed`` holding both ends (None if none does)."""
-        labels, _ = ndimage.label(allowed, structure=np.ones((3, 3), bool))
-        common = np.intersect1d(np.unique(labels[first_mask]), np.unique(labels[last_mask]))
+        labels, n = ndimage.label(allowed, structure=np.ones((3, 3), bool))
+        first, last = labels[first_mask], labels[last_mask]  # row-major, as np.argwhere lists the cells
+        common = np.intersect1d(first, last)
         common = common[common > 0]
         if common.size == 0:
             return None
-        ok = np.isin(labels, common)
-        return (self._nearest(np.argwhere(ok & first_mask), start_rc),
-                self._nearest(np.argwhere(ok & last_mask), goal_rc))
+        ok = np.zeros(n + 1, bool)  # a lookup of the pieces holding both ends
+        ok[common] = True
+        return (self._nearest(np.argwhere(first_mask)[ok[first]], start_rc),
+                self._nearest(np.argwhere(last_mask)[ok[last]], goal_rc))
 
     def realise(self, rooms: tuple[str, ...]) -> MetricPath:
         """Realise a room route (start room first) as a metric path.
