@@ -10,11 +10,11 @@ policy meets the same people in a run.
 
 Rows: per archetype and scenario, each policy's mean encounters, exposure, travel time (95 % intervals in
 the details) and the ratios the issue's targets name: replan / privacy-path encounters (<= 0.5) at <= 1.25x
-its travel time; timed / privacy-path in the two meeting scenarios (<= 0.7); privacy-path / shortest (<= 0.7, or
-the row says where it is not). Where the reference has no encounter at all the ratio is undefined and the
-row says so. Speed: a 10-minute segment with 60 walkers on the largest floor (<= 10 s), and one
-``Navigator.next_waypoints`` update (<= 0.2 s), each against the time of one people-only segment of 60 s
-(the baseline in the same run).
+its travel time, with whether the oracle (the simulated future) meets that target itself; timed / privacy-path in
+the two meeting scenarios (<= 0.7); privacy-path / shortest (<= 0.7, or the row says where it is not). Where
+the reference has no encounter at all the ratio is undefined and the row says so. Speed: a 10-minute segment
+with 60 walkers on the largest floor (<= 10 s), and one ``Navigator.next_waypoints`` update (<= 0.2 s), each
+against the time of one people-only segment of 60 s (the baseline in the same run).
 """
 from __future__ import annotations
 
@@ -76,9 +76,14 @@ def bench_dynamic() -> list[Result]:
             r = _ratio(rp["encounters"], pp["encounters"])
             t = _ratio(rp["travel_time_s"], pp["travel_time_s"])
             ok = (r is None and rp["encounters"] == 0) or (r is not None and r <= 0.5)
+            orc = rows[(a, sc, "oracle")]  # the bound: does even the simulated future reach the target here?
+            o, ot = _ratio(orc["encounters"], pp["encounters"]), _ratio(orc["travel_time_s"], pp["travel_time_s"])
             out.append(Result(33, f"dynamic {a} {sc}: replan / privacy-path encounters", r if r is not None else 0.0,
                               "x", "<= 0.50 at <= 1.25x travel time", bool(ok and t is not None and t <= 1.25),
-                              details={"time_ratio": t, "undefined": r is None, "policies": d}))
+                              details={"time_ratio": t, "undefined": r is None, "policies": d,
+                                       "oracle_ratio": o, "oracle_time_ratio": ot,
+                                       "oracle_meets_target": bool(o is not None and o <= 0.5 and ot is not None
+                                                                   and ot <= 1.25)}))
             s = _ratio(pp["encounters"], sh["encounters"])
             out.append(Result(33, f"dynamic {a} {sc}: privacy-path / shortest encounters", s if s is not None else 0.0,
                               "x", "<= 0.70 (or said)", s is None and pp["encounters"] == 0 or (s is not None and s <= 0.7),
