@@ -20,6 +20,7 @@ from importlib import resources
 from pathlib import Path
 
 import numpy as np
+from PIL import Image
 
 from . import render
 from ._io import to_json, write_text_atomic
@@ -54,6 +55,21 @@ def _data_uri(img: np.ndarray, fmt: str) -> str:
 def field_png(values: np.ndarray, mask: np.ndarray) -> bytes:
     """A field (values in [0, 1]; float (H, W)) as a page layer: inferno colours, transparent outside ``mask``."""
     return _encode_layer(_field_image(values, mask, "inferno"), "png")
+
+
+def _indexed_layer(index: np.ndarray, colours: np.ndarray, alpha: np.ndarray) -> str:
+    """A page layer of few colours as a palette PNG's data URI: ``index`` (uint8 (H, W)) into ``colours``
+    (uint8 (n, 3), n <= 256) with each colour's ``alpha`` (n,). Exact colours, scaled by nearest cell (a room's
+    edge is not blended into its neighbour's), and about 4x faster to write than the RGBA picture."""
+    pil = Image.fromarray(np.ascontiguousarray(index, np.uint8)).convert("P")  # grey k is index k
+    long = max(pil.size)
+    if long > layer_max_px:
+        k = layer_max_px / long
+        pil = pil.resize((max(1, round(pil.size[0] * k)), max(1, round(pil.size[1] * k))), Image.Resampling.NEAREST)
+    pil.putpalette(np.asarray(colours, np.uint8).ravel().tolist())
+    buf = io.BytesIO()
+    pil.save(buf, format="PNG", compress_level=render.PNG_LEVEL, transparency=bytes(int(a) for a in alpha))
+    return _uri(buf.getvalue(), "image/png")
 
 
 def _rgba(rgb: np.ndarray, alpha: np.ndarray) -> np.ndarray:
@@ -114,14 +130,18 @@ def area_data(maps, *, frame_offset_m=None, alignment: dict | None = None, segme
     extent = [x0, y0, x0 + W * g.resolution, y0 + H * g.resolution]
     pal = render.room_palette(len(maps.rooms))
     has = maps.room_id >= 0
-    rooms_rgb = np.zeros((H, W, 3), np.uint8)
-    rooms_rgb[has] = pal[maps.room_id[has]]
-    trav = np.where(maps.traversable[..., None], np.uint8(255), np.uint8(40)).repeat(3, axis=2)
+    if len(maps.rooms) < 256:  # index 0: no room (transparent), room k: k + 1
+        rooms_src = _indexed_layer(np.where(has, maps.room_id + 1, 0).astype(np.uint8),
+                                   np.vstack([np.zeros((1, 3), np.uint8), pal]), [0] + [150] * len(maps.rooms))
+    else:
+        rooms_rgb = np.zeros((H, W, 3), np.uint8)
+        rooms_rgb[has] = pal[maps.room_id[has]]
+        rooms_src = _data_uri(_rgba(rooms_rgb, np.where(has, 150, 0)), "png")
+    trav_src = _indexed_layer(maps.traversable.astype(np.uint8), np.array([[40, 40, 40], [255, 255, 255]], np.uint8),
+                              [170, 170])
     layers = [{"id": "top", "name": "top view", "src": _data_uri(render.top_view_image(maps), "jpeg"), "on": True},
-              {"id": "rooms", "name": "rooms", "src": _data_uri(_rgba(rooms_rgb, np.where(has, 150, 0)), "png"),
-               "on": False},
-              {"id": "trav", "name": "traversability", "src": _data_uri(_rgba(trav, np.full((H, W), 170)), "png"),
-               "on": False}]
+              {"id": "rooms", "name": "rooms", "src": rooms_src, "on": False},
+              {"id": "trav", "name": "traversability", "src": trav_src, "on": False}]
     robot = robot_map_layer(maps, alignment, frame_offset_m=frame_offset_m)
     if robot is not None:
         layers.append({"id": "robot", "name": "robot map (aligned)", "src": _data_uri(robot, "png"), "on": False})
