@@ -106,12 +106,12 @@ class Storeys:
         return lo, hi
 
 
-def _sample(scene: Scene, size: int = fit_sample) -> np.ndarray:
-    """A strided sample of about ``size`` of the scene's points (float64 (M, 3) [m]) within the building's bulk:
-    x and y within their 0.05 %-99.95 % quantiles grown by max(5 m, 10 %), as the maps take them, z within its
-    bulk (:func:`panav.maps.grid.height_bulk`): a few far points size no grid here either."""
+def _sample(scene: Scene) -> np.ndarray:
+    """A strided sample of the scene's points (float64 (M, 3) [m]) within the building's bulk: x and y within
+    their 0.05 %-99.95 % quantiles grown by max(5 m, 10 %), as the maps take them, z within its bulk
+    (:func:`panav.maps.grid.height_bulk`): a few far points size no grid here either."""
     n = scene.n_points
-    step = max(1, n // size)
+    step = max(1, n // fit_sample)
     xyz = np.concatenate([r.points[::step] for r in scene.rooms]).astype(np.float64)
     if len(xyz) == 0:
         return xyz
@@ -264,7 +264,7 @@ def orient_scene(scene: Scene) -> tuple[Scene, Orientation]:
 
     Returns the scene unchanged (the same object) when z is up already.
     """
-    pts = _sample(scene, up_sample * 10)  # ten times the points that vote: enough for the bulk quantiles
+    pts = _sample(scene)  # the fit's 2 M points, not fewer: at 300 k a two-storey scan (seed 3) was turned over
     rng = np.random.default_rng(0)
     xyz = pts[rng.choice(len(pts), min(up_sample, len(pts)), replace=False)] if len(pts) > up_sample else pts
     R = np.eye(3)
