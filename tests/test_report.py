@@ -170,3 +170,30 @@ def test_user_text_is_never_markup(small_mapdir, tmp_path):
     text = (out / "report.html").read_text()
     assert "<img src=x" not in text
     assert _data(text)["episodes"][0]["instruction"] == evil
+
+
+def test_the_rooms_and_traversability_layers_keep_their_exact_colours(small_maps):
+    import base64
+    import io
+
+    from scipy import ndimage
+
+    from panav import render, report
+
+    layers = {L["id"]: L for L in report.area_data(small_maps)["layers"]}
+
+    def rgba(layer_id):
+        im = Image.open(io.BytesIO(base64.b64decode(layers[layer_id]["src"].split(",", 1)[1])))
+        assert im.mode == "P"
+        return np.asarray(im.convert("RGBA")).astype(int)
+
+    rooms, trav = rgba("rooms"), rgba("trav")
+    H, W = small_maps.room_id.shape
+    k = rooms.shape[1] / W  # [px per cell]
+    pal = render.room_palette(len(small_maps.rooms)).astype(int)
+    for r in small_maps.rooms:  # each room's deepest cell: its own colour at alpha 150, never a blend
+        depth = ndimage.distance_transform_edt(small_maps.room_id == r.id)
+        y, x = np.unravel_index(depth.argmax(), depth.shape)
+        assert list(rooms[int(y * k), int(x * k)]) == [*pal[r.id], 150], r.name
+    assert set(np.unique(rooms[..., 3])) <= {0, 150}
+    assert {tuple(v) for v in np.unique(trav.reshape(-1, 4), axis=0)} <= {(40, 40, 40, 170), (255, 255, 255, 170)}

@@ -112,9 +112,9 @@ palette_colours = 256  # a drawn picture's palette (a candidate's, the overview'
 
 def _palette(pil: Image.Image) -> Image.Image:
     """``pil`` (RGB) as a palette image: every pixel of one of the drawing's own colours (:data:`INK_RGB`: paths,
-    markers, white, black) keeps it exactly, the rest takes the nearest of an octree's colours (the palette's
-    remaining entries, no dithering). The top view's speckle is what it loses (a mean of about 3 levels); the PNG
-    is about 3x smaller and 2x faster to write than the RGB one."""
+    markers, white, black) keeps it exactly, the rest takes its octree bucket's colour (the palette's remaining
+    entries, no dithering). The top view's speckle is what it loses (a mean of about 3 levels); the PNG is about 3x
+    smaller and 1.5x faster to write than the RGB one."""
     ink = np.unique(np.asarray(INK_RGB, np.uint32) @ np.asarray([1 << 16, 1 << 8, 1], np.uint32))  # packed, sorted
     n = palette_colours - len(ink)
     q = pil.quantize(n, method=Image.Quantize.FASTOCTREE, dither=Image.Dither.NONE)
