@@ -15,6 +15,9 @@ the two meeting scenarios (<= 0.7); privacy-path / shortest (<= 0.7, or the row 
 the reference has no encounter at all the ratio is undefined and the row says so. Speed: a 10-minute segment
 with 60 walkers on the largest floor (<= 10 s), and one ``Navigator.next_waypoints`` update (<= 0.2 s), each
 against the time of one people-only segment of 60 s (the baseline in the same run).
+
+``bench_schedule_calibration``: what the schedule expects of privacy-path leaving now and after each wait,
+against the mean of :data:`CALIBRATION_FUTURES` people-only simulated futures per episode (meeting-on-route).
 """
 from __future__ import annotations
 
@@ -36,15 +39,11 @@ SCENARIO_NAMES = ("morning", "meeting", "lunch", "meeting-on-route")
 
 
 def _floor(archetype: str, root: Path):
-    from panav.pipeline import build_bundle, write_bundle
-    from panav.synth import synthesize
     from panav.evaluation import load_episodes
     from panav.maps import load_bundle
 
-    w = synthesize(root / archetype, preset=PRESET, archetype=archetype, seed=SEED, spacing_m=SPACING_M)
-    write_bundle(build_bundle(w["s3dis"]), root / archetype / "maps" / "Area_1")
-    eps = load_episodes(w["episodes"])[0]
-    return load_bundle(root / archetype / "maps" / "Area_1"), eps
+    f = _floor_files(archetype, root)
+    return load_bundle(f["maps"]), load_episodes(f["episodes"])[0]
 
 
 def _ratio(a: float, b: float):
@@ -144,4 +143,98 @@ def _speed(bundles: dict, per: dict) -> dict:
             "update_median_s": round(float(np.median(upd)), 4)}
 
 
-BENCHES = [bench_dynamic]
+CALIBRATION_FUTURES = 60  # simulated futures per episode: 20 runs could not rank the waits (see the docs)
+CALIBRATION_SCENARIO = "meeting-on-route"  # the meeting beside the robot's own way: where the waits differ most
+
+
+def _calibrate(job) -> dict:
+    """One episode's schedule against simulated futures: for privacy-path leaving now and after each wait, the
+    encounters the schedule expects and their mean [95 % half-width] over people-only futures of the same floor
+    (each future scores every wait, as the oracle scores its options)."""
+    import warnings
+
+    warnings.simplefilter("ignore")
+    from panav.evaluation import load_episodes
+    from panav.live import LiveOptions, Predictor, plan_options, prediction_horizon_s, with_waits
+    from panav.maps import load_bundle
+    from panav.occupancy import bundle_rooms, sim_world, typical_day
+    from panav.simulation import SimEpisode, simulate_segment
+    from panav.simulation.policies import oracle_predictor
+    from panav.simulation.runner import scenario_occupancy, warm_up_s
+
+    archetype, mapdir, episodes, k = job
+    b = load_bundle(mapdir)
+    e = load_episodes(episodes)[0][k]
+    ep = SimEpisode(e.start, e.goal, e.instruction)
+    w = sim_world(b)
+    live = LiveOptions()
+    plan = plan_options(b, ep.start, ep.goal, instruction=ep.instruction, max_detour=live.max_detour)
+    t0, occ = scenario_occupancy(typical_day(bundle_rooms(b), seed=0), w, CALIBRATION_SCENARIO, ep, plan)
+    horizon = prediction_horizon_s(plan, live)
+    options = with_waits([plan.privacy], live.depart_within_s)
+    schedule = Predictor.from_schedule(w, occ, t0, horizon, exclude=(ep.start, ep.goal))
+    seen = np.zeros((CALIBRATION_FUTURES, len(options)))
+    for i in range(CALIBRATION_FUTURES):  # loop over futures: each a JuPedSim run of a few seconds
+        seed = 1000 + i  # not the dynamic benchmark's run seeds
+        fut = simulate_segment(w, occ.trips(t0 - warm_up_s, t0 + horizon, seed=seed), occ.seated(t0, seed=seed),
+                               t0_s=t0 - warm_up_s, t_end_s=t0 + horizon, seed=seed)
+        scorer = oracle_predictor(w, fut, t0, exclude=(ep.start, ep.goal))
+        seen[i] = [scorer.expected(o)[0] for o in options]
+    half = 1.96 * seen.std(axis=0, ddof=1) / np.sqrt(len(seen))
+    return {"archetype": archetype, "episode": f"{ep.start} -> {ep.goal}",
+            "waits_s": [o.wait_s for o in options],
+            "schedule": [round(schedule.expected(o)[0], 3) for o in options],
+            "futures": [round(float(v), 3) for v in seen.mean(axis=0)], "futures_ci95": [round(float(v), 3) for v in half]}
+
+
+def bench_schedule_calibration() -> list[Result]:
+    """Issue 33: is what the schedule expects what the simulation gives? Every archetype's three episodes in the
+    meeting-on-route scenario: privacy-path leaving now and after 30-120 s, the schedule's expected encounters
+    beside the mean of :data:`CALIBRATION_FUTURES` people-only simulated futures. Rows: the mean absolute error,
+    how often the schedule's best wait is the futures' best or within their interval of it, and the encounters the
+    schedule's pick meets in the futures against leaving now (what timing saves when the schedule chooses)."""
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    t = time.perf_counter()
+    with tempfile.TemporaryDirectory() as tmp:
+        root = Path(tmp)
+        jobs = []
+        for a in ARCHETYPES:
+            w = _floor_files(a, root)
+            jobs += [(a, w["maps"], w["episodes"], k) for k in range(3)]
+        with ProcessPoolExecutor(2, mp_context=mp.get_context("spawn")) as pool:
+            rows = list(pool.map(_calibrate, jobs))
+    err, agree, saved = [], 0, []
+    for r in rows:
+        s, f, h = np.asarray(r["schedule"]), np.asarray(r["futures"]), np.asarray(r["futures_ci95"])
+        err.append(float(np.abs(s - f).mean()))
+        pick, best = int(np.argmin(s)), int(np.argmin(f))
+        r["schedule_pick_wait_s"], r["futures_best_wait_s"] = r["waits_s"][pick], r["waits_s"][best]
+        agree += bool(f[pick] - f[best] <= h[pick] + h[best])
+        saved.append((f[pick], f[0]))
+    pick_sum, now_sum = sum(x for x, _ in saved), sum(y for _, y in saved)
+    details = {"episodes": rows, "futures": CALIBRATION_FUTURES, "scenario": CALIBRATION_SCENARIO,
+               "seconds": round(time.perf_counter() - t, 1)}
+    return [Result(33, "schedule vs simulated futures: mean abs. error of expected encounters", round(float(np.mean(err)), 3),
+                   "encounters", "report", True, details=details),
+            Result(33, "schedule vs simulated futures: its best wait within the futures' interval of theirs",
+                   round(agree / len(rows), 3), "share", "report", True,
+                   details={"episodes": len(rows)}),
+            Result(33, "schedule vs simulated futures: its pick / leaving now, encounters in the futures",
+                   round(pick_sum / now_sum, 3) if now_sum > 0 else 0.0, "x", "report", True,
+                   details={"pick_sum": round(pick_sum, 3), "now_sum": round(now_sum, 3)})]
+
+
+def _floor_files(archetype: str, root: Path) -> dict:
+    """The area3 floor of an archetype built as the dynamic benchmark's: its map folder and episodes file."""
+    from panav.pipeline import build_bundle, write_bundle
+    from panav.synth import synthesize
+
+    w = synthesize(root / archetype, preset=PRESET, archetype=archetype, seed=SEED, spacing_m=SPACING_M)
+    maps = root / archetype / "maps" / "Area_1"
+    write_bundle(build_bundle(w["s3dis"]), maps)
+    return {"maps": str(maps), "episodes": str(w["episodes"])}
+
+
+BENCHES = [bench_dynamic, bench_schedule_calibration]
