@@ -507,7 +507,7 @@ def plan_at(bundle, start: str, goal: str, instruction: str, opts, *, t_s: float
     """
     from dataclasses import replace
 
-    from .pipeline.plan import apply_selector, costmap_for, plan_candidates, selection_input
+    from .pipeline.plan import apply_selector, costmap_for, plan_candidates
     from .selection.registry import get_selector
 
     opts.validate()
@@ -515,10 +515,8 @@ def plan_at(bundle, start: str, goal: str, instruction: str, opts, *, t_s: float
     plan, pics = plan_candidates(bundle, start, goal, instruction, opts, costmap=costmap)
     rec = timed_choice(bundle, plan, t_s=t_s, depart_within_s=depart_within_s, occupancy=occupancy, world=world)
     t = time.perf_counter()
-    timed_opts = replace(opts, context=time_context(rec))
-    inp = selection_input(plan, bundle, pics.payload, pics.mime, timed_opts, backend=backend, cache=cache,
-                          costmap=costmap)
-    chosen = apply_selector(plan, opts.selector, bundle, pics.payload, pics.mime, timed_opts, inp=inp)
+    chosen = apply_selector(plan, opts.selector, bundle, pics.payload, pics.mime,
+                            replace(opts, context=time_context(rec)), backend=backend, cache=cache, costmap=costmap)
     chosen.timings["selection_s"] = time.perf_counter() - t
     rec["selector_choice"] = chosen.selected
     if get_selector(opts.selector).needs_vlm and chosen.selected in {c["id"] for c in rec["candidates"]}:

@@ -115,7 +115,7 @@ def _palette(pil: Image.Image) -> Image.Image:
     markers, white, black) keeps it exactly, the rest takes its octree bucket's colour (the palette's remaining
     entries, no dithering). The top view's speckle is what it loses (a mean of about 3 levels); the PNG is about 3x
     smaller and 1.5x faster to write than the RGB one."""
-    ink = np.unique(np.asarray(INK_RGB, np.uint32) @ np.asarray([1 << 16, 1 << 8, 1], np.uint32))  # packed, sorted
+    ink = _INK_KEYS
     n = palette_colours - len(ink)
     q = pil.quantize(n, method=Image.Quantize.FASTOCTREE, dither=Image.Dither.NONE)
     idx = np.array(q, np.uint8)
@@ -154,6 +154,7 @@ CANDIDATE_RGB = [(220, 20, 20), (230, 140, 0), (150, 40, 190), (200, 60, 140), (
                  (0, 0, 0), (250, 90, 70), (170, 110, 60), (110, 60, 130)]
 #: the colours a drawn picture's palette keeps exact
 INK_RGB = [UNOBSERVED_RGB, BLOCKED_RGB, (0, 0, 0), PATH_RGB, START_RGB, GOAL_RGB, *CANDIDATE_RGB]
+_INK_KEYS = np.unique(np.asarray(INK_RGB, np.uint32) @ np.asarray([1 << 16, 1 << 8, 1], np.uint32))  # packed r, g, b
 jpeg_quality_default = 80  # VLM payloads: sharp paths and labels at a sixth of the PNG's bytes
 
 

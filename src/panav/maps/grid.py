@@ -99,6 +99,13 @@ class Grid:
 max_height_span_m = 1000.0  # [m] the bulk of a scan's heights spans less (a building, not a corrupt file)
 
 
+def distinct(keys: np.ndarray) -> np.ndarray:
+    """The distinct values of an integer array, sorted (int64 (K,)): a sort and a neighbour test, several times
+    faster than ``np.unique`` on millions of keys."""
+    keys = np.sort(np.asarray(keys).ravel())
+    return keys[np.r_[True, keys[1:] != keys[:-1]]] if len(keys) else keys
+
+
 def height_bulk(z: np.ndarray) -> tuple[float, float]:
     """The bulk of heights ``z`` [m]: their 0.05 %-99.95 % quantiles, 1 m more either side (InputError when it
     spans more than :data:`max_height_span_m`: no building's, so no histogram of it is drawn)."""

@@ -29,7 +29,7 @@ import numpy as np
 
 from ..errors import InputError, PanavWarning
 from ..ingest.scene import Scene
-from .grid import height_bulk
+from .grid import distinct, height_bulk
 
 floor_cell_m = 0.5  # [m] side of the columns whose floors the plane is fitted to
 floor_quantile = 0.02  # a column's floor: this quantile of its points' heights (robust to points below the floor)
@@ -460,8 +460,7 @@ def find_storeys(scene: Scene) -> Storeys:
     if ncol * nb >= 2 ** 62:  # too many to key (bin, column) pairs in int64: the columns with a point, numbered densely
         _, col = np.unique(col, return_inverse=True)
         ncol = int(col.max()) + 1
-    keys = np.sort(zb * ncol + col)  # a sort, not np.unique: its hashing is several times slower on millions
-    pairs = keys[np.r_[True, keys[1:] != keys[:-1]]]  # (bin, column) pairs with a point, each once
+    pairs = distinct(zb * ncol + col)  # (bin, column) pairs with a point, each once
     cover = np.bincount(pairs // ncol, minlength=nb).astype(np.float64)  # columns per height bin
     cover = np.maximum(cover, np.r_[cover[1:], 0])  # a layer may straddle two bins
     z0 = float(xyz[:, 2].min())

@@ -39,7 +39,7 @@ import numpy as np
 from scipy import ndimage
 
 from .._lazy import lazy_module
-from .grid import Grid
+from .grid import Grid, distinct
 
 _kernels = lazy_module(__package__ + "._lidar_kernels")  # numba-compiled; imported on first use
 
@@ -348,8 +348,7 @@ def points_per_voxel(points: np.ndarray, *, window_points: int = 2_000_000) -> f
     k = np.floor(np.asarray(win, np.float64) / 0.1).astype(np.int64)
     k -= k.min(axis=0)
     dims = k.max(axis=0) + 1
-    keys = np.sort((k[:, 0] * dims[1] + k[:, 1]) * dims[2] + k[:, 2])  # a sort: np.unique hashes millions slower
-    return len(win) / max(1, 1 + int(np.count_nonzero(keys[1:] != keys[:-1])))
+    return len(win) / max(1, len(distinct((k[:, 0] * dims[1] + k[:, 1]) * dims[2] + k[:, 2])))
 
 
 def is_voxel_filtered(points: np.ndarray) -> bool:

@@ -188,8 +188,8 @@ def make_plan(bundle: MapBundle, start: str, goal: str, instruction: str, opts: 
     costmap = costmap_for(bundle, opts)  # one costmap for the routes and the selectors
     plan, pics = plan_candidates(bundle, start, goal, instruction, opts, costmap=costmap)
     t = time.perf_counter()
-    inp = selection_input(plan, bundle, pics.payload, pics.mime, opts, backend=backend, cache=cache, costmap=costmap)
-    plan = apply_selector(plan, opts.selector, bundle, pics.payload, pics.mime, opts, inp=inp)
+    plan = apply_selector(plan, opts.selector, bundle, pics.payload, pics.mime, opts, backend=backend, cache=cache,
+                          costmap=costmap)
     plan.timings["selection_s"] = time.perf_counter() - t
     return plan, pics
 
@@ -205,9 +205,10 @@ def selection_input(plan: Plan, bundle: MapBundle, images: list[bytes], mime: st
 
 
 def apply_selector(plan: Plan, selector: str, bundle: MapBundle, images: list[bytes], mime: str, opts: PlanOptions, *,
-                   backend=None, cache=None, inp: SelectionInput | None = None) -> Plan:
-    """Run one registered selector; returns a new plan that records its selection (``plan`` is unchanged)."""
-    inp = inp or selection_input(plan, bundle, images, mime, opts, backend=backend, cache=cache)
+                   backend=None, cache=None, inp: SelectionInput | None = None, costmap=None) -> Plan:
+    """Run one registered selector; returns a new plan that records its selection (``plan`` is unchanged).
+    ``costmap``: the one the candidates were planned on (else built again)."""
+    inp = inp or selection_input(plan, bundle, images, mime, opts, backend=backend, cache=cache, costmap=costmap)
     return plan.with_selection(run_selector(selector, inp))
 
 
