@@ -83,3 +83,27 @@ def test_a_drawn_picture_as_a_palette_png_keeps_the_drawing_s_colours_and_is_clo
             assert (got[where] == ink).all(), ink
     assert np.abs(got - img.astype(int)).mean() < 4.0  # the top view's speckle: a few levels at most on average
     assert np.abs(got - img.astype(int)).max() < 80
+
+
+def test_a_field_is_coloured_as_matplotlib_colours_it():
+    from matplotlib import colormaps
+
+    rng = np.random.default_rng(7)
+    values = rng.random((40, 50))
+    values[0, :6] = [0.0, 1.0, 1 - 1e-12, 0.5, -3.0, 7.0]  # the ends, just below 1, outside [0, 1]
+    for dtype in (np.float64, np.float32):
+        v = values.astype(dtype)
+        ref = (colormaps["inferno"](np.clip(v, 0, 1))[..., :3] * 255).astype(np.uint8)
+        assert np.array_equal(render.colour_mapped(v, "inferno"), ref)
+
+
+def test_a_chart_of_large_p_risk_keeps_its_axis_label_inside_the_picture():
+    import io
+
+    from PIL import Image
+
+    png = render.pareto_png([(i, 40.0 + 3 * i, 123456.0 - 9000 * i) for i in range(8)], [0, 1],
+                            {"astar": (40.0, 123456.0), "oracle": (61.0, 60000.0)}, title="a -> b")
+    img = np.asarray(Image.open(io.BytesIO(png)).convert("L"))
+    assert (img[:, :3] > 250).all()  # the picture's left edge is blank: the label and the ticks are not cut
+    assert (img[:, 3:40] < 128).any()  # ... and the y axis's label is there

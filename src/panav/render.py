@@ -419,6 +419,25 @@ def save_plan_pictures(plan, maps, outdir, *, max_side: int = max_side_default, 
     return written
 
 
+def colour_mapped(values: np.ndarray, cmap: str) -> np.ndarray:
+    """A field's values (float (H, W), clipped to [0, 1]) in a matplotlib colour map's colours (uint8 (H, W, 3)).
+
+    The colour map's own lookup (value x takes entry floor(x N), 1.0 the last, as matplotlib does it), on uint8
+    colours: the same picture as colouring the grid in floating point, in a tenth of the time.
+    """
+    lut = _colour_table(cmap)
+    n = len(lut)
+    return lut[np.minimum((np.clip(values, 0, 1) * n).astype(np.intp), n - 1)]
+
+
+@lru_cache(maxsize=4)
+def _colour_table(cmap: str) -> np.ndarray:
+    from matplotlib import colormaps
+
+    cm = colormaps[cmap]
+    return (cm(np.arange(cm.N))[:, :3] * 255).astype(np.uint8)
+
+
 def risk_field_image(G: np.ndarray, domain: np.ndarray, paths, *, chosen=None, labels: bool = True,
                      max_side: int = max_side_default) -> np.ndarray:
     """The risk field (the paper's Fig. 4) with candidate paths and the chosen one.
@@ -427,9 +446,7 @@ def risk_field_image(G: np.ndarray, domain: np.ndarray, paths, *, chosen=None, l
     outside); ``paths``: (label, cells) per candidate, drawn thin in white; ``chosen``:
     (label, cells) drawn thick in cyan, with start and goal marked.
     """
-    from matplotlib import colormaps
-
-    rgb = (colormaps["inferno"](np.clip(G, 0, 1))[..., :3] * 255).astype(np.uint8)
+    rgb = colour_mapped(G, "inferno")
     rgb[~domain] = (90, 90, 90)
     pil = fit(rgb, max_side)
     s = pil.size[1] / G.shape[0]
@@ -462,8 +479,13 @@ def _figure(size_in: tuple[float, float]):
     return fig
 
 
-def _png_of(fig) -> bytes:
-    fig.tight_layout()
+def _png_of(fig, *, margins: tuple[float, float, float, float] | None = None) -> bytes:
+    """The figure as PNG bytes; ``margins`` (left, right, bottom, top as shares of the figure) instead of
+    matplotlib's tight layout, which measures every text twice (half a chart's time)."""
+    if margins is None:
+        fig.tight_layout()
+    else:
+        fig.subplots_adjust(left=margins[0], right=margins[1], bottom=margins[2], top=margins[3])
     buf = io.BytesIO()
     fig.savefig(buf, format="png", pil_kwargs={"compress_level": PNG_LEVEL})
     return buf.getvalue()
@@ -472,13 +494,13 @@ def _png_of(fig) -> bytes:
 def bar_chart_png(areas: list[str], methods: list[str], p_risk: dict, distance: dict) -> bytes:
     """P_risk and distance per method and area, two panels (matplotlib, PNG bytes).
 
-    ``p_risk[area][method]`` and ``distance[area][method]`` are the sums over the area's episodes.
+    ``p_risk[area][method]`` and ``distance[area][method]`` [m] are the sums over the area's episodes.
     """
     fig = _figure((11, 4))
     axes = fig.subplots(1, 2)
     width = 0.8 / max(1, len(methods))
     x = np.arange(len(areas))
-    for ax, data, title in ((axes[0], p_risk, "P_risk (sum over episodes)"), (axes[1], distance, "Distance [cells]")):
+    for ax, data, title in ((axes[0], p_risk, "P_risk (sum over episodes)"), (axes[1], distance, "Distance [m] (sum over episodes)")):
         for i, m in enumerate(methods):
             ax.bar(x + (i - (len(methods) - 1) / 2) * width, [data[a].get(m, np.nan) for a in areas], width, label=m)
         ax.set_xticks(x, areas)
@@ -486,6 +508,16 @@ def bar_chart_png(areas: list[str], methods: list[str], p_risk: dict, distance: 
         ax.grid(axis="y", alpha=0.3)
     axes[0].legend(fontsize=8)
     return _png_of(fig)
+
+
+_PARETO_MARGINS = (0.98, 0.1, 0.94)  # right, bottom, top: room for the x axis's label and the title
+
+
+def _left_margin(fig, ax) -> float:
+    """The left margin (share of the figure's width) the y axis's widest tick label and its label need."""
+    labels = ax.yaxis.get_major_formatter().format_ticks(ax.get_yticks())
+    chars = max((len(t) for t in labels), default=1)
+    return min(0.3, (0.09 * chars + 0.45) / fig.get_figwidth())  # [in] per character at 10 pt, label and pads
 
 
 def pareto_png(points: list[tuple[int, float, float]], front: list[int], marks: dict[str, tuple[float, float]], *,
@@ -527,12 +559,13 @@ def pareto_png(points: list[tuple[int, float, float]], front: list[int], marks: 
     if budget is not None:
         ax.axvline(budget[1], ls=":", lw=1.4, color="#1f7a4d", label=f"detour budget {budget[0]:g}x "
                                                                         f"({budget[1]:.1f} m)", zorder=1)
+    ax.margins(x=0.1)  # the candidates' names stay inside the axes (no tight layout makes room for them)
     ax.set_xlabel("distance [m]")
     ax.set_ylabel("P_risk")
     ax.set_title(title, fontsize=9)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="best")
-    return _png_of(fig)
+    return _png_of(fig, margins=(_left_margin(fig, ax), *_PARETO_MARGINS))
 
 
 ALIGN_FREE, ALIGN_OCCUPIED, ALIGN_UNKNOWN = (235, 235, 235), (60, 60, 60), (175, 175, 175)  #: the robot map's shades

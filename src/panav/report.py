@@ -78,10 +78,7 @@ def _rgba(rgb: np.ndarray, alpha: np.ndarray) -> np.ndarray:
 
 def _field_image(values: np.ndarray, mask: np.ndarray, cmap: str) -> np.ndarray:
     """A colour-mapped field (values in [0, 1]) with transparency outside ``mask``."""
-    from matplotlib import colormaps
-
-    rgb = (colormaps[cmap](np.clip(values, 0, 1))[..., :3] * 255).astype(np.uint8)
-    return _rgba(rgb, np.where(mask, 200, 0))
+    return _rgba(render.colour_mapped(values, cmap), np.where(mask, 200, 0))
 
 
 def robot_map_layer(maps, alignment: dict | None, *, frame_offset_m=None) -> np.ndarray | None:

@@ -279,7 +279,7 @@ def _evaluate(episodes, outdir: Path, ev: EvaluationOptions, opts: PlanOptions, 
     areas = list(summary.areas)
     write_bytes_atomic(outdir / "results_bars.png", render.bar_chart_png(
         areas, methods, {a: {m: summary.areas[a][m].p_risk for m in methods} for a in areas},
-        {a: {m: summary.areas[a][m].length_cells for m in methods} for a in areas}))
+        {a: {m: summary.areas[a][m].length_m for m in methods} for a in areas}))
     write_evaluation_report(outdir, results)
     record(("results.json", "results.md", "results.csv", "leaderboard.csv", "results_bars.png", "report.html"))
     return results
