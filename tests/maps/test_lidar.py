@@ -209,3 +209,15 @@ def test_a_glass_front_seen_as_dashes_of_its_frame_is_a_wall():
     fs_sofa = lidar_free_space(floor, walls | dashes, grid=grid, bands=_bands(walls, low_middle=dashes))
     assert not fs_sofa.walls[20:100][dashes[20:100]].any()  # (the end dashes touch the walls: walls)
     assert ndimage.label(fs_sofa.room_space)[1] == 1
+
+
+def test_a_glass_front_between_two_doors_is_a_wall():
+    """An office's front: 2.6 m of frame dashes (25 cm, 20 cm apart) between two doors of 0.8 and 1.2 m. The
+    rooms stay joined through the doors; the front itself is a wall, not a row of furniture."""
+    res, grid, walls, _, floor = _glass_front()
+    dashes = np.zeros(walls.shape, bool)
+    for r0 in range(28, 80, 9):  # rows 28-77; the doors 12-27 and 78-107
+        dashes[r0:r0 + 5, 88:91] = True
+    fs = lidar_free_space(floor, walls | dashes, grid=grid, bands=_bands(walls, low=dashes))
+    assert fs.walls[28:78, 88:91].mean() > 0.9
+    assert not fs.walls[14:26, 80:100].any() and not fs.walls[80:106, 80:100].any()  # the doors stay open
