@@ -16,7 +16,8 @@ what such a map does hold, in four steps on the map's grid:
    furniture even against a wall, and so are returns seen only at a desk's height (never at a wall's foot nor in
    the tall band); but what of the furniture lines up into long thin runs seen at their foot and not above
    (a glass front's frame, a low partition: ``dash_wall_min_m``) is a wall. The rest are walls.
-3. **Floor evidence.** Cells with floor returns, spread up to ``reach_m`` without crossing a wall,
+3. **Floor evidence.** Cells with floor returns, spread up to ``reach_m`` without crossing a wall (the strips
+   narrower than ``seam_m`` that two spreads leave between them, along either axis, closed),
    and, when the sensor's path is known (``poses_xy``), every cell a horizontal ray from a pose crosses
    before it meets an obstacle (up to ``carve_range_m``; seen free itself, not spread).
 4. **Enclosure.** Unseen pockets the evidence and the walls close in are inside when they are shadows
@@ -65,6 +66,7 @@ low_band_m = (0.12, 0.55)  # [m] a wall's foot (a table's top is higher) ...
 upper_band_m = (0.9, 2.0)  # [m] ... and its upper part (a table's top is lower): a wall is seen in both
 middle_band_m = (0.6, 1.3)  # [m] above a glass front's frame and below its head: a chair's back, a desk's top
 wall_piece_span_share = 0.2  # ... on at least this share of its cells
+seam_m = 0.3  # [m] an unseen strip this narrow between two stretches of seen floor, no wall in it, is floor
 carve_range_m = 3.0  # [m] reach of a horizontal ray carved from a pose of the trajectory
 carve_rays = 720  # rays per pose, one every 0.5 deg
 lidar_points_per_voxel = 2.0  # fewer points per occupied 10 cm voxel: a voxel-filtered map (about 7 cm apart)
@@ -191,6 +193,13 @@ def lidar_free_space(floor_hit: np.ndarray, obstacle_hit: np.ndarray, *, grid: G
                                      mask=~walls) if evidence.any() else evidence
     if carved:  # the rays saw these cells free themselves: no spreading from them
         spread = spread | (out & ~occ)
+    # where two spreads stop short of each other (their floor returns more than twice the reach apart) they leave a
+    # seam of unknown cells that would cut a corridor in two: closed, but never across a wall
+    half = max(1, int(round(seam_m / 2 / res)))
+    seam = np.zeros_like(spread)
+    for line in (np.ones((1, 2 * half + 1), bool), np.ones((2 * half + 1, 1), bool)):  # seen floor either side
+        seam |= ndimage.binary_closing(spread, structure=line, border_value=0)
+    spread = spread | (seam & ~walls)
     inside = ndimage.binary_fill_holes(spread | walls) & ~walls
     # a pocket that only the walls' own outline closes (the space between two parallel walls' faces, a
     # wall's hollow) holds no evidence: keep the pockets that touch evidence
