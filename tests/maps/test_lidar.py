@@ -66,6 +66,23 @@ def test_the_lidar_map_builds_into_its_rooms_with_no_option(lidar_files, small_b
     assert "lidar SLAM map" in out
 
 
+def test_the_routes_map_keeps_every_wall_the_rooms_were_cut_along(lidar_files):
+    """Returns beyond every room's outline (a wall's far face, a wall no room reached) are left out of the rooms'
+    points; the routes' map is still the free space the rooms were cut from, so no wall opens on it."""
+    from panav.maps.lidar import onto_grid
+    from panav.pipeline import build_bundle
+    from panav.pipeline.build import BuildOptions
+
+    pcd, _, _ = lidar_files
+    res = build_bundle(pcd, BuildOptions(rooms="auto", cache=False))
+    first, maps = res.found.first_pass, res.bundle.maps
+    placed = onto_grid(first.lidar, first.grid, maps.grid)
+    assert placed is not None
+    assert np.array_equal(maps.traversable, placed.traversable)
+    assert not (maps.traversable & placed.walls).any()
+    assert np.all(maps.room_id[maps.traversable] >= 0)  # every free cell in a room
+
+
 def test_the_trajectory_carves_free_space_and_a_dense_scan_refuses_it(lidar_files, small_building, small_dataset,
                                                                        tmp_path, cli):
     pcd, traj, m = lidar_files

@@ -224,6 +224,33 @@ def lidar_free_space(floor_hit: np.ndarray, obstacle_hit: np.ndarray, *, grid: G
     return LidarFreeSpace(traversable, room_space, walls, spread, carved)
 
 
+def onto_grid(free_space: LidarFreeSpace, source: Grid, target: Grid) -> LidarFreeSpace | None:
+    """``free_space`` (on ``source``) placed on ``target``, a grid of the same cells shifted by whole cells: its masks
+    cropped or padded with False (None when the grids' cells do not line up). The routes' map of a lidar map built
+    with ``--rooms auto`` is the free space its rooms were cut from (:func:`panav.pipeline.build_bundle`): the
+    second pass reads only the points the rooms kept, and the returns of walls no room reached would be lost."""
+    res = source.resolution
+    if abs(target.resolution - res) > 1e-9:
+        return None
+    dc = (target.origin_m[0] - source.origin_m[0]) / res
+    dr = ((source.origin_m[1] + source.shape[0] * res) - (target.origin_m[1] + target.shape[0] * res)) / res
+    if abs(dc - round(dc)) > 1e-6 or abs(dr - round(dr)) > 1e-6:
+        return None
+    dr, dc = int(round(dr)), int(round(dc))
+    H, W = target.shape
+    r0, c0 = max(dr, 0), max(dc, 0)
+    r1, c1 = min(dr + H, source.shape[0]), min(dc + W, source.shape[1])
+
+    def place(mask: np.ndarray) -> np.ndarray:
+        out = np.zeros((H, W), bool)
+        if r1 > r0 and c1 > c0:
+            out[r0 - dr:r1 - dr, c0 - dc:c1 - dc] = mask[r0:r1, c0:c1]
+        return out
+
+    return LidarFreeSpace(place(free_space.traversable), place(free_space.room_space), place(free_space.walls),
+                          place(free_space.evidence), free_space.carved)
+
+
 def _dashed_walls(furniture: np.ndarray, low: np.ndarray, res: float, theta: float,
                   middle: np.ndarray | None = None, walls: np.ndarray | None = None) -> np.ndarray:
     """The walls a sparse map holds as dashes (bool (H, W)) among the obstacles taken for furniture
