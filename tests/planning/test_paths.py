@@ -83,3 +83,46 @@ def test_simplify_stays_within_tolerance():
     t = np.clip(((pts[:, None, :] - a[None]) * ab[None]).sum(-1) / (ab * ab).sum(-1)[None], 0, 1)
     dist = np.linalg.norm(pts[:, None, :] - (a[None] + t[..., None] * ab[None]), axis=-1).min(axis=1)
     assert dist.max() <= 0.05 + 1e-9
+
+
+def test_a_hallway_cut_in_two_is_named_where_it_is_cut(tmp_path):
+    """Three rooms in a row, A | B | C, doors between them, and a line of clutter across B from wall to wall (B's
+    outline spans it: a lidar map's dashed furniture): A -> B and B -> C each realise, A -> B -> C cannot. The
+    error names B as cut in two, and where, not a passage that is open or a smaller robot."""
+    from PIL import Image
+
+    from panav.pipeline import build_bundle
+    from panav.pipeline.build import BuildOptions
+    from panav.topology import topomap_from_bundle
+
+    res, wall, side = 0.05, 4, 80  # 5 cm cells, 0.2 m walls, 4 m rooms
+    W, H = 3 * side + wall, side + 2 * wall
+    img = np.zeros((H, W), np.uint8)
+    img[wall:H - wall, wall:W - wall] = 254
+    for i in (1, 2):  # the partitions, each with a 0.9 m door in its middle
+        c = i * side
+        img[:, c:c + wall] = 0
+        img[H // 2 - 9:H // 2 + 9, c:c + wall] = 254
+    img[wall:H - wall, 3 * side // 2:3 * side // 2 + 3] = 0  # the clutter across B, 15 cm thick
+    Image.fromarray(img).save(tmp_path / "row.pgm")
+    (tmp_path / "row.yaml").write_text(f"image: row.pgm\nresolution: {res}\norigin: [0, 0, 0]\n")
+
+    def box(x0, x1):
+        return f"[[{x0}, 0.2], [{x1}, 0.2], [{x1}, {H * res - 0.2}], [{x0}, {H * res - 0.2}]]"
+
+    (tmp_path / "rooms.yaml").write_text(
+        "rooms:\n"
+        f"- {{name: A, type: office, polygon: {box(0.2, 4.1)}}}\n"
+        f"- {{name: B, type: hallway, polygon: {box(4.1, 8.1)}}}\n"
+        f"- {{name: C, type: office, polygon: {box(8.1, 12.0)}}}\n")
+    b = build_bundle(tmp_path / "row.yaml", BuildOptions(rooms=str(tmp_path / "rooms.yaml"))).bundle
+    maps = b.maps
+    graph = topomap_from_bundle(b.rooms, b.edges).graph()
+    assert graph.has_edge("A", "B") and graph.has_edge("B", "C")
+    planner = PathPlanner(maps, build_costmap(maps.traversable, res))
+    planner.realise(("A", "B"))
+    planner.realise(("B", "C"))
+    with pytest.raises(NoRouteError, match="B is cut in two there") as err:
+        plan_routes(maps, graph, "A", "C")
+    x = float(err.value.message.split("near (")[1].split(",")[0])
+    assert abs(x - 6.1) < 0.3  # at the clutter, 6 m from the west wall

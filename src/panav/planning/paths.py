@@ -160,30 +160,66 @@ class PathPlanner:
     def blocked_passage(self, rooms: tuple[str, ...]) -> tuple[str, str, tuple[float, float] | None, str] | None:
         """The first pair of consecutive rooms of ``rooms`` with no free crossing on the costmap (a closed door,
         clutter, or a doorway narrower than the robot): (a, b, where the two rooms meet (x, y) [m] or None
-        when they do not touch on the map, what blocks it in words); None when every passage is open."""
+        when they do not touch on the map, what blocks it in words); None when every passage is open.
+
+        A pair also counts as blocked when its rooms do meet on free cells, but only in a part of ``a`` the route
+        cannot reach from its start (the free cells of its rooms, in order: a room cut in two by clutter)."""
         for na, nb in zip(rooms, rooms[1:]):
             a, b = self.room(na).id, self.room(nb).id
-            if (min(a, b), max(a, b)) in self.portals:
-                continue
-            rs, cs = self._crop([a, b])
-            rid = self.maps.room_id[rs, cs]
-            where = np.zeros(rid.shape, bool)
-            for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
-                x, y = _shift_views(rid, dr, dc)
-                w = ((x == a) & (y == b)) | ((x == b) & (y == a))
-                _shift_views(where, dr, dc)[0][...] |= w
-            # the band between them (a wall, a door painted shut or never observed: cells of neither room)
-            band = (ndimage.binary_dilation(rid == a, iterations=meet_band_cells)
-                    & ndimage.binary_dilation(rid == b, iterations=meet_band_cells))
-            if not where.any():
-                if not band.any():
-                    return na, nb, None, ""
-                where = band
-            r, c = np.nonzero(where)
-            x, y = self.grid.cell_to_world(r.mean() + rs.start, c.mean() + cs.start)
-            br, bc = np.nonzero(band | where)
-            return na, nb, (round(float(x), 2), round(float(y), 2)), self._what_blocks(br + rs.start, bc + cs.start)
+            if (min(a, b), max(a, b)) not in self.portals:
+                return self._meeting(na, nb)
+        ids = [self.room(n).id for n in rooms]
+        rs, cs = self._crop(ids)
+        rid = self.maps.room_id[rs, cs]
+        inroute = np.isin(rid, ids)  # the cells a realised route may use (as :meth:`_clipping` allows them)
+        near = ndimage.distance_transform_edt(~inroute) * self.grid.resolution <= clip_m
+        lab, _ = ndimage.label(self.costmap.free[rs, cs] & (inroute | near), structure=np.ones((3, 3), bool))
+        entered = np.unique(lab[(rid == ids[0]) & (lab > 0)])  # the pieces of free space the start room holds
+        for (na, nb), b in zip(zip(rooms, rooms[1:]), ids[1:]):
+            onward = np.intersect1d(entered, np.unique(lab[(rid == b) & (lab > 0)]))
+            if onward.size == 0:
+                a = self.room(na).id
+                mine = (rid == a) & (lab > 0)
+                reached, rest = mine & np.isin(lab, entered), mine & ~np.isin(lab, entered)
+                if not rest.any() or not reached.any():
+                    return self._meeting(na, nb)
+                # where the cut is: the reached cell nearest the rest of the room, halfway to it
+                d, (ir, ic) = ndimage.distance_transform_edt(~rest, return_indices=True)
+                r0, c0 = np.unravel_index(np.argmin(np.where(reached, d, np.inf)), d.shape)
+                x, y = self.grid.cell_to_world((r0 + ir[r0, c0]) / 2 + rs.start, (c0 + ic[r0, c0]) / 2 + cs.start)
+                came = rooms[rooms.index(na) - 1] if rooms.index(na) > 0 else None
+                part = f"the part {came} opens onto" if came else f"the part {na} starts in"
+                return na, nb, (round(float(x), 2), round(float(y), 2)), (
+                    f"{na} is cut in two there (clutter or an opening narrower than the robot): {part} does not "
+                    f"lead to {nb}")
+            entered = onward
         return None
+
+    def _meeting(self, na: str, nb: str) -> tuple[str, str, tuple[float, float] | None, str]:
+        """Where rooms ``na`` and ``nb`` meet on the map ((x, y) [m], None when they do not touch) and what closes
+        it, in words (see :meth:`blocked_passage`)."""
+        a, b = self.room(na).id, self.room(nb).id
+        rs, cs = self._crop([a, b])
+        rid = self.maps.room_id[rs, cs]
+        where = np.zeros(rid.shape, bool)
+        for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
+            x, y = _shift_views(rid, dr, dc)
+            w = ((x == a) & (y == b)) | ((x == b) & (y == a))
+            _shift_views(where, dr, dc)[0][...] |= w
+        # the band between them (a wall, a door painted shut or never observed: cells of neither room)
+        band = (ndimage.binary_dilation(rid == a, iterations=meet_band_cells)
+                & ndimage.binary_dilation(rid == b, iterations=meet_band_cells))
+        if not where.any():
+            if not band.any():
+                return na, nb, None, ""
+            where = band
+        free = where & self.maps.traversable[rs, cs]
+        if free.any():  # where they meet on free floor (an opening too narrow), not along the wall between them
+            where = free
+        r, c = np.nonzero(where)
+        x, y = self.grid.cell_to_world(r.mean() + rs.start, c.mean() + cs.start)
+        br, bc = np.nonzero(band | where)
+        return na, nb, (round(float(x), 2), round(float(y), 2)), self._what_blocks(br + rs.start, bc + cs.start)
 
     def _what_blocks(self, rows: np.ndarray, cols: np.ndarray) -> str:
         """What closes the cells where two rooms meet (int arrays [cells]), in words: an opening narrower than the
