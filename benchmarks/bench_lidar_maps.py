@@ -12,7 +12,8 @@ build's time against a dense (4 cm) scan of the same floor, built with its defau
 
 Targets: with default options every map builds (exit 0) with mean room IoU >= 0.85, rooms at IoU >= 0.5 >= 0.90,
 door recall >= 0.95; every case at or above the baseline's mean room IoU; with the trajectory at least as good;
-the build within 2x the dense scan's time. The real FAST-LIO map of the development set is built too when
+the build within 2x the dense scan's time. Reported beside them: the share of room pairs (up to 40 a map) that plan
+with the defaults, against the dense scan's. The real FAST-LIO map of the development set is built too when
 ``PANAV_REAL_MAPS`` (or ``../shared/data/real_maps``) holds it: its figures (no truth: rooms, hallways, passages,
 rooms left out of routing) are reported, never a target.
 """
@@ -80,6 +81,34 @@ def _score(result, truth: dict) -> dict:
             "hall": round(s.corridor_iou, 4), "rooms_found": s.rooms_found, "rooms_true": s.rooms_true}
 
 
+PAIRS = 40  # room pairs planned per map (a seeded sample)
+
+
+def plan_share(bundle, seed: int) -> float:
+    """The share of (up to :data:`PAIRS`) pairs of its rooms (hallway segments left out) that ``panav plan`` plans
+    with its defaults on a built bundle: a route a robot's owner gets, or exit 3."""
+    import itertools
+
+    from panav.errors import NoRouteError
+    from panav.planning import plan_routes
+    from panav.topology import topomap_from_bundle
+
+    maps = bundle.maps
+    graph = topomap_from_bundle(bundle.rooms, bundle.edges).graph()
+    rooms = sorted(r.name for r in maps.rooms if r.type != "hallway")
+    pairs = list(itertools.combinations(rooms, 2))
+    rng = np.random.default_rng(seed)
+    pick = [pairs[i] for i in sorted(rng.choice(len(pairs), min(PAIRS, len(pairs)), replace=False))] if pairs else []
+    ok = 0
+    for a, b in pick:  # loop over sampled pairs (tens)
+        try:
+            plan_routes(maps, graph, a, b)
+            ok += 1
+        except NoRouteError:
+            pass
+    return ok / max(len(pick), 1)
+
+
 def _one(args) -> list[dict]:
     archetype, seed, tmp = args
     warnings.simplefilter("ignore")
@@ -94,15 +123,16 @@ def _one(args) -> list[dict]:
     rows = []
     dense, _ = write_ply_scan(b, root / "dense")
     t = time.perf_counter()
-    build_bundle(dense, BuildOptions(rooms="auto", cache=False))
+    dense_res = build_bundle(dense, BuildOptions(rooms="auto", cache=False))
     dense_s = time.perf_counter() - t
+    dense_plans = plan_share(dense_res.bundle, seed)
     for sensor in SENSORS:
         m = simulate(b, sensor, seed=seed)
         d = root / sensor
         d.mkdir(parents=True)
         pcd, traj = m.write_pcd(d / "map.pcd"), m.write_tum(d / "traj.tum")
         row = {"archetype": archetype, "seed": seed, "sensor": sensor, "points": int(len(m.xyz)),
-               "dense_s": round(dense_s, 3)}
+               "dense_s": round(dense_s, 3), "dense_plans": round(dense_plans, 3)}
         for label, opts in (("default", BuildOptions(rooms="auto", cache=False)),
                             ("trajectory", BuildOptions(rooms="auto", cache=False, trajectory=traj))):
             t = time.perf_counter()
@@ -113,6 +143,8 @@ def _one(args) -> list[dict]:
                 continue
             row[label] = _score(res, b.truth) | {"exit": 0, "seconds": round(time.perf_counter() - t, 3),
                                                   "cloud": (res.bundle.scan or {}).get("cloud", {}).get("kind")}
+            if label == "default":
+                row[label]["plans"] = round(plan_share(res.bundle, seed), 3)
         yaml_path = pcd2pgm(m.xyz.astype(np.float64), float(b.truth["floor_z"]), d / "pcd2pgm")
         try:
             row["baseline"] = _score(build_bundle(yaml_path, BuildOptions(rooms="auto", cache=False)), b.truth)
@@ -166,6 +198,8 @@ def bench_lidar_maps() -> list[Result]:
                   if r["default"].get("iou", 0.0) < r["baseline"].get("iou", 0.0)]
     worst = min(rows, key=lambda r: r["default"].get("iou", 0.0))
     time_ratio = float(np.median([r["default"]["seconds"] / r["dense_s"] for r in rows if "seconds" in r["default"]]))
+    plans = _mean(rows, "default", "plans")
+    dense_plans = float(np.mean([r["dense_plans"] for r in rows]))
     # the table: per archetype and sensor, means over the seeds
     lines = ["| archetype | sensor | room IoU | at IoU >= 0.5 | door recall | hallway IoU | with trajectory (IoU, doors) "
              "| pcd2pgm baseline (IoU, at 0.5, doors) |", "|---|---|---|---|---|---|---|---|"]
@@ -196,6 +230,10 @@ def bench_lidar_maps() -> list[Result]:
                {"at50": round(t_at50, 3), "door": round(t_door, 3)}),
         Result(30, "lidar map: build time / dense scan's", round(time_ratio, 2), "x", "<= 2", time_ratio <= 2.0,
                "build of a dense 4 cm scan of the same floor", round(time_ratio, 2)),
+        Result(30, "lidar map: room pairs that plan (default options)", round(plans, 3), "", "report", True,
+               "a dense 4 cm scan of the same floor", round(plans / max(dense_plans, 1e-9), 2),
+               {"dense": round(dense_plans, 3), "pairs_per_map": PAIRS,
+                "worst": min(rows, key=lambda r: r["default"].get("plans", 0.0))["default"].get("plans")}),
     ]
 
 
