@@ -164,6 +164,28 @@ def test_two_stretches_of_seen_floor_leave_no_seam_across_a_corridor():
     assert not fs.room_space[:30].any()  # the space beyond the door is no floor of the map
 
 
+def test_floor_evidence_does_not_slip_through_a_gap_in_a_wall_into_the_void_behind_it():
+    """A corridor seen along its floor, a 0.3 m gap in its north wall (narrower than a person) onto a void between
+    two walls no one walks: the void stays out of the floor; a 0.9 m door in the same wall lets it in."""
+    res = 0.05
+    H, W = 100, 200
+    obst = np.zeros((H, W), bool)
+    obst[10:14, 5:195] = obst[40:44, 5:195] = obst[84:88, 5:195] = True  # the void between 10 and 44, the corridor
+    obst[10:88, 5:9] = obst[10:88, 191:195] = True  # end walls
+    floor = np.zeros((H, W), bool)
+    floor[50:80:4, 20:180:4] = True  # the corridor's floor returns
+    grid = Grid(res, (0.0, 0.0), (H, W))
+    gap = obst.copy()
+    gap[40:44, 100:106] = False  # 0.3 m
+    fs = lidar_free_space(floor, gap, grid=grid)
+    assert fs.traversable[46:82, 20:180].mean() > 0.95  # the corridor
+    assert not fs.room_space[16:38, 20:180].any()  # not the void
+    door = obst.copy()
+    door[40:44, 100:118] = False  # 0.9 m
+    fs = lidar_free_space(floor, door, grid=grid)
+    assert fs.room_space[16:38, 90:128].mean() > 0.5  # the room behind a door is floor the sensor saw into
+
+
 def test_a_thin_wall_between_two_doors_stays_a_wall_when_seen_tall_and_low():
     res, grid, walls, _ = _two_rooms()
     obst = walls.copy()

@@ -16,7 +16,8 @@ what such a map does hold, in four steps on the map's grid:
    furniture even against a wall, and so are returns seen only at a desk's height (never at a wall's foot nor in
    the tall band); but what of the furniture lines up into long thin runs seen at their foot and not above
    (a glass front's frame, a low partition: ``dash_wall_min_m``) is a wall. The rest are walls.
-3. **Floor evidence.** Cells with floor returns, spread up to ``reach_m`` without crossing a wall (the strips
+3. **Floor evidence.** Cells with floor returns, spread up to ``reach_m`` without crossing a wall nor slipping
+   through its gaps narrower than ``slip_m`` (into the void behind it; the strips
    narrower than ``seam_m`` that two spreads leave between them, along either axis, closed),
    and, when the sensor's path is known (``poses_xy``), every cell a horizontal ray from a pose crosses
    before it meets an obstacle (up to ``carve_range_m``; seen free itself, not spread).
@@ -66,6 +67,7 @@ low_band_m = (0.12, 0.55)  # [m] a wall's foot (a table's top is higher) ...
 upper_band_m = (0.9, 2.0)  # [m] ... and its upper part (a table's top is lower): a wall is seen in both
 middle_band_m = (0.6, 1.3)  # [m] above a glass front's frame and below its head: a chair's back, a desk's top
 wall_piece_span_share = 0.2  # ... on at least this share of its cells
+slip_m = 0.35  # [m] floor evidence does not spread through gaps in a wall this narrow (no one walks through them)
 seam_m = 0.3  # [m] an unseen strip this narrow between two stretches of seen floor, no wall in it, is floor
 carve_range_m = 3.0  # [m] reach of a horizontal ray carved from a pose of the trajectory
 carve_rays = 720  # rays per pose, one every 0.5 deg
@@ -189,8 +191,16 @@ def lidar_free_space(floor_hit: np.ndarray, obstacle_hit: np.ndarray, *, grid: G
         _kernels.carve(stop, np.ascontiguousarray(rows[ok], np.int64), np.ascontiguousarray(cols[ok], np.int64),
                        int(round(carve_range / res)), carve_rays, out)
     steps = max(1, int(round(reach / res)))
+    # the spread does not slip through a wall's gaps narrower than a person (into the void behind it): the walls
+    # closed along the building's two axes across such gaps
+    from .segment import _dominant_angle
+
+    theta = _dominant_angle(occ)
+    tight = walls.copy()
+    for a in (theta, theta + np.pi / 2):
+        tight |= ndimage.binary_closing(walls, structure=_line(a, slip_m / res + 2), border_value=0)
     spread = ndimage.binary_dilation(evidence, structure=np.ones((3, 3), bool), iterations=steps,
-                                     mask=~walls) if evidence.any() else evidence
+                                     mask=~tight) if evidence.any() else evidence
     if carved:  # the rays saw these cells free themselves: no spreading from them
         spread = spread | (out & ~occ)
     # where two spreads stop short of each other (their floor returns more than twice the reach apart) they leave a
@@ -203,12 +213,15 @@ def lidar_free_space(floor_hit: np.ndarray, obstacle_hit: np.ndarray, *, grid: G
     inside = ndimage.binary_fill_holes(spread | walls) & ~walls
     # a pocket that only the walls' own outline closes (the space between two parallel walls' faces, a
     # wall's hollow) holds no evidence: keep the pockets that touch evidence
-    plab, pn = ndimage.label(inside)
+    # (a void joined to the floor only through a gap in a wall narrower than a person is no such pocket either)
+    plab, pn = ndimage.label(inside & ~tight)
     if pn:
         keep = np.zeros(pn + 1, bool)
         keep[np.unique(plab[spread])] = True
         keep[0] = False
-        inside = keep[plab]
+        # the narrow gaps themselves stay floor (a doorway the map shows narrow still joins the rooms it is seen
+        # from), but no void beyond them
+        inside = keep[plab] | (inside & tight & ~walls)
     # an unseen pocket is a shadow (behind furniture, under a table, along a wall) when every cell of it lies near
     # the evidence; one the sensor never looked into (a shaft, a void between rooms) reaches far from it and stays
     # unknown
