@@ -160,8 +160,11 @@ def lidar_free_space(floor_hit: np.ndarray, obstacle_hit: np.ndarray, *, grid: G
     -------
     LidarFreeSpace
     """
+    from .segment import _dominant_angle
+
     res = grid.resolution
     occ = ndimage.binary_closing(obstacle_hit, structure=_disk(round(gap / res)), border_value=0) | obstacle_hit
+    theta = _dominant_angle(occ)  # [rad] the building's axis on the grid
     furniture = _free_standing(occ, bands, res, furniture_area_m2)
     if bands is not None:  # furniture against a wall: obstacle thick as a desk or a cabinet, never seen tall
         rt = max(1, int(round(furniture_thick_m / 2 / res)))
@@ -172,10 +175,8 @@ def lidar_free_space(floor_hit: np.ndarray, obstacle_hit: np.ndarray, *, grid: G
         foot = ndimage.binary_dilation(bands.low | bands.tall, structure=_disk(round(gap / res)))
         furniture |= occ & ~foot
         # ... but what of it lines up into a long thin wall seen at its foot is a wall
-        from .segment import _dominant_angle
-
         dashed = _dashed_walls(furniture, ndimage.binary_dilation(bands.low, structure=_disk(1)), res,
-                               _dominant_angle(occ), None if bands.middle is None else
+                               theta, None if bands.middle is None else
                                ndimage.binary_dilation(bands.middle, structure=_disk(1)), walls=occ & ~furniture)
         furniture &= ~dashed
         occ = occ | dashed
@@ -193,9 +194,6 @@ def lidar_free_space(floor_hit: np.ndarray, obstacle_hit: np.ndarray, *, grid: G
     steps = max(1, int(round(reach / res)))
     # the spread does not slip through a wall's gaps narrower than a person (into the void behind it): the walls
     # closed along the building's two axes across such gaps
-    from .segment import _dominant_angle
-
-    theta = _dominant_angle(occ)
     tight = walls.copy()
     for a in (theta, theta + np.pi / 2):
         tight |= ndimage.binary_closing(walls, structure=_line(a, slip_m / res + 2), border_value=0)
@@ -240,8 +238,8 @@ def lidar_free_space(floor_hit: np.ndarray, obstacle_hit: np.ndarray, *, grid: G
 def onto_grid(free_space: LidarFreeSpace, source: Grid, target: Grid) -> LidarFreeSpace | None:
     """``free_space`` (on ``source``) placed on ``target``, a grid of the same cells shifted by whole cells: its masks
     cropped or padded with False (None when the grids' cells do not line up). The routes' map of a lidar map built
-    with ``--rooms auto`` is the free space its rooms were cut from (:func:`panav.pipeline.build_bundle`): the
-    second pass reads only the points the rooms kept, and the returns of walls no room reached would be lost."""
+    with ``--rooms auto`` is the free space its rooms were cut from (``build_maps(free_space=...)``): the second
+    pass reads only the points the rooms kept, and the returns of walls no room reached would be lost."""
     res = source.resolution
     if abs(target.resolution - res) > 1e-9:
         return None

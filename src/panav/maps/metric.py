@@ -306,7 +306,7 @@ def build_maps(scene: Scene, *, resolution: float = resolution_default, ceiling_
                furniture_band_m: tuple[float, float] | None = None, floor_band_m: float = floor_band_default,
                close_holes_m: float = close_holes_default, margin_m: float = margin_default,
                floor_z: float | None = None, workers: int | None = None, free_model: str = "floor",
-               poses_xy: np.ndarray | None = None, progress: Progress | None = None) -> MetricMaps:
+               poses_xy: np.ndarray | None = None, free_space=None, progress: Progress | None = None) -> MetricMaps:
     """Build the top-view, traversability and room maps of a scene.
 
     Parameters
@@ -341,6 +341,10 @@ def build_maps(scene: Scene, *, resolution: float = resolution_default, ceiling_
     poses_xy : ndarray of float, shape (P, 2), optional, keyword-only
         With ``free_model='lidar'``: the sensor's positions [m] in the scene's frame, to carve free space
         along its rays.
+    free_space : (LidarFreeSpace, Grid), optional, keyword-only
+        With ``free_model='lidar'``: a free space inferred before, on its grid, placed on this one instead of
+        inferred again (:func:`panav.maps.lidar.onto_grid`): the routes' map of rooms cut from it, whose points
+        leave out the returns no room reached.
 
     Returns
     -------
@@ -415,12 +419,15 @@ def build_maps(scene: Scene, *, resolution: float = resolution_default, ceiling_
     bboxes = [(float(b[0]), float(b[1]), float(b[3]), float(b[4])) for b in bounds]
     shape = (H, W)
     rad = int(round(close_holes_m / res))
-    free_space = None
+    given, free_space = free_space, None
     if lidar:
-        from .lidar import height_bands, lidar_free_space
+        from .lidar import height_bands, lidar_free_space, onto_grid
 
-        free_space = lidar_free_space(floor_hit.reshape(shape), obst_hit.reshape(shape), grid=grid,
-                                      bands=height_bands(scene, grid, float(floor_z)), poses_xy=poses_xy)
+        if given is not None:
+            free_space = onto_grid(*given, grid)
+        if free_space is None:
+            free_space = lidar_free_space(floor_hit.reshape(shape), obst_hit.reshape(shape), grid=grid,
+                                          bands=height_bands(scene, grid, float(floor_z)), poses_xy=poses_xy)
         traversable = free_space.traversable.copy()
     else:
         traversable = _close(floor_hit.reshape(shape), rad) & ~_close(obst_hit.reshape(shape), rad)

@@ -243,6 +243,8 @@ def build_bundle(source: str | os.PathLike, options: BuildOptions | None = None,
             topo_f = pool.submit(lambda: apply_given_topology(scene.room_names(), load_topology(opts.topology_file)))
         elif rule == "clouds":
             topo_f = pool.submit(build_topology, scene, door_gap_m=t.door_gap_m, hall_gap_m=t.hall_gap_m)
+        if found is not None and found.first_pass.lidar is not None:  # the routes' map: the rooms' own free space
+            map_kw = dict(map_kw, free_space=(found.first_pass.lidar, found.first_pass.grid))
         maps = build_maps(scene, progress=progress, **map_kw)
         if own_scan and opts.glass and map_kw.get("free_model") != "lidar":  # glass partitions: walls seen above door height only, kept as walls
             from dataclasses import replace
@@ -259,8 +261,6 @@ def build_bundle(source: str | os.PathLike, options: BuildOptions | None = None,
             if gw.segments:
                 warn_glass(gw.segments)
                 scan_meta["glass_walls_m"] = [list(map(list, sg)) for sg in gw.segments]
-        if found is not None and maps.lidar is not None and found.first_pass.lidar is not None:
-            maps = _rooms_free_space(maps, found.first_pass)
         if scan_meta.get("colour") in ("none", "intensity"):  # no colour: the top view shows heights (and intensity)
             from dataclasses import replace
 
@@ -293,28 +293,6 @@ def build_bundle(source: str | os.PathLike, options: BuildOptions | None = None,
     bundle = MapBundle(maps, source=scene.source, edges=tuple(topo.edges), topology_rule=rule,
                        frame_offset_m=offset, segmentation=segmentation, crs=crs, scan=scan or None)
     return BuildResult(bundle, files, found, n_points, {"read_s": t1 - t0, "rooms_s": t2 - t1, "maps_s": t3 - t2})
-
-
-def _rooms_free_space(maps, first_pass):
-    """A lidar map's routes' map on the free space its rooms were cut from (:func:`panav.maps.lidar.onto_grid`): the
-    second pass holds only the points the rooms kept, so walls no room reached would open. Free cells of no room take
-    the room of the nearest cell of one."""
-    from dataclasses import replace
-
-    from scipy import ndimage
-
-    from ..maps.lidar import onto_grid
-    from ..maps.metric import NO_ROOM
-
-    fs = onto_grid(first_pass.lidar, first_pass.grid, maps.grid)
-    if fs is None:
-        return maps
-    room_id = maps.room_id
-    far = room_id == NO_ROOM
-    if (fs.traversable & far).any() and not far.all():
-        near = ndimage.distance_transform_edt(far, return_distances=False, return_indices=True)
-        room_id = np.where(fs.traversable & far, room_id[near[0], near[1]], room_id)
-    return replace(maps, traversable=fs.traversable.copy(), room_id=room_id, lidar=fs)
 
 
 CLOUD_KINDS = ("auto", "dense", "lidar-map")

@@ -175,20 +175,20 @@ class PathPlanner:
         near = ndimage.distance_transform_edt(~inroute) * self.grid.resolution <= clip_m
         lab, _ = ndimage.label(self.costmap.free[rs, cs] & (inroute | near), structure=np.ones((3, 3), bool))
         entered = np.unique(lab[(rid == ids[0]) & (lab > 0)])  # the pieces of free space the start room holds
-        for (na, nb), b in zip(zip(rooms, rooms[1:]), ids[1:]):
-            onward = np.intersect1d(entered, np.unique(lab[(rid == b) & (lab > 0)]))
+        for i in range(1, len(rooms)):
+            onward = np.intersect1d(entered, np.unique(lab[(rid == ids[i]) & (lab > 0)]))
             if onward.size == 0:
-                a = self.room(na).id
-                mine = (rid == a) & (lab > 0)
-                reached, rest = mine & np.isin(lab, entered), mine & ~np.isin(lab, entered)
+                na, nb = rooms[i - 1], rooms[i]
+                mine = (rid == ids[i - 1]) & (lab > 0)
+                got = np.isin(lab, entered)
+                reached, rest = mine & got, mine & ~got
                 if not rest.any() or not reached.any():
                     return self._meeting(na, nb)
                 # where the cut is: the reached cell nearest the rest of the room, halfway to it
                 d, (ir, ic) = ndimage.distance_transform_edt(~rest, return_indices=True)
                 r0, c0 = np.unravel_index(np.argmin(np.where(reached, d, np.inf)), d.shape)
                 x, y = self.grid.cell_to_world((r0 + ir[r0, c0]) / 2 + rs.start, (c0 + ic[r0, c0]) / 2 + cs.start)
-                came = rooms[rooms.index(na) - 1] if rooms.index(na) > 0 else None
-                part = f"the part {came} opens onto" if came else f"the part {na} starts in"
+                part = f"the part {rooms[i - 2]} opens onto" if i >= 2 else f"the part {na} starts in"
                 return na, nb, (round(float(x), 2), round(float(y), 2)), (
                     f"{na} is cut in two there (clutter or an opening narrower than the robot): {part} does not "
                     f"lead to {nb}")
