@@ -186,6 +186,26 @@ def test_floor_evidence_does_not_slip_through_a_gap_in_a_wall_into_the_void_behi
     assert fs.room_space[16:38, 90:128].mean() > 0.5  # the room behind a door is floor the sensor saw into
 
 
+def test_a_few_returns_scattered_behind_a_wall_make_no_floor_but_a_room_seen_through_a_window_does():
+    """Range noise puts a floor return at a thin wall's foot on its far side, into a void no one walks (a shaft, a
+    building's core): a handful of such returns make no floor there. A closed room whose floor was seen through a
+    window (no door, dozens of returns) is floor all the same."""
+    res = 0.05
+    H, W = 140, 200
+    obst = np.zeros((H, W), bool)
+    obst[10:12, 5:195] = obst[48:50, 5:195] = obst[90:92, 5:195] = obst[130:132, 5:195] = True  # 10 cm walls
+    obst[10:132, 5:7] = obst[10:132, 193:195] = True  # end walls
+    floor = np.zeros((H, W), bool)
+    floor[54:88:4, 20:180:4] = True  # the corridor's floor returns (rows 50-90)
+    floor[51, 60] = floor[51, 61] = floor[52, 140] = False
+    floor[46, 60] = floor[45, 61] = floor[46, 140] = True  # three returns just beyond the north wall: the void
+    floor[100:124:3, 80:104:3] = True  # 64 returns seen through a window in the south wall: a closed room
+    fs = lidar_free_space(floor, obst, grid=Grid(res, (0.0, 0.0), (H, W)))
+    assert fs.traversable[54:88, 20:180].mean() > 0.95  # the corridor
+    assert not fs.room_space[13:47].any()  # no floor in the void, not even around the stray returns
+    assert fs.room_space[96:128, 60:120].mean() > 0.9  # the room behind the window is floor
+
+
 def test_a_thin_wall_between_two_doors_stays_a_wall_when_seen_tall_and_low():
     res, grid, walls, _ = _two_rooms()
     obst = walls.copy()

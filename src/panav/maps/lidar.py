@@ -18,7 +18,9 @@ what such a map does hold, in four steps on the map's grid:
    (a glass front's frame, a low partition: ``dash_wall_min_m``) is a wall. The rest are walls.
 3. **Floor evidence.** Cells with floor returns, spread up to ``reach_m`` without crossing a wall nor slipping
    through its gaps narrower than ``slip_m`` (into the void behind it; the strips
-   narrower than ``seam_m`` that two spreads leave between them, along either axis, closed),
+   narrower than ``seam_m`` that two spreads leave between them, along either axis, closed; a stretch the walls
+   part from all others that holds only a handful of returns, sparser than the map's own floor, is stray
+   returns, behind a wall's far face or through a window: ``stray_floor_returns``),
    and, when the sensor's path is known (``poses_xy``), every cell a horizontal ray from a pose crosses
    before it meets an obstacle (up to ``carve_range_m``; seen free itself, not spread).
 4. **Enclosure.** Unseen pockets the evidence and the walls close in are inside when they are shadows
@@ -69,6 +71,10 @@ middle_band_m = (0.6, 1.3)  # [m] above a glass front's frame and below its head
 wall_piece_span_share = 0.2  # ... on at least this share of its cells
 slip_m = 0.35  # [m] floor evidence does not spread through gaps in a wall this narrow (no one walks through them)
 seam_m = 0.3  # [m] an unseen strip this narrow between two stretches of seen floor, no wall in it, is floor
+stray_floor_returns = 30  # a stretch of floor evidence apart from all others holding fewer cells with floor returns
+                          # than this, and fewer per m2 than stray_density_share of the map's own, is stray returns
+                          # (behind a wall's far face, through a window), not floor
+stray_density_share = 0.25
 carve_range_m = 3.0  # [m] reach of a horizontal ray carved from a pose of the trajectory
 carve_rays = 720  # rays per pose, one every 0.5 deg
 lidar_points_per_voxel = 2.0  # fewer points per occupied 10 cm voxel: a voxel-filtered map (about 7 cm apart)
@@ -199,6 +205,17 @@ def lidar_free_space(floor_hit: np.ndarray, obstacle_hit: np.ndarray, *, grid: G
         tight |= ndimage.binary_closing(walls, structure=_line(a, slip_m / res + 2), border_value=0)
     spread = ndimage.binary_dilation(evidence, structure=np.ones((3, 3), bool), iterations=steps,
                                      mask=~tight) if evidence.any() else evidence
+    # a stretch of evidence the walls part from all others, made of a handful of returns, is no floor the sensor
+    # saw: a return a wall's far face scattered (range noise behind a thin wall) or the floor seen through a window
+    slab, sn = ndimage.label(spread, structure=np.ones((3, 3), bool))
+    if sn:
+        returns = np.bincount(slab[evidence], minlength=sn + 1)
+        area = np.bincount(slab.ravel(), minlength=sn + 1)  # [cells]
+        density = returns.sum() / max(int(spread.sum()), 1)  # the map's floor returns per cell of seen floor
+        stray = (returns < stray_floor_returns) & (returns < stray_density_share * density * area)
+        stray[0] = False
+        spread &= ~stray[slab]
+        evidence = evidence & spread
     if carved:  # the rays saw these cells free themselves: no spreading from them
         spread = spread | (out & ~occ)
     # where two spreads stop short of each other (their floor returns more than twice the reach apart) they leave a
