@@ -52,6 +52,7 @@ seen_horizon_s = 20.0  # [s] a person seen is carried on at its velocity this lo
 match_m = 1.5  # [m] a person seen now and one seen at the last observation within this are the same
 hold_steps_s = (10.0, 20.0)  # [s] on the way, the robot may also hold where it is this long (within depart_within_s)
 horizon_factor = 3.0  # the predictions reach this many times the longest option's travel time
+presence_step = 5  # [rows of predict_step_s] the expected people in each room are read off the schedule this often
 
 
 @dataclass(frozen=True)
@@ -151,6 +152,7 @@ def score(world: SimWorld, R: np.ndarray, who: np.ndarray, weight: np.ndarray, r
     on = np.isfinite(R[:, 0])
     R = R[on]
     who = who[on]
+    rooms_present = [(doors, n[on] if np.ndim(n) else n) for doors, n in rooms_present]
     enc = exp = 0.0
     if who.shape[1] and len(R):
         d = np.linalg.norm(who - R[:, None, :], axis=2)
@@ -167,18 +169,20 @@ def score(world: SimWorld, R: np.ndarray, who: np.ndarray, weight: np.ndarray, r
 
 def room_exposure(world: SimWorld, R: np.ndarray, rooms_present, dt: float) -> float:
     """Person-seconds of the people inside rooms (``rooms_present``: (door points float64 (D, 2) [m], people)
-    pairs), each room's counted while one of its doors is within :data:`exposure_m` of the robot (``R``: float64
-    (T, 2) [m], one row per ``dt`` [s]) in sight."""
+    pairs; people a number, or float (T,) one per row of ``R`` when they come and go), each room's counted while
+    one of its doors is within :data:`exposure_m` of the robot (``R``: float64 (T, 2) [m], one row per ``dt`` [s])
+    in sight."""
     out = 0.0
     for doors, n in rooms_present:  # loop over rooms with people
-        if n <= 0 or not len(doors) or not len(R):
+        n = np.asarray(n, np.float64)
+        if not (n > 0).any() or not len(doors) or not len(R):
             continue
         dd = np.linalg.norm(R[:, None, :] - doors[None], axis=2)
         ff, kk = np.nonzero(dd <= exposure_m)
         if len(ff):
             seen = np.zeros(len(R), bool)
             seen[ff[world.line_of_sight(R[ff], doors[kk])]] = True
-            out += float(n * seen.sum() * dt)
+            out += float((np.broadcast_to(n, seen.shape) * seen).sum() * dt)
     return out
 
 
@@ -241,7 +245,12 @@ class Predictor:
                 tracks += [np.broadcast_to(p, (len(times), 2)) for p in pts]
                 weights += [n / len(pts)] * len(pts)
         who = np.stack(tracks, axis=1) if tracks else np.zeros((len(times), 0, 2))
-        rooms = [(world.doors.get(r, np.zeros((0, 2))), occupancy.present(r, t_mid)) for r in world.rooms
+        # the people in each room as the robot passes its door: a meeting's until it lets out (every presence_step_s,
+        # held in between)
+        coarse = times[::presence_step]
+        at = np.minimum(np.arange(len(times)) // presence_step, len(coarse) - 1)
+        rooms = [(world.doors.get(r, np.zeros((0, 2))),
+                  np.array([occupancy.present(r, float(c)) for c in coarse])[at]) for r in world.rooms
                  if r not in exclude]
         return cls(world, t0, times, who, np.asarray(weights, np.float64), rooms, speed_m_s=speed_m_s)
 

@@ -345,7 +345,8 @@ def simulation_report_data(bundles: dict, replays: dict, results: dict) -> dict:
                     "origin": [float(g.origin_m[0]), float(g.origin_m[1])], "res": float(g.resolution),
                     "rows": int(g.height), "t_s": [round(float(longest.t_s[k]), 2) for k in idx],
                     "clock": [hhmm(float(longest.t_s[k])) for k in idx], "people": people,
-                    "seated": [p for p in _points(longest.seated_xy) if p is not None], "robots": robots})
+                    "seated": [p for p in _points(longest.seated_at(longest.t_s[idx[0]] if len(idx) else np.nan))
+                               if p is not None], "robots": robots})
     return {"options": results["options"], "table": results["table"], "replays": out}
 
 

@@ -309,3 +309,41 @@ def test_the_meeting_on_route_scenario_lets_the_meeting_out_beside_the_robot_s_o
     assert gap(added[0].room, plan.privacy.path_xy) == min(gap(r, plan.privacy.path_xy) for r in rooms)
     assert SimOptions().scenarios == ("morning", "meeting", "lunch")  # panav simulate's default three
     SimOptions(scenarios=("meeting-on-route",)).validate()
+
+
+def test_a_meeting_letting_out_empties_its_room_and_its_people_sit_down_where_they_go(navigator_parts):
+    """The people of a meeting that ends walk out: from then on they are no longer in the meeting room (its door
+    exposes no one), and each sits down in the room their walk ends in, counted there through its door."""
+    from dataclasses import replace
+
+    from panav.occupancy import bundle_rooms, typical_day
+    from panav.simulation import simulate_segment, trip_cost
+    from panav.simulation.episode import SimRun
+
+    b, world, _ = navigator_parts
+    end = clock("10:55")
+    occ = typical_day(bundle_rooms(b), seed=0)
+    occ = replace(occ, trip_rates={k: 0.0 for k in occ.trip_rates}).with_meeting(
+        Meeting("conferenceRoom_1", end - 3000.0, end + 5.0, 6))  # the meeting's walks only
+    seated = {"conferenceRoom_1": 6}
+    run = simulate_segment(world, occ.trips(end - 10.0, end + 120.0, seed=1), seated, t0_s=end - 10.0,
+                           t_end_s=end + 120.0, seed=1)
+    conf = world.rooms.index("conferenceRoom_1")
+    counts = run.seated_counts(run.t_s, len(world.rooms))
+    assert counts[0, conf] == 6  # all in the meeting at the start
+    walked = np.isfinite(run.people_xy[:, :, 0]).any(axis=0).sum()
+    assert walked >= 3 and counts[-1, conf] <= 6 - walked  # each who walked out left the room
+    ended = np.isfinite(run.people_xy[:, :, 0]) & ~np.isfinite(run.people_xy[-1:, :, 0])
+    if ended.any(axis=0).any():  # a walk that ended sat its walker down elsewhere
+        assert counts[-1].sum() - counts[-1, conf] >= 1
+    # the metric: a robot standing at the meeting room's door is exposed to the meeting while it lasts, not after
+    door = world.doors["conferenceRoom_1"][0]
+    F = len(run.t_s)
+    still = SimRun(run.t_s, np.tile(door, (F, 1)), np.full((F, 0, 2), np.nan, np.float32), run.seated_xy,
+                   run.seated_room, run.t_s[0], float(run.t_s[-1]), 0, 0, run.seated_from_s, run.seated_until_s)
+    always = SimRun(run.t_s, np.tile(door, (F, 1)), np.full((F, 0, 2), np.nan, np.float32), run.seated_xy,
+                    run.seated_room, run.t_s[0], float(run.t_s[-1]), 0)  # seated throughout: the old count
+    share = counts[:, conf].mean() / 6  # of the robot's time, the meeting's people still in their room
+    assert share < 0.8
+    assert trip_cost(still, world).exposure_person_s == pytest.approx(
+        share * trip_cost(always, world).exposure_person_s, rel=0.02)

@@ -9,8 +9,10 @@ is an agent of the same model (so people give way to it, and it waits when block
 than people, following waypoints along its metric path from its departure until it reaches its
 goal. Positions are recorded every :data:`record_s`.
 
-Seated people (desks, meetings) are not agents: they are points in their rooms, counted by the
-metrics (:mod:`panav.simulation.metrics`) through their room's door.
+Seated people (desks, meetings, someone at the WC) are not agents: they are points in their rooms, counted by
+the metrics (:mod:`panav.simulation.metrics`) through their room's door while they are there. A walk that sets off
+from a room takes one of its seated people with it (a meeting letting out empties its room), and a walk that ends
+in a room seats its walker there until they walk on.
 """
 from __future__ import annotations
 
@@ -56,7 +58,8 @@ class SimRun:
     people_xy : ndarray of float32, shape (F, P, 2)
         Every walking person [m] (one column per walk); NaN when not walking.
     seated_xy : ndarray of float64, shape (S, 2)
-        Seated people [m] at the segment's start.
+        Seated people [m]: those in their rooms at the segment's start, and the walkers who sat down in the room
+        a walk ended in.
     seated_room : ndarray of int32, shape (S,)
         Their room (index into the world's rooms).
     depart_s, arrive_s : float
@@ -65,6 +68,9 @@ class SimRun:
         Walks simulated (trips and returns).
     switches : int
         Times a controller changed the robot's route.
+    seated_from_s, seated_until_s : ndarray of float64, shape (S,), optional
+        When each seated person sat down and got up [s since midnight] (-inf: seated from the start; inf: still
+        seated at the end). None: seated throughout.
     """
 
     t_s: np.ndarray
@@ -76,10 +82,46 @@ class SimRun:
     arrive_s: float
     walks: int
     switches: int = 0
+    seated_from_s: np.ndarray | None = None
+    seated_until_s: np.ndarray | None = None
 
     @property
     def arrived(self) -> bool:
         return bool(np.isfinite(self.arrive_s))
+
+    def seated_present(self, times_s: np.ndarray) -> np.ndarray:
+        """Whether each seated person is in their room at each of ``times_s`` ([s since midnight], shape (T,)):
+        bool (T, S)."""
+        t = np.asarray(times_s, np.float64)[:, None]
+        S = len(self.seated_room)
+        if self.seated_from_s is None:
+            return np.ones((len(t), S), bool)
+        return (t >= self.seated_from_s[None]) & (t < self.seated_until_s[None])
+
+    def seated_at(self, t_s: float) -> np.ndarray:
+        """Where the people in their rooms at ``t_s`` [s since midnight] sit: float64 (K, 2) [m] (NaN ``t_s``: at
+        the segment's start)."""
+        t = float(t_s) if np.isfinite(t_s) else float(self.t_s[0]) if len(self.t_s) else 0.0
+        return self.seated_xy[self.seated_present(np.array([t]))[0]]
+
+    def seated_tracks(self, times_s: np.ndarray) -> np.ndarray:
+        """The seated people at ``times_s`` (shape (T,)) as tracks: float64 (T, S, 2) [m], NaN while away."""
+        here = self.seated_present(times_s)
+        out = np.broadcast_to(self.seated_xy[None].astype(np.float64), (len(here), len(self.seated_room), 2)).copy()
+        out[~here] = np.nan
+        return out
+
+    def seated_counts(self, times_s: np.ndarray, n_rooms: int, keep: np.ndarray | None = None) -> np.ndarray:
+        """People seated in each room at ``times_s`` (shape (T,)): float64 (T, n_rooms); ``keep`` (bool (S,)): only
+        these seated people."""
+        here = self.seated_present(times_s)
+        room = self.seated_room
+        if keep is not None:
+            here, room = here[:, keep], room[keep]
+        out = np.zeros((len(here), n_rooms))
+        for i in np.unique(room):  # loop over rooms with seated people
+            out[:, i] = here[:, room == i].sum(axis=1)
+        return out
 
 
 def path_waypoints(path_xy: np.ndarray, *, every_m: float = waypoint_every_m) -> np.ndarray:
@@ -186,6 +228,18 @@ def simulate_segment(world: SimWorld, trips, seated: dict, *, t0_s: float, t_end
             jd.set_transition_for_stage(st, jps.Transition.create_fixed_transition(nxt))
         return sim.add_journey(jd), stages[0]
 
+    # who sits in each room: (from [s], until [s], anchor point or None) per person; positions of those seated at the
+    # start drawn after the run (as before), a walker who sits down where the walk ended at its anchor
+    seats: dict[str, list[list]] = {room: [[-np.inf, np.inf, None] for _ in range(int(seated.get(room, 0)))]
+                                    for room in world.rooms}
+    walk_end: dict[int, np.ndarray] = {}  # walk column -> the anchor point it walks to
+
+    def get_up(room: str, when: float) -> None:
+        for seat in seats.get(room, ()):
+            if seat[1] == np.inf and seat[0] <= when:
+                seat[1] = when
+                return
+
     frames_t, frames_robot, frames_people = [], [], []
     steps = max(1, int(round(record_s / dt)))
     t = t0_s
@@ -212,7 +266,9 @@ def simulate_segment(world: SimWorld, trips, seated: dict, *, t0_s: float, t_end
                 except Exception:  # a spot the simulator will not take: skip this walk
                     continue
                 walk_of[aid] = len(walk_info)
+                walk_end[len(walk_info)] = np.asarray(b[1], np.float64)
                 walk_info.append((origin, dest, purpose))
+                get_up(origin, t)
             if robot_wps is not None and robot_id is None and np.isnan(arrive_s) and t >= depart_s:
                 pos = robot_wps[0]
                 if not list(sim.agents_in_range(pos, robot_radius_m + person_radius_m + 0.05)):
@@ -236,7 +292,10 @@ def simulate_segment(world: SimWorld, trips, seated: dict, *, t0_s: float, t_end
                 arrive_s = t
                 robot_id = None
             for aid in [a for a in walk_of if a not in present]:  # the walks that ended in this step
-                origin, dest, purpose = walk_info[walk_of.pop(aid)]
+                col = walk_of.pop(aid)
+                origin, dest, purpose = walk_info[col]
+                if dest in seats:  # sat down where the walk ended, until a walk from there takes them on
+                    seats[dest].append([t, np.inf, walk_end[col]])
                 if purpose in RETURNS:
                     lo, hi = DWELL.get(purpose, (60.0, 240.0))
                     heapq.heappush(pending, (t + float(rng.uniform(lo, hi)), next(order), dest, origin, "back"))
@@ -277,14 +336,23 @@ def simulate_segment(world: SimWorld, trips, seated: dict, *, t0_s: float, t_end
     for f, (cols, xy) in enumerate(frames_people):  # loop over frames (each a vector write)
         if len(cols):
             people[f, cols] = xy
-    seated_xy, seated_room = [], []
+    seated_xy, seated_room, sat, got_up = [], [], [], []
     for i, room in enumerate(world.rooms):  # loop over rooms
         n = int(seated.get(room, 0))
         pts = world.anchors.get(room)
-        if n and pts is not None and len(pts):
-            pick = rng.choice(len(pts), size=n, replace=n > len(pts))
-            seated_xy.append(pts[pick])
-            seated_room += [i] * n
+        if not (pts is not None and len(pts)):
+            continue
+        xy = np.zeros((len(seats[room]), 2))
+        if n:
+            xy[:n] = pts[rng.choice(len(pts), size=n, replace=n > len(pts))]
+        for k, (t_from, t_until, at) in enumerate(seats[room]):  # loop over the room's seated people
+            if at is not None:
+                xy[k] = at
+        seated_xy.append(xy)
+        seated_room += [i] * len(seats[room])
+        sat += [s_[0] for s_ in seats[room]]
+        got_up += [s_[1] for s_ in seats[room]]
     return SimRun(np.asarray(frames_t), np.asarray(frames_robot, np.float64).reshape(-1, 2), people,
                   np.concatenate(seated_xy) if seated_xy else np.zeros((0, 2)), np.asarray(seated_room, np.int32),
-                  float(depart_s) if depart_s is not None else float("nan"), arrive_s, P, switches)
+                  float(depart_s) if depart_s is not None else float("nan"), arrive_s, P, switches,
+                  np.asarray(sat, np.float64), np.asarray(got_up, np.float64))

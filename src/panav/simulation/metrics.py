@@ -84,7 +84,7 @@ def trip_cost(run: SimRun, world: SimWorld, *, sigma_m: float = sigma_default_m,
     walkers = run.people_xy[on].astype(np.float64)  # (F, P, 2)
     keep = ~np.isin(run.seated_room, [world.rooms.index(r) for r in exclude if r in world.rooms])
     seated_room = run.seated_room[keep]
-    seated = np.broadcast_to(run.seated_xy[keep][None], (len(R), int(keep.sum()), 2))
+    seated = run.seated_tracks(t[on])[:, keep]  # NaN while they are away from their seat
     who = np.concatenate([walkers, seated], axis=1) if seated.shape[1] else walkers
     P = walkers.shape[1]
     d = np.linalg.norm(who - R[:, None, :], axis=2)  # NaN where absent
@@ -100,9 +100,9 @@ def trip_cost(run: SimRun, world: SimWorld, *, sigma_m: float = sigma_default_m,
     exposure = float(near[:, :P].sum() * dt)
     # people inside rooms: counted while one of their room's doors is in view within the exposure distance
     if len(seated_room):
-        counts = np.bincount(seated_room, minlength=len(world.rooms))
-        exposure += room_exposure(world, R, [(world.doors.get(world.rooms[i], np.zeros((0, 2))), int(counts[i]))
-                                             for i in np.nonzero(counts)[0]], dt)
+        counts = run.seated_counts(t[on], len(world.rooms), keep)  # (F, rooms): who is in each room, frame by frame
+        exposure += room_exposure(world, R, [(world.doors.get(world.rooms[i], np.zeros((0, 2))), counts[:, i])
+                                             for i in np.nonzero(counts.any(axis=0))[0]], dt)
     G = np.where(sight, np.exp(-np.nan_to_num(d) ** 2 / (2 * sigma_m ** 2)), 0.0).sum(axis=1)
     p_dyn = float(G.sum() * robot_speed_m_s * dt / cell_m)
     end = run.arrive_s if run.arrived else float(t[-1])

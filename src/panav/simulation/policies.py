@@ -33,11 +33,10 @@ def oracle_predictor(world: SimWorld, future: SimRun, t_request_s: float, *,
     times = future.t_s[keep]
     out = np.isin(future.seated_room, [world.rooms.index(r) for r in exclude if r in world.rooms])
     walkers = future.people_xy[keep].astype(np.float64)
-    sitting = np.broadcast_to(future.seated_xy[~out][None], (len(times), int((~out).sum()), 2))
+    sitting = future.seated_tracks(times)[:, ~out]  # NaN while away from their seat
     who = np.concatenate([walkers, sitting], axis=1)
-    counts = np.bincount(future.seated_room[~out], minlength=len(world.rooms)) if len(future.seated_room) else \
-        np.zeros(len(world.rooms), np.int64)
-    rooms = [(world.doors.get(r, np.zeros((0, 2))), int(counts[i])) for i, r in enumerate(world.rooms)
+    counts = future.seated_counts(times, len(world.rooms), ~out)  # (T, rooms)
+    rooms = [(world.doors.get(r, np.zeros((0, 2))), counts[:, i]) for i, r in enumerate(world.rooms)
              if r not in exclude]
     dt = float(np.median(np.diff(times))) if len(times) > 1 else 0.2
     return Predictor(world, t_request_s, times, who, np.ones(who.shape[1]), rooms, speed_m_s=robot_speed_m_s,
@@ -66,7 +65,7 @@ def sampled_predictor(world: SimWorld, occupancy, t_request_s: float, horizon_s:
     from .episode import simulate_segment
 
     times = np.arange(t_request_s, t_request_s + horizon_s, predict_step_s)
-    tracks, weights, counts = [], [], np.zeros(len(world.rooms))
+    tracks, weights, counts = [], [], np.zeros((len(times), len(world.rooms)))
     keep = [i for i, r in enumerate(world.rooms) if r not in exclude]
     for k in range(futures):  # loop over sampled futures (a dozen), each a vector resampling
         s = seed + sample_seed_offset + k
@@ -77,9 +76,9 @@ def sampled_predictor(world: SimWorld, occupancy, t_request_s: float, horizon_s:
         tracks.append(run.people_xy[f].astype(np.float64))
         weights.append(np.full(run.people_xy.shape[1], 1.0 / futures))
         sit = ~np.isin(run.seated_room, [world.rooms.index(r) for r in exclude if r in world.rooms])
-        tracks.append(np.broadcast_to(run.seated_xy[sit][None], (len(times), int(sit.sum()), 2)))
+        tracks.append(run.seated_tracks(times)[:, sit])
         weights.append(np.full(int(sit.sum()), 1.0 / futures))
-        counts += np.bincount(run.seated_room[sit], minlength=len(world.rooms)) / futures
+        counts += run.seated_counts(times, len(world.rooms), sit) / futures
     return Predictor(world, t_request_s, times, np.concatenate(tracks, axis=1), np.concatenate(weights),
-                     [(world.doors.get(world.rooms[i], np.zeros((0, 2))), float(counts[i])) for i in keep],
+                     [(world.doors.get(world.rooms[i], np.zeros((0, 2))), counts[:, i]) for i in keep],
                      speed_m_s=robot_speed_m_s)
