@@ -245,8 +245,8 @@ class Predictor:
                 tracks += [np.broadcast_to(p, (len(times), 2)) for p in pts]
                 weights += [n / len(pts)] * len(pts)
         who = np.stack(tracks, axis=1) if tracks else np.zeros((len(times), 0, 2))
-        # the people in each room as the robot passes its door: a meeting's until it lets out (every presence_step_s,
-        # held in between)
+        # the people in each room as the robot passes its door (a meeting's until it lets out), read off the schedule
+        # every presence_step rows and held in between
         coarse = times[::presence_step]
         at = np.minimum(np.arange(len(times)) // presence_step, len(coarse) - 1)
         rooms = [(world.doors.get(r, np.zeros((0, 2))),

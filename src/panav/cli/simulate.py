@@ -88,7 +88,8 @@ def simulate(episodes: Path = typer.Option(..., "--episodes", help="Episodes fil
         for (building, scenario), (ep, runs) in replays.items():  # the first run of the first episode, replayed
             first = next(iter(runs.values()))
             img = replay_image(bundles[building].maps, {p: r.robot_xy for p, r in runs.items()}, first.people_xy,
-                               first.seated_at(first.depart_s), title=f"{building}, {scenario}: {ep.start} -> {ep.goal}, run 1")
+                               first.seated_at(first.depart_s),  # in their rooms as the robot set off
+                               title=f"{building}, {scenario}: {ep.start} -> {ep.goal}, run 1")
             save_png(img, tmp / f"replay_{building}_{scenario}.png", palette=True)
         write_text_atomic(tmp / "report.html", simulation_page(simulation_report_data(bundles, replays, results),
                                                                title="panav simulate"))

@@ -74,7 +74,8 @@ seam_m = 0.3  # [m] an unseen strip this narrow between two stretches of seen fl
 stray_floor_returns = 30  # a stretch of floor evidence apart from all others holding fewer cells with floor returns
                           # than this, and fewer per m2 than stray_density_share of the map's own, is stray returns
                           # (behind a wall's far face, through a window), not floor
-stray_density_share = 0.25
+stray_density_share = 0.25  # ... of the map's floor returns per cell of seen floor (the real FAST-LIO map has
+                            # 1.4 per m2: a count alone would drop its sparse rooms)
 carve_range_m = 3.0  # [m] reach of a horizontal ray carved from a pose of the trajectory
 carve_rays = 720  # rays per pose, one every 0.5 deg
 lidar_points_per_voxel = 2.0  # fewer points per occupied 10 cm voxel: a voxel-filtered map (about 7 cm apart)
