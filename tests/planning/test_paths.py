@@ -126,3 +126,53 @@ def test_a_hallway_cut_in_two_is_named_where_it_is_cut(tmp_path):
         plan_routes(maps, graph, "A", "C")
     x = float(err.value.message.split("near (")[1].split(",")[0])
     assert abs(x - 6.1) < 0.3  # at the clutter, 6 m from the west wall
+
+
+def test_a_walk_round_a_room_cut_in_two_is_planned_and_says_why(tmp_path):
+    """The same row A | B | C with B cut in two by clutter, and an office D north of B with a door into each half of
+    B: no route of the rooms' graph (through hallways) can be realised, but the robot can walk A -> B -> D -> B ->
+    C. That walk is the plan's one candidate, with a warning and the reason in plan.json, not exit 3."""
+    from PIL import Image
+
+    from panav.pipeline import build_bundle
+    from panav.pipeline.build import BuildOptions
+    from panav.planning import UnroutedWarning
+    from panav.topology import topomap_from_bundle
+
+    res, wall, side = 0.05, 4, 80  # 5 cm cells, 0.2 m walls, 4 m rooms
+    W, H = 3 * side + wall, 2 * side + 3 * wall
+    row0 = side + 2 * wall  # the first row of A | B | C (D above it)
+    img = np.zeros((H, W), np.uint8)
+    img[row0:H - wall, wall:W - wall] = 254
+    img[wall:side + wall, side + wall:2 * side] = 254  # D, over B
+    for c in (side, 2 * side):  # the partitions, each with a 0.9 m door in its middle
+        img[row0:H - wall, c:c + wall] = 0
+        img[row0 + side // 2 - 9:row0 + side // 2 + 9, c:c + wall] = 254
+    img[side + wall:row0, 92:110] = img[side + wall:row0, 130:148] = 254  # D's doors into each half of B
+    img[row0:H - wall, 120:123] = 0  # the clutter across B, 15 cm thick
+    Image.fromarray(img).save(tmp_path / "row.pgm")
+    (tmp_path / "row.yaml").write_text(f"image: row.pgm\nresolution: {res}\norigin: [0, 0, 0]\n")
+
+    def box(x0, x1, y0, y1):
+        return f"[[{x0}, {y0}], [{x1}, {y0}], [{x1}, {y1}], [{x0}, {y1}]]"
+
+    (tmp_path / "rooms.yaml").write_text(
+        "rooms:\n"
+        f"- {{name: A, type: office, polygon: {box(0.2, 4.1, 0.2, 4.2)}}}\n"
+        f"- {{name: B, type: hallway, polygon: {box(4.1, 8.1, 0.2, 4.2)}}}\n"
+        f"- {{name: C, type: office, polygon: {box(8.1, 12.0, 0.2, 4.2)}}}\n"
+        f"- {{name: D, type: office, polygon: {box(4.1, 8.1, 4.3, 8.4)}}}\n")
+    b = build_bundle(tmp_path / "row.yaml", BuildOptions(rooms=str(tmp_path / "rooms.yaml"))).bundle
+    graph = topomap_from_bundle(b.rooms, b.edges).graph()
+    assert graph.has_edge("B", "D")
+    with pytest.warns(UnroutedWarning, match="no route from A to C can be realised .* the A. path"):
+        plan = plan_routes(b.maps, graph, "A", "C")
+    assert len(plan.candidates) == 1
+    walk = plan.candidates[0]
+    assert walk.rooms[0] == "A" and walk.rooms[-1] == "C" and "D" in walk.rooms  # round the clutter through D
+    assert walk.path.length_m == pytest.approx(plan.baseline.length_m)
+    rec = plan.to_dict()["search"]
+    assert "can be realised" in rec["fallback"] and "only candidate" in rec["fallback"]
+    assert any(r["status"] == "not realised" and r["route"] == ["A", "B", "C"] for r in rec["routes"])
+    assert [r["route"] for r in rec["routes"] if r.get("astar_walk")] == [list(walk.rooms)]
+    assert rec["examined"] == len(rec["routes"])  # every route examined is listed, the walk among them

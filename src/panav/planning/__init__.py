@@ -11,7 +11,8 @@ _EXPORTS = {name: module for module, names in {
     ".costmap": ("LETHAL", "Costmap", "CostmapParams", "build_costmap", "clearance_layer"),
     ".exposure": ("exposure_layer", "exposure_range_default", "path_exposure"),
     ".paths": ("MetricPath", "PathPlanner", "cell_path_length_m", "simplify"),
-    ".plan": ("FRONTIER", "PRIVACY_PATH", "ROUTE", "Candidate", "Plan", "load_plan", "plan_routes", "save_plan"),
+    ".plan": ("FRONTIER", "PRIVACY_PATH", "ROUTE", "Candidate", "Plan", "UnroutedWarning", "load_plan", "plan_routes",
+              "save_plan"),
     ".privacy_path": ("BudgetedPath", "budgeted_privacy_path", "max_detour_default", "max_detour_searches",
                       "privacy_frontier", "privacy_path",
                       "privacy_weight_default"),
@@ -30,7 +31,8 @@ if TYPE_CHECKING:  # for type checkers and IDEs: the same names, imported eagerl
     from .costmap import LETHAL, Costmap, CostmapParams, build_costmap, clearance_layer
     from .exposure import exposure_layer, exposure_range_default, path_exposure
     from .paths import MetricPath, PathPlanner, cell_path_length_m, simplify
-    from .plan import FRONTIER, PRIVACY_PATH, ROUTE, Candidate, Plan, load_plan, plan_routes, save_plan
+    from .plan import (FRONTIER, PRIVACY_PATH, ROUTE, Candidate, Plan, UnroutedWarning, load_plan, plan_routes,
+                       save_plan)
     from .privacy_path import (BudgetedPath, budgeted_privacy_path, max_detour_default, max_detour_searches,
                                privacy_frontier, privacy_path, privacy_weight_default)
     from .routes import RULES, Route, RouteSearch, candidate_routes, iter_routes, path_overlap, transit_graph

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import time
+import warnings
 from dataclasses import dataclass, field, replace
 
 import networkx as nx
@@ -10,13 +11,19 @@ from ..maps.grid import Grid
 from ..maps.metric import MetricMaps
 from .costmap import Costmap, build_costmap, centre_range_default, centre_weight_default, robot_radius_default
 from .paths import MetricPath, PathPlanner
-from .routes import RouteSearch, candidate_routes, overlap_default
-from ..errors import NoRouteError
+from .routes import Route, RouteSearch, candidate_routes, overlap_default
+from ..errors import NoRouteError, PanavWarning
 from ..records import PLAN_VERSION, plan_dict_v2
 
 
 
 ROUTE, PRIVACY_PATH, FRONTIER = "route", "privacy-path", "frontier"  #: candidate kinds
+
+
+class UnroutedWarning(PanavWarning):
+    """No route of the rooms' graph can be realised on the map, but the robot can walk from start to goal (round a
+    room cut in two, through a room the graph has no passage for): the plan's one candidate is that A* path."""
+
 SHOWN = (ROUTE, FRONTIER)  #: the kinds a VLM is shown and the oracle chooses among
 
 
@@ -96,11 +103,12 @@ class Plan:
 
     def examined_routes(self) -> list[dict]:
         """Every route the search examined, shortest by the room graph first, and what became of it: ``candidate``
-        (with its id), ``detour`` (of which route) or ``not realised`` (why: the passage that is blocked, or the
-        rooms that do not connect on the map)."""
+        (with its id; ``astar_walk`` when no route of the graph realised and the plan's one candidate is the A*
+        path over the whole map), ``detour`` (of which route) or ``not realised`` (why: the passage that is
+        blocked, or the rooms that do not connect on the map)."""
         ids = {c.rooms: c.id for c in self.candidates if c.kind == ROUTE}
-        out = [{"route": list(r.rooms), "status": "candidate", "candidate": ids.get(r.rooms)}
-               for r in self.search.routes]
+        out = [{"route": list(r.rooms), "status": "candidate", "candidate": ids.get(r.rooms),
+                **({"astar_walk": True} if self.search.fallback else {})} for r in self.search.routes]
         out += [{"route": list(a), "status": "detour", "detour_of": list(b)} for a, b in self.search.rejected]
         out += [{"route": list(a), "status": "not realised", "reason": why} for a, why in self.search.unrealised]
         return out
@@ -118,6 +126,7 @@ class Plan:
                         "rejected_detours": [{"route": list(a), "detour_of": list(b)}
                                              for a, b in self.search.rejected],
                         "unrealised": [{"route": list(a), "reason": why} for a, why in self.search.unrealised],
+                        "fallback": self.search.fallback,
                         "routes": self.examined_routes()},
              "params": self.params, "timings": {k: round(v, 4) for k, v in self.timings.items()},
              "selection": dict(self.selection)}
@@ -173,6 +182,7 @@ def plan_routes(maps: MetricMaps, graph: nx.Graph, start: str, goal: str, *, ins
 
             raise NoRouteError(isolated_room_text(maps, planner.room(end)),
                                hint="scan it with its door open, or give the rooms' graph with --topology")
+    astar_path = None  # the A* baseline, when the fallback already found it
     try:
         search = candidate_routes(graph, start, goal, k=k, transit=transit, rule=rule, overlap=overlap,
                                   path_cells=cells_of, resolution=maps.grid.resolution, max_examined=max_examined,
@@ -185,14 +195,28 @@ def plan_routes(maps: MetricMaps, graph: nx.Graph, start: str, goal: str, *, ins
 
         first = next(iter_routes(graph, start, goal, transit=transit), None)  # the shortest by the room graph
         blocked = planner.blocked_passage(first.rooms) if first is not None else None
-        if blocked is None:
-            raise
-        raise NoRouteError(f"no route from {start} to {goal} can be realised on the map: {passage_text(blocked)}",
-                           hint=passage_hint(cm.params.robot_radius_m)) from None
+        err = exc if blocked is None else NoRouteError(
+            f"no route from {start} to {goal} can be realised on the map: {passage_text(blocked)}",
+            hint=passage_hint(cm.params.robot_radius_m))
+        # the robot can still walk from start to goal on the map (round the room cut in two, through a room the
+        # graph has no passage for): that walk is the one candidate, and the plan says why
+        try:
+            walk = astar_path = planner.baseline(start, goal)
+        except NoRouteError:
+            raise err from None
+        walk = MetricPath(planner.rooms_along(walk.cells), walk.cells, walk.waypoints_m, walk.length_m,
+                          walk.start_moved_m, walk.goal_moved_m)
+        search = getattr(exc, "search", None) or RouteSearch([], 0, rule)
+        search.routes = [Route(walk.rooms, walk.length_m)]
+        search.examined += 1  # the walk is a route examined too
+        search.fallback = f"{err.message}; the A* path over the whole map is the only candidate"
+        realised[walk.rooms] = walk
+        warnings.warn(f"{err.message}: the only candidate is the A* path over the whole map "
+                      f"({' -> '.join(walk.rooms)}, {walk.length_m:.1f} m)", UnroutedWarning, stacklevel=2)
     t2 = time.perf_counter()
     paths = sorted((realised[r.rooms] for r in search.routes), key=lambda p: (p.length_m, p.rooms))
     candidates = [Candidate(i, p) for i, p in enumerate(paths)]
-    base = planner.baseline(start, goal) if baseline else None
+    base = (astar_path if astar_path is not None else planner.baseline(start, goal)) if baseline else None
     t3 = time.perf_counter()
     params = {"k": k, "transit": list(transit), "detour_rule": rule, "overlap": overlap,
               "robot_radius_m": cm.params.robot_radius_m, "centre_weight": cm.params.centre_weight,
@@ -229,7 +253,6 @@ def load_plan(path) -> Plan:
     import numpy as np
 
     from ..errors import InputError
-    from .routes import Route
 
     path = Path(path)
     if path.is_dir():  # a plan folder: its plan.json
@@ -252,7 +275,8 @@ def load_plan(path) -> Plan:
                              str(s.get("rule", "")), s.get("bound"),
                              rejected=[(tuple(r["route"]), tuple(r["detour_of"])) for r in s.get("rejected_detours", [])],
                              metric=bool(s.get("metric_overlap", False)),
-                             unrealised=[(tuple(r["route"]), str(r["reason"])) for r in s.get("unrealised", [])])
+                             unrealised=[(tuple(r["route"]), str(r["reason"])) for r in s.get("unrealised", [])],
+                             fallback=s.get("fallback"))
         plan = Plan(str(d["start"]), str(d["goal"]), str(d.get("instruction", "")), grid, cands, base, search,
                     dict(d.get("params", {})), dict(d.get("timings", {})), d.get("selector"),
                     None if d.get("selected") is None else int(d["selected"]),

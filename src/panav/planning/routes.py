@@ -76,6 +76,7 @@ class RouteSearch:
     rejected: list[tuple[tuple[str, ...], tuple[str, ...]]] = field(default_factory=list)  # (detour, of route)
     metric: bool = False  # True when the overlap test used metric paths
     unrealised: list[tuple[tuple[str, ...], str]] = field(default_factory=list)  # (route, why it cannot be walked)
+    fallback: str | None = None  # why the only candidate is the A* path (no route of the rooms' graph realised)
 
 
 def close_names(name: str, names: Sequence[str]) -> str:
@@ -307,7 +308,9 @@ def candidate_routes(graph: nx.Graph, start: str, goal: str, *, k: int = 5, tran
         if out.examined == 0:
             raise NoRouteError(f"no route from {start} to {goal} through {', '.join(transit)} rooms",
                                hint="widen --transit (e.g. hallway,lobby) or check the topology")
-        raise NoRouteError(f"no route from {start} to {goal} can be realised on the map "
+        err = NoRouteError(f"no route from {start} to {goal} can be realised on the map "
                            f"({out.examined} examined)", hint="try a smaller --robot-radius")
+        err.search = out  # what was examined, and why each was left out
+        raise err
     out.routes = accepted
     return out
