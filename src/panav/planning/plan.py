@@ -18,13 +18,12 @@ from ..records import PLAN_VERSION, plan_dict_v2
 
 
 ROUTE, PRIVACY_PATH, FRONTIER = "route", "privacy-path", "frontier"  #: candidate kinds
+SHOWN = (ROUTE, FRONTIER)  #: the kinds a VLM is shown and the oracle chooses among
 
 
 class UnroutedWarning(PanavWarning):
     """No route of the rooms' graph can be realised on the map, but the robot can walk from start to goal (round a
     room cut in two, through a room the graph has no passage for): the plan's one candidate is that A* path."""
-
-SHOWN = (ROUTE, FRONTIER)  #: the kinds a VLM is shown and the oracle chooses among
 
 
 @dataclass(frozen=True)
@@ -162,6 +161,12 @@ def plan_routes(maps: MetricMaps, graph: nx.Graph, start: str, goal: str, *, ins
     Raises
     ------
     UnknownRoomError, InputError, NoRouteError
+
+    Warns
+    -----
+    UnroutedWarning
+        No route of the graph can be realised but A* walks from start to goal over the whole map: that walk is
+        the one candidate (``search.fallback`` says why).
     """
     t0 = time.perf_counter()
     cm = costmap or build_costmap(maps.traversable, maps.grid.resolution, robot_radius_m=robot_radius_m,
