@@ -216,7 +216,6 @@ def lidar_free_space(floor_hit: np.ndarray, obstacle_hit: np.ndarray, *, grid: G
         stray = (returns < stray_floor_returns) & (returns < stray_density_share * density * area)
         stray[0] = False
         spread &= ~stray[slab]
-        evidence = evidence & spread
     if carved:  # the rays saw these cells free themselves: no spreading from them
         spread = spread | (out & ~occ)
     # where two spreads stop short of each other (their floor returns more than twice the reach apart) they leave a

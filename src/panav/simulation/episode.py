@@ -118,10 +118,7 @@ class SimRun:
         room = self.seated_room
         if keep is not None:
             here, room = here[:, keep], room[keep]
-        out = np.zeros((len(here), n_rooms))
-        for i in np.unique(room):  # loop over rooms with seated people
-            out[:, i] = here[:, room == i].sum(axis=1)
-        return out
+        return here.astype(np.float64) @ np.eye(n_rooms)[room]  # (T, S) @ (S, rooms): each person to their room
 
 
 def path_waypoints(path_xy: np.ndarray, *, every_m: float = waypoint_every_m) -> np.ndarray:
@@ -342,13 +339,9 @@ def simulate_segment(world: SimWorld, trips, seated: dict, *, t0_s: float, t_end
         pts = world.anchors.get(room)
         if not (pts is not None and len(pts)):
             continue
-        xy = np.zeros((len(seats[room]), 2))
-        if n:
-            xy[:n] = pts[rng.choice(len(pts), size=n, replace=n > len(pts))]
-        for k, (t_from, t_until, at) in enumerate(seats[room]):  # loop over the room's seated people
-            if at is not None:
-                xy[k] = at
-        seated_xy.append(xy)
+        first = pts[rng.choice(len(pts), size=n, replace=n > len(pts))] if n else np.zeros((0, 2))
+        arrived = np.asarray([seat[2] for seat in seats[room][n:]], np.float64).reshape(-1, 2)  # sat down later
+        seated_xy.append(np.concatenate([first, arrived]))
         seated_room += [i] * len(seats[room])
         sat += [s_[0] for s_ in seats[room]]
         got_up += [s_[1] for s_ in seats[room]]
