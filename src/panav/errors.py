@@ -72,6 +72,11 @@ class NoRouteError(PanavError):
     exit_status = ExitStatus.NO_ROUTE
 
 
+class NoTransitRouteError(NoRouteError):
+    """The rooms connect, if at all, only through rooms that are not transit rooms (hallways): no route of the
+    paper's kind exists between them."""
+
+
 class VLMError(PanavError):
     """The VLM backend failed (unreachable, too few valid votes)."""
 

@@ -176,3 +176,98 @@ def test_a_walk_round_a_room_cut_in_two_is_planned_and_says_why(tmp_path):
     assert any(r["status"] == "not realised" and r["route"] == ["A", "B", "C"] for r in rec["routes"])
     assert [r["route"] for r in rec["routes"] if r.get("astar_walk")] == [list(walk.rooms)]
     assert rec["examined"] == len(rec["routes"])  # every route examined is listed, the walk among them
+
+
+def _row_of_rooms(tmp_path, types: list[str], *, cut: tuple[int, ...] = (), shut: tuple[int, ...] = (),
+                  topology=None):
+    """A row of 4 m rooms named A, B, ... of ``types``, a 0.9 m door in each partition (none in the partitions
+    ``shut``, each a 5 cm line: 1 is the one east of the first room) and a line of clutter from wall to wall across the rooms ``cut``
+    (0: the first), as a map.yaml, its rooms.yaml and the bundle built (with the rooms' graph ``topology``)."""
+    from PIL import Image
+
+    from panav.pipeline import build_bundle
+    from panav.pipeline.build import BuildOptions
+
+    res, wall, side = 0.05, 4, 80  # 5 cm cells, 0.2 m walls, 4 m rooms
+    n = len(types)
+    W, H = n * side + wall, side + 2 * wall
+    img = np.zeros((H, W), np.uint8)
+    img[wall:H - wall, wall:W - wall] = 254
+    for i in range(1, n):
+        c = i * side
+        img[:, c:c + wall] = 0
+        if i in shut:  # a 5 cm partition (a glass wall's frame), no door
+            img[wall:H - wall, c:c + wall] = 254
+            img[:, c + wall // 2] = 0
+        else:
+            img[H // 2 - 9:H // 2 + 9, c:c + wall] = 254
+    for i in cut:
+        img[wall:H - wall, i * side + side // 2:i * side + side // 2 + 3] = 0  # 15 cm thick
+    Image.fromarray(img).save(tmp_path / "row.pgm")
+    (tmp_path / "row.yaml").write_text(f"image: row.pgm\nresolution: {res}\norigin: [0, 0, 0]\n")
+    rows = []
+    for i, ty in enumerate(types):
+        x0, x1, y1 = 0.2 if i == 0 else i * side * res + 0.1, (i + 1) * side * res + 0.1, H * res - 0.2
+        rows.append(f"- {{name: {'ABCDEFG'[i]}, type: {ty}, polygon: [[{x0}, 0.2], [{x1}, 0.2], [{x1}, {y1}], "
+                    f"[{x0}, {y1}]]}}\n")
+    (tmp_path / "rooms.yaml").write_text("rooms:\n" + "".join(rows))
+    return build_bundle(tmp_path / "row.yaml", BuildOptions(rooms=str(tmp_path / "rooms.yaml"),
+                                                           topology_file=topology)).bundle
+
+
+def test_two_corridors_joined_only_through_an_open_plan_room_still_plan_and_say_so(tmp_path, cli):
+    """A | H1 | R | H2 | E: two corridors joined only through R, a room of unknown use (an open-plan office, a
+    corridor typed a room). No route passes hallways alone, but the robot walks through R: the candidates pass R,
+    with a warning and plan.json saying so, not exit 3. Naming the transit types (--transit hallway) keeps them
+    the only ones, as before; and where the rooms do not connect on the map at all, the error says where the way
+    is cut."""
+    from panav.errors import NoTransitRouteError
+    from panav.planning import UnroutedWarning
+    from panav.topology import topomap_from_bundle
+
+    b = _row_of_rooms(tmp_path, ["office", "hallway", "room", "hallway", "office"])
+    graph = topomap_from_bundle(b.rooms, b.edges).graph()
+    with pytest.warns(UnroutedWarning, match="no route from A to E through hallway rooms: .*pass C too"):
+        plan = plan_routes(b.maps, graph, "A", "E")
+    assert [c.rooms for c in plan.candidates] == [("A", "B", "C", "D", "E")]
+    assert plan.candidates[0].path.length_m == pytest.approx(plan.baseline.length_m, rel=0.05)
+    rec = plan.to_dict()["search"]
+    assert rec["through"] == ["C"] and "may pass C" in rec["fallback"]
+    assert not any(r.get("astar_walk") for r in rec["routes"])
+    with pytest.raises(NoTransitRouteError, match="through hallway rooms"):
+        plan_routes(b.maps, graph, "A", "E", strict_transit=True)
+
+    code, out, err = cli("build", tmp_path / "row.yaml", "--rooms", tmp_path / "rooms.yaml", "-o", tmp_path / "m")
+    assert code == 0, err
+    code, out, err = cli("plan", tmp_path / "m", "--start", "A", "--goal", "E", "-o", tmp_path / "p")
+    assert code == 0 and "pass C too" in err
+    code, out, err = cli("plan", tmp_path / "m", "--start", "A", "--goal", "E", "--transit", "hallway",
+                         "-o", tmp_path / "p2")
+    assert code == 3 and "through hallway rooms" in err and "Traceback" not in err
+
+    (tmp_path / "cut").mkdir()
+    cut = _row_of_rooms(tmp_path / "cut", ["office", "hallway", "room", "hallway", "office"], cut=(2,))
+    with pytest.raises(NoRouteError, match="through hallway rooms, nor any way on the map: .*C is cut in two there"):
+        plan_routes(cut.maps, topomap_from_bundle(cut.rooms, cut.edges).graph(), "A", "E")
+
+
+def test_a_wall_between_two_open_rooms_is_no_opening_however_wide_the_floor_beside_it(tmp_path):
+    """A | B | C with the rooms' graph of the open doors but the partition B | C a solid 5 cm line: the error says
+    there is no opening where B and C meet. The open floor on both sides of the wall is no opening "wider than the
+    robot" (the widest way across is measured, not the widest free cell near the wall)."""
+    import json
+
+    from panav.topology import topomap_from_bundle
+
+    (tmp_path / "open").mkdir()
+    (tmp_path / "shut").mkdir()
+    b = _row_of_rooms(tmp_path / "open", ["office", "hallway", "office"])
+    topo = tmp_path / "topo.json"
+    topo.write_text(json.dumps({"nodes": [{"name": r.name, "type": r.type} for r in b.rooms],
+                                "edges": [[e.a, e.b] for e in b.edges]}))
+    shut = _row_of_rooms(tmp_path / "shut", ["office", "hallway", "office"], shut=(2,), topology=topo)
+    graph = topomap_from_bundle(shut.rooms, shut.edges).graph()
+    assert graph.has_edge("B", "C")
+    with pytest.raises(NoRouteError, match="between B and C .* no opening where the rooms meet") as err:
+        plan_routes(shut.maps, graph, "A", "C")
+    assert "narrower" not in err.value.message

@@ -43,7 +43,9 @@ VLM_PARAMS = [
 ]
 SEARCH_PARAMS = [
     ("k", int, _opt("--k", "Number of candidate routes", P.k)),
-    ("transit", str, _opt("--transit", "Room types a route may pass through (comma list)", ",".join(P.transit))),
+    ("transit", str, _opt("--transit", "Room types a route may pass through (comma list; given, only these: no "
+                                       "route through the other rooms A* crosses when none connects through them)",
+                          ",".join(P.transit))),
     ("detour_rule", str, _opt("--detour-rule", "combined | paper | overlap", P.detour_rule)),
     ("overlap", float, _opt("--overlap", "Overlap fraction that makes a route a detour", P.overlap)),
 ]

@@ -29,6 +29,7 @@ class PlanOptions:
 
     k: int = 5
     transit: tuple[str, ...] = ("hallway",)
+    strict_transit: bool = False  # routes through transit rooms only, never the fallbacks (--transit given)
     detour_rule: str = "combined"
     overlap: float = 0.7
     robot_radius_m: float = 0.2
@@ -94,6 +95,8 @@ def plan_options(given: Mapping[str, Any] | None = None, *, vlm: Mapping[str, An
     from ..config import load_profiles, merge, resolve
 
     given = dict(given or {})
+    if given.get("transit") is not None and given.get("strict_transit") is None:
+        given["strict_transit"] = True  # the transit types the user names are the only ones a route passes
     if given.get("privacy_weight") is not None and given.get("max_detour") is not None:
         raise InputError("give --privacy-weight (a fixed lambda) or --max-detour (a detour budget), not both",
                          hint="--max-detour 1.5 accepts routes up to 50% longer than the shortest")
@@ -140,7 +143,8 @@ def plan_candidates(bundle: MapBundle, start: str, goal: str, instruction: str, 
     graph = topomap_from_bundle(bundle.rooms, bundle.edges).graph()
     plan = plan_routes(bundle.maps, graph, start, goal, instruction=instruction, k=opts.k, transit=opts.transit,
                        rule=opts.detour_rule, overlap=opts.overlap, robot_radius_m=opts.robot_radius_m,
-                       centre_weight=opts.centre_weight, centre_range_m=opts.centre_range_m, costmap=costmap)
+                       centre_weight=opts.centre_weight, centre_range_m=opts.centre_range_m, costmap=costmap,
+                       strict_transit=opts.strict_transit)
     if opts.frontier:
         plan = with_frontier(plan, bundle, opts, costmap=costmap)
     t = time.perf_counter()

@@ -219,13 +219,36 @@ class PathPlanner:
         r, c = np.nonzero(where)
         x, y = self.grid.cell_to_world(r.mean() + rs.start, c.mean() + cs.start)
         br, bc = np.nonzero(band | where)
-        return na, nb, (round(float(x), 2), round(float(y), 2)), self._what_blocks(br + rs.start, bc + cs.start)
+        width = self._crossing_width(rs, cs, a, b, band | where)
+        return na, nb, (round(float(x), 2), round(float(y), 2)), self._what_blocks(br + rs.start, bc + cs.start,
+                                                                                   width)
 
-    def _what_blocks(self, rows: np.ndarray, cols: np.ndarray) -> str:
-        """What closes the cells where two rooms meet (int arrays [cells]), in words: an opening narrower than the
-        robot (with both widths), or no opening (its cells occupied or never observed)."""
+    def _crossing_width(self, rs: slice, cs: slice, a: int, b: int, band: np.ndarray) -> float:
+        """The widest way across from room ``a`` to room ``b`` [m] on the traversable cells of the crop (``rs``,
+        ``cs``) of the two rooms and the ``band`` between them: twice the largest clearance every cell of some
+        crossing keeps (the bottleneck, found by bisection over the clearance; 0 when none crosses)."""
+        rid = self.maps.room_id[rs, cs]
+        inside = self.maps.traversable[rs, cs] & ((rid == a) | (rid == b) | band)
+        clear = self.costmap.clearance_m[rs, cs]
+        eight = np.ones((3, 3), bool)
+
+        def crosses(t: float) -> bool:
+            lab, _ = ndimage.label(inside & (clear >= t), structure=eight)
+            return np.intersect1d(lab[(rid == a) & (lab > 0)], lab[(rid == b) & (lab > 0)]).size > 0
+
+        lo, hi = 0.0, float(clear[inside].max()) if inside.any() else 0.0
+        if hi <= 0.0 or not crosses(self.grid.resolution / 2):
+            return 0.0
+        for _ in range(12):  # to well under a cell
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if crosses(mid) else (lo, mid)
+        return 2.0 * lo
+
+    def _what_blocks(self, rows: np.ndarray, cols: np.ndarray, width: float) -> str:
+        """What closes the cells where two rooms meet (int arrays [cells]; ``width`` [m] the widest way across,
+        :meth:`_crossing_width`), in words: an opening narrower than the robot (with both widths), or no opening
+        (its cells occupied or never observed)."""
         trav = self.maps.traversable[rows, cols]
-        width = 2.0 * float(self.costmap.clearance_m[rows, cols][trav].max()) if trav.any() else 0.0
         if width >= opening_min_m:  # free on the map, closed by the robot's size
             need = 2.0 * self.costmap.params.robot_radius_m
             return f"its opening is {width:.2f} m wide, narrower than the robot ({need:.2f} m)"

@@ -12,7 +12,7 @@ from ..maps.metric import MetricMaps
 from .costmap import Costmap, build_costmap, centre_range_default, centre_weight_default, robot_radius_default
 from .paths import MetricPath, PathPlanner
 from .routes import Route, RouteSearch, candidate_routes, overlap_default
-from ..errors import NoRouteError, PanavWarning
+from ..errors import NoRouteError, NoTransitRouteError, PanavWarning
 from ..records import PLAN_VERSION, plan_dict_v2
 
 
@@ -107,7 +107,7 @@ class Plan:
         blocked, or the rooms that do not connect on the map)."""
         ids = {c.rooms: c.id for c in self.candidates if c.kind == ROUTE}
         out = [{"route": list(r.rooms), "status": "candidate", "candidate": ids.get(r.rooms),
-                **({"astar_walk": True} if self.search.fallback else {})} for r in self.search.routes]
+                **({"astar_walk": True} if self.search.walk else {})} for r in self.search.routes]
         out += [{"route": list(a), "status": "detour", "detour_of": list(b)} for a, b in self.search.rejected]
         out += [{"route": list(a), "status": "not realised", "reason": why} for a, why in self.search.unrealised]
         return out
@@ -125,7 +125,7 @@ class Plan:
                         "rejected_detours": [{"route": list(a), "detour_of": list(b)}
                                              for a, b in self.search.rejected],
                         "unrealised": [{"route": list(a), "reason": why} for a, why in self.search.unrealised],
-                        "fallback": self.search.fallback,
+                        "fallback": self.search.fallback, "through": list(self.search.through),
                         "routes": self.examined_routes()},
              "params": self.params, "timings": {k: round(v, 4) for k, v in self.timings.items()},
              "selection": dict(self.selection)}
@@ -136,7 +136,8 @@ def plan_routes(maps: MetricMaps, graph: nx.Graph, start: str, goal: str, *, ins
                 transit: tuple[str, ...] = ("hallway",), rule: str = "combined", overlap: float = overlap_default,
                 robot_radius_m: float = robot_radius_default, centre_weight: float = centre_weight_default,
                 centre_range_m: float = centre_range_default, costmap: Costmap | None = None,
-                max_examined: int = 400, time_limit_s: float = 20.0, baseline: bool = True) -> Plan:
+                max_examined: int = 400, time_limit_s: float = 20.0, baseline: bool = True,
+                strict_transit: bool = False) -> Plan:
     """Candidate routes from ``start`` to ``goal`` as metric paths, and the A* baseline.
 
     Parameters
@@ -152,6 +153,8 @@ def plan_routes(maps: MetricMaps, graph: nx.Graph, start: str, goal: str, *, ins
         See :func:`~panav.planning.routes.candidate_routes`.
     robot_radius_m, centre_weight, centre_range_m : keyword-only
         See :func:`~panav.planning.costmap.build_costmap`.
+    strict_transit : bool, keyword-only
+        Routes pass ``transit`` rooms only, always: no fallback (below), a NoRouteError instead.
 
     Returns
     -------
@@ -165,8 +168,10 @@ def plan_routes(maps: MetricMaps, graph: nx.Graph, start: str, goal: str, *, ins
     Warns
     -----
     UnroutedWarning
-        No route of the graph can be realised but A* walks from start to goal over the whole map: that walk is
-        the one candidate (``search.fallback`` says why).
+        No route connects the rooms through ``transit`` rooms alone, and the candidates also pass the rooms of
+        other types that the A* path from start to goal crosses (``search.through``); or no route of the graph
+        can be realised but A* walks from start to goal over the whole map, and that walk is the one candidate
+        (``search.fallback`` says why, in either case).
     """
     t0 = time.perf_counter()
     cm = costmap or build_costmap(maps.traversable, maps.grid.resolution, robot_radius_m=robot_radius_m,
@@ -187,37 +192,92 @@ def plan_routes(maps: MetricMaps, graph: nx.Graph, start: str, goal: str, *, ins
 
             raise NoRouteError(isolated_room_text(maps, planner.room(end)),
                                hint="scan it with its door open, or give the rooms' graph with --topology")
-    astar_path = None  # the A* baseline, when the fallback already found it
-    try:
-        search = candidate_routes(graph, start, goal, k=k, transit=transit, rule=rule, overlap=overlap,
-                                  path_cells=cells_of, resolution=maps.grid.resolution, max_examined=max_examined,
-                                  time_limit_s=time_limit_s)
-    except NoRouteError as exc:
-        if "can be realised" not in exc.message:
-            raise
+
+    def _blocked(exc: NoRouteError, *, through=None, what: str = "") -> NoRouteError:
+        """The error to give: the first blocked passage of the shortest route by the rooms' graph (through
+        ``through`` rooms too; default those the search allowed), where known."""
         from .paths import passage_hint, passage_text
         from .routes import iter_routes
 
-        first = next(iter_routes(graph, start, goal, transit=transit), None)  # the shortest by the room graph
+        through = getattr(getattr(exc, "search", None), "through", ()) if through is None else through
+        first = next(iter_routes(graph, start, goal, transit=transit, through=through), None)
         blocked = planner.blocked_passage(first.rooms) if first is not None else None
-        err = exc if blocked is None else NoRouteError(
-            f"no route from {start} to {goal} can be realised on the map: {passage_text(blocked)}",
+        return exc if blocked is None else NoRouteError(
+            (what or f"no route from {start} to {goal} can be realised on the map") + f": {passage_text(blocked)}",
             hint=passage_hint(cm.params.robot_radius_m))
-        # the robot can still walk from start to goal on the map (round the room cut in two, through a room the
-        # graph has no passage for): that walk is the one candidate, and the plan says why
-        try:
-            walk = astar_path = planner.baseline(start, goal)
-        except NoRouteError:
-            raise err from None
+
+    def _walk_instead(exc: NoRouteError, walk: MetricPath) -> RouteSearch:
+        """No route of the graph realises, but the robot can walk from start to goal on the map (round a room cut
+        in two, through a room the graph has no passage for): that walk is the one candidate, and the plan says
+        why."""
+        err = _blocked(exc) if "can be realised" in exc.message else exc
         walk = MetricPath(planner.rooms_along(walk.cells), walk.cells, walk.waypoints_m, walk.length_m,
                           walk.start_moved_m, walk.goal_moved_m)
         search = getattr(exc, "search", None) or RouteSearch([], 0, rule)
         search.routes = [Route(walk.rooms, walk.length_m)]
         search.examined += 1  # the walk is a route examined too
+        search.walk = True
         search.fallback = f"{err.message}; the A* path over the whole map is the only candidate"
         realised[walk.rooms] = walk
         warnings.warn(f"{err.message}: the only candidate is the A* path over the whole map "
-                      f"({' -> '.join(walk.rooms)}, {walk.length_m:.1f} m)", UnroutedWarning, stacklevel=2)
+                      f"({' -> '.join(walk.rooms)}, {walk.length_m:.1f} m)", UnroutedWarning, stacklevel=3)
+        return search
+
+    astar_path = None  # the A* baseline, when a fallback already found it
+
+    def search_routes(through=()):
+        return candidate_routes(graph, start, goal, k=k, transit=transit, through=through, rule=rule,
+                                overlap=overlap, path_cells=cells_of, resolution=maps.grid.resolution,
+                                max_examined=max_examined, time_limit_s=time_limit_s)
+
+    def the_walk():
+        nonlocal astar_path
+        if astar_path is None:
+            astar_path = planner.baseline(start, goal)
+        return astar_path
+
+    def other_rooms(exc: NoTransitRouteError) -> RouteSearch:
+        """The rooms connect only through rooms of other types (an open-plan office joining two corridors, a
+        corridor typed a room): the routes may also pass the rooms the robot's own walk from start to goal
+        crosses; when none realises, that walk is the one candidate."""
+        try:
+            walk = the_walk()
+        except NoRouteError:  # nor any other way: say where the shortest way through any rooms is blocked
+            raise _blocked(exc, through=tuple(graph.nodes), what=f"{exc.message}, nor any way on the map") from None
+        types = nx.get_node_attributes(graph, "type")
+        through = tuple(dict.fromkeys(r for r in planner.rooms_along(walk.cells)
+                                      if r in graph and r not in (start, goal) and types.get(r) not in transit))
+        if not through:  # the walk crosses transit rooms only: the graph lacks a passage the map has
+            return _walk_instead(exc, walk)
+        try:
+            search = search_routes(through)
+        except NoRouteError as again:
+            return _walk_instead(again, walk)
+        search.fallback = f"{exc.message}; the routes may pass {', '.join(through)}, as the A* path does"
+        warnings.warn(f"{exc.message}: the candidates pass {', '.join(through)} too, as the A* path from start to "
+                      "goal does", UnroutedWarning, stacklevel=3)
+        return search
+
+    def unrealised(exc: NoRouteError) -> RouteSearch:
+        """No route of the graph realises: the A* walk from start to goal is the one candidate, if there is one."""
+        try:
+            walk = the_walk()
+        except NoRouteError:
+            raise _blocked(exc) from None
+        return _walk_instead(exc, walk)
+
+    try:
+        search = search_routes()
+    except NoTransitRouteError as exc:
+        if strict_transit:
+            raise
+        search = other_rooms(exc)
+    except NoRouteError as exc:
+        if strict_transit:
+            raise _blocked(exc) if "can be realised" in exc.message else exc from None
+        if "can be realised" not in exc.message:
+            raise
+        search = unrealised(exc)
     t2 = time.perf_counter()
     paths = sorted((realised[r.rooms] for r in search.routes), key=lambda p: (p.length_m, p.rooms))
     candidates = [Candidate(i, p) for i, p in enumerate(paths)]

@@ -35,7 +35,7 @@ import networkx as nx
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ..errors import InputError, NoRouteError, UnknownRoomError
+from ..errors import InputError, NoRouteError, NoTransitRouteError, UnknownRoomError
 
 RULES = ("combined", "paper", "overlap")
 overlap_default = 0.7  # fraction of a route's path shared with an accepted one that makes it a detour
@@ -76,7 +76,9 @@ class RouteSearch:
     rejected: list[tuple[tuple[str, ...], tuple[str, ...]]] = field(default_factory=list)  # (detour, of route)
     metric: bool = False  # True when the overlap test used metric paths
     unrealised: list[tuple[tuple[str, ...], str]] = field(default_factory=list)  # (route, why it cannot be walked)
-    fallback: str | None = None  # why the only candidate is the A* path (no route of the rooms' graph realised)
+    fallback: str | None = None  # why the routes are not the usual ones (no route through the transit rooms)
+    through: tuple[str, ...] = ()  # rooms of other types the routes may also pass (no transit route connects)
+    walk: bool = False  # the one candidate is the A* path over the whole map (no route of the graph realised)
 
 
 def close_names(name: str, names: Sequence[str]) -> str:
@@ -127,8 +129,9 @@ def _weight(graph: nx.Graph, a: str, b: str, positioned: bool) -> float:
     return max(w, 1e-6)
 
 
-def transit_graph(graph: nx.Graph, start: str, goal: str, *, transit: Sequence[str] = ("hallway",)) -> nx.Graph:
-    """The subgraph a route may use: transit rooms plus the two endpoints.
+def transit_graph(graph: nx.Graph, start: str, goal: str, *, transit: Sequence[str] = ("hallway",),
+                  through: Sequence[str] = ()) -> nx.Graph:
+    """The subgraph a route may use: transit rooms (and the rooms named in ``through``) plus the two endpoints.
 
     Edge weight ``w``: metres centre -> portal -> centre where the nodes have a ``pos``
     (and the edge a ``portal``), else 1 (a hop). An endpoint whose doors all open into other rooms (an office of
@@ -149,7 +152,8 @@ def transit_graph(graph: nx.Graph, start: str, goal: str, *, transit: Sequence[s
         if graph.degree(name) == 0:
             raise NoRouteError(f"{name} has no door or junction: it is left out of routing",
                                hint="check the topology (`panav rooms`) or give one with --topology")
-    keep = {n for n, d in graph.nodes(data=True) if d.get("type") in transit} | {start, goal}
+    keep = {n for n, d in graph.nodes(data=True) if d.get("type") in transit} | {start, goal} \
+        | (set(through) & set(graph.nodes))
     chains = {e: c for e, c in ((start, _entry_chain(graph, start, goal, transit)),
                                 (goal, _entry_chain(graph, goal, start, transit))) if c is not None}
     positioned = all(graph.nodes[n].get("pos") is not None for n in keep | {r for c in chains.values() for r in c})
@@ -175,20 +179,22 @@ def transit_graph(graph: nx.Graph, start: str, goal: str, *, transit: Sequence[s
     return sub
 
 
-def iter_routes(graph: nx.Graph, start: str, goal: str, *, transit: Sequence[str] = ("hallway",)) -> Iterator[Route]:
-    """Every transit route from ``start`` to ``goal``, lazily, in increasing length.
+def iter_routes(graph: nx.Graph, start: str, goal: str, *, transit: Sequence[str] = ("hallway",),
+                through: Sequence[str] = ()) -> Iterator[Route]:
+    """Every transit route from ``start`` to ``goal`` (through transit rooms and the rooms named in ``through``),
+    lazily, in increasing length.
 
     A generator (Yen's algorithm): the first routes cost about one shortest-path search
     each, so callers take what they need and stop. An endpoint reached through other rooms (a suite) has them
     at its end of every route (:func:`transit_graph`).
     """
-    sub = transit_graph(graph, start, goal, transit=transit)
+    sub = transit_graph(graph, start, goal, transit=transit, through=through)
     chains = sub.graph["chains"]
     head = tuple(chains.get(start, (start,)))
     tail = tuple(reversed(chains.get(goal, (goal,))))
     try:
         for path in nx.shortest_simple_paths(sub, start, goal, weight="w"):
-            # endpoints appear only at the ends of a path, so intermediates are transit rooms
+            # endpoints appear only at the ends of a path, so intermediates are transit (or through) rooms
             yield Route(head + tuple(path[1:-1]) + tail,
                         float(sum(sub.edges[a, b]["w"] for a, b in zip(path, path[1:]))))
     except nx.NetworkXNoPath:
@@ -211,7 +217,7 @@ def room_overlap(q: Sequence[str], p: Sequence[str]) -> float:
 
 
 def candidate_routes(graph: nx.Graph, start: str, goal: str, *, k: int = 5, transit: Sequence[str] = ("hallway",),
-                     rule: str = "combined", overlap: float = overlap_default,
+                     through: Sequence[str] = (), rule: str = "combined", overlap: float = overlap_default,
                      path_cells: Callable[[tuple[str, ...]], np.ndarray | None] | None = None,
                      resolution: float = 0.02, overlap_tol_m: float = overlap_tol_default,
                      max_examined: int = max_examined_default,
@@ -226,6 +232,9 @@ def candidate_routes(graph: nx.Graph, start: str, goal: str, *, k: int = 5, tran
     k : int, keyword-only
     transit : sequence of str, keyword-only
         Room types a route may pass through.
+    through : sequence of str, keyword-only
+        Room names a route may also pass through, whatever their type (what :func:`panav.planning.plan_routes`
+        allows when no route connects the rooms through transit rooms alone).
     rule : {'combined', 'paper', 'overlap'}, keyword-only
         The detour rule (see the module docstring).
     overlap : float, keyword-only
@@ -266,7 +275,8 @@ def candidate_routes(graph: nx.Graph, start: str, goal: str, *, k: int = 5, tran
                 why[r] = exc.message
         return cells[r]
 
-    for route in iter_routes(graph, start, goal, transit=transit):
+    out.through = tuple(through)
+    for route in iter_routes(graph, start, goal, transit=transit, through=through):
         out.examined += 1
         if route.rooms in seen:
             continue
@@ -306,8 +316,9 @@ def candidate_routes(graph: nx.Graph, start: str, goal: str, *, k: int = 5, tran
     out.seconds = time.perf_counter() - t0
     if not accepted:
         if out.examined == 0:
-            raise NoRouteError(f"no route from {start} to {goal} through {', '.join(transit)} rooms",
-                               hint="widen --transit (e.g. hallway,lobby) or check the topology")
+            raise NoTransitRouteError(f"no route from {start} to {goal} through {', '.join(transit)} rooms"
+                                      + (f" and {', '.join(through)}" if through else ""),
+                                      hint="widen --transit (e.g. hallway,lobby) or check the topology")
         err = NoRouteError(f"no route from {start} to {goal} can be realised on the map "
                            f"({out.examined} examined)", hint="try a smaller --robot-radius")
         err.search = out  # what was examined, and why each was left out
