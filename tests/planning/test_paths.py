@@ -244,6 +244,9 @@ def test_two_corridors_joined_only_through_an_open_plan_room_still_plan_and_say_
     code, out, err = cli("plan", tmp_path / "m", "--start", "A", "--goal", "E", "--transit", "hallway",
                          "-o", tmp_path / "p2")
     assert code == 3 and "through hallway rooms" in err and "Traceback" not in err
+    code, out, err = cli("routes", tmp_path / "m", "--start", "A", "--goal", "E")  # what plan's candidates are
+    assert code == 0 and "pass C too" in err and "A -> B -> C -> D -> E" in out
+    assert cli("routes", tmp_path / "m", "--start", "A", "--goal", "E", "--transit", "hallway")[0] == 3
 
     (tmp_path / "cut").mkdir()
     cut = _row_of_rooms(tmp_path / "cut", ["office", "hallway", "room", "hallway", "office"], cut=(2,))

@@ -27,7 +27,8 @@ def routes(source: Path = typer.Argument(..., metavar="TOPOLOGY_OR_MAPDIR",
     from ..config import merge
     from ..pipeline.plan import PlanOptions, list_routes
 
-    opts = merge(PlanOptions(), **dict(search, transit=names(search["transit"], "--transit")))
+    transit = names(search["transit"], "--transit")
+    opts = merge(PlanOptions(), **dict(search, transit=transit, strict_transit=transit is not None or None))
     listing = list_routes(source, start, goal, opts)
     if listing.search.bound:
         warn(f"search stopped early ({listing.search.bound}); there may be more routes")

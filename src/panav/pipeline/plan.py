@@ -256,7 +256,8 @@ def list_routes(source: str | os.PathLike, start: str, goal: str, opts: PlanOpti
 
         bundle = load_bundle(source)
         plan = plan_routes(bundle.maps, topomap_from_bundle(bundle.rooms, bundle.edges).graph(), start, goal,
-                           k=opts.k, transit=opts.transit, rule=opts.detour_rule, overlap=opts.overlap, baseline=False)
+                           k=opts.k, transit=opts.transit, rule=opts.detour_rule, overlap=opts.overlap, baseline=False,
+                           strict_transit=opts.strict_transit)
         return RouteListing([{"rooms": list(c.rooms), "hops": len(c.rooms) - 1, "length_m": round(c.path.length_m, 3)}
                              for c in plan.candidates], plan.search)
     graph = load_topology(source).graph()
