@@ -241,6 +241,14 @@ def test_two_corridors_joined_only_through_an_open_plan_room_still_plan_and_say_
     assert code == 0, err
     code, out, err = cli("plan", tmp_path / "m", "--start", "A", "--goal", "E", "-o", tmp_path / "p")
     assert code == 0 and "pass C too" in err
+    from panav.planning import load_plan
+
+    assert load_plan(tmp_path / "p").through_rooms == ("C",)
+    # the privacy path and the frontier may pass C too (they keep to the candidates' rooms)
+    code, out, err = cli("plan", tmp_path / "m", "--start", "A", "--goal", "E", "--selector", "privacy-path",
+                         "--frontier", "2", "-o", tmp_path / "pp")
+    assert code == 0, err
+    assert "C" in load_plan(tmp_path / "pp").candidate(load_plan(tmp_path / "pp").selected).rooms
     code, out, err = cli("plan", tmp_path / "m", "--start", "A", "--goal", "E", "--transit", "hallway",
                          "-o", tmp_path / "p2")
     assert code == 3 and "through hallway rooms" in err and "Traceback" not in err

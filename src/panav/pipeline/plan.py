@@ -172,7 +172,8 @@ def with_frontier(plan: Plan, bundle: MapBundle, opts: PlanOptions, *, costmap=N
     t0 = time.perf_counter()
     E = rule_exposure(bundle.maps, plan.instruction, exclude=(plan.start, plan.goal), range_m=opts.exposure_range_m)
     planner = PathPlanner(bundle.maps, costmap if costmap is not None else costmap_for(bundle, opts))
-    found = list(privacy_frontier(planner, plan.start, plan.goal, E, transit=opts.transit, max_paths=opts.frontier,
+    found = list(privacy_frontier(planner, plan.start, plan.goal, E, transit=opts.transit, through=plan.through_rooms,
+                                  max_paths=opts.frontier,
                                   against=tuple(c.path.cells for c in plan.routes)))
     cands = [(c.path, c.kind, None) for c in plan.candidates] + [(p, FRONTIER, (lam, e)) for lam, p, e in found]
     cands.sort(key=lambda t: (t[0].length_m, t[1] != "route", t[0].rooms))

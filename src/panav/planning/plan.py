@@ -100,6 +100,14 @@ class Plan:
         return replace(self, candidates=cands, selector=selection.selector, selected=selection.selected,
                        selection=record, timings=dict(self.timings))
 
+    @property
+    def through_rooms(self) -> tuple[str, ...]:
+        """Rooms of other types than the transit ones that the candidates may pass (names): none, unless no route
+        joins start and goal through transit rooms alone (``search.through``) or the one candidate is the A* walk
+        (its rooms). What the privacy path and the frontier may pass too."""
+        walk = tuple(self.search.routes[0].rooms) if self.search.walk and self.search.routes else ()
+        return tuple(dict.fromkeys(tuple(self.search.through) + walk))
+
     def examined_routes(self) -> list[dict]:
         """Every route the search examined, shortest by the room graph first, and what became of it: ``candidate``
         (with its id; ``astar_walk`` when no route of the graph realised and the plan's one candidate is the A*
@@ -341,7 +349,8 @@ def load_plan(path) -> Plan:
                              rejected=[(tuple(r["route"]), tuple(r["detour_of"])) for r in s.get("rejected_detours", [])],
                              metric=bool(s.get("metric_overlap", False)),
                              unrealised=[(tuple(r["route"]), str(r["reason"])) for r in s.get("unrealised", [])],
-                             fallback=s.get("fallback"))
+                             fallback=s.get("fallback"), through=tuple(s.get("through") or ()),
+                             walk=any(r.get("astar_walk") for r in s.get("routes") or ()))
         plan = Plan(str(d["start"]), str(d["goal"]), str(d.get("instruction", "")), grid, cands, base, search,
                     dict(d.get("params", {})), dict(d.get("timings", {})), d.get("selector"),
                     None if d.get("selected") is None else int(d["selected"]),

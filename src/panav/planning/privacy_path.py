@@ -29,7 +29,7 @@ privacy_weight_default = 4.0  # [m of detour per m walked at exposure 1]
 
 def privacy_path(planner: PathPlanner, start: str, goal: str, exposure: np.ndarray, *,
                  privacy_weight: float = privacy_weight_default, transit: tuple[str, ...] = ("hallway",),
-                 costmap: Costmap | None = None) -> MetricPath:
+                 through: tuple[str, ...] = (), costmap: Costmap | None = None) -> MetricPath:
     """The least-cost path from ``start`` to ``goal`` on length + ``privacy_weight`` x exposure.
 
     Parameters
@@ -44,6 +44,9 @@ def privacy_path(planner: PathPlanner, start: str, goal: str, exposure: np.ndarr
         lambda [m of detour per m at exposure 1], >= 0.
     transit : tuple of str, keyword-only
         Room types the path may pass through besides its start and goal rooms.
+    through : tuple of str, keyword-only
+        Rooms (names) it may pass too, whatever their type: the plan's (:attr:`panav.planning.Plan.through_rooms`,
+        where no route joins the rooms through transit rooms alone).
 
     Returns
     -------
@@ -60,7 +63,7 @@ def privacy_path(planner: PathPlanner, start: str, goal: str, exposure: np.ndarr
     if exposure.shape != cm.cost.shape:
         raise InputError("exposure layer and costmap differ in shape")
     cost = (cm.cost + np.float32(privacy_weight) * exposure).astype(np.float32)
-    allowed = [r.name for r in planner.maps.rooms if r.type in transit]
+    allowed = [r.name for r in planner.maps.rooms if r.type in transit or r.name in through]
     return planner.least_cost(start, goal, cost, allowed)
 
 
@@ -96,8 +99,8 @@ class BudgetedPath:
 
 
 def budgeted_privacy_path(planner: PathPlanner, start: str, goal: str, exposure: np.ndarray, *, max_detour: float,
-                          transit: tuple[str, ...] = ("hallway",), costmap: Costmap | None = None,
-                          max_searches: int = max_detour_searches, resolution_m: float | None = None) -> BudgetedPath:
+                          transit: tuple[str, ...] = ("hallway",), through: tuple[str, ...] = (),
+                          costmap: Costmap | None = None, max_searches: int = max_detour_searches, resolution_m: float | None = None) -> BudgetedPath:
     """The least-exposed privacy path whose length is within ``max_detour`` x the shortest feasible one.
 
     The constrained shortest path by its Lagrangian: for a weight lambda, :func:`privacy_path`
@@ -112,6 +115,8 @@ def budgeted_privacy_path(planner: PathPlanner, start: str, goal: str, exposure:
     ----------
     max_detour : float, keyword-only
         R >= 1: the longest path accepted, as a ratio to the shortest feasible one.
+    transit, through : keyword-only
+        See :func:`privacy_path`.
     max_searches : int, keyword-only
         A* runs at most (>= 2).
 
@@ -127,7 +132,8 @@ def budgeted_privacy_path(planner: PathPlanner, start: str, goal: str, exposure:
     tried: list[tuple[float, MetricPath]] = []
 
     def run(lam: float) -> MetricPath:
-        p = privacy_path(planner, start, goal, exposure, privacy_weight=lam, transit=transit, costmap=costmap)
+        p = privacy_path(planner, start, goal, exposure, privacy_weight=lam, transit=transit, through=through,
+                         costmap=costmap)
         tried.append((lam, p))
         return p
 
@@ -163,8 +169,8 @@ frontier_overlap = 0.8  # a path with this share of its cells within 0.3 m of an
 
 
 def privacy_frontier(planner: PathPlanner, start: str, goal: str, exposure: np.ndarray, *,
-                     transit: tuple[str, ...] = ("hallway",), costmap: Costmap | None = None,
-                     lambdas: tuple[float, ...] = frontier_lambdas, max_paths: int = frontier_max_default,
+                     transit: tuple[str, ...] = ("hallway",), through: tuple[str, ...] = (),
+                     costmap: Costmap | None = None, lambdas: tuple[float, ...] = frontier_lambdas, max_paths: int = frontier_max_default,
                      against: tuple[np.ndarray, ...] = (), overlap: float = frontier_overlap):
     """The privacy frontier: distinct Pareto-optimal paths of length against exposure, met along lambda.
 
@@ -185,7 +191,8 @@ def privacy_frontier(planner: PathPlanner, start: str, goal: str, exposure: np.n
     res = planner.grid.resolution
     met = []
     for lam in sorted(lambdas):  # one A* per weight
-        p = privacy_path(planner, start, goal, exposure, privacy_weight=lam, transit=transit, costmap=costmap)
+        p = privacy_path(planner, start, goal, exposure, privacy_weight=lam, transit=transit, through=through,
+                         costmap=costmap)
         met.append((lam, p, path_exposure(exposure, p.cells, res)))
     front = [m for m in met if not any(o[1].length_m <= m[1].length_m and o[2] <= m[2]
                                        and (o[1].length_m < m[1].length_m or o[2] < m[2]) for o in met)]

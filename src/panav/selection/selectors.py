@@ -88,10 +88,11 @@ def _privacy_path_selection(inp: SelectionInput, name: str, weights: np.ndarray,
     lam = opts.privacy_weight
     if opts.max_detour is None:
         path = privacy_path(inp.planner(), plan.start, plan.goal, E, privacy_weight=lam, transit=opts.transit,
-                            costmap=inp.step_costmap())
+                            through=plan.through_rooms, costmap=inp.step_costmap())
     else:  # the detour budget: lambda searched (a bounded number of A* runs, recorded)
         found = budgeted_privacy_path(inp.planner(), plan.start, plan.goal, E, max_detour=opts.max_detour,
-                                      transit=opts.transit, costmap=inp.step_costmap())
+                                      transit=opts.transit, through=plan.through_rooms,
+                                      costmap=inp.step_costmap())
         path, lam = found.path, found.privacy_weight
         budget = {"max_detour": found.max_detour, "length_ratio": round(found.length_ratio, 4),
                   "shortest_length_m": round(found.shortest_m, 3), "searches": found.searches,
