@@ -399,6 +399,7 @@ class PlanFile:
     map_dir: str | None = None
     version: int = PLAN_VERSION
     time: Mapping[str, Any] | None = None  # ``panav plan --at``'s record (params.time): the time, the wait, ...
+    route_note: str | None = None  # why the candidates are not routes through transit rooms alone (search.fallback)
 
     def candidate(self, cid: int | None) -> CandidateRecord | None:
         return next((c for c in self.candidates if c.id == cid), None)
@@ -418,7 +419,8 @@ class PlanFile:
                    None if ev is None else EvaluationRecord.from_dict(ev),
                    _r(base.get("length_m"), 3) if base else None, _r(base.get("p_risk"), 6) if base else None,
                    tuple((float(x), float(y)) for x, y in base.get("waypoints_m", ())), d.get("map_dir"), version,
-                   (d.get("params") or {}).get("time") if isinstance(d.get("params"), dict) else None)
+                   (d.get("params") or {}).get("time") if isinstance(d.get("params"), dict) else None,
+                   (d.get("search") or {}).get("fallback") if isinstance(d.get("search"), dict) else None)
 
 
 def plan_dict_v2(d: Mapping) -> dict:

@@ -207,7 +207,7 @@ def episode_data(plan: PlanFile, *, area: str, title: str, pareto_png: bytes | N
            "vote_agreement": (sel.get("vlm") or {}).get("vote_agreement"), "fallback": sel.get("fallback"),
            "selections": None if plan.evaluation is None else plan.evaluation.to_dict()["selections"],
            "privacy_path": sel.get("privacy_path"), "privacy": (sel.get("privacy") or {}).get("scores"),
-           "time": plan.time}
+           "time": plan.time, "route_note": plan.route_note}
     if pareto_png:
         out["pareto"] = _uri(pareto_png, "image/png")
     if field:

@@ -244,6 +244,8 @@ def test_two_corridors_joined_only_through_an_open_plan_room_still_plan_and_say_
     from panav.planning import load_plan
 
     assert load_plan(tmp_path / "p").through_rooms == ("C",)
+    assert '"route_note": "no route from A to E through hallway rooms; the routes may pass C' in \
+        (tmp_path / "p" / "report.html").read_text()  # the report says it too
     # the privacy path and the frontier may pass C too (they keep to the candidates' rooms)
     code, out, err = cli("plan", tmp_path / "m", "--start", "A", "--goal", "E", "--selector", "privacy-path",
                          "--frontier", "2", "-o", tmp_path / "pp")
