@@ -22,8 +22,10 @@ SHOWN = (ROUTE, FRONTIER)  #: the kinds a VLM is shown and the oracle chooses am
 
 
 class UnroutedWarning(PanavWarning):
-    """No route of the rooms' graph can be realised on the map, but the robot can walk from start to goal (round a
-    room cut in two, through a room the graph has no passage for): the plan's one candidate is that A* path."""
+    """The candidates are not routes through transit rooms alone: none joins start and goal, and the routes also
+    pass the other rooms the A* path crosses (``search.through``); or no route of the rooms' graph can be realised
+    on the map, but the robot can walk from start to goal (round a room cut in two, through a room the graph has no
+    passage for), and the plan's one candidate is that A* path."""
 
 
 @dataclass(frozen=True)
