@@ -77,6 +77,11 @@ class NoTransitRouteError(NoRouteError):
     paper's kind exists between them."""
 
 
+class UnrealisedRouteError(NoRouteError):
+    """Routes of the rooms' graph join the rooms, but none can be realised on the map (a blocked passage, a room
+    cut in two)."""
+
+
 class VLMError(PanavError):
     """The VLM backend failed (unreachable, too few valid votes)."""
 

@@ -25,10 +25,9 @@ def routes(source: Path = typer.Argument(..., metavar="TOPOLOGY_OR_MAPDIR",
            as_json: bool = typer.Option(False, "--json", help=JSON_HELP), search: dict = None) -> None:
     """List candidate room sequences (ranked by metric length where known, else hops)."""
     from ..config import merge
-    from ..pipeline.plan import PlanOptions, list_routes
+    from ..pipeline.plan import PlanOptions, list_routes, named_transit
 
-    transit = names(search["transit"], "--transit")
-    opts = merge(PlanOptions(), **dict(search, transit=transit, strict_transit=transit is not None or None))
+    opts = merge(PlanOptions(), **named_transit(dict(search, transit=names(search["transit"], "--transit"))))
     listing = list_routes(source, start, goal, opts)
     if listing.search.bound:
         warn(f"search stopped early ({listing.search.bound}); there may be more routes")

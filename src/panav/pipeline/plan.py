@@ -83,6 +83,15 @@ class PlanOptions:
             raise InputError(f"--max-image-px must be >= 64, got {self.max_image_px}")
 
 
+def named_transit(given: Mapping[str, Any] | None) -> dict:
+    """The options ``given`` (None: not given), with ``strict_transit`` when the transit types are named: the types
+    a user names are the only ones a route passes (no fallback through other rooms)."""
+    given = dict(given or {})
+    if given.get("transit") is not None and given.get("strict_transit") is None:
+        given["strict_transit"] = True
+    return given
+
+
 def plan_options(given: Mapping[str, Any] | None = None, *, vlm: Mapping[str, Any] | None = None,
                  config_file: str | os.PathLike | None = None, use_cache: bool = True) -> PlanOptions:
     """:class:`PlanOptions` of the values ``given`` (None: not given, the default stays) and the VLM settings.
@@ -94,9 +103,7 @@ def plan_options(given: Mapping[str, Any] | None = None, *, vlm: Mapping[str, An
     """
     from ..config import load_profiles, merge, resolve
 
-    given = dict(given or {})
-    if given.get("transit") is not None and given.get("strict_transit") is None:
-        given["strict_transit"] = True  # the transit types the user names are the only ones a route passes
+    given = named_transit(given)
     if given.get("privacy_weight") is not None and given.get("max_detour") is not None:
         raise InputError("give --privacy-weight (a fixed lambda) or --max-detour (a detour budget), not both",
                          hint="--max-detour 1.5 accepts routes up to 50% longer than the shortest")

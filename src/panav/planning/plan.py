@@ -12,7 +12,7 @@ from ..maps.metric import MetricMaps
 from .costmap import Costmap, build_costmap, centre_range_default, centre_weight_default, robot_radius_default
 from .paths import MetricPath, PathPlanner
 from .routes import Route, RouteSearch, candidate_routes, overlap_default
-from ..errors import NoRouteError, NoTransitRouteError, PanavWarning
+from ..errors import NoRouteError, NoTransitRouteError, PanavWarning, UnrealisedRouteError
 from ..records import PLAN_VERSION, plan_dict_v2
 
 
@@ -212,7 +212,7 @@ def plan_routes(maps: MetricMaps, graph: nx.Graph, start: str, goal: str, *, ins
         through = getattr(getattr(exc, "search", None), "through", ()) if through is None else through
         first = next(iter_routes(graph, start, goal, transit=transit, through=through), None)
         blocked = planner.blocked_passage(first.rooms) if first is not None else None
-        return exc if blocked is None else NoRouteError(
+        return exc if blocked is None else type(exc)(
             (what or f"no route from {start} to {goal} can be realised on the map") + f": {passage_text(blocked)}",
             hint=passage_hint(cm.params.robot_radius_m))
 
@@ -220,7 +220,7 @@ def plan_routes(maps: MetricMaps, graph: nx.Graph, start: str, goal: str, *, ins
         """No route of the graph realises, but the robot can walk from start to goal on the map (round a room cut
         in two, through a room the graph has no passage for): that walk is the one candidate, and the plan says
         why."""
-        err = _blocked(exc) if "can be realised" in exc.message else exc
+        err = _blocked(exc) if isinstance(exc, UnrealisedRouteError) else exc
         walk = MetricPath(planner.rooms_along(walk.cells), walk.cells, walk.waypoints_m, walk.length_m,
                           walk.start_moved_m, walk.goal_moved_m)
         search = getattr(exc, "search", None) or RouteSearch([], 0, rule)
@@ -230,7 +230,7 @@ def plan_routes(maps: MetricMaps, graph: nx.Graph, start: str, goal: str, *, ins
         search.fallback = f"{err.message}; the A* path over the whole map is the only candidate"
         realised[walk.rooms] = walk
         warnings.warn(f"{err.message}: the only candidate is the A* path over the whole map "
-                      f"({' -> '.join(walk.rooms)}, {walk.length_m:.1f} m)", UnroutedWarning, stacklevel=3)
+                      f"({' -> '.join(walk.rooms)}, {walk.length_m:.1f} m)", UnroutedWarning, stacklevel=4)
         return search
 
     astar_path = None  # the A* baseline, when a fallback already found it
@@ -282,11 +282,9 @@ def plan_routes(maps: MetricMaps, graph: nx.Graph, start: str, goal: str, *, ins
         if strict_transit:
             raise
         search = other_rooms(exc)
-    except NoRouteError as exc:
+    except UnrealisedRouteError as exc:
         if strict_transit:
-            raise _blocked(exc) if "can be realised" in exc.message else exc from None
-        if "can be realised" not in exc.message:
-            raise
+            raise _blocked(exc) from None
         search = unrealised(exc)
     t2 = time.perf_counter()
     paths = sorted((realised[r.rooms] for r in search.routes), key=lambda p: (p.length_m, p.rooms))

@@ -35,7 +35,7 @@ import networkx as nx
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ..errors import InputError, NoRouteError, NoTransitRouteError, UnknownRoomError
+from ..errors import InputError, NoRouteError, NoTransitRouteError, UnknownRoomError, UnrealisedRouteError
 
 RULES = ("combined", "paper", "overlap")
 overlap_default = 0.7  # fraction of a route's path shared with an accepted one that makes it a detour
@@ -319,7 +319,7 @@ def candidate_routes(graph: nx.Graph, start: str, goal: str, *, k: int = 5, tran
             raise NoTransitRouteError(f"no route from {start} to {goal} through {', '.join(transit)} rooms"
                                       + (f" and {', '.join(through)}" if through else ""),
                                       hint="widen --transit (e.g. hallway,lobby) or check the topology")
-        err = NoRouteError(f"no route from {start} to {goal} can be realised on the map "
+        err = UnrealisedRouteError(f"no route from {start} to {goal} can be realised on the map "
                            f"({out.examined} examined)", hint="try a smaller --robot-radius")
         err.search = out  # what was examined, and why each was left out
         raise err
