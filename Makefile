@@ -24,8 +24,10 @@ $(DOCS_STAMP): $(STAMP)
 demo: $(STAMP)
 	$(PY) -m panav.demo ./panav-demo
 
+# PYTHONDONTWRITEBYTECODE= : the tests' rewritten asserts and panav's bytecode are cached between runs even on a
+# machine that sets it (it costs each worker and each subprocess ~2.5 s of compiling).
 test: $(STAMP)  # the default suite: offline, seeded, in parallel (one compute thread per worker); slow tests excluded
-	NUMBA_NUM_THREADS=1 OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 $(PY) -m pytest -q -n $(PYTEST_WORKERS) --dist worksteal
+	PYTHONDONTWRITEBYTECODE= NUMBA_NUM_THREADS=1 OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 $(PY) -m pytest -q -n $(PYTEST_WORKERS) --dist worksteal
 
 test-slow: $(STAMP)  # Ray and real-timeout tests
 	$(PY) -m pytest -q -m slow

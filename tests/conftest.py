@@ -64,6 +64,25 @@ def small_built(small_dataset):
 
 
 @pytest.fixture(scope="session")
+def small_auto_built(small_dataset):
+    """The small building's unlabelled PLY built with ``rooms="auto"`` (the library call); read-only."""
+    from panav.pipeline import BuildOptions, build_bundle
+
+    return build_bundle(small_dataset["ply"], BuildOptions(rooms="auto"))
+
+
+@pytest.fixture(scope="session")
+def small_auto_mapdir(small_dataset, tmp_path_factory) -> Path:
+    """``panav build PLY --rooms auto -o DIR`` of the small building: the folder a scan's owner gets. Shared by the
+    session: a test that changes it works on a copy (``shutil.copytree``)."""
+    from panav.cli import main
+
+    d = tmp_path_factory.mktemp("auto") / "map"
+    assert main(["-q", "build", str(small_dataset["ply"]), "--rooms", "auto", "-o", str(d)]) == 0
+    return d
+
+
+@pytest.fixture(scope="session")
 def small_maps(small_built):
     return small_built.bundle.maps
 

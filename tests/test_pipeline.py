@@ -91,13 +91,13 @@ def test_a_build_that_finds_no_room_leaves_the_pictures_it_looked_at_and_names_t
     assert code == 2 and f"{diag}/" in err  # the next run replaces its own pictures
 
 
-def test_furniture_blocks_a_scan_s_routes_up_to_the_robot_s_height_but_cuts_no_room(small_dataset):
+def test_furniture_blocks_a_scan_s_routes_up_to_the_robot_s_height_but_cuts_no_room(small_dataset, small_auto_built):
     """An own scan's desks and shelves block the traversability map the routes use (the robot's height, 1.2 m by
     default); the rooms are found as before (the paper's band), and an S3DIS area keeps the paper's band."""
     from panav.pipeline import BuildOptions, build_bundle
 
     low = build_bundle(small_dataset["ply"], BuildOptions(rooms="auto", robot_height_m=0.3)).bundle
-    tall = build_bundle(small_dataset["ply"], BuildOptions(rooms="auto")).bundle
+    tall = small_auto_built.bundle  # the default robot height
     assert tall.scan["robot_height_m"] == 1.2 and low.scan["robot_height_m"] == 0.3
     assert [r.name for r in tall.maps.rooms] == [r.name for r in low.maps.rooms]  # the same rooms
     assert tall.maps.traversable.sum() < 0.97 * low.maps.traversable.sum()  # desks (0.75 m) block at 1.2 m

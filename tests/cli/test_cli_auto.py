@@ -22,9 +22,12 @@ def run(capsys, *args):
 
 
 @pytest.fixture(scope="module")
-def auto_map(small_dataset, tmp_path_factory):
+def auto_map(small_auto_mapdir, tmp_path_factory):
+    """A copy of ``panav build PLY --rooms auto`` (this module's tests write into it and beside it)."""
+    import shutil
+
     out = tmp_path_factory.mktemp("auto") / "map"
-    assert main(["-q", "build", small_dataset["ply"], "--rooms", "auto", "-o", str(out)]) == 0
+    shutil.copytree(small_auto_mapdir, out)
     return out
 
 

@@ -12,13 +12,9 @@ from panav.export.frames import Alignment
 
 
 @pytest.fixture(scope="module")
-def scan_dir(small_dataset, tmp_path_factory):
-    """The small building's scan built with --rooms auto (a bundle panav made of a scan)."""
-    from panav.pipeline import BuildOptions, build_bundle, write_bundle
-
-    d = tmp_path_factory.mktemp("align") / "MAP"
-    write_bundle(build_bundle(small_dataset["ply"], BuildOptions(rooms="auto")), d)
-    return d
+def scan_dir(small_auto_mapdir):
+    """The small building's scan built with --rooms auto (a bundle panav made of a scan; tests copy it)."""
+    return small_auto_mapdir
 
 
 @pytest.mark.parametrize("yaw_deg, shift", [(137.0, (12.5, -40.0)), (-71.0, (-3.0, 8.0))])

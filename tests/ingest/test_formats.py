@@ -27,10 +27,8 @@ def _rooms(built):
 
 
 @pytest.fixture(scope="module")
-def ply_rooms(small_dataset):
-    from panav.pipeline import BuildOptions, build_bundle
-
-    return build_bundle(small_dataset["ply"], BuildOptions(rooms="auto"))
+def ply_rooms(small_auto_built):
+    return small_auto_built
 
 
 def _same_rooms(a, b, *, area_tol=0.05):
@@ -243,7 +241,7 @@ def test_an_obj_mesh_is_sampled_by_area_not_read_as_vertices(tmp_path):
     # the PLY with faces is the same mesh: sampled the same way (the draw is seeded), point for point
     from panav.ingest.mesh import read_mesh
 
-    a, b = read_mesh(obj, spacing_m=0.02), read_mesh(ply, spacing_m=0.02)
+    a, b = read_mesh(obj, spacing_m=0.05), read_mesh(ply, spacing_m=0.05)  # coarser than the build: the same draw
     assert len(a.xyz) == len(b.xyz) and np.allclose(np.sort(a.xyz[:, 2]), np.sort(b.xyz[:, 2]), atol=1e-4)
 
 

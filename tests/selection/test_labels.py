@@ -26,10 +26,8 @@ def _own_cache(tmp_path, monkeypatch):
 
 
 @pytest.fixture(scope="module")
-def built(small_dataset, tmp_path_factory):
-    out = tmp_path_factory.mktemp("label") / "map"
-    assert main(["-q", "build", small_dataset["ply"], "--rooms", "auto", "-o", str(out)]) == 0
-    return out
+def built(small_auto_mapdir):
+    return small_auto_mapdir
 
 
 @pytest.fixture
