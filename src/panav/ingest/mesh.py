@@ -184,9 +184,13 @@ def read_mesh(path: str | Path, *, spacing_m: float = spacing_default, up: str |
     face = np.repeat(np.arange(len(faces)), counts)
     r1, r2 = rng.random(len(face)), rng.random(len(face))
     s = np.sqrt(r1)
-    bary = np.column_stack([1.0 - s, s * (1.0 - r2), s * r2])  # uniform over the triangle
-    xyz = np.einsum("nk,nkj->nj", bary, tri[face])
-    rgb = _colours(mesh, face, bary)
+    u, w = s * (1.0 - r2), s * r2  # uniform over the triangle: v0 + u (v1 - v0) + w (v2 - v0)
+    v0, e1, e2 = tri[:, 0], tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
+    xyz = np.empty((len(face), 3), np.float64)
+    for j in range(3):  # per axis: no (N, 3, 3) gather of the triangles (10x faster, 72 bytes a sample less)
+        xyz[:, j] = v0[face, j] + u * e1[face, j] + w * e2[face, j]
+    coloured = getattr(mesh.visual, "kind", None) in ("texture", "vertex")
+    rgb = _colours(mesh, face, np.column_stack([1.0 - s, u, w]) if coloured else None)
     if found != 2:  # Y-up (glTF, most apps) or X-up: turned Z-up, keeping a right-handed frame
         xyz = z_up(xyz, found)
         notes.append(f"{path.name}: the mesh is {AXES[found].upper()}-up; turned Z-up "

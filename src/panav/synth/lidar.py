@@ -236,9 +236,9 @@ def simulate(building, sensor: str | Sensor = "vlp16", *, mount_m: float | None 
     spin = rng.uniform(0, math.radians(s.azimuth_step_deg), len(poses))  # each scan starts at its own azimuth
     _k = lazy_module("panav.synth._lidar_kernels")
     pts, face, cosi = _k.cast(occ, lo, voxel_m, poses, dirs, spin, rng_max)
-    keep = np.isfinite(pts[:, 0])
+    keep = np.flatnonzero(np.isfinite(pts[:, 0]))  # the rays that hit; ray i is pose i // len(dirs)'s
     pts, face, cosi = pts[keep], face[keep], cosi[keep]
-    rays = pts - np.repeat(poses, len(dirs), axis=0)[keep]
+    rays = pts - poses[keep // len(dirs)]
     rn = np.linalg.norm(rays, axis=1, keepdims=True)
     pts = pts + rays / np.maximum(rn, 1e-9) * rng.normal(0, sigma, (len(pts), 1))
     inten = np.clip(40 + 180 * cosi + rng.normal(0, intensity_noise, len(cosi)), 0, 255)
