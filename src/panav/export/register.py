@@ -302,12 +302,17 @@ def _refine(field: _Field, walls: np.ndarray, yaw: float, t: np.ndarray) -> tupl
         q = _turn(walls, yaw + dyaw) + t
         row, col, _ = field.cells(q)
         H, W = field.L.shape
+        # the points' distinct cells, each weighted by its points (walls sampled finer than the field share cells)
+        r0, c0 = row.min(), col.min()
+        span = int(col.max() - c0) + 1
+        key, count = np.unique((row - r0) * span + (col - c0), return_counts=True)
+        row, col = key // span + r0, key % span + c0
         sr = np.round(-shifts[:, 1] / field.res).astype(np.int64)
         sc = np.round(shifts[:, 0] / field.res).astype(np.int64)
         R = row[None, :] + sr[:, None]
         C = col[None, :] + sc[:, None]
         ok = (R >= 0) & (R < H) & (C >= 0) & (C < W)
-        v = np.where(ok, field.L[np.clip(R, 0, H - 1), np.clip(C, 0, W - 1)], 0.0).mean(axis=1)
+        v = np.where(ok, field.L[np.clip(R, 0, H - 1), np.clip(C, 0, W - 1)], 0.0) @ count / len(q)
         j = int(np.argmax(v))
         if v[j] > best[0]:
             best = (float(v[j]), yaw + dyaw, t + shifts[j])
