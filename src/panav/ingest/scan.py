@@ -15,9 +15,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
-from scipy.spatial import cKDTree
 
-from .._geometry import self_intersects
 from .._io import load_structured
 from ..errors import DataFormatError, EmptyDataError, InputError, PanavWarning, UnassignedPointsWarning
 from .raw import RawCloud, intensity_to_grey, max_coordinate_m, z_up
@@ -98,6 +96,8 @@ def load_rooms_file(path: str | os.PathLike) -> list[RoomPolygon]:
                                   f"{max_polygon_vertices:,})", hint="a room outline needs tens of corners: simplify it")
         if np.all(np.abs(arr[0] - arr[-1]) <= closed_ring_tolerance_m):  # absolute: UTM coordinates are 1e6 m
             arr = arr[:-1]
+        from .._geometry import self_intersects  # numba's: imported when a rooms file is read, not at start
+
         if self_intersects(arr):
             raise DataFormatError(f"{path}: room {name}: polygon edges cross each other",
                                   hint="list the corners in order round the room")
@@ -247,6 +247,8 @@ def assign_rooms(xy: np.ndarray, rooms: list[RoomPolygon], *, tolerance_m: float
     if rest.size and tolerance_m > 0:
         samples = [_boundary_samples(r.polygon) for r in rooms]
         owner = np.concatenate([np.full(len(s), k, np.int32) for k, s in enumerate(samples)])
+        from scipy.spatial import cKDTree  # scipy.spatial: 0.2 s to import, wanted only here
+
         tree = cKDTree(np.concatenate(samples))
         dist, idx = tree.query(xy[rest], distance_upper_bound=tolerance_m + _EDGE_SAMPLE_M, workers=-1)
         hit = np.isfinite(dist) & (dist <= tolerance_m)
