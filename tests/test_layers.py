@@ -38,6 +38,15 @@ def test_panav_info_imports_no_kernel_reader_or_plotting_library(small_mapdir):
     assert loaded == [], loaded
 
 
+def test_a_build_refused_at_once_imports_no_heavy_library(tmp_path):
+    """A user's mistake is told in the time Python starts: no numba, no scipy before the input is read."""
+    (tmp_path / "map.yaml").write_text("image: missing.png\nresolution: 0.05\norigin: [0, 0, 0]\nnegate: 0\n"
+                                       "occupied_thresh: 0.65\nfree_thresh: 0.196\n")
+    code = (f"from panav.cli import main\n"
+            f"assert main(['-q', 'build', {str(tmp_path / 'map.yaml')!r}, '-o', {str(tmp_path / 'm')!r}]) == 2")
+    assert _modules_after(code) == []
+
+
 def test_the_package_version_is_the_projects():
     import panav
 
