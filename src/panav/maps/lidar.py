@@ -42,6 +42,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
+from .._arrays import column_max, column_min
 from .._lazy import lazy_module
 from .grid import Grid, distinct
 
@@ -410,8 +411,8 @@ def points_per_voxel(points: np.ndarray, *, window_points: int = 2_000_000) -> f
     if len(win) == 0:
         return float("inf")
     k = np.floor(np.asarray(win, np.float64) / 0.1).astype(np.int64)
-    k -= k.min(axis=0)
-    dims = k.max(axis=0) + 1
+    k -= column_min(k)
+    dims = column_max(k) + 1
     return len(win) / max(1, len(distinct((k[:, 0] * dims[1] + k[:, 1]) * dims[2] + k[:, 2])))
 
 
@@ -453,8 +454,8 @@ def cloud_kind(points: np.ndarray, floor_z: float, *, window_points: int = 2_000
     spacing = 0.1 / float(np.sqrt(ppv))  # on a surface, n points per 10 cm square: 10 / sqrt(n) cm apart
     cell = 0.2
     xy = np.asarray(pts[:, :2], np.float64)
-    ij = np.floor((xy - xy.min(axis=0)) / cell).astype(np.int64)
-    shape = tuple(ij.max(axis=0) + 1)
+    ij = np.floor((xy - column_min(xy)) / cell).astype(np.int64)
+    shape = tuple(column_max(ij) + 1)
     if shape[0] * shape[1] > 50_000_000:  # a cloud kilometres across: no one floor to measure
         return CloudKind("dense", spacing, 1.0)
     any_pt = np.zeros(shape, bool)

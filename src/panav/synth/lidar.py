@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._arrays import column_max, column_min
 from .._lazy import lazy_module
 
 voxel_m = 0.05  # [m] the building's surfaces as voxels (its points are 4 cm apart: closed sheets)
@@ -88,9 +89,9 @@ class LidarMap:
 
 def _voxels(xyz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The occupied voxels (bool (X, Y, Z)) of points ``xyz`` [m] and the grid's corner [m]."""
-    lo = xyz.min(axis=0) - 2 * voxel_m
+    lo = column_min(xyz) - 2 * voxel_m
     ijk = np.floor((xyz - lo) / voxel_m).astype(np.int64)
-    shape = tuple(int(v) + 3 for v in ijk.max(axis=0))
+    shape = tuple(int(v) + 3 for v in column_max(ijk))
     occ = np.zeros(shape, bool)
     occ[ijk[:, 0], ijk[:, 1], ijk[:, 2]] = True
     return occ, lo
@@ -104,7 +105,7 @@ def _walkable(dense: np.ndarray, floor_z: float) -> tuple[np.ndarray, np.ndarray
     """The floor a sensor can be carried over (bool (H, W) at :data:`walk_cell_m`) and the grid's corner [m]."""
     from scipy import ndimage
 
-    lo = dense[:, :2].min(axis=0) - walk_cell_m
+    lo = column_min(dense[:, :2]) - walk_cell_m
     ij = np.floor((dense[:, :2] - lo) / walk_cell_m).astype(np.int64)
     H, W = int(ij[:, 1].max()) + 2, int(ij[:, 0].max()) + 2
     h = dense[:, 2] - floor_z
@@ -246,7 +247,7 @@ def simulate(building, sensor: str | Sensor = "vlp16", *, mount_m: float | None 
         low = pts[:, 2] <= floor_z + ceiling_crop_m
         pts, inten = pts[low], inten[low]
     key = np.floor(pts / map_voxel_m).astype(np.int64)  # the map's voxel filter, its grid anchored at 0
-    key -= key.min(axis=0)
+    key -= column_min(key)
     ny, nz = int(key[:, 1].max()) + 1, int(key[:, 2].max()) + 1
     _, first = np.unique((key[:, 0] * ny + key[:, 1]) * nz + key[:, 2], return_index=True)
     first = np.sort(first)
@@ -275,8 +276,8 @@ def robot_grid_map(building, out_dir, *, resolution: float = 0.05, speckle: floa
     start = np.repeat(poses[:, :2], len(dirs), axis=0)
     hit = np.isfinite(pts[:, 0])
     end = np.where(hit[:, None], pts[:, :2], start + np.tile(dirs[:, :2], (len(poses), 1)) * planar_range_m)
-    o = np.floor((np.vstack([dense[:, :2].min(axis=0), end.min(axis=0)]).min(axis=0) - 0.5) / resolution) * resolution
-    top = np.vstack([dense[:, :2].max(axis=0), end.max(axis=0)]).max(axis=0) + 0.5
+    o = np.floor((np.minimum(column_min(dense[:, :2]), column_min(end)) - 0.5) / resolution) * resolution
+    top = np.maximum(column_max(dense[:, :2]), column_max(end)) + 0.5
     W, H = (int(math.ceil(v)) for v in (top - o) / resolution)
     free = np.zeros((H, W), np.bool_)
     _k.trace_all(free, np.ascontiguousarray(start - o), np.ascontiguousarray(end - o), resolution, H)

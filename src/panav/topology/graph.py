@@ -17,6 +17,7 @@ import numpy as np
 from ..errors import PanavWarning
 from ..ingest.scene import Scene
 from ..maps.bundle import Edge  # noqa: F401  (the bundle stores the graph's edges; re-exported here)
+from .._arrays import column_max, column_min
 from .._lazy import lazy_module
 
 nx = lazy_module("networkx")  # imported on first use
@@ -102,8 +103,8 @@ def voxel_down(points: np.ndarray, voxel_m: float) -> np.ndarray:
     """One point per occupied voxel (the first), float64 (M, 3) [m]."""
     if len(points) == 0:
         return np.empty((0, 3))
-    lo = points.min(axis=0).astype(np.float64)
-    dims = (np.floor((points.max(axis=0) - lo) / voxel_m).astype(np.int64) + 1)
+    lo = column_min(points).astype(np.float64)
+    dims = (np.floor((column_max(points) - lo) / voxel_m).astype(np.int64) + 1)
     if int(np.prod(dims)) <= _kernels.MAX_VOXELS:
         keep = _kernels.voxel_first(np.ascontiguousarray(points), float(voxel_m), lo, dims)
     else:  # a huge room: sort instead of a dense bitmap
@@ -123,8 +124,8 @@ class _Cloud:
     def __init__(self, points: np.ndarray, voxel_m: float):
         self.pts = voxel_down(points, voxel_m)
         self.voxel_m = voxel_m
-        self.lo = self.pts[:, :2].min(axis=0) if len(self.pts) else np.full(2, np.inf)
-        self.hi = self.pts[:, :2].max(axis=0) if len(self.pts) else np.full(2, -np.inf)
+        self.lo = column_min(self.pts[:, :2]) if len(self.pts) else np.full(2, np.inf)
+        self.hi = column_max(self.pts[:, :2]) if len(self.pts) else np.full(2, -np.inf)
         self._coarse: dict[float, np.ndarray] = {}
 
     def at(self, voxel_m: float) -> np.ndarray:
