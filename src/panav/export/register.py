@@ -65,6 +65,7 @@ max_wall_points = 20_000  # scan wall points used (a strided sample)
 free_weight = 0.5  # weight of the free space landing on free space in a pose's score (the walls' weigh 1)
 free_penalty = 0.5  # field value taken off the robot's free cells far from any wall (unknown cells: 0)
 back_weight = 1.0  # weight of the robot's walls landing on the scan's walls (the score both ways round)
+restart_offsets_m = ((0.3, 0.0), (-0.3, 0.0), (0.0, 0.3), (0.0, -0.3))  # [m] ICP restarts about the best pose
 
 
 class UnsureAlignmentError(PanavError):
@@ -486,6 +487,18 @@ def register_to_map(bundle, robot: GridMap, *, near: tuple[float, float, float] 
         if sc > finished[0][1] and all(_corner_distance(pose, f[0], corners) > distinct_m for f in finished):
             finished.append(finish(pose))
     finished.sort(key=lambda r: -r[1])
+    base = finished[0][0]
+    restarts = []
+    for dx, dy in restart_offsets_m:  # restarts about the best: ICP stops in the nearest basin (a corridor's
+        # furniture-lined walls hold a pose a few decimetres along it); the whole score judges where they end
+        p = _icp(sample, tree, occ_xy, base[0], base[1] + np.array([dx, dy]))  # a sample of the walls: cheap
+        if 2 * fine.res < _corner_distance(p, base, corners) <= distinct_m:
+            restarts.append((agree(*p), p))
+    top = max(restarts, key=lambda r: r[0]) if restarts else None
+    if top is not None and top[0] > refined[0][1]:  # finished (the costly part) only when it starts out better
+        p = finish(top[1])
+        if p[1] > finished[0][1] + 1e-9:
+            finished[0] = p
     (yaw, t), best = finished[0]
     refined = finished + [r for r in refined[1:] if all(_corner_distance(r[0], f[0], corners) > distinct_m
                                                          for f in finished)]
