@@ -11,14 +11,8 @@ from PIL import Image
 from panav.export.frames import Alignment
 
 
-@pytest.fixture(scope="module")
-def scan_dir(small_auto_mapdir):
-    """The small building's scan built with --rooms auto (a bundle panav made of a scan; tests copy it)."""
-    return small_auto_mapdir
-
-
 @pytest.mark.parametrize("yaw_deg, shift", [(137.0, (12.5, -40.0)), (-71.0, (-3.0, 8.0))])
-def test_align_to_a_robot_map_puts_the_waypoints_in_its_frame(scan_dir, tmp_path, cli, yaw_deg, shift):
+def test_align_to_a_robot_map_puts_the_waypoints_in_its_frame(small_auto_mapdir, tmp_path, cli, yaw_deg, shift):
     """The issue's "done when": build --rooms auto, align --to, export nav2: no number typed by hand."""
     import shutil
 
@@ -26,7 +20,7 @@ def test_align_to_a_robot_map_puts_the_waypoints_in_its_frame(scan_dir, tmp_path
     from panav.synth.robotmap import robot_map
 
     mapdir = tmp_path / "MAP"
-    shutil.copytree(scan_dir, mapdir)
+    shutil.copytree(small_auto_mapdir, mapdir)
     bundle = load_bundle(mapdir)
     rm = robot_map(bundle.maps, tmp_path / "robot", yaw_rad=math.radians(yaw_deg), shift_m=shift, seed=4)
     code, out, err = cli("align", mapdir, "--to", rm.yaml)
@@ -140,6 +134,6 @@ def test_a_symmetric_floor_is_reported_unsure_with_both_poses(tmp_path, cli):
         assert math.hypot(got.x_m - want[0], got.y_m - want[1]) < 0.1
 
 
-def test_align_needs_a_robot_map_or_pairs(scan_dir, tmp_path, cli):
-    code, _, err = cli("align", scan_dir)
+def test_align_needs_a_robot_map_or_pairs(small_auto_mapdir, tmp_path, cli):
+    code, _, err = cli("align", small_auto_mapdir)
     assert code == 2 and "--to" in err

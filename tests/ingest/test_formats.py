@@ -26,11 +26,6 @@ def _rooms(built):
     return sorted((r.type, round(r.n_cells * built.bundle.grid.resolution ** 2)) for r in built.bundle.rooms)
 
 
-@pytest.fixture(scope="module")
-def ply_rooms(small_auto_built):
-    return small_auto_built
-
-
 def _same_rooms(a, b, *, area_tol=0.05):
     ra, rb = _rooms(a), _rooms(b)
     assert [t for t, _ in ra] == [t for t, _ in rb]
@@ -38,7 +33,7 @@ def _same_rooms(a, b, *, area_tol=0.05):
         assert abs(x - y) <= max(1.0, area_tol * x)
 
 
-def test_a_fast_lio_pcd_builds_the_same_rooms_as_the_ply(floor, ply_rooms, tmp_path):
+def test_a_fast_lio_pcd_builds_the_same_rooms_as_the_ply(floor, small_auto_built, tmp_path):
     from panav.pipeline import BuildOptions, build_bundle
 
     xyz, rgb = floor
@@ -49,7 +44,7 @@ def test_a_fast_lio_pcd_builds_the_same_rooms_as_the_ply(floor, ply_rooms, tmp_p
     built = build_bundle(path, BuildOptions(rooms="auto"))
     assert built.bundle.source.startswith("pcd:")
     assert built.n_points == len(xyz)
-    _same_rooms(built, ply_rooms)
+    _same_rooms(built, small_auto_built)
     assert built.bundle.scan["colour"] == "intensity"
 
 
@@ -143,7 +138,7 @@ def _quat(yaw):
     return np.array([np.cos(yaw / 2), 0, 0, np.sin(yaw / 2)])
 
 
-def test_an_e57_of_two_posed_scans_builds_the_same_rooms_as_the_ply(floor, ply_rooms, tmp_path):
+def test_an_e57_of_two_posed_scans_builds_the_same_rooms_as_the_ply(floor, small_auto_built, tmp_path):
     """Each scan stored in its own sensor frame with a pose: the reader puts both back in the file's frame."""
     from panav.pipeline import BuildOptions, build_bundle
 
@@ -164,7 +159,7 @@ def test_an_e57_of_two_posed_scans_builds_the_same_rooms_as_the_ply(floor, ply_r
     with pytest.warns(Warning, match="2 scans merged"):
         built = build_bundle(path, BuildOptions(rooms="auto"))
     assert built.n_points == len(xyz)
-    _same_rooms(built, ply_rooms)
+    _same_rooms(built, small_auto_built)
     assert built.bundle.scan["colour"] == "rgb"
 
 

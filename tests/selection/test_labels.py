@@ -25,15 +25,10 @@ def _own_cache(tmp_path, monkeypatch):
     monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path / "noconfig"))
 
 
-@pytest.fixture(scope="module")
-def built(small_auto_mapdir):
-    return small_auto_mapdir
-
-
 @pytest.fixture
-def mapdir(built, tmp_path):
+def mapdir(small_auto_mapdir, tmp_path):
     d = tmp_path / "map"
-    shutil.copytree(built, d)
+    shutil.copytree(small_auto_mapdir, d)
     return d
 
 

@@ -100,13 +100,15 @@ def _texture_colours(mesh, face: np.ndarray, bary: np.ndarray) -> np.ndarray | N
     return img[row, col]
 
 
-def _colours(mesh, face: np.ndarray, bary: np.ndarray) -> np.ndarray | None:
+def _colours(mesh, face: np.ndarray, bary) -> np.ndarray | None:
+    """The samples' colours (uint8 (N, 3)) or None; ``bary()`` gives their barycentric weights (float64 (N, 3)),
+    made only for the kinds that blend vertices' or texels' colours."""
     kind = getattr(mesh.visual, "kind", None)
     if kind == "texture":
-        return _texture_colours(mesh, face, bary)
+        return _texture_colours(mesh, face, bary())
     if kind == "vertex":
         vc = np.asarray(mesh.visual.vertex_colors, np.float64)[:, :3]
-        return np.einsum("nk,nkj->nj", bary, vc[mesh.faces[face]]).round().astype(np.uint8)
+        return np.einsum("nk,nkj->nj", bary(), vc[mesh.faces[face]]).round().astype(np.uint8)
     if kind == "face":
         return np.asarray(mesh.visual.face_colors)[face, :3].astype(np.uint8)
     return None
@@ -189,8 +191,7 @@ def read_mesh(path: str | Path, *, spacing_m: float = spacing_default, up: str |
     xyz = np.empty((len(face), 3), np.float64)
     for j in range(3):  # per axis: no (N, 3, 3) gather of the triangles (10x faster, 72 bytes a sample less)
         xyz[:, j] = v0[face, j] + u * e1[face, j] + w * e2[face, j]
-    coloured = getattr(mesh.visual, "kind", None) in ("texture", "vertex")
-    rgb = _colours(mesh, face, np.column_stack([1.0 - s, u, w]) if coloured else None)
+    rgb = _colours(mesh, face, lambda: np.column_stack([1.0 - s, u, w]))
     if found != 2:  # Y-up (glTF, most apps) or X-up: turned Z-up, keeping a right-handed frame
         xyz = z_up(xyz, found)
         notes.append(f"{path.name}: the mesh is {AXES[found].upper()}-up; turned Z-up "
