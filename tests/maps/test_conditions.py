@@ -203,3 +203,43 @@ def test_the_floor_fit_does_not_depend_on_the_order_of_the_points():
         assert abs(a[0][0] - tilt) < 0.002  # and the tilt is found
 
     check()
+
+
+
+def test_a_floor_seen_far_less_than_its_ceiling_is_still_the_floor(cloud, tmp_path):
+    """The scan's floor thinned to 2 % of its points and a ceiling twice as dense: the ceiling is the strongest,
+    lowest strong layer of horizontal points, but it has the rooms under it, so it is no floor (and the scan is not
+    upside down): the floor is the bottom of the walls."""
+    from panav.ingest import load_scene
+    from panav.maps.level import find_storeys, orient_scene
+    from panav.maps.metric import estimate_floor_z
+
+    xyz, rgb, truth = cloud
+    floor_z = float(truth["floor_z"])
+    on_floor = np.abs(xyz[:, 2] - floor_z) < 0.05
+    keep = ~on_floor | (np.random.default_rng(0).random(len(xyz)) < 0.02)
+    top = xyz[:, 2].max()
+    ceiling = xyz[on_floor][::2] * [1, 1, 0] + [0, 0, top]
+    path = C.write_cloud(tmp_path / "sparse_floor.ply", np.vstack([xyz[keep], ceiling]),
+                         np.vstack([rgb[keep], rgb[on_floor][::2]]))
+    scene = load_scene(path, rooms="auto", cache=False)
+    turned, how = orient_scene(scene)
+    assert not how.flipped and turned is scene
+    assert estimate_floor_z(scene) == pytest.approx(floor_z, abs=0.03)
+    st = find_storeys(scene)
+    assert st.floors_z == (pytest.approx(floor_z, abs=0.03),) and st.ceilings_z == (pytest.approx(top, abs=0.1),)
+
+
+def test_a_lidar_map_that_sees_its_ceiling_better_than_its_floor_builds_on_its_floor(small_building, tmp_path):
+    """A Livox Mid-360's map (its field rises to 52 deg, drops to -7) with 1 % of its floor's returns (a dark floor):
+    the ceiling was taken for the floor (one room, 3 m up); now the floor is the map's own floor and the rooms are
+    about the full map's."""
+    from panav.pipeline import BuildOptions, build_bundle
+    from panav.synth.lidar import simulate
+
+    full = build_bundle(simulate(small_building, "mid360", seed=1).write_pcd(tmp_path / "full.pcd"),
+                        BuildOptions(rooms="auto", cache=False))
+    thin = simulate(small_building, "mid360", seed=1, floor_keep=0.01)
+    built = build_bundle(thin.write_pcd(tmp_path / "thin.pcd"), BuildOptions(rooms="auto", cache=False))
+    assert built.bundle.maps.floor_z == pytest.approx(full.bundle.maps.floor_z, abs=0.03)
+    assert len(built.bundle.rooms) >= 0.8 * len(full.bundle.rooms)

@@ -42,6 +42,16 @@ def test_the_same_seed_gives_the_same_map_and_sensors_differ(vlp, small_building
     assert len(mid.xyz) != len(vlp.xyz)
 
 
+def test_a_dark_floor_keeps_that_share_of_its_returns_and_nothing_else_changes(vlp, small_building):
+    fz = small_building.truth["floor_z"]
+    dark = simulate(small_building, "vlp16", seed=1, floor_keep=0.01)
+    on_floor = np.abs(vlp.xyz[:, 2] - fz) < 0.06
+    dark_floor = np.abs(dark.xyz[:, 2] - fz) < 0.06
+    assert dark_floor.sum() < 0.6 * on_floor.sum()  # (the map's voxel filter keeps a voxel any of its hits saw)
+    above = vlp.xyz[vlp.xyz[:, 2] > fz + 0.2]
+    assert abs(int((dark.xyz[:, 2] > fz + 0.2).sum()) - len(above)) <= 0.01 * len(above)  # walls, furniture
+
+
 def test_a_lidar_map_and_its_trajectory_are_written_as_fast_lio_users_have_them(vlp, tmp_path):
     from panav.ingest.pcd import read_pcd
 

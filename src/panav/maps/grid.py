@@ -115,3 +115,36 @@ def height_bulk(z: np.ndarray) -> tuple[float, float]:
         raise InputError(f"the scan's points spread over {hi - lo:,.0f} m in height: not one building (a corrupt "
                          "file?)", hint="check the file, or crop it to the building")
     return lo, hi
+
+
+floor_below_max_share = 0.5  # a floor has at most this share of the building's points more than ...
+floor_below_m = 0.3  # [m] ... this far below it; a ceiling has the rooms under it
+floor_bottom_quantile = 0.002  # the bottom of the walls under a ceiling taken for the floor: this quantile of heights
+floor_bottom_band_m = 0.02  # [m] ... refined to the median of the heights this far above it
+
+
+def floor_under(z: np.ndarray, layer_z: float) -> float:
+    """The floor [m] under a horizontal layer found at ``layer_z`` [m] among heights ``z`` [m]: the layer itself
+    unless it is a ceiling.
+
+    The floor is found as the lowest strong layer of points; a lidar that sees the ceiling densely and the floor
+    hardly (a Livox Mid-360's field rises to 52 deg and drops to only -7 deg) leaves a floor layer no stronger than a
+    slice of the walls, and the lowest strong layer is then the ceiling. A ceiling has the rooms under it: when more
+    than :data:`floor_below_max_share` of ``z`` lie more than :data:`floor_below_m` below ``layer_z``, the floor is
+    the bottom of the walls standing under it (the :data:`floor_bottom_quantile` of the heights below the layer,
+    refined to the median of those within :data:`floor_bottom_band_m` above it).
+
+    Parameters
+    ----------
+    z : ndarray of float, shape (N,)
+        Heights of the building's points (its bulk: :func:`height_bulk`) [m].
+    layer_z : float
+        Height of the layer taken for the floor [m].
+    """
+    z = np.asarray(z, np.float64)
+    under = z[z < layer_z - floor_below_m]
+    if len(z) == 0 or len(under) <= floor_below_max_share * len(z):
+        return float(layer_z)
+    bottom = float(np.quantile(under, floor_bottom_quantile))
+    near = under[(under >= bottom) & (under < bottom + floor_bottom_band_m)]
+    return float(np.median(near)) if len(near) else bottom

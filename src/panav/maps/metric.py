@@ -24,7 +24,7 @@ from ..ingest.scene import CLASS_INDEX, Scene
 from .._lazy import lazy_module
 
 _kernels = lazy_module(__package__ + "._kernels")  # numba-compiled; imported on first use
-from .grid import Grid, height_bulk
+from .grid import Grid, floor_under, height_bulk
 
 resolution_default = 0.02  # [m] cell side, as the paper
 ceiling_cut_default = 1.5  # [m] above the floor: points above are left out of top view and room map
@@ -175,7 +175,8 @@ def estimate_floor_z(scene: Scene) -> float:
 
     The median z of floor-class points where the scene has object classes; else the
     lowest strong peak of the z histogram (2 cm bins), refined by the median of the
-    points within 5 cm of it.
+    points within 5 cm of it, or the bottom of the walls under it when it is a ceiling
+    (:func:`~panav.maps.grid.floor_under`).
     """
     floor_cls = CLASS_INDEX["floor"]
     step = max(1, scene.n_points // 500_000)  # a strided subsample is plenty for a median
@@ -192,7 +193,7 @@ def estimate_floor_z(scene: Scene) -> float:
     strong = np.flatnonzero(hist >= 0.3 * hist.max())
     peak = 0.5 * (edges[strong[0]] + edges[strong[0] + 1])
     near = z[np.abs(z - peak) < 0.05]
-    return float(np.median(near)) if near.size else float(peak)
+    return floor_under(z, float(np.median(near)) if near.size else float(peak))  # (not a ceiling seen better)
 
 
 outlier_quantile = 0.0005  # the bulk of a building: between these quantiles of x and y, per axis

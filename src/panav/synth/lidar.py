@@ -28,6 +28,7 @@ voxel_m = 0.05  # [m] the building's surfaces as voxels (its points are 4 cm apa
 pose_step_m = 1.0  # [m] between the scans along the trajectory
 map_voxel_default_m = 0.12  # [m] the map's voxel filter
 intensity_noise = 6.0  # [0-255] spread of a return's intensity
+floor_hit_band_m = 0.1  # [m] a ray ending on a horizontal face this near the floor is a floor return (for floor_keep)
 
 
 @dataclass(frozen=True)
@@ -207,7 +208,8 @@ def _walk(building, height_m: float):
 
 def simulate(building, sensor: str | Sensor = "vlp16", *, mount_m: float | None = None,
              map_voxel_m: float = map_voxel_default_m, ceiling_crop_m: float | None = None,
-             max_range_m: float | None = None, noise_m: float | None = None, seed: int = 0) -> LidarMap:
+             max_range_m: float | None = None, noise_m: float | None = None, floor_keep: float = 1.0,
+             seed: int = 0) -> LidarMap:
     """The lidar SLAM map of ``building`` (a :class:`~panav.synth.building.SynthBuilding`) seen by ``sensor``.
 
     Parameters
@@ -220,6 +222,9 @@ def simulate(building, sensor: str | Sensor = "vlp16", *, mount_m: float | None 
         The map's voxel filter [m].
     ceiling_crop_m : float, optional, keyword-only
         Drop the returns higher than this above the floor [m] (a map cropped under its ceiling).
+    floor_keep : float, keyword-only
+        Share of the floor's returns kept, drawn at random (a dark or glossy floor, a SLAM front end that thins the
+        ground; a real FAST-LIO office map has returns on about 5 % of its floor). 1 keeps them all.
     seed : int, keyword-only
         Seeds the noise and the intensities.
     """
@@ -239,6 +244,10 @@ def simulate(building, sensor: str | Sensor = "vlp16", *, mount_m: float | None 
     pts, face, cosi = _k.cast(occ, lo, voxel_m, poses, dirs, spin, rng_max)
     keep = np.flatnonzero(np.isfinite(pts[:, 0]))  # the rays that hit; ray i is pose i // len(dirs)'s
     pts, face, cosi = pts[keep], face[keep], cosi[keep]
+    if floor_keep < 1.0:  # the floor's returns: rays that ended on a horizontal face at the floor
+        on_floor = (face == 2) & (pts[:, 2] < floor_z + floor_hit_band_m)
+        kept = ~on_floor | (rng.random(len(pts)) < floor_keep)
+        pts, face, cosi, keep = pts[kept], face[kept], cosi[kept], keep[kept]
     rays = pts - poses[keep // len(dirs)]
     rn = np.linalg.norm(rays, axis=1, keepdims=True)
     pts = pts + rays / np.maximum(rn, 1e-9) * rng.normal(0, sigma, (len(pts), 1))
