@@ -144,23 +144,26 @@ def test_floor_evidence_spreads_to_the_walls_and_fills_what_they_enclose():
     assert fs.walls[walls].mean() > 0.8 and not fs.walls[table].any()  # the gaps of the filter closed, mostly
 
 
-def test_two_stretches_of_seen_floor_leave_no_seam_across_a_corridor():
-    """A 2 m corridor whose floor was seen at two spots 2.5 m apart (more than twice the spread's reach), a door
-    in its wall between them onto a space never seen: the corridor is one piece of floor, not two cut by a strip
-    of unknown cells, and the unseen space beyond the door stays outside."""
+@pytest.mark.parametrize("apart_m", [2.5, 3.0])
+def test_two_stretches_of_seen_floor_leave_no_seam_across_a_corridor(apart_m):
+    """A 2 m corridor whose floor was seen at two spots 2.5 or 3 m apart (more than twice the spread's reach: a
+    seam of 0.1 or 0.55 m between the spreads; the real FAST-LIO map leaves 0.6 m between a room and its
+    corridor), a door in its wall between them onto a space never seen: the corridor is one piece of floor, not two
+    cut by a strip of unknown cells, and the unseen space beyond the door stays outside."""
     from scipy import ndimage
 
     res = 0.05
     H, W = 120, 200
     obst = np.zeros((H, W), bool)
     obst[40:44, 5:195] = obst[84:88, 5:195] = True  # the corridor's walls, 2 m apart
-    obst[40:44, 85:105] = False  # a 1 m door onto the unseen space north of it
+    far = 70 + round(apart_m / res)
+    obst[40:44, 90:110] = False  # a 1 m door onto the unseen space north of it, over the seam
     floor = np.zeros((H, W), bool)
-    floor[46:82, 70] = floor[46:82, 120] = True  # floor returns along two lines across the corridor, 2.5 m apart
+    floor[46:82, 70] = floor[46:82, far] = True  # floor returns along two lines across the corridor
     fs = lidar_free_space(floor, obst, grid=Grid(res, (0.0, 0.0), (H, W)))
     lab, _ = ndimage.label(fs.traversable)
-    assert lab[60, 70] > 0 and lab[60, 70] == lab[60, 120]  # one corridor
-    assert fs.traversable[46:82, 80:110].all()
+    assert lab[60, 70] > 0 and lab[60, 70] == lab[60, far]  # one corridor
+    assert fs.traversable[46:82, 80:far - 10].all()
     assert not fs.room_space[:30].any()  # the space beyond the door is no floor of the map
 
 

@@ -71,7 +71,7 @@ upper_band_m = (0.9, 2.0)  # [m] ... and its upper part (a table's top is lower)
 middle_band_m = (0.6, 1.3)  # [m] above a glass front's frame and below its head: a chair's back, a desk's top
 wall_piece_span_share = 0.2  # ... on at least this share of its cells
 slip_m = 0.35  # [m] floor evidence does not spread through gaps in a wall this narrow (no one walks through them)
-seam_m = 0.3  # [m] an unseen strip this narrow between two stretches of seen floor, no wall in it, is floor
+seam_m = 0.6  # [m] an unseen strip this narrow between two stretches of seen floor, no wall in it, is floor
 stray_floor_returns = 30  # a stretch of floor evidence apart from all others holding fewer cells with floor returns
                           # than this, and fewer per m2 than stray_density_share of the map's own, is stray returns
                           # (behind a wall's far face, through a window), not floor
