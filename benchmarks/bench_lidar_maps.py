@@ -8,12 +8,16 @@ traj.tum``; beside it, what users do today: a pcd2pgm-style projection with hand
 the floor occupied, cells within 0.35 m of a floor return free, the rest unknown, 5 cm cells) written as a
 map_server map and built through panav's map.yaml path. Scores against the building's truth
 (:mod:`panav.evaluation.segmentation`): mean room IoU, rooms at IoU >= 0.5, door recall, hallway IoU; and the
-build's time against a dense (4 cm) scan of the same floor, built with its defaults in the same run.
+build's time against a dense (4 cm) scan of the same floor, built with its defaults in the same run. Each walk
+is simulated once more over a dark floor (1 % of the floor's returns kept: a real FAST-LIO office map has returns on
+5 % of its floor, the simulated ones on 20-60 %), built with no option: a Mid-360, whose field rises to 52 deg,
+then sees its ceiling far better than its floor.
 
 Targets: with default options every map builds (exit 0) with mean room IoU >= 0.85, rooms at IoU >= 0.5 >= 0.90,
 door recall >= 0.95; every case at or above the baseline's mean room IoU; with the trajectory at least as good;
-the build within 2x the dense scan's time. Reported beside them: the share of room pairs (up to 40 a map) that plan
-with the defaults, against the dense scan's. The real FAST-LIO map of the development set is built too when
+the build within 2x the dense scan's time; on the dark floors, every map built on its own floor. Reported beside
+them: the share of room pairs (up to 40 a map) that plan with the defaults, against the dense scan's, and the dark
+floors' room IoU, door recall and pairs. The real FAST-LIO map of the development set is built too when
 ``PANAV_REAL_MAPS`` (or ``../shared/data/real_maps``) holds it: its figures (no truth: rooms, hallways, passages,
 rooms left out of routing) are reported, never a target.
 """
@@ -35,6 +39,8 @@ from common import Result
 ARCHETYPES = ("double-loaded", "core", "wings", "ring")
 SENSORS = ("vlp16", "mid360", "os1-64")  # at their usual mounts: 0.45, 0.3 and 0.6 m
 SEEDS = (1, 2, 3)
+DARK_FLOOR_KEEP = 0.01  # the dark-floor condition: this share of the floor's returns kept (simulate's floor_keep)
+WRONG_FLOOR_M = 0.15  # [m] a build whose floor is further than this from the building's is on the wrong floor
 BASELINE_BAND_M = (0.1, 1.8)  # [m] the hand thresholds of a pcd2pgm-style projection
 BASELINE_FREE_M = 0.35  # [m]
 BASELINE_CELL_M = 0.05  # [m]
@@ -145,6 +151,15 @@ def _one(args) -> list[dict]:
                                                   "cloud": (res.bundle.scan or {}).get("cloud", {}).get("kind")}
             if label == "default":
                 row[label]["plans"] = round(plan_share(res.bundle, seed), 3)
+        dark = d / "dark.pcd"  # the same sensor and walk over a dark floor (1 % of its returns)
+        simulate(b, sensor, seed=seed, floor_keep=DARK_FLOOR_KEEP).write_pcd(dark)
+        try:
+            res = build_bundle(dark, BuildOptions(rooms="auto", cache=False))
+            row["dark"] = _score(res, b.truth) | {"exit": 0, "plans": round(plan_share(res.bundle, seed), 3),
+                                                 "floor_off_m": round(abs(res.bundle.maps.floor_z
+                                                                          - float(b.truth["floor_z"])), 3)}
+        except Exception as exc:
+            row["dark"] = {"exit": 2, "error": str(exc)[:200], "iou": 0.0, "at50": 0.0, "door": 0.0}
         yaml_path = pcd2pgm(m.xyz.astype(np.float64), float(b.truth["floor_z"]), d / "pcd2pgm")
         try:
             row["baseline"] = _score(build_bundle(yaml_path, BuildOptions(rooms="auto", cache=False)), b.truth)
@@ -199,6 +214,10 @@ def bench_lidar_maps() -> list[Result]:
     worst = min(rows, key=lambda r: r["default"].get("iou", 0.0))
     time_ratio = float(np.median([r["default"]["seconds"] / r["dense_s"] for r in rows if "seconds" in r["default"]]))
     plans = _mean(rows, "default", "plans")
+    d_iou, d_at50, d_door, d_plans = (_mean(rows, "dark", k) for k in ("iou", "at50", "door", "plans"))
+    wrong_floor = [f"{r['archetype']}/{r['sensor']}/{r['seed']}" for r in rows
+                   if r["dark"].get("exit") != 0 or r["dark"].get("floor_off_m", 0.0) > WRONG_FLOOR_M]
+    dark_worst = min(rows, key=lambda r: r["dark"].get("iou", 0.0))
     dense_plans = float(np.mean([r["dense_plans"] for r in rows]))
     # the table: per archetype and sensor, means over the seeds
     lines = ["| archetype | sensor | room IoU | at IoU >= 0.5 | door recall | hallway IoU | with trajectory (IoU, doors) "
@@ -234,6 +253,12 @@ def bench_lidar_maps() -> list[Result]:
                "a dense 4 cm scan of the same floor", round(plans / max(dense_plans, 1e-9), 2),
                {"dense": round(dense_plans, 3), "pairs_per_map": PAIRS,
                 "worst": min(rows, key=lambda r: r["default"].get("plans", 0.0))["default"].get("plans")}),
+        Result(30, f"lidar map: a dark floor ({DARK_FLOOR_KEEP:.0%} of its returns), mean room IoU", round(d_iou, 3),
+               "", f"every map on its floor (within {WRONG_FLOOR_M} m), exit 0", not wrong_floor,
+               "the same walk with every floor return", round(d_iou / max(iou, 1e-9), 3),
+               {"at50": round(d_at50, 3), "door": round(d_door, 3), "plans": round(d_plans, 3),
+                "wrong_floor": wrong_floor,
+                "worst": {k: dark_worst[k] for k in ("archetype", "sensor", "seed")} | dark_worst["dark"]}),
     ]
 
 
