@@ -11,7 +11,8 @@ map_server map and built through panav's map.yaml path. Scores against the build
 build's time against a dense (4 cm) scan of the same floor, built with its defaults in the same run. Each walk
 is simulated once more over a dark floor (1 % of the floor's returns kept: a real FAST-LIO office map has returns on
 5 % of its floor, the simulated ones on 20-60 %), built with no option: a Mid-360, whose field rises to 52 deg,
-then sees its ceiling far better than its floor.
+then sees its ceiling far better than its floor. And once more through a 20 cm voxel filter (the issue's maps have
+10-20 cm between points; the others here 12 cm), reported, not a target.
 
 Targets: with default options every map builds (exit 0) with mean room IoU >= 0.85, rooms at IoU >= 0.5 >= 0.90,
 door recall >= 0.95; every case at or above the baseline's mean room IoU; with the trajectory at least as good;
@@ -41,6 +42,7 @@ SENSORS = ("vlp16", "mid360", "os1-64")  # at their usual mounts: 0.45, 0.3 and 
 SEEDS = (1, 2, 3)
 DARK_FLOOR_KEEP = 0.01  # the dark-floor condition: this share of the floor's returns kept (simulate's floor_keep)
 WRONG_FLOOR_M = 0.15  # [m] a build whose floor is further than this from the building's is on the wrong floor
+COARSE_VOXEL_M = 0.2  # [m] the coarse-filter condition: the map's voxel filter (the others' is 12 cm)
 BASELINE_BAND_M = (0.1, 1.8)  # [m] the hand thresholds of a pcd2pgm-style projection
 BASELINE_FREE_M = 0.35  # [m]
 BASELINE_CELL_M = 0.05  # [m]
@@ -160,6 +162,13 @@ def _one(args) -> list[dict]:
                                                                           - float(b.truth["floor_z"])), 3)}
         except Exception as exc:
             row["dark"] = {"exit": 2, "error": str(exc)[:200], "iou": 0.0, "at50": 0.0, "door": 0.0}
+        coarse = d / "coarse.pcd"  # the same sensor and walk, the map saved through a 20 cm voxel filter
+        simulate(b, sensor, seed=seed, map_voxel_m=COARSE_VOXEL_M).write_pcd(coarse)
+        try:
+            res = build_bundle(coarse, BuildOptions(rooms="auto", cache=False))
+            row["coarse"] = _score(res, b.truth) | {"exit": 0, "plans": round(plan_share(res.bundle, seed), 3)}
+        except Exception as exc:
+            row["coarse"] = {"exit": 2, "error": str(exc)[:200], "iou": 0.0, "at50": 0.0, "door": 0.0}
         yaml_path = pcd2pgm(m.xyz.astype(np.float64), float(b.truth["floor_z"]), d / "pcd2pgm")
         try:
             row["baseline"] = _score(build_bundle(yaml_path, BuildOptions(rooms="auto", cache=False)), b.truth)
@@ -218,6 +227,9 @@ def bench_lidar_maps() -> list[Result]:
     wrong_floor = [f"{r['archetype']}/{r['sensor']}/{r['seed']}" for r in rows
                    if r["dark"].get("exit") != 0 or r["dark"].get("floor_off_m", 0.0) > WRONG_FLOOR_M]
     dark_worst = min(rows, key=lambda r: r["dark"].get("iou", 0.0))
+    c_iou, c_at50, c_door, c_plans = (_mean(rows, "coarse", k) for k in ("iou", "at50", "door", "plans"))
+    coarse_worst = min(rows, key=lambda r: r["coarse"].get("iou", 0.0))
+    coarse_by_sensor = {s: round(_mean([r for r in rows if r["sensor"] == s], "coarse", "iou"), 3) for s in SENSORS}
     dense_plans = float(np.mean([r["dense_plans"] for r in rows]))
     # the table: per archetype and sensor, means over the seeds
     lines = ["| archetype | sensor | room IoU | at IoU >= 0.5 | door recall | hallway IoU | with trajectory (IoU, doors) "
@@ -259,6 +271,12 @@ def bench_lidar_maps() -> list[Result]:
                {"at50": round(d_at50, 3), "door": round(d_door, 3), "plans": round(d_plans, 3),
                 "wrong_floor": wrong_floor,
                 "worst": {k: dark_worst[k] for k in ("archetype", "sensor", "seed")} | dark_worst["dark"]}),
+        Result(30, f"lidar map: a {COARSE_VOXEL_M * 100:.0f} cm voxel filter, mean room IoU", round(c_iou, 3), "",
+               "report", all(r["coarse"].get("exit") == 0 for r in rows), "the same walks through the 12 cm filter",
+               round(c_iou / max(iou, 1e-9), 3),
+               {"at50": round(c_at50, 3), "door": round(c_door, 3), "plans": round(c_plans, 3),
+                "by_sensor": coarse_by_sensor,
+                "worst": {k: coarse_worst[k] for k in ("archetype", "sensor", "seed")} | coarse_worst["coarse"]}),
     ]
 
 
