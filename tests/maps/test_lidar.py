@@ -303,3 +303,32 @@ def test_a_glass_front_between_two_doors_is_a_wall():
     fs = lidar_free_space(floor, walls | dashes, grid=grid, bands=_bands(walls, low=dashes))
     assert fs.walls[28:78, 88:91].mean() > 0.9
     assert not fs.walls[14:26, 80:100].any() and not fs.walls[80:106, 80:100].any()  # the doors stay open
+
+
+def _filtered_walls(voxel_m: float, keep: str, seed: int = 0) -> np.ndarray:
+    """The four walls of a 10 x 6 m room, 2.5 m high, densely sampled (1 cm noise), through a ``voxel_m`` voxel
+    filter keeping each voxel's first point or its points' centroid (FAST-LIO's and PCL's kinds)."""
+    rng = np.random.default_rng(seed)
+    n = 150_000
+    t, h, side = rng.random(n), rng.random(n) * 2.5, rng.integers(0, 4, n)
+    x = np.where(side < 2, t * 10, np.where(side == 2, 0.0, 10.0))
+    y = np.where(side >= 2, t * 6, np.where(side == 0, 0.0, 6.0))
+    p = np.column_stack([x, y, h]) + rng.normal(0, 0.01, (n, 3))
+    key = np.floor(p / voxel_m).astype(np.int64) + 8  # >= 0 (1 cm noise about walls from 0 m)
+    _, first, inv = np.unique((key[:, 0] * 1000 + key[:, 1]) * 1000 + key[:, 2], return_index=True,
+                              return_inverse=True)
+    if keep == "first":
+        return p[np.sort(first)]
+    inv = inv.ravel()
+    return np.column_stack([np.bincount(inv, weights=p[:, j]) for j in range(3)]) / np.bincount(inv)[:, None]
+
+
+@pytest.mark.parametrize("keep", ["first", "centroid"])
+def test_the_voxel_filter_is_read_from_the_map_and_a_coarse_one_closes_wider_gaps(keep):
+    from panav.maps.lidar import gap_m, voxel_size_m, wall_gap_m
+
+    for v in (0.12, 0.2, 0.3):
+        assert v <= voxel_size_m(_filtered_walls(v, keep)) <= 1.25 * v
+    assert wall_gap_m(_filtered_walls(0.1, keep)) == gap_m  # a 10 or 12 cm filter's map: the gaps it leaves
+    coarse = wall_gap_m(_filtered_walls(0.2, keep))
+    assert 0.2 <= coarse <= 0.3  # a 20 cm filter leaves wider ones

@@ -7,8 +7,8 @@ sensor's path, furniture casts shadows, and there is often no ceiling. This modu
 what such a map does hold, in four steps on the map's grid:
 
 1. **Obstacles.** Every return between ``obstacle_low_m`` and the obstacle band's bottom (1.8 m: a lintel's
-   noisy returns reach its top) blocks its cell; the gaps the voxel filter leaves along a wall (``gap_m``) are
-   closed.
+   noisy returns reach its top) blocks its cell; the gaps the voxel filter leaves along a wall (``gap_m``, more in
+   proportion for a map filtered coarser than 12 cm: :func:`wall_gap_m`) are closed.
 2. **Walls.** Obstacle blobs that stand free (smaller than ``furniture_m2`` and
    ``furniture_extent_m`` across: tables, chairs, clutter) are furniture, unless they are a thin piece of wall
    between two doors (seen tall, or both low and high; such a piece keeps its cells when the gap closing joined
@@ -49,7 +49,12 @@ from .grid import Grid, distinct
 _kernels = lazy_module(__package__ + "._lidar_kernels")  # numba-compiled; imported on first use
 
 obstacle_low_m = 0.12  # [m] above the floor: returns higher than this (up to the band's top) are obstacles
-gap_m = 0.15  # [m] gaps between a wall's returns this wide are closed (the map's voxel filter)
+gap_m = 0.15  # [m] gaps between a wall's returns this wide are closed (the map's voxel filter) ...
+gap_voxel_m = 0.14  # [m] ... in a map filtered this coarse or finer (voxel_size_m of a 12 cm filter's map: 0.13-0.14);
+                    # a coarser map's gaps are closed in proportion (a 20 cm filter's measures 0.22)
+voxel_ppv = 1.6  # a map's voxel filter: the smallest cube with this many of its points per occupied one ...
+voxel_step_m = 0.01  # [m] ... among cubes from 5 cm up in these steps
+voxel_window_points = 200_000  # measured on a slab of about this many points across the map's middle
 reach_m = 1.2  # [m] floor evidence spreads this far without crossing a wall
 pocket_depth_m = 0.8  # [m] unseen pockets the walls enclose are floor (shadows) when no cell lies farther than this
                      # from seen floor or a wall; deeper ones stay unknown
@@ -398,9 +403,28 @@ class CloudKind:
         return {"kind": self.kind, "spacing_m": round(self.spacing_m, 4), "floor_coverage": round(self.floor_coverage, 3)}
 
 
-def points_per_voxel(points: np.ndarray, *, window_points: int = 2_000_000) -> float:
-    """Points per occupied 10 cm voxel (a larger cloud's on a slab of about ``window_points`` around its median
-    x): about 1.2-1.4 in a SLAM map's voxel-filtered cloud, 6 in a 4 cm scan. Independent of which way is up."""
+def voxel_size_m(points: np.ndarray) -> float:
+    """The voxel filter a lidar map of ``points`` (float (N, 3) [m]) was saved through, about [m]: the smallest cube
+    (from 5 cm up, in :data:`voxel_step_m`) holding :data:`voxel_ppv` of its points per occupied cube. A filter keeps
+    one point per voxel, whichever it keeps (the first, the centroid, the one nearest the centre), so cubes smaller
+    than its voxel hold about one point each; this reads about 1.1x the filter's size."""
+    s = voxel_step_m * 5
+    while s < 1.0 and points_per_voxel(points, window_points=voxel_window_points, cube_m=s) < voxel_ppv:
+        s += voxel_step_m
+    return s
+
+
+def wall_gap_m(points: np.ndarray) -> float:
+    """The width [m] of the gaps between a wall's returns that the free space closes in a lidar map of ``points``
+    (float (N, 3) [m]): :data:`gap_m`, or more in proportion for a map filtered coarser than 12 cm
+    (:func:`voxel_size_m` over :data:`gap_voxel_m`)."""
+    return max(gap_m, gap_m * voxel_size_m(points) / gap_voxel_m)
+
+
+def points_per_voxel(points: np.ndarray, *, window_points: int = 2_000_000, cube_m: float = 0.1) -> float:
+    """Points per occupied ``cube_m`` voxel (10 cm; a larger cloud's on a slab of about ``window_points`` around its
+    median x): about 1.2-1.4 in a SLAM map's voxel-filtered cloud, 6 in a 4 cm scan. Independent of which way is
+    up."""
     pts = np.asarray(points)
     win = pts
     if len(pts) > window_points:  # a slab around the median x holding about window_points points
@@ -410,7 +434,7 @@ def points_per_voxel(points: np.ndarray, *, window_points: int = 2_000_000) -> f
         win = pts[(pts[:, 0] >= lo_x) & (pts[:, 0] <= hi_x)]
     if len(win) == 0:
         return float("inf")
-    k = np.floor(np.asarray(win, np.float64) / 0.1).astype(np.int64)
+    k = np.floor(np.asarray(win, np.float64) / cube_m).astype(np.int64)
     k -= column_min(k)
     dims = column_max(k) + 1
     return len(win) / max(1, len(distinct((k[:, 0] * dims[1] + k[:, 1]) * dims[2] + k[:, 2])))
