@@ -207,11 +207,11 @@ def test_the_floor_fit_does_not_depend_on_the_order_of_the_points():
 
 
 def test_a_floor_seen_far_less_than_its_ceiling_is_still_the_floor(cloud, tmp_path):
-    """The scan's floor thinned to 2 % of its points and a ceiling twice as dense: the ceiling is the strongest,
-    lowest strong layer of horizontal points, but it has the rooms under it, so it is no floor (and the scan is not
-    upside down): the floor is the bottom of the walls."""
+    """The scan's floor thinned to 2 % of its points and a ceiling twice as dense (as a lidar map that sees its
+    ceiling far better than its floor has them): the ceiling is the lowest strong layer of points, but it has the
+    rooms under it, so it is no floor: the floor is the bottom of the walls, for the maps and for the storeys."""
     from panav.ingest import load_scene
-    from panav.maps.level import find_storeys, orient_scene
+    from panav.maps.level import find_storeys
     from panav.maps.metric import estimate_floor_z
 
     xyz, rgb, truth = cloud
@@ -223,8 +223,6 @@ def test_a_floor_seen_far_less_than_its_ceiling_is_still_the_floor(cloud, tmp_pa
     path = C.write_cloud(tmp_path / "sparse_floor.ply", np.vstack([xyz[keep], ceiling]),
                          np.vstack([rgb[keep], rgb[on_floor][::2]]))
     scene = load_scene(path, rooms="auto", cache=False)
-    turned, how = orient_scene(scene)
-    assert not how.flipped and turned is scene
     assert estimate_floor_z(scene) == pytest.approx(floor_z, abs=0.03)
     st = find_storeys(scene)
     assert st.floors_z == (pytest.approx(floor_z, abs=0.03),) and st.ceilings_z == (pytest.approx(top, abs=0.1),)

@@ -201,7 +201,6 @@ planar_max = 0.03  # a neighbourhood is a plane when its smallest eigenvalue is 
 up_prior = 0.75  # the file's z stays up unless another direction has 1 / up_prior (a third) more planar area
 orient_min_deg = 20.0  # [deg] up further than this from the file's z is turned here; nearer, levelling turns it
 flip_ratio = 1.5  # upside down: this many times the horizontal planes in a storey's upper half as in its lower
-wall_end_quantile = 0.01  # with one layer only, the storey's other end: this quantile of the heights from that end
 
 
 @dataclass(frozen=True)
@@ -299,7 +298,7 @@ def orient_scene(scene: Scene) -> tuple[Scene, Orientation]:
     axis = R[2] if u is None else u * (1.0 if float(u @ R[2]) >= 0 else -1.0)
     z = xyz @ axis
     flat = np.abs(n @ axis) > 0.95  # horizontal planes, once z is up: floors, ceilings, table and seat tops
-    flipped = _upside_down(z[planar][flat], z)
+    flipped = _upside_down(z[planar][flat])
     if flipped:
         R = np.diag([1.0, -1.0, -1.0]) @ R
     turned = math.degrees(math.acos(float(np.clip(R[2, 2], -1.0, 1.0))))
@@ -338,15 +337,11 @@ def _floor_alone(pos: np.ndarray, along: np.ndarray, every: np.ndarray) -> bool:
     return max(side) >= 0.9 * max(1, side[0] + side[1]) and min(side) <= 0.1 * len(every)
 
 
-def _upside_down(z: np.ndarray, every: np.ndarray) -> bool:
+def _upside_down(z: np.ndarray) -> bool:
     """True when the heights ``z`` [m] of a sample's horizontal planes put the floor on top: between the bottom
     and the top layer, furniture's tops (seats, desks, tables) lie in the lower half of a storey, and nothing
-    but lamps in the upper (each top nearer the layer below it than the one above, storey by storey).
-
-    With one strong layer only, the other end of the storey is where the walls end (the bulk of ``every``, the
-    sample's heights [m]): the tops lie nearer the floor's end. So a scan with no ceiling stands on its layer,
-    and one whose floor is seen far less than its ceiling (a lidar whose field rises to 52 deg and drops to -7)
-    hangs from it, upright."""
+    but lamps in the upper (each top nearer the layer below it than the one above, storey by storey); with one
+    layer only (no ceiling), the planes stand on it, not hang under it."""
     if len(z) < 50:
         return False
     zlo, zhi = height_bulk(z)
@@ -364,18 +359,8 @@ def _upside_down(z: np.ndarray, every: np.ndarray) -> bool:
         spans = above + below >= storey_min_m  # between a floor and a ceiling, not within one smeared layer
         nearer_above = np.count_nonzero(spans & (above < below))
         return nearer_above > flip_ratio * max(np.count_nonzero(spans & (below < above)), 1)
-    # one layer: the storey spans from it to where the walls end, on the side most of the points lie
-    layer = 0.5 * (lo_z + hi_z)
-    bottom, top = (float(q) for q in np.quantile(every, [wall_end_quantile, 1 - wall_end_quantile]))
-    if layer - bottom > top - layer:  # the walls stand under the layer: it is on top of the storey
-        far = bottom
-        tops = z[z < lo_z - 0.2]
-        nearer_far = np.count_nonzero(tops - far < layer - tops)
-        return np.count_nonzero(tops) - nearer_far > flip_ratio * max(nearer_far, 1)
-    far = top
-    tops = z[z > hi_z + 0.2]
-    nearer_far = np.count_nonzero(far - tops < tops - layer)
-    return nearer_far > flip_ratio * max(len(tops) - nearer_far, 1)
+    mid = 0.5 * (lo_z + hi_z)  # one layer: the planes stand on it, or hang under it
+    return np.count_nonzero(z < mid - 0.2) > flip_ratio * max(np.count_nonzero(z > mid + 0.2), 1)
 
 
 def level_scene(scene: Scene) -> tuple[Scene, Levelling]:
