@@ -230,14 +230,12 @@ def test_a_floor_seen_far_less_than_its_ceiling_is_still_the_floor(cloud, tmp_pa
 
 def test_a_lidar_map_that_sees_its_ceiling_better_than_its_floor_builds_on_its_floor(small_building, tmp_path):
     """A Livox Mid-360's map (its field rises to 52 deg, drops to -7) with 1 % of its floor's returns (a dark floor):
-    the ceiling was taken for the floor (one room, 3 m up); now the floor is the map's own floor and the rooms are
-    about the full map's."""
+    the ceiling was taken for the floor (one room, 3 m up); now the floor is the building's (the map's voxel filter
+    puts its floor returns about 4 cm up) and every room is found."""
     from panav.pipeline import BuildOptions, build_bundle
     from panav.synth.lidar import simulate
 
-    full = build_bundle(simulate(small_building, "mid360", seed=1).write_pcd(tmp_path / "full.pcd"),
-                        BuildOptions(rooms="auto", cache=False))
     thin = simulate(small_building, "mid360", seed=1, floor_keep=0.01)
     built = build_bundle(thin.write_pcd(tmp_path / "thin.pcd"), BuildOptions(rooms="auto", cache=False))
-    assert built.bundle.maps.floor_z == pytest.approx(full.bundle.maps.floor_z, abs=0.03)
-    assert len(built.bundle.rooms) >= 0.8 * len(full.bundle.rooms)
+    assert built.bundle.maps.floor_z == pytest.approx(small_building.truth["floor_z"], abs=0.06)
+    assert len(built.bundle.rooms) >= len(small_building.truth["rooms"])
