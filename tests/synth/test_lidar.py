@@ -50,6 +50,10 @@ def test_a_dark_floor_keeps_that_share_of_its_returns_and_nothing_else_changes(v
     assert dark_floor.sum() < 0.6 * on_floor.sum()  # (the map's voxel filter keeps a voxel any of its hits saw)
     above = vlp.xyz[vlp.xyz[:, 2] > fz + 0.2]
     assert abs(int((dark.xyz[:, 2] > fz + 0.2).sum()) - len(above)) <= 0.01 * len(above)  # walls, furniture
+    from panav.errors import InputError
+
+    with pytest.raises(InputError, match="floor_keep"):
+        simulate(small_building, "vlp16", floor_keep=1.5)
 
 
 def test_a_lidar_map_and_its_trajectory_are_written_as_fast_lio_users_have_them(vlp, tmp_path):

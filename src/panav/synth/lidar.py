@@ -228,6 +228,10 @@ def simulate(building, sensor: str | Sensor = "vlp16", *, mount_m: float | None 
     seed : int, keyword-only
         Seeds the noise and the intensities.
     """
+    if not 0.0 <= floor_keep <= 1.0:
+        from ..errors import InputError
+
+        raise InputError(f"floor_keep={floor_keep:g}: a share of the floor's returns, from 0 to 1")
     s = SENSORS[sensor] if isinstance(sensor, str) else sensor
     mount = s.mount_m if mount_m is None else mount_m
     rng_max = s.max_range_m if max_range_m is None else max_range_m
