@@ -111,5 +111,9 @@ class Scene:
     def n_points(self) -> int:
         return int(sum(r.n_points for r in self.rooms))
 
+    def all_points(self) -> np.ndarray:
+        """Every room's points in one array (float32 (N, 3) [m]; no copy for a one-room scene)."""
+        return np.concatenate([r.points for r in self.rooms]) if len(self.rooms) > 1 else self.rooms[0].points
+
     def room_names(self) -> list[str]:
         return [r.name for r in self.rooms]

@@ -403,13 +403,25 @@ class CloudKind:
         return {"kind": self.kind, "spacing_m": round(self.spacing_m, 4), "floor_coverage": round(self.floor_coverage, 3)}
 
 
+def _middle_slab(pts: np.ndarray, window_points: int) -> np.ndarray:
+    """The points of ``pts`` (N, 3) whose x lies in a slab about the median x holding about ``window_points`` of
+    them (all of them when there are no more)."""
+    if len(pts) <= window_points:
+        return pts
+    x = np.asarray(pts[:: max(1, len(pts) // 100_000), 0], np.float64)
+    q = 0.5 * window_points / len(pts)
+    lo_x, hi_x = np.quantile(x, [0.5 - q, 0.5 + q])
+    return pts[(pts[:, 0] >= lo_x) & (pts[:, 0] <= hi_x)]
+
+
 def voxel_size_m(points: np.ndarray) -> float:
     """The voxel filter a lidar map of ``points`` (float (N, 3) [m]) was saved through, about [m]: the smallest cube
     (from 5 cm up, in :data:`voxel_step_m`) holding :data:`voxel_ppv` of its points per occupied cube. A filter keeps
     one point per voxel, whichever it keeps (the first, the centroid, the one nearest the centre), so cubes smaller
     than its voxel hold about one point each; this reads about 1.1x the filter's size."""
+    win = _middle_slab(np.asarray(points), voxel_window_points)  # taken once for every cube size tried
     s = voxel_step_m * 5
-    while s < 1.0 and points_per_voxel(points, window_points=voxel_window_points, cube_m=s) < voxel_ppv:
+    while s < 1.0 and points_per_voxel(win, window_points=len(win), cube_m=s) < voxel_ppv:
         s += voxel_step_m
     return s
 
@@ -425,13 +437,7 @@ def points_per_voxel(points: np.ndarray, *, window_points: int = 2_000_000, cube
     """Points per occupied ``cube_m`` voxel (10 cm; a larger cloud's on a slab of about ``window_points`` around its
     median x): about 1.2-1.4 in a SLAM map's voxel-filtered cloud, 6 in a 4 cm scan. Independent of which way is
     up."""
-    pts = np.asarray(points)
-    win = pts
-    if len(pts) > window_points:  # a slab around the median x holding about window_points points
-        x = np.asarray(pts[:: max(1, len(pts) // 100_000), 0], np.float64)
-        q = 0.5 * window_points / len(pts)
-        lo_x, hi_x = np.quantile(x, [0.5 - q, 0.5 + q])
-        win = pts[(pts[:, 0] >= lo_x) & (pts[:, 0] <= hi_x)]
+    win = _middle_slab(np.asarray(points), window_points)
     if len(win) == 0:
         return float("inf")
     k = np.floor(np.asarray(win, np.float64) / cube_m).astype(np.int64)

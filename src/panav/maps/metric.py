@@ -427,11 +427,9 @@ def build_maps(scene: Scene, *, resolution: float = resolution_default, ceiling_
         if given is not None:
             free_space = onto_grid(*given, grid)
         if free_space is None:
-            gap = wall_gap_m(np.concatenate([r.points for r in scene.rooms]) if len(scene.rooms) > 1
-                             else scene.rooms[0].points)
             free_space = lidar_free_space(floor_hit.reshape(shape), obst_hit.reshape(shape), grid=grid,
                                           bands=height_bands(scene, grid, float(floor_z)), poses_xy=poses_xy,
-                                          gap=gap)
+                                          gap=wall_gap_m(scene.all_points()))
         traversable = free_space.traversable.copy()
     else:
         traversable = _close(floor_hit.reshape(shape), rad) & ~_close(obst_hit.reshape(shape), rad)

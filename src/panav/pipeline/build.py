@@ -212,7 +212,7 @@ def build_bundle(source: str | os.PathLike, options: BuildOptions | None = None,
     if own_scan:  # a user's scan: level it, find its storeys, tell a lidar map from a dense scan
         from ..maps.lidar import points_per_voxel, voxel_filtered_per_voxel
 
-        ppv = points_per_voxel(_points(scene))
+        ppv = points_per_voxel(scene.all_points())
         slam = opts.cloud == "lidar-map" or (opts.cloud == "auto" and ppv < voxel_filtered_per_voxel)
         # a SLAM map is gravity-aligned (its IMU): its walls outweigh its sparse floor, so it is never turned
         scene, scan_meta, dropped = prepare_scan(scene, level=opts.level, storey=opts.storey,
@@ -306,11 +306,6 @@ def type_doubts(seg) -> dict[str, str]:
             for r in seg.regions if r.type_uncertain}
 
 
-def _points(scene) -> np.ndarray:
-    """All of a scene's points (float32 (N, 3) [m]; no copy for a one-room scan)."""
-    return np.concatenate([r.points for r in scene.rooms]) if len(scene.rooms) > 1 else scene.rooms[0].points
-
-
 def _cloud_model(scene, opts: BuildOptions, map_kw: dict, meta: dict, ppv: float):
     """The free-space model a scan needs: (options, build_maps keywords, scan record with ``cloud``).
 
@@ -322,7 +317,7 @@ def _cloud_model(scene, opts: BuildOptions, map_kw: dict, meta: dict, ppv: float
     from ..maps.lidar import cloud_kind, lidar_resolution_m
     from ..maps.metric import estimate_floor_z, resolution_default
 
-    found = cloud_kind(_points(scene), estimate_floor_z(scene), ppv=ppv)
+    found = cloud_kind(scene.all_points(), estimate_floor_z(scene), ppv=ppv)
     kind = found.kind if opts.cloud == "auto" else opts.cloud
     meta = dict(meta, cloud=found.to_dict() | {"kind": kind, "model": "lidar" if kind == "lidar-map" else "floor",
                                                "told": "found" if opts.cloud == "auto" else "given"})
