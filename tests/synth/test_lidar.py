@@ -56,6 +56,40 @@ def test_a_dark_floor_keeps_that_share_of_its_returns_and_nothing_else_changes(v
         simulate(small_building, "vlp16", floor_keep=1.5)
 
 
+def _on_panes(xyz, building, rooms):
+    """Map points on the panes of ``rooms``' glass fronts (bool (N,)), their edges and the frame left out."""
+    from panav.synth.conditions import _glass_span
+    from panav.synth.lidar import glass_low_m
+
+    top = float(building.truth["ceiling_height_m"]) - 0.3
+    on = np.zeros(len(xyz), bool)
+    for room in rooms:
+        on |= _glass_span(xyz.astype(np.float64), building.truth, room, 0.3, low_m=glass_low_m + 0.1,
+                          high_m=top)[0]
+    return on
+
+
+def test_a_glass_front_is_seen_through_and_held_as_a_few_returns_where_the_sensor_passed_square_to_it(
+        vlp, small_building):
+    from panav.errors import InputError
+    from panav.synth.lidar import glass_rooms
+
+    rooms = glass_rooms(small_building, 1.0, seed=1)
+    doors = {d["room"] for d in small_building.truth["doors"]}
+    types = {r["name"]: r["type"] for r in small_building.truth["rooms"]}
+    assert rooms and set(rooms) <= doors and all(types[r] not in ("hallway", "WC", "storage") for r in rooms)
+    assert glass_rooms(small_building, 0.0) == [] and glass_rooms(small_building, 1.0, seed=1) == rooms
+    glass = simulate(small_building, "vlp16", seed=1, glass=1.0)
+    solid_on, glass_on = _on_panes(vlp.xyz, small_building, rooms), _on_panes(glass.xyz, small_building, rooms)
+    assert solid_on.sum() > 200
+    assert 0 < glass_on.sum() < 0.25 * solid_on.sum()  # a few dashes where a wall was
+    clear = simulate(small_building, "vlp16", seed=1, glass=1.0, glass_return=0.0)
+    assert _on_panes(clear.xyz, small_building, rooms).sum() < 0.5 * glass_on.sum()  # perfectly clear: next to nothing
+    np.testing.assert_array_equal(simulate(small_building, "vlp16", seed=1, glass=1.0).xyz, glass.xyz)  # seeded
+    with pytest.raises(InputError, match="glass"):
+        simulate(small_building, "vlp16", glass=-0.1)
+
+
 def test_a_lidar_map_and_its_trajectory_are_written_as_fast_lio_users_have_them(vlp, tmp_path):
     from panav.ingest.pcd import read_pcd
 

@@ -2,7 +2,10 @@
 
 Amanatides and Woo's traversal: from the ray's origin, step to whichever voxel boundary (x, y or z) comes first,
 until an occupied voxel or the range. The return is the point where the ray enters that voxel, with the axis of the
-face it entered (its normal) and the cosine of the angle of incidence on it.
+face it entered (its normal) and the cosine of the angle of incidence on it. The voxels are uint8: :data:`SOLID`
+stops every ray; :data:`GLASS` is specular: it returns a given share of the rays that meet it within a cone about
+its normal (each crossing of a pane is one seeded draw, a hash of the ray's index: the same map whatever the
+threads) and lets every other ray through.
 """
 from __future__ import annotations
 
@@ -12,9 +15,25 @@ import numpy as np
 from numba import njit, prange
 
 
+SOLID = 1  # a voxel of a wall, a floor or furniture
+GLASS = 2  # a voxel of a glass pane
+
+
 @njit(cache=True, nogil=True)
-def _ray(occ, lo, size, ox, oy, oz, dx, dy, dz, max_range):
-    """(t [m], face axis) of the first occupied voxel along the ray, or (inf, -1)."""
+def _unit(n, k):
+    """A uniform draw in [0, 1) from the integers ``n`` and ``k`` (splitmix64's finaliser)."""
+    z = np.uint64(n) * np.uint64(0x9E3779B97F4A7C15) + np.uint64(k + 1) * np.uint64(0xD1B54A32D192ED03)
+    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    z = z ^ (z >> np.uint64(31))
+    return float(z >> np.uint64(11)) * (1.0 / 9007199254740992.0)
+
+
+@njit(cache=True, nogil=True)
+def _ray(occ, lo, size, ox, oy, oz, dx, dy, dz, max_range, glass_p, glass_cos, ray_id):
+    """(t [m], face axis) of the first voxel along the ray that returns it, or (inf, -1): a :data:`SOLID` one, or a
+    pane of :data:`GLASS` met with a cosine of incidence >= ``glass_cos`` where the ray's draw (``ray_id`` and the
+    count of panes crossed) falls under ``glass_p``."""
     nx, ny, nz = occ.shape
     fx, fy, fz = (ox - lo[0]) / size, (oy - lo[1]) / size, (oz - lo[2]) / size
     i, j, k = int(math.floor(fx)), int(math.floor(fy)), int(math.floor(fz))
@@ -32,6 +51,8 @@ def _ray(occ, lo, size, ox, oy, oz, dx, dy, dz, max_range):
     tz = ((k + (1 if dz > 0 else 0)) - fz) * size / dz if dz != 0 else big
     t = 0.0
     axis = -1
+    in_glass = False
+    panes = 0
     while t <= max_range:
         if tx < ty and tx < tz:
             i += si
@@ -50,15 +71,28 @@ def _ray(occ, lo, size, ox, oy, oz, dx, dy, dz, max_range):
             axis = 2
         if i < 0 or j < 0 or k < 0 or i >= nx or j >= ny or k >= nz:
             return np.inf, -1
-        if occ[i, j, k]:
+        v = occ[i, j, k]
+        if v == SOLID:
             return t, axis
+        if v == GLASS:
+            if not in_glass:  # entering a pane: one draw
+                in_glass = True
+                cos_i = abs(dx) if axis == 0 else abs(dy) if axis == 1 else abs(dz)
+                if cos_i >= glass_cos and _unit(ray_id, panes) < glass_p:
+                    return t, axis
+                panes += 1
+        else:
+            in_glass = False
     return np.inf, -1
 
 
 @njit(cache=True, parallel=True)
-def cast(occ, lo, size, poses, dirs, spin, max_range):
+def cast(occ, lo, size, poses, dirs, spin, max_range, glass_p, glass_cos, salt):
     """Every beam ``dirs`` (float64 (B, 3), unit) from every pose (float64 (P, 3) [m]), turned about z by the pose's
-    ``spin`` [rad]: (points float64 (P*B, 3) [m], NaN for no return; face axis int8; cosine of incidence)."""
+    ``spin`` [rad], through ``occ`` (uint8 (X, Y, Z): 0 empty, :data:`SOLID`, :data:`GLASS`; corner ``lo`` [m],
+    ``size`` [m] voxels); a pane returns ``glass_p`` of the rays within ``glass_cos`` of its normal (draws seeded by
+    ``salt``): (points float64 (P*B, 3)
+    [m], NaN for no return; face axis int8; cosine of incidence)."""
     P, B = poses.shape[0], dirs.shape[0]
     pts = np.full((P * B, 3), np.nan)
     face = np.full(P * B, -1, np.int8)
@@ -69,9 +103,10 @@ def cast(occ, lo, size, poses, dirs, spin, max_range):
             dx = c * dirs[b, 0] - s * dirs[b, 1]
             dy = s * dirs[b, 0] + c * dirs[b, 1]
             dz = dirs[b, 2]
-            t, axis = _ray(occ, lo, size, poses[p, 0], poses[p, 1], poses[p, 2], dx, dy, dz, max_range)
+            n = p * B + b
+            t, axis = _ray(occ, lo, size, poses[p, 0], poses[p, 1], poses[p, 2], dx, dy, dz, max_range, glass_p,
+                           glass_cos, n + salt * P * B)
             if axis >= 0:
-                n = p * B + b
                 pts[n, 0] = poses[p, 0] + t * dx
                 pts[n, 1] = poses[p, 1] + t * dy
                 pts[n, 2] = poses[p, 2] + t * dz

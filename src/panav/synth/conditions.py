@@ -125,6 +125,28 @@ def close_doors(xyz, rgb, truth: dict, rooms: list[str], *, spacing_m: float = 0
     return np.concatenate(pts), np.concatenate(cols), closed
 
 
+def _glass_span(xyz: np.ndarray, truth: dict, room: str, margin_m: float, *, low_m: float = -np.inf,
+                high_m: float = glass_head_m):
+    """The points of ``room``'s door wall that a glass partition beside the door replaces (bool (N,)): on the wall,
+    from ``low_m`` (default: all the way down) up to ``high_m`` above the floor, the door and ``margin_m`` [m] either side of it kept;
+    and the wall's geometry (north-south wall?, its centre line [m], half thickness [m], its ends [m], the glass
+    spans along it [m])."""
+    d = next(d for d in truth["doors"] if d["room"] == room)
+    r = next(r for r in truth["rooms"] if r["name"] == room)
+    fp = np.asarray(r["footprint_m"], np.float64)
+    h = xyz[:, 2] - float(truth["floor_z"])
+    half = float(truth.get("wall_thickness_m", 0.2)) / 2 + 0.03
+    (a, b), (cx, cy) = d["interval_m"], d["center_m"]
+    ns = d["side"] in ("N", "S")
+    lo, hi = (fp[:, 0].min(), fp[:, 0].max()) if ns else (fp[:, 1].min(), fp[:, 1].max())
+    along, across, c = (xyz[:, 0], xyz[:, 1], cy) if ns else (xyz[:, 1], xyz[:, 0], cx)
+    spans = [(lo + margin_m, a - margin_m), (b + margin_m, hi - margin_m)]
+    beside = np.zeros(len(xyz), bool)
+    for s0, s1 in spans:
+        beside |= (along > s0) & (along < s1)
+    return (h >= low_m) & (h < high_m) & (np.abs(across - c) < half) & beside, (ns, c, half, lo, hi, spans)
+
+
 def glass_wall(xyz, rgb, truth: dict, room: str, *, margin_m: float = 0.15, spacing_m: float = 0.04, seed: int = 0):
     """The wall of ``room`` that holds its door, made a glass partition beside the door (the door and
     ``margin_m`` either side of it kept): every point of the wall below :data:`glass_head_m` goes, the
@@ -132,22 +154,8 @@ def glass_wall(xyz, rgb, truth: dict, room: str, *, margin_m: float = 0.15, spac
     centre line; the head above stays.
     Returns the cloud and the glass's end points [m]."""
     rng = np.random.default_rng(seed)
-    d = next(d for d in truth["doors"] if d["room"] == room)
-    r = next(r for r in truth["rooms"] if r["name"] == room)
-    fp = np.asarray(r["footprint_m"], np.float64)
+    drop, (ns, c, half, lo, hi, spans) = _glass_span(xyz, truth, room, margin_m)
     floor = float(truth["floor_z"])
-    h = xyz[:, 2] - floor
-    half = float(truth.get("wall_thickness_m", 0.2)) / 2 + 0.03
-    (a, b), (cx, cy) = d["interval_m"], d["center_m"]
-    ns = d["side"] in ("N", "S")
-    lo, hi = (fp[:, 0].min(), fp[:, 0].max()) if ns else (fp[:, 1].min(), fp[:, 1].max())
-    along, across, c = (xyz[:, 0], xyz[:, 1], cy) if ns else (xyz[:, 1], xyz[:, 0], cx)
-    on_wall = np.abs(across - c) < half
-    spans = [(lo + margin_m, a - margin_m), (b + margin_m, hi - margin_m)]
-    beside = np.zeros(len(xyz), bool)
-    for s0, s1 in spans:
-        beside |= (along > s0) & (along < s1)
-    drop = (h < glass_head_m) & on_wall & beside
     pts, cols = [xyz[~drop]], [rgb[~drop]]
     for s0, s1 in spans:  # the floor under the glass and the bottom rail, per side of the door
         if s1 <= s0:

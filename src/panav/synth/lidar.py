@@ -88,13 +88,20 @@ class LidarMap:
         return Path(path)
 
 
-def _voxels(xyz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The occupied voxels (bool (X, Y, Z)) of points ``xyz`` [m] and the grid's corner [m]."""
+def _voxels(xyz: np.ndarray, glass: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The voxels of points ``xyz`` [m] (uint8 (X, Y, Z): 0 empty, ``SOLID``, ``GLASS`` where every point of the voxel
+    is a pane's, bool (N,) ``glass``) and the grid's corner [m]."""
+    from ._lidar_kernels import GLASS, SOLID
+
     lo = column_min(xyz) - 2 * voxel_m
     ijk = np.floor((xyz - lo) / voxel_m).astype(np.int64)
     shape = tuple(int(v) + 3 for v in column_max(ijk))
-    occ = np.zeros(shape, bool)
-    occ[ijk[:, 0], ijk[:, 1], ijk[:, 2]] = True
+    occ = np.zeros(shape, np.uint8)
+    if glass is not None:
+        g = ijk[glass]
+        occ[g[:, 0], g[:, 1], g[:, 2]] = GLASS
+        ijk = ijk[~glass]
+    occ[ijk[:, 0], ijk[:, 1], ijk[:, 2]] = SOLID
     return occ, lo
 
 
@@ -196,20 +203,45 @@ def trajectory(building, *, dense: np.ndarray | None = None) -> np.ndarray:
     return np.column_stack([np.interp(at, s, xy[:, 0]), np.interp(at, s, xy[:, 1])])
 
 
-def _walk(building, height_m: float):
+glass_low_m = 0.02  # [m] a glass partition runs from this above the floor (a flush frame) to the ceiling
+glass_return_default = 0.5  # share of the rays meeting a pane within glass_cone_deg of its normal that it returns
+glass_cone_deg = 5.0  # [deg] glass is specular: it returns only rays this near its normal, every other passes
+
+
+def glass_rooms(building, share: float, *, seed: int = 0) -> list[str]:
+    """The rooms (``share`` of those with a door, WCs and storage left solid; seeded) whose door wall is a glass
+    partition in :func:`simulate`, sorted."""
+    doors = {d["room"] for d in building.truth["doors"]}
+    fronts = sorted(r["name"] for r in building.truth["rooms"]
+                    if r["name"] in doors and r["type"] not in ("hallway", "WC", "storage"))
+    k = int(round(share * len(fronts)))
+    rng = np.random.default_rng([seed, 4099])
+    return sorted(fronts[i] for i in rng.choice(len(fronts), k, replace=False)) if k else []
+
+
+def _walk(building, height_m: float, glass: list[str] = ()):
     """What every simulated sensor needs: the building's dense points (float64 (N, 3) [m]), the sensor's poses along
-    :func:`trajectory` at ``height_m`` above the floor (float64 (P, 3) [m]), and the voxels rays are cast through."""
+    :func:`trajectory` at ``height_m`` above the floor (float64 (P, 3) [m]), and the voxels rays are cast through
+    (the door walls of the rooms ``glass`` glazed beside their doors, as :func:`panav.synth.conditions.glass_wall`
+    does, from :data:`glass_low_m` above the floor to as far under the ceiling)."""
+    from .conditions import _glass_span
+
     dense = np.concatenate([r.points for r in building.scene().rooms]).astype(np.float64)
     xy = trajectory(building, dense=dense)
     poses = np.column_stack([xy, np.full(len(xy), float(building.truth["floor_z"]) + height_m)])
-    occ, lo = _voxels(dense)
+    pane = None
+    for room in glass:  # loop over glazed rooms (a few)
+        m = _glass_span(dense, building.truth, room, 0.15, low_m=glass_low_m,
+                        high_m=float(building.truth["ceiling_height_m"]) - glass_low_m)[0]
+        pane = m if pane is None else pane | m
+    occ, lo = _voxels(dense, pane)
     return dense, poses, occ, lo
 
 
 def simulate(building, sensor: str | Sensor = "vlp16", *, mount_m: float | None = None,
              map_voxel_m: float = map_voxel_default_m, ceiling_crop_m: float | None = None,
              max_range_m: float | None = None, noise_m: float | None = None, floor_keep: float = 1.0,
-             seed: int = 0) -> LidarMap:
+             glass: float = 0.0, glass_return: float = glass_return_default, seed: int = 0) -> LidarMap:
     """The lidar SLAM map of ``building`` (a :class:`~panav.synth.building.SynthBuilding`) seen by ``sensor``.
 
     Parameters
@@ -225,18 +257,27 @@ def simulate(building, sensor: str | Sensor = "vlp16", *, mount_m: float | None 
     floor_keep : float, keyword-only
         Share of the floor's returns kept, drawn at random (a dark or glossy floor, a SLAM front end that thins the
         ground; a real FAST-LIO office map has returns on about 5 % of its floor). 1 keeps them all.
+    glass : float, keyword-only
+        Share of the rooms whose door wall is a glass partition beside the door (:func:`glass_rooms`), floor to
+        ceiling. Glass is specular: a pane returns ``glass_return`` of the rays that meet it within
+        :data:`glass_cone_deg` of its normal and lets every other ray through, so the map holds it as short
+        stretches of points where the sensor passed square to it and sees the room through it (the real FAST-LIO
+        office map's meeting rooms). 0 glazes none.
+    glass_return : float, keyword-only
+        Share of the rays square to a pane that it returns.
     seed : int, keyword-only
-        Seeds the noise and the intensities.
+        Seeds the noise, the intensities, the glazed rooms and the panes' returns.
     """
-    if not 0.0 <= floor_keep <= 1.0:
-        from ..errors import InputError
+    from ..errors import InputError
 
-        raise InputError(f"floor_keep={floor_keep:g}: a share of the floor's returns, from 0 to 1")
+    for name, v in (("floor_keep", floor_keep), ("glass", glass), ("glass_return", glass_return)):
+        if not 0.0 <= v <= 1.0:
+            raise InputError(f"{name}={v:g}: a share, from 0 to 1")
     s = SENSORS[sensor] if isinstance(sensor, str) else sensor
     mount = s.mount_m if mount_m is None else mount_m
     rng_max = s.max_range_m if max_range_m is None else max_range_m
     sigma = s.noise_m if noise_m is None else noise_m
-    dense, poses, occ, lo = _walk(building, mount)
+    dense, poses, occ, lo = _walk(building, mount, glass_rooms(building, glass, seed=seed) if glass else [])
     floor_z = float(building.truth["floor_z"])
     el = np.radians(np.asarray(s.elevations_deg, np.float64))
     az = np.radians(np.arange(0.0, 360.0, s.azimuth_step_deg))
@@ -245,7 +286,8 @@ def simulate(building, sensor: str | Sensor = "vlp16", *, mount_m: float | None 
     rng = np.random.default_rng(seed)
     spin = rng.uniform(0, math.radians(s.azimuth_step_deg), len(poses))  # each scan starts at its own azimuth
     _k = lazy_module("panav.synth._lidar_kernels")
-    pts, face, cosi = _k.cast(occ, lo, voxel_m, poses, dirs, spin, rng_max)
+    pts, face, cosi = _k.cast(occ, lo, voxel_m, poses, dirs, spin, rng_max, float(glass_return),
+                              math.cos(math.radians(glass_cone_deg)), int(seed))
     keep = np.flatnonzero(np.isfinite(pts[:, 0]))  # the rays that hit; ray i is pose i // len(dirs)'s
     pts, face, cosi = pts[keep], face[keep], cosi[keep]
     if floor_keep < 1.0:  # the floor's returns: rays that ended on a horizontal face at the floor
@@ -285,7 +327,7 @@ def robot_grid_map(building, out_dir, *, resolution: float = 0.05, speckle: floa
     rng = np.random.default_rng(seed)
     _k = lazy_module("panav.synth._lidar_kernels")
     pts, _, _ = _k.cast(occ, lo, voxel_m, poses, dirs, rng.uniform(0, math.radians(planar_step_deg), len(poses)),
-                        planar_range_m)
+                        planar_range_m, 0.0, 1.0, 0)
     start = np.repeat(poses[:, :2], len(dirs), axis=0)
     hit = np.isfinite(pts[:, 0])
     end = np.where(hit[:, None], pts[:, :2], start + np.tile(dirs[:, :2], (len(poses), 1)) * planar_range_m)
