@@ -12,7 +12,9 @@ build's time against a dense (4 cm) scan of the same floor, built with its defau
 is simulated once more over a dark floor (1 % of the floor's returns kept: a real FAST-LIO office map has returns on
 5 % of its floor, the simulated ones on 20-60 %), built with no option: a Mid-360, whose field rises to 52 deg,
 then sees its ceiling far better than its floor. And once more through a 20 cm voxel filter (the issue's maps have
-10-20 cm between points; the others here 12 cm), reported, not a target.
+10-20 cm between points; the others here 12 cm), and once more with half the rooms behind glass fronts (floor to
+ceiling beside the door; glass is specular: the map holds it as short dashes where the sensor passed square to it
+and sees the room through it, as the real FAST-LIO office map's meeting rooms), both reported, not targets.
 
 Targets: with default options every map builds (exit 0) with mean room IoU >= 0.85, rooms at IoU >= 0.5 >= 0.90,
 door recall >= 0.95; every case at or above the baseline's mean room IoU; with the trajectory at least as good;
@@ -43,6 +45,7 @@ SEEDS = (1, 2, 3)
 DARK_FLOOR_KEEP = 0.01  # the dark-floor condition: this share of the floor's returns kept (simulate's floor_keep)
 WRONG_FLOOR_M = 0.15  # [m] a build whose floor is further than this from the building's is on the wrong floor
 COARSE_VOXEL_M = 0.2  # [m] the coarse-filter condition: the map's voxel filter (the others' is 12 cm)
+GLASS_SHARE = 0.5  # the glass-front condition: this share of the rooms glazed beside their doors (simulate's glass)
 BASELINE_BAND_M = (0.1, 1.8)  # [m] the hand thresholds of a pcd2pgm-style projection
 BASELINE_FREE_M = 0.35  # [m]
 BASELINE_CELL_M = 0.05  # [m]
@@ -169,6 +172,13 @@ def _one(args) -> list[dict]:
             row["coarse"] = _score(res, b.truth) | {"exit": 0, "plans": round(plan_share(res.bundle, seed), 3)}
         except Exception as exc:
             row["coarse"] = {"exit": 2, "error": str(exc)[:200], "iou": 0.0, "at50": 0.0, "door": 0.0}
+        glazed = d / "glass.pcd"  # the same sensor and walk, half the rooms behind glass fronts
+        simulate(b, sensor, seed=seed, glass=GLASS_SHARE).write_pcd(glazed)
+        try:
+            res = build_bundle(glazed, BuildOptions(rooms="auto", cache=False))
+            row["glass"] = _score(res, b.truth) | {"exit": 0, "plans": round(plan_share(res.bundle, seed), 3)}
+        except Exception as exc:
+            row["glass"] = {"exit": 2, "error": str(exc)[:200], "iou": 0.0, "at50": 0.0, "door": 0.0}
         yaml_path = pcd2pgm(m.xyz.astype(np.float64), float(b.truth["floor_z"]), d / "pcd2pgm")
         try:
             row["baseline"] = _score(build_bundle(yaml_path, BuildOptions(rooms="auto", cache=False)), b.truth)
@@ -230,6 +240,8 @@ def bench_lidar_maps() -> list[Result]:
     c_iou, c_at50, c_door, c_plans = (_mean(rows, "coarse", k) for k in ("iou", "at50", "door", "plans"))
     coarse_worst = min(rows, key=lambda r: r["coarse"].get("iou", 0.0))
     coarse_by_sensor = {s: round(_mean([r for r in rows if r["sensor"] == s], "coarse", "iou"), 3) for s in SENSORS}
+    g_iou, g_at50, g_door, g_plans = (_mean(rows, "glass", k) for k in ("iou", "at50", "door", "plans"))
+    glass_worst = min(rows, key=lambda r: r["glass"].get("iou", 0.0))
     dense_plans = float(np.mean([r["dense_plans"] for r in rows]))
     # the table: per archetype and sensor, means over the seeds
     lines = ["| archetype | sensor | room IoU | at IoU >= 0.5 | door recall | hallway IoU | with trajectory (IoU, doors) "
@@ -277,6 +289,11 @@ def bench_lidar_maps() -> list[Result]:
                {"at50": round(c_at50, 3), "door": round(c_door, 3), "plans": round(c_plans, 3),
                 "by_sensor": coarse_by_sensor,
                 "worst": {k: coarse_worst[k] for k in ("archetype", "sensor", "seed")} | coarse_worst["coarse"]}),
+        Result(30, f"lidar map: glass fronts ({GLASS_SHARE:.0%} of the rooms), mean room IoU", round(g_iou, 3), "",
+               "report", all(r["glass"].get("exit") == 0 for r in rows), "the same walks with solid walls",
+               round(g_iou / max(iou, 1e-9), 3),
+               {"at50": round(g_at50, 3), "door": round(g_door, 3), "plans": round(g_plans, 3),
+                "worst": {k: glass_worst[k] for k in ("archetype", "sensor", "seed")} | glass_worst["glass"]}),
     ]
 
 

@@ -305,6 +305,51 @@ def test_a_glass_front_between_two_doors_is_a_wall():
     assert not fs.walls[14:26, 80:100].any() and not fs.walls[80:106, 80:100].any()  # the doors stay open
 
 
+def _frameless_front():
+    """A row of three offices (each 6 x 4 m) over a corridor 2.8 m wide. The middle office's front is frameless
+    glass beside its door (0.95 m, 15 cm jambs): the map holds each pane as a few short dashes at the sensor's
+    height (10 cm, 40 cm apart), where the sensor passed square to it. Its neighbours' fronts are solid walls on the
+    same line. Inside it, a desk's edge: a thin line of dashes (1.6 m) from its back wall."""
+    res = 0.05
+    H, W = 180, 380
+    walls = np.zeros((H, W), bool)
+    walls[8:12, 8:372] = walls[164:168, 8:372] = True  # the back walls and the corridor's far wall
+    walls[8:168, 8:12] = walls[8:168, 368:372] = True
+    for c in (128, 248):  # the offices' side walls
+        walls[8:92, c:c + 4] = True
+    walls[88:92, 8:128] = walls[88:92, 252:372] = True  # the neighbours' fronts
+    walls[88:92, 60:70] = walls[88:92, 308:318] = False  # ... with their doors
+    door = (slice(88, 92), slice(178, 197))  # the middle office's door (0.95 m) ...
+    walls[88:92, 175:178] = walls[88:92, 197:200] = True  # ... and its jambs
+    dashes = np.zeros((H, W), bool)
+    for c0 in list(range(136, 172, 8)) + list(range(204, 246, 8)):  # the panes beside it
+        dashes[89:91, c0:c0 + 2] = True
+    desk = np.zeros((H, W), bool)
+    desk[12:44:6, 150:152] = True  # a desk's edge: dashes 30 cm apart down from the back wall
+    floor = np.zeros((H, W), bool)
+    floor[20:80, 20:120] = floor[20:80, 140:240] = floor[20:80, 260:360] = True
+    floor[100:160, 20:360] = True
+    return res, Grid(res, (0.0, 0.0), (H, W)), walls, dashes, desk, door, floor
+
+
+def test_a_frameless_glass_front_seen_as_a_few_dashes_on_the_walls_line_is_a_wall():
+    from scipy import ndimage
+
+    res, grid, walls, dashes, desk, door, floor = _frameless_front()
+    fs = lidar_free_space(floor, walls | dashes | desk, grid=grid,
+                          bands=_bands(walls, low=dashes | desk, middle=dashes | desk))
+    front = np.zeros(walls.shape, bool)
+    front[89:91, 134:174] = front[89:91, 202:246] = True
+    assert fs.walls[front].mean() > 0.9  # the panes and the gaps between their dashes
+    assert not fs.walls[88:92, 180:195].any() and fs.traversable[88:92, 181:194].all()  # the door stays open
+    assert not fs.walls[16:44, 146:156].any()  # the desk's edge is furniture: no wall's line runs on into it
+    # the office is its own room: with its door cut, its floor is apart from the corridor's
+    cut = fs.room_space.copy()
+    cut[door] = cut[88:92, 60:70] = cut[88:92, 308:318] = False
+    lab = ndimage.label(cut)[0]
+    assert lab[50, 190] != lab[130, 190]
+
+
 def _filtered_walls(voxel_m: float, keep: str, seed: int = 0) -> np.ndarray:
     """The four walls of a 10 x 6 m room, 2.5 m high, densely sampled (1 cm noise), through a ``voxel_m`` voxel
     filter keeping each voxel's first point or its points' centroid (FAST-LIO's and PCL's kinds)."""

@@ -15,7 +15,9 @@ what such a map does hold, in four steps on the map's grid:
    it to a chair beside it); obstacles thicker than ``furniture_thick_m`` never seen in the tall band are
    furniture even against a wall, and so are returns seen only at a desk's height (never at a wall's foot nor in
    the tall band); but what of the furniture lines up into long thin runs seen at their foot and not above
-   (a glass front's frame, a low partition: ``dash_wall_min_m``) is a wall. The rest are walls.
+   (a glass front's frame, a low partition: ``dash_wall_min_m``) is a wall, and so is a thin straight line of
+   dashes longer than a door that carries a wall on along the line of the building's walls (a frameless glass
+   front, which returns only where the sensor passed square to it: ``infill_min_m``). The rest are walls.
 3. **Floor evidence.** Cells with floor returns, spread up to ``reach_m`` without crossing a wall nor slipping
    through its gaps narrower than ``slip_m`` (into the void behind it; the strips
    narrower than ``seam_m`` that two spreads leave between them, along either axis, closed; a stretch the walls
@@ -69,6 +71,11 @@ dash_gap_m = 0.6  # [m] ... across gaps up to this wide (narrower than a door) .
 dash_thick_m = 0.3  # [m] ...
 dash_low_share = 0.6  # ... when this share of its returns' cells were seen at a wall's foot (low_band_m) ...
 dash_middle_share = 0.1  # ... and at most this share in middle_band_m (a glass front's frame has nothing above it)
+infill_min_m = 1.2  # [m] a straight line of dashes at least this long (longer than a door and its jambs) ...
+infill_thick_m = 0.25  # [m] ... at most this thick, joined to a wall across gaps narrower than a door (dash_gap_m) ...
+wall_line_min_m = 0.4  # [m] ... on the line of the building's walls: stretches of wall this long along an axis ...
+wall_line_span_m = 6.0  # [m] ... collinear across up to this (a room's front) is a wall: a glass front is specular,
+                        # returns only where the sensor passed square to it (short dashes at the sensor's height)
 furniture_thick_m = 0.45  # [m] obstacles at least this thick (a desk, a cabinet) ...
 tall_band_m = (1.3, 2.0)  # [m] ... with no return in this band above the floor are furniture, not a wall
 low_band_m = (0.12, 0.55)  # [m] a wall's foot (a table's top is higher) ...
@@ -191,6 +198,7 @@ def lidar_free_space(floor_hit: np.ndarray, obstacle_hit: np.ndarray, *, grid: G
         dashed = _dashed_walls(furniture, ndimage.binary_dilation(bands.low, structure=_disk(1)), res,
                                theta, None if bands.middle is None else
                                ndimage.binary_dilation(bands.middle, structure=_disk(1)), walls=occ & ~furniture)
+        dashed |= _wall_infill(furniture & ~dashed, (occ & ~furniture) | dashed, res, theta)
         furniture &= ~dashed
         occ = occ | dashed
     walls = occ & ~furniture
@@ -324,6 +332,44 @@ def _dashed_walls(furniture: np.ndarray, low: np.ndarray, res: float, theta: flo
             run |= (ndimage.binary_closing(run | walls, structure=close, border_value=0)
                     & ~ndimage.binary_closing(walls, structure=close, border_value=0) & ~walls)
         out |= run
+    return out
+
+
+def _wall_infill(furniture: np.ndarray, walls: np.ndarray, res: float, theta: float) -> np.ndarray:
+    """The dashes among the obstacles taken for furniture (``furniture``, bool (H, W)) that carry on a wall's line
+    (``walls``, bool (H, W)) from its end, with the gaps between them (bool (H, W)): along either of the building's
+    axes (``theta`` [rad] from the grid), joined to the wall across gaps up to :data:`dash_gap_m` (narrower than a
+    door), straight for at least :data:`infill_min_m` and at most :data:`infill_thick_m` thick. A glass front is
+    specular: the map holds it as a few short dashes where the sensor passed square to it, between the solid walls
+    and jambs it runs between. A desk or a cabinet against a wall is thicker; a row of dashes that no wall's line
+    runs into is left to :func:`_dashed_walls`."""
+    grown = ndimage.binary_dilation(furniture, structure=np.ones((3, 3), bool))
+    touch = ndimage.binary_dilation(walls, structure=np.ones((3, 3), bool))
+    out = np.zeros_like(furniture)
+    rr, cc = np.indices(furniture.shape)
+    for a in (theta, theta + np.pi / 2):  # the building's two axes
+        along_walls = ndimage.binary_opening(walls, structure=_line(a, wall_line_min_m / res))
+        wall_line = ndimage.binary_dilation(
+            ndimage.binary_closing(along_walls, structure=_line(a, wall_line_span_m / res), border_value=0),
+            structure=np.ones((3, 3), bool))
+        both = walls | grown
+        line = ndimage.binary_closing(both, structure=_line(a, dash_gap_m / res), border_value=0) | both
+        straight = ndimage.binary_opening(line, structure=_line(a, infill_min_m / res))
+        cand = straight & ~walls
+        lab, n = ndimage.label(cand, structure=np.ones((3, 3), bool))
+        if not n:
+            continue
+        along = cc * np.cos(a) - rr * np.sin(a)
+        idx = np.arange(n + 1)
+        length = (np.asarray(ndimage.maximum(along, lab, idx)) - np.asarray(ndimage.minimum(along, lab, idx)) + 1)
+        cells = np.bincount(lab.ravel(), minlength=n + 1)
+        furn = np.bincount(lab.ravel(), weights=furniture.ravel(), minlength=n + 1)
+        joined = np.bincount(lab.ravel(), weights=touch.ravel(), minlength=n + 1)
+        on_line = np.bincount(lab.ravel(), weights=wall_line.ravel(), minlength=n + 1) / np.maximum(cells, 1)
+        keep = ((length * res >= infill_min_m) & (cells / np.maximum(length, 1) * res <= infill_thick_m + 2 * res)
+                & (furn > 0) & (joined > 0) & (on_line >= 0.8))
+        keep[0] = False
+        out |= keep[lab]
     return out
 
 
