@@ -349,9 +349,7 @@ def _wall_infill(furniture: np.ndarray, walls: np.ndarray, res: float, theta: fl
     rr, cc = np.indices(furniture.shape)
     for a in (theta, theta + np.pi / 2):  # the building's two axes
         along_walls = ndimage.binary_opening(walls, structure=_line(a, wall_line_min_m / res))
-        wall_line = ndimage.binary_dilation(
-            ndimage.binary_closing(along_walls, structure=_line(a, wall_line_span_m / res), border_value=0),
-            structure=np.ones((3, 3), bool))
+        wall_line = _closed_along_coarse(along_walls, a, wall_line_span_m, res)
         both = walls | grown
         line = ndimage.binary_closing(both, structure=_line(a, dash_gap_m / res), border_value=0) | both
         straight = ndimage.binary_opening(line, structure=_line(a, infill_min_m / res))
@@ -371,6 +369,22 @@ def _wall_infill(furniture: np.ndarray, walls: np.ndarray, res: float, theta: fl
         keep[0] = False
         out |= keep[lab]
     return out
+
+
+wall_line_cell_m = 0.2  # [m] the wall lines are drawn on cells this coarse (a 6 m line on 5 cm cells is slow to close)
+
+
+def _closed_along_coarse(mask: np.ndarray, angle: float, length_m: float, res: float) -> np.ndarray:
+    """``mask`` (bool (H, W), cells ``res`` [m]) closed along ``angle`` [rad] across gaps up to ``length_m`` [m], on
+    cells of :data:`wall_line_cell_m` (a cell is set when any of its fine cells is; the result is as coarse)."""
+    k = max(1, int(round(wall_line_cell_m / res)))
+    H, W = mask.shape
+    Hc, Wc = -(-H // k), -(-W // k)
+    pad = np.zeros((Hc * k, Wc * k), bool)
+    pad[:H, :W] = mask
+    coarse = pad.reshape(Hc, k, Wc, k).any(axis=(1, 3))
+    closed = ndimage.binary_closing(coarse, structure=_line(angle, length_m / (res * k)), border_value=0) | coarse
+    return np.repeat(np.repeat(closed, k, axis=0), k, axis=1)[:H, :W]
 
 
 def _line(angle: float, length_cells: float) -> np.ndarray:

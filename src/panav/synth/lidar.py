@@ -6,7 +6,8 @@ shortest walk over the floor, :func:`trajectory`); at every :data:`pose_step_m` 
 the voxels (compiled 3-D DDA, first returns only) out to the sensor's range. Each return gets range noise and an
 intensity from its angle of incidence. The map is what SLAM keeps: the returns merged in one frame and thinned by a
 voxel filter (``map_voxel_m``, one point per voxel, as the map's downsampling does), optionally cropped under the
-ceiling. The sensors (:data:`SENSORS`): a 16-beam spinning lidar (Velodyne VLP-16, +-15 deg), a 64-beam one
+ceiling. Conditions of real maps: a dark floor (``floor_keep``) and glass fronts (``glass``: specular panes that
+return only the rays square to them and let the others through). The sensors (:data:`SENSORS`): a 16-beam spinning lidar (Velodyne VLP-16, +-15 deg), a 64-beam one
 (Ouster OS1-64, +-22.5 deg) and the Livox Mid-360's field (-7 to 52 deg). Seeded: the same arguments give the same
 map.
 
