@@ -350,6 +350,32 @@ def test_a_frameless_glass_front_seen_as_a_few_dashes_on_the_walls_line_is_a_wal
     assert lab[50, 190] != lab[130, 190]
 
 
+@pytest.mark.parametrize("turn_deg", [20.0, -25.0])
+def test_the_walls_lines_are_the_walls_own_when_the_map_is_turned(turn_deg):
+    """The corridor, its 0.3 m gap and the void behind it of the test above, turned on the map (a SLAM map's frame
+    is wherever the robot started): the rules close along the walls' own lines (the axis found on the image, whose
+    rows run south, is turned back to +x), so the floor still does not slip through the gap."""
+    res = 0.05
+    H = W = 240
+    rr, cc = np.indices((H, W), dtype=np.float64)
+    a = np.radians(turn_deg)
+    # each cell in the corridor's own frame (u along it, v across it, rows of the upright test), turned about the
+    # middle; row 0 north, so a turn anticlockwise on the map is clockwise in (row, col)
+    x, y = cc - W / 2, (H / 2) - rr
+    u = x * np.cos(a) + y * np.sin(a) + 100
+    v = -(-x * np.sin(a) + y * np.cos(a)) + 50
+
+    def box(v0, v1, u0, u1):
+        return (v >= v0) & (v < v1) & (u >= u0) & (u < u1)
+
+    obst = box(10, 14, 5, 195) | box(40, 44, 5, 100) | box(40, 44, 106, 195) | box(84, 88, 5, 195)
+    obst |= box(10, 88, 5, 9) | box(10, 88, 191, 195)
+    floor = box(50, 80, 20, 180) & (np.mod(u, 4) < 1) & (np.mod(v, 4) < 1)
+    fs = lidar_free_space(floor, obst, grid=Grid(res, (0.0, 0.0), (H, W)))
+    assert fs.traversable[box(46, 82, 20, 180)].mean() > 0.9  # the corridor
+    assert fs.room_space[box(16, 38, 20, 180)].mean() < 0.05  # not the void
+
+
 def _filtered_walls(voxel_m: float, keep: str, seed: int = 0) -> np.ndarray:
     """The four walls of a 10 x 6 m room, 2.5 m high, densely sampled (1 cm noise), through a ``voxel_m`` voxel
     filter keeping each voxel's first point or its points' centroid (FAST-LIO's and PCL's kinds)."""

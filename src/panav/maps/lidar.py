@@ -184,7 +184,7 @@ def lidar_free_space(floor_hit: np.ndarray, obstacle_hit: np.ndarray, *, grid: G
 
     res = grid.resolution
     occ = ndimage.binary_closing(obstacle_hit, structure=_disk(round(gap / res)), border_value=0) | obstacle_hit
-    theta = _dominant_angle(occ)  # [rad] the building's axis on the grid
+    theta = -_dominant_angle(occ)  # [rad] the building's axis from +x (_dominant_angle measures with rows down)
     furniture = _free_standing(occ, bands, res, furniture_area_m2)
     if bands is not None:  # furniture against a wall: obstacle thick as a desk or a cabinet, never seen tall
         rt = max(1, int(round(furniture_thick_m / 2 / res)))
