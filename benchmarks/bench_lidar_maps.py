@@ -14,7 +14,8 @@ is simulated once more over a dark floor (1 % of the floor's returns kept: a rea
 then sees its ceiling far better than its floor. And once more through a 20 cm voxel filter (the issue's maps have
 10-20 cm between points; the others here 12 cm), and once more with half the rooms behind glass fronts (floor to
 ceiling beside the door; glass is specular: the map holds it as short dashes where the sensor passed square to it
-and sees the room through it, as the real FAST-LIO office map's meeting rooms), both reported, not targets.
+and sees the room through it, as the real FAST-LIO office map's meeting rooms), and the default map turned on its
+frame (20, -25 or 30 deg by seed: a SLAM map's frame is wherever the robot started), all reported, not targets.
 
 Targets: with default options every map builds (exit 0) with mean room IoU >= 0.85, rooms at IoU >= 0.5 >= 0.90,
 door recall >= 0.95; every case at or above the baseline's mean room IoU; with the trajectory at least as good;
@@ -46,6 +47,7 @@ DARK_FLOOR_KEEP = 0.01  # the dark-floor condition: this share of the floor's re
 WRONG_FLOOR_M = 0.15  # [m] a build whose floor is further than this from the building's is on the wrong floor
 COARSE_VOXEL_M = 0.2  # [m] the coarse-filter condition: the map's voxel filter (the others' is 12 cm)
 GLASS_SHARE = 0.5  # the glass-front condition: this share of the rooms glazed beside their doors (simulate's glass)
+TURN_DEG = {1: 20.0, 2: -25.0, 3: 30.0}  # [deg] the turned condition: each seed's map turned by this about z
 BASELINE_BAND_M = (0.1, 1.8)  # [m] the hand thresholds of a pcd2pgm-style projection
 BASELINE_FREE_M = 0.35  # [m]
 BASELINE_CELL_M = 0.05  # [m]
@@ -172,6 +174,22 @@ def _one(args) -> list[dict]:
             row["coarse"] = _score(res, b.truth) | {"exit": 0, "plans": round(plan_share(res.bundle, seed), 3)}
         except Exception as exc:
             row["coarse"] = {"exit": 2, "error": str(exc)[:200], "iou": 0.0, "at50": 0.0, "door": 0.0}
+        turned = d / "turned.pcd"  # the same map, its frame turned about z (the truth with it)
+        c, s_ = np.cos(np.radians(TURN_DEG[seed])), np.sin(np.radians(TURN_DEG[seed]))
+        rot = np.array([[c, -s_], [s_, c]])
+        xyz = m.xyz.astype(np.float64)
+        xyz[:, :2] = xyz[:, :2] @ rot.T
+        type(m)(xyz.astype(np.float32), m.intensity, m.poses, m.sensor).write_pcd(turned)
+        truth = json.loads(json.dumps(b.truth))
+        for r in truth["rooms"]:
+            r["footprint_m"] = (np.asarray(r["footprint_m"]) @ rot.T).tolist()
+        for dr in truth["doors"]:
+            dr["center_m"] = (np.asarray(dr["center_m"]) @ rot.T).tolist()
+        try:
+            res = build_bundle(turned, BuildOptions(rooms="auto", cache=False))
+            row["turned"] = _score(res, truth) | {"exit": 0, "deg": TURN_DEG[seed]}
+        except Exception as exc:
+            row["turned"] = {"exit": 2, "error": str(exc)[:200], "iou": 0.0, "at50": 0.0, "door": 0.0}
         glazed = d / "glass.pcd"  # the same sensor and walk, half the rooms behind glass fronts
         simulate(b, sensor, seed=seed, glass=GLASS_SHARE).write_pcd(glazed)
         try:
@@ -241,6 +259,8 @@ def bench_lidar_maps() -> list[Result]:
     coarse_worst = min(rows, key=lambda r: r["coarse"].get("iou", 0.0))
     coarse_by_sensor = {s: round(_mean([r for r in rows if r["sensor"] == s], "coarse", "iou"), 3) for s in SENSORS}
     g_iou, g_at50, g_door, g_plans = (_mean(rows, "glass", k) for k in ("iou", "at50", "door", "plans"))
+    r_iou, r_at50, r_door = (_mean(rows, "turned", k) for k in ("iou", "at50", "door"))
+    turned_worst = min(rows, key=lambda r: r["turned"].get("iou", 0.0))
     glass_worst = min(rows, key=lambda r: r["glass"].get("iou", 0.0))
     dense_plans = float(np.mean([r["dense_plans"] for r in rows]))
     # the table: per archetype and sensor, means over the seeds
@@ -294,6 +314,11 @@ def bench_lidar_maps() -> list[Result]:
                round(g_iou / max(iou, 1e-9), 3),
                {"at50": round(g_at50, 3), "door": round(g_door, 3), "plans": round(g_plans, 3),
                 "worst": {k: glass_worst[k] for k in ("archetype", "sensor", "seed")} | glass_worst["glass"]}),
+        Result(30, "lidar map: turned on its frame (20, -25, 30 deg), mean room IoU", round(r_iou, 3), "", "report",
+               all(r["turned"].get("exit") == 0 for r in rows), "the same maps along the grid",
+               round(r_iou / max(iou, 1e-9), 3),
+               {"at50": round(r_at50, 3), "door": round(r_door, 3),
+                "worst": {k: turned_worst[k] for k in ("archetype", "sensor", "seed")} | turned_worst["turned"]}),
     ]
 
 
