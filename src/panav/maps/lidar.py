@@ -76,6 +76,7 @@ infill_thick_m = 0.25  # [m] ... at most this thick, joined to a wall across gap
 wall_line_min_m = 0.4  # [m] ... on the line of the building's walls: stretches of wall this long along an axis ...
 wall_line_span_m = 6.0  # [m] ... collinear across up to this (a room's front) is a wall: a glass front is specular,
                         # returns only where the sensor passed square to it (short dashes at the sensor's height)
+wall_line_cell_m = 0.2  # [m] the wall lines are drawn on cells this coarse (a 6 m line on 5 cm cells is slow to close)
 furniture_thick_m = 0.45  # [m] obstacles at least this thick (a desk, a cabinet) ...
 tall_band_m = (1.3, 2.0)  # [m] ... with no return in this band above the floor are furniture, not a wall
 low_band_m = (0.12, 0.55)  # [m] a wall's foot (a table's top is higher) ...
@@ -296,7 +297,7 @@ def onto_grid(free_space: LidarFreeSpace, source: Grid, target: Grid) -> LidarFr
 def _dashed_walls(furniture: np.ndarray, low: np.ndarray, res: float, theta: float,
                   middle: np.ndarray | None = None, walls: np.ndarray | None = None) -> np.ndarray:
     """The walls a sparse map holds as dashes (bool (H, W)) among the obstacles taken for furniture
-    (``furniture``, bool (H, W)): runs of them along the building's two axes (``theta`` [rad] from the grid),
+    (``furniture``, bool (H, W)): runs of them along the building's two axes (``theta`` [rad] from +x, north up),
     across gaps up to :data:`dash_gap_m`, at least :data:`dash_wall_min_m` long and :data:`dash_thick_m` thick on
     average, seen at a wall's foot (``low``, bool (H, W): :data:`low_band_m`) on at least :data:`dash_low_share` of
     their cells and, when ``middle`` (bool (H, W): :data:`middle_band_m`) is given, in that band on at most
@@ -338,7 +339,7 @@ def _dashed_walls(furniture: np.ndarray, low: np.ndarray, res: float, theta: flo
 def _wall_infill(furniture: np.ndarray, walls: np.ndarray, res: float, theta: float) -> np.ndarray:
     """The dashes among the obstacles taken for furniture (``furniture``, bool (H, W)) that carry on a wall's line
     (``walls``, bool (H, W)) from its end, with the gaps between them (bool (H, W)): along either of the building's
-    axes (``theta`` [rad] from the grid), joined to the wall across gaps up to :data:`dash_gap_m` (narrower than a
+    axes (``theta`` [rad] from +x, north up), joined to the wall across gaps up to :data:`dash_gap_m` (narrower than a
     door), straight for at least :data:`infill_min_m` and at most :data:`infill_thick_m` thick. A glass front is
     specular: the map holds it as a few short dashes where the sensor passed square to it, between the solid walls
     and jambs it runs between. A desk or a cabinet against a wall is thicker; a row of dashes that no wall's line
@@ -369,9 +370,6 @@ def _wall_infill(furniture: np.ndarray, walls: np.ndarray, res: float, theta: fl
         keep[0] = False
         out |= keep[lab]
     return out
-
-
-wall_line_cell_m = 0.2  # [m] the wall lines are drawn on cells this coarse (a 6 m line on 5 cm cells is slow to close)
 
 
 def _closed_along_coarse(mask: np.ndarray, angle: float, length_m: float, res: float) -> np.ndarray:
