@@ -34,6 +34,7 @@ import tempfile
 import time
 import warnings
 from concurrent.futures import ProcessPoolExecutor
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -158,45 +159,27 @@ def _one(args) -> list[dict]:
                                                   "cloud": (res.bundle.scan or {}).get("cloud", {}).get("kind")}
             if label == "default":
                 row[label]["plans"] = round(plan_share(res.bundle, seed), 3)
-        dark = d / "dark.pcd"  # the same sensor and walk over a dark floor (1 % of its returns)
-        simulate(b, sensor, seed=seed, floor_keep=DARK_FLOOR_KEEP).write_pcd(dark)
-        try:
-            res = build_bundle(dark, BuildOptions(rooms="auto", cache=False))
-            row["dark"] = _score(res, b.truth) | {"exit": 0, "plans": round(plan_share(res.bundle, seed), 3),
-                                                 "floor_off_m": round(abs(res.bundle.maps.floor_z
-                                                                          - float(b.truth["floor_z"])), 3)}
-        except Exception as exc:
-            row["dark"] = {"exit": 2, "error": str(exc)[:200], "iou": 0.0, "at50": 0.0, "door": 0.0}
-        coarse = d / "coarse.pcd"  # the same sensor and walk, the map saved through a 20 cm voxel filter
-        simulate(b, sensor, seed=seed, map_voxel_m=COARSE_VOXEL_M).write_pcd(coarse)
-        try:
-            res = build_bundle(coarse, BuildOptions(rooms="auto", cache=False))
-            row["coarse"] = _score(res, b.truth) | {"exit": 0, "plans": round(plan_share(res.bundle, seed), 3)}
-        except Exception as exc:
-            row["coarse"] = {"exit": 2, "error": str(exc)[:200], "iou": 0.0, "at50": 0.0, "door": 0.0}
-        turned = d / "turned.pcd"  # the same map, its frame turned about z (the truth with it)
+        floor_off = {"floor_off_m": lambda res: round(abs(res.bundle.maps.floor_z - float(b.truth["floor_z"])), 3)}
+        # the same sensor and walk over a dark floor (1 % of its returns)
+        row["dark"] = _condition(simulate(b, sensor, seed=seed, floor_keep=DARK_FLOOR_KEEP), d / "dark.pcd", b.truth,
+                                 seed, extra=floor_off)
+        # the same sensor and walk, the map saved through a 20 cm voxel filter
+        row["coarse"] = _condition(simulate(b, sensor, seed=seed, map_voxel_m=COARSE_VOXEL_M), d / "coarse.pcd",
+                                   b.truth, seed)
+        # the same map, its frame turned about z (the truth with it)
         c, s_ = np.cos(np.radians(TURN_DEG[seed])), np.sin(np.radians(TURN_DEG[seed]))
         rot = np.array([[c, -s_], [s_, c]])
         xyz = m.xyz.astype(np.float64)
         xyz[:, :2] = xyz[:, :2] @ rot.T
-        type(m)(xyz.astype(np.float32), m.intensity, m.poses, m.sensor).write_pcd(turned)
         truth = json.loads(json.dumps(b.truth))
         for r in truth["rooms"]:
             r["footprint_m"] = (np.asarray(r["footprint_m"]) @ rot.T).tolist()
         for dr in truth["doors"]:
             dr["center_m"] = (np.asarray(dr["center_m"]) @ rot.T).tolist()
-        try:
-            res = build_bundle(turned, BuildOptions(rooms="auto", cache=False))
-            row["turned"] = _score(res, truth) | {"exit": 0, "deg": TURN_DEG[seed]}
-        except Exception as exc:
-            row["turned"] = {"exit": 2, "error": str(exc)[:200], "iou": 0.0, "at50": 0.0, "door": 0.0}
-        glazed = d / "glass.pcd"  # the same sensor and walk, half the rooms behind glass fronts
-        simulate(b, sensor, seed=seed, glass=GLASS_SHARE).write_pcd(glazed)
-        try:
-            res = build_bundle(glazed, BuildOptions(rooms="auto", cache=False))
-            row["glass"] = _score(res, b.truth) | {"exit": 0, "plans": round(plan_share(res.bundle, seed), 3)}
-        except Exception as exc:
-            row["glass"] = {"exit": 2, "error": str(exc)[:200], "iou": 0.0, "at50": 0.0, "door": 0.0}
+        row["turned"] = _condition(replace(m, xyz=xyz.astype(np.float32)), d / "turned.pcd", truth, seed,
+                                   plans=False) | {"deg": TURN_DEG[seed]}
+        # the same sensor and walk, half the rooms behind glass fronts
+        row["glass"] = _condition(simulate(b, sensor, seed=seed, glass=GLASS_SHARE), d / "glass.pcd", b.truth, seed)
         yaml_path = pcd2pgm(m.xyz.astype(np.float64), float(b.truth["floor_z"]), d / "pcd2pgm")
         try:
             row["baseline"] = _score(build_bundle(yaml_path, BuildOptions(rooms="auto", cache=False)), b.truth)
@@ -204,6 +187,31 @@ def _one(args) -> list[dict]:
             row["baseline"] = {"iou": 0.0, "at50": 0.0, "door": 0.0, "hall": 0.0, "error": str(exc)[:200]}
         rows.append(row)
     return rows
+
+
+def _condition(lidar_map, path: Path, truth: dict, seed: int, *, plans: bool = True, extra: dict | None = None) -> dict:
+    """A condition's map written to ``path``, built with no option and scored against ``truth`` (with the share of
+    room pairs that plan, and ``extra``: name -> a figure of the build); a failed build scores 0 with exit 2."""
+    from panav.pipeline import build_bundle
+    from panav.pipeline.build import BuildOptions
+
+    lidar_map.write_pcd(path)
+    try:
+        res = build_bundle(path, BuildOptions(rooms="auto", cache=False))
+    except Exception as exc:  # a failed build is a finding: exit != 0 for the user
+        return {"exit": 2, "error": str(exc)[:200], "iou": 0.0, "at50": 0.0, "door": 0.0}
+    out = _score(res, truth) | {"exit": 0}
+    if plans:
+        out["plans"] = round(plan_share(res.bundle, seed), 3)
+    return out | {k: f(res) for k, f in (extra or {}).items()}
+
+
+def _condition_details(rows, label: str, *, plans: bool = True) -> dict:
+    """A condition's means over the maps (rooms at IoU >= 0.5, door recall, pairs that plan) and its worst map."""
+    worst = min(rows, key=lambda r: r[label].get("iou", 0.0))
+    keys = ("at50", "door", "plans") if plans else ("at50", "door")
+    return ({k: round(_mean(rows, label, k), 3) for k in keys}
+            | {"worst": {k: worst[k] for k in ("archetype", "sensor", "seed")} | worst[label]})
 
 
 def _real_map() -> dict | None:
@@ -251,17 +259,12 @@ def bench_lidar_maps() -> list[Result]:
     worst = min(rows, key=lambda r: r["default"].get("iou", 0.0))
     time_ratio = float(np.median([r["default"]["seconds"] / r["dense_s"] for r in rows if "seconds" in r["default"]]))
     plans = _mean(rows, "default", "plans")
-    d_iou, d_at50, d_door, d_plans = (_mean(rows, "dark", k) for k in ("iou", "at50", "door", "plans"))
+    d_iou = _mean(rows, "dark", "iou")
     wrong_floor = [f"{r['archetype']}/{r['sensor']}/{r['seed']}" for r in rows
                    if r["dark"].get("exit") != 0 or r["dark"].get("floor_off_m", 0.0) > WRONG_FLOOR_M]
-    dark_worst = min(rows, key=lambda r: r["dark"].get("iou", 0.0))
-    c_iou, c_at50, c_door, c_plans = (_mean(rows, "coarse", k) for k in ("iou", "at50", "door", "plans"))
-    coarse_worst = min(rows, key=lambda r: r["coarse"].get("iou", 0.0))
+    c_iou = _mean(rows, "coarse", "iou")
     coarse_by_sensor = {s: round(_mean([r for r in rows if r["sensor"] == s], "coarse", "iou"), 3) for s in SENSORS}
-    g_iou, g_at50, g_door, g_plans = (_mean(rows, "glass", k) for k in ("iou", "at50", "door", "plans"))
-    r_iou, r_at50, r_door = (_mean(rows, "turned", k) for k in ("iou", "at50", "door"))
-    turned_worst = min(rows, key=lambda r: r["turned"].get("iou", 0.0))
-    glass_worst = min(rows, key=lambda r: r["glass"].get("iou", 0.0))
+    g_iou, r_iou = _mean(rows, "glass", "iou"), _mean(rows, "turned", "iou")
     dense_plans = float(np.mean([r["dense_plans"] for r in rows]))
     # the table: per archetype and sensor, means over the seeds
     lines = ["| archetype | sensor | room IoU | at IoU >= 0.5 | door recall | hallway IoU | with trajectory (IoU, doors) "
@@ -300,25 +303,19 @@ def bench_lidar_maps() -> list[Result]:
         Result(30, f"lidar map: a dark floor ({DARK_FLOOR_KEEP:.0%} of its returns), mean room IoU", round(d_iou, 3),
                "", f"every map on its floor (within {WRONG_FLOOR_M} m), exit 0", not wrong_floor,
                "the same walk with every floor return", round(d_iou / max(iou, 1e-9), 3),
-               {"at50": round(d_at50, 3), "door": round(d_door, 3), "plans": round(d_plans, 3),
-                "wrong_floor": wrong_floor,
-                "worst": {k: dark_worst[k] for k in ("archetype", "sensor", "seed")} | dark_worst["dark"]}),
+               _condition_details(rows, "dark") | {"wrong_floor": wrong_floor}),
         Result(30, f"lidar map: a {COARSE_VOXEL_M * 100:.0f} cm voxel filter, mean room IoU", round(c_iou, 3), "",
                "report", all(r["coarse"].get("exit") == 0 for r in rows), "the same walks through the 12 cm filter",
                round(c_iou / max(iou, 1e-9), 3),
-               {"at50": round(c_at50, 3), "door": round(c_door, 3), "plans": round(c_plans, 3),
-                "by_sensor": coarse_by_sensor,
-                "worst": {k: coarse_worst[k] for k in ("archetype", "sensor", "seed")} | coarse_worst["coarse"]}),
+               _condition_details(rows, "coarse") | {"by_sensor": coarse_by_sensor}),
         Result(30, f"lidar map: glass fronts ({GLASS_SHARE:.0%} of the rooms), mean room IoU", round(g_iou, 3), "",
                "report", all(r["glass"].get("exit") == 0 for r in rows), "the same walks with solid walls",
                round(g_iou / max(iou, 1e-9), 3),
-               {"at50": round(g_at50, 3), "door": round(g_door, 3), "plans": round(g_plans, 3),
-                "worst": {k: glass_worst[k] for k in ("archetype", "sensor", "seed")} | glass_worst["glass"]}),
+               _condition_details(rows, "glass")),
         Result(30, "lidar map: turned on its frame (20, -25, 30 deg), mean room IoU", round(r_iou, 3), "", "report",
                all(r["turned"].get("exit") == 0 for r in rows), "the same maps along the grid",
                round(r_iou / max(iou, 1e-9), 3),
-               {"at50": round(r_at50, 3), "door": round(r_door, 3),
-                "worst": {k: turned_worst[k] for k in ("archetype", "sensor", "seed")} | turned_worst["turned"]}),
+               _condition_details(rows, "turned", plans=False)),
     ]
 
 

@@ -294,6 +294,24 @@ def onto_grid(free_space: LidarFreeSpace, source: Grid, target: Grid) -> LidarFr
                           place(free_space.evidence), free_space.carved)
 
 
+def _runs_along(mask: np.ndarray, angle: float) -> tuple[np.ndarray, int, np.ndarray, np.ndarray]:
+    """The 8-connected runs of ``mask`` (bool (H, W)): labels, count, and per label 0..n its length along
+    ``angle`` [rad] from +x [cells] and its cell count."""
+    lab, n = ndimage.label(mask, structure=np.ones((3, 3), bool))
+    if not n:
+        return lab, 0, np.zeros(1), np.zeros(1)
+    rr, cc = np.indices(mask.shape)
+    along = cc * np.cos(angle) - rr * np.sin(angle)
+    idx = np.arange(n + 1)
+    length = np.asarray(ndimage.maximum(along, lab, idx)) - np.asarray(ndimage.minimum(along, lab, idx)) + 1
+    return lab, n, length, np.bincount(lab.ravel(), minlength=n + 1)
+
+
+def _per_run(lab: np.ndarray, n: int, mask: np.ndarray) -> np.ndarray:
+    """The cells of ``mask`` (bool (H, W)) in each run 0..n of ``lab``."""
+    return np.bincount(lab.ravel(), weights=mask.ravel(), minlength=n + 1)
+
+
 def _dashed_walls(furniture: np.ndarray, low: np.ndarray, res: float, theta: float,
                   middle: np.ndarray | None = None, walls: np.ndarray | None = None) -> np.ndarray:
     """The walls a sparse map holds as dashes (bool (H, W)) among the obstacles taken for furniture
@@ -308,25 +326,19 @@ def _dashed_walls(furniture: np.ndarray, low: np.ndarray, res: float, theta: flo
     run's ends and the ``walls`` (bool (H, W)) it points at are closed with it."""
     grown = ndimage.binary_dilation(furniture, structure=np.ones((3, 3), bool))
     out = np.zeros_like(furniture)
-    rr, cc = np.indices(furniture.shape)
     for a in (theta, theta + np.pi / 2):  # the building's two axes
         close = _line(a, dash_gap_m / res)
         line = ndimage.binary_closing(grown, structure=close, border_value=0) | grown
         straight = ndimage.binary_opening(line, structure=_line(a, dash_wall_min_m / 2 / res))
-        lab, n = ndimage.label(straight, structure=np.ones((3, 3), bool))
+        lab, n, length, cells = _runs_along(straight, a)
         if not n:
             continue
-        along = cc * np.cos(a) - rr * np.sin(a)
-        idx = np.arange(n + 1)
-        length = (np.asarray(ndimage.maximum(along, lab, idx)) - np.asarray(ndimage.minimum(along, lab, idx)) + 1)
-        cells = np.bincount(lab.ravel(), minlength=n + 1)
-        furn = np.bincount(lab.ravel(), weights=furniture.ravel(), minlength=n + 1)
-        seen = np.bincount(lab.ravel(), weights=(furniture & low).ravel(), minlength=n + 1) / np.maximum(furn, 1)
+        furn = _per_run(lab, n, furniture)
+        seen = _per_run(lab, n, furniture & low) / np.maximum(furn, 1)
         keep = ((length * res >= dash_wall_min_m) & (cells / np.maximum(length, 1) * res <= dash_thick_m + 2 * res)
                 & (furn > 0) & (seen >= dash_low_share))
         if middle is not None:  # ... and nothing above it but its head: no chair's back, no desk
-            above = np.bincount(lab.ravel(), weights=(furniture & middle).ravel(), minlength=n + 1) / np.maximum(furn, 1)
-            keep &= above <= dash_middle_share
+            keep &= _per_run(lab, n, furniture & middle) / np.maximum(furn, 1) <= dash_middle_share
         keep[0] = False
         run = keep[lab]
         if walls is not None and run.any():  # the gaps from the run's ends to the walls it ends on
@@ -347,26 +359,18 @@ def _wall_infill(furniture: np.ndarray, walls: np.ndarray, res: float, theta: fl
     grown = ndimage.binary_dilation(furniture, structure=np.ones((3, 3), bool))
     touch = ndimage.binary_dilation(walls, structure=np.ones((3, 3), bool))
     out = np.zeros_like(furniture)
-    rr, cc = np.indices(furniture.shape)
     for a in (theta, theta + np.pi / 2):  # the building's two axes
         along_walls = ndimage.binary_opening(walls, structure=_line(a, wall_line_min_m / res))
         wall_line = _closed_along_coarse(along_walls, a, wall_line_span_m, res)
         both = walls | grown
         line = ndimage.binary_closing(both, structure=_line(a, dash_gap_m / res), border_value=0) | both
         straight = ndimage.binary_opening(line, structure=_line(a, infill_min_m / res))
-        cand = straight & ~walls
-        lab, n = ndimage.label(cand, structure=np.ones((3, 3), bool))
+        lab, n, length, cells = _runs_along(straight & ~walls, a)
         if not n:
             continue
-        along = cc * np.cos(a) - rr * np.sin(a)
-        idx = np.arange(n + 1)
-        length = (np.asarray(ndimage.maximum(along, lab, idx)) - np.asarray(ndimage.minimum(along, lab, idx)) + 1)
-        cells = np.bincount(lab.ravel(), minlength=n + 1)
-        furn = np.bincount(lab.ravel(), weights=furniture.ravel(), minlength=n + 1)
-        joined = np.bincount(lab.ravel(), weights=touch.ravel(), minlength=n + 1)
-        on_line = np.bincount(lab.ravel(), weights=wall_line.ravel(), minlength=n + 1) / np.maximum(cells, 1)
+        on_line = _per_run(lab, n, wall_line) / np.maximum(cells, 1)
         keep = ((length * res >= infill_min_m) & (cells / np.maximum(length, 1) * res <= infill_thick_m + 2 * res)
-                & (furn > 0) & (joined > 0) & (on_line >= 0.8))
+                & (_per_run(lab, n, furniture) > 0) & (_per_run(lab, n, touch) > 0) & (on_line >= 0.8))
         keep[0] = False
         out |= keep[lab]
     return out

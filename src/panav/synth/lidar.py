@@ -220,7 +220,7 @@ def glass_rooms(building, share: float, *, seed: int = 0) -> list[str]:
     return sorted(fronts[i] for i in rng.choice(len(fronts), k, replace=False)) if k else []
 
 
-def _walk(building, height_m: float, glass: list[str] = ()):
+def _walk(building, height_m: float, glass: list[str] | tuple[str, ...] = ()):
     """What every simulated sensor needs: the building's dense points (float64 (N, 3) [m]), the sensor's poses along
     :func:`trajectory` at ``height_m`` above the floor (float64 (P, 3) [m]), and the voxels rays are cast through
     (the door walls of the rooms ``glass`` glazed beside their doors, as :func:`panav.synth.conditions.glass_wall`
@@ -230,11 +230,10 @@ def _walk(building, height_m: float, glass: list[str] = ()):
     dense = np.concatenate([r.points for r in building.scene().rooms]).astype(np.float64)
     xy = trajectory(building, dense=dense)
     poses = np.column_stack([xy, np.full(len(xy), float(building.truth["floor_z"]) + height_m)])
-    pane = None
+    pane = np.zeros(len(dense), bool)
     for room in glass:  # loop over glazed rooms (a few)
-        m = _glass_span(dense, building.truth, room, 0.15, low_m=glass_low_m,
-                        high_m=float(building.truth["ceiling_height_m"]) - glass_low_m)[0]
-        pane = m if pane is None else pane | m
+        pane |= _glass_span(dense, building.truth, room, 0.15, low_m=glass_low_m,
+                            high_m=float(building.truth["ceiling_height_m"]) - glass_low_m)[0]
     occ, lo = _voxels(dense, pane)
     return dense, poses, occ, lo
 
@@ -278,7 +277,7 @@ def simulate(building, sensor: str | Sensor = "vlp16", *, mount_m: float | None 
     mount = s.mount_m if mount_m is None else mount_m
     rng_max = s.max_range_m if max_range_m is None else max_range_m
     sigma = s.noise_m if noise_m is None else noise_m
-    dense, poses, occ, lo = _walk(building, mount, glass_rooms(building, glass, seed=seed) if glass else [])
+    dense, poses, occ, lo = _walk(building, mount, glass_rooms(building, glass, seed=seed))
     floor_z = float(building.truth["floor_z"])
     el = np.radians(np.asarray(s.elevations_deg, np.float64))
     az = np.radians(np.arange(0.0, 360.0, s.azimuth_step_deg))
