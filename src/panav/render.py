@@ -50,10 +50,7 @@ def top_view_image(maps) -> np.ndarray:
 
 def traversable_image(maps) -> np.ndarray:
     """White where traversable, dark elsewhere."""
-    img = np.empty(maps.traversable.shape + (3,), np.uint8)
-    img[:] = BLOCKED_RGB
-    img[maps.traversable] = FREE_RGB
-    return img
+    return np.asarray([BLOCKED_RGB, FREE_RGB], np.uint8)[maps.traversable.view(np.uint8)]  # a lookup, not masks
 
 
 def lidar_free_space_image(free_space) -> np.ndarray:
@@ -73,11 +70,13 @@ def room_map_image(maps, *, labels: bool = True, max_side: int = max_side_defaul
 
     Scaled to ``max_side`` px before the names are written, so they stay legible.
     """
-    pal = room_palette(len(maps.rooms))
-    img = np.full(maps.room_id.shape + (3,), 255, np.uint8)
-    has = maps.room_id >= 0
-    img[has] = pal[maps.room_id[has]]
-    img[has & ~maps.traversable] = (img[has & ~maps.traversable] * 0.55).astype(np.uint8)
+    n = len(maps.rooms)
+    pal = np.concatenate([room_palette(n)[:n], np.full((1, 3), 255, np.uint8)])  # the last entry: no room (white)
+    lut = np.concatenate([pal, (pal * 0.55).astype(np.uint8)])  # then each darkened, for the blocked cells
+    lut[-1] = 255
+    key = np.where(maps.room_id >= 0, maps.room_id, n)  # one lookup over the grid, not a mask per colour
+    key += (n + 1) * ~maps.traversable
+    img = lut[key]
     small = np.asarray(fit(img, max_side))
     if labels:
         s = small.shape[0] / img.shape[0]

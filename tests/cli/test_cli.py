@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 
@@ -99,6 +100,35 @@ def test_console_script_and_module_entry_point(tmp_path):
     assert r.returncode == 2 and r.stderr.count("\n") <= 3 and "Traceback" not in r.stderr
     r = subprocess.run([sys.executable, "-m", "panav", "--version"], capture_output=True, text=True)
     assert r.returncode == 0 and r.stdout.startswith("panav ")
+
+
+@pytest.mark.parametrize("args,status", [(["--version"], 0), (["info", "NO_SUCH_FOLDER"], 2)])
+def test_the_console_script_leaves_fast_with_its_status_and_nothing_lost(tmp_path, args, status):
+    """The entry point skips the interpreter's teardown: what was printed, the atexit handlers and a thread still
+    running must all survive it."""
+    code = "\n".join([
+        "THREAD = True",
+        "import atexit, sys, threading, time",
+        "from pathlib import Path",
+        f"out = Path({str(tmp_path)!r})",
+        "atexit.register(lambda: (out / 'atexit').write_text('ran'))",
+        "if THREAD: threading.Thread(target=lambda: (time.sleep(0.3), (out / 'thread').write_text('done'))).start()",
+        "print('x' * 300_000)",  # more than a pipe's buffer
+        "print('last line')",  # still in the stream's buffer when main returns
+        f"sys.argv = ['panav', *{args!r}]",
+        "from panav.cli import entry",
+        "entry()"])
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"}  # the streams buffered, as for users
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path, env=env)
+    assert r.returncode == status
+    assert r.stdout.count("x") == 300_000 and (status or "panav " in r.stdout)
+    assert (tmp_path / "atexit").read_text() == "ran" and (tmp_path / "thread").read_text() == "done"
+    code = code.replace("THREAD = True", "THREAD = False")  # no thread: the fast path itself
+    (tmp_path / "atexit").unlink()
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path, env=env)
+    assert r.returncode == status and r.stdout.count("x") == 300_000 and "last line" in r.stdout
+    assert (tmp_path / "atexit").read_text() == "ran"
+    assert status == 0 or "not a panav map folder" in r.stderr
 
 
 def test_brackets_in_paths_and_units_in_help_survive(tmp_path, capsys):

@@ -36,6 +36,24 @@ def test_scene_json_and_pictures(small_mapdir, small_maps):
         assert z["top_view"].shape == small_maps.grid.shape + (3,) and z["traversable"].dtype == bool
 
 
+def test_a_layer_deflate_would_not_shrink_is_stored_and_reads_back_the_same(tmp_path, small_built):
+    import dataclasses
+    import zipfile
+
+    m = small_built.bundle.maps
+    noisy = np.random.default_rng(0).integers(0, 256, m.top_view.shape, dtype=np.uint8)  # a photograph's speckle
+    bundle = dataclasses.replace(small_built.bundle, maps=dataclasses.replace(m, top_view=noisy))
+    save_bundle(bundle, tmp_path / "b", pictures=False)
+    with zipfile.ZipFile(tmp_path / "b" / "maps.npz") as zf:
+        kind = {i.filename: i.compress_type for i in zf.infolist()}
+    assert kind["top_view.npy"] == zipfile.ZIP_STORED
+    assert kind["traversable.npy"] == kind["room_id.npy"] == kind["height.npy"] == zipfile.ZIP_DEFLATED
+    np.testing.assert_array_equal(load_bundle(tmp_path / "b").maps.top_view, noisy)
+    save_bundle(small_built.bundle, tmp_path / "c", pictures=False)  # the drawn building's flat colours deflate
+    with zipfile.ZipFile(tmp_path / "c" / "maps.npz") as zf:
+        assert zf.getinfo("top_view.npy").compress_type == zipfile.ZIP_DEFLATED
+
+
 def test_not_a_bundle_and_damaged_bundle(tmp_path, small_mapdir):
     with pytest.raises(InputError, match="not a panav map folder"):
         load_bundle(tmp_path)

@@ -147,6 +147,35 @@ def main(argv: Optional[List[str]] = None) -> int:
             return _internal(e, debug)
 
 
+def entry() -> None:
+    """The console script (and ``python -m panav``): :func:`main`, then :func:`_leave`."""
+    _leave(int(main()))
+
+
+def _leave(code: int) -> None:
+    """Exit with ``code`` without the interpreter's teardown.
+
+    Once numba's kernels are loaded, Python's own finalisation (freeing numba's type registries and its JIT's
+    code) takes about 0.5 s, a fifth of a 9 M-point build. Every file panav writes is closed and renamed before
+    :func:`main` returns, so this only flushes the two streams and runs the ``atexit`` handlers (logging, Ray,
+    multiprocessing, ``weakref.finalize``) before ``os._exit``. With another thread still running it exits the
+    usual way, which waits for it.
+    """
+    import atexit
+    import os
+    import threading
+
+    if threading.active_count() > 1:
+        sys.exit(code)
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # a closed pipe (`panav rooms M | head`) or stream: nothing left to say
+            pass
+    atexit._run_exitfuncs()
+    os._exit(code)
+
+
 _NO_ROOM = (errno.ENOSPC, errno.EDQUOT, errno.EROFS)  # the disk is full or read-only: not a bug
 
 

@@ -343,12 +343,29 @@ def _icp(walls: np.ndarray, tree, occ_xy: np.ndarray, yaw: float, t: np.ndarray)
 
 
 def _polish(field: _Field, walls: np.ndarray, yaw: float, t: np.ndarray) -> tuple[float, np.ndarray]:
-    """A sub-cell search of yaw and shift maximising the bilinear field (the last few millimetres)."""
+    """A sub-cell search of yaw and shift maximising the bilinear field (the last few millimetres).
+
+    Coarse to fine: the whole span (:data:`polish_span_m`, :data:`polish_yaw_span_deg`) at three steps, then the
+    steps themselves (:data:`polish_step_m`, :data:`polish_yaw_step_deg`) about its best; the field is smooth at
+    this scale, and it costs an eighth of searching the span at the fine steps."""
     pts = walls[:: max(1, len(walls) // polish_points)]
-    offs = np.arange(-polish_span_m, polish_span_m + 1e-9, polish_step_m)
-    dx, dy = (a.ravel() for a in np.meshgrid(offs, offs))
-    best = (-1.0, yaw, t)
-    for dyaw in np.radians(np.arange(-polish_yaw_span_deg, polish_yaw_span_deg + 1e-9, polish_yaw_step_deg)):
+    passes = ((polish_span_m, 3 * polish_step_m, polish_yaw_span_deg, 3 * polish_yaw_step_deg),
+              (2 * polish_step_m, polish_step_m, 2 * polish_yaw_step_deg, polish_yaw_step_deg))
+    for span, step, yaw_span, yaw_step in passes:
+        yaw, t = _search_about(field, pts, yaw, t, span, step, yaw_span, yaw_step)
+    return yaw, t
+
+
+def _search_about(field: _Field, pts: np.ndarray, yaw: float, t: np.ndarray, span_m: float, step_m: float,
+                  yaw_span_deg: float, yaw_step_deg: float) -> tuple[float, np.ndarray]:
+    """The best pose on the grid of shifts (+-``span_m`` at ``step_m``) and yaws about (yaw, t), by the bilinear field."""
+    def steps(span, step):
+        n = int(math.ceil(span / step - 1e-9))
+        return np.arange(-n, n + 1) * step
+
+    dx, dy = (a.ravel() for a in np.meshgrid(steps(span_m, step_m), steps(span_m, step_m)))
+    best = (-np.inf, yaw, t)
+    for dyaw in np.radians(steps(yaw_span_deg, yaw_step_deg)):
         q = _turn(pts, yaw + dyaw) + t  # (N, 2); every shift at once: (S, N) points
         xy = np.stack([q[None, :, 0] + dx[:, None], q[None, :, 1] + dy[:, None]], axis=-1).reshape(-1, 2)
         v = field.bilinear(xy).reshape(len(dx), len(pts)).mean(axis=1)

@@ -11,6 +11,7 @@ A bundle is written into a temporary folder and swapped into place when complete
 """
 from __future__ import annotations
 
+import io
 import json
 import os
 from dataclasses import asdict, dataclass, field
@@ -188,14 +189,28 @@ def save_bundle(bundle: MapBundle, mapdir: str | os.PathLike, *, pictures: bool 
 layers_zlib_level = 1  # fast deflate: the layers are mostly runs, level 1 is within a few % of level 6's size
 
 
-def _write_layers(path: Path, **arrays: np.ndarray) -> None:
-    """An .npz (read by ``np.load``) deflated at :data:`layers_zlib_level` rather than numpy's slower default."""
-    import zipfile
+layers_sample_bytes = 1 << 18  # [B] of a layer deflated first, to see whether deflating it pays
+layers_store_ratio = 0.6  # a layer whose sample deflates to more than this share of its size is stored as it is
 
-    with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=layers_zlib_level) as zf:
+
+def _write_layers(path: Path, **arrays: np.ndarray) -> None:
+    """An .npz (read by ``np.load``) deflated at :data:`layers_zlib_level` rather than numpy's slower default; a
+    layer that deflating would hardly shrink (a scan's top view: a photograph's noise) is stored instead, which
+    saves a fifth of a large build's writing."""
+    import zipfile
+    import zlib
+
+    with zipfile.ZipFile(path, "w") as zf:
         for name, arr in arrays.items():
-            with zf.open(f"{name}.npy", "w", force_zip64=True) as fh:
-                np.lib.format.write_array(fh, np.asarray(arr), allow_pickle=False)
+            arr = np.ascontiguousarray(arr)
+            flat = arr.reshape(-1).view(np.uint8)
+            mid = max(0, (len(flat) - layers_sample_bytes) // 2)  # the middle: a map's edges are its empty margin
+            sample = flat[mid:mid + layers_sample_bytes].tobytes()
+            dense = len(zlib.compress(sample, layers_zlib_level)) > layers_store_ratio * max(len(sample), 1)
+            buf = io.BytesIO()
+            np.lib.format.write_array(buf, arr, allow_pickle=False)
+            zf.writestr(f"{name}.npy", buf.getbuffer(), compresslevel=layers_zlib_level,
+                        compress_type=zipfile.ZIP_STORED if dense else zipfile.ZIP_DEFLATED)
 
 
 def update_scene_json(mapdir: str | os.PathLike, **keys) -> None:
