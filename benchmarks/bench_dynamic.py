@@ -18,6 +18,9 @@ against the time of one people-only segment of 60 s (the baseline in the same ru
 
 ``bench_schedule_calibration``: what the schedule expects of privacy-path leaving now and after each wait,
 against the mean of :data:`CALIBRATION_FUTURES` people-only simulated futures per episode (meeting-on-route).
+
+``bench_dynamic_bound``: the replan target against the best route in hindsight, each route walked among the same
+people (see its docstring).
 """
 from __future__ import annotations
 
@@ -237,4 +240,76 @@ def _floor_files(archetype: str, root: Path) -> dict:
     return {"maps": str(maps), "episodes": str(w["episodes"])}
 
 
-BENCHES = [bench_dynamic, bench_schedule_calibration]
+BOUND_RUNS = 8  # draws of the people per episode and scenario for the hindsight bound (each simulates every option)
+BOUND_TIME_X = 1.25  # the targets' travel-time budget, in privacy-path's travel times
+
+
+def bench_dynamic_bound() -> list[Result]:
+    """What the replan target asks, against the best any route could do knowing the future.
+
+    For each draw of the people, every route panav offers (the candidates, A* and the privacy path) is walked by
+    the robot in the simulation itself, leaving now; the best in hindsight is the one of fewest encounters whose
+    travel time is within :data:`BOUND_TIME_X` of privacy-path's in that draw (ties: the shorter time). Departure
+    waits are :data:`panav.live.wait_step_s` apart, longer than that slack on every floor, so a wait never fits the
+    budget. The bound is per draw, so no policy that chooses one route and a moment can beat it; ``replan`` may
+    also pause or switch on the way, which is why it is a guide to the target's reach, not a proof."""
+    from panav.live import LiveOptions, plan_options
+    from panav.occupancy import bundle_rooms, typical_day
+    from panav.simulation import sim_world, simulate_segment
+    from panav.simulation.metrics import trip_cost
+    from panav.simulation.runner import prediction_horizon_s, scenario_occupancy, warm_up_s
+
+    out: list[Result] = []
+    with tempfile.TemporaryDirectory() as tmp:
+        root = Path(tmp)
+        for a in ARCHETYPES:
+            bundle, eps = _floor(a, root)
+            world = sim_world(bundle, seed=0)
+            base = typical_day(bundle_rooms(bundle), seed=0)
+            for sc in SCENARIO_NAMES:
+                pp_enc, best_enc, best_time, pp_time, n_opts = [], [], [], [], []
+                for ep in eps:
+                    plan = plan_options(bundle, ep.start, ep.goal, instruction=ep.instruction)
+                    t0, occ = scenario_occupancy(base, world, sc, ep, plan)
+                    horizon = prediction_horizon_s(plan, LiveOptions())
+                    for k in range(BOUND_RUNS):  # the bench's own draws: seed k
+                        trips = occ.trips(t0 - warm_up_s, t0 + horizon, seed=k)
+                        seated = occ.seated(t0, seed=k)
+                        costs = []
+                        for o in plan.all:  # loop over a few routes, each a whole simulation
+                            run = simulate_segment(world, trips, seated, t0_s=t0 - warm_up_s, t_end_s=t0 + horizon,
+                                                   robot_path_xy=o.path_xy, depart_s=t0, seed=k)
+                            c = trip_cost(run, world, sigma_m=plan.sigma_m, cell_m=plan.cell_m, t_request_s=t0,
+                                          exclude=(ep.start, ep.goal))
+                            costs.append((o is plan.privacy, c.encounters, c.travel_time_s))
+                        ref = next(c for c in costs if c[0])
+                        fits = [c for c in costs if c[2] <= BOUND_TIME_X * ref[2] + 1e-9]
+                        top = min(fits, key=lambda c: (c[1], c[2]))
+                        pp_enc.append(ref[1])
+                        pp_time.append(ref[2])
+                        best_enc.append(top[1])
+                        best_time.append(top[2])
+                        n_opts.append(len(fits))
+                r = _ratio(float(np.mean(best_enc)), float(np.mean(pp_enc)))
+                out.append(Result(33, f"dynamic {a} {sc}: best route in hindsight / privacy-path encounters",
+                                  r if r is not None else 0.0, "x", "report (the replan target asks <= 0.50)", True,
+                                  details={"privacy_path_encounters": round(float(np.mean(pp_enc)), 3),
+                                           "best_encounters": round(float(np.mean(best_enc)), 3),
+                                           "time_ratio": _ratio(float(np.mean(best_time)), float(np.mean(pp_time))),
+                                           "routes_within_budget": round(float(np.mean(n_opts)), 2),
+                                           "draws": len(pp_enc), "undefined": r is None}))
+    cells = [(r.name.split(":")[0].removeprefix("dynamic "), r.details) for r in out]
+    md = ["| floor, scenario | privacy-path | best route in hindsight | ratio | its travel time | routes in budget |",
+          "|---|---|---|---|---|---|"]
+    md += [f"| {c} | {d['privacy_path_encounters']:.3f} | {d['best_encounters']:.3f} | "
+           f"{'-' if d['undefined'] else format(d['best_encounters'] / d['privacy_path_encounters'], '.2f')} | "
+           f"{d['time_ratio']:.2f}x | {d['routes_within_budget']:.1f} |" for c, d in cells]
+    reach = sum(1 for r in out if not r.details["undefined"] and r.value <= 0.5)
+    some = sum(1 for _, d in cells if not d["undefined"])
+    out.append(Result(33, "dynamic hindsight route bound", reach, "cells", f"report (of {some} with an encounter)",
+                      True, details={"table_md": "\n".join(md) + "\n", "cells_with_encounters": some,
+                                     "runs": BOUND_RUNS}))
+    return out
+
+
+BENCHES = [bench_dynamic, bench_schedule_calibration, bench_dynamic_bound]
