@@ -245,21 +245,28 @@ BOUND_TIME_X = 1.25  # the targets' travel-time budget, in privacy-path's travel
 
 
 def bench_dynamic_bound() -> list[Result]:
-    """What the replan target asks, against the best any route could do knowing the future.
+    """What the replan and timed targets ask, against the best any route (and moment) could do knowing the future.
 
     For each draw of the people, every route panav offers (the candidates, A* and the privacy path) is walked by
-    the robot in the simulation itself, leaving now; the best in hindsight is the one of fewest encounters whose
-    travel time is within :data:`BOUND_TIME_X` of privacy-path's in that draw (ties: the shorter time). Departure
-    waits are :data:`panav.live.wait_step_s` apart, longer than that slack on every floor, so a wait never fits the
-    budget. The bound is per draw, so no policy that chooses one route and a moment can beat it; ``replan`` may
-    also pause or switch on the way, which is why it is a guide to the target's reach, not a proof."""
-    from panav.live import LiveOptions, plan_options
+    the robot in the simulation itself, among people who react to it, leaving at the request and after each wait
+    (:data:`panav.live.wait_step_s` apart) up to ``depart_within_s``. The budget bound keeps, per draw, the
+    (route, wait) of fewest encounters whose travel time is within :data:`BOUND_TIME_X` of privacy-path's leaving
+    at once (ties: the shorter time): the replan target's budget. A wait fits it only with a route shorter than
+    privacy-path (A* on double-loaded); options that cannot fit are not walked outside the meeting scenarios. In
+    the meeting scenarios the departure bound keeps the (route, wait) of fewest encounters with no budget on time
+    (what ``timed`` may choose). The
+    bounds are per draw, so no policy that chooses one route and a moment can beat them; ``replan`` may also pause
+    or switch on the way, which is why they are a guide to the targets' reach, not a proof."""
+    from panav.live import LiveOptions, plan_options, with_waits
     from panav.occupancy import bundle_rooms, typical_day
     from panav.simulation import sim_world, simulate_segment
     from panav.simulation.metrics import trip_cost
+    from panav.simulation.episode import robot_speed_m_s
     from panav.simulation.runner import prediction_horizon_s, scenario_occupancy, warm_up_s
 
+    live = LiveOptions()
     out: list[Result] = []
+    timing: list[Result] = []
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)
         for a in ARCHETYPES:
@@ -267,21 +274,29 @@ def bench_dynamic_bound() -> list[Result]:
             world = sim_world(bundle, seed=0)
             base = typical_day(bundle_rooms(bundle), seed=0)
             for sc in SCENARIO_NAMES:
-                pp_enc, best_enc, best_time, pp_time, n_opts = [], [], [], [], []
+                meeting = sc.startswith("meeting")
+                pp_enc, best_enc, best_time, pp_time, n_opts, dep_enc, dep_wait, dep_time = ([] for _ in range(8))
                 for ep in eps:
                     plan = plan_options(bundle, ep.start, ep.goal, instruction=ep.instruction)
                     t0, occ = scenario_occupancy(base, world, sc, ep, plan)
-                    horizon = prediction_horizon_s(plan, LiveOptions())
+                    horizon = prediction_horizon_s(plan, live)
+                    every = with_waits(plan.all, live.depart_within_s)
+                    reach_s = BOUND_TIME_X * plan.privacy.length_m / robot_speed_m_s  # privacy-path's budget, nominal
+                    # a meeting's departure bound needs them all; else only what could fit the budget (with slack
+                    # for the people in the way)
+                    options = every if meeting else [o for o in every if o.length_m / robot_speed_m_s + o.wait_s
+                                                     <= 1.1 * reach_s]
                     for k in range(BOUND_RUNS):  # the bench's own draws: seed k
                         trips = occ.trips(t0 - warm_up_s, t0 + horizon, seed=k)
                         seated = occ.seated(t0, seed=k)
                         costs = []
-                        for o in plan.all:  # loop over a few routes, each a whole simulation
+                        for o in options:  # loop over a few routes (x waits), each a whole simulation
                             run = simulate_segment(world, trips, seated, t0_s=t0 - warm_up_s, t_end_s=t0 + horizon,
-                                                   robot_path_xy=o.path_xy, depart_s=t0, seed=k)
+                                                   robot_path_xy=o.path_xy, depart_s=t0 + o.wait_s, seed=k)
                             c = trip_cost(run, world, sigma_m=plan.sigma_m, cell_m=plan.cell_m, t_request_s=t0,
                                           exclude=(ep.start, ep.goal))
-                            costs.append((o is plan.privacy, c.encounters, c.travel_time_s))
+                            costs.append((o.origin == plan.privacy.origin and o.wait_s == 0, c.encounters,
+                                          c.travel_time_s, o.wait_s))
                         ref = next(c for c in costs if c[0])
                         fits = [c for c in costs if c[2] <= BOUND_TIME_X * ref[2] + 1e-9]
                         top = min(fits, key=lambda c: (c[1], c[2]))
@@ -290,25 +305,56 @@ def bench_dynamic_bound() -> list[Result]:
                         best_enc.append(top[1])
                         best_time.append(top[2])
                         n_opts.append(len(fits))
-                r = _ratio(float(np.mean(best_enc)), float(np.mean(pp_enc)))
-                out.append(Result(33, f"dynamic {a} {sc}: best route in hindsight / privacy-path encounters",
+                        if meeting:
+                            dep = min(costs, key=lambda c: (c[1], c[2]))
+                            dep_enc.append(dep[1])
+                            dep_wait.append(dep[3])
+                            dep_time.append(dep[2])
+                mean = lambda x: float(np.mean(x))  # noqa: E731
+                r = _ratio(mean(best_enc), mean(pp_enc))
+                out.append(Result(33, f"dynamic {a} {sc}: best route and wait in hindsight within 1.25x travel time / "
+                                      "privacy-path encounters",
                                   r if r is not None else 0.0, "x", "report (the replan target asks <= 0.50)", True,
-                                  details={"privacy_path_encounters": round(float(np.mean(pp_enc)), 3),
-                                           "best_encounters": round(float(np.mean(best_enc)), 3),
-                                           "time_ratio": _ratio(float(np.mean(best_time)), float(np.mean(pp_time))),
-                                           "routes_within_budget": round(float(np.mean(n_opts)), 2),
+                                  details={"privacy_path_encounters": round(mean(pp_enc), 3),
+                                           "best_encounters": round(mean(best_enc), 3),
+                                           "time_ratio": _ratio(mean(best_time), mean(pp_time)),
+                                           "options_within_budget": round(mean(n_opts), 2),
                                            "draws": len(pp_enc), "undefined": r is None}))
+                if meeting:
+                    m = _ratio(mean(dep_enc), mean(pp_enc))
+                    timing.append(Result(33, f"dynamic {a} {sc}: best route and departure in hindsight / "
+                                             "privacy-path encounters", m if m is not None else 0.0, "x",
+                                         "report (the timed target asks <= 0.70)", True,
+                                         details={"privacy_path_encounters": round(mean(pp_enc), 3),
+                                                  "best_encounters": round(mean(dep_enc), 3),
+                                                  "mean_wait_s": round(mean(dep_wait), 1),
+                                                  "time_ratio": _ratio(mean(dep_time), mean(pp_time)),
+                                                  "options": len(with_waits(plan.all, live.depart_within_s)),
+                                                  "draws": len(pp_enc), "undefined": m is None}))
     cells = [(r.name.split(":")[0].removeprefix("dynamic "), r.details) for r in out]
-    md = ["| floor, scenario | privacy-path | best route in hindsight | ratio | its travel time | routes in budget |",
+    md = ["| floor, scenario | privacy-path | best in hindsight within the budget | ratio | its travel time | "
+          "options in budget |",
           "|---|---|---|---|---|---|"]
     md += [f"| {c} | {d['privacy_path_encounters']:.3f} | {d['best_encounters']:.3f} | "
            f"{'-' if d['undefined'] else format(d['best_encounters'] / d['privacy_path_encounters'], '.2f')} | "
-           f"{d['time_ratio']:.2f}x | {d['routes_within_budget']:.1f} |" for c, d in cells]
+           f"{d['time_ratio']:.2f}x | {d['options_within_budget']:.1f} |" for c, d in cells]
     reach = sum(1 for r in out if not r.details["undefined"] and r.value <= 0.5)
-    some = sum(1 for _, d in cells if not d["undefined"])
+    some = sum(1 for r in out if not r.details["undefined"])
+    tmd = ["| floor, scenario | privacy-path | best route and departure in hindsight | ratio | its mean wait | "
+           "its travel time |", "|---|---|---|---|---|---|"]
+    tmd += [f"| {r.name.split(':')[0].removeprefix('dynamic ')} | {r.details['privacy_path_encounters']:.3f} | "
+            f"{r.details['best_encounters']:.3f} | {'-' if r.details['undefined'] else format(r.value, '.2f')} | "
+            f"{r.details['mean_wait_s']:.0f} s | {r.details['time_ratio']:.2f}x |" for r in timing]
+    t_reach = sum(1 for r in timing if not r.details["undefined"] and r.value <= 0.7)
+    t_some = sum(1 for r in timing if not r.details["undefined"])
     out.append(Result(33, "dynamic hindsight route bound", reach, "cells", f"report (of {some} with an encounter)",
                       True, details={"table_md": "\n".join(md) + "\n", "cells_with_encounters": some,
                                      "runs": BOUND_RUNS}))
+    out += timing
+    out.append(Result(33, "dynamic hindsight departure bound", t_reach, "cells",
+                      f"report (of {t_some} meeting cells with an encounter)", True,
+                      details={"table_md": "\n".join(tmd) + "\n", "cells_with_encounters": t_some,
+                               "runs": BOUND_RUNS, "waits_s": f"0-{live.depart_within_s:g} every 30"}))
     return out
 
 
