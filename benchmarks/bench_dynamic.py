@@ -275,12 +275,14 @@ def bench_dynamic_bound() -> list[Result]:
             base = typical_day(bundle_rooms(bundle), seed=0)
             for sc in SCENARIO_NAMES:
                 meeting = sc.startswith("meeting")
-                pp_enc, best_enc, best_time, pp_time, n_opts, dep_enc, dep_wait, dep_time = ([] for _ in range(8))
+                pp_enc, best_enc, best_time, pp_time, n_opts, dep_enc, dep_wait, dep_time, dep_opts = (
+                    [] for _ in range(9))
                 for ep in eps:
                     plan = plan_options(bundle, ep.start, ep.goal, instruction=ep.instruction)
                     t0, occ = scenario_occupancy(base, world, sc, ep, plan)
                     horizon = prediction_horizon_s(plan, live)
                     every = with_waits(plan.all, live.depart_within_s)
+                    dep_opts.append(len(every))
                     reach_s = BOUND_TIME_X * plan.privacy.length_m / robot_speed_m_s  # privacy-path's budget, nominal
                     # a meeting's departure bound needs them all; else only what could fit the budget (with slack
                     # for the people in the way)
@@ -310,7 +312,9 @@ def bench_dynamic_bound() -> list[Result]:
                             dep_enc.append(dep[1])
                             dep_wait.append(dep[3])
                             dep_time.append(dep[2])
-                mean = lambda x: float(np.mean(x))  # noqa: E731
+                def mean(x) -> float:
+                    return float(np.mean(x))
+
                 r = _ratio(mean(best_enc), mean(pp_enc))
                 out.append(Result(33, f"dynamic {a} {sc}: best route and wait in hindsight within 1.25x travel time / "
                                       "privacy-path encounters",
@@ -329,7 +333,7 @@ def bench_dynamic_bound() -> list[Result]:
                                                   "best_encounters": round(mean(dep_enc), 3),
                                                   "mean_wait_s": round(mean(dep_wait), 1),
                                                   "time_ratio": _ratio(mean(dep_time), mean(pp_time)),
-                                                  "options": len(with_waits(plan.all, live.depart_within_s)),
+                                                  "options": round(mean(dep_opts), 1),
                                                   "draws": len(pp_enc), "undefined": m is None}))
     cells = [(r.name.split(":")[0].removeprefix("dynamic "), r.details) for r in out]
     md = ["| floor, scenario | privacy-path | best in hindsight within the budget | ratio | its travel time | "

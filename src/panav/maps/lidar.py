@@ -356,13 +356,12 @@ def _wall_infill(furniture: np.ndarray, walls: np.ndarray, res: float, theta: fl
     specular: the map holds it as a few short dashes where the sensor passed square to it, between the solid walls
     and jambs it runs between. A desk or a cabinet against a wall is thicker; a row of dashes that no wall's line
     runs into is left to :func:`_dashed_walls`."""
-    grown = ndimage.binary_dilation(furniture, structure=np.ones((3, 3), bool))
+    both = walls | ndimage.binary_dilation(furniture, structure=np.ones((3, 3), bool))
     touch = ndimage.binary_dilation(walls, structure=np.ones((3, 3), bool))
     out = np.zeros_like(furniture)
     for a in (theta, theta + np.pi / 2):  # the building's two axes
         along_walls = ndimage.binary_opening(walls, structure=_line(a, wall_line_min_m / res))
         wall_line = _closed_along_coarse(along_walls, a, wall_line_span_m, res)
-        both = walls | grown
         line = ndimage.binary_closing(both, structure=_line(a, dash_gap_m / res), border_value=0) | both
         straight = ndimage.binary_opening(line, structure=_line(a, infill_min_m / res))
         lab, n, length, cells = _runs_along(straight & ~walls, a)
@@ -379,12 +378,11 @@ def _wall_infill(furniture: np.ndarray, walls: np.ndarray, res: float, theta: fl
 def _closed_along_coarse(mask: np.ndarray, angle: float, length_m: float, res: float) -> np.ndarray:
     """``mask`` (bool (H, W), cells ``res`` [m]) closed along ``angle`` [rad] across gaps up to ``length_m`` [m], on
     cells of :data:`wall_line_cell_m` (a cell is set when any of its fine cells is; the result is as coarse)."""
+    from .segment import _downsample_any
+
     k = max(1, int(round(wall_line_cell_m / res)))
     H, W = mask.shape
-    Hc, Wc = -(-H // k), -(-W // k)
-    pad = np.zeros((Hc * k, Wc * k), bool)
-    pad[:H, :W] = mask
-    coarse = pad.reshape(Hc, k, Wc, k).any(axis=(1, 3))
+    coarse = _downsample_any(mask, k)
     closed = ndimage.binary_closing(coarse, structure=_line(angle, length_m / (res * k)), border_value=0) | coarse
     return np.repeat(np.repeat(closed, k, axis=0), k, axis=1)[:H, :W]
 

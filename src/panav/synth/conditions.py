@@ -16,6 +16,7 @@ person_radius_m = 0.22  # [m]
 person_height_m = (1.6, 1.95)  # [m] a standing adult (some reach the obstacle band)
 door_leaf_height_m = 2.05  # [m]
 glass_head_m = 2.25  # [m] above the floor: a glass partition's head (the wall above it stays)
+glass_margin_m = 0.15  # [m] of the door wall kept solid either side of the door (its jambs) beside a glass partition
 
 
 def read_cloud(path) -> tuple[np.ndarray, np.ndarray]:
@@ -147,7 +148,8 @@ def _glass_span(xyz: np.ndarray, truth: dict, room: str, margin_m: float, *, low
     return (h >= low_m) & (h < high_m) & (np.abs(across - c) < half) & beside, (ns, c, half, lo, hi, spans)
 
 
-def glass_wall(xyz, rgb, truth: dict, room: str, *, margin_m: float = 0.15, spacing_m: float = 0.04, seed: int = 0):
+def glass_wall(xyz, rgb, truth: dict, room: str, *, margin_m: float = glass_margin_m, spacing_m: float = 0.04,
+               seed: int = 0):
     """The wall of ``room`` that holds its door, made a glass partition beside the door (the door and
     ``margin_m`` either side of it kept): every point of the wall below :data:`glass_head_m` goes, the
     floor runs on under the glass, and a bottom frame (a 4 cm rail up to 15 cm high) stands on its

@@ -225,14 +225,14 @@ def _walk(building, height_m: float, glass: list[str] | tuple[str, ...] = ()):
     :func:`trajectory` at ``height_m`` above the floor (float64 (P, 3) [m]), and the voxels rays are cast through
     (the door walls of the rooms ``glass`` glazed beside their doors, as :func:`panav.synth.conditions.glass_wall`
     does, from :data:`glass_low_m` above the floor to as far under the ceiling)."""
-    from .conditions import _glass_span
+    from .conditions import _glass_span, glass_margin_m
 
     dense = np.concatenate([r.points for r in building.scene().rooms]).astype(np.float64)
     xy = trajectory(building, dense=dense)
     poses = np.column_stack([xy, np.full(len(xy), float(building.truth["floor_z"]) + height_m)])
     pane = np.zeros(len(dense), bool)
     for room in glass:  # loop over glazed rooms (a few)
-        pane |= _glass_span(dense, building.truth, room, 0.15, low_m=glass_low_m,
+        pane |= _glass_span(dense, building.truth, room, glass_margin_m, low_m=glass_low_m,
                             high_m=float(building.truth["ceiling_height_m"]) - glass_low_m)[0]
     occ, lo = _voxels(dense, pane)
     return dense, poses, occ, lo
