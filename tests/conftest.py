@@ -94,12 +94,29 @@ def small_topology(small_built):
     return topomap_from_bundle(small_built.bundle.rooms, small_built.bundle.edges)
 
 
+#: the cell side [m] of the shared map folder the contract tests plan on (files, exit codes, VLM transport, exports,
+#: simulation): a quarter of the default 2 cm grid's cells, so a plan there costs a quarter. The default grid is
+#: what ``small_built`` and the docs tests (the README's and the tutorial's commands) build and plan on.
+coarse_resolution_m = 0.04
+
+
 @pytest.fixture(scope="session")
-def small_mapdir(small_built, tmp_path_factory) -> Path:
+def small_coarse_built(small_dataset):
+    """``panav build`` of the small building on :data:`coarse_resolution_m` cells (the library call); read-only."""
+    from panav.maps import MapParams
+    from panav.pipeline import BuildOptions, build_bundle
+
+    return build_bundle(small_dataset["s3dis"], BuildOptions(maps=MapParams(resolution=coarse_resolution_m)))
+
+
+@pytest.fixture(scope="session")
+def small_mapdir(small_coarse_built, tmp_path_factory) -> Path:
+    """The small building's map folder (``small_coarse_built`` written): what a user's ``panav build -o`` gives.
+    Shared by the session: a test that changes it works on a copy."""
     from panav.pipeline import write_bundle
 
     d = tmp_path_factory.mktemp("maps") / "small"
-    write_bundle(small_built, d)
+    write_bundle(small_coarse_built, d)
     return d
 
 

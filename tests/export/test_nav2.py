@@ -32,7 +32,7 @@ def exported(small_mapdir, planned, tmp_path_factory):
 def test_map_decodes_to_the_traversability_map(small_mapdir, exported):
     b = load_bundle(small_mapdir)
     meta = yaml.safe_load((exported / "map.yaml").read_text())
-    assert meta == {"image": "map.pgm", "mode": "trinary", "resolution": 0.02,
+    assert meta == {"image": "map.pgm", "mode": "trinary", "resolution": b.grid.resolution,
                     "origin": [b.grid.origin_m[0], b.grid.origin_m[1], 0.0], "negate": 0,
                     "occupied_thresh": 0.65, "free_thresh": 0.196}
     img = np.asarray(Image.open(exported / meta["image"]))

@@ -12,7 +12,8 @@ from panav.errors import DataFormatError, InputError
 from panav.maps import MapBundle, load_bundle, save_bundle
 
 
-def test_round_trip_gives_the_same_arrays(small_maps, small_mapdir):
+def test_round_trip_gives_the_same_arrays(small_coarse_built, small_mapdir):
+    small_maps = small_coarse_built.bundle.maps
     b = load_bundle(small_mapdir)
     m = b.maps
     for k in ("top_view", "traversable", "room_id"):
@@ -24,7 +25,8 @@ def test_round_trip_gives_the_same_arrays(small_maps, small_mapdir):
     assert [r.center_cell for r in m.rooms] == [r.center_cell for r in small_maps.rooms]
 
 
-def test_scene_json_and_pictures(small_mapdir, small_maps):
+def test_scene_json_and_pictures(small_mapdir, small_coarse_built):
+    small_maps = small_coarse_built.bundle.maps
     d = json.loads((small_mapdir / "scene.json").read_text())
     assert {"version", "source", "floor_z", "grid", "rooms", "edges"} <= set(d)
     assert d["grid"]["shape"] == list(small_maps.grid.shape) and len(d["grid"]["origin_m"]) == 2

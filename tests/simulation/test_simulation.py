@@ -87,6 +87,46 @@ def test_an_encounter_is_counted_once_per_approach(small_mapdir):
     assert cost.p_risk_dynamic > 0
 
 
+def test_the_simulated_floor_lies_where_the_map_is_whatever_its_cell(small_built, small_coarse_built):
+    """A 4 cm bundle's coarse cells are 8 cm (two of its cells), not the 10 cm a 2 cm or 5 cm bundle gets: its
+    walkable area, sight grid and anchors lie where the 2 cm bundle's do, not stretched by 10/8."""
+    from panav.simulation import sim_world
+
+    fine, coarse = sim_world(small_built.bundle), sim_world(small_coarse_built.bundle)
+    assert fine.cell_m == pytest.approx(0.1) and coarse.cell_m == pytest.approx(0.08)
+    assert np.allclose(fine.walkable.bounds, coarse.walkable.bounds, atol=0.15)
+    assert coarse.walkable.area == pytest.approx(fine.walkable.area, rel=0.05)
+    for room in fine.rooms:  # every anchor of the coarse floor is in its own room on the fine one
+        pts = coarse.anchors[room]
+        assert (np.asarray(fine.rooms)[fine.room_at(pts)] == room).all() if len(pts) else True
+
+
+def test_a_path_that_starts_by_a_wall_sets_the_robot_down_clear_of_it(navigator_parts):
+    """The simulator refuses an agent nearer a wall than its radius: a path whose first waypoint lies 0.26 m from
+    the walkable area's edge (inside the people's margin, within the robot's 0.3 m radius) still sets the robot down,
+    and it arrives."""
+    import shapely
+
+    from panav.simulation import simulate_segment
+    from panav.simulation.episode import path_waypoints, robot_radius_m
+
+    _, world, opts = navigator_parts
+    path = opts.astar.path_xy
+    ring = shapely.buffer(world.walkable, -0.26).exterior  # points 0.26 m from the edge
+    at = ring.project(shapely.Point(*path[0]))
+    lead = None
+    for back in np.arange(0.0, 3.0, 0.25):  # a straight stretch of that line beside the path's start
+        a, b = ring.interpolate(at - back), ring.interpolate(at - back + 2.0)
+        cand = np.vstack([[a.x, a.y], [b.x, b.y], path])
+        first = path_waypoints(cand)[0]
+        if world.walkable.boundary.distance(shapely.Point(*first)) < robot_radius_m:
+            lead = cand
+            break
+    assert lead is not None
+    run = simulate_segment(world, [], {}, t0_s=36000.0, t_end_s=36300.0, robot_path_xy=lead, seed=0)
+    assert np.isfinite(run.arrive_s)
+
+
 def test_simulate_runs_every_policy_and_writes_its_results(small_mapdir, tmp_path, cli):
     eps = tmp_path / "episodes.json"
     eps.write_text(json.dumps({"episodes": [{"area": str(small_mapdir), "start": "office_1", "goal": "WC_1"}]}))

@@ -19,7 +19,8 @@ import numpy as np
 
 from ..errors import InputError
 
-cell_m = 0.1  # [m] the simulation's cell: walkable area and sight
+cell_m = 0.1  # [m] the simulation's cell (walkable area and sight): the bundle's cells joined k x k, k the whole
+# number nearest cell_m / resolution, so the cell actually used is k x the bundle's resolution (SimWorld.cell_m)
 walkable_share = 0.5  # a coarse cell is walkable when this share of its fine cells is traversable
 clear_of_walls_m = 0.35  # [m] anchors and seats keep this far from a wall
 inside_m = 0.25  # [m] where agents are set down and the robot's waypoints lie: at least this far inside
@@ -49,6 +50,9 @@ class SimWorld:
         Each room's passage points [m].
     inner : shapely.Polygon
         The walkable area :data:`inside_m` in from its edges (the whole area where that leaves nothing), prepared.
+    cell_m : float
+        Side [m] of the coarse cells of ``see`` and ``room_of``: a whole number of the bundle's cells, the nearest to
+        the module's :data:`cell_m` (0.1 m on a 2 cm or 5 cm grid, 0.08 m on a 4 cm one).
     """
 
     walkable: object
@@ -60,12 +64,13 @@ class SimWorld:
     anchors: dict
     doors: dict
     inner: object
+    cell_m: float = cell_m
 
     def cells(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(row, col) int64 of points (…, 2) [m], clipped to the grid."""
         H, W = self.see.shape
-        col = np.clip(np.floor((xy[..., 0] - self.origin_m[0]) / cell_m).astype(np.int64), 0, W - 1)
-        row = np.clip(H - 1 - np.floor((xy[..., 1] - self.origin_m[1]) / cell_m).astype(np.int64), 0, H - 1)
+        col = np.clip(np.floor((xy[..., 0] - self.origin_m[0]) / self.cell_m).astype(np.int64), 0, W - 1)
+        row = np.clip(H - 1 - np.floor((xy[..., 1] - self.origin_m[1]) / self.cell_m).astype(np.int64), 0, H - 1)
         return row, col
 
     def room_at(self, xy: np.ndarray) -> np.ndarray:
@@ -87,8 +92,9 @@ class SimWorld:
         return self.see[r, c].all(axis=1)
 
 
-def _polygon(mask: np.ndarray, origin: tuple[float, float]):
-    """The union of a coarse mask's cells (row 0 north) as shapely geometry [m]: one box per run of a row."""
+def _polygon(mask: np.ndarray, origin: tuple[float, float], cell: float):
+    """The union of a coarse mask's cells (row 0 north, ``cell`` [m] square) as shapely geometry [m]: one box per
+    run of a row."""
     import shapely
 
     H, W = mask.shape
@@ -97,10 +103,10 @@ def _polygon(mask: np.ndarray, origin: tuple[float, float]):
     d = np.diff(padded, axis=1)
     rows, starts = np.nonzero(d == 1)
     _, ends = np.nonzero(d == -1)  # same row order: each run's start then its end
-    x0 = origin[0] + starts * cell_m
-    x1 = origin[0] + ends * cell_m
-    y1 = origin[1] + (H - rows) * cell_m
-    y0 = origin[1] + (H - rows - 1) * cell_m  # the same expression as the next row's top: the rows share edges
+    x0 = origin[0] + starts * cell
+    x1 = origin[0] + ends * cell
+    y1 = origin[1] + (H - rows) * cell
+    y0 = origin[1] + (H - rows - 1) * cell  # the same expression as the next row's top: the rows share edges
     boxes = shapely.box(x0, y0, x1, y1)
     return shapely.union_all(boxes).buffer(0)
 
@@ -112,6 +118,7 @@ def sim_world(bundle, *, seed: int = 0) -> SimWorld:
     maps = bundle.maps
     res = bundle.grid.resolution
     k = max(1, int(round(cell_m / res)))
+    cell = k * res  # [m] the coarse cell actually used
     T = maps.traversable
     H, W = T.shape[0] // k, T.shape[1] // k
     if H < 2 or W < 2:
@@ -124,11 +131,11 @@ def sim_world(bundle, *, seed: int = 0) -> SimWorld:
     ox = bundle.grid.origin_m[0]
     oy = bundle.grid.origin_m[1] + top * res
     see = (room_c >= 0) | Tc
-    geom = _polygon(Tc, (ox, oy))
+    geom = _polygon(Tc, (ox, oy), cell)
     if geom.is_empty:
         raise InputError("no walkable area on this map to simulate people on")
     parts = list(getattr(geom, "geoms", [geom]))
-    walk = max(parts, key=lambda p: p.area).simplify(cell_m / 4)
+    walk = max(parts, key=lambda p: p.area).simplify(cell / 4)
     rooms = tuple(r.name for r in maps.rooms)
     types = tuple(r.type for r in maps.rooms)
     index = {r.id: i for i, r in enumerate(maps.rooms)}
@@ -139,7 +146,7 @@ def sim_world(bundle, *, seed: int = 0) -> SimWorld:
     clear = shapely.buffer(walk, -clear_of_walls_m)
     rng = np.random.default_rng(seed)
     rr, cc = np.nonzero(Tc & (room_of >= 0))
-    centres = np.column_stack([ox + (cc + 0.5) * cell_m, oy + (H - rr - 0.5) * cell_m])
+    centres = np.column_stack([ox + (cc + 0.5) * cell, oy + (H - rr - 0.5) * cell])
     inside = shapely.contains_xy(clear, centres[:, 0], centres[:, 1]) if len(centres) else np.zeros(0, bool)
     anchors = {}
     owner = room_of[rr, cc]
@@ -158,4 +165,4 @@ def sim_world(bundle, *, seed: int = 0) -> SimWorld:
     near_edge = walk if near_edge.is_empty else near_edge
     shapely.prepare(near_edge)
     return SimWorld(walk, see, (float(ox), float(oy)), room_of, rooms, types, anchors,
-                    {n: np.asarray(v, np.float64).reshape(-1, 2) for n, v in doors.items()}, near_edge)
+                    {n: np.asarray(v, np.float64).reshape(-1, 2) for n, v in doors.items()}, near_edge, float(cell))

@@ -38,6 +38,7 @@ waypoint_reach_m = 0.5  # [m] a waypoint counts as reached this close
 goal_box_m = 0.6  # [m] side of the square that ends a walk
 robot_goal_box_m = 0.4  # [m] side of the square that ends the robot's trip
 spawn_clear_m = 0.5  # [m] a person is set down only this far from every agent (else a moment later)
+robot_wall_gap_m = 0.05  # [m] the robot is set down this much more than its radius from the walkable area's edge
 RETURNS = ("WC", "pantry", "lobby", "copyRoom", "office")  #: trip purposes whose people walk back
 
 
@@ -132,16 +133,29 @@ def path_waypoints(path_xy: np.ndarray, *, every_m: float = waypoint_every_m) ->
     return np.column_stack([np.interp(at, s, p[:, 0]), np.interp(at, s, p[:, 1])])
 
 
-def _inside(world: SimWorld, xy) -> tuple[float, float]:
-    """``xy`` moved into the walkable area (at least :data:`panav.occupancy.world.inside_m` inside) when it is not."""
+def _inside(world: SimWorld, xy, inner=None) -> tuple[float, float]:
+    """``xy`` moved into ``inner`` (default: the walkable area at least :data:`panav.occupancy.world.inside_m`
+    inside) when it is not there already."""
     import shapely
     from shapely.ops import nearest_points
 
+    inner = world.inner if inner is None else inner
     pt = shapely.Point(float(xy[0]), float(xy[1]))
-    if world.inner.contains(pt):
+    if inner.contains(pt):
         return float(xy[0]), float(xy[1])
-    q = nearest_points(world.inner, pt)[0]
+    q = nearest_points(inner, pt)[0]
     return float(q.x), float(q.y)
+
+
+def _robot_room(world: SimWorld):
+    """The walkable area more than the robot's radius (and :data:`robot_wall_gap_m`) in from its edges, where the
+    simulator accepts the robot (prepared); the whole area where that leaves nothing."""
+    import shapely
+
+    room = shapely.buffer(world.walkable, -(robot_radius_m + robot_wall_gap_m))
+    room = world.inner if room.is_empty else room
+    shapely.prepare(room)
+    return room
 
 
 def simulate_segment(world: SimWorld, trips, seated: dict, *, t0_s: float, t_end_s: float,
@@ -207,6 +221,8 @@ def simulate_segment(world: SimWorld, trips, seated: dict, *, t0_s: float, t_end
     if robot_path_xy is not None:
         depart_s = t0_s if depart_s is None else float(depart_s)
         robot_wps = [_inside(world, p) for p in path_waypoints(robot_path_xy)]
+        # the robot is set down where the simulator takes an agent of its radius (a path may start by a wall)
+        robot_wps[0] = _inside(world, robot_wps[0], _robot_room(world))
     arrive_s = float("nan")
     next_control = float("inf")
     hold_until, held = -float("inf"), False
