@@ -506,7 +506,12 @@ def bar_chart_png(areas: list[str], methods: list[str], p_risk: dict, distance: 
         ax.set_title(title)
         ax.grid(axis="y", alpha=0.3)
     axes[0].legend(fontsize=8)
-    return _png_of(fig)
+    # margins from the tick labels, not tight_layout (which draws every text twice: a third of the chart's time)
+    left, gap = _left_margin(fig, axes[0]), _left_margin(fig, axes[1]) + 0.02
+    right, bottom, top = 0.99, 0.1, 0.92
+    width = (right - left - gap) / 2  # each panel's share of the figure's width
+    fig.subplots_adjust(wspace=gap / width)
+    return _png_of(fig, margins=(left, right, bottom, top))
 
 
 _PARETO_MARGINS = (0.98, 0.1, 0.94)  # right, bottom, top: room for the x axis's label and the title

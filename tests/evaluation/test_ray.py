@@ -9,8 +9,6 @@ import pytest
 from panav.cli import main
 from tests.selection.conftest import FakeVLM, Reply, answer
 
-pytest.importorskip("ray")
-
 
 def _strip(res: dict) -> dict:
     return {"episodes": res["episodes"], "summary": res["summary"], "methods": res["methods"]}
@@ -18,6 +16,7 @@ def _strip(res: dict) -> dict:
 
 @pytest.mark.slow  # starts a local Ray instance (15-20 s)
 def test_ray_gives_the_local_results_and_keeps_a_profiles_limits(small_mapdir, tmp_path, capsys, monkeypatch):
+    pytest.importorskip("ray")  # here, not at the module's top: importing Ray costs each test worker a second
     monkeypatch.setenv("PANAV_CACHE_DIR", str(tmp_path / "cache"))
     eps = tmp_path / "e.json"
     eps.write_text(json.dumps({"episodes": [
@@ -71,6 +70,7 @@ def test_unknown_executor_exits_2(small_mapdir, tmp_path, capsys):
 
 @pytest.mark.slow  # starts a local Ray instance, then kills the run
 def test_a_killed_ray_evaluation_takes_its_local_ray_instance_with_it(small_mapdir, tmp_path):
+    pytest.importorskip("ray")
     import signal
     import subprocess
     import sys
