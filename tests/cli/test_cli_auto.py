@@ -196,11 +196,12 @@ def test_a_sparse_scan_is_told_to_use_coarser_cells(small_dataset, tmp_path, cap
     v = v[np.random.default_rng(1).random(len(v)) < 0.15]
     PlyData([PlyElement.describe(v, "vertex")]).write(str(tmp_path / "sparse.ply"))
     code, out, err = run(capsys, "build", tmp_path / "sparse.ply", "--rooms", "auto", "-o", tmp_path / "m")
-    assert "the scan is sparse for --resolution 0.02 m" in err and "try --resolution 0.1" in err
+    assert "the scan is sparse for --resolution 0.02 m" in err and "try --resolution 0.1 (" in err
+    # the hint as given: the segmentation's cell follows the coarser map cell (no --seg-resolution to add)
     code, out, err = run(capsys, "-q", "build", tmp_path / "sparse.ply", "--rooms", "auto", "--resolution", "0.1",
-                         "--seg-resolution", "0.1", "-o", tmp_path / "m2")
+                         "-o", tmp_path / "m2")
     assert code == 0, err
-    assert "the scan is sparse" not in err
+    assert "the scan is sparse" not in err and scene(tmp_path / "m2")["segmentation"]["options"]["resolution_m"] == 0.1
     truth = small_dataset["truth_data"]
     s = scene(tmp_path / "m2")
     assert len([r for r in s["rooms"] if r["type"] != "hallway"]) == sum(r["type"] != "hallway" for r in truth["rooms"])

@@ -72,7 +72,8 @@ SEGMENT_PARAMS = [
     ("hall_width_max_m", float, _opt(S.hall_width_max_m, "--hall-width-max", "--rooms auto: widest corridor [m]")),
     ("min_region_m2", float, _opt(S.min_region_m2, "--min-room-area",
                                   "--rooms auto: smaller regions join a neighbour [m2]")),
-    ("resolution_m", float, _opt(S.resolution_m, "--seg-resolution", "--rooms auto: cell side of the segmentation [m]")),
+    ("resolution_m", float, _opt(S.resolution_m, "--seg-resolution",
+                                 "--rooms auto: cell side of the segmentation [m] (--resolution when that is coarser)")),
 ]
 TOPOLOGY_PARAMS = [
     ("rule", str, _opt(T.rule, "--topology-rule", "auto | clouds (the paper's, S3DIS) | free-space (own scans)")),

@@ -17,6 +17,7 @@ from ..ingest.scan import RoomPolygon, merge_rooms, split_scene
 from ..ingest.scene import Scene
 from .metric import MetricMaps, build_maps
 from .segment import Segmentation, overhead_map, segment_free_space
+from .segment import resolution_default as seg_default
 
 sparse_share = 0.1  # unseen cells next to the free space, per free cell, above which the scan is too sparse
 
@@ -47,7 +48,9 @@ def _check_density(maps: MetricMaps, whole: Scene, seg_resolution_m) -> str | No
     spacing = float(np.sqrt(t.sum() * res * res / max(1, n_floor)))
     want = max(res * 1.5, spacing)
     coarser = next((r for r in (0.05, 0.1, 0.2, 0.5) if r >= want), 0.5)
-    seg = "" if seg_resolution_m is not None and seg_resolution_m >= coarser else f" --seg-resolution {coarser:g}"
+    # the segmentation's default cell follows --resolution (BuildOptions.resolved): name it only when one was given
+    given = seg_resolution_m is not None and seg_resolution_m != seg_default
+    seg = f" --seg-resolution {coarser:g}" if given and seg_resolution_m < coarser else ""
     advice = f"try --resolution {coarser:g}{seg} (floor points about {spacing * 100:.0f} cm apart)"
     warnings.warn(SparseScanWarning(
         f"the scan is sparse for --resolution {res:g} m: {share:.0%} as many unseen cells as free ones line "

@@ -48,7 +48,7 @@ class BuildOptions:
     maps : MapParams
         Cell side [m] and height bands [m] of the metric maps.
     segment : SegmentOptions
-        ``rooms="auto"``'s options.
+        ``rooms="auto"``'s options; its default cell follows a coarser ``maps`` cell (:meth:`resolved`).
     topology : TopologyOptions
         How the room graph is found.
     topology_file : path or None
@@ -110,6 +110,18 @@ class BuildOptions:
     @property
     def auto_rooms(self) -> bool:
         return self.rooms is not None and str(self.rooms) == ROOMS_AUTO
+
+    def resolved(self) -> "BuildOptions":
+        """These options with the segmentation's cell following a coarser map cell: ``--resolution 0.1`` alone
+        segments on 0.1 m cells, not the default 0.05 m that no map finer than it can give (an explicit
+        ``--seg-resolution`` finer than ``--resolution`` is still refused by :meth:`validate`)."""
+        from dataclasses import replace
+
+        from ..maps.segment import resolution_default as seg_default
+
+        if self.segment.resolution_m == seg_default and self.maps.resolution > seg_default:
+            return replace(self, segment=replace(self.segment, resolution_m=self.maps.resolution))
+        return self
 
     def validate(self) -> None:
         """InputError naming the first option out of range (before any point is read)."""
@@ -190,7 +202,7 @@ def build_bundle(source: str | os.PathLike, options: BuildOptions | None = None,
     from ..maps import auto_rooms, build_maps
     from ..topology import apply_given_topology, build_topology, load_topology, topology_from_maps
 
-    opts = options or BuildOptions()
+    opts = (options or BuildOptions()).resolved()
     opts.validate()
     from ..ingest import detect_format
 
