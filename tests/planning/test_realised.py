@@ -107,7 +107,7 @@ def test_an_office_reached_only_through_another_room_is_routed_through_it():
 
     from panav.topology import topology_from_maps
 
-    maps, _ = _floor()
+    maps, _ = _floor(pillar_gap_cells=12)  # room to pass the pillar inside the corridor
     room, free = maps.room_id.copy(), maps.traversable.copy()
     room[72:88, 210:240] = 6  # below room_9, a wall between them with a door
     free[72:88, 210:240] = True
@@ -122,3 +122,13 @@ def test_an_office_reached_only_through_another_room_is_routed_through_it():
     assert any({e.a, e.b} == {"room_9", "room_10"} and e.kind == "door" for e in topo.edges)
     plan = plan_routes(maps, topo.graph(), "room_7", "room_10", k=3)
     assert plan.candidates and all(c.rooms[-2:] == ("room_9", "room_10") for c in plan.candidates)
+    # the privacy path may pass the anteroom too (it was kept to the hallways and found no way in)
+    from panav.planning.costmap import build_costmap
+    from panav.planning.paths import PathPlanner
+    from panav.planning.privacy_path import budgeted_privacy_path
+
+    assert "room_9" in plan.through_rooms
+    pl = PathPlanner(maps, build_costmap(maps.traversable, RES))
+    got = budgeted_privacy_path(pl, "room_7", "room_10", np.zeros(maps.traversable.shape, np.float32),
+                                max_detour=3.0, through=plan.through_rooms)
+    assert got.path.rooms[-2:] == ("room_9", "room_10")

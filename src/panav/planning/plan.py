@@ -104,11 +104,12 @@ class Plan:
 
     @property
     def through_rooms(self) -> tuple[str, ...]:
-        """Rooms of other types than the transit ones that the candidates may pass (names): none, unless no route
-        joins start and goal through transit rooms alone (``search.through``) or the one candidate is the A* walk
-        (its rooms). What the privacy path and the frontier may pass too."""
+        """Rooms of other types than the transit ones that the candidates may pass (names): the rooms every route
+        walks to reach an endpoint whose doors all open into other rooms (``search.entry``: a suite's anteroom),
+        those of ``search.through`` where no route joins start and goal through transit rooms alone, and the A*
+        walk's rooms where it is the one candidate. What the privacy path and the frontier may pass too."""
         walk = tuple(self.search.routes[0].rooms) if self.search.walk and self.search.routes else ()
-        return tuple(dict.fromkeys(tuple(self.search.through) + walk))
+        return tuple(dict.fromkeys(tuple(self.search.through) + walk + tuple(self.search.entry)))
 
     def examined_routes(self) -> list[dict]:
         """Every route the search examined, shortest by the room graph first, and what became of it: ``candidate``
@@ -136,7 +137,7 @@ class Plan:
                                              for a, b in self.search.rejected],
                         "unrealised": [{"route": list(a), "reason": why} for a, why in self.search.unrealised],
                         "fallback": self.search.fallback, "through": list(self.search.through),
-                        "routes": self.examined_routes()},
+                        "entry": list(self.search.entry), "routes": self.examined_routes()},
              "params": self.params, "timings": {k: round(v, 4) for k, v in self.timings.items()},
              "selection": dict(self.selection)}
         return d
@@ -350,7 +351,8 @@ def load_plan(path) -> Plan:
                              metric=bool(s.get("metric_overlap", False)),
                              unrealised=[(tuple(r["route"]), str(r["reason"])) for r in s.get("unrealised", [])],
                              fallback=s.get("fallback"), through=tuple(s.get("through") or ()),
-                             walk=any(r.get("astar_walk") for r in s.get("routes") or ()))
+                             walk=any(r.get("astar_walk") for r in s.get("routes") or ()),
+                             entry=tuple(s.get("entry") or ()))
         plan = Plan(str(d["start"]), str(d["goal"]), str(d.get("instruction", "")), grid, cands, base, search,
                     dict(d.get("params", {})), dict(d.get("timings", {})), d.get("selector"),
                     None if d.get("selected") is None else int(d["selected"]),

@@ -79,6 +79,7 @@ class RouteSearch:
     fallback: str | None = None  # why the routes are not the usual ones (no route through the transit rooms)
     through: tuple[str, ...] = ()  # rooms of other types the routes may also pass (no transit route connects)
     walk: bool = False  # the one candidate is the A* path over the whole map (no route of the graph realised)
+    entry: tuple[str, ...] = ()  # rooms every route walks to reach an endpoint whose doors open into rooms (a suite)
 
 
 def close_names(name: str, names: Sequence[str]) -> str:
@@ -324,4 +325,6 @@ def candidate_routes(graph: nx.Graph, start: str, goal: str, *, k: int = 5, tran
         err.search = out  # what was examined, and why each was left out
         raise err
     out.routes = accepted
+    out.entry = tuple(dict.fromkeys(r for c in (_entry_chain(graph, start, goal, transit),
+                                                _entry_chain(graph, goal, start, transit)) if c for r in c[1:]))
     return out
