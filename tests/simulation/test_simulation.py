@@ -127,6 +127,28 @@ def test_a_path_that_starts_by_a_wall_sets_the_robot_down_clear_of_it(navigator_
     assert np.isfinite(run.arrive_s)
 
 
+def test_the_robot_passes_every_gap_the_planner_takes_it_through():
+    """Two rooms joined by a 0.45 m gap: the planner's 0.2 m robot fits (0.4 m), so the simulated robot must pass it
+    too, whatever the coarse walkable area's half-cell edges (a 0.3 m robot stood before it)."""
+    import shapely
+
+    from panav.occupancy.world import SimWorld
+    from panav.planning.costmap import robot_radius_default
+    from panav.simulation import simulate_segment
+    from panav.simulation.episode import robot_radius_m
+
+    gap = 0.45  # [m]
+    walk = shapely.union_all([shapely.box(0, 0, 4, 4), shapely.box(4, 2 - gap / 2, 4.3, 2 + gap / 2),
+                              shapely.box(4.3, 0, 8, 4)])
+    inner = shapely.buffer(walk, -0.1)
+    shapely.prepare(inner)
+    world = SimWorld(walk, np.ones((40, 80), bool), (0.0, 0.0), np.zeros((40, 80), np.int32), ("a",), ("office",),
+                     {"a": np.zeros((0, 2))}, {"a": np.zeros((0, 2))}, inner)
+    assert 2 * robot_radius_m < gap and 2 * robot_radius_default <= gap
+    run = simulate_segment(world, [], {}, t0_s=0.0, t_end_s=60.0, robot_path_xy=np.array([[1.0, 2.0], [7.0, 2.0]]))
+    assert np.isfinite(run.arrive_s) and run.arrive_s < 20.0
+
+
 def test_simulate_runs_every_policy_and_writes_its_results(small_mapdir, tmp_path, cli):
     eps = tmp_path / "episodes.json"
     eps.write_text(json.dumps({"episodes": [{"area": str(small_mapdir), "start": "office_1", "goal": "WC_1"}]}))

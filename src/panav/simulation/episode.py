@@ -26,11 +26,17 @@ from ..errors import PanavError
 from ..live import robot_speed_default_m_s
 from ..occupancy.model import dwell_s as DWELL
 from ..occupancy.world import SimWorld
+from ..planning.costmap import robot_radius_default
 
 dt_s = 0.02  # [s] JuPedSim's time step
 record_s = 0.2  # [s] positions recorded this often
 robot_speed_m_s = robot_speed_default_m_s  # [m/s] the robot's desired speed
-robot_radius_m = 0.3  # [m]
+#: [m] the simulated robot: the planner's (panav.planning.costmap, 0.2 m) less half the simulated floor's 10 cm cell.
+#: The walkable area's edges lie up to that far off the map's cells, and a robot of the planner's own size stuck in
+#: the gaps the planner took it through. Robot-alone trips arrived, at 0.3 / 0.2 / 0.15 m: 2 / 14 / 16 of 16 on a
+#: simulated lidar map (ring), 4 / 12 / 14 of 16 on the Willow Garage SLAM map, 0 / 4 / 4 of 4 on the real FAST-LIO
+#: office map; 16 of 16 at each on a dense scan's floor and on an ipa office map.
+robot_radius_m = robot_radius_default - 0.05
 person_radius_m = 0.2  # [m]
 person_speed_m_s = (1.1, 1.4)  # [m/s] desired walking speeds (uniform)
 waypoint_every_m = 1.0  # [m] the robot's waypoints along its path
