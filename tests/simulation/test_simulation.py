@@ -101,14 +101,18 @@ def test_the_simulated_floor_lies_where_the_map_is_whatever_its_cell(small_built
         assert (np.asarray(fine.rooms)[fine.room_at(pts)] == room).all() if len(pts) else True
 
 
-def test_a_path_that_starts_by_a_wall_sets_the_robot_down_clear_of_it(navigator_parts):
-    """The simulator refuses an agent nearer a wall than its radius: a path whose first waypoint lies 0.26 m from
-    the walkable area's edge (inside the people's margin, within the robot's 0.3 m radius) still sets the robot down,
+def test_a_path_that_starts_by_a_wall_sets_the_robot_down_clear_of_it(navigator_parts, monkeypatch):
+    """The simulator refuses an agent nearer a wall than its radius: for a robot wider than the people's 0.25 m
+    margin (0.3 m), a path whose first waypoint lies 0.26 m from the walkable area's edge still sets the robot down,
     and it arrives."""
     import shapely
 
+    import panav.simulation.episode as episode
     from panav.simulation import simulate_segment
-    from panav.simulation.episode import path_waypoints, robot_radius_m
+    from panav.simulation.episode import path_waypoints
+
+    monkeypatch.setattr(episode, "robot_radius_m", 0.3)
+    robot_radius_m = 0.3
 
     _, world, opts = navigator_parts
     path = opts.astar.path_xy
