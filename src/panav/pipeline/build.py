@@ -113,8 +113,9 @@ class BuildOptions:
 
     def resolved(self) -> "BuildOptions":
         """These options with the segmentation's cell following a coarser map cell: ``--resolution 0.1`` alone
-        segments on 0.1 m cells, not the default 0.05 m that no map finer than it can give (an explicit
-        ``--seg-resolution`` finer than ``--resolution`` is still refused by :meth:`validate`)."""
+        segments on 0.1 m cells, not the default 0.05 m that no map finer than it can give. A segmentation cell
+        given finer than ``--resolution`` is still refused by :meth:`validate`, unless it is the default itself
+        (which is followed: the library cannot tell it from no value)."""
         from dataclasses import replace
 
         from ..maps.segment import resolution_default as seg_default
