@@ -130,6 +130,13 @@ def _weight(graph: nx.Graph, a: str, b: str, positioned: bool) -> float:
     return max(w, 1e-6)
 
 
+def _entry_chains(graph: nx.Graph, start: str, goal: str, transit: Sequence[str]) -> dict[str, list[str]]:
+    """Each endpoint whose doors all open into other rooms, with the rooms from it to a transit room
+    (:func:`_entry_chain`)."""
+    return {e: c for e, c in ((start, _entry_chain(graph, start, goal, transit)),
+                              (goal, _entry_chain(graph, goal, start, transit))) if c is not None}
+
+
 def transit_graph(graph: nx.Graph, start: str, goal: str, *, transit: Sequence[str] = ("hallway",),
                   through: Sequence[str] = ()) -> nx.Graph:
     """The subgraph a route may use: transit rooms (and the rooms named in ``through``) plus the two endpoints.
@@ -155,8 +162,7 @@ def transit_graph(graph: nx.Graph, start: str, goal: str, *, transit: Sequence[s
                                hint="check the topology (`panav rooms`) or give one with --topology")
     keep = {n for n, d in graph.nodes(data=True) if d.get("type") in transit} | {start, goal} \
         | (set(through) & set(graph.nodes))
-    chains = {e: c for e, c in ((start, _entry_chain(graph, start, goal, transit)),
-                                (goal, _entry_chain(graph, goal, start, transit))) if c is not None}
+    chains = _entry_chains(graph, start, goal, transit)
     positioned = all(graph.nodes[n].get("pos") is not None for n in keep | {r for c in chains.values() for r in c})
     sub = nx.Graph()
     sub.add_nodes_from((n, graph.nodes[n]) for n in keep)
@@ -325,6 +331,5 @@ def candidate_routes(graph: nx.Graph, start: str, goal: str, *, k: int = 5, tran
         err.search = out  # what was examined, and why each was left out
         raise err
     out.routes = accepted
-    out.entry = tuple(dict.fromkeys(r for c in (_entry_chain(graph, start, goal, transit),
-                                                _entry_chain(graph, goal, start, transit)) if c for r in c[1:]))
+    out.entry = tuple(dict.fromkeys(r for c in _entry_chains(graph, start, goal, transit).values() for r in c[1:]))
     return out

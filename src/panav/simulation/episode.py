@@ -25,7 +25,7 @@ import numpy as np
 from ..errors import PanavError
 from ..live import robot_speed_default_m_s
 from ..occupancy.model import dwell_s as DWELL
-from ..occupancy.world import SimWorld
+from ..occupancy.world import SimWorld, inside_m
 from ..planning.costmap import robot_radius_default
 
 dt_s = 0.02  # [s] JuPedSim's time step
@@ -227,8 +227,8 @@ def simulate_segment(world: SimWorld, trips, seated: dict, *, t0_s: float, t_end
     if robot_path_xy is not None:
         depart_s = t0_s if depart_s is None else float(depart_s)
         robot_wps = [_inside(world, p) for p in path_waypoints(robot_path_xy)]
-        # the robot is set down where the simulator takes an agent of its radius (a path may start by a wall)
-        robot_wps[0] = _inside(world, robot_wps[0], _robot_room(world))
+        if robot_radius_m + robot_wall_gap_m > inside_m:  # wider than the people's margin: set down clear of walls
+            robot_wps[0] = _inside(world, robot_wps[0], _robot_room(world))
     arrive_s = float("nan")
     next_control = float("inf")
     hold_until, held = -float("inf"), False
