@@ -8,6 +8,7 @@ the readers. Each :class:`~panav.errors.PanavError` becomes one line on stderr a
 from __future__ import annotations
 
 import errno
+import functools
 import importlib
 import shutil
 import sys
@@ -41,6 +42,12 @@ cache     robot    panav's cache of parsed point clouds and VLM answers.
 COMMANDS = {name: (module, text) for name, module, text in (row.split(None, 2) for row in _TABLE.strip().splitlines())}
 
 
+@functools.lru_cache(maxsize=None)
+def _module_command(module: str):
+    """The click command of a command module's Typer app, made once per process (typer rebuilds it on every call)."""
+    return typer.main.get_command(importlib.import_module(f"{__name__}.{module}").app)
+
+
 class LazyGroup(TyperGroup):
     """The root group: its commands are imported on first use (see :data:`COMMANDS`)."""
 
@@ -50,8 +57,7 @@ class LazyGroup(TyperGroup):
     def get_command(self, ctx, name: str):
         if name not in COMMANDS:
             return None
-        module = importlib.import_module(f"{__name__}.{COMMANDS[name][0]}")
-        cmd = typer.main.get_command(module.app)
+        cmd = _module_command(COMMANDS[name][0])
         return cmd.commands.get(name) if hasattr(cmd, "commands") else cmd  # a module of one command: itself
 
     def format_commands(self, ctx, formatter) -> None:

@@ -267,11 +267,10 @@ def _global(field: _Field, walls: np.ndarray, yaws: np.ndarray, *, near_xy=None,
     out = []
     for yaw in yaws:  # loop over yaws: one FFT each, vectorised over every shift
         q = _turn(pts, float(yaw))
-        img = np.zeros((Hp, Wp), np.float32)
         # point q at shift 0 lands at (row, col) = (-qy, qx) / res around image (0, 0): wrap-around indices
         rr = np.round(-q[:, 1] / field.res).astype(np.int64) % Hp
         cc = np.round(q[:, 0] / field.res).astype(np.int64) % Wp
-        np.add.at(img, (rr, cc), 1.0)
+        img = np.bincount(rr * Wp + cc, minlength=Hp * Wp).reshape(Hp, Wp).astype(np.float32)  # points per cell
         corr = fft.irfft2(FL * np.conj(fft.rfft2(img, workers=-1)), s=(Hp, Wp), workers=-1)[:H, :W]
         if near_xy is not None:  # only shifts near the hint
             r0, c0, _ = field.cells(np.asarray([near_xy]))
@@ -299,21 +298,22 @@ def _refine(field: _Field, walls: np.ndarray, yaw: float, t: np.ndarray) -> tupl
     offs = np.arange(-n, n + 1) * field.res
     dx, dy = np.meshgrid(offs, offs)
     shifts = np.column_stack([dx.ravel(), dy.ravel()])
+    sr = np.round(-shifts[:, 1] / field.res).astype(np.int64)
+    sc = np.round(shifts[:, 0] / field.res).astype(np.int64)
+    H, W = field.L.shape
+    pad = 2 * n  # a frame of zeros round the field: every shifted cell of a point on or near the grid lies in it
+    Lp = np.zeros((H + 2 * pad, W + 2 * pad), field.L.dtype)
+    Lp[pad:pad + H, pad:pad + W] = field.L
+    flat, Wp = Lp.ravel(), W + 2 * pad
+    step = sr * Wp + sc  # (S,) each shift as a step in the padded field's flat index
     for dyaw in np.radians(np.arange(-fine_yaw_span_deg, fine_yaw_span_deg + 1e-9, fine_yaw_step_deg)):
         q = _turn(walls, yaw + dyaw) + t
         row, col, _ = field.cells(q)
-        H, W = field.L.shape
+        # points off the grid by more than the shifts reach score 0 at every shift: left out
+        near = (row >= -n) & (row < H + n) & (col >= -n) & (col < W + n)
         # the points' distinct cells, each weighted by its points (walls sampled finer than the field share cells)
-        r0, c0 = row.min(), col.min()
-        span = int(col.max() - c0) + 1
-        key, count = np.unique((row - r0) * span + (col - c0), return_counts=True)
-        row, col = key // span + r0, key % span + c0
-        sr = np.round(-shifts[:, 1] / field.res).astype(np.int64)
-        sc = np.round(shifts[:, 0] / field.res).astype(np.int64)
-        R = row[None, :] + sr[:, None]
-        C = col[None, :] + sc[:, None]
-        ok = (R >= 0) & (R < H) & (C >= 0) & (C < W)
-        v = np.where(ok, field.L[np.clip(R, 0, H - 1), np.clip(C, 0, W - 1)], 0.0) @ count / len(q)
+        key, count = np.unique((row[near] + pad) * Wp + (col[near] + pad), return_counts=True)
+        v = flat[key[None, :] + step[:, None]] @ count / len(q)
         j = int(np.argmax(v))
         if v[j] > best[0]:
             best = (float(v[j]), yaw + dyaw, t + shifts[j])

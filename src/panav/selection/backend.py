@@ -10,6 +10,8 @@ it is never logged, printed or written anywhere.
 """
 from __future__ import annotations
 
+import functools
+
 import math
 import os
 import time
@@ -141,6 +143,17 @@ def _retry_after(headers) -> float | None:
             return None
 
 
+@functools.lru_cache(maxsize=8)
+def _client(base_url: str | None, key: str):
+    """One OpenAI client per server and key for the process, shared by every backend and thread (the SDK's client is
+    thread-safe): its connections are pooled across requests, episodes and selectors, and its TLS context (the system's
+    certificates, ~30 ms to load) is made once. Retries are ours (backoff with jitter, Retry-After, a total budget),
+    so the SDK's are off."""
+    import openai
+
+    return openai.OpenAI(base_url=base_url, api_key=key, max_retries=0)
+
+
 class OpenAICompatibleBackend:
     """The official ``openai`` SDK pointed at any ``base_url``.
 
@@ -171,8 +184,7 @@ class OpenAICompatibleBackend:
             warnings.warn(f"not sending the API key to {public_url(base_url)} over plain http (set "
                           f"{INSECURE_KEY_VAR}=1 to allow it)", PanavWarning, stacklevel=2)
             key = None
-        # retries are ours (backoff with jitter, Retry-After, a total budget), so the SDK's are off
-        self._client = openai.OpenAI(base_url=base_url, api_key=key or NO_KEY, max_retries=0)
+        self._client = _client(base_url, key or NO_KEY)
 
     def complete(self, messages: list[dict], *, temperature: float, timeout_s: float) -> Completion:
         """One request, ended after ``timeout_s`` of wall time whatever the server does (a server that
