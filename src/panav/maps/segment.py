@@ -430,6 +430,20 @@ def _merge_small(labels: np.ndarray, depth: np.ndarray, min_cells: float) -> np.
     return labels
 
 
+def _convolve_same(image: np.ndarray, kernels: tuple[np.ndarray, ...]) -> list[np.ndarray]:
+    """``image`` convolved with each of ``kernels`` (odd, square, float32), the output the image's shape (scipy's
+    ``fftconvolve(mode="same")``): one forward transform of the image for all the kernels, by ``scipy.fft`` (scipy.signal
+    would import scipy.stats, a second per process, for this one call)."""
+    from scipy import fft
+
+    H, W = image.shape
+    k = kernels[0].shape[0]
+    shape = (fft.next_fast_len(H + k - 1, real=True), fft.next_fast_len(W + k - 1, real=True))
+    F = fft.rfft2(image, shape)
+    h = k // 2
+    return [fft.irfft2(F * fft.rfft2(kern, shape), shape)[h:h + H, h:h + W] for kern in kernels]
+
+
 def _wall_tips(free: np.ndarray, res: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The tips of thin walls: obstacle cells on the free space's edge where a wall at most
     ``wall_tip_thick_max_m`` thick ends, told in a disc of radius ``wall_tip_min_m`` round each cell: few obstacle
@@ -447,8 +461,6 @@ def _wall_tips(free: np.ndarray, res: float) -> tuple[np.ndarray, np.ndarray, np
     near : ndarray of bool, shape (H, W)
         Cells within ``tip_near_m`` of a tip-like cell: a cut that ends there ends on a wall's tip.
     """
-    from scipy.signal import fftconvolve
-
     occ = ~free
     H, W = occ.shape
     R = max(2, int(round(wall_tip_min_m / res)))
@@ -456,10 +468,11 @@ def _wall_tips(free: np.ndarray, res: float) -> tuple[np.ndarray, np.ndarray, np
     yy, xx = np.mgrid[-R:R + 1, -R:R + 1]
     disc = xx * xx + yy * yy <= R * R
     o32, d32 = occ.astype(np.float32), disc.astype(np.float32)
-    count = fftconvolve(o32, d32, mode="same")  # the disc is symmetric
-    # the centroid's offset [cells] from each cell (the kernels are odd: convolving is minus correlating)
+    # the disc's count, and the centroid's offset [cells] from each cell (odd kernels: convolving is minus correlating)
+    # (sums of whole numbers: rounded, so that the transform's rounding never moves a cell across a threshold)
+    count, sy, sx = (np.rint(a) for a in _convolve_same(o32, (d32, d32 * yy, d32 * xx)))
     with np.errstate(invalid="ignore", divide="ignore"):
-        off_grid = np.hypot(fftconvolve(o32, d32 * yy, mode="same"), fftconvolve(o32, d32 * xx, mode="same")) / count
+        off_grid = np.hypot(sy, sx) / count
     # no thick core within the disc: the nearest obstacle cell deeper than a thin wall's middle is further than R
     deep = ndimage.distance_transform_edt(occ) > thick / 2 + 1
     thin = ndimage.distance_transform_edt(~deep) > R if deep.any() else np.ones(occ.shape, bool)
