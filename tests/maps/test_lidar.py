@@ -305,6 +305,25 @@ def test_a_glass_front_between_two_doors_is_a_wall():
     assert not fs.walls[14:26, 80:100].any() and not fs.walls[80:106, 80:100].any()  # the doors stay open
 
 
+def test_a_glass_front_parted_by_a_door_is_one_wall_with_the_door_open():
+    """An office's front seen as dots of its frame 45 cm apart (the real FAST-LIO office map's), between two doors
+    and parted by a third (0.95 m): 1.45 m of dots, the door, 0.55 m of dots. Neither stretch is the 2.5 m a line of
+    dashes needs alone; the front as a whole (3 m, six dots) is. Its gaps narrower than a door are closed, the
+    doors stay open. Two pieces of furniture in such a line are no front."""
+    res, grid, walls, _, floor = _glass_front()
+    dots = np.zeros(walls.shape, bool)
+    for r0 in (26, 35, 44, 53, 74, 83):  # rows 26-54 and 74-84; the doors 12-25, 55-73 and 85-107
+        dots[r0:r0 + 2, 88:91] = True
+    fs = lidar_free_space(floor, walls | dots, grid=grid, bands=_bands(walls, low=dots))
+    assert fs.walls[26:55, 88:91].mean() > 0.9 and fs.walls[74:85, 88:91].mean() > 0.9
+    for door in ((14, 24), (57, 72), (87, 106)):
+        assert not fs.walls[door[0]:door[1], 80:100].any(), door  # the doors stay open
+    pair = np.zeros(walls.shape, bool)
+    pair[26:50, 88:91] = pair[68:85, 88:91] = True  # a cabinet's and a desk's sides in a line, 0.9 m apart
+    fs = lidar_free_space(floor, walls | pair, grid=grid, bands=_bands(walls, low=pair))
+    assert not fs.walls[pair].any()
+
+
 def _frameless_front():
     """A row of three offices (each 6 x 4 m) over a corridor 2.8 m wide. The middle office's front is frameless
     glass beside its door (0.95 m, 15 cm jambs): the map holds each pane as a few short dashes at the sensor's

@@ -67,7 +67,9 @@ wall_piece_thick_m = 0.5  # [m] ... and at most this thick is a piece of wall (b
 wall_piece_tall_share = 0.1  # ... and has returns in the tall band on at least this share of its cells (or the low
                              # and upper bands on wall_piece_span_share of them)
 dash_wall_min_m = 2.5  # [m] a line of dashes this long and at most dash_thick_m across is a wall ...
-dash_gap_m = 0.6  # [m] ... across gaps up to this wide (narrower than a door) ...
+dash_gap_m = 0.6  # [m] ... its gaps up to this wide (narrower than a door) closed ...
+dash_reach_m = 1.0  # [m] ... and followed across gaps up to this wide (left open: doors) ...
+dash_count_min = 4  # ... when it holds this many dashes at least
 dash_thick_m = 0.3  # [m] ...
 dash_low_share = 0.6  # ... when this share of its returns' cells were seen at a wall's foot (low_band_m) ...
 dash_middle_share = 0.1  # ... and at most this share in middle_band_m (a glass front's frame has nothing above it)
@@ -323,28 +325,45 @@ def _dashed_walls(furniture: np.ndarray, low: np.ndarray, res: float, theta: flo
     pass for furniture; a table's edge is never seen low, a sofa's or a row of chairs' backs are seen above it. A
     cell's slack either side lets a map's drift bend the line. Only the furniture's own runs count (joined to the
     walls they end on, a row of clutter along a wall would pass too); the gaps up to :data:`dash_gap_m` between a
-    run's ends and the ``walls`` (bool (H, W)) it points at are closed with it."""
+    run's ends and the ``walls`` (bool (H, W)) it points at are closed with it.
+
+    A front whose frame a desk hid, or that a door parts, is broken by gaps wider than that: a second pass follows
+    the runs across gaps up to :data:`dash_reach_m`, on the same terms and of at least :data:`dash_count_min`
+    dashes (two or three pieces of furniture in a line are no front); of such a run the gaps up to
+    :data:`dash_gap_m` are closed, the wider ones left open (doorways)."""
     grown = ndimage.binary_dilation(furniture, structure=np.ones((3, 3), bool))
+    pieces, _ = ndimage.label(furniture, structure=np.ones((3, 3), bool))
     out = np.zeros_like(furniture)
+    passes = [(dash_gap_m, 0)] + ([(dash_reach_m, dash_count_min)] if dash_reach_m > dash_gap_m else [])
+    wide = dash_reach_m if dash_reach_m > dash_gap_m else None
     for a in (theta, theta + np.pi / 2):  # the building's two axes
         close = _line(a, dash_gap_m / res)
-        line = ndimage.binary_closing(grown, structure=close, border_value=0) | grown
-        straight = ndimage.binary_opening(line, structure=_line(a, dash_wall_min_m / 2 / res))
-        lab, n, length, cells = _runs_along(straight, a)
-        if not n:
-            continue
-        furn = _per_run(lab, n, furniture)
-        seen = _per_run(lab, n, furniture & low) / np.maximum(furn, 1)
-        keep = ((length * res >= dash_wall_min_m) & (cells / np.maximum(length, 1) * res <= dash_thick_m + 2 * res)
-                & (furn > 0) & (seen >= dash_low_share))
-        if middle is not None:  # ... and nothing above it but its head: no chair's back, no desk
-            keep &= _per_run(lab, n, furniture & middle) / np.maximum(furn, 1) <= dash_middle_share
-        keep[0] = False
-        run = keep[lab]
-        if walls is not None and run.any():  # the gaps from the run's ends to the walls it ends on
-            run |= (ndimage.binary_closing(run | walls, structure=close, border_value=0)
-                    & ~ndimage.binary_closing(walls, structure=close, border_value=0) & ~walls)
-        out |= run
+        for reach, count_min in passes:  # the door-narrow gaps, then the wider ones
+            line = ndimage.binary_closing(grown, structure=_line(a, reach / res), border_value=0) | grown
+            straight = ndimage.binary_opening(line, structure=_line(a, dash_wall_min_m / 2 / res))
+            lab, n, length, cells = _runs_along(straight, a)
+            if not n:
+                continue
+            furn = _per_run(lab, n, furniture)
+            seen = _per_run(lab, n, furniture & low) / np.maximum(furn, 1)
+            keep = ((length * res >= dash_wall_min_m)
+                    & (cells / np.maximum(length, 1) * res <= dash_thick_m + 2 * res)
+                    & (furn > 0) & (seen >= dash_low_share))
+            if middle is not None:  # ... and nothing above it but its head: no chair's back, no desk
+                keep &= _per_run(lab, n, furniture & middle) / np.maximum(furn, 1) <= dash_middle_share
+            if reach == wide:  # the dashes in each run: distinct pieces of furniture
+                on = furniture & (lab > 0)
+                pairs = np.unique(np.stack([lab[on], pieces[on]]), axis=1)
+                keep &= np.bincount(pairs[0], minlength=n + 1) >= count_min
+            keep[0] = False
+            run = keep[lab]
+            if reach == wide and run.any():  # the run's dashes, their gaps narrower than a door closed
+                dashes = grown & run
+                run = (ndimage.binary_closing(dashes, structure=close, border_value=0) | dashes) & run
+            if walls is not None and run.any():  # the gaps from the run's ends to the walls it ends on
+                run |= (ndimage.binary_closing(run | walls, structure=close, border_value=0)
+                        & ~ndimage.binary_closing(walls, structure=close, border_value=0) & ~walls)
+            out |= run
     return out
 
 
