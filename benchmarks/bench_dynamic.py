@@ -53,6 +53,40 @@ def _ratio(a: float, b: float):
     return round(a / b, 3) if b > 0 else None
 
 
+def _paired(res: dict, building: str, scenario: str, policy: str, ref: str = "privacy-path") -> dict:
+    """``policy``'s encounters less ``ref``'s in the same run (the same people), over every episode's runs: mean,
+    95 % interval (Student's t) and the pairs. The policies meet the same people in a run, so the difference is
+    measured far more tightly than the two means' own intervals say."""
+    from scipy import stats
+
+    d = np.array([r[policy]["encounters"] - r[ref]["encounters"] for e in res["buildings"][building]["episodes"]
+                  for r in e["scenarios"][scenario]["runs"]], np.float64)
+    m = float(d.mean())
+    h = float(stats.t.ppf(0.975, len(d) - 1) * d.std(ddof=1) / np.sqrt(len(d))) if len(d) > 1 else 0.0
+    return {"mean": round(m, 3), "ci95": [round(m - h, 3), round(m + h, 3)], "pairs": int(len(d)),
+            "differs": bool(m - h > 0 or m + h < 0)}
+
+
+def _paired_md(res: dict) -> tuple[str, dict]:
+    """The table of paired differences (per archetype and scenario) and how many cells differ beyond chance."""
+    lines = ["| floor, scenario | timed - privacy-path | replan - privacy-path | oracle - privacy-path | "
+             "privacy-path - shortest |", "|---|---|---|---|---|"]
+    count = {"timed": 0, "replan": 0, "oracle": 0, "cells": 0}
+    for a in ARCHETYPES:
+        for sc in SCENARIO_NAMES:
+            cells = []
+            for pol, ref in (("timed", "privacy-path"), ("replan", "privacy-path"), ("oracle", "privacy-path"),
+                             ("privacy-path", "shortest")):
+                p = _paired(res, a, sc, pol, ref)
+                mark = " *" if p["differs"] else ""
+                cells.append(f"{p['mean']:+.2f} [{p['ci95'][0]:+.2f}, {p['ci95'][1]:+.2f}]{mark}")
+                if ref == "privacy-path" and p["differs"]:
+                    count[pol] += 1
+            count["cells"] += 1
+            lines.append(f"| {a} {sc} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n", count
+
+
 def bench_dynamic() -> list[Result]:
     from panav.simulation import SimEpisode, SimOptions, results_markdown, simulate
 
@@ -83,6 +117,7 @@ def bench_dynamic() -> list[Result]:
             out.append(Result(33, f"dynamic {a} {sc}: replan / privacy-path encounters", r if r is not None else 0.0,
                               "x", "<= 0.50 at <= 1.25x travel time", bool(ok and t is not None and t <= 1.25),
                               details={"time_ratio": t, "undefined": r is None, "policies": d,
+                                       "paired_difference": _paired(res, a, sc, "replan"),
                                        "oracle_ratio": o, "oracle_time_ratio": ot,
                                        "oracle_meets_target": bool(o is not None and o <= 0.5 and ot is not None
                                                                    and ot <= 1.25)}))
@@ -95,13 +130,19 @@ def bench_dynamic() -> list[Result]:
                 out.append(Result(33, f"dynamic {a} {sc}: timed / privacy-path encounters",
                                   m if m is not None else 0.0, "x", "<= 0.70",
                                   (m is None and tm["encounters"] == 0) or (m is not None and m <= 0.7),
-                                  details={"undefined": m is None}))
+                                  details={"undefined": m is None, "paired_difference": _paired(res, a, sc, "timed")}))
     out.append(Result(33, "simulated 10 min with 60 walkers (largest floor)", speed["segment_s"], "s", "<= 10",
                       speed["segment_s"] <= 10.0, baseline="one 60 s segment of the same floor with no walker",
                       ratio=round(speed["segment_s"] / speed["baseline_s"], 2), details=speed))
     out.append(Result(33, "live Navigator.next_waypoints update (largest floor)", speed["update_s"], "s", "<= 0.2",
                       speed["update_s"] <= 0.2, baseline="one 60 s segment of the same floor with no walker",
                       ratio=round(speed["update_s"] / speed["baseline_s"], 3), details=speed))
+    paired_md, count = _paired_md(res)
+    out.append(Result(33, "dynamic paired differences: cells where timed or replan differs from privacy-path",
+                      count["timed"] + count["replan"], "cells", "report", True,
+                      details={"table_md": paired_md, "counts": count,
+                               "note": "encounters per trip, the policy's less the reference's in the same run; "
+                                       "* where the 95 % interval excludes 0"}))
     out.append(Result(33, "dynamic benchmark wall time", round(time.perf_counter() - t_all, 1), "s", "report", True,
                       details={"table_md": results_markdown(res), "runs": RUNS, "archetypes": list(ARCHETYPES)}))
     return out
