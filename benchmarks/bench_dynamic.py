@@ -57,14 +57,13 @@ def _paired(res: dict, building: str, scenario: str, policy: str, ref: str = "pr
     """``policy``'s encounters less ``ref``'s in the same run (the same people), over every episode's runs: mean,
     95 % interval (Student's t) and the pairs. The policies meet the same people in a run, so the difference is
     measured far more tightly than the two means' own intervals say."""
-    from scipy import stats
+    from panav.simulation.runner import ci95
 
     d = np.array([r[policy]["encounters"] - r[ref]["encounters"] for e in res["buildings"][building]["episodes"]
                   for r in e["scenarios"][scenario]["runs"]], np.float64)
-    m = float(d.mean())
-    h = float(stats.t.ppf(0.975, len(d) - 1) * d.std(ddof=1) / np.sqrt(len(d))) if len(d) > 1 else 0.0
-    return {"mean": round(m, 3), "ci95": [round(m - h, 3), round(m + h, 3)], "pairs": int(len(d)),
-            "differs": bool(m - h > 0 or m + h < 0)}
+    m, lo, hi = ci95(d)
+    return {"mean": round(m, 3), "ci95": [round(lo, 3), round(hi, 3)], "pairs": int(len(d)),
+            "differs": bool(lo > 0 or hi < 0)}
 
 
 def _paired_md(res: dict) -> tuple[str, dict]:

@@ -332,13 +332,12 @@ def _dashed_walls(furniture: np.ndarray, low: np.ndarray, res: float, theta: flo
     dashes (two or three pieces of furniture in a line are no front); of such a run the gaps up to
     :data:`dash_gap_m` are closed, the wider ones left open (doorways)."""
     grown = ndimage.binary_dilation(furniture, structure=np.ones((3, 3), bool))
-    pieces, _ = ndimage.label(furniture, structure=np.ones((3, 3), bool))
     out = np.zeros_like(furniture)
-    passes = [(dash_gap_m, 0)] + ([(dash_reach_m, dash_count_min)] if dash_reach_m > dash_gap_m else [])
-    wide = dash_reach_m if dash_reach_m > dash_gap_m else None
+    passes = [(dash_gap_m, False)] + ([(dash_reach_m, True)] if dash_reach_m > dash_gap_m else [])
+    pieces = ndimage.label(furniture, structure=np.ones((3, 3), bool))[0] if len(passes) > 1 else None
     for a in (theta, theta + np.pi / 2):  # the building's two axes
         close = _line(a, dash_gap_m / res)
-        for reach, count_min in passes:  # the door-narrow gaps, then the wider ones
+        for reach, wide in passes:  # the door-narrow gaps, then the wider ones
             line = ndimage.binary_closing(grown, structure=_line(a, reach / res), border_value=0) | grown
             straight = ndimage.binary_opening(line, structure=_line(a, dash_wall_min_m / 2 / res))
             lab, n, length, cells = _runs_along(straight, a)
@@ -351,13 +350,13 @@ def _dashed_walls(furniture: np.ndarray, low: np.ndarray, res: float, theta: flo
                     & (furn > 0) & (seen >= dash_low_share))
             if middle is not None:  # ... and nothing above it but its head: no chair's back, no desk
                 keep &= _per_run(lab, n, furniture & middle) / np.maximum(furn, 1) <= dash_middle_share
-            if reach == wide:  # the dashes in each run: distinct pieces of furniture
+            if wide:  # the dashes in each run: distinct pieces of furniture
                 on = furniture & (lab > 0)
                 pairs = np.unique(np.stack([lab[on], pieces[on]]), axis=1)
-                keep &= np.bincount(pairs[0], minlength=n + 1) >= count_min
+                keep &= np.bincount(pairs[0], minlength=n + 1) >= dash_count_min
             keep[0] = False
             run = keep[lab]
-            if reach == wide and run.any():  # the run's dashes, their gaps narrower than a door closed
+            if wide and run.any():  # the run's dashes, their gaps narrower than a door closed
                 dashes = grown & run
                 run = (ndimage.binary_closing(dashes, structure=close, border_value=0) | dashes) & run
             if walls is not None and run.any():  # the gaps from the run's ends to the walls it ends on

@@ -431,7 +431,7 @@ def _merge_small(labels: np.ndarray, depth: np.ndarray, min_cells: float) -> np.
 
 
 def _convolve_same(image: np.ndarray, kernels: tuple[np.ndarray, ...]) -> list[np.ndarray]:
-    """``image`` convolved with each of ``kernels`` (odd, square, float32), the output the image's shape (scipy's
+    """``image`` convolved with each of ``kernels`` (odd, square, all one size), the output the image's shape (scipy's
     ``fftconvolve(mode="same")``): one forward transform of the image for all the kernels, by ``scipy.fft`` (scipy.signal
     would import scipy.stats, a second per process, for this one call)."""
     from scipy import fft

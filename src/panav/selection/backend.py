@@ -11,7 +11,6 @@ it is never logged, printed or written anywhere.
 from __future__ import annotations
 
 import functools
-
 import math
 import os
 import time

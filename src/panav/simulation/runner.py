@@ -138,7 +138,7 @@ def selector_picks(bundle, world: SimWorld, ep: SimEpisode, opts: SimOptions, oc
     return out
 
 
-def _ci95(x: np.ndarray) -> tuple[float, float, float]:
+def ci95(x: np.ndarray) -> tuple[float, float, float]:
     from scipy import stats
 
     x = np.asarray(x, np.float64)
@@ -286,7 +286,7 @@ def _simulate(bundles: dict, episodes: dict, opts: SimOptions, *, progress=None,
                 for pol in opts.policies:
                     summary[pol] = {}
                     for m in METRICS:
-                        mean, lo, hi = _ci95(np.array([r[pol][m] for r in rows], np.float64))
+                        mean, lo, hi = ci95(np.array([r[pol][m] for r in rows], np.float64))
                         summary[pol][m] = {"mean": round(mean, 4), "ci95": [round(lo, 4), round(hi, 4)]}
                     summary[pol]["arrived"] = int(sum(r[pol]["arrived"] for r in rows))
                 e_out["scenarios"][sc] = {"time": hhmm(t0), "meetings_running": [m.to_dict() for m in
