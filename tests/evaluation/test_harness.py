@@ -52,6 +52,9 @@ def test_evaluate_writes_everything(episodes_file, tmp_path, capsys):
     assert isinstance(res["summary"]["discreet_alternative"][ep["area"]], bool)
     assert "Choice (1 - oracle / A* P_risk" in (out / "results.md").read_text()
     assert "choice" in cap.out
+    # the console's table gives metres first, the paper's cells in brackets
+    a_m, a_c = res["summary"]["areas"][ep["area"]]["astar"]["length_m"], res["summary"]["areas"][ep["area"]]["astar"]["length_cells"]
+    assert "distance [m]" in cap.out and f"{a_m:.1f} ({a_c})" in cap.out
     assert (out / "results_bars.png").is_file()
     md = (out / "results.md").read_text()
     assert "| Method |" in md and "| astar |" in md and "| oracle |" in md

@@ -185,10 +185,10 @@ def evaluate(ctx: typer.Context,
         for a in areas:
             v = summary.areas[a][m]
             pct = "" if m == "astar" or v.p_risk_vs_astar is None else f" ({100 * v.p_risk_vs_astar:.0f}%)"
-            row += [f"{v.p_risk:.3f}{pct}", v.length_cells]
+            row += [f"{v.p_risk:.3f}{pct}", f"{v.length_m:.1f} ({v.length_cells})"]
         rows.append(row)
-    table(f"P_risk and distance (cells) over {len(eps)} episode(s), Table II layout",
-          ("method", *[c for a in areas for c in (f"{a} P_risk", f"{a} dist")]), rows)
+    table(f"P_risk and distance [m] (in cells, as the paper counts) over {len(eps)} episode(s), Table II layout",
+          ("method", *[c for a in areas for c in (f"{a} P_risk", f"{a} distance [m] (cells)")]), rows)
     if summary.oracle_agreement:
         say("agreement with the oracle: " + ", ".join(f"{k} {v:.2f}" for k, v in summary.oracle_agreement.items()))
     for a in areas:
