@@ -280,12 +280,80 @@ def _floor_files(archetype: str, root: Path) -> dict:
     return {"maps": str(maps), "episodes": str(w["episodes"])}
 
 
-BOUND_RUNS = 8  # draws of the people per episode and scenario for the hindsight bound (each simulates every option)
+def _fixed_choice(grid: np.ndarray, ref: int, *, budget: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The best single option for an episode chosen on the draws' means rather than per draw: what a policy that
+    knew the people's distribution (not their future) could do by choosing one route and one moment.
+
+    ``grid``: float64 (draws, options, 3): encounters, travel time [s], wait [s]; ``ref``: privacy-path leaving
+    now. In sample: the option of fewest mean encounters (ties: the shorter mean time) over every draw, scored on
+    the same draws (optimistic: it is chosen on its own noise). Held out: for each draw, the option chosen on the
+    others, scored on that draw (pessimistic with few draws: the choice is noisy). With ``budget`` the options are
+    those whose mean time is within :data:`BOUND_TIME_X` of privacy-path's, else all of them.
+
+    Returns the in-sample encounters per draw, the held-out ones, and the held-out choice's wait [s] per draw.
+    """
+    def pick(rows: np.ndarray) -> int:
+        enc, secs = rows[:, :, 0].mean(axis=0), rows[:, :, 1].mean(axis=0)
+        idx = np.flatnonzero(secs <= BOUND_TIME_X * secs[ref] + 1e-9) if budget else np.arange(len(enc))
+        return int(idx[np.lexsort((secs[idx], enc[idx]))[0]])
+
+    held = [pick(np.delete(grid, j, axis=0)) for j in range(grid.shape[0])]  # leave one draw out (a dozen)
+    rows = np.arange(grid.shape[0])
+    return grid[:, pick(grid), 0], grid[rows, held, 0], grid[rows, held, 2]
+
+
+BOUND_RUNS = 12  # draws of the people per episode and scenario for the hindsight bound (each simulates every option)
 BOUND_TIME_X = 1.25  # the targets' travel-time budget, in privacy-path's travel times
 
 
+def _bound_grids(archetype: str) -> dict:
+    """One floor's hindsight grids: per scenario, per episode, every option walked among each draw's people.
+
+    Returns ``{scenario: [(grid, ref), ...]}``, one pair per episode: ``grid`` float64 (draws, options, 3) of
+    encounters, travel time [s] and wait [s]; ``ref`` the column of privacy-path leaving now. Run in a worker."""
+    from panav.live import LiveOptions, plan_options, with_waits
+    from panav.occupancy import bundle_rooms, typical_day
+    from panav.simulation import sim_world, simulate_segment
+    from panav.simulation.episode import robot_speed_m_s
+    from panav.simulation.metrics import trip_cost
+    from panav.simulation.runner import prediction_horizon_s, scenario_occupancy, warm_up_s
+
+    live = LiveOptions()
+    out: dict = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        bundle, eps = _floor(archetype, Path(tmp))
+        world = sim_world(bundle, seed=0)
+        base = typical_day(bundle_rooms(bundle), seed=0)
+        for sc in SCENARIO_NAMES:
+            out[sc] = []
+            for ep in eps:
+                plan = plan_options(bundle, ep.start, ep.goal, instruction=ep.instruction)
+                t0, occ = scenario_occupancy(base, world, sc, ep, plan)
+                horizon = prediction_horizon_s(plan, live)
+                every = with_waits(plan.all, live.depart_within_s)
+                reach_s = BOUND_TIME_X * plan.privacy.length_m / robot_speed_m_s  # privacy-path's budget, nominal
+                # a meeting's departure bound needs them all; else only what could fit the budget (with slack for
+                # the people in the way)
+                options = every if sc.startswith("meeting") else [
+                    o for o in every if o.length_m / robot_speed_m_s + o.wait_s <= 1.1 * reach_s]
+                ref = next(i for i, o in enumerate(options) if o.origin == plan.privacy.origin and o.wait_s == 0)
+                grid = np.zeros((BOUND_RUNS, len(options), 3))
+                for k in range(BOUND_RUNS):  # the bench's own draws: seed k
+                    trips = occ.trips(t0 - warm_up_s, t0 + horizon, seed=k)
+                    seated = occ.seated(t0, seed=k)
+                    for i, o in enumerate(options):  # loop over a few routes (x waits), each a whole simulation
+                        run = simulate_segment(world, trips, seated, t0_s=t0 - warm_up_s, t_end_s=t0 + horizon,
+                                               robot_path_xy=o.path_xy, depart_s=t0 + o.wait_s, seed=k)
+                        c = trip_cost(run, world, sigma_m=plan.sigma_m, cell_m=plan.cell_m, t_request_s=t0,
+                                      exclude=(ep.start, ep.goal))
+                        grid[k, i] = (c.encounters, c.travel_time_s, o.wait_s)
+                out[sc].append((grid, ref))
+    return out
+
+
 def bench_dynamic_bound() -> list[Result]:
-    """What the replan and timed targets ask, against the best any route (and moment) could do knowing the future.
+    """What the replan and timed targets ask, against the best any route (and moment) could do knowing the future
+    or the people's distribution.
 
     For each draw of the people, every route panav offers (the candidates, A* and the privacy path) is walked by
     the robot in the simulation itself, among people who react to it, leaving at the request and after each wait
@@ -294,111 +362,124 @@ def bench_dynamic_bound() -> list[Result]:
     at once (ties: the shorter time): the replan target's budget. A wait fits it only with a route shorter than
     privacy-path (A* on double-loaded); options that cannot fit are not walked outside the meeting scenarios. In
     the meeting scenarios the departure bound keeps the (route, wait) of fewest encounters with no budget on time
-    (what ``timed`` may choose). The
-    bounds are per draw, so no policy that chooses one route and a moment can beat them; ``replan`` may also pause
-    or switch on the way, which is why they are a guide to the targets' reach, not a proof."""
-    from panav.live import LiveOptions, plan_options, with_waits
-    from panav.occupancy import bundle_rooms, typical_day
-    from panav.simulation import sim_world, simulate_segment
-    from panav.simulation.metrics import trip_cost
-    from panav.simulation.episode import robot_speed_m_s
-    from panav.simulation.runner import prediction_horizon_s, scenario_occupancy, warm_up_s
+    (what ``timed`` may choose). These bounds are per draw, so no policy that chooses one route and a moment can
+    beat them; ``replan`` may also pause or switch on the way, which is why they are a guide to the targets' reach,
+    not a proof.
+
+    The same grids also give the best *single* option per trip (:func:`_fixed_choice`): what a policy that knew
+    the distribution of the people exactly, but not the draw, could do. ``timed`` is such a policy; its target is
+    measured against this bound."""
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    from panav.live import LiveOptions
 
     live = LiveOptions()
-    out: list[Result] = []
-    timing: list[Result] = []
-    with tempfile.TemporaryDirectory() as tmp:
-        root = Path(tmp)
-        for a in ARCHETYPES:
-            bundle, eps = _floor(a, root)
-            world = sim_world(bundle, seed=0)
-            base = typical_day(bundle_rooms(bundle), seed=0)
-            for sc in SCENARIO_NAMES:
-                meeting = sc.startswith("meeting")
-                pp_enc, best_enc, best_time, pp_time, n_opts, dep_enc, dep_wait, dep_time, dep_opts = (
-                    [] for _ in range(9))
-                for ep in eps:
-                    plan = plan_options(bundle, ep.start, ep.goal, instruction=ep.instruction)
-                    t0, occ = scenario_occupancy(base, world, sc, ep, plan)
-                    horizon = prediction_horizon_s(plan, live)
-                    every = with_waits(plan.all, live.depart_within_s)
-                    dep_opts.append(len(every))
-                    reach_s = BOUND_TIME_X * plan.privacy.length_m / robot_speed_m_s  # privacy-path's budget, nominal
-                    # a meeting's departure bound needs them all; else only what could fit the budget (with slack
-                    # for the people in the way)
-                    options = every if meeting else [o for o in every if o.length_m / robot_speed_m_s + o.wait_s
-                                                     <= 1.1 * reach_s]
-                    for k in range(BOUND_RUNS):  # the bench's own draws: seed k
-                        trips = occ.trips(t0 - warm_up_s, t0 + horizon, seed=k)
-                        seated = occ.seated(t0, seed=k)
-                        costs = []
-                        for o in options:  # loop over a few routes (x waits), each a whole simulation
-                            run = simulate_segment(world, trips, seated, t0_s=t0 - warm_up_s, t_end_s=t0 + horizon,
-                                                   robot_path_xy=o.path_xy, depart_s=t0 + o.wait_s, seed=k)
-                            c = trip_cost(run, world, sigma_m=plan.sigma_m, cell_m=plan.cell_m, t_request_s=t0,
-                                          exclude=(ep.start, ep.goal))
-                            costs.append((o.origin == plan.privacy.origin and o.wait_s == 0, c.encounters,
-                                          c.travel_time_s, o.wait_s))
-                        ref = next(c for c in costs if c[0])
-                        fits = [c for c in costs if c[2] <= BOUND_TIME_X * ref[2] + 1e-9]
-                        top = min(fits, key=lambda c: (c[1], c[2]))
-                        pp_enc.append(ref[1])
-                        pp_time.append(ref[2])
-                        best_enc.append(top[1])
-                        best_time.append(top[2])
-                        n_opts.append(len(fits))
-                        if meeting:
-                            dep = min(costs, key=lambda c: (c[1], c[2]))
-                            dep_enc.append(dep[1])
-                            dep_wait.append(dep[3])
-                            dep_time.append(dep[2])
-                def mean(x) -> float:
-                    return float(np.mean(x))
+    with ProcessPoolExecutor(2, mp_context=mp.get_context("spawn")) as pool:
+        grids = dict(zip(ARCHETYPES, pool.map(_bound_grids, ARCHETYPES)))
 
-                r = _ratio(mean(best_enc), mean(pp_enc))
-                out.append(Result(33, f"dynamic {a} {sc}: best route and wait in hindsight within 1.25x travel time / "
-                                      "privacy-path encounters",
-                                  r if r is not None else 0.0, "x", "report (the replan target asks <= 0.50)", True,
-                                  details={"privacy_path_encounters": round(mean(pp_enc), 3),
-                                           "best_encounters": round(mean(best_enc), 3),
-                                           "time_ratio": _ratio(mean(best_time), mean(pp_time)),
-                                           "options_within_budget": round(mean(n_opts), 2),
-                                           "draws": len(pp_enc), "undefined": r is None}))
+    def rel(x: float, ref: float) -> str:
+        return "-" if ref <= 0 else f"{x / ref:.2f}"
+
+    route_rows: list[Result] = []
+    timing: list[Result] = []
+    for a in ARCHETYPES:
+        for sc in SCENARIO_NAMES:
+            meeting = sc.startswith("meeting")
+            cols = {k: [] for k in ("pp", "pp_t", "best", "best_t", "fits", "dep", "dep_w", "dep_t", "opts",
+                                    "fix_in", "fix_out", "dfix_in", "dfix_out", "dfix_w")}
+            for grid, ref in grids[a][sc]:
+                enc, secs = grid[:, :, 0], grid[:, :, 1]
+                fits = secs <= BOUND_TIME_X * secs[:, ref:ref + 1] + 1e-9
+                key = np.where(fits, enc * 1e6 + secs, np.inf)  # fewest encounters, then the shorter time
+                top = np.argmin(key, axis=1)
+                dep = np.argmin(enc * 1e6 + secs, axis=1)
+                rows = np.arange(len(grid))
+                cols["pp"] += list(enc[:, ref])
+                cols["pp_t"] += list(secs[:, ref])
+                cols["best"] += list(enc[rows, top])
+                cols["best_t"] += list(secs[rows, top])
+                cols["fits"] += list(fits.sum(axis=1))
+                cols["opts"].append(grid.shape[1])
+                fin, fout, _ = _fixed_choice(grid, ref, budget=True)
+                cols["fix_in"] += list(fin)
+                cols["fix_out"] += list(fout)
                 if meeting:
-                    m = _ratio(mean(dep_enc), mean(pp_enc))
-                    timing.append(Result(33, f"dynamic {a} {sc}: best route and departure in hindsight / "
-                                             "privacy-path encounters", m if m is not None else 0.0, "x",
-                                         "report (the timed target asks <= 0.70)", True,
-                                         details={"privacy_path_encounters": round(mean(pp_enc), 3),
-                                                  "best_encounters": round(mean(dep_enc), 3),
-                                                  "mean_wait_s": round(mean(dep_wait), 1),
-                                                  "time_ratio": _ratio(mean(dep_time), mean(pp_time)),
-                                                  "options": round(mean(dep_opts), 1),
-                                                  "draws": len(pp_enc), "undefined": m is None}))
-    cells = [(r.name.split(":")[0].removeprefix("dynamic "), r.details) for r in out]
+                    cols["dep"] += list(enc[rows, dep])
+                    cols["dep_w"] += list(grid[rows, dep, 2])
+                    cols["dep_t"] += list(secs[rows, dep])
+                    din, dout, dw = _fixed_choice(grid, ref, budget=False)
+                    cols["dfix_in"] += list(din)
+                    cols["dfix_out"] += list(dout)
+                    cols["dfix_w"] += list(dw)
+            m = {k: float(np.mean(v)) if v else 0.0 for k, v in cols.items()}
+            r = _ratio(m["best"], m["pp"])
+            route_rows.append(Result(
+                33, f"dynamic {a} {sc}: best route and wait in hindsight within 1.25x travel time / privacy-path "
+                    "encounters", r if r is not None else 0.0, "x", "report (the replan target asks <= 0.50)", True,
+                details={"privacy_path_encounters": round(m["pp"], 3), "best_encounters": round(m["best"], 3),
+                         "time_ratio": _ratio(m["best_t"], m["pp_t"]), "options_within_budget": round(m["fits"], 2),
+                         "fixed_in_sample_encounters": round(m["fix_in"], 3),
+                         "fixed_held_out_encounters": round(m["fix_out"], 3),
+                         "draws": len(cols["pp"]), "undefined": r is None}))
+            if meeting:
+                d = _ratio(m["dep"], m["pp"])
+                timing.append(Result(
+                    33, f"dynamic {a} {sc}: best route and departure in hindsight / privacy-path encounters",
+                    d if d is not None else 0.0, "x", "report (the timed target asks <= 0.70)", True,
+                    details={"privacy_path_encounters": round(m["pp"], 3), "best_encounters": round(m["dep"], 3),
+                             "mean_wait_s": round(m["dep_w"], 1), "time_ratio": _ratio(m["dep_t"], m["pp_t"]),
+                             "options": round(m["opts"], 1), "fixed_in_sample_encounters": round(m["dfix_in"], 3),
+                             "fixed_held_out_encounters": round(m["dfix_out"], 3),
+                             "fixed_held_out_mean_wait_s": round(m["dfix_w"], 1),
+                             "draws": len(cols["pp"]), "undefined": d is None}))
+
+    def fixed(d: dict, key: str) -> str:
+        return f"{d[key]:.3f} ({rel(d[key], d['privacy_path_encounters'])})"
+
     md = ["| floor, scenario | privacy-path | best in hindsight within the budget | ratio | its travel time | "
-          "options in budget |",
-          "|---|---|---|---|---|---|"]
-    md += [f"| {c} | {d['privacy_path_encounters']:.3f} | {d['best_encounters']:.3f} | "
-           f"{'-' if d['undefined'] else format(d['best_encounters'] / d['privacy_path_encounters'], '.2f')} | "
-           f"{d['time_ratio']:.2f}x | {d['options_within_budget']:.1f} |" for c, d in cells]
-    reach = sum(1 for r in out if not r.details["undefined"] and r.value <= 0.5)
-    some = sum(1 for r in out if not r.details["undefined"])
+          "options in budget | one option per trip, chosen on the draws | chosen on the other draws |",
+          "|---|---|---|---|---|---|---|---|"]
+    md += [f"| {r.name.split(':')[0].removeprefix('dynamic ')} | {r.details['privacy_path_encounters']:.3f} | "
+           f"{r.details['best_encounters']:.3f} | {'-' if r.details['undefined'] else format(r.value, '.2f')} | "
+           f"{r.details['time_ratio']:.2f}x | {r.details['options_within_budget']:.1f} | "
+           f"{fixed(r.details, 'fixed_in_sample_encounters')} | {fixed(r.details, 'fixed_held_out_encounters')} |"
+           for r in route_rows]
     tmd = ["| floor, scenario | privacy-path | best route and departure in hindsight | ratio | its mean wait | "
-           "its travel time |", "|---|---|---|---|---|---|"]
+           "its travel time | one option per trip, chosen on the draws | chosen on the other draws | its mean wait |",
+           "|---|---|---|---|---|---|---|---|---|"]
     tmd += [f"| {r.name.split(':')[0].removeprefix('dynamic ')} | {r.details['privacy_path_encounters']:.3f} | "
             f"{r.details['best_encounters']:.3f} | {'-' if r.details['undefined'] else format(r.value, '.2f')} | "
-            f"{r.details['mean_wait_s']:.0f} s | {r.details['time_ratio']:.2f}x |" for r in timing]
-    t_reach = sum(1 for r in timing if not r.details["undefined"] and r.value <= 0.7)
+            f"{r.details['mean_wait_s']:.0f} s | {r.details['time_ratio']:.2f}x | "
+            f"{fixed(r.details, 'fixed_in_sample_encounters')} | {fixed(r.details, 'fixed_held_out_encounters')} | "
+            f"{r.details['fixed_held_out_mean_wait_s']:.0f} s |" for r in timing]
+
+    def within(rows: list[Result], limit: float, key: str) -> int:
+        return sum(1 for r in rows if not r.details["undefined"]
+                   and r.details[key] <= limit * r.details["privacy_path_encounters"] + 1e-12)
+
+    some = sum(1 for r in route_rows if not r.details["undefined"])
     t_some = sum(1 for r in timing if not r.details["undefined"])
-    out.append(Result(33, "dynamic hindsight route bound", reach, "cells", f"report (of {some} with an encounter)",
-                      True, details={"table_md": "\n".join(md) + "\n", "cells_with_encounters": some,
-                                     "runs": BOUND_RUNS}))
+    out = route_rows + [Result(33, "dynamic hindsight route bound", within(route_rows, 0.5, "best_encounters"),
+                               "cells", f"report (of {some} with an encounter)", True,
+                               details={"table_md": "\n".join(md) + "\n", "cells_with_encounters": some,
+                                        "runs": BOUND_RUNS})]
     out += timing
-    out.append(Result(33, "dynamic hindsight departure bound", t_reach, "cells",
+    out.append(Result(33, "dynamic hindsight departure bound", within(timing, 0.7, "best_encounters"), "cells",
                       f"report (of {t_some} meeting cells with an encounter)", True,
                       details={"table_md": "\n".join(tmd) + "\n", "cells_with_encounters": t_some,
                                "runs": BOUND_RUNS, "waits_s": f"0-{live.depart_within_s:g} every 30"}))
+    for name, rows, limit, key, n in (
+            ("one route and moment per trip, chosen on the draws: cells within the replan target", route_rows, 0.5,
+             "fixed_in_sample_encounters", some),
+            ("one route and moment per trip, chosen on the other draws: cells within the replan target", route_rows,
+             0.5, "fixed_held_out_encounters", some),
+            ("one route and departure per trip, chosen on the draws: meeting cells within the timed target", timing,
+             0.7, "fixed_in_sample_encounters", t_some),
+            ("one route and departure per trip, chosen on the other draws: meeting cells within the timed target",
+             timing, 0.7, "fixed_held_out_encounters", t_some)):
+        out.append(Result(33, f"dynamic {name}", within(rows, limit, key), "cells",
+                          f"report (of {n} with an encounter)", True, details={"runs": BOUND_RUNS, "limit": limit}))
     return out
 
 

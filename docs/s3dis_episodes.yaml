@@ -1,6 +1,6 @@
 # The paper's episodes (Table I) on real S3DIS, for `panav evaluate --episodes docs/s3dis_episodes.yaml`.
 # The paper does not name its rooms: these pairs are far apart on the published room graphs
-# (shared/data/s3dis_topology) and have several candidate routes. `area` is a map folder, relative to
+# (panav's src/panav/data/s3dis_topology) and have several candidate routes. `area` is a map folder, relative to
 # this file: build them first (see the docs, "How to: reproduce Table II on S3DIS").
 episodes:
   - {area: ../maps/Area_3, start: office_1, goal: office_9, instruction: "send a classified file from the office to the HR office"}
