@@ -86,20 +86,37 @@ def _paired_md(res: dict) -> tuple[str, dict]:
     return "\n".join(lines) + "\n", count
 
 
+PREDICTOR = "rollout"  # what timed and replan expect at the request (SimOptions.predictor)
+
+
+def _dynamic_floor(archetype: str) -> tuple[dict, dict, float]:
+    """One archetype's ``panav simulate`` results, its speed figures and its walkable area [m2] (run in a worker:
+    the simulations hold the interpreter, so the floors go to processes, not threads)."""
+    from panav.simulation import SimEpisode, SimOptions, sim_world, simulate
+
+    with tempfile.TemporaryDirectory() as tmp:
+        b, eps = _floor(archetype, Path(tmp))
+        per = {archetype: [SimEpisode(e.start, e.goal, e.instruction) for e in eps]}
+        res = simulate({archetype: b}, per, SimOptions(runs=RUNS, seed=0, workers=1, scenarios=SCENARIO_NAMES,
+                                                        predictor=PREDICTOR))
+        return res, _speed({archetype: b}, per), float(sim_world(b).walkable.area)
+
+
 def bench_dynamic() -> list[Result]:
-    from panav.simulation import SimEpisode, SimOptions, results_markdown, simulate
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    from panav.simulation import results_markdown
 
     out: list[Result] = []
     t_all = time.perf_counter()
-    with tempfile.TemporaryDirectory() as tmp:
-        root = Path(tmp)
-        bundles, per = {}, {}
-        for a in ARCHETYPES:
-            b, eps = _floor(a, root)
-            bundles[a] = b
-            per[a] = [SimEpisode(e.start, e.goal, e.instruction) for e in eps]
-        res = simulate(bundles, per, SimOptions(runs=RUNS, seed=0, workers=2, scenarios=SCENARIO_NAMES))
-        speed = _speed(bundles, per)
+    with ProcessPoolExecutor(2, mp_context=mp.get_context("spawn")) as pool:
+        parts = list(pool.map(_dynamic_floor, ARCHETYPES))
+    res = {"options": parts[0][0]["options"], "buildings": {}, "table": []}
+    for r, _, _ in parts:  # each floor's runs are seeded as if simulated together
+        res["buildings"].update(r["buildings"])
+        res["table"] += r["table"]
+    speed = max(parts, key=lambda p: p[2])[1]  # the floor with the most walkable area
     rows = {(r["building"], r["scenario"], r["policy"]): r for r in res["table"]}
     for a in ARCHETYPES:
         for sc in SCENARIO_NAMES:
@@ -129,7 +146,9 @@ def bench_dynamic() -> list[Result]:
                 out.append(Result(33, f"dynamic {a} {sc}: timed / privacy-path encounters",
                                   m if m is not None else 0.0, "x", "<= 0.70",
                                   (m is None and tm["encounters"] == 0) or (m is not None and m <= 0.7),
-                                  details={"undefined": m is None, "paired_difference": _paired(res, a, sc, "timed")}))
+                                  details={"undefined": m is None, "paired_difference": _paired(res, a, sc, "timed"),
+                                           "rollout_choices": [e["scenarios"][sc].get("rollout", {}).get("chosen")
+                                                               for e in res["buildings"][a]["episodes"]]}))
     out.append(Result(33, "simulated 10 min with 60 walkers (largest floor)", speed["segment_s"], "s", "<= 10",
                       speed["segment_s"] <= 10.0, baseline="one 60 s segment of the same floor with no walker",
                       ratio=round(speed["segment_s"] / speed["baseline_s"], 2), details=speed))
@@ -292,14 +311,17 @@ def _fixed_choice(grid: np.ndarray, ref: int, *, budget: bool) -> tuple[np.ndarr
 
     Returns the in-sample encounters per draw, the held-out ones, and the held-out choice's wait [s] per draw.
     """
-    def pick(rows: np.ndarray) -> int:
-        enc, secs = rows[:, :, 0].mean(axis=0), rows[:, :, 1].mean(axis=0)
-        idx = np.flatnonzero(secs <= BOUND_TIME_X * secs[ref] + 1e-9) if budget else np.arange(len(enc))
-        return int(idx[np.lexsort((secs[idx], enc[idx]))[0]])
-
-    held = [pick(np.delete(grid, j, axis=0)) for j in range(grid.shape[0])]  # leave one draw out (a dozen)
+    held = [_fixed_pick(np.delete(grid, j, axis=0), ref, budget=budget) for j in range(grid.shape[0])]  # a dozen
     rows = np.arange(grid.shape[0])
-    return grid[:, pick(grid), 0], grid[rows, held, 0], grid[rows, held, 2]
+    return grid[:, _fixed_pick(grid, ref, budget=budget), 0], grid[rows, held, 0], grid[rows, held, 2]
+
+
+def _fixed_pick(grid: np.ndarray, ref: int, *, budget: bool) -> int:
+    """The column of ``grid`` (see :func:`_fixed_choice`) of fewest mean encounters, ties the shorter mean time;
+    with ``budget`` among those within :data:`BOUND_TIME_X` of column ``ref``'s mean time."""
+    enc, secs = grid[:, :, 0].mean(axis=0), grid[:, :, 1].mean(axis=0)
+    idx = np.flatnonzero(secs <= BOUND_TIME_X * secs[ref] + 1e-9) if budget else np.arange(len(enc))
+    return int(idx[np.lexsort((secs[idx], enc[idx]))[0]])
 
 
 BOUND_RUNS = 12  # draws of the people per episode and scenario for the hindsight bound (each simulates every option)
@@ -309,8 +331,9 @@ BOUND_TIME_X = 1.25  # the targets' travel-time budget, in privacy-path's travel
 def _bound_grids(archetype: str) -> dict:
     """One floor's hindsight grids: per scenario, per episode, every option walked among each draw's people.
 
-    Returns ``{scenario: [(grid, ref), ...]}``, one pair per episode: ``grid`` float64 (draws, options, 3) of
-    encounters, travel time [s] and wait [s]; ``ref`` the column of privacy-path leaving now. Run in a worker."""
+    Returns ``{scenario: [(grid, ref, labels), ...]}``, one per episode: ``grid`` float64 (draws, options, 3) of
+    encounters, travel time [s] and wait [s]; ``ref`` the column of privacy-path leaving now; ``labels`` each
+    option's route and wait. Run in a worker."""
     from panav.live import LiveOptions, plan_options, with_waits
     from panav.occupancy import bundle_rooms, typical_day
     from panav.simulation import sim_world, simulate_segment
@@ -347,7 +370,7 @@ def _bound_grids(archetype: str) -> dict:
                         c = trip_cost(run, world, sigma_m=plan.sigma_m, cell_m=plan.cell_m, t_request_s=t0,
                                       exclude=(ep.start, ep.goal))
                         grid[k, i] = (c.encounters, c.travel_time_s, o.wait_s)
-                out[sc].append((grid, ref))
+                out[sc].append((grid, ref, [f"{o.origin} +{o.wait_s:g} s" for o in options]))
     return out
 
 
@@ -388,7 +411,8 @@ def bench_dynamic_bound() -> list[Result]:
             meeting = sc.startswith("meeting")
             cols = {k: [] for k in ("pp", "pp_t", "best", "best_t", "fits", "dep", "dep_w", "dep_t", "opts",
                                     "fix_in", "fix_out", "dfix_in", "dfix_out", "dfix_w")}
-            for grid, ref in grids[a][sc]:
+            chosen = []
+            for grid, ref, labels in grids[a][sc]:
                 enc, secs = grid[:, :, 0], grid[:, :, 1]
                 fits = secs <= BOUND_TIME_X * secs[:, ref:ref + 1] + 1e-9
                 key = np.where(fits, enc * 1e6 + secs, np.inf)  # fewest encounters, then the shorter time
@@ -409,6 +433,7 @@ def bench_dynamic_bound() -> list[Result]:
                     cols["dep_w"] += list(grid[rows, dep, 2])
                     cols["dep_t"] += list(secs[rows, dep])
                     din, dout, dw = _fixed_choice(grid, ref, budget=False)
+                    chosen.append(labels[_fixed_pick(grid, ref, budget=False)])
                     cols["dfix_in"] += list(din)
                     cols["dfix_out"] += list(dout)
                     cols["dfix_w"] += list(dw)
@@ -431,7 +456,7 @@ def bench_dynamic_bound() -> list[Result]:
                              "mean_wait_s": round(m["dep_w"], 1), "time_ratio": _ratio(m["dep_t"], m["pp_t"]),
                              "options": round(m["opts"], 1), "fixed_in_sample_encounters": round(m["dfix_in"], 3),
                              "fixed_held_out_encounters": round(m["dfix_out"], 3),
-                             "fixed_held_out_mean_wait_s": round(m["dfix_w"], 1),
+                             "fixed_held_out_mean_wait_s": round(m["dfix_w"], 1), "fixed_choice": chosen,
                              "draws": len(cols["pp"]), "undefined": d is None}))
 
     def fixed(d: dict, key: str) -> str:

@@ -1,7 +1,8 @@
 """Run every benchmark, print a table and write benchmarks/results.json.
 
 Usage: ``make bench`` (or ``python benchmarks/run.py [name-filter] [--merge]``; ``--merge`` replaces the
-filtered benchmarks' entries in results.json, marked ``re-measured``).
+filtered benchmarks' entries in results.json, marked ``re-measured``). The filter matches part of a benchmark's
+name, or the whole name when it ends in ``$`` (``bench_dynamic$`` is not ``bench_dynamic_bound``).
 """
 from __future__ import annotations
 
@@ -32,7 +33,7 @@ def main(argv: list[str]) -> int:
     for mod_name in MODULES:
         mod = importlib.import_module(mod_name)
         for bench in mod.BENCHES:
-            if flt and flt not in bench.__name__:
+            if flt and (bench.__name__ != flt[:-1] if flt.endswith("$") else flt not in bench.__name__):
                 continue
             t = time.perf_counter()
             console.print(f"running {mod_name}.{bench.__name__} ...")

@@ -328,12 +328,17 @@ class Navigator:
     world, plan, predictor : optional, keyword-only
         A :class:`~panav.occupancy.SimWorld`, :class:`EpisodeOptions` and :class:`Predictor` made before for
         the same trip and request (else made here; a predictor is read only, navigators may share one).
+    first : (Option, float), optional, keyword-only
+        The choice at the request and its cost, made elsewhere (e.g. by walking every option among sampled
+        futures: :func:`panav.simulation.policies.rollout_choice`); the predictor then serves the choices on the
+        way only.
     """
 
     def __init__(self, bundle, start: str, goal: str, *, t_s: float, occupancy: Occupancy | None = None,
                  options: LiveOptions = LiveOptions(), instruction: str = "send a classified file",
                  world: SimWorld | None = None, plan: EpisodeOptions | None = None,
-                 predictor: Predictor | None = None, robot_frame: bool = False):
+                 predictor: Predictor | None = None, robot_frame: bool = False,
+                 first: tuple[Option, float] | None = None):
         self.frame = _robot_frame(bundle) if robot_frame else None
         self.world = world if world is not None else sim_world(bundle)
         self.plan = plan if plan is not None else plan_options(bundle, start, goal, instruction=instruction,
@@ -345,12 +350,15 @@ class Navigator:
             self.world, self.occupancy, t_s, horizon, exclude=(start, goal), speed_m_s=options.speed_m_s)
         self.seen = _Seen()
         self.held_s = 0.0  # [s] the robot has held on its way so far
-        costs = [(self.predictor.cost(o), i, o) for i, o in
-                 enumerate(with_waits(self.plan.all, options.depart_within_s))]
-        c, _, best = min(costs, key=lambda x: (x[0], x[1]))
-        static = next(x for x in costs if x[2].origin == "privacy-path" and x[2].wait_s == 0.0)
-        if c > static[0] - prefer_static_margin:  # the static privacy path unless the schedule clearly beats it
-            c, _, best = static
+        if first is not None:
+            best, c = first
+        else:
+            costs = [(self.predictor.cost(o), i, o) for i, o in
+                     enumerate(with_waits(self.plan.all, options.depart_within_s))]
+            c, _, best = min(costs, key=lambda x: (x[0], x[1]))
+            static = next(x for x in costs if x[2].origin == "privacy-path" and x[2].wait_s == 0.0)
+            if c > static[0] - prefer_static_margin:  # the static privacy path unless the schedule clearly beats it
+                c, _, best = static
         self.current = self.first = best
         self.decision = self.first_decision = self._out(Decision(best.path_xy.copy(), best.wait_s, best.origin, c,
                                                                  True))

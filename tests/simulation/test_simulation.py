@@ -332,6 +332,54 @@ def test_the_sampled_predictor_walks_futures_drawn_from_the_schedule(navigator_p
     assert np.isfinite(p.cost(Option(o.path_xy, o.length_m, 0.0, o.origin)))
 
 
+def test_the_rollout_chooser_walks_every_option_and_keeps_the_static_path_unless_clearly_beaten(navigator_parts,
+                                                                                                monkeypatch):
+    import panav.simulation.policies as P
+    from panav.live import prefer_static_margin, with_waits
+    from panav.occupancy import typical_day, bundle_rooms
+
+    b, world, plan = navigator_parts
+    occ = typical_day(bundle_rooms(b), seed=0).with_meeting(Meeting("conferenceRoom_1", clock("10:00"),
+                                                                     clock("10:55"), 12))
+    kw = dict(depart_within_s=30.0, exclude=("office_1", "WC_1"), futures=2, seed=5)
+    r = P.rollout_choice(world, occ, plan, clock("10:55"), 150.0, **kw)
+    keys = [f"{o.origin} +{o.wait_s:g} s" for o in with_waits(plan.all, 30.0)]
+    assert list(r.options) == keys  # every route, leaving now and after 30 s, walked
+    cost = {k: v["cost"] for k, v in r.options.items()}
+    least = min(keys, key=lambda k: cost[k])  # the first of the least
+    static = "privacy-path +0 s"
+    if cost[least] >= cost[static] - prefer_static_margin:  # not clearly better: the static path stands
+        assert r.to_dict()["chosen"] == static
+    assert r.cost == pytest.approx(cost[r.to_dict()["chosen"]], abs=1e-3) and r.cost <= cost[static] + 1e-3
+    # asked for no margin nor confidence, the least mean cost is chosen; the futures are the same draws (seeded)
+    monkeypatch.setattr(P, "prefer_static_margin", -1e-9)
+    monkeypatch.setattr(P, "rollout_se", 0.0)
+    again = P.rollout_choice(world, occ, plan, clock("10:55"), 150.0, **kw)
+    assert again.options == r.options
+    assert again.to_dict()["chosen"] == (least if cost[least] < cost[static] else static)
+    # asked for certainty no two futures give, the static path stands
+    monkeypatch.setattr(P, "rollout_se", 1e9)
+    assert P.rollout_choice(world, occ, plan, clock("10:55"), 150.0, **kw).to_dict()["chosen"] == static
+
+
+def test_simulate_with_the_rollout_predictor_leaves_as_the_rollouts_chose(small_mapdir, tmp_path, cli):
+    eps = tmp_path / "episodes.json"
+    eps.write_text(json.dumps({"episodes": [{"area": str(small_mapdir), "start": "office_1", "goal": "WC_1"}]}))
+    code, _, err = cli("simulate", "--episodes", eps, "--runs", "2", "--scenarios", "meeting", "--depart-within",
+                       "30", "--policies", "privacy-path,timed,replan", "--predictor", "rollout",
+                       "--rollout-futures", "1", "-o", tmp_path / "S")
+    assert code == 0, err
+    sc = json.loads((tmp_path / "S" / "results.json").read_text())["buildings"]["small"]["episodes"][0][
+        "scenarios"]["meeting"]
+    roll = sc["rollout"]
+    assert roll["futures"] == 1 and roll["chosen"] in roll["options"]
+    for r in sc["runs"]:  # timed leaves as the rollouts chose, and replan starts from it
+        assert f"{r['timed']['route']} +{r['timed']['chose_wait_s']:g} s" == roll["chosen"]
+        assert r["timed"]["expected_cost"] == pytest.approx(roll["cost"], abs=1e-3)
+    code, _, err = cli("simulate", "--episodes", eps, "--predictor", "crystal-ball", "-o", tmp_path / "T")
+    assert code == 2 and "use mean, sampled, rollout" in err
+
+
 def test_the_schedule_expects_a_meeting_s_walk_out_at_every_moment_of_it(navigator_parts):
     """A robot walking against a meeting's people as they leave meets about as many whenever it sets off within
     their walk-out: the expected walks are spread finely enough in time that none falls between two moments."""

@@ -36,7 +36,12 @@ def simulate(episodes: Path = typer.Option(..., "--episodes", help="Episodes fil
              workers: int = typer.Option(2, "--workers", help="Runs simulated in parallel (threads)."),
              predictor: str = typer.Option("mean", "--predictor",
                                            help="What timed and replan expect from the schedule: mean (its walks, "
-                                                "weighted) or sampled (12 futures drawn and walked in JuPedSim)."),
+                                                "weighted), sampled (12 futures drawn and walked in JuPedSim) or "
+                                                "rollout (their first choice: every route and wait walked by the "
+                                                "robot among --rollout-futures futures drawn; a minute per trip "
+                                                "and scenario)."),
+             rollout_futures: int = typer.Option(12, "--rollout-futures",
+                                                 help="With --predictor rollout: futures drawn per option."),
              executor: str = typer.Option("local", "--executor",
                                           help="Where the runs go: local (threads) or ray (panav[ray])."),
              ray_address: Optional[str] = typer.Option(None, "--ray-address",
@@ -62,7 +67,7 @@ def simulate(episodes: Path = typer.Option(..., "--episodes", help="Episodes fil
                       depart_within_s=duration_s(depart_within, "--depart-within"),
                       max_detour=max_detour, workers=workers, occupancy_file=str(occupancy) if occupancy else None,
                       plan_options=plan_options(vlm=vlm), executor=executor, ray_address=ray_address,
-                      predictor=predictor)
+                      predictor=predictor, rollout_futures=rollout_futures)
     opts.validate()
     eps, _ = load_episodes(episodes)
     check_output_dir(output, kind="simulation", force=force, what="-o", sources=[episodes, *{e.area for e in eps},

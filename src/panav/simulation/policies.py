@@ -5,7 +5,10 @@
   budget, the room types standing for the people), now.
 * ``timed``: the schedule only: :class:`panav.live.Navigator`'s choice at the request among
   every candidate route, the A* and the privacy path, each leaving now or after a wait of up to
-  ``depart_within`` (the expected cost, :func:`panav.live.objective`), then followed as chosen.
+  ``depart_within`` (the expected cost, :func:`panav.live.objective`), then followed as chosen. What it
+  expects is the schedule's weighted walks (``mean``), futures drawn from the schedule and walked by the
+  people alone (``sampled``), or each option itself walked by the robot among futures drawn from the schedule
+  (``rollout``: :func:`rollout_choice`).
 * ``replan``: the schedule and what the robot sees: the same first choice, then every
   :data:`control_s` on the way the people in sight within the sensor range are given to the
   navigator (:meth:`~panav.live.Navigator.observe`) and the route is chosen again from where the
@@ -15,9 +18,11 @@
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
-from ..live import Option, Predictor
+from ..live import EpisodeOptions, Option, Predictor, objective, prefer_static_margin, with_waits
 from ..occupancy.world import SimWorld
 from .episode import SimRun, robot_speed_m_s
 
@@ -82,3 +87,79 @@ def sampled_predictor(world: SimWorld, occupancy, t_request_s: float, horizon_s:
     return Predictor(world, t_request_s, times, np.concatenate(tracks, axis=1), np.concatenate(weights),
                      [(world.doors.get(world.rooms[i], np.zeros((0, 2))), counts[:, i]) for i in keep],
                      speed_m_s=robot_speed_m_s)
+
+
+rollout_futures = 12  # futures drawn from the schedule in which the rollout chooser walks every option
+rollout_se = 1.0  # another option replaces the static path only when better by this many standard errors
+rollout_seed_base = 2_000_000_000  # its draws: seed rollout_seed_base + 1000 x the run's seed + k, never a run's own
+#                                    (runs draw seed x 100_003 + k)
+
+
+@dataclass(frozen=True)
+class RolloutChoice:
+    """What :func:`rollout_choice` chose: the option, its mean cost (:func:`panav.live.objective`) over the
+    futures, and per option (``"ORIGIN +WAIT s"``) the mean encounters, exposure [person-s], travel time [s] and
+    cost."""
+
+    option: Option
+    cost: float
+    options: dict
+
+    def to_dict(self) -> dict:
+        return {"chosen": f"{self.option.origin} +{self.option.wait_s:g} s", "cost": round(self.cost, 4),
+                "options": self.options}
+
+
+def rollout_choice(world: SimWorld, occupancy, plan: EpisodeOptions, t_request_s: float, horizon_s: float, *,
+                   depart_within_s: float, exclude: tuple[str, ...] = (), futures: int = rollout_futures,
+                   seed: int = 0, warm_up_s: float = 90.0, workers: int = 1) -> RolloutChoice:
+    """Choose the route and the moment by walking each: every option (the candidates, A* and the privacy path,
+    each leaving now or after each wait up to ``depart_within_s`` [s]) is walked by the robot in JuPedSim among
+    the people of ``futures`` draws of the schedule (:meth:`~panav.occupancy.Occupancy.trips` with seeds of its
+    own, never the runs'), the people giving way to it and it waiting when blocked, and costed as the runs are
+    (:func:`panav.simulation.metrics.trip_cost`, :func:`panav.live.objective`). The static privacy path leaving
+    now stands unless another option is cheaper, future by future (the same people), by
+    :data:`panav.live.prefer_static_margin` on average and by more than :data:`rollout_se` standard errors of
+    that mean: encounters are rare, and a dozen futures are noisy. Of the options that are, the one of least mean
+    cost is chosen.
+
+    What the schedule alone can tell, at the price of futures x options simulations (about 0.2 s each on the
+    benchmark floors: a minute for 20 options and 12 futures on one core): the people's reactions to the robot
+    and their crowding at doors, which the weighted walks of :class:`panav.live.Predictor` leave out. ``workers``:
+    futures simulated at once (threads)."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from .episode import simulate_segment
+    from .metrics import trip_cost
+
+    t0 = float(t_request_s)
+    options = with_waits(plan.all, depart_within_s)
+
+    def walk(k: int) -> np.ndarray:  # one future: every option walked among its people
+        s = rollout_seed_base + 1000 * int(seed) + k
+        trips = occupancy.trips(t0 - warm_up_s, t0 + horizon_s, seed=s)
+        seated = occupancy.seated(t0, seed=s)
+        row = np.zeros((len(options), 3))
+        for i, o in enumerate(options):  # loop over the options (a few routes x waits), each a simulation
+            run = simulate_segment(world, trips, seated, t0_s=t0 - warm_up_s, t_end_s=t0 + horizon_s,
+                                   robot_path_xy=o.path_xy, depart_s=t0 + o.wait_s, seed=s)
+            c = trip_cost(run, world, sigma_m=plan.sigma_m, cell_m=plan.cell_m, t_request_s=t0, exclude=exclude)
+            row[i] = (c.encounters, c.exposure_person_s, c.travel_time_s)
+        return row
+
+    with ThreadPoolExecutor(max(1, workers)) as pool:
+        grid = np.stack(list(pool.map(walk, range(max(1, futures)))))  # (futures, options, 3)
+    mean = grid.mean(axis=0)
+    per = np.array([[objective(*x) for x in row] for row in grid])  # (futures, options): each future's costs
+    cost = per.mean(axis=0)
+    static = next(i for i, o in enumerate(options) if o.origin == plan.privacy.origin and o.wait_s == 0.0)
+    diff = per - per[:, static:static + 1]  # paired: the same people in each future
+    se = diff.std(axis=0, ddof=1) / np.sqrt(len(per)) if len(per) > 1 else np.zeros(len(options))
+    better = (diff.mean(axis=0) < -prefer_static_margin) & (diff.mean(axis=0) + rollout_se * se < 0)
+    better[static] = False
+    best = int(np.flatnonzero(better)[np.argmin(cost[better])]) if better.any() else static  # ties: the earlier
+    table = {f"{o.origin} +{o.wait_s:g} s": {"encounters": round(float(m[0]), 3),
+                                             "exposure_person_s": round(float(m[1]), 2),
+                                             "travel_time_s": round(float(m[2]), 1), "cost": round(float(c), 4)}
+             for o, m, c in zip(options, mean, cost)}
+    return RolloutChoice(options[best], float(cost[best]), table)

@@ -23,7 +23,7 @@ from .episode import simulate_segment
 from .metrics import trip_cost
 from ..live import EpisodeOptions, LiveOptions, Navigator, Predictor, plan_options, prediction_horizon_s, with_waits
 from ..occupancy.world import SimWorld, sim_world
-from .policies import POLICIES, choose, control_s, oracle_predictor, sampled_predictor
+from .policies import POLICIES, choose, control_s, oracle_predictor, rollout_choice, sampled_predictor
 
 #: name -> (time of day, what it adds): the benchmark's three moments of a typical day
 SCENARIOS = {"morning": ("09:20", None), "meeting": ("10:55", "meeting"), "lunch": ("12:05", None),
@@ -34,6 +34,7 @@ warm_up_s = 90.0  # [s] people walk this long before the request, so corridors a
 meeting_people = 10  # the "meeting letting out" scenario's head count
 meeting_ends_after_s = 15.0  # [s] after the request, that meeting ends: its people walk out as the robot sets off
 SELECTOR_PREFIX = "selector:"  #: a policy ``selector:NAME``: that panav plan selector's choice among the candidates
+PREDICTORS = ("mean", "sampled", "rollout")  #: what timed and replan expect (:class:`SimOptions`)
 METRICS = ("encounters", "exposure_person_s", "p_risk_dynamic", "travel_time_s", "wait_s")
 
 
@@ -59,7 +60,9 @@ class SimOptions:
     workers: int = 2
     occupancy_file: str | None = None
     plan_options: object = None  # PlanOptions for the ``selector:NAME`` policies (the VLM's settings); None: defaults
-    predictor: str = "mean"  # what timed and replan expect: mean (weighted walks) or sampled (futures drawn, walked)
+    predictor: str = "mean"  # what timed and replan expect: mean (weighted walks), sampled (futures drawn, walked)
+    #                          or rollout (their first choice: every option walked by the robot among futures drawn)
+    rollout_futures: int = 12  # futures of the rollout predictor
     executor: str = "local"  # local (threads) or ray (pip install 'panav[ray]'): where the runs go
     ray_address: str | None = None  # an existing Ray cluster (None: a local instance for this run)
 
@@ -77,8 +80,10 @@ class SimOptions:
         bad = [s for s in self.scenarios if s not in SCENARIOS]
         if bad:
             raise InputError(f"unknown scenario: {', '.join(bad)}", hint=f"use {', '.join(SCENARIOS)}")
-        if self.predictor not in ("sampled", "mean"):
-            raise InputError(f"unknown predictor '{self.predictor}'", hint="use sampled or mean")
+        if self.predictor not in PREDICTORS:
+            raise InputError(f"unknown predictor '{self.predictor}'", hint=f"use {', '.join(PREDICTORS)}")
+        if not 1 <= self.rollout_futures <= 1000:
+            raise InputError(f"--rollout-futures must be 1-1000, got {self.rollout_futures}")
         if self.executor not in ("local", "ray"):
             raise InputError(f"unknown executor '{self.executor}'", hint="use local or ray")
         if not 1 <= self.runs <= 10_000:
@@ -261,8 +266,16 @@ def _simulate(bundles: dict, episodes: dict, opts: SimOptions, *, progress=None,
                 else:
                     pred = Predictor.from_schedule(world, occ, t0, prediction_horizon_s(plan, live),
                                                    exclude=(ep.start, ep.goal))
+                first = None
+                if opts.predictor == "rollout" and any(p in ("timed", "replan") for p in opts.policies):
+                    roll = rollout_choice(world, occ, plan, t0, prediction_horizon_s(plan, live),
+                                          depart_within_s=live.depart_within_s, exclude=(ep.start, ep.goal),
+                                          futures=opts.rollout_futures, seed=opts.seed, warm_up_s=warm_up_s,
+                                          workers=opts.workers)
+                    first = (roll.option, roll.cost)
                 nav = Navigator(bundle, ep.start, ep.goal, t_s=t0, occupancy=occ, options=live, world=world,
-                                plan=plan, predictor=pred)  # the first choice, once: every run starts from it
+                                plan=plan, predictor=pred, first=first)  # the first choice, once: every run
+                #                                                            starts from it
                 picks = selector_picks(bundle, world, ep, opts, occ, t0) if any(
                     p.startswith(SELECTOR_PREFIX) for p in opts.policies) else {}
                 one = functools.partial(_run_seed, world, plan, occ, t0, opts.policies, live, (ep.start, ep.goal),
@@ -292,6 +305,8 @@ def _simulate(bundles: dict, episodes: dict, opts: SimOptions, *, progress=None,
                 e_out["scenarios"][sc] = {"time": hhmm(t0), "meetings_running": [m.to_dict() for m in
                                                                                    occ.meetings_at(t0)],
                                           "summary": summary, "runs": rows}
+                if first is not None:
+                    e_out["scenarios"][sc]["rollout"] = {**roll.to_dict(), "futures": opts.rollout_futures}
             b_out["episodes"].append(e_out)
         out["buildings"][name] = b_out
     out["table"] = table_rows(out)
