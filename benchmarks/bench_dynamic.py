@@ -86,7 +86,7 @@ def _paired_md(res: dict) -> tuple[str, dict]:
     return "\n".join(lines) + "\n", count
 
 
-PREDICTOR = "rollout"  # what timed and replan expect at the request (SimOptions.predictor)
+PREDICTOR = "mean"  # what timed and replan expect (SimOptions.predictor; the default of panav simulate)
 
 
 def _dynamic_floor(archetype: str) -> tuple[dict, dict, float]:
@@ -147,8 +147,9 @@ def bench_dynamic() -> list[Result]:
                                   m if m is not None else 0.0, "x", "<= 0.70",
                                   (m is None and tm["encounters"] == 0) or (m is not None and m <= 0.7),
                                   details={"undefined": m is None, "paired_difference": _paired(res, a, sc, "timed"),
-                                           "rollout_choices": [e["scenarios"][sc].get("rollout", {}).get("chosen")
-                                                               for e in res["buildings"][a]["episodes"]]}))
+                                           **({"rollout_choices": [e["scenarios"][sc]["rollout"]["chosen"]
+                                                                   for e in res["buildings"][a]["episodes"]]}
+                                              if PREDICTOR == "rollout" else {})}))
     out.append(Result(33, "simulated 10 min with 60 walkers (largest floor)", speed["segment_s"], "s", "<= 10",
                       speed["segment_s"] <= 10.0, baseline="one 60 s segment of the same floor with no walker",
                       ratio=round(speed["segment_s"] / speed["baseline_s"], 2), details=speed))
