@@ -341,10 +341,10 @@ def test_the_rollout_chooser_walks_every_option_and_keeps_the_static_path_unless
     b, world, plan = navigator_parts
     occ = typical_day(bundle_rooms(b), seed=0).with_meeting(Meeting("conferenceRoom_1", clock("10:00"),
                                                                      clock("10:55"), 12))
-    kw = dict(depart_within_s=30.0, exclude=("office_1", "WC_1"), futures=2, seed=5)
+    kw = dict(depart_within_s=0.0, exclude=("office_1", "WC_1"), futures=2, seed=5)  # (the waits: the CLI's test)
     r = P.rollout_choice(world, occ, plan, clock("10:55"), 150.0, **kw)
-    keys = [f"{o.origin} +{o.wait_s:g} s" for o in with_waits(plan.all, 30.0)]
-    assert list(r.options) == keys  # every route, leaving now and after 30 s, walked
+    keys = [f"{o.origin} +{o.wait_s:g} s" for o in with_waits(plan.all, 0.0)]
+    assert list(r.options) == keys and len(keys) == len(plan.all)  # every route walked
     cost = {k: v["cost"] for k, v in r.options.items()}
     least = min(keys, key=lambda k: cost[k])  # the first of the least
     static = "privacy-path +0 s"
