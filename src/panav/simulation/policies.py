@@ -91,8 +91,8 @@ def sampled_predictor(world: SimWorld, occupancy, t_request_s: float, horizon_s:
 
 rollout_futures = 12  # futures drawn from the schedule in which the rollout chooser walks every option
 rollout_se = 1.0  # another option replaces the static path only when better by this many standard errors
-rollout_seed_base = 2_000_000_000  # its draws: seed rollout_seed_base + 1000 x the run's seed + k, never a run's own
-#                                    (runs draw seed x 100_003 + k)
+rollout_seed_base = 2_000_000_000  # its draws: seed rollout_seed_base + 1000 x the simulation's seed + k, apart from
+#                                    the runs' (seed x 100_003 + k) for every seed below 20,000
 
 
 @dataclass(frozen=True)
@@ -126,7 +126,8 @@ def rollout_choice(world: SimWorld, occupancy, plan: EpisodeOptions, t_request_s
     What the schedule alone can tell, at the price of futures x options simulations (about 0.2 s each on the
     benchmark floors: a minute for 20 options and 12 futures on one core): the people's reactions to the robot
     and their crowding at doors, which the weighted walks of :class:`panav.live.Predictor` leave out. ``workers``:
-    futures simulated at once (threads)."""
+    futures simulated at once (threads; JuPedSim holds the interpreter, so they gain little: a caller with many
+    trips spreads them over processes, as ``bench_dynamic`` spreads its floors)."""
     from concurrent.futures import ThreadPoolExecutor
 
     from .episode import simulate_segment

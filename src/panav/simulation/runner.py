@@ -273,9 +273,9 @@ def _simulate(bundles: dict, episodes: dict, opts: SimOptions, *, progress=None,
                                           futures=opts.rollout_futures, seed=opts.seed, warm_up_s=warm_up_s,
                                           workers=opts.workers)
                     first = (roll.option, roll.cost)
+                # the first choice, once: every run starts from it
                 nav = Navigator(bundle, ep.start, ep.goal, t_s=t0, occupancy=occ, options=live, world=world,
-                                plan=plan, predictor=pred, first=first)  # the first choice, once: every run
-                #                                                            starts from it
+                                plan=plan, predictor=pred, first=first)
                 picks = selector_picks(bundle, world, ep, opts, occ, t0) if any(
                     p.startswith(SELECTOR_PREFIX) for p in opts.policies) else {}
                 one = functools.partial(_run_seed, world, plan, occ, t0, opts.policies, live, (ep.start, ep.goal),
