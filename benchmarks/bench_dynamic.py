@@ -337,9 +337,9 @@ def _bound_grids(archetype: str) -> dict:
     option's route and wait. Run in a worker."""
     from panav.live import LiveOptions, plan_options, with_waits
     from panav.occupancy import bundle_rooms, typical_day
-    from panav.simulation import sim_world, simulate_segment
+    from panav.simulation import sim_world
     from panav.simulation.episode import robot_speed_m_s
-    from panav.simulation.metrics import trip_cost
+    from panav.simulation.policies import walk_options
     from panav.simulation.runner import prediction_horizon_s, scenario_occupancy, warm_up_s
 
     live = LiveOptions()
@@ -361,17 +361,12 @@ def _bound_grids(archetype: str) -> dict:
                 options = every if sc.startswith("meeting") else [
                     o for o in every if o.length_m / robot_speed_m_s + o.wait_s <= 1.1 * reach_s]
                 ref = next(i for i, o in enumerate(options) if o.origin == plan.privacy.origin and o.wait_s == 0)
-                grid = np.zeros((BOUND_RUNS, len(options), 3))
-                for k in range(BOUND_RUNS):  # the bench's own draws: seed k
-                    trips = occ.trips(t0 - warm_up_s, t0 + horizon, seed=k)
-                    seated = occ.seated(t0, seed=k)
-                    for i, o in enumerate(options):  # loop over a few routes (x waits), each a whole simulation
-                        run = simulate_segment(world, trips, seated, t0_s=t0 - warm_up_s, t_end_s=t0 + horizon,
-                                               robot_path_xy=o.path_xy, depart_s=t0 + o.wait_s, seed=k)
-                        c = trip_cost(run, world, sigma_m=plan.sigma_m, cell_m=plan.cell_m, t_request_s=t0,
-                                      exclude=(ep.start, ep.goal))
-                        grid[k, i] = (c.encounters, c.travel_time_s, o.wait_s)
-                out[sc].append((grid, ref, [f"{o.origin} +{o.wait_s:g} s" for o in options]))
+                waits = np.array([o.wait_s for o in options])
+                grid = np.stack([  # the bench's own draws: seed k
+                    np.column_stack([w[:, 0], w[:, 2], waits]) for w in (
+                        walk_options(world, occ, plan, options, t0, horizon, seed=k, exclude=(ep.start, ep.goal),
+                                     warm_up_s=warm_up_s) for k in range(BOUND_RUNS))])
+                out[sc].append((grid, ref, [o.label for o in options]))
     return out
 
 

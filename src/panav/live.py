@@ -68,6 +68,11 @@ class Option:
     def waiting(self, wait_s: float) -> "Option":
         return Option(self.path_xy, self.length_m, float(wait_s), self.origin)
 
+    @property
+    def label(self) -> str:
+        """The route and the wait, e.g. ``privacy-path +30 s``."""
+        return f"{self.origin} +{self.wait_s:g} s"
+
 
 @dataclass
 class EpisodeOptions:

@@ -106,8 +106,28 @@ class RolloutChoice:
     options: dict
 
     def to_dict(self) -> dict:
-        return {"chosen": f"{self.option.origin} +{self.option.wait_s:g} s", "cost": round(self.cost, 4),
-                "options": self.options}
+        return {"chosen": self.option.label, "cost": round(self.cost, 4), "options": self.options}
+
+
+def walk_options(world: SimWorld, occupancy, plan: EpisodeOptions, options: list[Option], t_request_s: float,
+                 horizon_s: float, *, seed: int, exclude: tuple[str, ...] = (), warm_up_s: float = 90.0) -> np.ndarray:
+    """Every option walked by the robot in JuPedSim among one draw of the people (``occupancy``'s trips and seated
+    people of ``seed``, from ``warm_up_s`` [s] before the request to ``horizon_s`` [s] after it) and costed as the
+    runs are (:func:`panav.simulation.metrics.trip_cost`): float64 (options, 3) of encounters, exposure
+    [person-s] and travel time [s]."""
+    from .episode import simulate_segment
+    from .metrics import trip_cost
+
+    t0 = float(t_request_s)
+    trips = occupancy.trips(t0 - warm_up_s, t0 + horizon_s, seed=seed)
+    seated = occupancy.seated(t0, seed=seed)
+    row = np.zeros((len(options), 3))
+    for i, o in enumerate(options):  # loop over the options (a few routes x waits), each a simulation
+        run = simulate_segment(world, trips, seated, t0_s=t0 - warm_up_s, t_end_s=t0 + horizon_s,
+                               robot_path_xy=o.path_xy, depart_s=t0 + o.wait_s, seed=seed)
+        c = trip_cost(run, world, sigma_m=plan.sigma_m, cell_m=plan.cell_m, t_request_s=t0, exclude=exclude)
+        row[i] = (c.encounters, c.exposure_person_s, c.travel_time_s)
+    return row
 
 
 def rollout_choice(world: SimWorld, occupancy, plan: EpisodeOptions, t_request_s: float, horizon_s: float, *,
@@ -130,23 +150,11 @@ def rollout_choice(world: SimWorld, occupancy, plan: EpisodeOptions, t_request_s
     trips spreads them over processes, as ``bench_dynamic`` spreads its floors)."""
     from concurrent.futures import ThreadPoolExecutor
 
-    from .episode import simulate_segment
-    from .metrics import trip_cost
-
-    t0 = float(t_request_s)
     options = with_waits(plan.all, depart_within_s)
 
     def walk(k: int) -> np.ndarray:  # one future: every option walked among its people
-        s = rollout_seed_base + 1000 * int(seed) + k
-        trips = occupancy.trips(t0 - warm_up_s, t0 + horizon_s, seed=s)
-        seated = occupancy.seated(t0, seed=s)
-        row = np.zeros((len(options), 3))
-        for i, o in enumerate(options):  # loop over the options (a few routes x waits), each a simulation
-            run = simulate_segment(world, trips, seated, t0_s=t0 - warm_up_s, t_end_s=t0 + horizon_s,
-                                   robot_path_xy=o.path_xy, depart_s=t0 + o.wait_s, seed=s)
-            c = trip_cost(run, world, sigma_m=plan.sigma_m, cell_m=plan.cell_m, t_request_s=t0, exclude=exclude)
-            row[i] = (c.encounters, c.exposure_person_s, c.travel_time_s)
-        return row
+        return walk_options(world, occupancy, plan, options, t_request_s, horizon_s,
+                            seed=rollout_seed_base + 1000 * int(seed) + k, exclude=exclude, warm_up_s=warm_up_s)
 
     with ThreadPoolExecutor(max(1, workers)) as pool:
         grid = np.stack(list(pool.map(walk, range(max(1, futures)))))  # (futures, options, 3)
@@ -159,8 +167,8 @@ def rollout_choice(world: SimWorld, occupancy, plan: EpisodeOptions, t_request_s
     better = (diff.mean(axis=0) < -prefer_static_margin) & (diff.mean(axis=0) + rollout_se * se < 0)
     better[static] = False
     best = int(np.flatnonzero(better)[np.argmin(cost[better])]) if better.any() else static  # ties: the earlier
-    table = {f"{o.origin} +{o.wait_s:g} s": {"encounters": round(float(m[0]), 3),
-                                             "exposure_person_s": round(float(m[1]), 2),
-                                             "travel_time_s": round(float(m[2]), 1), "cost": round(float(c), 4)}
+    table = {o.label: {"encounters": round(float(m[0]), 3),
+                       "exposure_person_s": round(float(m[1]), 2), "travel_time_s": round(float(m[2]), 1),
+                       "cost": round(float(c), 4)}
              for o, m, c in zip(options, mean, cost)}
     return RolloutChoice(options[best], float(cost[best]), table)
