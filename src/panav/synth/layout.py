@@ -176,9 +176,12 @@ class Layout:
     def inside(self, xy: np.ndarray) -> np.ndarray:
         """Which points (N, 2) [m] lie in some region, voids included (bool (N,))."""
         xy = np.asarray(xy, np.float64).reshape(-1, 2)
+        box = np.array([(r.rect.x0, r.rect.x1, r.rect.y0, r.rect.y1) for r in self.regions], np.float64).reshape(-1, 4)
         out = np.zeros(len(xy), bool)
-        for r in self.regions:
-            out |= r.rect.contains(xy)
+        step = max(1, (1 << 20) // max(1, len(box)))  # points per chunk: about a million point-region pairs
+        for i in range(0, len(xy), step):
+            x, y = xy[i:i + step, :1], xy[i:i + step, 1:]
+            out[i:i + step] = ((x >= box[:, 0]) & (x <= box[:, 1]) & (y >= box[:, 2]) & (y <= box[:, 3])).any(1)
         return out
 
     def shifted(self, dx: float, dy: float) -> "Layout":
