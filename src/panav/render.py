@@ -55,12 +55,14 @@ def traversable_image(maps) -> np.ndarray:
 
 def lidar_free_space_image(free_space) -> np.ndarray:
     """A lidar map's inferred free space (:class:`~panav.maps.lidar.LidarFreeSpace`): walls black, furniture grey,
-    floor seen (or carved) dark green, floor inferred (spread, enclosed) light green, unknown white."""
+    the furniture's runs that part the rooms (its ``partitions``) orange, floor seen (or carved) dark green, floor
+    inferred (spread, enclosed) light green, unknown white."""
     fs = free_space
     img = np.full(fs.room_space.shape + (3,), 255, np.uint8)
     img[fs.room_space] = (190, 225, 190)
     img[fs.room_space & ~fs.traversable] = (150, 150, 150)
     img[fs.evidence & fs.traversable] = (70, 160, 70)
+    img[fs.partitions & ~fs.traversable] = (230, 130, 0)
     img[fs.walls] = (0, 0, 0)
     return img
 

@@ -422,3 +422,48 @@ def test_the_voxel_filter_is_read_from_the_map_and_a_coarse_one_closes_wider_gap
     assert wall_gap_m(_filtered_walls(0.1, keep)) == gap_m  # a 10 or 12 cm filter's map: the gaps it leaves
     coarse = wall_gap_m(_filtered_walls(0.2, keep))
     assert 0.2 <= coarse <= 0.3  # a 20 cm filter leaves wider ones
+
+
+def _office_with_a_framed_front():
+    """An office (4.4 x 3.4 m) beside a corridor (1.9 m wide) and a second room with a solid front. The office's front
+    is a frame seen at its foot only (10 cm, 1.5 m and 1.2 m either side of its 1 m doorway, 35 cm short of the side
+    walls: the real FAST-LIO office map's west office), too short to pass for a wall; in the office, a desk."""
+    res = 0.05
+    H, W = 132, 200
+    walls = np.zeros((H, W), bool)
+    walls[8:12, 8:192] = walls[120:124, 8:192] = True
+    walls[8:124, 8:12] = walls[8:124, 188:192] = True
+    walls[12:80, 100:104] = True  # between the office and the other room
+    walls[78:82, 104:188] = True  # the other room's front ...
+    walls[78:82, 130:150] = False  # ... with its door
+    frame = np.zeros((H, W), bool)
+    frame[79:81, 19:49] = frame[79:81, 69:93] = True
+    desk = np.zeros((H, W), bool)
+    desk[30:46, 40:72] = True
+    floor = np.zeros((H, W), bool)
+    floor[14:76, 14:98] = floor[14:76, 106:186] = floor[84:118, 14:186] = True
+    return res, Grid(res, (0.0, 0.0), (H, W)), walls, frame, desk, floor
+
+
+def test_a_front_held_as_a_short_low_frame_parts_the_office_from_its_corridor_for_the_rooms_only():
+    """The frame is furniture to the robot (it drives round it, the floor reaches the side walls through the gaps
+    at its ends), yet the rooms are cut along it: the office is a room of its own, not part of the corridor. A desk
+    and a shelf's foot 1 m before a wall (it would part an alcove off) are no partitions."""
+    from panav.maps import segment_free_space
+
+    res, grid, walls, frame, desk, floor = _office_with_a_framed_front()
+    shelf = np.zeros(walls.shape, bool)  # in the other room, a shelf's foot 1 m before its back wall: an alcove
+    shelf[32:34, 110:150] = True
+    low = frame | desk | shelf
+    fs = lidar_free_space(floor, walls | low, grid=grid, bands=_bands(walls, low=low, middle=desk))
+    assert not fs.walls[frame].any() and not fs.traversable[frame].any()  # furniture, not a wall
+    assert fs.partitions[frame].all()
+    assert not fs.partitions[desk].any() and not fs.partitions[shelf].any()
+    assert fs.traversable[79:81, 13:18].all()  # the gaps at the frame's ends stay open to the robot
+    with_frame = segment_free_space(fs.room_space & ~fs.partitions, grid=grid)
+    office, corridor = with_frame.labels[20, 20], with_frame.labels[100, 60]
+    assert office >= 0 and corridor >= 0 and office != corridor
+    assert with_frame.labels[20, 120] not in (office, corridor)
+    # without the partitions (the frame counted as floor, as any furniture) the office and the corridor are one
+    joined = segment_free_space(fs.room_space, grid=grid)
+    assert joined.labels[20, 20] == joined.labels[100, 60]

@@ -30,9 +30,13 @@ what such a map does hold, in four steps on the map's grid:
    or a wall); a deeper pocket (a shaft, a void the sensor never looked into) and what reaches the map's
    edge stay outside.
 
-The outcome has two masks: ``room_space`` (the enclosed floor with the furniture's footprints: what the
-room segmentation divides, so that a desk does not cut a room in two) and ``traversable`` (``room_space``
-without any obstacle: where the robot may drive).
+The outcome has three masks: ``room_space`` (the enclosed floor with the furniture's footprints: what the
+room segmentation divides, so that a desk does not cut a room in two), ``traversable`` (``room_space``
+without any obstacle: where the robot may drive) and ``partitions`` (the furniture that lines up into a thin
+straight run longer than a door, ``partition_min_m``: a glass front's frame or a low partition the wall rules of
+step 2 left as furniture; the segmentation divides ``room_space`` without them, so that a room whose front the
+map holds only as such a line is not joined to the corridor before it, while the robot's and the floor's masks
+stay as they are).
 
 Which model a cloud needs is told by :func:`cloud_kind`: a voxel-filtered lidar map has its points
 about 7 cm apart or more and floor returns on part of its floor only.
@@ -73,6 +77,11 @@ dash_count_min = 4  # ... when it holds this many dashes at least
 dash_thick_m = 0.3  # [m] ...
 dash_low_share = 0.6  # ... when this share of its returns' cells were seen at a wall's foot (low_band_m) ...
 dash_middle_share = 0.1  # ... and at most this share in middle_band_m (a glass front's frame has nothing above it)
+partition_min_m = 1.0  # [m] furniture in a straight run this long (a door's width) and at most dash_thick_m thick
+# parts the rooms: the segmentation divides room_space without it (the real FAST-LIO office map's west office,
+# whose front toward the corridor is a frame 1.5 m long either side of its doorway)
+partition_side_m = 1.35  # [m] ... with room space this far out on either side (the real map's corridor past the
+# west office's front is 1.45 m; an alcove before a wall is narrower)
 infill_min_m = 1.2  # [m] a straight line of dashes at least this long (longer than a door and its jambs) ...
 infill_thick_m = 0.25  # [m] ... at most this thick, joined to a wall across gaps narrower than a door (dash_gap_m) ...
 wall_line_min_m = 0.4  # [m] ... on the line of the building's walls: stretches of wall this long along an axis ...
@@ -117,6 +126,10 @@ class LidarFreeSpace:
         Cells seen free: floor returns, their spread, and the carved rays.
     carved : bool
         Whether the sensor's path carved free space.
+    partitions : ndarray of bool
+        Cells of ``room_space`` (furniture and the cell around it) in thin straight runs of furniture at least
+        :data:`partition_min_m` long (:func:`partition_lines`): the room segmentation divides ``room_space``
+        without them. Neither a wall nor floor: the robot's map keeps them as the furniture they are.
     """
 
     traversable: np.ndarray
@@ -124,6 +137,7 @@ class LidarFreeSpace:
     walls: np.ndarray
     evidence: np.ndarray
     carved: bool
+    partitions: np.ndarray
 
 
 def _disk(radius_cells: int) -> np.ndarray:
@@ -266,7 +280,12 @@ def lidar_free_space(floor_hit: np.ndarray, obstacle_hit: np.ndarray, *, grid: G
         inside &= ~deep[ulab]
     room_space = inside
     traversable = room_space & ~occ
-    return LidarFreeSpace(traversable, room_space, walls, spread, carved)
+    partitions = (partition_lines(room_space & furniture, res, theta, walls=walls, room_space=room_space,
+                                  low=ndimage.binary_dilation(bands.low, structure=_disk(1)),
+                                  middle=None if bands.middle is None else
+                                  ndimage.binary_dilation(bands.middle, structure=_disk(1)))
+                  & room_space if bands is not None else np.zeros_like(room_space))
+    return LidarFreeSpace(traversable, room_space, walls, spread, carved, partitions)
 
 
 def onto_grid(free_space: LidarFreeSpace, source: Grid, target: Grid) -> LidarFreeSpace | None:
@@ -293,7 +312,68 @@ def onto_grid(free_space: LidarFreeSpace, source: Grid, target: Grid) -> LidarFr
         return out
 
     return LidarFreeSpace(place(free_space.traversable), place(free_space.room_space), place(free_space.walls),
-                          place(free_space.evidence), free_space.carved)
+                          place(free_space.evidence), free_space.carved, place(free_space.partitions))
+
+
+def partition_lines(furniture: np.ndarray, res: float, theta: float, *, walls: np.ndarray, room_space: np.ndarray,
+                    low: np.ndarray, middle: np.ndarray | None = None) -> np.ndarray:
+    """The thin straight runs of the furniture (``furniture``, bool (H, W), cells ``res`` [m]) along the building's
+    two axes (``theta`` [rad] from +x, north up) that part rooms, with the cell around them (bool (H, W)): at least
+    :data:`partition_min_m` long and at most :data:`dash_thick_m` thick on average, seen at a wall's foot (``low``,
+    bool (H, W): :data:`low_band_m`) on at least :data:`dash_low_share` of their cells and, when ``middle`` (bool
+    (H, W): :data:`middle_band_m`) is given, in that band on at most :data:`dash_middle_share`, and with an end
+    within :data:`dash_gap_m` of the ``walls`` (bool (H, W)), and ``room_space`` (bool (H, W)) clear
+    for :data:`partition_side_m` straight out on either side of most of it. That is a glass front's frame or a low
+    partition too short for a wall (:func:`_dashed_walls`); a desk, a cabinet, a bookcase or a row of chairs is
+    thicker, shorter or seen above its foot, a table's edge is one side of an outline that is not thin across, a line that ends in the open on both sides parts nothing, and one that
+    stands before a wall (a bench, a shelf's foot) parts no more than an alcove off."""
+    grown = ndimage.binary_dilation(furniture, structure=np.ones((3, 3), bool))
+    out = np.zeros_like(furniture)
+    pieces, m = ndimage.label(furniture, structure=np.ones((3, 3), bool))
+    rr, cc = np.indices(furniture.shape)
+    for a in (theta, theta + np.pi / 2):
+        straight = ndimage.binary_opening(grown, structure=_line(a, partition_min_m / res))
+        lab, n, length, cells = _runs_along(straight, a)
+        if not n:
+            continue
+        furn = np.maximum(_per_run(lab, n, furniture), 1)
+        # each piece of furniture in the run thin across it too (a table's or a box's edge is part of its outline)
+        across = cc * np.cos(a + np.pi / 2) - rr * np.sin(a + np.pi / 2)
+        idx = np.arange(m + 1)
+        depth = np.asarray(ndimage.maximum(across, pieces, idx)) - np.asarray(ndimage.minimum(across, pieces, idx)) + 1
+        on = furniture & (lab > 0)
+        widest = np.zeros(n + 1)
+        np.maximum.at(widest, lab[on], depth[pieces[on]])
+        keep_thin = widest * res <= dash_thick_m + 2 * res
+        keep = ((length * res >= partition_min_m) & (cells / np.maximum(length, 1) * res <= dash_thick_m + 2 * res)
+                & keep_thin & (_per_run(lab, n, furniture & low) / furn >= dash_low_share))
+        if middle is not None:
+            keep &= _per_run(lab, n, furniture & middle) / furn <= dash_middle_share
+        reach = ndimage.grey_dilation(lab, footprint=_disk(round(dash_gap_m / res)))
+        ends = np.zeros(n + 1, bool)
+        ends[np.unique(reach[walls])] = True
+        keep &= ends
+        if keep[1:].any():  # room on both sides: the cells partition_side_m out across the line, all in room space
+            steps = int(round(partition_side_m / res))
+            du, dv = -np.sin(a + np.pi / 2), np.cos(a + np.pi / 2)  # (rows, cols) per cell across the line
+            for sign in (1, -1):
+                clear = room_space.copy()
+                for k in range(1, steps + 1):
+                    clear &= _shifted(room_space, int(round(sign * k * du)), int(round(sign * k * dv)))
+                keep &= _per_run(lab, n, furniture & clear) / furn >= 0.5
+        keep[0] = False
+        out |= keep[lab] & grown
+    return out
+
+
+def _shifted(mask: np.ndarray, dr: int, dc: int) -> np.ndarray:
+    """``out[r, c] = mask[r + dr, c + dc]`` (bool (H, W)), False beyond the edge."""
+    H, W = mask.shape
+    out = np.zeros_like(mask)
+    if abs(dr) < H and abs(dc) < W:
+        out[max(0, -dr):H - max(0, dr), max(0, -dc):W - max(0, dc)] = \
+            mask[max(0, dr):H - max(0, -dr), max(0, dc):W - max(0, -dc)]
+    return out
 
 
 def _runs_along(mask: np.ndarray, angle: float) -> tuple[np.ndarray, int, np.ndarray, np.ndarray]:
