@@ -330,7 +330,9 @@ def partition_lines(furniture: np.ndarray, res: float, theta: float, *, walls: n
     grown = ndimage.binary_dilation(furniture, structure=np.ones((3, 3), bool))
     out = np.zeros_like(furniture)
     pieces, m = ndimage.label(furniture, structure=np.ones((3, 3), bool))
-    rr, cc = np.indices(furniture.shape)
+    rr, cc = np.nonzero(furniture)  # the pieces' cells
+    of = pieces[rr, cc]
+    by_wall = ndimage.distance_transform_edt(~walls) * res <= dash_gap_m if walls.any() else np.zeros_like(walls)
     for a in (theta, theta + np.pi / 2):
         straight = ndimage.binary_opening(grown, structure=_line(a, partition_min_m / res))
         lab, n, length, cells = _runs_along(straight, a)
@@ -339,8 +341,10 @@ def partition_lines(furniture: np.ndarray, res: float, theta: float, *, walls: n
         furn = np.maximum(_per_run(lab, n, furniture), 1)
         # each piece of furniture in the run thin across it too (a table's or a box's edge is part of its outline)
         across = cc * np.cos(a + np.pi / 2) - rr * np.sin(a + np.pi / 2)
-        idx = np.arange(m + 1)
-        depth = np.asarray(ndimage.maximum(across, pieces, idx)) - np.asarray(ndimage.minimum(across, pieces, idx)) + 1
+        hi, lo = np.full(m + 1, -np.inf), np.full(m + 1, np.inf)
+        np.maximum.at(hi, of, across)
+        np.minimum.at(lo, of, across)
+        depth = hi - lo + 1
         on = furniture & (lab > 0)
         widest = np.zeros(n + 1)
         np.maximum.at(widest, lab[on], depth[pieces[on]])
@@ -349,10 +353,7 @@ def partition_lines(furniture: np.ndarray, res: float, theta: float, *, walls: n
                 & keep_thin & (_per_run(lab, n, furniture & low) / furn >= dash_low_share))
         if middle is not None:
             keep &= _per_run(lab, n, furniture & middle) / furn <= dash_middle_share
-        reach = ndimage.grey_dilation(lab, footprint=_disk(round(dash_gap_m / res)))
-        ends = np.zeros(n + 1, bool)
-        ends[np.unique(reach[walls])] = True
-        keep &= ends
+        keep &= _per_run(lab, n, by_wall) > 0  # (an end: a thin run along a wall is a wall's, not furniture)
         if keep[1:].any():  # room on both sides: the cells partition_side_m out across the line, all in room space
             steps = int(round(partition_side_m / res))
             du, dv = -np.sin(a + np.pi / 2), np.cos(a + np.pi / 2)  # (rows, cols) per cell across the line
@@ -382,11 +383,14 @@ def _runs_along(mask: np.ndarray, angle: float) -> tuple[np.ndarray, int, np.nda
     lab, n = ndimage.label(mask, structure=np.ones((3, 3), bool))
     if not n:
         return lab, 0, np.zeros(1), np.zeros(1)
-    rr, cc = np.indices(mask.shape)
+    rr, cc = np.nonzero(lab)  # the runs' cells only (a label's maximum over the whole grid sorts all of it)
+    of = lab[rr, cc]
     along = cc * np.cos(angle) - rr * np.sin(angle)
-    idx = np.arange(n + 1)
-    length = np.asarray(ndimage.maximum(along, lab, idx)) - np.asarray(ndimage.minimum(along, lab, idx)) + 1
-    return lab, n, length, np.bincount(lab.ravel(), minlength=n + 1)
+    hi, lo = np.zeros(n + 1), np.zeros(n + 1)  # label 0 (no run): length 1 (every caller leaves it out)
+    hi[1:], lo[1:] = -np.inf, np.inf
+    np.maximum.at(hi, of, along)
+    np.minimum.at(lo, of, along)
+    return lab, n, hi - lo + 1, np.bincount(lab.ravel(), minlength=n + 1)
 
 
 def _per_run(lab: np.ndarray, n: int, mask: np.ndarray) -> np.ndarray:
