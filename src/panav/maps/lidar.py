@@ -322,11 +322,12 @@ def partition_lines(furniture: np.ndarray, res: float, theta: float, *, walls: n
     :data:`partition_min_m` long and at most :data:`dash_thick_m` thick on average, seen at a wall's foot (``low``,
     bool (H, W): :data:`low_band_m`) on at least :data:`dash_low_share` of their cells and, when ``middle`` (bool
     (H, W): :data:`middle_band_m`) is given, in that band on at most :data:`dash_middle_share`, and with an end
-    within :data:`dash_gap_m` of the ``walls`` (bool (H, W)), and ``room_space`` (bool (H, W)) clear
-    for :data:`partition_side_m` straight out on either side of most of it. That is a glass front's frame or a low
-    partition too short for a wall (:func:`_dashed_walls`); a desk, a cabinet, a bookcase or a row of chairs is
-    thicker, shorter or seen above its foot, a table's edge is one side of an outline that is not thin across, a line that ends in the open on both sides parts nothing, and one that
-    stands before a wall (a bench, a shelf's foot) parts no more than an alcove off."""
+    within :data:`dash_gap_m` of the ``walls`` (bool (H, W)), every piece of it thin across, and ``room_space``
+    (bool (H, W)) clear for :data:`partition_side_m` straight out on either side of most of it. That is a glass
+    front's frame or a low partition too short for a wall (:func:`_dashed_walls`). A desk, a cabinet, a bookcase
+    or a row of chairs is thicker, shorter or seen above its foot; a table's edge is one side of an outline that is
+    not thin across; a line that ends in the open on both sides parts nothing; and one that stands before a wall
+    (a bench, a shelf's foot) parts no more than an alcove off."""
     grown = ndimage.binary_dilation(furniture, structure=np.ones((3, 3), bool))
     out = np.zeros_like(furniture)
     pieces, m = ndimage.label(furniture, structure=np.ones((3, 3), bool))
@@ -353,7 +354,7 @@ def partition_lines(furniture: np.ndarray, res: float, theta: float, *, walls: n
                 & keep_thin & (_per_run(lab, n, furniture & low) / furn >= dash_low_share))
         if middle is not None:
             keep &= _per_run(lab, n, furniture & middle) / furn <= dash_middle_share
-        keep &= _per_run(lab, n, by_wall) > 0  # (an end: a thin run along a wall is a wall's, not furniture)
+        keep &= _per_run(lab, n, by_wall) > 0  # a front starts at a wall
         if keep[1:].any():  # room on both sides: the cells partition_side_m out across the line, all in room space
             steps = int(round(partition_side_m / res))
             du, dv = -np.sin(a + np.pi / 2), np.cos(a + np.pi / 2)  # (rows, cols) per cell across the line
