@@ -339,7 +339,6 @@ def partition_lines(furniture: np.ndarray, res: float, theta: float, *, walls: n
         lab, n, length, cells = _runs_along(straight, a)
         if not n:
             continue
-        furn = np.maximum(_per_run(lab, n, furniture), 1)
         # each piece of furniture in the run thin across it too (a table's or a box's edge is part of its outline)
         across = cc * np.cos(a + np.pi / 2) - rr * np.sin(a + np.pi / 2)
         hi, lo = np.full(m + 1, -np.inf), np.full(m + 1, np.inf)
@@ -349,32 +348,21 @@ def partition_lines(furniture: np.ndarray, res: float, theta: float, *, walls: n
         on = furniture & (lab > 0)
         widest = np.zeros(n + 1)
         np.maximum.at(widest, lab[on], depth[pieces[on]])
-        keep_thin = widest * res <= dash_thick_m + 2 * res
-        keep = ((length * res >= partition_min_m) & (cells / np.maximum(length, 1) * res <= dash_thick_m + 2 * res)
-                & keep_thin & (_per_run(lab, n, furniture & low) / furn >= dash_low_share))
-        if middle is not None:
-            keep &= _per_run(lab, n, furniture & middle) / furn <= dash_middle_share
-        keep &= _per_run(lab, n, by_wall) > 0  # a front starts at a wall
+        keep = (_frame_like(lab, n, length, cells, furniture, low, middle, res, partition_min_m)
+                & (widest * res <= dash_thick_m + 2 * res)
+                & (_per_run(lab, n, by_wall) > 0))  # a front starts at a wall
         if keep[1:].any():  # room on both sides: the cells partition_side_m out across the line, all in room space
+            furn = np.maximum(_per_run(lab, n, furniture), 1)
             steps = int(round(partition_side_m / res))
             du, dv = -np.sin(a + np.pi / 2), np.cos(a + np.pi / 2)  # (rows, cols) per cell across the line
             for sign in (1, -1):
-                clear = room_space.copy()
-                for k in range(1, steps + 1):
-                    clear &= _shifted(room_space, int(round(sign * k * du)), int(round(sign * k * dv)))
+                t = np.arange(steps + 1)  # a one-sided line: erosion keeps the cells whose whole line is room
+                foot = np.zeros((2 * steps + 1, 2 * steps + 1), bool)
+                foot[np.round(steps + sign * t * du).astype(int), np.round(steps + sign * t * dv).astype(int)] = True
+                clear = ndimage.binary_erosion(room_space, structure=foot, border_value=0)
                 keep &= _per_run(lab, n, furniture & clear) / furn >= 0.5
         keep[0] = False
         out |= keep[lab] & grown
-    return out
-
-
-def _shifted(mask: np.ndarray, dr: int, dc: int) -> np.ndarray:
-    """``out[r, c] = mask[r + dr, c + dc]`` (bool (H, W)), False beyond the edge."""
-    H, W = mask.shape
-    out = np.zeros_like(mask)
-    if abs(dr) < H and abs(dc) < W:
-        out[max(0, -dr):H - max(0, dr), max(0, -dc):W - max(0, dc)] = \
-            mask[max(0, dr):H - max(0, -dr), max(0, dc):W - max(0, -dc)]
     return out
 
 
@@ -397,6 +385,21 @@ def _runs_along(mask: np.ndarray, angle: float) -> tuple[np.ndarray, int, np.nda
 def _per_run(lab: np.ndarray, n: int, mask: np.ndarray) -> np.ndarray:
     """The cells of ``mask`` (bool (H, W)) in each run 0..n of ``lab``."""
     return np.bincount(lab.ravel(), weights=mask.ravel(), minlength=n + 1)
+
+
+def _frame_like(lab: np.ndarray, n: int, length: np.ndarray, cells: np.ndarray, furniture: np.ndarray,
+                low: np.ndarray, middle: np.ndarray | None, res: float, min_m: float) -> np.ndarray:
+    """Which runs 0..n of ``lab`` (their ``length`` along the axis and ``cells``, from :func:`_runs_along`) look like
+    a glass front's frame (bool (n + 1,)): at least ``min_m`` [m] long, :data:`dash_thick_m` thick on average (a
+    cell's slack either side), holding furniture (``furniture``, bool (H, W)) seen at a wall's foot (``low``) on at
+    least :data:`dash_low_share` of its cells and, when ``middle`` is given, in that band on at most
+    :data:`dash_middle_share` (no chair's back, no desk)."""
+    furn = _per_run(lab, n, furniture)
+    keep = ((length * res >= min_m) & (cells / np.maximum(length, 1) * res <= dash_thick_m + 2 * res) & (furn > 0)
+            & (_per_run(lab, n, furniture & low) / np.maximum(furn, 1) >= dash_low_share))
+    if middle is not None:
+        keep &= _per_run(lab, n, furniture & middle) / np.maximum(furn, 1) <= dash_middle_share
+    return keep
 
 
 def _dashed_walls(furniture: np.ndarray, low: np.ndarray, res: float, theta: float,
@@ -428,13 +431,7 @@ def _dashed_walls(furniture: np.ndarray, low: np.ndarray, res: float, theta: flo
             lab, n, length, cells = _runs_along(straight, a)
             if not n:
                 continue
-            furn = _per_run(lab, n, furniture)
-            seen = _per_run(lab, n, furniture & low) / np.maximum(furn, 1)
-            keep = ((length * res >= dash_wall_min_m)
-                    & (cells / np.maximum(length, 1) * res <= dash_thick_m + 2 * res)
-                    & (furn > 0) & (seen >= dash_low_share))
-            if middle is not None:  # ... and nothing above it but its head: no chair's back, no desk
-                keep &= _per_run(lab, n, furniture & middle) / np.maximum(furn, 1) <= dash_middle_share
+            keep = _frame_like(lab, n, length, cells, furniture, low, middle, res, dash_wall_min_m)
             if wide:  # the dashes in each run: distinct pieces of furniture
                 on = furniture & (lab > 0)
                 pairs = np.unique(np.stack([lab[on], pieces[on]]), axis=1)

@@ -85,11 +85,6 @@ class Rect:
         dy = max(other.y0 - self.y1, self.y0 - other.y1, 0.0)
         return float(np.hypot(dx, dy))
 
-    def contains(self, xy: np.ndarray) -> np.ndarray:
-        """Which points (N, 2) [m] lie inside (bool (N,))."""
-        xy = np.asarray(xy)
-        return (xy[:, 0] >= self.x0) & (xy[:, 0] <= self.x1) & (xy[:, 1] >= self.y0) & (xy[:, 1] <= self.y1)
-
     def mirrored(self, axis: int, about: float) -> "Rect":
         if axis == 0:
             return Rect(2 * about - self.x1, 2 * about - self.x0, self.y0, self.y1)
