@@ -14,7 +14,9 @@ is simulated once more over a dark floor (1 % of the floor's returns kept: a rea
 then sees its ceiling far better than its floor. And once more through a 20 cm voxel filter (the issue's maps have
 10-20 cm between points; the others here 12 cm), and once more with half the rooms behind glass fronts (floor to
 ceiling beside the door; glass is specular: the map holds it as short dashes where the sensor passed square to it
-and sees the room through it, as the real FAST-LIO office map's meeting rooms), and the default map turned on its
+and sees the room through it, as the real FAST-LIO office map's meeting rooms), once more with half the rooms
+fronted by translucent screens beside the door (frosted glass, a slatted panel: up to 2.2 m, open above, returning
+a few of the rays at any angle), and the default map turned on its
 frame (20, -25 or 30 deg by seed: a SLAM map's frame is wherever the robot started), all reported, not targets.
 
 Targets: with default options every map builds (exit 0) with mean room IoU >= 0.85, rooms at IoU >= 0.5 >= 0.90,
@@ -48,6 +50,7 @@ DARK_FLOOR_KEEP = 0.01  # the dark-floor condition: this share of the floor's re
 WRONG_FLOOR_M = 0.15  # [m] a build whose floor is further than this from the building's is on the wrong floor
 COARSE_VOXEL_M = 0.2  # [m] the coarse-filter condition: the map's voxel filter (the others' is 12 cm)
 GLASS_SHARE = 0.5  # the glass-front condition: this share of the rooms glazed beside their doors (simulate's glass)
+SCREEN_SHARE = 0.5  # the screen condition: this share of the rooms fronted by a translucent screen (simulate's screens)
 TURN_DEG = {1: 20.0, 2: -25.0, 3: 30.0}  # [deg] the turned condition: each seed's map turned by this about z
 BASELINE_BAND_M = (0.1, 1.8)  # [m] the hand thresholds of a pcd2pgm-style projection
 BASELINE_FREE_M = 0.35  # [m]
@@ -180,6 +183,9 @@ def _one(args) -> list[dict]:
                                    plans=False) | {"deg": TURN_DEG[seed]}
         # the same sensor and walk, half the rooms behind glass fronts
         row["glass"] = _condition(simulate(b, sensor, seed=seed, glass=GLASS_SHARE), d / "glass.pcd", b.truth, seed)
+        # the same sensor and walk, half the rooms fronted by translucent screens (open above)
+        row["screens"] = _condition(simulate(b, sensor, seed=seed, screens=SCREEN_SHARE), d / "screens.pcd", b.truth,
+                                    seed)
         yaml_path = pcd2pgm(m.xyz.astype(np.float64), float(b.truth["floor_z"]), d / "pcd2pgm")
         try:
             row["baseline"] = _score(build_bundle(yaml_path, BuildOptions(rooms="auto", cache=False)), b.truth)
@@ -265,6 +271,7 @@ def bench_lidar_maps() -> list[Result]:
     c_iou = _mean(rows, "coarse", "iou")
     coarse_by_sensor = {s: round(_mean([r for r in rows if r["sensor"] == s], "coarse", "iou"), 3) for s in SENSORS}
     g_iou, r_iou = _mean(rows, "glass", "iou"), _mean(rows, "turned", "iou")
+    s_iou = _mean(rows, "screens", "iou")
     dense_plans = float(np.mean([r["dense_plans"] for r in rows]))
     # the table: per archetype and sensor, means over the seeds
     lines = ["| archetype | sensor | room IoU | at IoU >= 0.5 | door recall | hallway IoU | with trajectory (IoU, doors) "
@@ -312,6 +319,9 @@ def bench_lidar_maps() -> list[Result]:
                "report", all(r["glass"].get("exit") == 0 for r in rows), "the same walks with solid walls",
                round(g_iou / max(iou, 1e-9), 3),
                _condition_details(rows, "glass")),
+        Result(30, f"lidar map: translucent screens ({SCREEN_SHARE:.0%} of the rooms), mean room IoU", round(s_iou, 3),
+               "", "report", all(r["screens"].get("exit") == 0 for r in rows), "the same walks with solid walls",
+               round(s_iou / max(iou, 1e-9), 3), _condition_details(rows, "screens")),
         Result(30, "lidar map: turned on its frame (20, -25, 30 deg), mean room IoU", round(r_iou, 3), "", "report",
                all(r["turned"].get("exit") == 0 for r in rows), "the same maps along the grid",
                round(r_iou / max(iou, 1e-9), 3),

@@ -467,3 +467,42 @@ def test_a_front_held_as_a_short_low_frame_parts_the_office_from_its_corridor_fo
     # without the partitions (the frame counted as floor, as any furniture) the office and the corridor are one
     joined = segment_free_space(fs.room_space, grid=grid)
     assert joined.labels[20, 20] == joined.labels[100, 60]
+
+
+def _office_with_a_screen():
+    """The office and corridor of :func:`_office_with_a_framed_front`, the office's front a screen: 2.5 m of short
+    dashes (25 cm, 30 cm apart) from 40 cm off its west wall to a 1 m doorway, then 0.5 m of solid wall. The map holds it as
+    returns scattered at every height (a partition or a glass wall seen through: the real FAST-LIO map's partition
+    south of its west corridor), none at its foot."""
+    res, grid, walls, _, desk, floor = _office_with_a_framed_front()
+    walls[78:82, 90:100] = True
+    screen = np.zeros(walls.shape, bool)
+    for c in range(20, 70, 11):
+        screen[79:81, c:c + 5] = True
+    return res, grid, walls, screen, desk, floor
+
+
+def test_a_screen_of_tall_dashes_parts_the_office_from_its_corridor_and_a_row_of_bookcases_does_not():
+    """Dashes seen above a person's head in a line longer than a room's door part the rooms (their gaps closed:
+    each dash alone is clutter the segmentation would free); the same dashes seen only at a desk's height are
+    furniture, and so is a row of bookcases 0.35 m deep, seen as tall, standing 0.4 m off a wall."""
+    from panav.maps import segment_free_space
+
+    res, grid, walls, screen, desk, floor = _office_with_a_screen()
+    books = np.zeros(walls.shape, bool)  # in the other room: three bookcases 0.8 m wide, 0.4 m apart
+    for c in (112, 136, 160):
+        books[40:47, c:c + 16] = True
+    fs = lidar_free_space(floor, walls | screen | desk | books, grid=grid,
+                          bands=_bands(walls, upper_tall_middle=screen | books, middle=desk, low=books))
+    assert not fs.walls[screen].any() and not fs.walls[books].any()  # furniture to the robot
+    assert fs.partitions[screen].all() and fs.partitions[79:81, 20:69].all()  # the line, its gaps closed
+    assert not fs.partitions[books].any() and not fs.partitions[desk].any()
+    seg = segment_free_space(fs.room_space & ~fs.partitions, grid=grid, barriers=fs.partitions)
+    office, corridor = seg.labels[20, 20], seg.labels[100, 60]
+    assert office >= 0 and corridor >= 0 and office != corridor
+    assert seg.labels[20, 120] == seg.labels[60, 120]  # the bookcases part nothing
+    # the same dashes seen at a desk's height only: no screen, the office and the corridor are one
+    low = lidar_free_space(floor, walls | screen | desk, grid=grid, bands=_bands(walls, middle=screen | desk))
+    assert not low.partitions[screen].any()
+    joined = segment_free_space(low.room_space & ~low.partitions, grid=grid, barriers=low.partitions)
+    assert joined.labels[20, 20] == joined.labels[100, 60]

@@ -155,6 +155,22 @@ def test_any_ordinary_door_in_any_wall_gives_two_rooms_and_one_passage_at_it(doo
     assert abs(seg.passages[0].center_m[1] - door_y) < 0.35
 
 
+def test_a_barrier_of_short_pieces_parts_two_rooms_that_clutter_of_its_size_would_not():
+    """A lidar map's partition (a front's frame) is held as pieces no longer than a cabinet with cell-wide gaps
+    between them: step 1 frees such obstacles as clutter, so without ``barriers`` the two rooms are one; named as
+    barriers they part the rooms, with one door where the frame leaves its gap."""
+    free, g = floor(9.0, 5.0)
+    box(free, g, 0.3, 8.5, 0.5, 4.5)  # one 8.2 x 4 m hall ...
+    bar = np.zeros_like(free)
+    for y0 in (0.5, 1.55, 3.1):  # ... parted at x = 4.3-4.4 m by pieces of 1.0, 1.0 and 1.4 m with a 0.55 m door
+        box(bar, g, 4.3, 4.4, y0, min(y0 + 1.0 if y0 < 3 else 4.5, 4.5))
+    free &= ~bar
+    assert len(segment_free_space(free, grid=g).regions) == 1
+    seg = segment_free_space(free, grid=g, barriers=bar)
+    assert len(seg.regions) == 2 and len(seg.passages) == 1
+    assert abs(seg.passages[0].center_m[1] - 2.85) < 0.35
+
+
 def test_options_are_checked_and_an_empty_map_is_an_error():
     free, g = two_rooms(0.9)
     with pytest.raises(InputError, match="--door-width-max"):

@@ -90,6 +90,36 @@ def test_a_glass_front_is_seen_through_and_held_as_a_few_returns_where_the_senso
         simulate(small_building, "vlp16", glass=-0.1)
 
 
+def test_a_screen_is_held_as_returns_scattered_at_every_height_up_to_its_top_and_nothing_above(small_building):
+    """A translucent partition beside a room's door (open above it) returns a few of the rays at any angle: the
+    map holds fewer points than the solid wall there, at every height from its foot to its top, none above (a
+    Livox Mid-360, whose field reaches the ceiling)."""
+    from panav.errors import InputError
+    from panav.synth.conditions import _glass_span
+    from panav.synth.lidar import glass_rooms, screen_height_m, screen_seed_salt
+
+    rooms = glass_rooms(small_building, 1.0, seed=1 + screen_seed_salt)
+    solid = simulate(small_building, "mid360", seed=1)
+    screened = simulate(small_building, "mid360", seed=1, screens=1.0)
+    fz = float(small_building.truth["floor_z"])
+
+    def on(xyz, low, high):
+        m = np.zeros(len(xyz), bool)
+        for room in rooms:
+            m |= _glass_span(xyz.astype(np.float64), small_building.truth, room, 0.3, low_m=low, high_m=high)[0]
+        return m
+
+    wall, screen = on(solid.xyz, 0.05, screen_height_m), on(screened.xyz, 0.05, screen_height_m)
+    assert wall.sum() > 200 and 0.15 * wall.sum() < screen.sum() < 0.7 * wall.sum()
+    h = screened.xyz[screen, 2] - fz
+    assert np.histogram(h, bins=[0.05, 0.55, 1.3, screen_height_m])[0].min() >= 3  # its foot, a desk's height, above
+    top = small_building.truth["ceiling_height_m"] - 0.4  # under the beams
+    assert on(solid.xyz, screen_height_m + 0.15, top).sum() > 50
+    assert not on(screened.xyz, screen_height_m + 0.15, top).any()
+    with pytest.raises(InputError, match="screen_return"):
+        simulate(small_building, "vlp16", screens=0.5, screen_return=2.0)
+
+
 def test_a_lidar_map_and_its_trajectory_are_written_as_fast_lio_users_have_them(vlp, tmp_path):
     from panav.ingest.pcd import read_pcd
 

@@ -120,11 +120,12 @@ def auto_rooms(scene: Scene, *, map_options: dict | None = None, segment_options
     if progress:
         progress("segment rooms", 0, 1)
     if maps.lidar is not None:  # a lidar map: the room space its walls enclose, furniture included but for its
-        # thin straight runs (a front's frame: panav.maps.lidar.partition_lines); no lintel is seen by a sensor
-        # under door height, so openings are told from doors by their width alone
+        # thin straight runs that part spaces (a front's frame, a screen: panav.maps.lidar.partition_lines), never
+        # freed as clutter; no lintel is seen by a sensor under door height, so openings are told from doors by their
+        # width alone
         try:
             seg = segment_free_space(maps.lidar.room_space & ~maps.lidar.partitions, grid=maps.grid,
-                                     **(segment_options or {}))
+                                     barriers=maps.lidar.partitions, **(segment_options or {}))
         except EmptyDataError as exc:
             raise _not_found(f"{exc.message} in the lidar map's enclosed floor", exc.hint, maps) from exc
         return _finish(scene, whole, maps, seg, None, tolerance_m)

@@ -33,10 +33,11 @@ what such a map does hold, in four steps on the map's grid:
 The outcome has three masks: ``room_space`` (the enclosed floor with the furniture's footprints: what the
 room segmentation divides, so that a desk does not cut a room in two), ``traversable`` (``room_space``
 without any obstacle: where the robot may drive) and ``partitions`` (the furniture that lines up into a thin
-straight run longer than a door, ``partition_min_m``: a glass front's frame or a low partition the wall rules of
-step 2 left as furniture; the segmentation divides ``room_space`` without them, so that a room whose front the
-map holds only as such a line is not joined to the corridor before it, while the robot's and the floor's masks
-stay as they are).
+straight run that parts two spaces, which the wall rules of step 2 left as furniture: a glass front's frame seen
+at its foot, longer than a door, ``partition_min_m``, or a screen of dashes seen above a person's head, longer than
+a room's door and its jambs, ``screen_min_m``; the segmentation divides ``room_space`` without them and never takes
+them for clutter, so that a room whose front the map holds only as such a line is not joined to the corridor
+before it, while the robot's and the floor's masks stay as they are).
 
 Which model a cloud needs is told by :func:`cloud_kind`: a voxel-filtered lidar map has its points
 about 7 cm apart or more and floor returns on part of its floor only.
@@ -80,6 +81,10 @@ dash_middle_share = 0.1  # ... and at most this share in middle_band_m (a glass 
 partition_min_m = 1.0  # [m] furniture in a straight run this long (a door's width) and at most dash_thick_m thick
 # parts the rooms: the segmentation divides room_space without it (the real FAST-LIO office map's west office,
 # whose front toward the corridor is a frame 1.5 m long either side of its doorway)
+screen_min_m = 2.5  # [m] a line of dashes this long (the real FAST-LIO map's partition south of its west corridor:
+# 4.5 m of returns scattered from 0.6 to 2.3 m, none at the ceiling the walls reach) ...
+screen_thick_m = 0.3  # [m] ... this thick on average, the cell round it included (a bookcase, 0.35 m deep, is 0.45) ...
+screen_tall_share = 0.5  # ... seen in tall_band_m on this share of its cells (a desk or a chair never is) parts rooms
 partition_side_m = 1.35  # [m] ... with room space this far out on either side (the real map's corridor past the
 # west office's front is 1.45 m; an alcove before a wall is narrower)
 infill_min_m = 1.2  # [m] a straight line of dashes at least this long (longer than a door and its jambs) ...
@@ -127,9 +132,10 @@ class LidarFreeSpace:
     carved : bool
         Whether the sensor's path carved free space.
     partitions : ndarray of bool
-        Cells of ``room_space`` (furniture and the cell around it) in thin straight runs of furniture at least
-        :data:`partition_min_m` long (:func:`partition_lines`): the room segmentation divides ``room_space``
-        without them. Neither a wall nor floor: the robot's map keeps them as the furniture they are.
+        Cells of ``room_space`` (furniture and the cell around it, a screen's gaps between its dashes) in thin
+        straight runs of furniture that part two spaces (:func:`partition_lines`): the room segmentation divides
+        ``room_space`` without them (``segment_free_space(barriers=...)``). Neither a wall nor floor: the robot's
+        map keeps them as the furniture they are.
     """
 
     traversable: np.ndarray
@@ -283,7 +289,8 @@ def lidar_free_space(floor_hit: np.ndarray, obstacle_hit: np.ndarray, *, grid: G
     partitions = (partition_lines(room_space & furniture, res, theta, walls=walls, room_space=room_space,
                                   low=ndimage.binary_dilation(bands.low, structure=_disk(1)),
                                   middle=None if bands.middle is None else
-                                  ndimage.binary_dilation(bands.middle, structure=_disk(1)))
+                                  ndimage.binary_dilation(bands.middle, structure=_disk(1)),
+                                  tall=ndimage.binary_dilation(bands.tall, structure=_disk(1)))
                   & room_space if bands is not None else np.zeros_like(room_space))
     return LidarFreeSpace(traversable, room_space, walls, spread, carved, partitions)
 
@@ -316,18 +323,26 @@ def onto_grid(free_space: LidarFreeSpace, source: Grid, target: Grid) -> LidarFr
 
 
 def partition_lines(furniture: np.ndarray, res: float, theta: float, *, walls: np.ndarray, room_space: np.ndarray,
-                    low: np.ndarray, middle: np.ndarray | None = None) -> np.ndarray:
+                    low: np.ndarray, middle: np.ndarray | None = None, tall: np.ndarray | None = None) -> np.ndarray:
     """The thin straight runs of the furniture (``furniture``, bool (H, W), cells ``res`` [m]) along the building's
-    two axes (``theta`` [rad] from +x, north up) that part rooms, with the cell around them (bool (H, W)): at least
-    :data:`partition_min_m` long and at most :data:`dash_thick_m` thick on average, seen at a wall's foot (``low``,
-    bool (H, W): :data:`low_band_m`) on at least :data:`dash_low_share` of their cells and, when ``middle`` (bool
-    (H, W): :data:`middle_band_m`) is given, in that band on at most :data:`dash_middle_share`, and with an end
-    within :data:`dash_gap_m` of the ``walls`` (bool (H, W)), every piece of it thin across, and ``room_space``
-    (bool (H, W)) clear for :data:`partition_side_m` straight out on either side of most of it. That is a glass
-    front's frame or a low partition too short for a wall (:func:`_dashed_walls`). A desk, a cabinet, a bookcase
-    or a row of chairs is thicker, shorter or seen above its foot; a table's edge is one side of an outline that is
-    not thin across; a line that ends in the open on both sides parts nothing; and one that stands before a wall
-    (a bench, a shelf's foot) parts no more than an alcove off."""
+    two axes (``theta`` [rad] from +x, north up) that part rooms, with the cell around them (bool (H, W)). Two kinds:
+
+    - **a frame**: at least :data:`partition_min_m` long and at most :data:`dash_thick_m` thick on average, seen at
+      a wall's foot (``low``, bool (H, W): :data:`low_band_m`) on at least :data:`dash_low_share` of its cells and,
+      when ``middle`` (bool (H, W): :data:`middle_band_m`) is given, in that band on at most
+      :data:`dash_middle_share`: a glass front's frame or a low partition too short for a wall
+      (:func:`_dashed_walls`);
+    - **a screen**, when ``tall`` (bool (H, W): :data:`tall_band_m`) is given: dashes in a line across gaps up to
+      :data:`dash_gap_m` (the gaps closed), at least :data:`screen_min_m` long and :data:`screen_thick_m` thick on
+      average, seen above a person's head on at least :data:`screen_tall_share` of their cells: a partition wall or
+      a glass wall the map holds only as scattered returns at every height.
+
+    Either kind has an end within :data:`dash_gap_m` of the ``walls`` (bool (H, W)), every piece of it thin across
+    (:data:`dash_thick_m`), and ``room_space`` (bool (H, W)) clear for :data:`partition_side_m` straight out on
+    either side of most of it. A desk, a cabinet or a row of chairs is thicker, shorter or never seen tall; a
+    bookcase is thicker than a screen; a table's edge is one side of an outline that is not thin across; a line
+    that ends in the open on both sides parts nothing; and one that stands before a wall (a bench, a shelf's foot)
+    parts no more than an alcove off."""
     grown = ndimage.binary_dilation(furniture, structure=np.ones((3, 3), bool))
     out = np.zeros_like(furniture)
     pieces, m = ndimage.label(furniture, structure=np.ones((3, 3), bool))
@@ -335,35 +350,53 @@ def partition_lines(furniture: np.ndarray, res: float, theta: float, *, walls: n
     of = pieces[rr, cc]
     by_wall = ndimage.distance_transform_edt(~walls) * res <= dash_gap_m if walls.any() else np.zeros_like(walls)
     for a in (theta, theta + np.pi / 2):
-        straight = ndimage.binary_opening(grown, structure=_line(a, partition_min_m / res))
-        lab, n, length, cells = _runs_along(straight, a)
-        if not n:
-            continue
-        # each piece of furniture in the run thin across it too (a table's or a box's edge is part of its outline)
+        # each piece of furniture thin across the axis too (a table's or a box's edge is part of its outline)
         across = cc * np.cos(a + np.pi / 2) - rr * np.sin(a + np.pi / 2)
         hi, lo = np.full(m + 1, -np.inf), np.full(m + 1, np.inf)
         np.maximum.at(hi, of, across)
         np.minimum.at(lo, of, across)
-        depth = hi - lo + 1
-        on = furniture & (lab > 0)
-        widest = np.zeros(n + 1)
-        np.maximum.at(widest, lab[on], depth[pieces[on]])
-        keep = (_frame_like(lab, n, length, cells, furniture, low, middle, res, partition_min_m)
-                & (widest * res <= dash_thick_m + 2 * res)
-                & (_per_run(lab, n, by_wall) > 0))  # a front starts at a wall
-        if keep[1:].any():  # room on both sides: the cells partition_side_m out across the line, all in room space
-            furn = np.maximum(_per_run(lab, n, furniture), 1)
-            steps = int(round(partition_side_m / res))
-            du, dv = -np.sin(a + np.pi / 2), np.cos(a + np.pi / 2)  # (rows, cols) per cell across the line
-            for sign in (1, -1):
-                t = np.arange(steps + 1)  # a one-sided line: erosion keeps the cells whose whole line is room
-                foot = np.zeros((2 * steps + 1, 2 * steps + 1), bool)
-                foot[np.round(steps + sign * t * du).astype(int), np.round(steps + sign * t * dv).astype(int)] = True
-                clear = ndimage.binary_erosion(room_space, structure=foot, border_value=0)
-                keep &= _per_run(lab, n, furniture & clear) / furn >= 0.5
-        keep[0] = False
-        out |= keep[lab] & grown
+        depth = hi - lo + 1  # [cells] per piece
+        kinds = [("frame", grown)]
+        if tall is not None:  # a screen's dashes joined across the gaps narrower than a door
+            kinds.append(("screen",
+                          ndimage.binary_closing(grown, structure=_line(a, dash_gap_m / res), border_value=0) | grown))
+        for kind, line in kinds:
+            min_m = partition_min_m if kind == "frame" else screen_min_m
+            lab, n, length, cells = _runs_along(ndimage.binary_opening(line, structure=_line(a, min_m / res)), a)
+            if not n:
+                continue
+            on = furniture & (lab > 0)
+            widest = np.zeros(n + 1)
+            np.maximum.at(widest, lab[on], depth[pieces[on]])
+            if kind == "frame":
+                keep = _frame_like(lab, n, length, cells, furniture, low, middle, res, min_m)
+            else:
+                furn = _per_run(lab, n, furniture)
+                keep = ((length * res >= min_m) & (cells / np.maximum(length, 1) * res <= screen_thick_m)
+                        & (_per_run(lab, n, furniture & tall) / np.maximum(furn, 1) >= screen_tall_share))
+            keep &= (widest * res <= dash_thick_m + 2 * res) & (_per_run(lab, n, by_wall) > 0)  # it starts at a wall
+            if keep[1:].any():
+                keep &= _room_either_side(lab, n, a, furniture, room_space, res)
+            keep[0] = False
+            out |= keep[lab] & line
     return out
+
+
+def _room_either_side(lab: np.ndarray, n: int, angle: float, furniture: np.ndarray, room_space: np.ndarray,
+                      res: float) -> np.ndarray:
+    """Which runs 0..n of ``lab`` (along ``angle`` [rad]) have ``room_space`` (bool (H, W)) clear for
+    :data:`partition_side_m` straight out on both sides of at least half their furniture's cells (bool (n + 1,))."""
+    furn = np.maximum(_per_run(lab, n, furniture), 1)
+    steps = int(round(partition_side_m / res))
+    du, dv = -np.sin(angle + np.pi / 2), np.cos(angle + np.pi / 2)  # (rows, cols) per cell across the line
+    ok = np.ones(n + 1, bool)
+    t = np.arange(steps + 1)
+    for sign in (1, -1):  # a one-sided line: erosion keeps the cells whose whole line is room
+        foot = np.zeros((2 * steps + 1, 2 * steps + 1), bool)
+        foot[np.round(steps + sign * t * du).astype(int), np.round(steps + sign * t * dv).astype(int)] = True
+        clear = ndimage.binary_erosion(room_space, structure=foot, border_value=0)
+        ok &= _per_run(lab, n, furniture & clear) / furn >= 0.5
+    return ok
 
 
 def _runs_along(mask: np.ndarray, angle: float) -> tuple[np.ndarray, int, np.ndarray, np.ndarray]:

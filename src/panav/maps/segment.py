@@ -244,10 +244,12 @@ def _extent_cells(lab: np.ndarray, n: int) -> np.ndarray:
     return np.maximum(box[:, 1] - box[:, 0], box[:, 3] - box[:, 2]) + 1
 
 
-def _clean(free: np.ndarray, res: float, longest_m: float) -> np.ndarray:
+def _clean(free: np.ndarray, res: float, longest_m: float, barriers: np.ndarray | None = None) -> np.ndarray:
     cell_m2 = res * res
     obst, n = ndimage.label(~free)
     border = np.unique(np.concatenate([obst[0], obst[-1], obst[:, 0], obst[:, -1]]))
+    if barriers is not None and barriers.any():  # obstacles that hold a barrier's cells are never clutter
+        border = np.union1d(border, obst[barriers & ~free])
     _, _, _, box = _kernels.room_stats((obst - 1).astype(np.int32), n)
     rows, cols = box[:, 1] - box[:, 0] + 1, box[:, 3] - box[:, 2] + 1
     long_side = np.concatenate([[0], np.maximum(rows, cols)])  # [cells] per obstacle 0..n
@@ -1000,7 +1002,7 @@ def segment_free_space(traversable: np.ndarray, *, grid: Grid, resolution_m: flo
                        hall_width_max_m: float = hall_width_max_default,
                        hall_elongation: float = hall_elongation_default,
                        overhead: np.ndarray | None = None, unobserved: np.ndarray | None = None,
-                       wall_gaps: bool = False) -> Segmentation:
+                       wall_gaps: bool = False, barriers: np.ndarray | None = None) -> Segmentation:
     """Split the free space of a traversability map into rooms and corridor segments.
 
     Parameters
@@ -1028,6 +1030,10 @@ def segment_free_space(traversable: np.ndarray, *, grid: Grid, resolution_m: flo
         Also split off the rooms that open onto a region through the gap a thin wall leaves
         (cubicles, rooms open to a corridor; :func:`_close_wall_gaps`): for a robot's 2-D map,
         where no lintel tells a wide doorway from an alcove.
+    barriers : ndarray of bool, shape (H, W), optional, keyword-only
+        Blocked cells that part rooms whatever their size (a lidar map's partitions,
+        :attr:`panav.maps.lidar.LidarFreeSpace.partitions`): the obstacles holding them are never
+        taken for clutter (step 1 frees obstacles no longer than a cabinet).
 
     Returns
     -------
@@ -1048,8 +1054,8 @@ def segment_free_space(traversable: np.ndarray, *, grid: Grid, resolution_m: flo
         lab, n = ndimage.label(np.asarray(unobserved, bool) & ~trav)
         fill = np.concatenate([[False], _extent_cells(lab, n) <= int(np.ceil(unseen_fill_m / grid.resolution))])
         trav = trav | fill[lab]
-    free = _clean(_downsample(trav, k), res,
-                  furniture_max_m if overhead is not None else cabinet_max_m)
+    free = _clean(_downsample(trav, k), res, furniture_max_m if overhead is not None else cabinet_max_m,
+                  None if barriers is None else _downsample_any(np.asarray(barriers, bool), k))
     depth = (ndimage.distance_transform_edt(free) * res).astype(np.float32)
     levels = np.arange(door_width_min / 2, door_width_max_m / 2 + 1e-9, level_step)
     markers = _seeds(depth, levels, cell)

@@ -4,8 +4,9 @@ Amanatides and Woo's traversal: from the ray's origin, step to whichever voxel b
 until an occupied voxel or the range. The return is the point where the ray enters that voxel, with the axis of the
 face it entered (its normal) and the cosine of the angle of incidence on it. The voxels are uint8: :data:`SOLID`
 stops every ray; :data:`GLASS` is specular: it returns a given share of the rays that meet it within a cone about
-its normal (each crossing of a pane is one seeded draw, a hash of the ray's index: the same map whatever the
-threads) and lets every other ray through.
+its normal and lets every other ray through; :data:`SCREEN` is translucent (frosted glass, a slatted or perforated
+panel): it returns a given share of the rays that meet it at any angle. Each crossing of a pane or a screen is one
+seeded draw, a hash of the ray's index: the same map whatever the threads.
 """
 from __future__ import annotations
 
@@ -17,6 +18,7 @@ from numba import njit, prange
 
 SOLID = 1  # a voxel of a wall, a floor or furniture
 GLASS = 2  # a voxel of a glass pane
+SCREEN = 3  # a voxel of a translucent screen
 
 
 @njit(cache=True, nogil=True)
@@ -30,10 +32,10 @@ def _unit(n, k):
 
 
 @njit(cache=True, nogil=True)
-def _ray(occ, lo, size, ox, oy, oz, dx, dy, dz, max_range, glass_p, glass_cos, ray_id):
-    """(t [m], face axis) of the first voxel along the ray that returns it, or (inf, -1): a :data:`SOLID` one, or a
+def _ray(occ, lo, size, ox, oy, oz, dx, dy, dz, max_range, glass_p, glass_cos, screen_p, ray_id):
+    """(t [m], face axis) of the first voxel along the ray that returns it, or (inf, -1): a :data:`SOLID` one, a
     pane of :data:`GLASS` met with a cosine of incidence >= ``glass_cos`` where the ray's draw (``ray_id`` and the
-    count of panes crossed) falls under ``glass_p``."""
+    count of panes crossed) falls under ``glass_p``, or a :data:`SCREEN` where the draw falls under ``screen_p``."""
     nx, ny, nz = occ.shape
     fx, fy, fz = (ox - lo[0]) / size, (oy - lo[1]) / size, (oz - lo[2]) / size
     i, j, k = int(math.floor(fx)), int(math.floor(fy)), int(math.floor(fz))
@@ -74,11 +76,15 @@ def _ray(occ, lo, size, ox, oy, oz, dx, dy, dz, max_range, glass_p, glass_cos, r
         v = occ[i, j, k]
         if v == SOLID:
             return t, axis
-        if v == GLASS:
-            if not in_glass:  # entering a pane: one draw
+        if v == GLASS or v == SCREEN:
+            if not in_glass:  # entering a pane or a screen: one draw
                 in_glass = True
-                cos_i = abs(dx) if axis == 0 else abs(dy) if axis == 1 else abs(dz)
-                if cos_i >= glass_cos and _unit(ray_id, panes) < glass_p:
+                if v == SCREEN:
+                    hit = _unit(ray_id, panes) < screen_p
+                else:
+                    cos_i = abs(dx) if axis == 0 else abs(dy) if axis == 1 else abs(dz)
+                    hit = cos_i >= glass_cos and _unit(ray_id, panes) < glass_p
+                if hit:
                     return t, axis
                 panes += 1
         else:
@@ -87,11 +93,11 @@ def _ray(occ, lo, size, ox, oy, oz, dx, dy, dz, max_range, glass_p, glass_cos, r
 
 
 @njit(cache=True, parallel=True)
-def cast(occ, lo, size, poses, dirs, spin, max_range, glass_p, glass_cos, salt):
+def cast(occ, lo, size, poses, dirs, spin, max_range, glass_p, glass_cos, screen_p, salt):
     """Every beam ``dirs`` (float64 (B, 3), unit) from every pose (float64 (P, 3) [m]), turned about z by the pose's
-    ``spin`` [rad], through ``occ`` (uint8 (X, Y, Z): 0 empty, :data:`SOLID`, :data:`GLASS`; corner ``lo`` [m],
-    ``size`` [m] voxels); a pane returns ``glass_p`` of the rays within ``glass_cos`` of its normal (draws seeded by
-    ``salt``): (points float64 (P*B, 3)
+    ``spin`` [rad], through ``occ`` (uint8 (X, Y, Z): 0 empty, :data:`SOLID`, :data:`GLASS`, :data:`SCREEN`; corner
+    ``lo`` [m], ``size`` [m] voxels); a pane returns ``glass_p`` of the rays within ``glass_cos`` of its normal, a
+    screen ``screen_p`` of every ray (draws seeded by ``salt``): (points float64 (P*B, 3)
     [m], NaN for no return; face axis int8; cosine of incidence)."""
     P, B = poses.shape[0], dirs.shape[0]
     pts = np.full((P * B, 3), np.nan)
@@ -105,7 +111,7 @@ def cast(occ, lo, size, poses, dirs, spin, max_range, glass_p, glass_cos, salt):
             dz = dirs[b, 2]
             n = p * B + b
             t, axis = _ray(occ, lo, size, poses[p, 0], poses[p, 1], poses[p, 2], dx, dy, dz, max_range, glass_p,
-                           glass_cos, n + salt * P * B)
+                           glass_cos, screen_p, n + salt * P * B)
             if axis >= 0:
                 pts[n, 0] = poses[p, 0] + t * dx
                 pts[n, 1] = poses[p, 1] + t * dy

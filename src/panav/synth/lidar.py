@@ -6,8 +6,9 @@ shortest walk over the floor, :func:`trajectory`); at every :data:`pose_step_m` 
 the voxels (compiled 3-D DDA, first returns only) out to the sensor's range. Each return gets range noise and an
 intensity from its angle of incidence. The map is what SLAM keeps: the returns merged in one frame and thinned by a
 voxel filter (``map_voxel_m``, one point per voxel, as the map's downsampling does), optionally cropped under the
-ceiling. Conditions of real maps: a dark floor (``floor_keep``) and glass fronts (``glass``: specular panes that
-return only the rays square to them and let the others through). The sensors (:data:`SENSORS`): a 16-beam spinning lidar (Velodyne VLP-16, +-15 deg), a 64-beam one
+ceiling. Conditions of real maps: a dark floor (``floor_keep``), glass fronts (``glass``: specular panes that
+return only the rays square to them and let the others through) and partition screens (``screens``: translucent,
+open above, returning a few of the rays at any angle). The sensors (:data:`SENSORS`): a 16-beam spinning lidar (Velodyne VLP-16, +-15 deg), a 64-beam one
 (Ouster OS1-64, +-22.5 deg) and the Livox Mid-360's field (-7 to 52 deg). Seeded: the same arguments give the same
 map.
 
@@ -89,21 +90,26 @@ class LidarMap:
         return Path(path)
 
 
-def _voxels(xyz: np.ndarray, glass: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """The voxels of points ``xyz`` [m] (uint8 (X, Y, Z): 0 empty, ``SOLID``, ``GLASS`` where every point of the voxel
-    is a pane's, bool (N,) ``glass``) and the grid's corner [m]."""
-    from ._lidar_kernels import GLASS, SOLID
+def _voxels(xyz: np.ndarray, kind: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The voxels of points ``xyz`` [m] (uint8 (X, Y, Z): 0 empty, ``SOLID``, or ``GLASS`` / ``SCREEN`` where every
+    point of the voxel is of that kind, uint8 (N,) ``kind``: 0 solid, ``GLASS``, ``SCREEN``, :data:`_NO_VOXEL` for a
+    point that makes none) and the grid's corner [m]."""
+    from ._lidar_kernels import SOLID
 
     lo = column_min(xyz) - 2 * voxel_m
     ijk = np.floor((xyz - lo) / voxel_m).astype(np.int64)
     shape = tuple(int(v) + 3 for v in column_max(ijk))
     occ = np.zeros(shape, np.uint8)
-    if glass is not None:
-        g = ijk[glass]
-        occ[g[:, 0], g[:, 1], g[:, 2]] = GLASS
-        ijk = ijk[~glass]
+    if kind is not None:
+        for k in np.unique(kind[(kind > 0) & (kind != _NO_VOXEL)]).tolist():
+            g = ijk[kind == k]
+            occ[g[:, 0], g[:, 1], g[:, 2]] = k
+        ijk = ijk[kind == 0]
     occ[ijk[:, 0], ijk[:, 1], ijk[:, 2]] = SOLID
     return occ, lo
+
+
+_NO_VOXEL = 255  # a point of the building the rays never meet (a wall taken away above a screen)
 
 
 walk_cell_m = 0.1  # [m] the grid the walk is planned on
@@ -207,6 +213,11 @@ def trajectory(building, *, dense: np.ndarray | None = None) -> np.ndarray:
 glass_low_m = 0.02  # [m] a glass partition runs from this above the floor (a flush frame) to the ceiling
 glass_return_default = 0.5  # share of the rays meeting a pane within glass_cone_deg of its normal that it returns
 glass_cone_deg = 5.0  # [deg] glass is specular: it returns only rays this near its normal, every other passes
+screen_height_m = 2.2  # [m] a partition screen's top above the floor: the wall above it is open (the real FAST-LIO
+                       # office map's partition has returns up to 2.3 m, its walls up to 3 m)
+screen_low_m = 0.02  # [m] its foot
+screen_return_default = 0.005  # share of the rays meeting a translucent screen, at any angle, that it returns
+screen_seed_salt = 7919  # the screened rooms are drawn with the seed plus this (apart from the glazed ones)
 
 
 def glass_rooms(building, share: float, *, seed: int = 0) -> list[str]:
@@ -220,28 +231,39 @@ def glass_rooms(building, share: float, *, seed: int = 0) -> list[str]:
     return sorted(fronts[i] for i in rng.choice(len(fronts), k, replace=False)) if k else []
 
 
-def _walk(building, height_m: float, glass: list[str] | tuple[str, ...] = ()):
+def _walk(building, height_m: float, glass: list[str] | tuple[str, ...] = (),
+          screens: list[str] | tuple[str, ...] = ()):
     """What every simulated sensor needs: the building's dense points (float64 (N, 3) [m]), the sensor's poses along
     :func:`trajectory` at ``height_m`` above the floor (float64 (P, 3) [m]), and the voxels rays are cast through
     (the door walls of the rooms ``glass`` glazed beside their doors, as :func:`panav.synth.conditions.glass_wall`
-    does, from :data:`glass_low_m` above the floor to as far under the ceiling)."""
+    does, from :data:`glass_low_m` above the floor to as far under the ceiling; those of the rooms ``screens`` a
+    translucent screen beside their doors from as low up to :data:`screen_height_m`, open above)."""
+    from ._lidar_kernels import GLASS, SCREEN
     from .conditions import _glass_span, glass_margin_m
 
     dense = np.concatenate([r.points for r in building.scene().rooms]).astype(np.float64)
     xy = trajectory(building, dense=dense)
     poses = np.column_stack([xy, np.full(len(xy), float(building.truth["floor_z"]) + height_m)])
-    pane = np.zeros(len(dense), bool)
+    kind = np.zeros(len(dense), np.uint8)
+    ceiling = float(building.truth["ceiling_height_m"]) - glass_low_m
     for room in glass:  # loop over glazed rooms (a few)
-        pane |= _glass_span(dense, building.truth, room, glass_margin_m, low_m=glass_low_m,
-                            high_m=float(building.truth["ceiling_height_m"]) - glass_low_m)[0]
-    occ, lo = _voxels(dense, pane)
+        kind[_glass_span(dense, building.truth, room, glass_margin_m, low_m=glass_low_m, high_m=ceiling)[0]] = GLASS
+    for room in screens:  # loop over screened rooms (a few): the screen, and the wall taken away above it
+        kind[_glass_span(dense, building.truth, room, glass_margin_m, low_m=screen_height_m,
+                         high_m=ceiling)[0]] = _NO_VOXEL
+        kind[_glass_span(dense, building.truth, room, glass_margin_m, low_m=glass_low_m,
+                         high_m=screen_low_m)[0]] = _NO_VOXEL
+        kind[_glass_span(dense, building.truth, room, glass_margin_m, low_m=screen_low_m,
+                         high_m=screen_height_m)[0]] = SCREEN
+    occ, lo = _voxels(dense, kind)
     return dense, poses, occ, lo
 
 
 def simulate(building, sensor: str | Sensor = "vlp16", *, mount_m: float | None = None,
              map_voxel_m: float = map_voxel_default_m, ceiling_crop_m: float | None = None,
              max_range_m: float | None = None, noise_m: float | None = None, floor_keep: float = 1.0,
-             glass: float = 0.0, glass_return: float = glass_return_default, seed: int = 0) -> LidarMap:
+             glass: float = 0.0, glass_return: float = glass_return_default, screens: float = 0.0,
+             screen_return: float = screen_return_default, seed: int = 0) -> LidarMap:
     """The lidar SLAM map of ``building`` (a :class:`~panav.synth.building.SynthBuilding`) seen by ``sensor``.
 
     Parameters
@@ -265,19 +287,31 @@ def simulate(building, sensor: str | Sensor = "vlp16", *, mount_m: float | None 
         office map's meeting rooms). 0 glazes none.
     glass_return : float, keyword-only
         Share of the rays square to a pane that it returns.
+    screens : float, keyword-only
+        Share of the rooms whose door wall is a partition screen beside the door (:func:`glass_rooms`, drawn apart
+        from the glazed ones; a room drawn for both is glazed), from the floor up to :data:`screen_height_m`, open
+        above. A screen is translucent (frosted glass, a slatted or perforated panel): it returns ``screen_return``
+        of the rays that meet it at any angle and lets the others through, so the map holds it as returns
+        scattered at every height up to its top (the real FAST-LIO office map's partition south of its west
+        corridor). 0 screens none.
+    screen_return : float, keyword-only
+        Share of the rays meeting a screen that it returns.
     seed : int, keyword-only
-        Seeds the noise, the intensities, the glazed rooms and the panes' returns.
+        Seeds the noise, the intensities, the glazed and screened rooms and the panes' and screens' returns.
     """
     from ..errors import InputError
 
-    for name, v in (("floor_keep", floor_keep), ("glass", glass), ("glass_return", glass_return)):
+    for name, v in (("floor_keep", floor_keep), ("glass", glass), ("glass_return", glass_return),
+                    ("screens", screens), ("screen_return", screen_return)):
         if not 0.0 <= v <= 1.0:
             raise InputError(f"{name}={v:g}: a share, from 0 to 1")
     s = SENSORS[sensor] if isinstance(sensor, str) else sensor
     mount = s.mount_m if mount_m is None else mount_m
     rng_max = s.max_range_m if max_range_m is None else max_range_m
     sigma = s.noise_m if noise_m is None else noise_m
-    dense, poses, occ, lo = _walk(building, mount, glass_rooms(building, glass, seed=seed))
+    glazed = glass_rooms(building, glass, seed=seed)
+    screened = [r for r in glass_rooms(building, screens, seed=seed + screen_seed_salt) if r not in glazed]
+    dense, poses, occ, lo = _walk(building, mount, glazed, screened)
     floor_z = float(building.truth["floor_z"])
     el = np.radians(np.asarray(s.elevations_deg, np.float64))
     az = np.radians(np.arange(0.0, 360.0, s.azimuth_step_deg))
@@ -287,7 +321,7 @@ def simulate(building, sensor: str | Sensor = "vlp16", *, mount_m: float | None 
     spin = rng.uniform(0, math.radians(s.azimuth_step_deg), len(poses))  # each scan starts at its own azimuth
     _k = lazy_module("panav.synth._lidar_kernels")
     pts, face, cosi = _k.cast(occ, lo, voxel_m, poses, dirs, spin, rng_max, float(glass_return),
-                              math.cos(math.radians(glass_cone_deg)), int(seed))
+                              math.cos(math.radians(glass_cone_deg)), float(screen_return), int(seed))
     keep = np.flatnonzero(np.isfinite(pts[:, 0]))  # the rays that hit; ray i is pose i // len(dirs)'s
     pts, face, cosi = pts[keep], face[keep], cosi[keep]
     if floor_keep < 1.0:  # the floor's returns: rays that ended on a horizontal face at the floor
@@ -327,7 +361,7 @@ def robot_grid_map(building, out_dir, *, resolution: float = 0.05, speckle: floa
     rng = np.random.default_rng(seed)
     _k = lazy_module("panav.synth._lidar_kernels")
     pts, _, _ = _k.cast(occ, lo, voxel_m, poses, dirs, rng.uniform(0, math.radians(planar_step_deg), len(poses)),
-                        planar_range_m, 0.0, 1.0, 0)
+                        planar_range_m, 0.0, 1.0, 0.0, 0)
     start = np.repeat(poses[:, :2], len(dirs), axis=0)
     hit = np.isfinite(pts[:, 0])
     end = np.where(hit[:, None], pts[:, :2], start + np.tile(dirs[:, :2], (len(poses), 1)) * planar_range_m)
