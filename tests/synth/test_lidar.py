@@ -90,17 +90,16 @@ def test_a_glass_front_is_seen_through_and_held_as_a_few_returns_where_the_senso
         simulate(small_building, "vlp16", glass=-0.1)
 
 
-def test_a_screen_is_held_as_returns_scattered_at_every_height_up_to_its_top_and_nothing_above(small_building):
+def test_a_screen_is_held_as_returns_scattered_at_every_height_it_is_seen_and_is_open_above(vlp, small_building):
     """A translucent partition beside a room's door (open above it) returns a few of the rays at any angle: the
-    map holds fewer points than the solid wall there, at every height from its foot to its top, none above (a
-    Livox Mid-360, whose field reaches the ceiling)."""
+    map holds fewer points than the solid wall there, low and high, and the rays meet nothing above its top."""
     from panav.errors import InputError
+    from panav.synth._lidar_kernels import SCREEN
     from panav.synth.conditions import _glass_span
-    from panav.synth.lidar import glass_rooms, screen_height_m, screen_seed_salt
+    from panav.synth.lidar import _walk, glass_rooms, screen_height_m, screen_seed_salt, voxel_m
 
     rooms = glass_rooms(small_building, 1.0, seed=1 + screen_seed_salt)
-    solid = simulate(small_building, "mid360", seed=1)
-    screened = simulate(small_building, "mid360", seed=1, screens=1.0)
+    screened = simulate(small_building, "vlp16", seed=1, screens=1.0)
     fz = float(small_building.truth["floor_z"])
 
     def on(xyz, low, high):
@@ -109,13 +108,17 @@ def test_a_screen_is_held_as_returns_scattered_at_every_height_up_to_its_top_and
             m |= _glass_span(xyz.astype(np.float64), small_building.truth, room, 0.3, low_m=low, high_m=high)[0]
         return m
 
-    wall, screen = on(solid.xyz, 0.05, screen_height_m), on(screened.xyz, 0.05, screen_height_m)
+    wall, screen = on(vlp.xyz, 0.05, screen_height_m), on(screened.xyz, 0.05, screen_height_m)
     assert wall.sum() > 200 and 0.15 * wall.sum() < screen.sum() < 0.7 * wall.sum()
     h = screened.xyz[screen, 2] - fz
-    assert np.histogram(h, bins=[0.05, 0.55, 1.3, screen_height_m])[0].min() >= 3  # its foot, a desk's height, above
+    assert np.histogram(h, bins=[0.05, 0.55, 1.3])[0].min() >= 10  # at its foot and at a desk's height
+    # the voxels the rays are cast through: the screen up to its top, nothing of the wall above it
+    dense, _, occ, lo = _walk(small_building, 0.45, screens=rooms)
+    ijk = np.floor((dense - lo) / voxel_m).astype(np.int64)
     top = small_building.truth["ceiling_height_m"] - 0.4  # under the beams
-    assert on(solid.xyz, screen_height_m + 0.15, top).sum() > 50
-    assert not on(screened.xyz, screen_height_m + 0.15, top).any()
+    for low, high, kind in ((0.1, screen_height_m - 0.1, SCREEN), (screen_height_m + 0.15, top, 0)):
+        cells = ijk[on(dense, low, high)]
+        assert cells.size and (occ[cells[:, 0], cells[:, 1], cells[:, 2]] == kind).mean() > 0.99  # bar a jamb
     with pytest.raises(InputError, match="screen_return"):
         simulate(small_building, "vlp16", screens=0.5, screen_return=2.0)
 
