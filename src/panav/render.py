@@ -266,8 +266,11 @@ def room_crop_image(maps, name: str, *, margin_m: float = room_crop_margin_m,
     return np.asarray(pil.convert("RGB"))
 
 
-def _xy(cells: np.ndarray, s: float) -> list[tuple[float, float]]:
-    return [((c + 0.5) * s, (r + 0.5) * s) for r, c in np.asarray(cells).tolist()]
+def _xy(cells: np.ndarray, s: float, off: float = 0.0) -> list[float]:
+    """The picture's x, y [px] of cells' centres (int (K, 2) (row, col); ``s`` px per cell, shifted by ``off`` px),
+    flat (x0, y0, x1, y1, ...), as ``ImageDraw.line`` takes them."""
+    cells = np.asarray(cells).reshape(-1, 2)
+    return ((cells[:, ::-1] + 0.5) * s + off).ravel().tolist()
 
 
 def _marker(d: ImageDraw.ImageDraw, cell, s: float, radius: int, fill, square: bool = False) -> None:
@@ -329,7 +332,7 @@ def _candidate(maps, cells, label, start_cell, goal_cell, color, room_labels, ma
     long = max(pil.size)
     width = max(3, round(long / 220))
     pts = _xy(cells, s)
-    if len(pts) >= 2:
+    if len(pts) >= 4:
         d.line(pts, fill=color, width=width, joint="curve")
     if len(cells):
         _marker(d, start_cell, s, width * 2, START_RGB)
@@ -350,10 +353,9 @@ def overview_image(maps, paths, *, room_labels: bool = True, max_side: int = max
     long = max(pil.size)
     width = max(2, round(long / 300))
     for i, (_, cells, _) in enumerate(paths):
-        pts = _xy(cells, s)
         off = (i - (len(paths) - 1) / 2) * width * 0.8  # side by side where paths share a corridor
-        pts = [(x + off, y + off) for x, y in pts]
-        if len(pts) >= 2:
+        pts = _xy(cells, s, off)
+        if len(pts) >= 4:
             d.line(pts, fill=CANDIDATE_RGB[i % len(CANDIDATE_RGB)], width=width, joint="curve")
     if paths and len(paths[0][1]):
         _marker(d, paths[0][1][0], s, width * 3, START_RGB)
@@ -455,12 +457,12 @@ def risk_field_image(G: np.ndarray, domain: np.ndarray, paths, *, chosen=None, l
     long = max(pil.size)
     for _, cells in paths:
         pts = _xy(cells, s)
-        if len(pts) >= 2:
+        if len(pts) >= 4:
             d.line(pts, fill=(235, 235, 235), width=max(1, round(long / 600)))
     if chosen is not None:
         label, cells = chosen
         pts = _xy(cells, s)
-        if len(pts) >= 2:
+        if len(pts) >= 4:
             d.line(pts, fill=(0, 230, 255), width=max(3, round(long / 250)), joint="curve")
             _marker(d, cells[0], s, max(4, long // 150), START_RGB)
             _marker(d, cells[-1], s, max(4, long // 150), GOAL_RGB, square=True)
