@@ -132,3 +132,21 @@ def test_an_office_reached_only_through_another_room_is_routed_through_it():
     got = budgeted_privacy_path(pl, "room_7", "room_10", np.zeros(maps.traversable.shape, np.float32),
                                 max_detour=3.0, through=plan.through_rooms)
     assert got.path.rooms[-2:] == ("room_9", "room_10")
+
+
+@pytest.mark.parametrize("lam", [0.0, 8.0])
+def test_the_privacy_path_walks_where_the_candidate_does_round_the_alcove_it_clips(lam):
+    """The privacy path keeps to the corridors, start and goal, yet where those alone do not connect on the map it
+    clips the cells near them as a route's realisation does: it is found wherever the candidate is."""
+    from panav.planning import build_costmap, privacy_path
+    from panav.planning.paths import PathPlanner
+
+    maps, g = _floor()
+    cm = build_costmap(maps.traversable, RES)
+    cand = plan_routes(maps, g, "room_7", "room_9", k=3).candidates[0]
+    exposure = np.zeros(maps.traversable.shape, np.float32)
+    exposure[41:80, 70:140] = 1.0  # the alcove is an office: exposed
+    p = privacy_path(PathPlanner(maps, cm), "room_7", "room_9", exposure, privacy_weight=lam, costmap=cm)
+    assert p.length_m <= cand.path.length_m * 1.05
+    if lam:  # the alcove exposed: no deeper into it than the candidate goes
+        assert p.rooms == cand.rooms

@@ -356,20 +356,29 @@ class PathPlanner:
 
     def least_cost(self, start: str, goal: str, cost: np.ndarray, rooms_allowed: list[str]) -> MetricPath:
         """The cheapest path from ``start``'s centre to ``goal``'s on ``cost`` (float32 (H, W), >= 1),
-        inside the cells of ``rooms_allowed`` (start and goal included); its route is read off its cells.
+        inside the cells of ``rooms_allowed`` (start and goal included); its route is read off its cells. Where
+        those rooms alone do not connect on the map, the path may clip the cells within :data:`clip_m` of them, as
+        a route's realisation does (a passage that cuts a room's corner, a gap the segmentation left unlabelled).
 
         Raises
         ------
         NoRouteError
-            The allowed rooms do not connect start and goal on the map.
+            The allowed rooms do not connect start and goal on the map, nor with those cells.
         """
         a, b = self.room(start), self.room(goal)
         ids = sorted({self.room(n).id for n in rooms_allowed} | {a.id, b.id})
         rs, cs = self._crop(ids)
-        sub = np.where(np.isin(self.maps.room_id[rs, cs], ids), cost[rs, cs], np.inf).astype(np.float32)
-        free = np.isfinite(sub)
         rid = self.maps.room_id[rs, cs]
-        path = self._run((), sub, free, rs, cs, a, b, free & (rid == a.id), free & (rid == b.id), use_order=False)
+        inside = np.isin(rid, ids)
+        sub = np.where(inside, cost[rs, cs], np.inf).astype(np.float32)
+        free = np.isfinite(sub)
+        try:
+            path = self._run((), sub, free, rs, cs, a, b, free & (rid == a.id), free & (rid == b.id), use_order=False)
+        except NoRouteError:
+            near = ndimage.distance_transform_edt(~inside) * self.grid.resolution <= clip_m
+            sub = np.where(inside | near, cost[rs, cs], np.inf).astype(np.float32)
+            free = np.isfinite(sub)
+            path = self._run((), sub, free, rs, cs, a, b, free & (rid == a.id), free & (rid == b.id), use_order=False)
         return MetricPath(self.rooms_along(path.cells), path.cells, path.waypoints_m, path.length_m,
                           path.start_moved_m, path.goal_moved_m)
 
