@@ -98,7 +98,9 @@ def _privacy_rows(found, match: dict, episodes_file, truth: dict) -> list[dict]:
         s, g = match.get(ep.start), match.get(ep.goal)
         if s is None or g is None or s == g:
             continue
-        field = risk_field(maps.room_id, [r.type for r in labelled.rooms], ids[s], ids[g])
+        # the true types; a region that covers no true room is no source (risk_field takes a room typed 'room'
+        # for an office)
+        field = risk_field(maps.room_id, [true_type.get(r.name, "<unmatched>") for r in maps.rooms], ids[s], ids[g])
         row = {}
         for label, b in bundles.items():
             plan, pics = plan_candidates(b, s, g, ep.instruction, opts)

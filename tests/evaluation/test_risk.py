@@ -74,3 +74,19 @@ def test_bad_sigma_d():
     room_id, types = _corridor()
     with pytest.raises(Exception, match="sigma-d"):
         risk_field(room_id, types, 2, 2, sigma_d=0)
+
+
+def test_a_room_not_yet_labelled_is_a_source_as_an_office_is():
+    """``--rooms auto`` types every room ``room`` until it is labelled: the field takes it for an office (occupied,
+    as the privacy rule does), so an unlabelled map's P_risk is not zero everywhere; named alone, ``room`` is a
+    source too, and without ``office`` among the sources it is not."""
+    room_id, _ = _corridor()
+    labelled = risk_field(room_id, ["office", "hallway", "WC"], start_id=2, goal_id=2)
+    auto = risk_field(room_id, ["room", "hallway", "room"], start_id=2, goal_id=2)
+    np.testing.assert_allclose(auto.G, labelled.G)
+    assert auto.sensitive[0, 0] and not auto.sensitive[0, 1:].any()
+    assert risk_field(room_id, ["room", "hallway", "room"], 2, 2, sensitive_types=("room",)).sensitive[0, 0]
+    assert not risk_field(room_id, ["room", "hallway", "room"], 2, 2,
+                          sensitive_types=("conferenceRoom",)).sensitive.any()
+    with pytest.raises(Exception, match="--sensitive"):
+        risk_field(room_id, ["room", "hallway", "room"], 2, 2, sensitive_types=("rooms",))

@@ -5,7 +5,9 @@ room g, on the bundle's grid:
 
 * room cells: ``room_id >= 0``;
 * domain: the cells of every room except s and g; sensitive cells: the domain cells of
-  offices and conference rooms (``sensitive_types``);
+  offices and conference rooms (``sensitive_types``); a room not yet labelled (type ``room``:
+  ``--rooms auto`` before ``panav label``) counts as an office, occupied until told otherwise,
+  as the privacy rule takes it (:mod:`panav.selection.privacy`);
 * d: the Fast Marching distance (``skfmm.distance``, dx = 1 cell) from the sensitive
   cells inside the domain only (cells outside it are masked); d = 0 on sensitive cells;
   domain cells the march cannot reach count as ``max d + 1``;
@@ -60,15 +62,16 @@ class RiskField:
 
 
 def check_risk_options(sensitive_types, sigma_d) -> None:
-    """InputError unless ``sigma_d`` is a finite number > 0 and ``sensitive_types`` are S3DIS room types."""
+    """InputError unless ``sigma_d`` is a finite number > 0 and ``sensitive_types`` are S3DIS room types (or
+    ``room``, a room not yet labelled)."""
     from ..errors import check_number
-    from ..ingest.scene import ROOM_TYPES
+    from ..ingest.scene import ROOM_TYPES, UNKNOWN_ROOM_TYPE
 
     check_number("--sigma-d", sigma_d, lo=0.0, hi=1e4, lo_open=True)
-    unknown = [t for t in sensitive_types if t not in ROOM_TYPES]
+    unknown = [t for t in sensitive_types if t not in ROOM_TYPES and t != UNKNOWN_ROOM_TYPE]
     if unknown or not sensitive_types:
         raise InputError(f"--sensitive takes room types, got {', '.join(unknown) or 'none'}",
-                         hint=f"from {', '.join(ROOM_TYPES)}")
+                         hint=f"from {', '.join(ROOM_TYPES + (UNKNOWN_ROOM_TYPE,))}")
 
 
 def risk_field(room_id: np.ndarray, room_types: list[str], start_id: int, goal_id: int, *,
@@ -84,14 +87,19 @@ def risk_field(room_id: np.ndarray, room_types: list[str], start_id: int, goal_i
     start_id, goal_id : int
         Rooms left out of the domain.
     sensitive_types : tuple of str, keyword-only
+        The field's sources; with ``office`` among them, rooms of type ``room`` (not yet labelled) too.
     sigma_d : float, keyword-only
         The scaling factor (sigma = (max d + 1) / sigma_d).
     """
     import skfmm
 
+    from ..ingest.scene import UNKNOWN_ROOM_TYPE
+
     check_risk_options(sensitive_types, sigma_d)
     types = np.asarray(list(room_types) + ["<none>"], dtype=object)
-    is_sensitive_room = np.array([t in sensitive_types for t in types], dtype=bool)
+    as_office = "office" in sensitive_types  # a room not yet labelled is taken for an office
+    is_sensitive_room = np.array([t in sensitive_types or (t == UNKNOWN_ROOM_TYPE and as_office) for t in types],
+                                 dtype=bool)
     excluded = np.zeros(len(types), dtype=bool)
     excluded[[start_id, goal_id]] = True
     rid = np.where(room_id >= 0, room_id, len(types) - 1)  # -1 -> the "<none>" slot
