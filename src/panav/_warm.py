@@ -52,7 +52,7 @@ def warm() -> None:
     from .synth._lidar_kernels import cast, trace_all
 
     cast(np.ones((4, 4, 4), np.uint8), np.zeros(3), 1.0, np.full((1, 3), 1.5), np.array([[1.0, 0.0, 0.0]]), np.zeros(1),
-         10.0, 0.0, 1.0, 0)  # the lidar simulator's ray caster
+         10.0, 0.0, 1.0, 0.0, 0)  # the lidar simulator's ray caster
     trace_all(np.zeros((4, 4), np.bool_), np.ones((1, 2)), np.full((1, 2), 2.0), 1.0, 4)  # its 2-D map's rays
     carve(np.zeros((4, 4), np.bool_), np.ones(1, np.int64), np.ones(1, np.int64), 2, 8, np.zeros((4, 4), np.bool_))
 
