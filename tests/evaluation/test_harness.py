@@ -104,6 +104,23 @@ def test_bad_episodes(tmp_path, capsys):
     assert "not a map folder" in capsys.readouterr().err
 
 
+def test_an_episode_that_fails_is_named_and_the_finished_ones_are_kept(small_mapdir, tmp_path, capsys):
+    """One episode of a file whose goal is no room of the map: the error says which episode it is, and once it is
+    dropped the episode that finished is not computed again."""
+    good = {"area": str(small_mapdir), "start": "office_1", "goal": "WC_1"}
+    f = tmp_path / "e.json"
+    f.write_text(json.dumps({"episodes": [good, {"area": str(small_mapdir), "start": "office_1", "goal": "office_99"}]}))
+    args = ["evaluate", "--episodes", str(f), "-o", str(tmp_path / "o"), "--selectors", "shortest"]
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert "episode 2 of 2 (office_1 -> office_99 on " in err and "office_99" in err and "fix or drop" in err
+    done = next((tmp_path / "o" / "episodes").glob("00_*/episode.json"))
+    stamp = done.stat().st_mtime_ns
+    f.write_text(json.dumps({"episodes": [good]}))
+    assert main(args) == 0
+    assert done.stat().st_mtime_ns == stamp  # resumed, not recomputed
+
+
 def test_synth_writes_the_papers_episodes(small_dataset):
     eps = json.loads(open(small_dataset["episodes"]).read())["episodes"]
     assert [e["instruction"].split(" from")[0] for e in eps] == ["send a classified file", "send fragile equipment",

@@ -23,7 +23,7 @@ import numpy as np
 from .. import render
 from .._io import (KIND_FILES, _files_below, folder_lock, foreign_files, write_bytes_atomic, write_json_atomic, write_marker,
                    write_text_atomic)
-from ..errors import InputError, check_number
+from ..errors import InputError, PanavError, check_number
 from ..maps import load_bundle
 from ..pipeline import PlanOptions, costmap_for
 from ..records import BASELINE, ORACLE, AreaRef, EpisodeResult, Results, read_plan_file
@@ -239,14 +239,19 @@ def _evaluate(episodes, outdir: Path, ev: EvaluationOptions, opts: PlanOptions, 
         row = resumed(i, ep)
         fresh = row is None
         if fresh:
-            bundle, costmap = bundle_of(ep.area)
             try:
+                bundle, costmap = bundle_of(ep.area)
                 row = run_episode(ep, bundle, selectors=selectors, opts=opts, outdir=folder_of(i, ep),
                                   sensitive_types=sensitive_types, sigma_d=sigma_d, save_field=save_field,
                                   backend=backend, costmap=costmap, privacy_weights=privacy_weights,
                                   limiters=limiters)
-            except BaseException:  # nothing half-written: panav's files of this episode go (it is recomputed); the
-                _remove_ours(outdir, folder_of(i, ep), foreign)  # user's files in its folder stay
+            except BaseException as exc:  # nothing half-written: panav's files of this episode go (it is recomputed);
+                _remove_ours(outdir, folder_of(i, ep), foreign)  # the user's files in its folder stay
+                if isinstance(exc, PanavError):  # which episode of the file it was, and that the others are kept
+                    exc.message = (f"episode {i + 1} of {len(episodes)} ({ep.start} -> {ep.goal} on "
+                                   f"{names.get(ep.area, Path(ep.area).name)}): {exc.message}")
+                    exc.hint = "; ".join(filter(None, (exc.hint, "fix or drop that episode: the finished ones are kept "
+                                                                 "and not computed again")))
                 raise
         row = finish(i, ep, row, fresh)
         with lock:
