@@ -109,7 +109,8 @@ def test_an_episode_that_fails_is_named_and_the_finished_ones_are_kept(small_map
     dropped the episode that finished is not computed again."""
     good = {"area": str(small_mapdir), "start": "office_1", "goal": "WC_1"}
     f = tmp_path / "e.json"
-    f.write_text(json.dumps({"episodes": [good, {"area": str(small_mapdir), "start": "office_1", "goal": "office_99"}]}))
+    bad = {"area": str(small_mapdir), "start": "office_1", "goal": "office_99"}
+    f.write_text(json.dumps({"episodes": [good, bad]}))
     args = ["evaluate", "--episodes", str(f), "-o", str(tmp_path / "o"), "--selectors", "shortest"]
     assert main(args) == 2
     err = capsys.readouterr().err

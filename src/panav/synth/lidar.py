@@ -8,9 +8,9 @@ intensity from its angle of incidence. The map is what SLAM keeps: the returns m
 voxel filter (``map_voxel_m``, one point per voxel, as the map's downsampling does), optionally cropped under the
 ceiling. Conditions of real maps: a dark floor (``floor_keep``), glass fronts (``glass``: specular panes that
 return only the rays square to them and let the others through) and partition screens (``screens``: translucent,
-open above, returning a few of the rays at any angle). The sensors (:data:`SENSORS`): a 16-beam spinning lidar (Velodyne VLP-16, +-15 deg), a 64-beam one
-(Ouster OS1-64, +-22.5 deg) and the Livox Mid-360's field (-7 to 52 deg). Seeded: the same arguments give the same
-map.
+open above, returning a few of the rays at any angle). The sensors (:data:`SENSORS`): a 16-beam spinning lidar
+(Velodyne VLP-16, +-15 deg), a 64-beam one (Ouster OS1-64, +-22.5 deg) and the Livox Mid-360's field (-7 to
+52 deg). Seeded: the same arguments give the same map.
 
 Ground truth is the building's (``truth.json``: rooms, doors); the trajectory can be written as a TUM file
 (``t x y z qx qy qz qw``), as FAST-LIO and LIO-SAM users export it.
