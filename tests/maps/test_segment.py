@@ -169,6 +169,11 @@ def test_a_barrier_of_short_pieces_parts_two_rooms_that_clutter_of_its_size_woul
     seg = segment_free_space(free, grid=g, barriers=bar)
     assert len(seg.regions) == 2 and len(seg.passages) == 1
     assert abs(seg.passages[0].center_m[1] - 2.85) < 0.35
+    # on cells coarser than the barrier is thick (10 cm: a cell is free where half of it is) it still parts them
+    thin = bar & (np.arange(bar.shape[1]) < np.flatnonzero(bar.any(axis=0))[0] + 2)[None, :]  # 4 cm of it
+    free2 = (free | bar) & ~thin
+    coarse = segment_free_space(free2, grid=g, barriers=thin, resolution_m=0.1)
+    assert len(coarse.regions) == 2 and len(coarse.passages) == 1
 
 
 def test_options_are_checked_and_an_empty_map_is_an_error():

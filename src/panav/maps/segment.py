@@ -1033,7 +1033,8 @@ def segment_free_space(traversable: np.ndarray, *, grid: Grid, resolution_m: flo
     barriers : ndarray of bool, shape (H, W), optional, keyword-only
         Blocked cells that part rooms whatever their size (a lidar map's partitions,
         :attr:`panav.maps.lidar.LidarFreeSpace.partitions`): the obstacles holding them are never
-        taken for clutter (step 1 frees obstacles no longer than a cabinet).
+        taken for clutter (step 1 frees obstacles no longer than a cabinet), and a segmentation cell that
+        holds one is blocked however coarse it is.
 
     Returns
     -------
@@ -1054,8 +1055,9 @@ def segment_free_space(traversable: np.ndarray, *, grid: Grid, resolution_m: flo
         lab, n = ndimage.label(np.asarray(unobserved, bool) & ~trav)
         fill = np.concatenate([[False], _extent_cells(lab, n) <= int(np.ceil(unseen_fill_m / grid.resolution))])
         trav = trav | fill[lab]
-    free = _clean(_downsample(trav, k), res, furniture_max_m if overhead is not None else cabinet_max_m,
-                  None if barriers is None else _downsample_any(np.asarray(barriers, bool), k))
+    bar = None if barriers is None else _downsample_any(np.asarray(barriers, bool) & ~trav, k)
+    coarse = _downsample(trav, k) if bar is None else _downsample(trav, k) & ~bar  # a barrier thinner than a cell
+    free = _clean(coarse, res, furniture_max_m if overhead is not None else cabinet_max_m, bar)  # still parts
     depth = (ndimage.distance_transform_edt(free) * res).astype(np.float32)
     levels = np.arange(door_width_min / 2, door_width_max_m / 2 + 1e-9, level_step)
     markers = _seeds(depth, levels, cell)
