@@ -124,8 +124,8 @@ def auto_rooms(scene: Scene, *, map_options: dict | None = None, segment_options
         # freed as clutter; no lintel is seen by a sensor under door height, so openings are told from doors by their
         # width alone
         try:
-            seg = segment_free_space(maps.lidar.room_space & ~maps.lidar.partitions, grid=maps.grid,
-                                     barriers=maps.lidar.partitions, **(segment_options or {}))
+            seg = segment_free_space(maps.lidar.room_space, grid=maps.grid, barriers=maps.lidar.partitions,
+                                     **(segment_options or {}))
         except EmptyDataError as exc:
             raise _not_found(f"{exc.message} in the lidar map's enclosed floor", exc.hint, maps) from exc
         return _finish(scene, whole, maps, seg, None, tolerance_m)

@@ -249,7 +249,7 @@ def _clean(free: np.ndarray, res: float, longest_m: float, barriers: np.ndarray 
     obst, n = ndimage.label(~free)
     border = np.unique(np.concatenate([obst[0], obst[-1], obst[:, 0], obst[:, -1]]))
     if barriers is not None and barriers.any():  # obstacles that hold a barrier's cells are never clutter
-        border = np.union1d(border, obst[barriers & ~free])
+        border = np.union1d(border, obst[barriers])
     _, _, _, box = _kernels.room_stats((obst - 1).astype(np.int32), n)
     rows, cols = box[:, 1] - box[:, 0] + 1, box[:, 3] - box[:, 2] + 1
     long_side = np.concatenate([[0], np.maximum(rows, cols)])  # [cells] per obstacle 0..n
@@ -1031,10 +1031,10 @@ def segment_free_space(traversable: np.ndarray, *, grid: Grid, resolution_m: flo
         (cubicles, rooms open to a corridor; :func:`_close_wall_gaps`): for a robot's 2-D map,
         where no lintel tells a wide doorway from an alcove.
     barriers : ndarray of bool, shape (H, W), optional, keyword-only
-        Blocked cells that part rooms whatever their size (a lidar map's partitions,
-        :attr:`panav.maps.lidar.LidarFreeSpace.partitions`): the obstacles holding them are never
-        taken for clutter (step 1 frees obstacles no longer than a cabinet), and a segmentation cell that
-        holds one is blocked however coarse it is.
+        Cells that part rooms whatever their size (a lidar map's partitions,
+        :attr:`panav.maps.lidar.LidarFreeSpace.partitions`), free in ``traversable`` or not: they are
+        blocked, a segmentation cell that holds one however coarse it is, and the obstacles holding them
+        are never taken for clutter (step 1 frees obstacles no longer than a cabinet).
 
     Returns
     -------
@@ -1055,9 +1055,11 @@ def segment_free_space(traversable: np.ndarray, *, grid: Grid, resolution_m: flo
         lab, n = ndimage.label(np.asarray(unobserved, bool) & ~trav)
         fill = np.concatenate([[False], _extent_cells(lab, n) <= int(np.ceil(unseen_fill_m / grid.resolution))])
         trav = trav | fill[lab]
-    bar = None if barriers is None else _downsample_any(np.asarray(barriers, bool) & ~trav, k)
-    coarse = _downsample(trav, k) if bar is None else _downsample(trav, k) & ~bar  # a barrier thinner than a cell
-    free = _clean(coarse, res, furniture_max_m if overhead is not None else cabinet_max_m, bar)  # still parts
+    coarse, bar = _downsample(trav, k), None
+    if barriers is not None:  # blocked, a barrier thinner than a coarse cell too (a cell is free when half of it is)
+        bar = _downsample_any(np.asarray(barriers, bool), k)
+        coarse &= ~bar
+    free = _clean(coarse, res, furniture_max_m if overhead is not None else cabinet_max_m, bar)
     depth = (ndimage.distance_transform_edt(free) * res).astype(np.float32)
     levels = np.arange(door_width_min / 2, door_width_max_m / 2 + 1e-9, level_step)
     markers = _seeds(depth, levels, cell)

@@ -329,12 +329,14 @@ class PathPlanner:
                 raise strict from None
             return path
 
+    def _with_clip(self, cells: np.ndarray) -> np.ndarray:
+        """``cells`` (bool, a crop of the map) and the cells within :data:`clip_m` of them."""
+        return cells | (ndimage.distance_transform_edt(~cells) * self.grid.resolution <= clip_m)
+
     def _clipping(self, rooms, cost, order, rs, cs, infos) -> MetricPath | None:
         """The route over its rooms' cells and those within :data:`clip_m` of them, in no fixed order; kept when it
         visits the route's rooms in order (None otherwise)."""
-        inroute = order >= 0
-        near = ndimage.distance_transform_edt(~inroute) * self.grid.resolution <= clip_m
-        allowed = (inroute | near) & np.isfinite(cost)
+        allowed = self._with_clip(order >= 0) & np.isfinite(cost)
         sub = np.where(allowed, cost, np.inf).astype(np.float32)
         try:
             path = self._run(rooms, sub, allowed, rs, cs, infos[0], infos[-1], allowed & (order == 0),
@@ -370,15 +372,16 @@ class PathPlanner:
         rs, cs = self._crop(ids)
         rid = self.maps.room_id[rs, cs]
         inside = np.isin(rid, ids)
-        sub = np.where(inside, cost[rs, cs], np.inf).astype(np.float32)
-        free = np.isfinite(sub)
-        try:
-            path = self._run((), sub, free, rs, cs, a, b, free & (rid == a.id), free & (rid == b.id), use_order=False)
-        except NoRouteError:
-            near = ndimage.distance_transform_edt(~inside) * self.grid.resolution <= clip_m
-            sub = np.where(inside | near, cost[rs, cs], np.inf).astype(np.float32)
+
+        def within(allowed: np.ndarray) -> MetricPath:
+            sub = np.where(allowed, cost[rs, cs], np.inf).astype(np.float32)
             free = np.isfinite(sub)
-            path = self._run((), sub, free, rs, cs, a, b, free & (rid == a.id), free & (rid == b.id), use_order=False)
+            return self._run((), sub, free, rs, cs, a, b, free & (rid == a.id), free & (rid == b.id), use_order=False)
+
+        try:
+            path = within(inside)
+        except NoRouteError:
+            path = within(self._with_clip(inside))
         return MetricPath(self.rooms_along(path.cells), path.cells, path.waypoints_m, path.length_m,
                           path.start_moved_m, path.goal_moved_m)
 

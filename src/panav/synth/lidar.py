@@ -248,13 +248,10 @@ def _walk(building, height_m: float, glass: list[str] | tuple[str, ...] = (),
     ceiling = float(building.truth["ceiling_height_m"]) - glass_low_m
     for room in glass:  # loop over glazed rooms (a few)
         kind[_glass_span(dense, building.truth, room, glass_margin_m, low_m=glass_low_m, high_m=ceiling)[0]] = GLASS
-    for room in screens:  # loop over screened rooms (a few): the screen, and the wall taken away above it
-        kind[_glass_span(dense, building.truth, room, glass_margin_m, low_m=screen_height_m,
-                         high_m=ceiling)[0]] = _NO_VOXEL
-        kind[_glass_span(dense, building.truth, room, glass_margin_m, low_m=glass_low_m,
-                         high_m=screen_low_m)[0]] = _NO_VOXEL
-        kind[_glass_span(dense, building.truth, room, glass_margin_m, low_m=screen_low_m,
-                         high_m=screen_height_m)[0]] = SCREEN
+    h = dense[:, 2] - float(building.truth["floor_z"])
+    for room in screens:  # loop over screened rooms (a few): the screen, the wall below and above it taken away
+        span = _glass_span(dense, building.truth, room, glass_margin_m, low_m=glass_low_m, high_m=ceiling)[0]
+        kind[span] = np.where((h[span] >= screen_low_m) & (h[span] < screen_height_m), SCREEN, _NO_VOXEL)
     occ, lo = _voxels(dense, kind)
     return dense, poses, occ, lo
 
