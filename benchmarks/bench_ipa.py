@@ -431,5 +431,73 @@ def bench_robot_map_variety() -> list[Result]:
                    ">= 0.90", iou50 >= 0.90, details={"rows": rows, "table_md": "\n".join(lines)})]
 
 
-BENCHES = [bench_ipa_maps, bench_synthetic_robot_maps, bench_willow_map, bench_robot_map_variety,
-           bench_two_wall_angles]
+LASER_SEEDS = (1, 2, 3)
+
+
+def _laser_case(args) -> list[dict]:
+    """One archetype and seed: the 2-D map a robot's planar lidar would save of the floor (``panav synth --format
+    map``: rays at 0.25 m through every room, the furniture's shadows unknown), its rooms found with the defaults and
+    as before the laser room space (the map's free cells as they are), each scored against the floor's truth."""
+    arch, seed, tmp = args
+    from panav.evaluation.segmentation import score_segmentation
+    from panav.ingest.gridmap import load_map
+    from panav.maps.occupancy import grid_of, maps_from_grid_map, unknown_speckle
+    from panav.maps.segment import segment_free_space
+    from panav.synth import generate_building
+    from panav.synth.lidar import robot_grid_map
+
+    b = generate_building("small", seed=seed) if arch == "small" else generate_building("area3", archetype=arch,
+                                                                                         seed=seed)
+    gm = load_map(robot_grid_map(b, tmp / f"{arch}{seed}", seed=seed))
+    t = time.perf_counter()
+    seg = maps_from_grid_map(gm).segmentation
+    seconds = time.perf_counter() - t
+    speckle = unknown_speckle(gm.free, gm.occupied, gm.unknown, resolution=gm.resolution)
+    before = segment_free_space(gm.free | speckle, grid=grid_of(gm), unobserved=gm.unknown & ~speckle,
+                                resolution_m=max(0.05, gm.resolution), wall_gaps=True)
+    row = {"archetype": arch, "seed": seed, "seconds": round(seconds, 3)}
+    for key, sg in (("", seg), ("before_", before)):
+        sc = score_segmentation(sg, b.truth["rooms"], b.truth["doors"])
+        row.update({f"{key}iou": round(sc.mean_room_iou, 4), f"{key}at50": round(sc.share_iou_50, 4),
+                    f"{key}door": round(sc.door_recall, 4), f"{key}hall": round(sc.corridor_iou, 4)})
+    return [row]
+
+
+def bench_laser_maps() -> list[Result]:
+    """Issue 32: the robot's own 2-D laser map (slam_toolbox, GMapping, Cartographer 2-D) of every archetype and the
+    README's small floor, 3 seeds each (:func:`panav.synth.lidar.robot_grid_map`): mean room IoU, rooms at IoU >=
+    0.5, door recall and corridor IoU with the defaults (furniture shadows filled, laser spray left out:
+    :func:`panav.maps.occupancy.laser_room_space`), beside the same segmentation of the map's free cells as they are.
+    Synthetic maps only: no development file has room truth of this kind."""
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    with tempfile.TemporaryDirectory() as td, warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        cases = [(a, s, Path(td)) for a in ("small", "double-loaded", "core", "wings", "ring") for s in LASER_SEEDS]
+        with ProcessPoolExecutor(2, mp_context=mp.get_context("spawn")) as pool:
+            rows = [r for part in pool.map(_laser_case, cases) for r in part]
+    keys = ("iou", "at50", "door", "hall")
+    mean = {k: round(float(np.mean([r[k] for r in rows])), 4) for k in keys}
+    was = {k: round(float(np.mean([r["before_" + k] for r in rows])), 4) for k in keys}
+    worse = [r for r in rows if r["iou"] < r["before_iou"] - 0.01]
+    lines = ["| floor | room IoU (free cells only) | rooms at IoU >= 0.5 | door recall | corridor IoU |",
+             "|---|---:|---:|---:|---:|"]
+    for arch in dict.fromkeys(r["archetype"] for r in rows):
+        sub = [r for r in rows if r["archetype"] == arch]
+        cells = [f"{np.mean([r[k] for r in sub]):.3f} ({np.mean([r['before_' + k] for r in sub]):.3f})" for k in keys]
+        lines.append(f"| {arch} | " + " | ".join(cells) + " |")
+    lines.append("| **all** | " + " | ".join(f"**{mean[k]:.3f}** ({was[k]:.3f})" for k in keys) + " |")
+    details = {"rows": rows, "table_md": "\n".join(lines), "before": was}
+    return [Result(32, "robot laser maps: mean room IoU", mean["iou"], "", ">= 0.85", mean["iou"] >= 0.85,
+                   baseline=f"free cells only: {was['iou']}", details=details),
+            Result(32, "robot laser maps: rooms at IoU >= 0.5", mean["at50"], "", ">= 0.90", mean["at50"] >= 0.90,
+                   baseline=f"free cells only: {was['at50']}"),
+            Result(32, "robot laser maps: door recall", mean["door"], "", ">= 0.85", mean["door"] >= 0.85,
+                   baseline=f"free cells only: {was['door']}"),
+            Result(32, "robot laser maps: maps worse than the free cells only (room IoU, by more than 0.01)",
+                   len(worse), "", "0", not worse, details={"worse": worse})]
+
+
+BENCHES = [bench_ipa_maps, bench_synthetic_robot_maps, bench_laser_maps, bench_willow_map,
+           bench_robot_map_variety, bench_two_wall_angles]

@@ -400,3 +400,54 @@ def test_a_blocked_passage_says_what_blocks_it(robot_map, tmp_path, cli):
         assert code == 0, err
         code, _, err = cli("-q", "plan", mm, "--start", room, "--goal", other, "-o", tmp_path / f"p{value}")
         assert code == 3 and words in err and "no opening where the rooms meet" in err, err
+
+
+def _laser_room():
+    """A 5 cm map of a 6 x 4 m office as a planar laser sees it: a 1.2 x 0.6 m desk against the north wall with its
+    unknown shadow down to the wall, a grey (unknown) line drawn across the room as a drawn plan's wall is, a gap in
+    the east wall with a ray fanned through it into the unseen outside, and unknown all round."""
+    res = 0.05
+    free = np.zeros((100, 140), bool)
+    free[10:90, 10:130] = True
+    occupied = np.zeros_like(free)
+    occupied[8:10, 8:132] = occupied[90:92, 8:132] = occupied[8:92, 8:10] = occupied[8:92, 130:132] = True
+    occupied[30:32, 40:64] = True  # the desk's front, seen from the room
+    free[10:30, 40:64] = False  # its shadow, up to the north wall
+    free[60:62, 11:129] = False  # a drawn wall: a grey line across the room (2 cells)
+    occupied[50:52, 130:132] = False  # a gap in the east wall ...
+    free[50:52, 130:139] = True  # ... a ray through it into the unseen outside
+    free &= ~occupied
+    unknown = ~free & ~occupied
+    return free, occupied, unknown, res
+
+
+def test_a_laser_map_s_furniture_shadows_are_the_room_s_and_its_spray_is_not():
+    from panav.maps.occupancy import laser_room_space
+
+    free, occupied, unknown, res = _laser_room()
+    room_free, room_unknown = laser_room_space(free, occupied, unknown, resolution=res)
+    assert room_free[14:26, 44:60].all()  # the desk's shadow (clear of the desk and the wall): the room's floor
+    assert not room_free[60:62, 20:120].any()  # a drawn line of wall is no shadow
+    assert not room_free[50:52, 135:139].any() and room_unknown[50:52, 135:139].all()  # the spray: unseen
+    assert room_free[free & ~((np.arange(140) >= 130)[None, :])].all()  # the floor seen stays floor
+    assert not (room_free & occupied).any() and not (room_free & room_unknown).any()
+
+
+def test_a_robot_s_laser_map_of_the_synthetic_floor_gives_its_rooms_whole(tmp_path):
+    """The README's stand-in robot map (a planar lidar carried through every room, as slam_toolbox maps): its rooms
+    whole, not cut by the shadows of their desks (room IoU 0.74 and door recall 0.57 before)."""
+    from panav.evaluation.segmentation import score_rooms
+    from panav.maps import load_bundle
+    from panav.synth import generate_building
+    from panav.synth.lidar import robot_grid_map
+
+    b = generate_building("small", seed=3)
+    yaml = robot_grid_map(b, tmp_path / "rm", seed=3)
+    from panav.cli import main
+
+    assert main(["-q", "build", str(yaml), "-o", str(tmp_path / "M")]) == 0
+    m = load_bundle(tmp_path / "M")
+    passages = [(p["a"], p["b"], p["kind"], p["center_m"]) for p in m.segmentation["passages"]]
+    s = score_rooms(m.maps.room_id, m.maps.grid, [(r.name, r.type) for r in m.maps.rooms], passages,
+                    b.truth["rooms"], b.truth["doors"])
+    assert s.rooms_found == s.rooms_true == 6 and s.mean_room_iou > 0.9 and s.door_recall >= 0.85

@@ -135,6 +135,91 @@ def unknown_speckle(free: np.ndarray, occupied: np.ndarray, unknown: np.ndarray,
     return small[lab]
 
 
+# A laser SLAM map's room space (what the rooms are found on; the traversability map stays the map's free cells)
+shadow_seal_m = 0.15  # [m] obstacles grown by this close the gaps between a wall's laser hits (a far wall's hits
+                      # lie 10 cm apart at a 0.5 deg step), so that a shadow behind furniture is told from the outside
+shadow_max_m2 = 5.0  # [m2] an enclosed unknown patch up to this size can be a shadow (a desk's, a cabinet's; a larger
+                     # one is an unseen room or wing)
+shadow_free_share = 0.25  # share of a shadow's rim on free cells at least: the floor seen on either side of it
+shadow_obstacle_share = 0.1  # share of its rim by an obstacle at least: the furniture that casts it
+shadow_depth_min_m = 0.2  # [m] its deepest cell this far from its rim at least: a thin grey line is a drawn wall
+shadow_compactness = 4.0  # its cells at most this x (2 x depth)^2: a wedge or a block, not a long line of wall
+spray_width_m = 0.1  # [m] free space narrower than twice this, walked to from no wider floor, is laser spray
+
+
+def _disk(k: int) -> np.ndarray:
+    y, x = np.mgrid[-k:k + 1, -k:k + 1]
+    return x * x + y * y <= k * k
+
+
+def laser_room_space(free: np.ndarray, occupied: np.ndarray, unknown: np.ndarray, *,
+                     resolution: float) -> tuple[np.ndarray, np.ndarray]:
+    """The space a laser SLAM map's rooms fill, for finding them: its free cells with the shadows furniture casts
+    filled in, and without the laser spray that fans out through a wall's gaps into unseen space.
+
+    A planar lidar sees a room's floor round its desks and cabinets, not behind them: each leaves an unknown
+    shadow, bounded by the furniture, the floor seen on either side and the wall behind. Shadows cut rooms into
+    pieces that the segmentation would take for rooms of their own. A shadow is an unknown patch enclosed by the
+    map (its gaps between a wall's hits closed by :data:`shadow_seal_m`; never one joined to the map's edge) of at
+    most :data:`shadow_max_m2`, whose rim is free floor and an obstacle for the shares :data:`shadow_free_share`
+    and :data:`shadow_obstacle_share`, at least :data:`shadow_depth_min_m` deep and compact
+    (:data:`shadow_compactness`; a drawn map's grey walls are lines, not shadows). Laser spray: free cells that a
+    disc of radius :data:`spray_width_m` cannot reach from the widest free area without crossing a narrower
+    gap and that mostly border unknown cells (rays through a window or a wall's gaps), given back as unknown.
+
+    Parameters
+    ----------
+    free, occupied, unknown : ndarray of bool, shape (H, W)
+        The map's cells.
+    resolution : float, keyword-only
+        Cell side [m].
+
+    Returns
+    -------
+    room_free, room_unknown : ndarray of bool, shape (H, W)
+        The cells the segmentation takes as free and as unobserved.
+    """
+    from scipy import ndimage
+
+    free = np.asarray(free, bool).copy()
+    unknown = np.asarray(unknown, bool).copy()
+    seal = max(1, int(round(shadow_seal_m / resolution)))  # [cells]
+    sealed = ndimage.binary_dilation(np.asarray(occupied, bool), _disk(seal))
+    lab, n = ndimage.label(unknown & ~sealed)  # 4-connected: no leak through a diagonal gap of a wall line
+    if n:
+        size = np.bincount(lab.ravel(), minlength=n + 1)
+        fill = size * resolution ** 2 <= shadow_max_m2
+        fill[np.unique(np.concatenate([lab[0], lab[-1], lab[:, 0], lab[:, -1]]))] = False  # the outside
+        fill[0] = False
+        near = ndimage.grey_dilation(lab, footprint=np.ones((3, 3), bool))  # each rim cell: a patch beside it
+        rim = (near > 0) & (lab == 0)
+        total = np.maximum(np.bincount(near[rim], minlength=n + 1), 1)
+        fill &= np.bincount(near[rim & free], minlength=n + 1) >= shadow_free_share * total
+        fill &= np.bincount(near[rim & sealed], minlength=n + 1) >= shadow_obstacle_share * total
+        cand = fill[lab]  # the patches left: their depth [cells], the deepest cell's distance to the rim
+        depth = np.zeros(n + 1)
+        np.maximum.at(depth, lab[cand], ndimage.distance_transform_edt(cand)[cand])
+        fill &= (depth * resolution >= shadow_depth_min_m) & (size <= shadow_compactness * (2 * depth) ** 2)
+        shadow = fill[lab]
+        free |= shadow
+        unknown &= ~shadow
+    k = max(1, int(round(spray_width_m / resolution)))
+    wide = ndimage.binary_opening(free, _disk(k))
+    lab, n = ndimage.label(wide, structure=np.ones((3, 3), bool))
+    keep = wide
+    if n > 1:
+        size = np.bincount(lab.ravel(), minlength=n + 1)
+        near = ndimage.grey_dilation(lab, footprint=np.ones((3, 3), bool))
+        rim = (near > 0) & ~wide
+        spray = (np.bincount(near[rim & unknown], minlength=n + 1)
+                 >= 0.5 * np.maximum(np.bincount(near[rim], minlength=n + 1), 1))
+        spray[0] = False
+        spray[int(np.argmax(size[1:])) + 1] = False  # the floor the robot walked
+        keep = wide & ~spray[lab]
+    room_free = free & ndimage.binary_dilation(keep, _disk(k + 1))  # the corners the disc missed, beside kept floor
+    return room_free, unknown | (free & ~room_free)
+
+
 def maps_from_grid_map(gm: GridMap, *, rooms: str | list[RoomPolygon] = "auto", segment_options: dict | None = None,
                        params: MapParams | None = None, tolerance_m: float = 0.25) -> GridMapMaps:
     """The metric maps (and rooms) of a robot's 2-D map, on its own grid.
@@ -184,7 +269,8 @@ def maps_from_grid_map(gm: GridMap, *, rooms: str | list[RoomPolygon] = "auto", 
         opts = dict(segment_options or {})
         opts["resolution_m"] = max(float(opts.get("resolution_m", 0.05)), grid.resolution)
         opts.setdefault("wall_gaps", True)  # no lintels on a 2-D map: the gaps thin walls leave close rooms
-        seg = segment_free_space(free, grid=grid, overhead=None, unobserved=unknown, **opts)
+        room_free, room_unknown = laser_room_space(free, occupied, unknown, resolution=grid.resolution)
+        seg = segment_free_space(room_free, grid=grid, overhead=None, unobserved=room_unknown, **opts)
         room_id = seg.labels.astype(np.int32)
         names = [(r.name, r.type) for r in seg.regions]
         polys = [RoomPolygon(r.name, r.type, np.round(r.polygon_m, 3)) for r in seg.regions]
