@@ -434,32 +434,65 @@ def bench_robot_map_variety() -> list[Result]:
 LASER_SEEDS = (1, 2, 3)
 
 
+def _routable_share(bundle, seed: int, pairs_max: int = 40) -> tuple[float, int]:
+    """The share of (up to ``pairs_max``, a seeded sample) pairs of the rooms with a passage (hallway segments left
+    out) that plan with the defaults, and how many rooms have no passage (on a laser map: a room seen only through
+    its door, which no route can enter)."""
+    import itertools
+
+    from panav.errors import NoRouteError
+    from panav.planning import plan_routes
+    from panav.topology import topomap_from_bundle
+
+    linked = {n for e in bundle.edges for n in (e.a, e.b)}
+    rooms = sorted(r.name for r in bundle.maps.rooms if r.type != "hallway")
+    routable = [r for r in rooms if r in linked]
+    graph = topomap_from_bundle(bundle.rooms, bundle.edges).graph()
+    pairs = list(itertools.combinations(routable, 2))
+    rng = np.random.default_rng(seed)
+    pick = [pairs[i] for i in sorted(rng.choice(len(pairs), min(pairs_max, len(pairs)), replace=False))] if pairs else []
+    ok = 0
+    for a, b in pick:  # loop over sampled pairs (tens)
+        try:
+            plan_routes(bundle.maps, graph, a, b)
+            ok += 1
+        except NoRouteError:
+            pass
+    return ok / max(len(pick), 1), len(rooms) - len(routable)
+
+
 def _laser_case(args) -> list[dict]:
     """One archetype and seed: the 2-D map a robot's planar lidar would save of the floor (``panav synth --format
-    map``: rays at 0.25 m through every room, the furniture's shadows unknown), its rooms found with the defaults and
-    as before the laser room space (the map's free cells as they are), each scored against the floor's truth."""
+    map``: rays at 0.25 m through every room, the furniture's shadows unknown), built with the defaults and as before
+    the laser room space (the rooms found on the map's free cells as they are: ``laser_room_space`` passed over in
+    this worker process only), each scored against the floor's truth, with the share of room pairs that plan."""
     arch, seed, tmp = args
+    warnings.simplefilter("ignore")
+    import panav.maps.occupancy as occupancy
     from panav.evaluation.segmentation import score_segmentation
-    from panav.ingest.gridmap import load_map
-    from panav.maps.occupancy import grid_of, maps_from_grid_map, unknown_speckle
-    from panav.maps.segment import segment_free_space
+    from panav.pipeline import build_bundle
+    from panav.pipeline.build import BuildOptions
     from panav.synth import generate_building
     from panav.synth.lidar import robot_grid_map
 
     b = generate_building("small", seed=seed) if arch == "small" else generate_building("area3", archetype=arch,
                                                                                          seed=seed)
-    gm = load_map(robot_grid_map(b, tmp / f"{arch}{seed}", seed=seed))
-    t = time.perf_counter()
-    seg = maps_from_grid_map(gm).segmentation
-    seconds = time.perf_counter() - t
-    speckle = unknown_speckle(gm.free, gm.occupied, gm.unknown, resolution=gm.resolution)
-    before = segment_free_space(gm.free | speckle, grid=grid_of(gm), unobserved=gm.unknown & ~speckle,
-                                resolution_m=max(0.05, gm.resolution), wall_gaps=True)
-    row = {"archetype": arch, "seed": seed, "seconds": round(seconds, 3)}
-    for key, sg in (("", seg), ("before_", before)):
-        sc = score_segmentation(sg, b.truth["rooms"], b.truth["doors"])
+    yaml = robot_grid_map(b, tmp / f"{arch}{seed}", seed=seed)
+    row = {"archetype": arch, "seed": seed}
+    room_space = occupancy.laser_room_space
+    for key, fn in (("", room_space), ("before_", lambda free, occupied, unknown, **_: (free, unknown))):
+        occupancy.laser_room_space = fn
+        try:
+            t = time.perf_counter()
+            built = build_bundle(yaml, BuildOptions(cache=False))
+            row[f"{key}seconds"] = round(time.perf_counter() - t, 3)
+        finally:
+            occupancy.laser_room_space = room_space
+        sc = score_segmentation(built.found.segmentation, b.truth["rooms"], b.truth["doors"])
         row.update({f"{key}iou": round(sc.mean_room_iou, 4), f"{key}at50": round(sc.share_iou_50, 4),
                     f"{key}door": round(sc.door_recall, 4), f"{key}hall": round(sc.corridor_iou, 4)})
+        share, alone = _routable_share(built.bundle, seed)
+        row.update({f"{key}pairs": round(share, 4), f"{key}no_passage": alone})
     return [row]
 
 
@@ -477,17 +510,19 @@ def bench_laser_maps() -> list[Result]:
         cases = [(a, s, Path(td)) for a in ("small", "double-loaded", "core", "wings", "ring") for s in LASER_SEEDS]
         with ProcessPoolExecutor(2, mp_context=mp.get_context("spawn")) as pool:
             rows = [r for part in pool.map(_laser_case, cases) for r in part]
-    keys = ("iou", "at50", "door", "hall")
+    keys = ("iou", "at50", "door", "hall", "pairs")
     mean = {k: round(float(np.mean([r[k] for r in rows])), 4) for k in keys}
     was = {k: round(float(np.mean([r["before_" + k] for r in rows])), 4) for k in keys}
     worse = [r for r in rows if r["iou"] < r["before_iou"] - 0.01]
-    lines = ["| floor | room IoU (free cells only) | rooms at IoU >= 0.5 | door recall | corridor IoU |",
-             "|---|---:|---:|---:|---:|"]
+    lines = ["| floor | room IoU (free cells only) | rooms at IoU >= 0.5 | door recall | corridor IoU | pairs of "
+             "rooms with a passage that plan | rooms with no passage |", "|---|---:|---:|---:|---:|---:|---:|"]
     for arch in dict.fromkeys(r["archetype"] for r in rows):
         sub = [r for r in rows if r["archetype"] == arch]
         cells = [f"{np.mean([r[k] for r in sub]):.3f} ({np.mean([r['before_' + k] for r in sub]):.3f})" for k in keys]
-        lines.append(f"| {arch} | " + " | ".join(cells) + " |")
-    lines.append("| **all** | " + " | ".join(f"**{mean[k]:.3f}** ({was[k]:.3f})" for k in keys) + " |")
+        alone = f"{sum(r['no_passage'] for r in sub)} ({sum(r['before_no_passage'] for r in sub)})"
+        lines.append(f"| {arch} | " + " | ".join(cells) + f" | {alone} |")
+    alone = f"{sum(r['no_passage'] for r in rows)} ({sum(r['before_no_passage'] for r in rows)})"
+    lines.append("| **all** | " + " | ".join(f"**{mean[k]:.3f}** ({was[k]:.3f})" for k in keys) + f" | {alone} |")
     details = {"rows": rows, "table_md": "\n".join(lines), "before": was}
     return [Result(32, "robot laser maps: mean room IoU", mean["iou"], "", ">= 0.85", mean["iou"] >= 0.85,
                    baseline=f"free cells only: {was['iou']}", details=details),
@@ -495,6 +530,8 @@ def bench_laser_maps() -> list[Result]:
                    baseline=f"free cells only: {was['at50']}"),
             Result(32, "robot laser maps: door recall", mean["door"], "", ">= 0.85", mean["door"] >= 0.85,
                    baseline=f"free cells only: {was['door']}"),
+            Result(32, "robot laser maps: pairs of rooms with a passage that plan", mean["pairs"], "", "reported", True,
+                   baseline=f"free cells only: {was['pairs']}"),
             Result(32, "robot laser maps: maps worse than the free cells only (room IoU, by more than 0.01)",
                    len(worse), "", "0", not worse, details={"worse": worse})]
 
