@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from PIL import Image
 
 from panav.errors import DataFormatError, InputError
@@ -451,3 +453,24 @@ def test_a_robot_s_laser_map_of_the_synthetic_floor_gives_its_rooms_whole(tmp_pa
     s = score_rooms(m.maps.room_id, m.maps.grid, [(r.name, r.type) for r in m.maps.rooms], passages,
                     b.truth["rooms"], b.truth["doors"])
     assert s.rooms_found == s.rooms_true == 6 and s.mean_room_iou > 0.9 and s.door_recall >= 0.85
+
+
+@settings(max_examples=40, deadline=None, derandomize=True)
+@given(st.integers(0, 2 ** 32 - 1), st.floats(0.0, 0.4), st.floats(0.0, 0.5), st.sampled_from([0.05, 0.1]))
+def test_the_laser_room_space_only_moves_cells_between_free_and_unknown(seed, occupied_share, unknown_share, res):
+    """Whatever the map: an obstacle stays an obstacle, no cell is both free and unknown in the room space, and a
+    cell leaves the free space only into the unknown (spray), the unknown only into the free space (a shadow)."""
+    from scipy import ndimage
+
+    from panav.maps.occupancy import laser_room_space
+
+    rng = np.random.default_rng(seed)
+    occupied = ndimage.binary_dilation(rng.random((60, 70)) < occupied_share * 0.1, iterations=1)
+    unknown = ndimage.binary_dilation(rng.random((60, 70)) < unknown_share * 0.1, iterations=2) & ~occupied
+    unknown[:3] = unknown[-3:] = True
+    unknown &= ~occupied
+    free = ~occupied & ~unknown
+    room_free, room_unknown = laser_room_space(free, occupied, unknown, resolution=res)
+    assert not (room_free & room_unknown).any()
+    assert not ((room_free | room_unknown) & occupied).any()
+    assert ((room_free | room_unknown) == (free | unknown)).all()
