@@ -437,7 +437,7 @@ def test_a_laser_map_s_furniture_shadows_are_the_room_s_and_its_spray_is_not():
 
 def test_a_robot_s_laser_map_of_the_synthetic_floor_gives_its_rooms_whole(tmp_path):
     """The README's stand-in robot map (a planar lidar carried through every room, as slam_toolbox maps): its rooms
-    whole, not cut by the shadows of their desks (room IoU 0.74 and door recall 0.57 before)."""
+    whole, not cut by the shadows of their desks (8 regions for its 6 rooms and room IoU 0.74 before)."""
     from panav.evaluation.segmentation import score_rooms
     from panav.maps import load_bundle
     from panav.synth import generate_building
