@@ -144,7 +144,7 @@ shadow_free_share = 0.25  # share of a shadow's rim on free cells at least: the 
 shadow_obstacle_share = 0.1  # share of its rim by an obstacle at least: the furniture that casts it
 shadow_depth_min_m = 0.2  # [m] its deepest cell this far from its rim at least: a thin grey line is a drawn wall
 shadow_compactness = 4.0  # its cells at most this x (2 x depth)^2: a wedge or a block, not a long line of wall
-spray_width_m = 0.1  # [m] free space narrower than twice this, walked to from no wider floor, is laser spray
+spray_width_m = 0.1  # [m] free space no disc of this radius fits in (a ray's cells), away from the floor, is spray
 
 
 def _disk(k: int) -> np.ndarray:
@@ -163,9 +163,10 @@ def laser_room_space(free: np.ndarray, occupied: np.ndarray, unknown: np.ndarray
     map (its gaps between a wall's hits closed by :data:`shadow_seal_m`; never one joined to the map's edge) of at
     most :data:`shadow_max_m2`, whose rim is free floor and an obstacle for the shares :data:`shadow_free_share`
     and :data:`shadow_obstacle_share`, at least :data:`shadow_depth_min_m` deep and compact
-    (:data:`shadow_compactness`; a drawn map's grey walls are lines, not shadows). Laser spray: free cells that a
-    disc of radius :data:`spray_width_m` cannot reach from the widest free area without crossing a narrower
-    gap and that mostly border unknown cells (rays through a window or a wall's gaps), given back as unknown.
+    (:data:`shadow_compactness`; a drawn map's grey walls are lines, not shadows). Laser spray, given back as
+    unknown: the free cells no disc of radius :data:`spray_width_m` fits in (a ray's line of cells) but those beside
+    the floor kept, and the wider free patches such lines lead to whose rim is mostly unknown (a fan of rays through
+    a window or a wall's gaps); the largest free area, the floor the robot walked, is always kept.
 
     Parameters
     ----------
