@@ -159,12 +159,13 @@ def laser_room_space(free: np.ndarray, occupied: np.ndarray, unknown: np.ndarray
 
     A planar lidar sees a room's floor round its desks and cabinets, not behind them: each leaves an unknown
     shadow, bounded by the furniture, the floor seen on either side and the wall behind. Shadows cut rooms into
-    pieces that the segmentation would take for rooms of their own. A shadow is an unknown patch enclosed by the
+    pieces that the segmentation would take for rooms of their own. The spray goes first (below), so that a shadow is
+    rimmed by floor and not by the rays crossing an unseen room. A shadow is an unknown patch enclosed by the
     map (its gaps between a wall's hits closed by :data:`shadow_seal_m`; never one joined to the map's edge) of at
     most :data:`shadow_max_m2`, whose rim is free floor and an obstacle for the shares :data:`shadow_free_share`
     and :data:`shadow_obstacle_share`, at least :data:`shadow_depth_min_m` deep and compact
-    (:data:`shadow_compactness`; a drawn map's grey walls are lines, not shadows). Laser spray, given back as
-    unknown: the free cells no disc of radius :data:`spray_width_m` fits in (a ray's line of cells) but those beside
+    (:data:`shadow_compactness`; a drawn map's grey walls are lines, not shadows), its rim measured on the floor
+    left once the spray is taken out. Laser spray, given back as unknown: the free cells no disc of radius :data:`spray_width_m` fits in (a ray's line of cells) but those beside
     the floor kept, and the wider free patches such lines lead to whose rim is mostly unknown (a fan of rays through
     a window or a wall's gaps); the largest free area, the floor the robot walked, is always kept.
 
@@ -182,29 +183,9 @@ def laser_room_space(free: np.ndarray, occupied: np.ndarray, unknown: np.ndarray
     """
     from scipy import ndimage
 
-    free = np.asarray(free, bool).copy()
-    unknown = np.asarray(unknown, bool).copy()
-    seal = max(1, int(round(shadow_seal_m / resolution)))  # [cells]
-    sealed = ndimage.binary_dilation(np.asarray(occupied, bool), _disk(seal))
-    lab, n = ndimage.label(unknown & ~sealed)  # 4-connected: no leak through a diagonal gap of a wall line
-    if n:
-        size = np.bincount(lab.ravel(), minlength=n + 1)
-        fill = size * resolution ** 2 <= shadow_max_m2
-        fill[np.unique(np.concatenate([lab[0], lab[-1], lab[:, 0], lab[:, -1]]))] = False  # the outside
-        fill[0] = False
-        near = ndimage.grey_dilation(lab, footprint=np.ones((3, 3), bool))  # each rim cell: a patch beside it
-        rim = (near > 0) & (lab == 0)
-        total = np.maximum(np.bincount(near[rim], minlength=n + 1), 1)
-        fill &= np.bincount(near[rim & free], minlength=n + 1) >= shadow_free_share * total
-        fill &= np.bincount(near[rim & sealed], minlength=n + 1) >= shadow_obstacle_share * total
-        cand = fill[lab]  # the patches left: their depth [cells], the deepest cell's distance to the rim
-        depth = np.zeros(n + 1)
-        np.maximum.at(depth, lab[cand], ndimage.distance_transform_edt(cand)[cand])
-        fill &= (depth * resolution >= shadow_depth_min_m) & (size <= shadow_compactness * (2 * depth) ** 2)
-        shadow = fill[lab]
-        free |= shadow
-        unknown &= ~shadow
-    k = max(1, int(round(spray_width_m / resolution)))
+    free = np.asarray(free, bool)
+    unknown = np.asarray(unknown, bool)
+    k = max(1, int(round(spray_width_m / resolution)))  # first the spray: a shadow is rimmed by floor, not by rays
     wide = ndimage.binary_opening(free, _disk(k))
     lab, n = ndimage.label(wide, structure=np.ones((3, 3), bool))
     keep = wide
@@ -218,7 +199,28 @@ def laser_room_space(free: np.ndarray, occupied: np.ndarray, unknown: np.ndarray
         spray[int(np.argmax(size[1:])) + 1] = False  # the floor the robot walked
         keep = wide & ~spray[lab]
     room_free = free & ndimage.binary_dilation(keep, _disk(k + 1))  # the corners the disc missed, beside kept floor
-    return room_free, unknown | (free & ~room_free)
+    room_unknown = unknown | (free & ~room_free)
+    seal = max(1, int(round(shadow_seal_m / resolution)))  # [cells]
+    sealed = ndimage.binary_dilation(np.asarray(occupied, bool), _disk(seal))
+    lab, n = ndimage.label(room_unknown & ~sealed)  # 4-connected: no leak through a diagonal gap of a wall line
+    if n:
+        size = np.bincount(lab.ravel(), minlength=n + 1)
+        fill = size * resolution ** 2 <= shadow_max_m2
+        fill[np.unique(np.concatenate([lab[0], lab[-1], lab[:, 0], lab[:, -1]]))] = False  # the outside
+        fill[0] = False
+        near = ndimage.grey_dilation(lab, footprint=np.ones((3, 3), bool))  # each rim cell: a patch beside it
+        rim = (near > 0) & (lab == 0)
+        total = np.maximum(np.bincount(near[rim], minlength=n + 1), 1)
+        fill &= np.bincount(near[rim & room_free], minlength=n + 1) >= shadow_free_share * total
+        fill &= np.bincount(near[rim & sealed], minlength=n + 1) >= shadow_obstacle_share * total
+        cand = fill[lab]  # the patches left: their depth [cells], the deepest cell's distance to the rim
+        depth = np.zeros(n + 1)
+        np.maximum.at(depth, lab[cand], ndimage.distance_transform_edt(cand)[cand])
+        fill &= (depth * resolution >= shadow_depth_min_m) & (size <= shadow_compactness * (2 * depth) ** 2)
+        shadow = fill[lab]
+        room_free = room_free | shadow
+        room_unknown = room_unknown & ~shadow
+    return room_free, room_unknown
 
 
 def maps_from_grid_map(gm: GridMap, *, rooms: str | list[RoomPolygon] = "auto", segment_options: dict | None = None,
