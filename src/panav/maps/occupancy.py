@@ -159,15 +159,17 @@ def laser_room_space(free: np.ndarray, occupied: np.ndarray, unknown: np.ndarray
 
     A planar lidar sees a room's floor round its desks and cabinets, not behind them: each leaves an unknown
     shadow, bounded by the furniture, the floor seen on either side and the wall behind. Shadows cut rooms into
-    pieces that the segmentation would take for rooms of their own. The spray goes first (below), so that a shadow is
-    rimmed by floor and not by the rays crossing an unseen room. A shadow is an unknown patch enclosed by the
-    map (its gaps between a wall's hits closed by :data:`shadow_seal_m`; never one joined to the map's edge) of at
-    most :data:`shadow_max_m2`, whose rim is free floor and an obstacle for the shares :data:`shadow_free_share`
-    and :data:`shadow_obstacle_share`, at least :data:`shadow_depth_min_m` deep and compact
-    (:data:`shadow_compactness`; a drawn map's grey walls are lines, not shadows), its rim measured on the floor
-    left once the spray is taken out. Laser spray, given back as unknown: the free cells no disc of radius :data:`spray_width_m` fits in (a ray's line of cells) but those beside
-    the floor kept, and the wider free patches such lines lead to whose rim is mostly unknown (a fan of rays through
-    a window or a wall's gaps); the largest free area, the floor the robot walked, is always kept.
+    pieces that the segmentation would take for rooms of their own. And rays fan through windows, open doors and a
+    wall's gaps into space the robot never entered.
+
+    First the spray, given back as unknown: the free cells no disc of radius :data:`spray_width_m` fits in (a ray's
+    line of cells) but those beside the floor kept, and the wider free patches such lines lead to whose rim is
+    mostly unknown; the largest free area, the floor the robot walked, is always kept. Then the shadows, on what is
+    left (so that a shadow is rimmed by floor, not by the rays crossing an unseen room): an unknown patch enclosed by
+    the map (its gaps between a wall's hits closed by :data:`shadow_seal_m`; never one joined to the map's edge) of
+    at most :data:`shadow_max_m2`, whose rim is floor and an obstacle for the shares :data:`shadow_free_share` and
+    :data:`shadow_obstacle_share`, at least :data:`shadow_depth_min_m` deep and compact
+    (:data:`shadow_compactness`; a drawn map's grey walls are lines, not shadows).
 
     Parameters
     ----------
