@@ -450,7 +450,8 @@ def _routable_share(bundle, seed: int, pairs_max: int = 40) -> tuple[float, int]
     graph = topomap_from_bundle(bundle.rooms, bundle.edges).graph()
     pairs = list(itertools.combinations(routable, 2))
     rng = np.random.default_rng(seed)
-    pick = [pairs[i] for i in sorted(rng.choice(len(pairs), min(pairs_max, len(pairs)), replace=False))] if pairs else []
+    pick = ([pairs[i] for i in sorted(rng.choice(len(pairs), min(pairs_max, len(pairs)), replace=False))]
+            if pairs else [])
     ok = 0
     for a, b in pick:  # loop over sampled pairs (tens)
         try:
