@@ -106,6 +106,19 @@ def distinct(keys: np.ndarray) -> np.ndarray:
     return keys[np.r_[True, keys[1:] != keys[:-1]]] if len(keys) else keys
 
 
+def disk(radius_cells: int) -> np.ndarray:
+    """A disc of ``radius_cells`` (at least 1) as a structuring element: bool (2r + 1, 2r + 1), the cells whose
+    centre lies within r of the middle one's."""
+    r = max(1, int(radius_cells))
+    y, x = np.ogrid[-r:r + 1, -r:r + 1]
+    return x * x + y * y <= r * r
+
+
+def edge_labels(lab: np.ndarray) -> np.ndarray:
+    """The labels (int, sorted, 0 among them when it is there) of a labelled grid's patches that touch its edge."""
+    return np.unique(np.concatenate([lab[0], lab[-1], lab[:, 0], lab[:, -1]]))
+
+
 def height_bulk(z: np.ndarray) -> tuple[float, float]:
     """The bulk of heights ``z`` [m]: their 0.05 %-99.95 % quantiles, 1 m more either side (InputError when it
     spans more than :data:`max_height_span_m`: no building's, so no histogram of it is drawn)."""

@@ -51,7 +51,7 @@ from scipy import ndimage
 
 from .._arrays import column_max, column_min
 from .._lazy import lazy_module
-from .grid import Grid, distinct
+from .grid import Grid, disk, distinct
 
 _kernels = lazy_module(__package__ + "._lidar_kernels")  # numba-compiled; imported on first use
 
@@ -146,12 +146,6 @@ class LidarFreeSpace:
     partitions: np.ndarray
 
 
-def _disk(radius_cells: int) -> np.ndarray:
-    r = max(1, int(radius_cells))
-    y, x = np.ogrid[-r:r + 1, -r:r + 1]
-    return x * x + y * y <= r * r
-
-
 @dataclass(frozen=True)
 class HeightBands:
     """Cells (bool (H, W)) holding returns in height bands above the floor: ``low`` (:data:`low_band_m`),
@@ -206,21 +200,21 @@ def lidar_free_space(floor_hit: np.ndarray, obstacle_hit: np.ndarray, *, grid: G
     from .segment import _dominant_angle
 
     res = grid.resolution
-    occ = ndimage.binary_closing(obstacle_hit, structure=_disk(round(gap / res)), border_value=0) | obstacle_hit
+    occ = ndimage.binary_closing(obstacle_hit, structure=disk(round(gap / res)), border_value=0) | obstacle_hit
     theta = -_dominant_angle(occ)  # [rad] the building's axis from +x (_dominant_angle measures with rows down)
     furniture = _free_standing(occ, bands, res, furniture_area_m2)
     if bands is not None:  # furniture against a wall: obstacle thick as a desk or a cabinet, never seen tall
         rt = max(1, int(round(furniture_thick_m / 2 / res)))
-        thick = ndimage.binary_opening(occ & ~furniture, structure=_disk(rt))
-        tall = ndimage.binary_dilation(bands.tall, structure=_disk(round(gap / res)))
+        thick = ndimage.binary_opening(occ & ~furniture, structure=disk(rt))
+        tall = ndimage.binary_dilation(bands.tall, structure=disk(round(gap / res)))
         furniture |= thick & ~tall
         # a return only at a table's height (never at a wall's foot nor above a person's head): a desk's top
-        foot = ndimage.binary_dilation(bands.low | bands.tall, structure=_disk(round(gap / res)))
+        foot = ndimage.binary_dilation(bands.low | bands.tall, structure=disk(round(gap / res)))
         furniture |= occ & ~foot
         # ... but what of it lines up into a long thin wall seen at its foot is a wall
-        dashed = _dashed_walls(furniture, ndimage.binary_dilation(bands.low, structure=_disk(1)), res,
+        dashed = _dashed_walls(furniture, ndimage.binary_dilation(bands.low, structure=disk(1)), res,
                                theta, None if bands.middle is None else
-                               ndimage.binary_dilation(bands.middle, structure=_disk(1)), walls=occ & ~furniture)
+                               ndimage.binary_dilation(bands.middle, structure=disk(1)), walls=occ & ~furniture)
         dashed |= _wall_infill(furniture & ~dashed, (occ & ~furniture) | dashed, res, theta)
         furniture &= ~dashed
         occ = occ | dashed
@@ -287,10 +281,10 @@ def lidar_free_space(floor_hit: np.ndarray, obstacle_hit: np.ndarray, *, grid: G
     room_space = inside
     traversable = room_space & ~occ
     partitions = (partition_lines(room_space & furniture, res, theta, walls=walls, room_space=room_space,
-                                  low=ndimage.binary_dilation(bands.low, structure=_disk(1)),
+                                  low=ndimage.binary_dilation(bands.low, structure=disk(1)),
                                   middle=None if bands.middle is None else
-                                  ndimage.binary_dilation(bands.middle, structure=_disk(1)),
-                                  tall=ndimage.binary_dilation(bands.tall, structure=_disk(1)))
+                                  ndimage.binary_dilation(bands.middle, structure=disk(1)),
+                                  tall=ndimage.binary_dilation(bands.tall, structure=disk(1)))
                   & room_space if bands is not None else np.zeros_like(room_space))
     return LidarFreeSpace(traversable, room_space, walls, spread, carved, partitions)
 
@@ -573,13 +567,13 @@ def _tall_pieces(occ: np.ndarray, tall: np.ndarray, res: float) -> np.ndarray:
     """The cells of ``occ`` (bool (H, W)) on thin straight pieces seen tall (``tall``, bool (H, W)): at least
     :data:`wall_piece_min_m` long and at most :data:`wall_piece_thick_m` thick, grown back to the obstacle's
     faces by the filter's gap (:data:`gap_m`)."""
-    seen = occ & ndimage.binary_closing(tall, structure=_disk(round(gap_m / res)), border_value=0)
+    seen = occ & ndimage.binary_closing(tall, structure=disk(round(gap_m / res)), border_value=0)
     lab, n, ext, half = _blobs(seen, res)
     if not n:
         return seen
     piece = (ext >= wall_piece_min_m) & (2 * half <= wall_piece_thick_m)
     piece[0] = False
-    return occ & ndimage.binary_dilation(piece[lab], structure=_disk(round(gap_m / res)))
+    return occ & ndimage.binary_dilation(piece[lab], structure=disk(round(gap_m / res)))
 
 
 @dataclass(frozen=True)

@@ -16,7 +16,7 @@ import numpy as np
 from ..errors import InputError, PanavWarning
 from ..ingest.gridmap import GridMap
 from ..ingest.scan import RoomPolygon, assign_rooms
-from .grid import Grid
+from .grid import Grid, disk, edge_labels
 from .metric import NO_ROOM, MapParams, MetricMaps, RoomInfo
 from .segment import Segmentation, segment_free_space
 
@@ -129,8 +129,7 @@ def unknown_speckle(free: np.ndarray, occupied: np.ndarray, unknown: np.ndarray,
     small = size * resolution ** 2 <= max_m2
     near = ndimage.binary_dilation(occupied, structure=np.ones((3, 3), bool))
     small[np.unique(lab[near & unknown])] = False  # touching an obstacle: a wall's shadow, not speckle
-    edge = np.unique(np.concatenate([lab[0], lab[-1], lab[:, 0], lab[:, -1]]))
-    small[edge] = False
+    small[edge_labels(lab)] = False
     small[0] = False
     return small[lab]
 
@@ -147,9 +146,15 @@ shadow_compactness = 4.0  # its cells at most this x (2 x depth)^2: a wedge or a
 spray_width_m = 0.1  # [m] free space no disc of this radius fits in (a ray's cells), away from the floor, is spray
 
 
-def _disk(k: int) -> np.ndarray:
-    y, x = np.mgrid[-k:k + 1, -k:k + 1]
-    return x * x + y * y <= k * k
+def _rim_counts(lab: np.ndarray, n: int, *masks: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
+    """Per patch of ``lab`` (labels 0..n, 0 none): the cells of its rim (8-neighbours in no patch; one between two
+    patches counts for the higher label), at least 1, and how many of them lie in each of ``masks``."""
+    from scipy import ndimage
+
+    near = ndimage.grey_dilation(lab, footprint=np.ones((3, 3), bool))
+    rim = (near > 0) & (lab == 0)
+    total = np.maximum(np.bincount(near[rim], minlength=n + 1), 1)
+    return total, [np.bincount(near[rim & m], minlength=n + 1) for m in masks]
 
 
 def laser_room_space(free: np.ndarray, occupied: np.ndarray, unknown: np.ndarray, *,
@@ -188,33 +193,28 @@ def laser_room_space(free: np.ndarray, occupied: np.ndarray, unknown: np.ndarray
     free = np.asarray(free, bool)
     unknown = np.asarray(unknown, bool)
     k = max(1, int(round(spray_width_m / resolution)))  # first the spray: a shadow is rimmed by floor, not by rays
-    wide = ndimage.binary_opening(free, _disk(k))
+    wide = ndimage.binary_opening(free, disk(k))
     lab, n = ndimage.label(wide, structure=np.ones((3, 3), bool))
     keep = wide
     if n > 1:
         size = np.bincount(lab.ravel(), minlength=n + 1)
-        near = ndimage.grey_dilation(lab, footprint=np.ones((3, 3), bool))
-        rim = (near > 0) & ~wide
-        spray = (np.bincount(near[rim & unknown], minlength=n + 1)
-                 >= 0.5 * np.maximum(np.bincount(near[rim], minlength=n + 1), 1))
+        total, (on_unknown,) = _rim_counts(lab, n, unknown)
+        spray = on_unknown >= 0.5 * total
         spray[0] = False
         spray[int(np.argmax(size[1:])) + 1] = False  # the floor the robot walked
         keep = wide & ~spray[lab]
-    room_free = free & ndimage.binary_dilation(keep, _disk(k + 1))  # the corners the disc missed, beside kept floor
+    room_free = free & ndimage.binary_dilation(keep, disk(k + 1))  # the corners the disc missed, beside kept floor
     room_unknown = unknown | (free & ~room_free)
     seal = max(1, int(round(shadow_seal_m / resolution)))  # [cells]
-    sealed = ndimage.binary_dilation(np.asarray(occupied, bool), _disk(seal))
+    sealed = ndimage.binary_dilation(np.asarray(occupied, bool), disk(seal))
     lab, n = ndimage.label(room_unknown & ~sealed)  # 4-connected: no leak through a diagonal gap of a wall line
     if n:
         size = np.bincount(lab.ravel(), minlength=n + 1)
         fill = size * resolution ** 2 <= shadow_max_m2
-        fill[np.unique(np.concatenate([lab[0], lab[-1], lab[:, 0], lab[:, -1]]))] = False  # the outside
+        fill[edge_labels(lab)] = False  # the outside
         fill[0] = False
-        near = ndimage.grey_dilation(lab, footprint=np.ones((3, 3), bool))  # each rim cell: a patch beside it
-        rim = (near > 0) & (lab == 0)
-        total = np.maximum(np.bincount(near[rim], minlength=n + 1), 1)
-        fill &= np.bincount(near[rim & room_free], minlength=n + 1) >= shadow_free_share * total
-        fill &= np.bincount(near[rim & sealed], minlength=n + 1) >= shadow_obstacle_share * total
+        total, (on_floor, on_obstacle) = _rim_counts(lab, n, room_free, sealed)
+        fill &= (on_floor >= shadow_free_share * total) & (on_obstacle >= shadow_obstacle_share * total)
         cand = fill[lab]  # the patches left: their depth [cells], the deepest cell's distance to the rim
         depth = np.zeros(n + 1)
         np.maximum.at(depth, lab[cand], ndimage.distance_transform_edt(cand)[cand])

@@ -80,7 +80,7 @@ from .._lazy import lazy_module
 
 ndimage = lazy_module("scipy.ndimage")  # imported on first use (panav info and --help never pay for it)
 _kernels = lazy_module(__package__ + "._kernels")  # numba-compiled; imported on first use
-from .grid import Grid, height_bulk
+from .grid import Grid, edge_labels, height_bulk
 
 resolution_default = 0.05  # [m] cell side of the segmentation
 door_width_max_default = 1.3  # [m] passages up to this wide are doors; wider openings join regions
@@ -247,7 +247,7 @@ def _extent_cells(lab: np.ndarray, n: int) -> np.ndarray:
 def _clean(free: np.ndarray, res: float, longest_m: float, barriers: np.ndarray | None = None) -> np.ndarray:
     cell_m2 = res * res
     obst, n = ndimage.label(~free)
-    border = np.unique(np.concatenate([obst[0], obst[-1], obst[:, 0], obst[:, -1]]))
+    border = edge_labels(obst)
     if barriers is not None and barriers.any():  # obstacles that hold a barrier's cells are never clutter
         border = np.union1d(border, obst[barriers])
     _, _, _, box = _kernels.room_stats((obst - 1).astype(np.int32), n)
