@@ -435,6 +435,24 @@ def test_a_laser_map_s_furniture_shadows_are_the_room_s_and_its_spray_is_not():
     assert not (room_free & occupied).any() and not (room_free & room_unknown).any()
 
 
+def test_a_shadow_that_hides_the_wall_behind_it_is_still_the_room_s():
+    """A cabinet 0.8 m from the west wall: its shadow reaches the wall and hides 1 m of it, so the shadow runs on
+    into the unseen outside. The wall's hits either side, in line, close it: the shadow is the room's floor, the
+    outside stays unseen, and the east wall's gap with a ray through it is not closed into the room."""
+    from panav.maps.occupancy import laser_room_space
+
+    free, occupied, unknown, res = _laser_room()
+    occupied[35:55, 26:28] = True  # the cabinet's front
+    free[35:55, 10:26] = False  # its shadow ...
+    occupied[35:55, 8:10] = False  # ... and the wall behind it, unseen
+    unknown = ~free & ~occupied
+    room_free, room_unknown = laser_room_space(free, occupied, unknown, resolution=res)
+    assert room_free[37:53, 12:21].all()  # the shadow (clear of the cabinet's seal): the room's floor
+    assert not room_free[:, :8].any() and room_unknown[30:60, :6].all()  # beyond the wall: unseen
+    assert not room_free[50:52, 135:139].any()  # the ray through the east wall's gap: still spray
+    assert room_free[14:26, 44:60].all()  # the desk's shadow as before
+
+
 def test_a_robot_s_laser_map_of_the_synthetic_floor_gives_its_rooms_whole(tmp_path):
     """The README's stand-in robot map (a planar lidar carried through every room, as slam_toolbox maps): its rooms
     whole, not cut by the shadows of their desks (8 regions for its 6 rooms and room IoU 0.74 before)."""

@@ -143,7 +143,23 @@ shadow_free_share = 0.25  # share of a shadow's rim on free cells at least: the 
 shadow_obstacle_share = 0.1  # share of its rim by an obstacle at least: the furniture that casts it
 shadow_depth_min_m = 0.2  # [m] its deepest cell this far from its rim at least: a thin grey line is a drawn wall
 shadow_compactness = 4.0  # its cells at most this x (2 x depth)^2: a wedge or a block, not a long line of wall
+wall_bridge_m = 2.0  # [m] a wall line's unseen stretch up to this long (behind a cabinet) is closed for the shadows
+wall_piece_m = 0.3  # [m] a straight run of hits this long at least is a piece of wall that such a bridge joins
 spray_width_m = 0.1  # [m] free space no disc of this radius fits in (a ray's cells), away from the floor, is spray
+
+
+def _wall_bridges(occupied: np.ndarray, *, resolution: float) -> np.ndarray:
+    """The unseen stretches of straight wall lines (bool (H, W)): the cells between two pieces of one row's (or one
+    column's) wall, each a run of hits at least :data:`wall_piece_m` long, at most :data:`wall_bridge_m` apart."""
+    from scipy import ndimage
+
+    piece = max(2, int(round(wall_piece_m / resolution)))
+    span = max(3, int(round(wall_bridge_m / resolution)) + 1)
+    out = np.zeros(occupied.shape, bool)
+    for line, bridge in (((1, piece), (1, span)), ((piece, 1), (span, 1))):  # along rows, then along columns
+        walls = ndimage.binary_opening(occupied, np.ones(line, bool))
+        out |= ndimage.binary_closing(walls, np.ones(bridge, bool)) & ~walls
+    return out
 
 
 def _rim_counts(lab: np.ndarray, n: int, *masks: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
@@ -171,9 +187,10 @@ def laser_room_space(free: np.ndarray, occupied: np.ndarray, unknown: np.ndarray
     line of cells) but those beside the floor kept, and the wider free patches such lines lead to whose rim is
     mostly unknown; the largest free area, the floor the robot walked, is always kept. Then the shadows, on what is
     left (so that a shadow is rimmed by floor, not by the rays crossing an unseen room): an unknown patch enclosed by
-    the map (its gaps between a wall's hits closed by :data:`shadow_seal_m`; never one joined to the map's edge) of
-    at most :data:`shadow_max_m2`, whose rim is floor and an obstacle for the shares :data:`shadow_free_share` and
-    :data:`shadow_obstacle_share`, at least :data:`shadow_depth_min_m` deep and compact
+    the map (its gaps between a wall's hits closed by :data:`shadow_seal_m`, and a straight wall's stretch hidden
+    behind the furniture, up to :data:`wall_bridge_m` between two pieces of it in line, closed too; never one joined
+    to the map's edge) of at most :data:`shadow_max_m2`, whose rim is floor and an obstacle for the shares
+    :data:`shadow_free_share` and :data:`shadow_obstacle_share`, at least :data:`shadow_depth_min_m` deep and compact
     (:data:`shadow_compactness`; a drawn map's grey walls are lines, not shadows).
 
     Parameters
@@ -207,6 +224,8 @@ def laser_room_space(free: np.ndarray, occupied: np.ndarray, unknown: np.ndarray
     room_unknown = unknown | (free & ~room_free)
     seal = max(1, int(round(shadow_seal_m / resolution)))  # [cells]
     sealed = ndimage.binary_dilation(np.asarray(occupied, bool), disk(seal))
+    if wall_bridge_m > 0:  # a wall's stretch hidden behind a cabinet: its shadow is the room's, not the outside
+        sealed |= _wall_bridges(np.asarray(occupied, bool), resolution=resolution) & room_unknown
     lab, n = ndimage.label(room_unknown & ~sealed)  # 4-connected: no leak through a diagonal gap of a wall line
     if n:
         size = np.bincount(lab.ravel(), minlength=n + 1)
