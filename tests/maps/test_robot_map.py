@@ -453,6 +453,37 @@ def test_a_shadow_that_hides_the_wall_behind_it_is_still_the_room_s():
     assert room_free[14:26, 44:60].all()  # the desk's shadow as before
 
 
+def test_a_table_seen_all_round_is_the_room_s_and_a_closet_never_entered_is_not():
+    """A 10 x 6 m room on a 5 cm laser map: a 1.6 x 0.8 m table in its middle (its edges hit, its inside unknown) is
+    the room's floor for the segmentation, as a dense scan's clutter is. A 2.2 x 2.2 m closet standing free (its
+    walls hit, never entered), a drawn map's black table, and a piece of wall between two doors are not."""
+    from panav.maps.occupancy import laser_room_space
+
+    res = 0.05
+    occupied = np.zeros((140, 220), bool)
+    occupied[8:10, 8:212] = occupied[130:132, 8:212] = occupied[8:132, 8:10] = occupied[8:132, 210:212] = True
+    table = np.zeros_like(occupied)
+    table[40:56, 30:62] = True
+    occupied[40:56, 30:62] = True
+    unknown = np.zeros_like(occupied)
+    unknown[41:55, 31:61] = True  # the table's inside, unseen
+    occupied[41:55, 31:61] = False
+    occupied[80:124, 150:194] = True  # the closet: its walls ...
+    unknown[82:122, 152:192] = True  # ... and its inside
+    occupied[82:122, 152:192] = False
+    occupied[90:106, 40:72] = True  # a drawn table: black through
+    occupied[70, 100:140] = occupied[73, 100:140] = True  # a 2 m piece of wall between two doors, 0.2 m thick:
+    unknown[71:73, 100:140] = True  # its faces hit from either side, its core unseen
+    unknown[:8] = unknown[132:] = unknown[:, :8] = unknown[:, 212:] = True  # the outside
+    unknown &= ~occupied
+    free = ~occupied & ~unknown
+    room_free, room_unknown = laser_room_space(free, occupied, unknown, resolution=res)
+    assert room_free[table].all() and not room_unknown[table].any()
+    assert not room_free[80:124, 150:194].any()
+    assert not room_free[90:106, 40:72].any() and not room_free[70:74, 100:140].any()
+    assert room_free[free].all()
+
+
 def test_a_robot_s_laser_map_of_the_synthetic_floor_gives_its_rooms_whole(tmp_path):
     """The README's stand-in robot map (a planar lidar carried through every room, as slam_toolbox maps): its rooms
     whole, not cut by the shadows of their desks (8 regions for its 6 rooms and room IoU 0.74 before)."""
@@ -476,11 +507,13 @@ def test_a_robot_s_laser_map_of_the_synthetic_floor_gives_its_rooms_whole(tmp_pa
 @settings(max_examples=40, deadline=None, derandomize=True)
 @given(st.integers(0, 2 ** 32 - 1), st.floats(0.0, 0.4), st.floats(0.0, 0.5), st.sampled_from([0.05, 0.1]))
 def test_the_laser_room_space_only_moves_cells_between_free_and_unknown(seed, occupied_share, unknown_share, res):
-    """Whatever the map: an obstacle stays an obstacle, no cell is both free and unknown in the room space, and a
-    cell leaves the free space only into the unknown (spray), the unknown only into the free space (a shadow)."""
+    """Whatever the map: no cell is both free and unknown in the room space, a cell leaves the free space only into
+    the unknown (spray), the unknown only into the free space (a shadow), and an obstacle becomes room only as a
+    piece of furniture: off the map's edge, each piece at most ``island_max_m2``."""
     from scipy import ndimage
 
-    from panav.maps.occupancy import laser_room_space
+    from panav.maps import occupancy as O
+    from panav.maps.grid import edge_labels
 
     rng = np.random.default_rng(seed)
     occupied = ndimage.binary_dilation(rng.random((60, 70)) < occupied_share * 0.1, iterations=1)
@@ -488,7 +521,11 @@ def test_the_laser_room_space_only_moves_cells_between_free_and_unknown(seed, oc
     unknown[:3] = unknown[-3:] = True
     unknown &= ~occupied
     free = ~occupied & ~unknown
-    room_free, room_unknown = laser_room_space(free, occupied, unknown, resolution=res)
+    room_free, room_unknown = O.laser_room_space(free, occupied, unknown, resolution=res)
     assert not (room_free & room_unknown).any()
-    assert not ((room_free | room_unknown) & occupied).any()
-    assert ((room_free | room_unknown) == (free | unknown)).all()
+    assert not (room_unknown & occupied).any()
+    assert ((room_free | room_unknown) & ~occupied == (free | unknown)).all()
+    lab, n = ndimage.label(room_free & occupied, structure=np.ones((3, 3), bool))
+    if n:
+        assert not set(edge_labels(lab).tolist()) - {0}
+        assert np.bincount(lab.ravel())[1:].max() * res ** 2 <= O.island_max_m2

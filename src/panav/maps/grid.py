@@ -114,6 +114,15 @@ def disk(radius_cells: int) -> np.ndarray:
     return x * x + y * y <= r * r
 
 
+def label_extents(lab: np.ndarray, n: int) -> np.ndarray:
+    """The longer side [cells] of the bounding box of each label 1..n of ``lab`` (int (H, W), 0 none): int64 (n,)
+    (compiled, one pass over the grid)."""
+    from . import _kernels
+
+    _, _, _, box = _kernels.room_stats((lab - 1).astype(np.int32), n)
+    return np.maximum(box[:, 1] - box[:, 0], box[:, 3] - box[:, 2]) + 1
+
+
 def edge_labels(lab: np.ndarray) -> np.ndarray:
     """The labels (int, sorted, 0 among them when it is there) of a labelled grid's patches that touch its edge."""
     return np.unique(np.concatenate([lab[0], lab[-1], lab[:, 0], lab[:, -1]]))

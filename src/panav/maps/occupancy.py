@@ -16,7 +16,7 @@ import numpy as np
 from ..errors import InputError, PanavWarning
 from ..ingest.gridmap import GridMap
 from ..ingest.scan import RoomPolygon, assign_rooms
-from .grid import Grid, disk, edge_labels
+from .grid import Grid, disk, edge_labels, label_extents
 from .metric import NO_ROOM, MapParams, MetricMaps, RoomInfo
 from .segment import Segmentation, segment_free_space
 
@@ -144,6 +144,11 @@ shadow_obstacle_share = 0.1  # share of its rim by an obstacle at least: the fur
 shadow_depth_min_m = 0.2  # [m] its deepest cell this far from its rim at least: a thin grey line is a drawn wall
 shadow_compactness = 4.0  # its cells at most this x (2 x depth)^2: a wedge or a block, not a long line of wall
 wall_bridge_m = 2.0  # [m] a wall line's unseen stretch up to this long (behind a cabinet) is closed for the shadows
+island_max_m2 = 2.0  # [m2] a patch of obstacle and unknown standing free of the walls up to this size is furniture
+island_long_m = 2.0  # [m] ... no longer than this (a desk, a table; a shaft or a closet never entered is larger) ...
+island_half_width_m = 0.25  # [m] ... its middle this far from its rim at least (a wall's piece is thinner) ...
+island_unknown_share = 0.25  # ... with this share of it unknown at least: the inside the laser never saw (a drawn
+                             # map's furniture is black through, a wall line's piece has no inside)
 wall_piece_m = 0.3  # [m] a straight run of hits this long at least is a piece of wall that such a bridge joins
 spray_width_m = 0.1  # [m] free space no disc of this radius fits in (a ray's cells), away from the floor, is spray
 
@@ -191,7 +196,12 @@ def laser_room_space(free: np.ndarray, occupied: np.ndarray, unknown: np.ndarray
     behind the furniture, up to :data:`wall_bridge_m` between two pieces of it in line, closed too; never one joined
     to the map's edge) of at most :data:`shadow_max_m2`, whose rim is floor and an obstacle for the shares
     :data:`shadow_free_share` and :data:`shadow_obstacle_share`, at least :data:`shadow_depth_min_m` deep and compact
-    (:data:`shadow_compactness`; a drawn map's grey walls are lines, not shadows).
+    (:data:`shadow_compactness`; a drawn map's grey walls are lines, not shadows). Last the furniture the robot saw
+    all round, a table or a desk in the middle of a room (its edges hits, its inside unknown): a patch of obstacle
+    and unknown standing free of the walls, of at most :data:`island_max_m2` and :data:`island_long_m`, at least
+    twice :data:`island_half_width_m` across and unknown for :data:`island_unknown_share` of it, is its room's
+    floor, as a dense scan's clutter is (a closet or a shaft never entered is larger; a drawn map's furniture is
+    black through).
 
     Parameters
     ----------
@@ -203,7 +213,8 @@ def laser_room_space(free: np.ndarray, occupied: np.ndarray, unknown: np.ndarray
     Returns
     -------
     room_free, room_unknown : ndarray of bool, shape (H, W)
-        The cells the segmentation takes as free and as unobserved.
+        The cells the segmentation takes as free and as unobserved (an obstacle is in neither unless it is such
+        furniture's).
     """
     from scipy import ndimage
 
@@ -241,6 +252,21 @@ def laser_room_space(free: np.ndarray, occupied: np.ndarray, unknown: np.ndarray
         shadow = fill[lab]
         room_free = room_free | shadow
         room_unknown = room_unknown & ~shadow
+    lab, n = ndimage.label(~room_free, structure=np.ones((3, 3), bool))  # then the furniture seen all round
+    if n:
+        size = np.bincount(lab.ravel(), minlength=n + 1)
+        unseen = np.bincount(lab[room_unknown], minlength=n + 1)
+        isle = (size * resolution ** 2 <= island_max_m2) & (unseen >= island_unknown_share * size)
+        isle[1:] &= label_extents(lab, n) * resolution <= island_long_m
+        isle[edge_labels(lab)] = False
+        isle[0] = False
+        cand = isle[lab]
+        depth = np.zeros(n + 1)
+        np.maximum.at(depth, lab[cand], ndimage.distance_transform_edt(cand)[cand])
+        isle &= depth * resolution >= island_half_width_m
+        furniture = isle[lab]
+        room_free = room_free | furniture
+        room_unknown = room_unknown & ~furniture
     return room_free, room_unknown
 
 

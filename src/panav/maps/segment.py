@@ -80,7 +80,7 @@ from .._lazy import lazy_module
 
 ndimage = lazy_module("scipy.ndimage")  # imported on first use (panav info and --help never pay for it)
 _kernels = lazy_module(__package__ + "._kernels")  # numba-compiled; imported on first use
-from .grid import Grid, edge_labels, height_bulk
+from .grid import Grid, edge_labels, height_bulk, label_extents
 
 resolution_default = 0.05  # [m] cell side of the segmentation
 door_width_max_default = 1.3  # [m] passages up to this wide are doors; wider openings join regions
@@ -238,12 +238,6 @@ def _downsample_any(mask: np.ndarray, k: int) -> np.ndarray:
     return _blocks(mask, k).any(axis=(1, 3))
 
 
-def _extent_cells(lab: np.ndarray, n: int) -> np.ndarray:
-    """The longer side [cells] of the bounding box of each label 1..n (compiled, one pass)."""
-    _, _, _, box = _kernels.room_stats((lab - 1).astype(np.int32), n)
-    return np.maximum(box[:, 1] - box[:, 0], box[:, 3] - box[:, 2]) + 1
-
-
 def _clean(free: np.ndarray, res: float, longest_m: float, barriers: np.ndarray | None = None) -> np.ndarray:
     cell_m2 = res * res
     obst, n = ndimage.label(~free)
@@ -267,7 +261,7 @@ def _clean(free: np.ndarray, res: float, longest_m: float, barriers: np.ndarray 
     thin = small & (depth <= 1) & ~stub
     chain, m = ndimage.label((~free) & (~small | thin)[obst], structure=np.ones((3, 3), bool))
     if m:
-        whole = np.concatenate([[False], _extent_cells(chain, m) * res > longest_m])
+        whole = np.concatenate([[False], label_extents(chain, m) * res > longest_m])
         small_cells = small[obst] & ~(thin[obst] & whole[chain])
     else:
         small_cells = small[obst]
@@ -1053,7 +1047,7 @@ def segment_free_space(traversable: np.ndarray, *, grid: Grid, resolution_m: flo
     trav = np.asarray(traversable, bool)
     if unobserved is not None:  # a sparse scan's small unseen patches of floor are floor (not a wall's core)
         lab, n = ndimage.label(np.asarray(unobserved, bool) & ~trav)
-        fill = np.concatenate([[False], _extent_cells(lab, n) <= int(np.ceil(unseen_fill_m / grid.resolution))])
+        fill = np.concatenate([[False], label_extents(lab, n) <= int(np.ceil(unseen_fill_m / grid.resolution))])
         trav = trav | fill[lab]
     coarse, bar = _downsample(trav, k), None
     if barriers is not None:  # blocked, a barrier thinner than a coarse cell too (a cell is free when half of it is)
