@@ -484,6 +484,25 @@ def test_a_table_seen_all_round_is_the_room_s_and_a_closet_never_entered_is_not(
     assert room_free[free].all()
 
 
+def test_a_wall_one_cell_thin_on_a_fine_map_still_parts_its_rooms(tmp_path):
+    """A 2.5 cm map (segmented on 5 cm cells, where a cell is free when half of it is): two rooms with a wall one cell
+    thick between them and a 0.9 m door in it are two rooms with a door, not one (the 2.5 cm laser maps of every
+    archetype: room IoU 0.78 and door recall 0.63 before)."""
+    from panav.ingest.gridmap import load_map
+    from panav.maps.occupancy import maps_from_grid_map
+    from panav.synth.robotmap import write_map
+
+    img = np.full((200, 360), 205, np.uint8)  # unknown outside
+    img[20:180, 20:340] = 254
+    img[19, 19:341] = img[180, 19:341] = img[19:181, 19] = img[19:181, 340] = 0
+    img[20:180, 180] = 0  # the wall between, one cell thick ...
+    img[82:118, 180] = 254  # ... and its door
+    out = maps_from_grid_map(load_map(write_map(img, tmp_path, resolution=0.025, origin_m=(0.0, 0.0))))
+    assert len(out.maps.rooms) == 2
+    (door,) = out.segmentation.passages
+    assert door.kind == "door" and abs(door.center_m[0] - 4.5) < 0.1 and abs(door.width_m - 0.9) < 0.1
+
+
 def test_a_robot_s_laser_map_of_the_synthetic_floor_gives_its_rooms_whole(tmp_path):
     """The README's stand-in robot map (a planar lidar carried through every room, as slam_toolbox maps): its rooms
     whole, not cut by the shadows of their desks (8 regions for its 6 rooms and room IoU 0.74 before)."""

@@ -320,6 +320,12 @@ def maps_from_grid_map(gm: GridMap, *, rooms: str | list[RoomPolygon] = "auto", 
         opts["resolution_m"] = max(float(opts.get("resolution_m", 0.05)), grid.resolution)
         opts.setdefault("wall_gaps", True)  # no lintels on a 2-D map: the gaps thin walls leave close rooms
         room_free, room_unknown = laser_room_space(free, occupied, unknown, resolution=grid.resolution)
+        k = int(round(opts["resolution_m"] / grid.resolution))
+        if k > 1:  # segmented on cells k times coarser, where a cell is free when half of it is: a wall one fine
+            from scipy import ndimage
+
+            grown = ndimage.binary_dilation(occupied, np.ones((2 * k - 1, 2 * k - 1), bool))  # cell thin would vanish
+            room_free, room_unknown = room_free & ~grown, room_unknown & ~grown
         seg = segment_free_space(room_free, grid=grid, overhead=None, unobserved=room_unknown, **opts)
         room_id = seg.labels.astype(np.int32)
         names = [(r.name, r.type) for r in seg.regions]
