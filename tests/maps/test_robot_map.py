@@ -548,3 +548,24 @@ def test_the_laser_room_space_only_moves_cells_between_free_and_unknown(seed, oc
     if n:
         assert not set(edge_labels(lab).tolist()) - {0}
         assert np.bincount(lab.ravel())[1:].max() * res ** 2 <= O.island_max_m2
+
+
+@settings(max_examples=60, deadline=None, derandomize=True)
+@given(st.integers(0, 2 ** 32 - 1), st.floats(0.02, 0.8), st.sampled_from([0.025, 0.03, 0.05, 0.1]))
+def test_the_wall_bridges_are_the_closing_of_the_wall_pieces_cell_for_cell(seed, share, res):
+    """The laser room space's wall bridges (run lengths along rows and columns, in time independent of the bridge's
+    length) are scipy's opening by a line of the wall piece's length, then its closing by a line of the bridge's,
+    cell for cell, borders and even lengths included."""
+    from scipy import ndimage
+
+    from panav.maps import occupancy as O
+
+    rng = np.random.default_rng(seed)
+    occupied = rng.random((int(rng.integers(3, 50)), int(rng.integers(3, 50)))) < share
+    piece = max(2, int(round(O.wall_piece_m / res)))
+    span = max(3, int(round(O.wall_bridge_m / res)) + 1)
+    want = np.zeros_like(occupied)
+    for line, bridge in (((1, piece), (1, span)), ((piece, 1), (span, 1))):
+        walls = ndimage.binary_opening(occupied, np.ones(line, bool))
+        want |= ndimage.binary_closing(walls, np.ones(bridge, bool)) & ~walls
+    assert np.array_equal(O._wall_bridges(occupied, resolution=res), want)

@@ -153,18 +153,55 @@ wall_piece_m = 0.3  # [m] a straight run of hits this long at least is a piece o
 spray_width_m = 0.1  # [m] free space no disc of this radius fits in (a ray's cells), away from the floor, is spray
 
 
+def _within(mask: np.ndarray, radius_cells: int) -> np.ndarray:
+    """The cells within ``radius_cells`` of ``mask`` (bool (H, W)): a dilation by :func:`~panav.maps.grid.disk`,
+    cell for cell, from one distance transform (a tenth of a large disc's time on a few million cells)."""
+    from scipy import ndimage
+
+    if not mask.any():
+        return np.zeros_like(mask)
+    return ndimage.distance_transform_edt(~mask) <= max(1, int(radius_cells))
+
+
+def _ends(mask: np.ndarray, axis: int) -> tuple[np.ndarray, np.ndarray]:
+    """Per cell, the index (int32) along ``axis`` of the last cell of ``mask`` (bool (H, W)) at or before it (-1:
+    none) and of the first at or after it (the axis's length: none)."""
+    n = mask.shape[axis]
+    idx = np.arange(n, dtype=np.int32).reshape((-1, 1) if axis == 0 else (1, -1))
+    before = np.maximum.accumulate(np.where(mask, idx, np.int32(-1)), axis=axis)
+    flip = (slice(None, None, -1), slice(None)) if axis == 0 else (slice(None), slice(None, None, -1))
+    after = np.minimum.accumulate(np.where(mask, idx, np.int32(n))[flip], axis=axis)[flip]
+    return before, after
+
+
+def _runs_at_least(mask: np.ndarray, cells: int, axis: int) -> np.ndarray:
+    """The runs of ``mask`` (bool (H, W)) along ``axis`` at least ``cells`` long, whole (as an opening by a line of
+    ``cells``), in time independent of ``cells``."""
+    before, after = _ends(~mask, axis)  # the cells out of the mask either side
+    return mask & (after - before - 1 >= cells)
+
+
+def _gaps_closed(mask: np.ndarray, span: int, axis: int) -> np.ndarray:
+    """The cells a closing by a line of ``span`` along ``axis`` adds to ``mask`` (bool (H, W)): gaps between two of
+    its cells at most ``span`` apart, but those the closing's zero border takes (scipy's, kept cell for cell)."""
+    n = mask.shape[axis]
+    before, after = _ends(mask, axis)
+    fill = ~mask & (before >= 0) & (after < n) & (after - before <= span)
+    lo, hi = span // 2, span - 1 - span // 2  # [cells] the margins the zero border clears
+    edge = np.zeros(n, bool)
+    edge[:lo] = True
+    edge[n - hi:] = hi > 0
+    fill &= ~(edge[:, None] if axis == 0 else edge[None, :])
+    return fill
+
+
 def _wall_bridges(occupied: np.ndarray, *, resolution: float) -> np.ndarray:
     """The unseen stretches of straight wall lines (bool (H, W)): the cells between two pieces of one row's (or one
     column's) wall, each a run of hits at least :data:`wall_piece_m` long, at most :data:`wall_bridge_m` apart."""
-    from scipy import ndimage
-
     piece = max(2, int(round(wall_piece_m / resolution)))
     span = max(3, int(round(wall_bridge_m / resolution)) + 1)
-    out = np.zeros(occupied.shape, bool)
-    for line, bridge in (((1, piece), (1, span)), ((piece, 1), (span, 1))):  # along rows, then along columns
-        walls = ndimage.binary_opening(occupied, np.ones(line, bool))
-        out |= ndimage.binary_closing(walls, np.ones(bridge, bool)) & ~walls
-    return out
+    return (_gaps_closed(_runs_at_least(occupied, piece, 1), span, 1)
+            | _gaps_closed(_runs_at_least(occupied, piece, 0), span, 0))
 
 
 def _rim_counts(lab: np.ndarray, n: int, *masks: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
@@ -231,10 +268,10 @@ def laser_room_space(free: np.ndarray, occupied: np.ndarray, unknown: np.ndarray
         spray[0] = False
         spray[int(np.argmax(size[1:])) + 1] = False  # the floor the robot walked
         keep = wide & ~spray[lab]
-    room_free = free & ndimage.binary_dilation(keep, disk(k + 1))  # the corners the disc missed, beside kept floor
+    room_free = free & _within(keep, k + 1)  # the corners the disc missed, beside kept floor
     room_unknown = unknown | (free & ~room_free)
     seal = max(1, int(round(shadow_seal_m / resolution)))  # [cells]
-    sealed = ndimage.binary_dilation(np.asarray(occupied, bool), disk(seal))
+    sealed = _within(np.asarray(occupied, bool), seal)
     if wall_bridge_m > 0:  # a wall's stretch hidden behind a cabinet: its shadow is the room's, not the outside
         sealed |= _wall_bridges(np.asarray(occupied, bool), resolution=resolution) & room_unknown
     lab, n = ndimage.label(room_unknown & ~sealed)  # 4-connected: no leak through a diagonal gap of a wall line
