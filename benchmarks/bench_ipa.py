@@ -433,7 +433,8 @@ def bench_robot_map_variety() -> list[Result]:
 
 LASER_SEEDS = (1, 2, 3)
 LASER_FINE_M = 0.025  # [m] the finer cells slam_toolbox and Cartographer offer ...
-LASER_FINE_SEEDS = (1,)  # ... on one seed of each floor
+LASER_FINE_SEEDS = (1,)  # ... on one seed of each floor (and the noisy maps')
+LASER_NOISE_M = 0.02  # [m] a planar lidar's range noise (one sigma): a wall's hits scattered across it
 
 
 def _routable_share(bundle, seed: int, pairs_max: int = 40) -> tuple[float, int]:
@@ -469,7 +470,7 @@ def _laser_case(args) -> list[dict]:
     map``: rays at 0.25 m through every room, the furniture's shadows unknown), built with the defaults and as before
     the laser room space (the rooms found on the map's free cells as they are: ``laser_room_space`` passed over in
     this worker process only), each scored against the floor's truth, with the share of room pairs that plan."""
-    arch, seed, tmp, res = args
+    arch, seed, tmp, res, noise = args
     warnings.simplefilter("ignore")
     import panav.maps.occupancy as occupancy
     from panav.evaluation.segmentation import score_segmentation
@@ -480,8 +481,8 @@ def _laser_case(args) -> list[dict]:
 
     b = generate_building("small", seed=seed) if arch == "small" else generate_building("area3", archetype=arch,
                                                                                          seed=seed)
-    yaml = robot_grid_map(b, tmp / f"{arch}{seed}_{res}", seed=seed, resolution=res)
-    row = {"archetype": arch, "seed": seed, "resolution": res}
+    yaml = robot_grid_map(b, tmp / f"{arch}{seed}_{res}_{noise}", seed=seed, resolution=res, range_noise_m=noise)
+    row = {"archetype": arch, "seed": seed, "resolution": res, "range_noise_m": noise}
     room_space = occupancy.laser_room_space
     for key, fn in (("", room_space), ("before_", lambda free, occupied, unknown, **_: (free, unknown))):
         occupancy.laser_room_space = fn
@@ -501,7 +502,7 @@ def _laser_case(args) -> list[dict]:
 
 def bench_laser_maps() -> list[Result]:
     """Issue 32: the robot's own 2-D laser map (slam_toolbox, GMapping, Cartographer 2-D) of every archetype and the
-    README's small floor, 3 seeds each on 5 cm cells and seed 1 on 2.5 cm ones
+    README's small floor, 3 seeds each on 5 cm cells, and seed 1 on 2.5 cm cells and with 2 cm range noise
     (:func:`panav.synth.lidar.robot_grid_map`): mean room IoU, rooms at IoU >=
     0.5, door recall and corridor IoU with the defaults (furniture shadows filled, laser spray left out:
     :func:`panav.maps.occupancy.laser_room_space`), beside the same segmentation of the map's free cells as they are.
@@ -512,12 +513,14 @@ def bench_laser_maps() -> list[Result]:
     with tempfile.TemporaryDirectory() as td, warnings.catch_warnings():
         warnings.simplefilter("ignore")
         floors = ("small", "double-loaded", "core", "wings", "ring")
-        cases = [(a, s, Path(td), 0.05) for a in floors for s in LASER_SEEDS]
-        cases += [(a, s, Path(td), LASER_FINE_M) for a in floors for s in LASER_FINE_SEEDS]
+        cases = [(a, s, Path(td), 0.05, 0.0) for a in floors for s in LASER_SEEDS]
+        cases += [(a, s, Path(td), LASER_FINE_M, 0.0) for a in floors for s in LASER_FINE_SEEDS]
+        cases += [(a, s, Path(td), 0.05, LASER_NOISE_M) for a in floors for s in LASER_FINE_SEEDS]
         with ProcessPoolExecutor(2, mp_context=mp.get_context("spawn")) as pool:
             every = [r for part in pool.map(_laser_case, cases) for r in part]
-    rows = [r for r in every if r["resolution"] == 0.05]
+    rows = [r for r in every if r["resolution"] == 0.05 and not r["range_noise_m"]]
     fine = [r for r in every if r["resolution"] == LASER_FINE_M]
+    noisy = [r for r in every if r["range_noise_m"]]
     keys = ("iou", "at50", "door", "hall", "pairs")
     mean = {k: round(float(np.mean([r[k] for r in rows])), 4) for k in keys}
     was = {k: round(float(np.mean([r["before_" + k] for r in rows])), 4) for k in keys}
@@ -536,7 +539,12 @@ def bench_laser_maps() -> list[Result]:
     lines.append(f"| **all, {LASER_FINE_M * 100:g} cm cells** (seed {', '.join(map(str, LASER_FINE_SEEDS))}) | "
                  + " | ".join(f"{fine_mean[k]:.3f} ({fine_was[k]:.3f})" for k in keys)
                  + f" | {sum(r['no_passage'] for r in fine)} ({sum(r['before_no_passage'] for r in fine)}) |")
-    details = {"rows": rows, "fine_rows": fine, "table_md": "\n".join(lines), "before": was}
+    noisy_mean = {k: round(float(np.mean([r[k] for r in noisy])), 4) for k in keys}
+    noisy_was = {k: round(float(np.mean([r["before_" + k] for r in noisy])), 4) for k in keys}
+    lines.append(f"| **all, {LASER_NOISE_M * 100:g} cm range noise** (seed {', '.join(map(str, LASER_FINE_SEEDS))}) | "
+                 + " | ".join(f"{noisy_mean[k]:.3f} ({noisy_was[k]:.3f})" for k in keys)
+                 + f" | {sum(r['no_passage'] for r in noisy)} ({sum(r['before_no_passage'] for r in noisy)}) |")
+    details = {"rows": rows, "fine_rows": fine, "noisy_rows": noisy, "table_md": "\n".join(lines), "before": was}
     return [Result(32, "robot laser maps: mean room IoU", mean["iou"], "", ">= 0.85", mean["iou"] >= 0.85,
                    baseline=f"free cells only: {was['iou']}", details=details),
             Result(32, "robot laser maps: rooms at IoU >= 0.5", mean["at50"], "", ">= 0.90", mean["at50"] >= 0.90,
@@ -549,6 +557,8 @@ def bench_laser_maps() -> list[Result]:
                    ">= 0.85", fine_mean["iou"] >= 0.85, baseline=f"free cells only: {fine_was['iou']}"),
             Result(32, f"robot laser maps at {LASER_FINE_M * 100:g} cm cells: door recall", fine_mean["door"], "",
                    ">= 0.85", fine_mean["door"] >= 0.85, baseline=f"free cells only: {fine_was['door']}"),
+            Result(32, f"robot laser maps with {LASER_NOISE_M * 100:g} cm range noise: mean room IoU", noisy_mean["iou"],
+                   "", ">= 0.85", noisy_mean["iou"] >= 0.85, baseline=f"free cells only: {noisy_was['iou']}"),
             Result(32, "robot laser maps: maps worse than the free cells only (room IoU, by more than 0.01)",
                    len(worse), "", "0", not worse, details={"worse": worse})]
 

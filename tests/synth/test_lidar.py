@@ -136,3 +136,19 @@ def test_a_lidar_map_and_its_trajectory_are_written_as_fast_lio_users_have_them(
     assert np.all(np.diff(arr[:, 0]) > 0)  # time increases
     np.testing.assert_allclose(np.linalg.norm(arr[:, 4:], axis=1), 1.0, atol=1e-5)
     np.testing.assert_allclose(arr[:, 1:4], vlp.poses, atol=1e-3)
+
+
+def test_a_planar_laser_map_s_range_noise_scatters_its_walls_hits_across_them_seeded(small_building, tmp_path):
+    from scipy import ndimage
+
+    from panav.ingest.gridmap import load_map
+    from panav.synth.lidar import robot_grid_map
+
+    clean = load_map(robot_grid_map(small_building, tmp_path / "c", seed=3))
+    noisy = load_map(robot_grid_map(small_building, tmp_path / "n", seed=3, range_noise_m=0.03))
+    again = load_map(robot_grid_map(small_building, tmp_path / "a", seed=3, range_noise_m=0.03))
+    assert np.array_equal(noisy.values, again.values)  # seeded
+    assert noisy.occupied.sum() > 1.5 * clean.occupied.sum()  # a wall's hits spread across it ...
+    assert np.allclose(clean.origin[:2], noisy.origin[:2]) and clean.values.shape == noisy.values.shape
+    near = ndimage.distance_transform_edt(~clean.occupied) * clean.resolution <= 0.15  # [m] 5 sigma
+    assert near[noisy.occupied].mean() > 0.99  # ... not off it

@@ -346,11 +346,12 @@ planar_step_deg = 0.5  # [deg] between its beams
 
 
 def robot_grid_map(building, out_dir, *, resolution: float = 0.05, speckle: float = 0.01, seed: int = 0,
-                   name: str = "map") -> Path:
+                   range_noise_m: float = 0.0, name: str = "map") -> Path:
     """Write the 2-D map a robot's laser SLAM (slam_toolbox, GMapping, Cartographer 2-D) would save of ``building``:
     a planar lidar at :data:`planar_height_m` carried along :func:`trajectory`; every cell a beam crossed is free,
     every cell it ended on occupied, the rest unknown; ``speckle`` of the free cells left unknown (single pixels,
-    as SLAM maps have them). ``name.yaml`` + ``name.pgm`` (map_server's trinary, unknown 205, atomically) in
+    as SLAM maps have them); each return's range off by ``range_noise_m`` [m] (one sigma, along its beam: a wall's
+    hits scatter across it). ``name.yaml`` + ``name.pgm`` (map_server's trinary, unknown 205, atomically) in
     ``out_dir``; returns the YAML's path. Seeded."""
     dense, poses, occ, lo = _walk(building, planar_height_m)
     az = np.radians(np.arange(0.0, 360.0, planar_step_deg))
@@ -361,6 +362,11 @@ def robot_grid_map(building, out_dir, *, resolution: float = 0.05, speckle: floa
                         planar_range_m, 0.0, 1.0, 0.0, 0)
     start = np.repeat(poses[:, :2], len(dirs), axis=0)
     hit = np.isfinite(pts[:, 0])
+    if range_noise_m > 0:  # along the beam: the hit moves nearer or farther, the ray's free cells with it
+        ray = pts[hit, :2] - start[hit]
+        rng_m = np.linalg.norm(ray, axis=1)
+        off = rng.normal(0.0, float(range_noise_m), len(rng_m))
+        pts[hit, :2] = start[hit] + ray * (np.maximum(rng_m + off, 0.0) / np.maximum(rng_m, 1e-9))[:, None]
     end = np.where(hit[:, None], pts[:, :2], start + np.tile(dirs[:, :2], (len(poses), 1)) * planar_range_m)
     o = np.floor((np.minimum(column_min(dense[:, :2]), column_min(end)) - 0.5) / resolution) * resolution
     top = np.maximum(column_max(dense[:, :2]), column_max(end)) + 0.5
