@@ -139,6 +139,8 @@ def test_a_lidar_map_and_its_trajectory_are_written_as_fast_lio_users_have_them(
 
 
 def test_a_planar_laser_map_s_range_noise_scatters_its_walls_hits_across_them_seeded(small_building, tmp_path):
+    """3 cm of range noise: the walls' hits spread across them (more occupied cells), all but a few within 5 sigma of
+    the noise-free walls, on the same grid; the same seed gives the same map."""
     from scipy import ndimage
 
     from panav.ingest.gridmap import load_map

@@ -155,7 +155,7 @@ spray_width_m = 0.1  # [m] free space no disc of this radius fits in (a ray's ce
 
 def _within(mask: np.ndarray, radius_cells: int) -> np.ndarray:
     """The cells within ``radius_cells`` of ``mask`` (bool (H, W)): a dilation by :func:`~panav.maps.grid.disk`,
-    cell for cell, from one distance transform (a tenth of a large disc's time on a few million cells)."""
+    cell for cell, from one distance transform (half the time of a 6-cell disc's dilation on 3.5 M cells)."""
     from scipy import ndimage
 
     if not mask.any():
@@ -234,7 +234,7 @@ def laser_room_space(free: np.ndarray, occupied: np.ndarray, unknown: np.ndarray
     to the map's edge) of at most :data:`shadow_max_m2`, whose rim is floor and an obstacle for the shares
     :data:`shadow_free_share` and :data:`shadow_obstacle_share`, at least :data:`shadow_depth_min_m` deep and compact
     (:data:`shadow_compactness`; a drawn map's grey walls are lines, not shadows). Last the furniture the robot saw
-    all round, a table or a desk in the middle of a room (its edges hits, its inside unknown): a patch of obstacle
+    all round, a table or a desk in the middle of a room (its edges hit, its inside unknown): a patch of obstacle
     and unknown standing free of the walls, of at most :data:`island_max_m2` and :data:`island_long_m`, at least
     twice :data:`island_half_width_m` across and unknown for :data:`island_unknown_share` of it, is its room's
     floor, as a dense scan's clutter is (a closet or a shaft never entered is larger; a drawn map's furniture is
@@ -316,8 +316,9 @@ def maps_from_grid_map(gm: GridMap, *, rooms: str | list[RoomPolygon] = "auto", 
     gm : GridMap
         From :func:`panav.ingest.gridmap.load_map`.
     rooms : 'auto' or list of RoomPolygon, keyword-only
-        Find the rooms (:func:`panav.maps.segment_free_space`, its cell side at least the
-        map's) or take these outlines [m] (map frame).
+        Find the rooms (:func:`panav.maps.segment_free_space` on the map's room space,
+        :func:`laser_room_space`; its cell side at least the map's, the obstacles grown to it when
+        it is coarser) or take these outlines [m] (map frame).
     segment_options : dict, optional, keyword-only
         Keywords of :func:`panav.maps.segment_free_space`.
     params : MapParams, optional, keyword-only
@@ -357,11 +358,13 @@ def maps_from_grid_map(gm: GridMap, *, rooms: str | list[RoomPolygon] = "auto", 
         opts["resolution_m"] = max(float(opts.get("resolution_m", 0.05)), grid.resolution)
         opts.setdefault("wall_gaps", True)  # no lintels on a 2-D map: the gaps thin walls leave close rooms
         room_free, room_unknown = laser_room_space(free, occupied, unknown, resolution=grid.resolution)
+        # segmented on cells k times coarser, where a cell is free when half of it is: a wall one fine cell thin
+        # would vanish, so the obstacles are grown by k - 1 cells for the segmentation (not for the routes)
         k = int(round(opts["resolution_m"] / grid.resolution))
-        if k > 1:  # segmented on cells k times coarser, where a cell is free when half of it is: a wall one fine
+        if k > 1:
             from scipy import ndimage
 
-            grown = ndimage.binary_dilation(occupied, np.ones((2 * k - 1, 2 * k - 1), bool))  # cell thin would vanish
+            grown = ndimage.binary_dilation(occupied, np.ones((2 * k - 1, 2 * k - 1), bool))
             room_free, room_unknown = room_free & ~grown, room_unknown & ~grown
         seg = segment_free_space(room_free, grid=grid, overhead=None, unobserved=room_unknown, **opts)
         room_id = seg.labels.astype(np.int32)
