@@ -123,6 +123,17 @@ def label_extents(lab: np.ndarray, n: int) -> np.ndarray:
     return np.maximum(box[:, 1] - box[:, 0], box[:, 3] - box[:, 2]) + 1
 
 
+def label_depths(lab: np.ndarray, n: int, mask: np.ndarray) -> np.ndarray:
+    """How deep each label 0..n of ``lab`` (int (H, W)) lies in ``mask`` (bool (H, W), holding whole labels): its
+    deepest cell's distance to the mask's edge [cells], float64 (n + 1,) (0 for a label outside the mask)."""
+    from scipy import ndimage
+
+    depth = np.zeros(n + 1)
+    if n and mask.any():  # over the mask's cells only (a label's maximum over the whole grid sorts all of it)
+        np.maximum.at(depth, lab[mask], ndimage.distance_transform_edt(mask)[mask])
+    return depth
+
+
 def edge_labels(lab: np.ndarray) -> np.ndarray:
     """The labels (int, sorted, 0 among them when it is there) of a labelled grid's patches that touch its edge."""
     return np.unique(np.concatenate([lab[0], lab[-1], lab[:, 0], lab[:, -1]]))

@@ -51,7 +51,7 @@ from scipy import ndimage
 
 from .._arrays import column_max, column_min
 from .._lazy import lazy_module
-from .grid import Grid, disk, distinct
+from .grid import Grid, disk, distinct, label_depths, label_extents
 
 _kernels = lazy_module(__package__ + "._lidar_kernels")  # numba-compiled; imported on first use
 
@@ -530,10 +530,8 @@ def _blobs(mask: np.ndarray, res: float) -> tuple[np.ndarray, int, np.ndarray, n
     lab, n = ndimage.label(mask, structure=np.ones((3, 3), bool))
     if not n:
         return lab, 0, np.zeros(1), np.zeros(1)
-    ext = np.array([0.0] + [max(s[0].stop - s[0].start, s[1].stop - s[1].start) * res
-                            for s in ndimage.find_objects(lab)])
-    half = np.asarray(ndimage.maximum(ndimage.distance_transform_edt(mask), lab, np.arange(n + 1))) * res
-    return lab, n, ext, half
+    ext = np.concatenate([[0.0], label_extents(lab, n) * res])
+    return lab, n, ext, label_depths(lab, n, mask) * res
 
 
 def _free_standing(occ: np.ndarray, bands: HeightBands | None, res: float, area_m2: float) -> np.ndarray:

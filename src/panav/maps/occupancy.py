@@ -16,7 +16,7 @@ import numpy as np
 from ..errors import InputError, PanavWarning
 from ..ingest.gridmap import GridMap
 from ..ingest.scan import RoomPolygon, assign_rooms
-from .grid import Grid, disk, edge_labels, label_extents
+from .grid import Grid, disk, edge_labels, label_depths, label_extents
 from .metric import NO_ROOM, MapParams, MetricMaps, RoomInfo
 from .segment import Segmentation, segment_free_space
 
@@ -282,9 +282,7 @@ def laser_room_space(free: np.ndarray, occupied: np.ndarray, unknown: np.ndarray
         fill[0] = False
         total, (on_floor, on_obstacle) = _rim_counts(lab, n, room_free, sealed)
         fill &= (on_floor >= shadow_free_share * total) & (on_obstacle >= shadow_obstacle_share * total)
-        cand = fill[lab]  # the patches left: their depth [cells], the deepest cell's distance to the rim
-        depth = np.zeros(n + 1)
-        np.maximum.at(depth, lab[cand], ndimage.distance_transform_edt(cand)[cand])
+        depth = label_depths(lab, n, fill[lab])  # [cells] of the patches left: the deepest cell's to the rim
         fill &= (depth * resolution >= shadow_depth_min_m) & (size <= shadow_compactness * (2 * depth) ** 2)
         shadow = fill[lab]
         room_free = room_free | shadow
@@ -297,10 +295,7 @@ def laser_room_space(free: np.ndarray, occupied: np.ndarray, unknown: np.ndarray
         isle[1:] &= label_extents(lab, n) * resolution <= island_long_m
         isle[edge_labels(lab)] = False
         isle[0] = False
-        cand = isle[lab]
-        depth = np.zeros(n + 1)
-        np.maximum.at(depth, lab[cand], ndimage.distance_transform_edt(cand)[cand])
-        isle &= depth * resolution >= island_half_width_m
+        isle &= label_depths(lab, n, isle[lab]) * resolution >= island_half_width_m
         furniture = isle[lab]
         room_free = room_free | furniture
         room_unknown = room_unknown & ~furniture
