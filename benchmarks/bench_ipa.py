@@ -522,28 +522,29 @@ def bench_laser_maps() -> list[Result]:
     fine = [r for r in every if r["resolution"] == LASER_FINE_M]
     noisy = [r for r in every if r["range_noise_m"]]
     keys = ("iou", "at50", "door", "hall", "pairs")
-    mean = {k: round(float(np.mean([r[k] for r in rows])), 4) for k in keys}
-    was = {k: round(float(np.mean([r["before_" + k] for r in rows])), 4) for k in keys}
+
+    def means(sub: list[dict], prefix: str = "") -> dict:  # each figure's mean over maps, rounded as reported
+        return {k: round(float(np.mean([r[prefix + k] for r in sub])), 4) for k in keys}
+
+    def row(label: str, sub: list[dict], now: dict, was: dict, bold: str = "") -> str:  # a table row, baseline in ()
+        alone = f"{sum(r['no_passage'] for r in sub)} ({sum(r['before_no_passage'] for r in sub)})"
+        return (f"| {label} | " + " | ".join(f"{bold}{now[k]:.3f}{bold} ({was[k]:.3f})" for k in keys)
+                + f" | {alone} |")
+
+    mean, was = means(rows), means(rows, "before_")
+    fine_mean, fine_was = means(fine), means(fine, "before_")
+    noisy_mean, noisy_was = means(noisy), means(noisy, "before_")
     worse = [r for r in every if r["iou"] < r["before_iou"] - 0.01]
     lines = ["| floor | room IoU (free cells only) | rooms at IoU >= 0.5 | door recall | corridor IoU | pairs of "
              "rooms with a passage that plan | rooms with no passage |", "|---|---:|---:|---:|---:|---:|---:|"]
     for arch in dict.fromkeys(r["archetype"] for r in rows):
         sub = [r for r in rows if r["archetype"] == arch]
-        cells = [f"{np.mean([r[k] for r in sub]):.3f} ({np.mean([r['before_' + k] for r in sub]):.3f})" for k in keys]
-        alone = f"{sum(r['no_passage'] for r in sub)} ({sum(r['before_no_passage'] for r in sub)})"
-        lines.append(f"| {arch} | " + " | ".join(cells) + f" | {alone} |")
-    alone = f"{sum(r['no_passage'] for r in rows)} ({sum(r['before_no_passage'] for r in rows)})"
-    lines.append("| **all** | " + " | ".join(f"**{mean[k]:.3f}** ({was[k]:.3f})" for k in keys) + f" | {alone} |")
-    fine_mean = {k: round(float(np.mean([r[k] for r in fine])), 4) for k in keys}
-    fine_was = {k: round(float(np.mean([r["before_" + k] for r in fine])), 4) for k in keys}
-    lines.append(f"| **all, {LASER_FINE_M * 100:g} cm cells** (seed {', '.join(map(str, LASER_FINE_SEEDS))}) | "
-                 + " | ".join(f"{fine_mean[k]:.3f} ({fine_was[k]:.3f})" for k in keys)
-                 + f" | {sum(r['no_passage'] for r in fine)} ({sum(r['before_no_passage'] for r in fine)}) |")
-    noisy_mean = {k: round(float(np.mean([r[k] for r in noisy])), 4) for k in keys}
-    noisy_was = {k: round(float(np.mean([r["before_" + k] for r in noisy])), 4) for k in keys}
-    lines.append(f"| **all, {LASER_NOISE_M * 100:g} cm range noise** (seed {', '.join(map(str, LASER_FINE_SEEDS))}) | "
-                 + " | ".join(f"{noisy_mean[k]:.3f} ({noisy_was[k]:.3f})" for k in keys)
-                 + f" | {sum(r['no_passage'] for r in noisy)} ({sum(r['before_no_passage'] for r in noisy)}) |")
+        lines.append(row(arch, sub, {k: np.mean([r[k] for r in sub]) for k in keys},
+                         {k: np.mean([r["before_" + k] for r in sub]) for k in keys}))
+    seeds = ", ".join(map(str, LASER_FINE_SEEDS))
+    lines += [row("**all**", rows, mean, was, bold="**"),
+              row(f"**all, {LASER_FINE_M * 100:g} cm cells** (seed {seeds})", fine, fine_mean, fine_was),
+              row(f"**all, {LASER_NOISE_M * 100:g} cm range noise** (seed {seeds})", noisy, noisy_mean, noisy_was)]
     details = {"rows": rows, "fine_rows": fine, "noisy_rows": noisy, "table_md": "\n".join(lines), "before": was}
     return [Result(32, "robot laser maps: mean room IoU", mean["iou"], "", ">= 0.85", mean["iou"] >= 0.85,
                    baseline=f"free cells only: {was['iou']}", details=details),
